@@ -1,0 +1,60 @@
+"""dhscope's identification library: standard DH parameters from joint recordings.
+
+Pure numpy/scipy; the viewer (``app``) builds on it, never the reverse.
+
+Modules, in the order the data flows:
+  recording / readers   files and uploads to points per joint (metres)
+  fits                  points to joint axes (circle or line fits, paper II)
+  lines                 Plücker lines, dual-number classification of axis pairs
+  conventions           every free choice, defined once (presets paper, recommended)
+  frames                axes to DH frames, with the alternatives not taken
+  dh                    frames to the DH table (eq. 28-31), home compensation
+  kinematics            forward kinematics of a DH table
+  pipeline              all of the above, end to end, plus warnings and nominal comparison
+  robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
+"""
+
+from identify.conventions import PAPER, PRESETS, RECOMMENDED, Conventions, resolve_conventions
+from identify.dh import DHRow, DHTable
+from identify.errors import GeometryError, InputError, RecordingError, UrdfError
+from identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
+from identify.frames import FrameStep, build_frames
+from identify.kinematics import end_pose, frame_poses
+from identify.lines import LineKind, LineRelation, PluckerLine, relate
+from identify.pipeline import Identification, NominalComparison, fit_axes, identify, identify_axes
+from identify.recording import JointMeta, JointRecording, Recording
+
+__all__ = [
+    "PAPER",
+    "PRESETS",
+    "RECOMMENDED",
+    "AxisFit",
+    "Conventions",
+    "DHRow",
+    "DHTable",
+    "FrameStep",
+    "GeometryError",
+    "Identification",
+    "InputError",
+    "JointAxis",
+    "JointMeta",
+    "JointRecording",
+    "LineKind",
+    "LineRelation",
+    "NominalComparison",
+    "PluckerLine",
+    "Recording",
+    "RecordingError",
+    "UrdfError",
+    "build_frames",
+    "end_pose",
+    "fit_axes",
+    "fit_circle",
+    "fit_joint",
+    "fit_line",
+    "frame_poses",
+    "identify",
+    "identify_axes",
+    "relate",
+    "resolve_conventions",
+]

@@ -1,0 +1,84 @@
+"""Forward kinematics of a standard-DH chain, defined once.
+
+T(q) = base . prod_i A_i(q_i) with
+A_i = Rz(theta_i + q_i) Tz(d_i) Tx(a_i) Rx(alpha_i) for a revolute joint and
+A_i = Rz(theta_i) Tz(d_i + q_i) Tx(a_i) Rx(alpha_i) for a prismatic one,
+q in the robot's own joint values (rad, m). Vectorised over configurations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from identify.dh import DHTable
+
+
+def dh_matrices(a, alpha, d, theta) -> np.ndarray:
+    """Stack of A = Rz(theta) Tz(d) Tx(a) Rx(alpha), shape (..., 4, 4)."""
+    a, alpha, d, theta = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (a, alpha, d, theta))
+    )
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    out = np.zeros((*a.shape, 4, 4))
+    out[..., 0, 0] = ct
+    out[..., 0, 1] = -st * ca
+    out[..., 0, 2] = st * sa
+    out[..., 0, 3] = a * ct
+    out[..., 1, 0] = st
+    out[..., 1, 1] = ct * ca
+    out[..., 1, 2] = -ct * sa
+    out[..., 1, 3] = a * st
+    out[..., 2, 1] = sa
+    out[..., 2, 2] = ca
+    out[..., 2, 3] = d
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def joint_transforms(table: DHTable, q: np.ndarray) -> np.ndarray:
+    """A_i(q_i) for every joint: q (..., n) -> (..., n, 4, 4)."""
+    q = np.asarray(q, dtype=float)
+    arr = table.as_array()
+    revolute = np.array([t == "R" for t in table.joint_types])
+    theta = arr[:, 3] + np.where(revolute, q, 0.0)
+    d = arr[:, 2] + np.where(revolute, 0.0, q)
+    return dh_matrices(arr[:, 0], arr[:, 1], d, theta)
+
+
+def frame_poses(table: DHTable, q: np.ndarray) -> np.ndarray:
+    """World poses of frames 0..n: q (..., n) -> (..., n+1, 4, 4)."""
+    a_mats = joint_transforms(table, q)
+    out = np.empty((*a_mats.shape[:-3], table.n + 1, 4, 4))
+    out[..., 0, :, :] = table.base
+    for i in range(table.n):
+        out[..., i + 1, :, :] = out[..., i, :, :] @ a_mats[..., i, :, :]
+    return out
+
+
+def end_pose(table: DHTable, q: np.ndarray) -> np.ndarray:
+    """World pose of frame n: q (..., n) -> (..., 4, 4)."""
+    return frame_poses(table, q)[..., -1, :, :]
+
+
+def fk_deviation(
+    table: DHTable,
+    reference: DHTable,
+    q: np.ndarray,
+    point: np.ndarray | None = None,
+) -> np.ndarray:
+    """Distance (m) between the two chains' end points at configurations q (m, n).
+
+    Args:
+        table, reference: Chains with the same joint count.
+        q: (m, n) joint values.
+        point: A point in frame n of ``table`` (default its origin); in the
+            reference it is taken at the same place relative to frame n.
+    """
+    p = np.zeros(3) if point is None else np.asarray(point, dtype=float)
+    ph = np.append(p, 1.0)
+    a = end_pose(table, q) @ ph
+    b = end_pose(reference, q) @ ph
+    return np.linalg.norm(a[..., :3] - b[..., :3], axis=-1)
+
+
+__all__ = ["dh_matrices", "end_pose", "fk_deviation", "frame_poses", "joint_transforms"]

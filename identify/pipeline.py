@@ -1,0 +1,252 @@
+"""The identification, end to end: recording -> axis fits -> frames -> DH table.
+
+Split in two so that a convention change does not refit: :func:`fit_axes`
+depends only on the points and ``conventions.fit_key()``; :func:`identify_axes`
+does everything else from the axes (and is what the URDF model DH uses too).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from identify.conventions import Conventions
+from identify.dh import DHTable, table_difference, table_from_frames
+from identify.errors import InputError
+from identify.fits import AxisFit, JointAxis, fit_joint
+from identify.frames import FrameStep, build_frames
+from identify.kinematics import fk_deviation
+from identify.lines import LineRelation
+from identify.recording import Recording
+
+SHORT_ARC = math.radians(20.0)
+"""Arcs shorter than this give poorly determined centres: warn (the paper
+recommends a third of the joint's range)."""
+
+LARGE_RESIDUAL = 1e-3
+"""RMS residuals above this (m) suggest the wrong joint, a loose part or outliers."""
+
+NEAR_PARALLEL_WARN = math.radians(5.0)
+"""A pair classified skew under this angle has its common normal far out and a
+d that swings with the slightest tilt: warn."""
+
+FK_SAMPLES = 1000
+"""Random configurations for the forward-kinematics comparison with the nominal."""
+
+FK_SEED = 0
+"""Seed for those configurations, so that reports are reproducible."""
+
+
+@dataclass(frozen=True)
+class NominalComparison:
+    """The identified table against a nominal one."""
+
+    nominal: DHTable
+    """The nominal table."""
+    difference: np.ndarray
+    """(n, 4) identified - nominal: a, alpha, d, theta (m, rad; angles wrapped)."""
+    fk_rms: float
+    """RMS distance of frame n's origin over random configurations (m)."""
+    fk_max: float
+    """Largest such distance (m)."""
+    samples: int
+    """Configurations compared."""
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Everything the identification found, for reports and the viewer."""
+
+    axes: tuple[JointAxis, ...]
+    """Joint axes 1..n."""
+    fits: tuple[AxisFit, ...] | None
+    """The fits behind the axes (None for exact axes, e.g. from a URDF)."""
+    frames: tuple[FrameStep, ...]
+    """Frames 0..n at the recording pose, with how each was placed."""
+    table: DHTable
+    """The DH table, in the robot's joint coordinates; ``base`` = frame 0."""
+    conventions: Conventions
+    """The conventions used."""
+    home: np.ndarray
+    """Joint values at the recording pose (rad, m)."""
+    warnings: tuple[str, ...] = ()
+    """Things a user should look at."""
+    comparison: NominalComparison | None = None
+    """Against the nominal, when one was given."""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+    """What the readers decided (units...)."""
+
+    @property
+    def relations(self) -> tuple[LineRelation, ...]:
+        """Relations of pairs (1, 2) .. (n-1, n)."""
+        return tuple(f.relation for f in self.frames[1:-1] if f.relation is not None)
+
+
+def apply_tracked_offsets(
+    recording: Recording, offsets: Mapping[int, np.ndarray] | None
+) -> list[np.ndarray]:
+    """Points per joint, with ``offsets[j]`` (1-based joint, m, base frame) subtracted."""
+    pts = [jr.points for jr in recording.joints]
+    for j, off in (offsets or {}).items():
+        if not 1 <= j <= len(pts):
+            raise InputError(
+                f"tracked offset for joint {j}, but the recording has {len(pts)} joints",
+                "--tracked-offset",
+            )
+        pts[j - 1] = pts[j - 1] - np.asarray(off, dtype=float)
+    return pts
+
+
+def fit_axes(
+    recording: Recording,
+    joint_types: str,
+    conv: Conventions,
+    tracked_offsets: Mapping[int, np.ndarray] | None = None,
+) -> tuple[AxisFit, ...]:
+    """Fit every joint's recording (circles for R, lines for P)."""
+    if len(joint_types) != recording.n_joints:
+        raise InputError(
+            f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
+            "--joint-types",
+        )
+    pts = apply_tracked_offsets(recording, tracked_offsets)
+    return tuple(
+        fit_joint(p, jt, conv.circle_fit, conv.direction_rule, jr.source)  # type: ignore[arg-type]
+        for p, jt, jr in zip(pts, joint_types, recording.joints, strict=True)
+    )
+
+
+def _random_configurations(table: DHTable, count: int) -> np.ndarray:
+    rng = np.random.default_rng(FK_SEED)
+    lo = np.array([-math.pi if t == "R" else -0.1 for t in table.joint_types])
+    return rng.uniform(lo, -lo, size=(count, table.n))
+
+
+def compare_with_nominal(table: DHTable, nominal: DHTable) -> NominalComparison:
+    """Parameter differences and forward-kinematics deviation over random joint values."""
+    if nominal.n != table.n or nominal.joint_types != table.joint_types:
+        raise InputError(
+            f"nominal has joints {nominal.joint_types}, the identification {table.joint_types}",
+            "--nominal",
+        )
+    q = _random_configurations(table, FK_SAMPLES)
+    dev = fk_deviation(table, nominal, q)
+    return NominalComparison(
+        nominal=nominal,
+        difference=table_difference(table, nominal),
+        fk_rms=float(np.sqrt((dev * dev).mean())),
+        fk_max=float(dev.max()),
+        samples=len(q),
+    )
+
+
+def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> list[str]:
+    out: list[str] = []
+    for j, fit in enumerate(fits or (), start=1):
+        if fit.axis.joint_type == "R" and fit.span < SHORT_ARC:
+            out.append(
+                f"joint {j}: short arc ({math.degrees(fit.span):.1f} deg): centre poorly determined"
+            )
+        if fit.rms_radial > LARGE_RESIDUAL or (fit.rms_plane > LARGE_RESIDUAL):
+            out.append(
+                f"joint {j}: large residuals (radial {fit.rms_radial * 1e3:.2f} mm, "
+                f"plane {fit.rms_plane * 1e3:.2f} mm)"
+            )
+    for step in frames:
+        rel = step.relation
+        if rel is None:
+            continue
+        pair = f"axes {step.index}-{step.index + 1}"
+        if rel.kind == "skew" and rel.angle < NEAR_PARALLEL_WARN:
+            out.append(
+                f"{pair}: nearly parallel ({math.degrees(rel.angle):.3f} deg) but classified skew: "
+                f"d{step.index} is ill-determined (common normal far away)"
+            )
+        elif rel.kind == "parallel":
+            out.append(
+                f"{pair}: parallel: d{step.index} is not determined by the geometry "
+                f"(set by the parallel-origin rule)"
+            )
+    return out
+
+
+def identify_axes(
+    axes: Sequence[JointAxis],
+    conv: Conventions,
+    *,
+    home: np.ndarray | None = None,
+    nominal: DHTable | None = None,
+    fits: Sequence[AxisFit] | None = None,
+    notes: Sequence[str] = (),
+) -> Identification:
+    """Frames, DH table, warnings and nominal comparison from joint axes."""
+    if len(axes) < 1:
+        raise InputError("no joints to identify")
+    joint_types = "".join(ax.joint_type for ax in axes)
+    home_arr = np.zeros(len(axes)) if home is None else np.asarray(home, dtype=float)
+    if home_arr.shape != (len(axes),):
+        raise InputError(
+            f"{home_arr.size} initial joint positions for {len(axes)} joints", "--home"
+        )
+    frames = build_frames(axes, conv, home=home_arr, nominal=nominal)
+    table = table_from_frames([f.pose for f in frames], joint_types, home_arr)
+    comparison = compare_with_nominal(table, nominal) if nominal is not None else None
+    return Identification(
+        axes=tuple(axes),
+        fits=tuple(fits) if fits is not None else None,
+        frames=tuple(frames),
+        table=table,
+        conventions=conv,
+        home=home_arr,
+        warnings=tuple(_warnings(fits, frames)),
+        comparison=comparison,
+        notes=tuple(notes),
+    )
+
+
+def identify(
+    recording: Recording,
+    joint_types: str,
+    conv: Conventions,
+    *,
+    home: np.ndarray | None = None,
+    nominal: DHTable | None = None,
+    tracked_offsets: Mapping[int, np.ndarray] | None = None,
+    fits: Sequence[AxisFit] | None = None,
+) -> Identification:
+    """The whole identification of a recording.
+
+    Args:
+        recording: One recording per joint.
+        joint_types: ``R``/``P`` per joint.
+        conv: Conventions (see :func:`identify.conventions.resolve_conventions`).
+        home: Joint values during the recording (rad for R, m for P).
+        nominal: Nominal table to follow and compare with.
+        tracked_offsets: Per joint (1-based), offset (m, base frame) to subtract
+            from its points (the tracked point is not on the flange).
+        fits: Fits already made with the same ``conv.fit_key()`` (skip refitting).
+    """
+    if fits is None:
+        fits = fit_axes(recording, joint_types, conv, tracked_offsets)
+    notes = [n for n in (recording.unit_note, *recording.notes) if n]
+    return identify_axes(
+        [f.axis for f in fits], conv, home=home, nominal=nominal, fits=fits, notes=notes
+    )
+
+
+__all__ = [
+    "FK_SAMPLES",
+    "LARGE_RESIDUAL",
+    "NEAR_PARALLEL_WARN",
+    "SHORT_ARC",
+    "Identification",
+    "NominalComparison",
+    "apply_tracked_offsets",
+    "compare_with_nominal",
+    "fit_axes",
+    "identify",
+    "identify_axes",
+]

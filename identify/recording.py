@@ -1,0 +1,75 @@
+"""What a recording is once read: points per joint, in metres, plus what is known of it.
+
+Readers (:mod:`identify.readers`) produce these; fits and the viewer consume them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+JointType = Literal["R", "P"]
+"""R: revolute (also continuous), P: prismatic."""
+
+LengthUnit = Literal["m", "mm"]
+
+
+@dataclass(frozen=True)
+class JointRecording:
+    """The trajectory of the tracked point while one joint moved alone."""
+
+    points: np.ndarray
+    """(N, 3) float64 positions in metres, base frame, in recording order."""
+    source: str
+    """File path or upload name the points came from (for messages)."""
+    name: str = ""
+    """Joint name, when known (``recording.yaml``, a URDF); else ``j1``, ``j2``..."""
+
+
+@dataclass(frozen=True)
+class JointMeta:
+    """What ``recording.yaml`` says of one joint (SI units)."""
+
+    name: str
+    """Joint name (URDF joint name for simulated recordings)."""
+    type: JointType
+    """R or P."""
+    home: float
+    """Initial position while the other joints move (rad or m)."""
+    start: float | None = None
+    """Start of this joint's sweep (rad or m)."""
+    end: float | None = None
+    """End of this joint's sweep (rad or m)."""
+    file: str = ""
+    """File of this joint's points, relative to the yaml file."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One recording per joint, in joint order, with what is known about them."""
+
+    joints: tuple[JointRecording, ...]
+    """Joint 1..n recordings."""
+    unit: LengthUnit = "m"
+    """Unit the files were written in (points are converted to metres)."""
+    unit_note: str = ""
+    """How the unit was decided (``auto``: why), for the report."""
+    meta: tuple[JointMeta, ...] | None = None
+    """Per-joint metadata from ``recording.yaml``, when there is one."""
+    tracked_point: np.ndarray | None = None
+    """Tracked point in the end link's frame (m), from ``recording.yaml``."""
+    end_link: str | None = None
+    """End link the tracked point is fixed in, from ``recording.yaml``."""
+    robot: str | None = None
+    """Bundled robot name, URDF path or DH file the recording was simulated from."""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+    """Things the reader noticed and handled (repeated leading samples dropped...)."""
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+
+__all__ = ["JointMeta", "JointRecording", "JointType", "LengthUnit", "Recording"]
