@@ -56,6 +56,13 @@ BaseFrame = Literal["identity", "computed"]
 the origin). ``computed``: z on axis 1, origin at the foot of the base origin
 on it, x the base x made normal to z; reported as ``base``."""
 
+PrismaticAxis = Literal["measured", "through-next"]
+"""Where a prismatic joint's axis line sits. Points only give its direction: any
+parallel line is the same joint. ``measured``: through the tracked points (the
+paper; minus any ``--tracked-offset``). ``through-next``: through the next
+joint's axis point, so that it meets (or coincides with) the next axis, as a
+designer would draw it (SCARA, Stanford arm)."""
+
 PARAMETERS = ("sign_rule", "parallel_origin", "circle_fit", "direction_rule")
 """Enumerated conventions a user may override by name."""
 
@@ -99,6 +106,8 @@ class Conventions:
     """Origin on intersecting pairs."""
     base_frame: BaseFrame = "computed"
     """Frame 0."""
+    prismatic_axis: PrismaticAxis = "through-next"
+    """Where prismatic axes sit (their position is not measurable)."""
     copy_previous_x: bool = False
     """Paper: when the new x is within tolerance of the previous x, use the
     previous x itself (theta exactly 0) instead of the computed one."""
@@ -125,6 +134,7 @@ PAPER = Conventions(
     tolerance_mode="raw",
     intersection="paper",
     base_frame="identity",
+    prismatic_axis="measured",
     copy_previous_x=True,
 )
 """The paper's public code, exactly (reproduces Table II)."""
@@ -186,6 +196,7 @@ def choices(name: str) -> tuple[str, ...]:
         "tolerance_mode": ToleranceMode,
         "intersection": IntersectionRule,
         "base_frame": BaseFrame,
+        "prismatic_axis": PrismaticAxis,
     }.get(name)
     return get_args(literal) if literal is not None else ()
 
@@ -205,6 +216,7 @@ __all__ = [
     "IntersectionRule",
     "ParallelOrigin",
     "Preset",
+    "PrismaticAxis",
     "SignRule",
     "ToleranceMode",
     "choices",

@@ -96,16 +96,25 @@ def _rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1 - c)
 
 
-def base_frame(first: JointAxis, conv: Conventions) -> tuple[np.ndarray, str]:
-    """Frame 0: the identity, or computed from axis 1 (z on it, x from base x)."""
+def base_frame(
+    first: JointAxis, conv: Conventions, reference: np.ndarray | None = None
+) -> tuple[np.ndarray, str]:
+    """Frame 0: the identity, or computed from axis 1 (z on it, x from a reference).
+
+    Where frame 0 sits along axis 1 and where its x points are free: they follow
+    ``reference`` (the nominal's base, under the nominal rules), else the base
+    frame (identity).
+    """
     if conv.base_frame == "identity":
         return np.eye(4), "frame 0 is the base frame (identity)"
+    ref = np.eye(4) if reference is None else reference
     z = first.direction
     line = PluckerLine.through(first.point, z)
-    p = line.foot(np.zeros(3))
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.99 else np.array([0.0, 1.0, 0.0])
+    p = line.foot(ref[:3, 3])
+    helper = ref[:3, 0] if abs(ref[:3, 0] @ z) < 0.99 else ref[:3, 1]
+    what = "the nominal base" if reference is not None else "the base frame"
     return _pose(_normal_to(helper, z), z, p), (
-        "frame 0: z on axis 1, origin at the foot of the base origin, x = base x made normal to z"
+        f"frame 0: z on axis 1, origin at the foot of {what}'s origin, x = its x made normal to z"
     )
 
 
@@ -184,7 +193,8 @@ def build_frames(
     n = len(axes)
     home_arr = np.zeros(n) if home is None else np.asarray(home, dtype=float)
     lines = [PluckerLine.through(ax.point, ax.direction) for ax in axes]
-    pose0, rule0 = base_frame(axes[0], conv)
+    follow_nominal = nominal is not None and conv.sign_rule == "nominal"
+    pose0, rule0 = base_frame(axes[0], conv, nominal.base if follow_nominal else None)
     steps = [FrameStep(0, pose0, None, rule0, (), None, None, None)]
     strict = conv.preset != "paper"  # orthonormal frames exactly on their axes
 
@@ -200,11 +210,16 @@ def build_frames(
 
         if rel.kind == "identical":
             p = l2.foot(p_prev) if strict else p_prev.copy()
+            why = "identical axes: origin stays"
+            if conv.parallel_origin == "nominal" and target is not None:
+                # Where the origin sits along the shared line is free too: d follows the nominal.
+                p = l2.foot(p_prev + float(target[2]) * z_prev)
+                why = "identical axes: origin moved along the axis by the nominal d"
             x = prev[:3, 0].copy()
-            why = "identical axes: origin stays, x is the previous x"
+            why += ", x is the previous x"
             if conv.sign_rule == "nominal" and target is not None:
                 x = _rotate_about(x, z_prev, float(target[3]))
-                why = "identical axes: origin stays, x turned by the nominal theta"
+                why += ", x turned by the nominal theta"
             if strict:
                 x = _normal_to(x, z)
             steps.append(FrameStep(i, _pose(x, z, p), rel, why, ("x", "d"), None, None, None))

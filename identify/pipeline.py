@@ -173,6 +173,22 @@ def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> li
     return out
 
 
+def place_prismatic_axes(axes: Sequence[JointAxis], conv: Conventions) -> list[JointAxis]:
+    """Move prismatic axes through the next axis's point, if the conventions say so.
+
+    Done from the last joint backwards, so that a prismatic joint followed by
+    another one lands on where that one was placed. The last joint keeps its
+    measured line (there is no next axis).
+    """
+    placed = list(axes)
+    if conv.prismatic_axis == "measured":
+        return placed
+    for i in range(len(placed) - 2, -1, -1):
+        if placed[i].joint_type == "P":
+            placed[i] = JointAxis("P", placed[i + 1].point.copy(), placed[i].direction)
+    return placed
+
+
 def identify_axes(
     axes: Sequence[JointAxis],
     conv: Conventions,
@@ -191,6 +207,7 @@ def identify_axes(
         raise InputError(
             f"{home_arr.size} initial joint positions for {len(axes)} joints", "--home"
         )
+    axes = place_prismatic_axes(axes, conv)
     frames = build_frames(axes, conv, home=home_arr, nominal=nominal)
     table = table_from_frames([f.pose for f in frames], joint_types, home_arr)
     comparison = compare_with_nominal(table, nominal) if nominal is not None else None
@@ -249,4 +266,5 @@ __all__ = [
     "fit_axes",
     "identify",
     "identify_axes",
+    "place_prismatic_axes",
 ]

@@ -1,0 +1,146 @@
+"""``dhscope identify SOURCE...``: the identification on the command line.
+
+Prints the DH table (text, JSON, YAML, CSV or Markdown). Everything it needs
+besides the points comes from options, from a ``recording.yaml`` or from a
+bundled robot (``--robot``); options win over both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+
+from app.options import (
+    add_convention_arguments,
+    conventions_from_args,
+    parse_home,
+    parse_joint_types,
+    parse_tracked_offsets,
+)
+from identify.dh import DHTable
+from identify.errors import InputError
+from identify.pipeline import Identification, identify
+from identify.recording import Recording
+
+OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register the subcommand."""
+    p = subparsers.add_parser(
+        "identify",
+        help="identify DH parameters from recordings",
+        description="Identify standard DH parameters from one recording per joint.",
+    )
+    p.add_argument(
+        "sources",
+        nargs="+",
+        metavar="SOURCE",
+        help="a folder of recordings, a recording.yaml, or files in joint order",
+    )
+    p.add_argument(
+        "--robot",
+        help="bundled robot: joint types, initial positions, tracked offsets and nominal from it",
+    )
+    p.add_argument("--nominal", metavar="NAME|FILE", help="nominal DH: bundled robot or YAML file")
+    p.add_argument("--joint-types", help="R/P per joint, e.g. RRPR (default all R)")
+    p.add_argument(
+        "--home", help="initial joint positions: degrees (R), metres (P), e.g. 0,0,-90,0,90,0"
+    )
+    p.add_argument(
+        "--units",
+        choices=["auto", "m", "mm"],
+        default="auto",
+        help="length unit of the files (auto decides and says so)",
+    )
+    p.add_argument(
+        "--tracked-offset",
+        action="append",
+        metavar="J:x,y,z",
+        help="subtract x,y,z (m, base frame) from joint J's points; repeatable",
+    )
+    p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
+    p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
+    add_convention_arguments(p)
+    p.set_defaults(run=run)
+
+
+def _load_robot(name: str):  # -> RobotModel, imported lazily
+    from identify.robots import load_robot
+
+    return load_robot(name)
+
+
+def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
+    """Read the recording and settle joint types, home, nominal and offsets."""
+    from identify.readers import read_recording
+
+    recording = read_recording(args.sources, units=args.units)
+    robot = _load_robot(args.robot) if args.robot else None
+    nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
+
+    joint_types = None
+    if args.joint_types:
+        joint_types = parse_joint_types(args.joint_types)
+    elif recording.meta:
+        joint_types = "".join(m.type for m in recording.meta)
+    elif robot is not None:
+        joint_types = robot.joint_types
+    joint_types = joint_types or "R" * recording.n_joints
+    if len(joint_types) != recording.n_joints:
+        raise InputError(
+            f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
+            "--joint-types",
+        )
+
+    if args.home:
+        home = parse_home(args.home, joint_types)
+    elif recording.meta:
+        home = np.array([m.home for m in recording.meta])
+    elif robot is not None:
+        home = np.asarray(robot.home, dtype=float)
+    else:
+        home = np.zeros(len(joint_types))
+
+    offsets = parse_tracked_offsets(args.tracked_offset)
+    if not offsets and robot is not None:
+        offsets = dict(robot.tracked_offsets)
+    return recording, joint_types, home, nominal, offsets
+
+
+def render(ident: Identification, fmt: OutputFormat) -> str:
+    """The identification in the chosen format."""
+    from identify.report import format_text, to_document
+
+    if fmt == "text":
+        return format_text(ident)
+    if fmt == "json":
+        return json.dumps(to_document(ident), indent=2) + "\n"
+    if fmt == "yaml":
+        return yaml.safe_dump(to_document(ident), sort_keys=False)
+    from identify.export import table_csv, table_markdown
+
+    if fmt == "csv":
+        return table_csv(ident.table)
+    return table_markdown(ident.table, comparison=ident.comparison) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand; InputError propagates to the CLI's one-line handler."""
+    recording, joint_types, home, nominal, offsets = prepare(args)
+    conv = conventions_from_args(args, has_nominal=nominal is not None)
+    ident = identify(
+        recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
+    )
+    text = render(ident, args.format)
+    if args.output:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0

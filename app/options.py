@@ -1,0 +1,145 @@
+"""Command-line options shared by subcommands: conventions, joints, units.
+
+Values typed by people are in degrees and millimetres; they are converted to SI
+here, at the edge, and nowhere else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from identify.conventions import Conventions, Preset, choices, resolve_conventions
+from identify.errors import InputError
+
+
+def add_convention_arguments(parser: argparse.ArgumentParser) -> None:
+    """--preset and one flag per convention (defaults come from the preset)."""
+    group = parser.add_argument_group("conventions (defaults from --preset)")
+    group.add_argument(
+        "--preset",
+        choices=["recommended", "paper"],
+        default="recommended",
+        help="paper: the paper's public code (Table II); recommended: default",
+    )
+    group.add_argument(
+        "--sign-rule",
+        choices=choices("sign_rule"),
+        help="sign of common normals where both are valid",
+    )
+    group.add_argument(
+        "--parallel-origin",
+        choices=choices("parallel_origin"),
+        help="where a parallel pair's common normal sits (sets its d)",
+    )
+    group.add_argument(
+        "--fit",
+        choices=choices("circle_fit"),
+        dest="circle_fit",
+        help="circle fit of revolute joints",
+    )
+    group.add_argument(
+        "--direction-rule",
+        choices=choices("direction_rule"),
+        help="orientation rule of revolute axes",
+    )
+    group.add_argument(
+        "--tolerance-mode",
+        choices=choices("tolerance_mode"),
+        help="raw: the paper's 1e-3 on dual numbers; metric: angle + distance",
+    )
+    group.add_argument(
+        "--raw-tol", type=float, dest="raw_tolerance", help="raw mode tolerance (default 1e-3)"
+    )
+    group.add_argument(
+        "--angle-tol",
+        type=float,
+        metavar="DEG",
+        help="metric mode: axes within this angle are parallel (degrees)",
+    )
+    group.add_argument(
+        "--distance-tol",
+        type=float,
+        metavar="MM",
+        help="metric mode: axes closer than this meet (millimetres)",
+    )
+    group.add_argument(
+        "--intersection",
+        choices=choices("intersection"),
+        help="origin of intersecting axes that do not quite meet",
+    )
+    group.add_argument(
+        "--base-frame",
+        choices=choices("base_frame"),
+        help="frame 0: identity, or computed from axis 1",
+    )
+
+
+def conventions_from_args(args: argparse.Namespace, *, has_nominal: bool) -> Conventions:
+    """The conventions the options ask for (InputError on a bad value)."""
+    preset: Preset = args.preset
+    try:
+        return resolve_conventions(
+            preset,
+            has_nominal=has_nominal,
+            sign_rule=args.sign_rule,
+            parallel_origin=args.parallel_origin,
+            circle_fit=args.circle_fit,
+            direction_rule=args.direction_rule,
+            tolerance_mode=args.tolerance_mode,
+            raw_tolerance=args.raw_tolerance,
+            angle_tolerance=None if args.angle_tol is None else math.radians(args.angle_tol),
+            distance_tolerance=None if args.distance_tol is None else args.distance_tol * 1e-3,
+            intersection=args.intersection,
+            base_frame=args.base_frame,
+            prismatic_axis=args.prismatic_axis,
+        )
+    except ValueError as exc:
+        raise InputError(str(exc), "conventions") from None
+
+
+def parse_floats(text: str, option: str) -> list[float]:
+    """``"0,0,-90"`` (commas or spaces) to floats, or InputError naming the option."""
+    try:
+        values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"expected numbers separated by commas, got {text!r}", option) from None
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"numbers must be finite, got {text!r}", option)
+    return values
+
+
+def parse_home(text: str, joint_types: str) -> np.ndarray:
+    """--home: degrees for revolute joints, metres for prismatic ones, to SI."""
+    values = parse_floats(text, "--home")
+    if len(values) != len(joint_types):
+        raise InputError(
+            f"{len(values)} values for {len(joint_types)} joints ({joint_types})", "--home"
+        )
+    return np.array(
+        [math.radians(v) if t == "R" else v for v, t in zip(values, joint_types, strict=True)]
+    )
+
+
+def parse_tracked_offsets(items: list[str] | None) -> dict[int, np.ndarray]:
+    """--tracked-offset J:x,y,z (metres, base frame), repeatable."""
+    out: dict[int, np.ndarray] = {}
+    for item in items or []:
+        joint, sep, vec = item.partition(":")
+        values = parse_floats(vec, "--tracked-offset")
+        if not sep or not joint.strip().isdigit() or len(values) != 3:
+            raise InputError(f"expected J:x,y,z (e.g. 3:0.1,0,0), got {item!r}", "--tracked-offset")
+        out[int(joint)] = np.array(values)
+    return out
+
+
+def parse_joint_types(text: str) -> str:
+    """--joint-types RRPR."""
+    jt = text.strip().upper()
+    if not jt or set(jt) - {"R", "P"}:
+        raise InputError(
+            f"joint types are letters R and P (e.g. RRPR), got {text!r}", "--joint-types"
+        )
+    return jt

@@ -1,0 +1,34 @@
+"""Shared test fixtures: the repo on sys.path, and where ../shared/ is."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+SHARED = REPO.parent / "shared"
+"""The team's shared folder (paper, recordings, URDFs): present in CI, maybe not in a clone."""
+
+DATA = SHARED / "data" / "faria2019"
+URDFS = SHARED / "urdf"
+
+
+@pytest.fixture
+def faria_data() -> Path:
+    """The paper's recordings, or a skip saying why they are missing."""
+    if not DATA.is_dir():
+        pytest.skip(f"needs {DATA} (the paper's recordings, in ../shared/ beside the repo)")
+    return DATA
+
+
+@pytest.fixture
+def shared_urdfs() -> Path:
+    """The real URDFs, or a skip saying why they are missing."""
+    if not URDFS.is_dir():
+        pytest.skip(f"needs {URDFS} (real URDFs, in ../shared/ beside the repo)")
+    return URDFS

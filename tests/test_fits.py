@@ -1,0 +1,78 @@
+"""Circle and line fits against known geometry, and their refusals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from identify.errors import GeometryError
+from identify.fits import fit_circle, fit_line
+
+
+def arc(centre, normal, radius, start, stop, n=200, noise=0.0, seed=0):
+    """Points on a circle, moving right-handed about ``normal`` from start to stop (rad)."""
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    u = np.cross(normal, [1.0, 0, 0] if abs(normal[0]) < 0.9 else [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    t = np.linspace(start, stop, n)
+    pts = np.asarray(centre) + radius * (np.outer(np.cos(t), u) + np.outer(np.sin(t), v))
+    return pts + np.random.default_rng(seed).normal(0, noise, pts.shape) if noise else pts
+
+
+@pytest.mark.parametrize("method", ["algebraic", "geometric"])
+@pytest.mark.parametrize("span_deg", [30, 120, 179, 181, 270, 350, 720])
+def test_circle_fit_recovers_centre_normal_radius(method, span_deg):
+    centre, normal = np.array([0.3, -0.2, 0.5]), np.array([0.2, -0.4, 0.9])
+    pts = arc(centre, normal, 0.25, -0.3, -0.3 + math.radians(span_deg))
+    fit = fit_circle(pts, method, "robust")
+    assert np.allclose(fit.axis.point, centre, atol=1e-9)
+    assert np.allclose(fit.axis.direction, normal / np.linalg.norm(normal), atol=1e-9)
+    assert fit.radius == pytest.approx(0.25, abs=1e-9)
+    assert fit.span == pytest.approx(math.radians(span_deg), rel=1e-6)
+    assert fit.rms_radial < 1e-9 and fit.rms_plane < 1e-9
+
+
+def test_paper_direction_rule_fails_where_robust_rule_holds():
+    """The centroid-based rule of the public code flips on arcs close to a full turn."""
+    normal = np.array([0.0, 0, 1])
+    for span_deg in (20, 90, 180, 300):
+        pts = arc([0, 0, 0], normal, 0.2, 0, math.radians(span_deg))
+        assert fit_circle(pts, direction_rule="paper").axis.direction @ normal > 0
+        assert fit_circle(pts, direction_rule="robust").axis.direction @ normal > 0
+    # Two full turns and a bit: the swept angle still says which way it turned.
+    pts = arc([0, 0, 0], normal, 0.2, 0, math.radians(740))
+    assert fit_circle(pts, direction_rule="robust").axis.direction @ normal > 0
+
+
+def test_geometric_fit_beats_algebraic_on_a_short_noisy_arc():
+    centre = np.array([0.0, 0, 0])
+    errs = {"algebraic": [], "geometric": []}
+    for seed in range(20):
+        pts = arc(centre, [0, 0, 1], 0.3, 0, math.radians(25), n=400, noise=2e-4, seed=seed)
+        for method in errs:
+            errs[method].append(np.linalg.norm(fit_circle(pts, method).axis.point - centre))
+    assert np.mean(errs["geometric"]) < np.mean(errs["algebraic"])
+
+
+def test_line_fit_direction_follows_motion():
+    d = np.array([0.1, 0.2, -0.9])
+    d /= np.linalg.norm(d)
+    pts = np.array([0.1, 0.0, 0.4]) + np.outer(np.linspace(0, 0.2, 50), d)
+    fit = fit_line(pts)
+    assert np.allclose(fit.axis.direction, d, atol=1e-12)
+    assert fit.span == pytest.approx(0.2)
+    assert fit.rms_radial < 1e-12
+
+
+def test_refusals_name_the_source():
+    line = np.outer(np.linspace(0, 1, 30), [1.0, 2.0, 3.0])
+    with pytest.raises(GeometryError, match=r"^j2\.csv: points lie on a line"):
+        fit_circle(line, source="j2.csv")
+    same = np.tile([0.1, 0.2, 0.3], (10, 1))
+    with pytest.raises(GeometryError, match="same point"):
+        fit_circle(same, source="j1.csv")
+    with pytest.raises(GeometryError, match="same point"):
+        fit_line(same, source="j3.csv")
