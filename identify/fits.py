@@ -31,6 +31,13 @@ a revolute joint must trace an arc, and an arc of even 0.1 deg gives ~4e-4."""
 MIN_SPREAD = 1e-9
 """Points whose largest singular value (RMS spread, m) is below this are one point."""
 
+CHUNK = 32_768
+"""Points per chunk of the fitting passes: 0.75 MiB of float64 stays in cache."""
+
+ANGLE_SAMPLES = 20_000
+"""Samples kept to unwrap the swept angle (direction and arc span); a recording
+would need 10,000 turns before consecutive kept samples were half a turn apart."""
+
 GEOMETRIC_FIT_MAX_POINTS = 20_000
 """The geometric circle fit refines on at most this many evenly strided points:
 the orthogonal-distance optimum does not move measurably beyond it, and it keeps
@@ -72,15 +79,43 @@ class AxisFit:
     """(N, 3) the points fitted (m), after any tracked-point offset."""
 
 
-def _centred_svd(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centroid, singular values (descending) and right singular vectors (rows)."""
-    centroid = points.mean(axis=0)
-    centred = points - centroid
-    scatter = centred.T @ centred
+def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
+    """The points minus ``origin``, chunk by chunk, as contiguous (3, m) blocks.
+
+    Two reasons: numpy is slow on (N, 3) rows (an inner loop of length 3) and fast
+    on long contiguous rows; and chunks stay in cache, where full-size temporaries
+    would cost page faults on every fit.
+    """
+    for start in range(0, len(points), CHUNK):
+        block = np.ascontiguousarray(points[start : start + CHUNK].T)
+        block -= origin[:, None]
+        yield block
+
+
+def _scatter(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid and scatter matrix sum (p - c)(p - c)^T, in one chunked pass.
+
+    Sums are taken about the first point, which keeps them small, so centring
+    them afterwards loses nothing measurable (coordinates ~1 m, spreads >= 1 mm).
+    """
+    shift = np.asarray(points[0], dtype=float)
+    s1 = np.zeros(3)
+    s2 = np.zeros((3, 3))
+    for block in _chunks(points, shift):
+        s1 += block.sum(axis=1)
+        s2 += block @ block.T
+    n = len(points)
+    m = s1 / n
+    return shift + m, s2 - n * np.outer(m, m)
+
+
+def _principal(scatter: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values (descending, RMS-scaled) and right singular vectors (rows) of the
+    centred points: the eigen-decomposition of their scatter matrix."""
     eigvals, eigvecs = np.linalg.eigh(scatter)  # ascending
     order = eigvals.argsort()[::-1]
-    sigma = np.sqrt(np.clip(eigvals[order], 0.0, None) / max(len(points), 1))
-    return centroid, sigma, eigvecs[:, order].T
+    sigma = np.sqrt(np.clip(eigvals[order], 0.0, None) / max(count, 1))
+    return sigma, eigvecs[:, order].T
 
 
 def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -91,27 +126,37 @@ def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(normal, u)
 
 
-def _circle_algebraic(uv: np.ndarray) -> tuple[np.ndarray, float]:
-    """Paper eq. 17: least squares on 2 xc x + 2 yc y + (r^2 - xc^2 - yc^2) = x^2 + y^2."""
-    a = np.column_stack([uv, np.ones(len(uv))])
-    b = (uv * uv).sum(axis=1)
-    # Normal equations: a 3x3 solve keeps a million points in milliseconds; the
-    # coordinates are centred, so conditioning is that of the arc itself.
-    sol = np.linalg.solve(a.T @ a, a.T @ b)
-    centre = sol[:2] / 2.0
-    radius = float(np.sqrt(max(sol[2] + centre @ centre, 0.0)))
+def _circle_algebraic(u: list[np.ndarray], v: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Paper eq. 17: least squares on 2 xc x + 2 yc y + (r^2 - xc^2 - yc^2) = x^2 + y^2.
+
+    Solved by its normal equations, summed chunk by chunk; (u, v) are centred
+    plane coordinates, so sum u = sum v = 0 and the constant term decouples.
+    """
+    suu = svv = suv = swu = swv = 0.0
+    count = 0
+    for uc, vc in zip(u, v, strict=True):
+        w = uc * uc + vc * vc
+        suu += float(uc @ uc)
+        svv += float(vc @ vc)
+        suv += float(uc @ vc)
+        swu += float(w @ uc)
+        swv += float(w @ vc)
+        count += len(uc)
+    normal = np.array([[suu, suv], [suv, svv]])
+    centre = np.linalg.solve(normal, np.array([swu, swv])) / 2.0
+    radius = float(np.sqrt(max((suu + svv) / count + centre @ centre, 0.0)))
     return centre, radius
 
 
 def _circle_geometric(
-    uv: np.ndarray, centre0: np.ndarray, radius0: float
+    u: np.ndarray, v: np.ndarray, centre0: np.ndarray, radius0: float
 ) -> tuple[np.ndarray, float]:
-    """Orthogonal-distance circle fit, started from the algebraic one."""
-    stride = max(1, len(uv) // GEOMETRIC_FIT_MAX_POINTS)
-    sub = uv[::stride]
+    """Orthogonal-distance circle fit in the plane, started from the algebraic one."""
+    stride = max(1, len(u) // GEOMETRIC_FIT_MAX_POINTS)
+    su, sv = u[::stride], v[::stride]
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        return np.hypot(sub[:, 0] - x[0], sub[:, 1] - x[1]) - x[2]
+        return np.hypot(su - x[0], sv - x[1]) - x[2]
 
     result = least_squares(residuals, np.array([*centre0, radius0]), method="lm", x_scale="jac")
     return result.x[:2], float(abs(result.x[2]))
@@ -123,20 +168,24 @@ def fit_line(points: np.ndarray, source: str = "") -> AxisFit:
     The direction is oriented along the motion (first to last sample), which is
     what the paper's requirement "motion in the positive direction" gives.
     """
-    centroid, sigma, vecs = _centred_svd(points)
+    centroid, scatter = _scatter(points)
+    sigma, vecs = _principal(scatter, len(points))
     if sigma[0] < MIN_SPREAD:
         raise GeometryError("all points are the same point: the joint did not move", source)
     direction = vecs[0]
     if direction @ (points[-1] - points[0]) < 0:
         direction = -direction
-    along = (points - centroid) @ direction
-    off = (points - centroid) - np.outer(along, direction)
+    lo, hi = np.inf, -np.inf
+    for block in _chunks(points, centroid):
+        along = direction @ block
+        lo, hi = min(lo, float(along.min())), max(hi, float(along.max()))
     return AxisFit(
         axis=JointAxis("P", centroid, direction),
         radius=float("nan"),
-        rms_radial=float(np.sqrt((off * off).sum(axis=1).mean())),
+        # The squared distances to the line sum to the two smaller eigenvalues.
+        rms_radial=float(np.hypot(sigma[1], sigma[2])),
         rms_plane=float("nan"),
-        span=float(along.max() - along.min()),
+        span=float(hi - lo),
         samples=len(points),
         method="line",
         points=points,
@@ -164,7 +213,8 @@ def fit_circle(
     Raises:
         GeometryError: if the points are one point or lie on a line.
     """
-    centroid, sigma, vecs = _centred_svd(points)
+    centroid, scatter = _scatter(points)
+    sigma, vecs = _principal(scatter, len(points))
     if sigma[0] < MIN_SPREAD:
         raise GeometryError("all points are the same point: the joint did not move", source)
     if sigma[1] < COLLINEAR_RATIO * sigma[0]:
@@ -172,16 +222,34 @@ def fit_circle(
             "points lie on a line, not an arc: is this joint prismatic, not revolute?", source
         )
     normal = vecs[2]
-    u, v = _plane_basis(normal)
-    centred = points - centroid
-    uv = np.column_stack([centred @ u, centred @ v])
-    centre_uv, radius = _circle_algebraic(uv)
+    bu, bv = _plane_basis(normal)
+    basis = np.vstack([bu, bv, normal])
+    uvw = [basis @ block for block in _chunks(points, centroid)]
+    u = [c[0] for c in uvw]
+    v = [c[1] for c in uvw]
+    plane_sq = sum(float(c[2] @ c[2]) for c in uvw)
+    centre_uv, radius = _circle_algebraic(u, v)
     if method == "geometric":
-        centre_uv, radius = _circle_geometric(uv, centre_uv, radius)
-    centre = centroid + centre_uv[0] * u + centre_uv[1] * v
+        centre_uv, radius = _circle_geometric(
+            np.concatenate(u), np.concatenate(v), centre_uv, radius
+        )
+    centre = centroid + centre_uv[0] * bu + centre_uv[1] * bv
 
-    rel = uv - centre_uv
-    angles = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+    # Radial residuals, and the swept angle unwrapped on a strided subset
+    # (consecutive kept samples stay far below half a turn apart: the unwrap is exact).
+    stride = max(1, len(points) // ANGLE_SAMPLES)
+    radial_sq = 0.0
+    kept: list[np.ndarray] = []
+    offset = 0
+    for uc, vc in zip(u, v, strict=True):
+        du, dv = uc - centre_uv[0], vc - centre_uv[1]
+        radial = np.hypot(du, dv) - radius
+        radial_sq += float(radial @ radial)
+        first = (-offset) % stride
+        kept.append(np.arctan2(dv[first::stride], du[first::stride]))
+        offset += len(uc)
+    kept.append(np.array([np.arctan2(v[-1][-1] - centre_uv[1], u[-1][-1] - centre_uv[0])]))
+    angles = np.unwrap(np.concatenate(kept))
     swept = angles[-1] - angles[0]
     if direction_rule == "paper":
         cross = np.cross(points[-1] - centroid, points[0] - centroid)
@@ -191,13 +259,11 @@ def fit_circle(
     if flip:
         normal = -normal
 
-    radial = np.hypot(rel[:, 0], rel[:, 1]) - radius
-    out_of_plane = centred @ normal
     return AxisFit(
         axis=JointAxis("R", centre, normal),
         radius=radius,
-        rms_radial=float(np.sqrt((radial * radial).mean())),
-        rms_plane=float(np.sqrt((out_of_plane * out_of_plane).mean())),
+        rms_radial=float(np.sqrt(radial_sq / len(points))),
+        rms_plane=float(np.sqrt(plane_sq / len(points))),
         span=float(angles.max() - angles.min()),
         samples=len(points),
         method=method,
@@ -219,6 +285,7 @@ def fit_joint(
 
 
 __all__ = [
+    "ANGLE_SAMPLES",
     "COLLINEAR_RATIO",
     "GEOMETRIC_FIT_MAX_POINTS",
     "MIN_SPREAD",

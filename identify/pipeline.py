@@ -8,7 +8,9 @@ does everything else from the axes (and is what the URDF model DH uses too).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +22,7 @@ from identify.fits import AxisFit, JointAxis, fit_joint
 from identify.frames import FrameStep, build_frames
 from identify.kinematics import fk_deviation
 from identify.lines import LineRelation
-from identify.recording import Recording
+from identify.recording import JointRecording, Recording
 
 SHORT_ARC = math.radians(20.0)
 """Arcs shorter than this give poorly determined centres: warn (the paper
@@ -32,6 +34,10 @@ LARGE_RESIDUAL = 1e-3
 NEAR_PARALLEL_WARN = math.radians(5.0)
 """A pair classified skew under this angle has its common normal far out and a
 d that swings with the slightest tilt: warn."""
+
+PARALLEL_FIT_SAMPLES = 200_000
+"""Recordings with more samples than this (all joints) are fitted on a thread pool;
+below it, starting threads costs more than it saves."""
 
 FK_SAMPLES = 1000
 """Random configurations for the forward-kinematics comparison with the nominal."""
@@ -113,10 +119,17 @@ def fit_axes(
             "--joint-types",
         )
     pts = apply_tracked_offsets(recording, tracked_offsets)
-    return tuple(
-        fit_joint(p, jt, conv.circle_fit, conv.direction_rule, jr.source)  # type: ignore[arg-type]
-        for p, jt, jr in zip(pts, joint_types, recording.joints, strict=True)
-    )
+    jobs = list(zip(pts, joint_types, recording.joints, strict=True))
+
+    def fit(job: tuple[np.ndarray, str, JointRecording]) -> AxisFit:
+        p, jt, jr = job
+        return fit_joint(p, jt, conv.circle_fit, conv.direction_rule, jr.source)  # type: ignore[arg-type]
+
+    if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:
+        return tuple(map(fit, jobs))
+    # numpy releases the GIL in the chunked passes: joints fit side by side on every core.
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return tuple(pool.map(fit, jobs))
 
 
 def _random_configurations(table: DHTable, count: int) -> np.ndarray:
