@@ -75,6 +75,11 @@ def add_convention_arguments(parser: argparse.ArgumentParser) -> None:
         choices=choices("base_frame"),
         help="frame 0: identity, or computed from axis 1",
     )
+    group.add_argument(
+        "--prismatic-axis",
+        choices=choices("prismatic_axis"),
+        help="where prismatic axes sit: measured, or through the next axis",
+    )
 
 
 def conventions_from_args(args: argparse.Namespace, *, has_nominal: bool) -> Conventions:

@@ -149,8 +149,13 @@ def _choose_sign(
     conv: Conventions,
     target: np.ndarray | None,
     parallel: bool,
+    home_angle: float,
 ) -> tuple[np.ndarray, str]:
-    """Apply the sign rule to a computed common normal ``x``."""
+    """Apply the sign rule to a computed common normal ``x``.
+
+    ``home_angle`` is the previous joint's recording position when it is revolute
+    (0 for a prismatic joint).
+    """
     x_prev, z_prev = prev[:3, 0], prev[:3, 2]
     rule = conv.sign_rule
     if rule == "nominal" and target is None:
@@ -170,9 +175,12 @@ def _choose_sign(
     if rule == "nominal":
         flip = _sign_cost(prev, -x, z, p, target) < _sign_cost(prev, x, z, p, target)  # type: ignore[arg-type]
         return (-x if flip else x), "x: the sign nearest the nominal row"
-    dot = float(x_prev @ x)
-    flip = float(np.cross(x_prev, x) @ z_prev) < 0 if abs(dot) < CONTINUITY_TIE else dot < 0
-    return (-x if flip else x), "x: the sign nearest the previous x"
+    # Continuity in the robot's own joint values: compare with the previous x turned
+    # by this joint's recording position, so that theta stays within +-90 deg at q = 0.
+    x_ref = _rotate_about(x_prev, z_prev, home_angle)
+    dot = float(x_ref @ x)
+    flip = float(np.cross(x_ref, x) @ z_prev) < 0 if abs(dot) < CONTINUITY_TIE else dot < 0
+    return (-x if flip else x), "x: the sign nearest the previous x (theta within 90 deg)"
 
 
 def build_frames(
@@ -271,7 +279,15 @@ def build_frames(
             free = ("x sign",)
 
         x_signed, sign_why = _choose_sign(
-            x, prev, z, p, cross, conv, target, rel.kind == "parallel"
+            x,
+            prev,
+            z,
+            p,
+            cross,
+            conv,
+            target,
+            rel.kind == "parallel",
+            float(home_arr[i - 1]) if axes[i - 1].joint_type == "R" else 0.0,
         )
         if strict:
             x_signed = _normal_to(x_signed, z)
