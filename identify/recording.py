@@ -65,7 +65,7 @@ class Recording:
     robot: str | None = None
     """Bundled robot name, URDF path or DH file the recording was simulated from."""
     notes: tuple[str, ...] = field(default_factory=tuple)
-    """Things the reader noticed and handled (repeated leading samples dropped...)."""
+    """Things the reader noticed (repeated leading samples, kept; files ignored...)."""
 
     @property
     def n_joints(self) -> int:

@@ -1,0 +1,1160 @@
+"""Reading recordings: point files, joint folders, ``recording.yaml`` and uploads.
+
+This module owns everything between bytes on disk (or in an upload) and a
+:class:`~identify.recording.Recording`: the accepted row formats, the per-joint file
+naming families of a folder, the ``recording.yaml`` schema, the length-unit decision,
+and every refusal of a bad input, each raised as a one-line
+:class:`~identify.errors.RecordingError` that names the file and, where it applies,
+the line.
+
+Accepted point files (UTF-8, optional BOM, LF / CRLF / CR line ends, blank lines
+anywhere, an optional single header row):
+
+* rows of 3 columns ``x,y,z``, 4 columns ``t,x,y,z`` or 8 columns
+  ``t,x,y,z,qx,qy,qz,qw`` (only x, y, z are kept), separated by ``,`` ``;`` tabs or
+  runs of spaces (spaces around ``,`` and ``;`` are fine);
+* or all samples on one line as a flat list of x, y, z triples.
+
+Parsing has two paths. The fast path hands the whole text to ``np.loadtxt`` (numpy's C
+reader; it checks that every row has the same column count) and then checks that all
+values are finite. Any failure there goes to the careful path, which reads the lines in
+chunks (``np.loadtxt`` again) and walks only a failing chunk line by line, in Python, to
+name the first offending line. The careful path also accepts the few valid inputs that
+the fast path does not (whitespace-only lines in a ``,`` or ``;`` file). Neither path uses
+a regular expression that can backtrack, so every input is answered in time roughly
+linear in its size. ``np.loadtxt`` holds the GIL (measured: two threads take as long as
+one), so the files of a recording are read one after the other.
+"""
+
+from __future__ import annotations
+
+import io
+import itertools
+import math
+import os
+import re
+import stat
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from typing import Any, Literal
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import yaml
+
+from identify.errors import RecordingError
+from identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
+
+UnitsOption = Literal["auto", "m", "mm"]
+"""``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
+
+MAX_FILE_BYTES: int = 256 * 2**20
+"""Largest point file read (bytes). A 1M-sample ``t,x,y,z`` file is ~40 MB, so this
+leaves room for long recordings while keeping a hostile upload from exhausting memory
+(parsed, a full-size file of short rows is ~1 GB of float64)."""
+
+MAX_YAML_BYTES: int = 2**20
+"""Largest ``recording.yaml`` read (bytes): a real one is a few hundred bytes."""
+
+MAX_YAML_FLOW_DEPTH: int = 200
+"""Deepest nesting of ``[ ]`` / ``{ }`` accepted in a ``recording.yaml``. A real one nests
+2-3 levels, but brackets are counted anywhere (also in comments and strings), hence the
+margin. PyYAML's scanner is quadratic in this depth: ~3 s at 1500 levels, ~0.05 s at 200."""
+
+MAX_JOINTS: int = 64
+"""Most joints in one recording; serial arms have fewer than 10, this only bounds work."""
+
+AUTO_MM_ABOVE: float = 20.0
+"""``auto`` chooses mm when the largest absolute coordinate exceeds this. Robot
+workspaces are under ~5 m, while coordinates in mm of a real arm are mostly > 20."""
+
+WORKSPACE_MAX_M: float = 5.0
+"""Largest plausible coordinate in metres; between this and :data:`AUTO_MM_ABOVE` the
+``auto`` decision (m) is flagged as uncertain in its note."""
+
+MM_PER_M: float = 1000.0
+"""Millimetres in a metre (points in mm are divided by this)."""
+
+MIN_DISTINCT_POINTS: int = 3
+"""A circle (revolute joint) or a line (prismatic joint) needs 3 distinct points."""
+
+MIN_FLAT_VALUES: int = 3 * MIN_DISTINCT_POINTS
+"""A one-line flat list of x,y,z triples must hold at least this many values (3 points)."""
+
+COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
+"""Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
+
+HEADER_MAX_CHARS: int = 4096
+"""A first line longer than this is never taken as a header (a header names a few
+columns); it bounds the work spent on deciding, e.g. on a one-line flat file."""
+
+CAREFUL_CHUNK_LINES: int = 65536
+"""Lines per ``np.loadtxt`` call in the careful path: large enough for C speed, small
+enough that the one failing chunk walked in Python takes well under a second."""
+
+SEARCH_BLOCK_ROWS: int = 256
+"""First block of rows scanned for the first differing sample (blocks grow 4x): the
+answer is usually within the first rows, so large arrays are rarely scanned whole."""
+
+NOTE_REPEATS_FROM: int = 2
+"""Leading identical samples are noted from this many on (the robot had not moved yet)."""
+
+SHOWN_TOKEN_CHARS: int = 40
+"""Longest offending value quoted in full in an error message."""
+
+FAMILIES: tuple[tuple[str, int], ...] = (("j", 1), ("joint", 0), ("dh_j", 0))
+"""Per-joint file name families, in order of preference: prefix and the number of the
+first joint (``j1`` is joint 1; ``joint0`` and ``DH_J0`` are joint 1)."""
+
+EXTENSIONS: tuple[str, ...] = ("csv", "txt", "log", "dat")
+"""Extensions of per-joint point files (case-insensitive)."""
+
+YAML_NAMES: tuple[str, ...] = ("recording.yaml", "recording.yml")
+"""Names of the recording description inside a folder or an upload."""
+
+_FAMILY_RE = re.compile(
+    r"(?P<prefix>dh_j|joint|j)(?P<number>[0-9]+)\.(?P<ext>" + "|".join(EXTENSIONS) + r")",
+    re.IGNORECASE,
+)
+_UTF8_BOM = b"\xef\xbb\xbf"
+_HAS_MEMFD = hasattr(os, "memfd_create") and os.path.isdir("/proc/self/fd")
+_DRIVE_RE = re.compile(r"[A-Za-z]:")
+_LEADING_BLANK_RE = re.compile(r"\s*")  # str.isspace(), as numpy and str.split
+_NOT_BRACKETS_RE = re.compile(r"[^\[\]{}]+")
+_HEADER_SPLIT_RE = re.compile(r"[,;\s]+")
+_YAML_SUFFIXES = (".yaml", ".yml")
+_JOINT_KEYS = ("name", "type", "home", "start", "end", "file")
+_TOP_KEYS = ("joints", "tracked_point", "end_link", "source", "units")
+
+
+# --------------------------------------------------------------------------- points
+
+
+def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BYTES) -> np.ndarray:
+    """Parse one recording's text into (N, 3) float64 x, y, z in the file's unit.
+
+    No scaling is done; leading repeated samples are kept.
+
+    Args:
+        data: The file content, as bytes (UTF-8) or already decoded text.
+        source: File path or upload name, used in error messages.
+        max_bytes: Largest accepted size: ``len(data)`` in bytes, or characters for str.
+
+    Returns:
+        Contiguous (N, 3) float64 array of x, y, z, in recording order.
+
+    Raises:
+        RecordingError: For any input that is not a usable recording (see module doc).
+    """
+    _check_size(len(data), max_bytes, source)
+    raw: memoryview | None = None
+    if isinstance(data, str):
+        text = data
+        if "\x00" in text:
+            raise RecordingError("binary data (NUL characters), not a text recording", source)
+    else:
+        data = bytes(data)
+        text = _decode(data, source)
+        raw = memoryview(data)[len(_UTF8_BOM) if data.startswith(_UTF8_BOM) else 0 :]
+    return _parse_text(text.removeprefix("\ufeff"), source, raw)
+
+
+def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np.ndarray:
+    """Read one point file into (N, 3) float64 x, y, z in the file's unit.
+
+    The size is checked with ``stat`` before anything is read, and only regular files
+    are opened (a FIFO or device would block or never end).
+
+    Args:
+        path: The file; its string form names it in error messages.
+        max_bytes: Largest accepted file size in bytes.
+
+    Returns:
+        Contiguous (N, 3) float64 array, as :func:`parse_points`.
+
+    Raises:
+        RecordingError: Missing, unreadable, too large or invalid file.
+    """
+    source = str(path)
+    path = Path(path)
+    info = _stat(path, source)
+    if stat.S_ISDIR(info.st_mode):
+        raise RecordingError("is a folder, not a point file", source)
+    if not stat.S_ISREG(info.st_mode):
+        raise RecordingError("not a regular file", source)
+    _check_size(info.st_size, max_bytes, source)
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(max_bytes + 1)  # +1: notice a file that grew since stat
+    except OSError as exc:
+        raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
+    return parse_points(data, source, max_bytes=max_bytes)
+
+
+def leading_repeats(points: np.ndarray) -> int:
+    """Count the samples at the start that repeat the first point exactly.
+
+    Args:
+        points: (N, 3) points.
+
+    Returns:
+        The number of leading samples equal to ``points[0]`` (itself included):
+        1 when the second sample already differs, 0 for an empty array.
+    """
+    if len(points) == 0:
+        return 0
+    first = points[0]
+    index = _first_index(points, lambda block: (block != first).any(axis=1))
+    return len(points) if index is None else index
+
+
+def _decode(data: bytes, source: str) -> str:
+    if b"\x00" in data:
+        raise RecordingError("binary data (NUL bytes), not a text recording", source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise RecordingError(
+            f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})", source, line
+        ) from None
+
+
+def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.ndarray:
+    """Parse decoded text (BOM removed) into checked (N, 3) points.
+
+    Line ends may be LF, CRLF or CR: lines are found here without normalising the whole
+    text (a ``str.replace`` on 40 MB costs ~0.15 s), only the careful path normalises.
+
+    Args:
+        text: The text.
+        source: For messages.
+        raw: The same content as UTF-8 bytes (BOM removed), when the caller has them:
+            the fast path then reads them at C speed (see :func:`_fast_table`).
+    """
+    has_cr = "\r" in text
+    first = _next_content_line(text, 0, 1, has_cr)
+    if first is None:
+        raise RecordingError("empty file: no samples", source)
+    start, end, line_no = first
+    if _is_header(text[start:end]):
+        header_line = line_no
+        first = _next_content_line(text, end, line_no, has_cr)
+        if first is None:
+            raise RecordingError("no samples after the header", source, header_line)
+        start, end, line_no = first
+    separator = _separator(text[start:end])
+    n_columns = len(_fields(text[start:end], separator))
+    table = _fast_table(text, start, line_no, separator, raw, n_columns)
+    if table is None:
+        if has_cr:
+            text = text.replace("\r\n", "\n").replace("\r", "\n")
+        lines = text.split("\n")[line_no - 1 :]
+        table = _careful_table(lines, separator, line_no, source)
+    return _points_from_table(table, source, line_no)
+
+
+def _next_content_line(
+    text: str, pos: int, line_no: int, has_cr: bool
+) -> tuple[int, int, int] | None:
+    """Find the first non-blank line at or after ``pos``, where line ``line_no`` starts.
+
+    ``pos`` may also be the line end of line ``line_no`` (its ``\n``, ``\r\n`` or ``\r``).
+
+    Returns:
+        (start, end, line number) of that line, end at its line end; None if none.
+    """
+    found = _LEADING_BLANK_RE.match(text, pos)
+    content = found.end() if found else pos
+    if content >= len(text):
+        return None
+    line_no += text.count("\n", pos, content)
+    start = text.rfind("\n", pos, content) + 1
+    end = text.find("\n", content)
+    end = len(text) if end < 0 else end
+    if has_cr:  # a CR alone ends a line too; CRLF is one line end
+        line_no += text.count("\r", pos, content) - text.count("\r\n", pos, content)
+        start = max(start, text.rfind("\r", pos, content) + 1)
+        cr = text.find("\r", content, end)
+        end = end if cr < 0 else cr
+    return max(start, pos), end, line_no
+
+
+def _is_header(line: str) -> bool:
+    """A header is a short first line none of whose fields is a number."""
+    if len(line) > HEADER_MAX_CHARS:
+        return False
+    fields = [f for f in _HEADER_SPLIT_RE.split(line) if f]
+    return bool(fields) and all(_number(f) is None for f in fields)
+
+
+def _separator(line: str) -> str | None:
+    """Separator of a data line: ``;`` (so decimal commas are caught), ``,``, or whitespace."""
+    if ";" in line:
+        return ";"
+    if "," in line:
+        return ","
+    return None
+
+
+def _number(token: str) -> float | None:
+    """The value of a numeric field, or None. ASCII only, no ``_`` (``float`` accepts both)."""
+    if not token.isascii() or "_" in token:
+        return None
+    try:
+        return float(token)
+    except ValueError:
+        return None
+
+
+def _fast_table(
+    text: str,
+    start: int,
+    line_no: int,
+    separator: str | None,
+    raw: memoryview | None,
+    n_columns: int,
+) -> np.ndarray | None:
+    """Whole-file ``np.loadtxt`` of the data lines (from ``text[start:]``, line ``line_no``).
+
+    numpy's reader runs its chunked C loop only for a file given by path; any Python
+    object (``StringIO``, a list of lines) is iterated line by line, ~20 % slower on 1M
+    rows. So when the raw bytes are at hand and the platform has anonymous memory files,
+    the bytes are written to one and read back by path, skipping the lines before the
+    data (text-mode reading gives the same CRLF / CR line ends as ``text``). latin-1 is
+    the fastest decoding and cannot fail; the bytes are already known to be UTF-8, and a
+    non-ASCII character in a field fails its conversion either way.
+
+    Returns:
+        The table, or None when anything is off (the careful path then decides).
+    """
+    if raw is not None and separator is not None and n_columns in COLUMNS_TO_XYZ:
+        table = _arrow_table(raw, line_no - 1, separator, n_columns)
+        if table is not None:
+            return table
+    try:
+        if raw is not None and _HAS_MEMFD:
+            table = _loadtxt_memfd(raw, line_no - 1, separator)
+        else:  # newline=None: universal newlines, as the text-mode file above
+            table = np.loadtxt(
+                io.StringIO(text[start:], newline=None),
+                dtype=np.float64,
+                delimiter=separator,
+                comments=None,
+                ndmin=2,
+            )
+    except ValueError:
+        return None
+    if table.size == 0 or not np.isfinite(table).all():
+        return None
+    return table
+
+
+def _arrow_table(
+    raw: memoryview, skip_lines: int, separator: str, n_columns: int
+) -> np.ndarray | None:
+    """Parse with Apache Arrow's CSV reader: multi-threaded C++, ~4x numpy's loadtxt.
+
+    Used for single-character separators (Arrow has no "runs of spaces" mode).
+    Anything unusual (a text column, an empty field, a ragged row) returns None,
+    and the numpy and careful paths decide, so both give the same answers.
+    """
+    try:
+        table = pacsv.read_csv(
+            pa.py_buffer(raw),
+            read_options=pacsv.ReadOptions(
+                skip_rows=skip_lines, autogenerate_column_names=True, use_threads=True
+            ),
+            parse_options=pacsv.ParseOptions(delimiter=separator, quote_char=False),
+            # Every column as a double: Arrow's own inference would take 0x10 as an integer.
+            convert_options=pacsv.ConvertOptions(
+                column_types={f"f{i}": pa.float64() for i in range(n_columns)}
+            ),
+        )
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+        return None
+    columns = table.columns
+    if len(columns) != n_columns or any(c.null_count or c.type != pa.float64() for c in columns):
+        return None
+    out = np.empty((table.num_rows, len(columns)))
+    for j, column in enumerate(columns):
+        out[:, j] = column.to_numpy()
+    if out.size == 0 or not np.isfinite(out).all():
+        return None
+    return out
+
+
+def _loadtxt_memfd(raw: memoryview, skip_lines: int, separator: str | None) -> np.ndarray:
+    fd = os.memfd_create("dhscope-points", os.MFD_CLOEXEC)
+    try:
+        written = 0
+        while written < len(raw):
+            written += os.write(fd, raw[written:])
+        return np.loadtxt(
+            f"/proc/self/fd/{fd}",
+            dtype=np.float64,
+            delimiter=separator,
+            comments=None,
+            skiprows=skip_lines,
+            ndmin=2,
+            encoding="latin-1",
+        )
+    finally:
+        os.close(fd)
+
+
+def _careful_table(
+    lines: list[str], separator: str | None, line_no: int, source: str
+) -> np.ndarray:
+    """Parse ``lines`` (the first is data line ``line_no``), or name the first bad line."""
+    first_fields = _fields(lines[0], separator)
+    n_columns = len(first_fields)
+    rest_blank = all(not line.strip() for line in lines[1:])
+    if rest_blank:  # one data line: a flat list of triples, or a single row
+        values = [_field_value(f, k, source, line_no) for k, f in enumerate(first_fields, 1)]
+        return np.array(values, dtype=np.float64).reshape(1, -1)
+    if n_columns not in COLUMNS_TO_XYZ:
+        raise RecordingError(_columns_problem(n_columns), source, line_no)
+    chunks = []
+    for offset in range(0, len(lines), CAREFUL_CHUNK_LINES):
+        chunk = lines[offset : offset + CAREFUL_CHUNK_LINES]
+        table = _chunk_table(chunk, separator, n_columns)
+        if table is None:
+            table = _walk_lines(chunk, separator, n_columns, line_no + offset, source)
+        chunks.append(table)
+    return np.concatenate(chunks)
+
+
+def _chunk_table(chunk: list[str], separator: str | None, n_columns: int) -> np.ndarray | None:
+    if not any(map(str.strip, chunk)):
+        return np.empty((0, n_columns))
+    try:
+        table = np.loadtxt(chunk, dtype=np.float64, delimiter=separator, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    if table.shape[1] != n_columns or not np.isfinite(table).all():
+        return None
+    return table
+
+
+def _walk_lines(
+    chunk: list[str], separator: str | None, n_columns: int, line_no: int, source: str
+) -> np.ndarray:
+    """Line-by-line parse of one chunk; raises at the first bad line."""
+    rows: list[list[float]] = []
+    for index, line in enumerate(chunk):
+        if not line.strip():
+            continue
+        fields = _fields(line, separator)
+        if len(fields) != n_columns:
+            problem = (
+                f"{_count(len(fields), 'value')} but the first row has {n_columns} (ragged rows)"
+            )
+            if separator is None and ("," in line or ";" in line):
+                problem += "; the first row is separated by whitespace"
+            raise RecordingError(problem, source, line_no + index)
+        rows.append([_field_value(f, k, source, line_no + index) for k, f in enumerate(fields, 1)])
+    return np.array(rows, dtype=np.float64).reshape(-1, n_columns)
+
+
+def _fields(line: str, separator: str | None) -> list[str]:
+    if separator is None:
+        return line.split()
+    return [f.strip() for f in line.split(separator)]
+
+
+def _field_value(token: str, column: int, source: str, line: int) -> float:
+    value = _number(token)
+    if value is None:
+        if not token:
+            problem = f"empty value in column {column}"
+        else:
+            problem = f"non-numeric value {_shown(token)} in column {column}"
+            if "," in token:
+                problem += " (decimal comma? use '.' for decimals)"
+        raise RecordingError(problem, source, line)
+    if not math.isfinite(value):
+        raise RecordingError(
+            f"value {_shown(token)} in column {column} is not finite", source, line
+        )
+    return value
+
+
+def _shown(token: str) -> str:
+    if len(token) > SHOWN_TOKEN_CHARS:
+        token = token[:SHOWN_TOKEN_CHARS] + "..."
+    return repr(token)
+
+
+def _columns_problem(n_columns: int) -> str:
+    return (
+        f"{n_columns} columns per row: expected 3 (x,y,z), 4 (t,x,y,z) or 8 (t,x,y,z,qx,qy,qz,qw)"
+    )
+
+
+def _points_from_table(table: np.ndarray, source: str, line_no: int) -> np.ndarray:
+    n_rows, n_columns = table.shape
+    if n_rows == 1 and n_columns >= MIN_FLAT_VALUES:
+        if n_columns % 3:
+            raise RecordingError(
+                f"one line of {n_columns} values: a flat list of x,y,z triples needs a "
+                "multiple of 3",
+                source,
+                line_no,
+            )
+        points = table.reshape(-1, 3)
+    elif n_columns in COLUMNS_TO_XYZ:
+        points = table[:, COLUMNS_TO_XYZ[n_columns]]
+    elif n_rows == 1:
+        raise RecordingError(
+            f"one line of {_count(n_columns, 'value')}: a row needs 3, 4 or 8 columns and a "
+            f"flat list of x,y,z triples at least {MIN_FLAT_VALUES} values",
+            source,
+            line_no,
+        )
+    else:
+        raise RecordingError(_columns_problem(n_columns), source, line_no)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    _check_distinct(points, source)
+    return points
+
+
+def _check_distinct(points: np.ndarray, source: str) -> None:
+    n = len(points)
+    first = points[0]
+    second_at = _first_index(points, lambda block: (block != first).any(axis=1))
+    if second_at is None:
+        if n == 1:
+            raise RecordingError(
+                f"only 1 sample: need at least {MIN_DISTINCT_POINTS} distinct points", source
+            )
+        raise RecordingError(f"all {n} samples are the same point: the joint did not move", source)
+    second = points[second_at]
+    third_at = _first_index(
+        points,
+        lambda block: (block != first).any(axis=1) & (block != second).any(axis=1),
+        start=second_at + 1,
+    )
+    if third_at is None:
+        raise RecordingError(
+            f"only 2 distinct points in {n} samples: need at least {MIN_DISTINCT_POINTS}", source
+        )
+
+
+def _first_index(
+    points: np.ndarray, mask: Callable[[np.ndarray], np.ndarray], start: int = 0
+) -> int | None:
+    """Index of the first row (from ``start``) where ``mask`` is true, in growing blocks."""
+    n = len(points)
+    low, size = start, SEARCH_BLOCK_ROWS
+    while low < n:
+        high = min(n, low + size)
+        hits = mask(points[low:high])
+        if hits.any():
+            return low + int(hits.argmax())
+        low, size = high, size * 4
+    return None
+
+
+# --------------------------------------------------------------------------- folders
+
+
+def joint_files_in_folder(folder: Path) -> list[Path]:
+    """The per-joint files of a folder, in joint order (numeric, not string order).
+
+    Families, in order of preference: ``j1..jN``, ``joint0..`` and ``DH_J0..`` (both
+    zero-based), case-insensitive, extensions ``.csv .txt .log .dat``. When several
+    families are present the preferred one is used (:func:`read_recording` notes which
+    were ignored). Other files are ignored.
+
+    Args:
+        folder: The folder.
+
+    Returns:
+        Paths ``folder / name``, joint 1 first.
+
+    Raises:
+        RecordingError: Not a folder, no per-joint files, or a gap / duplicate in the
+            numbering of the chosen family.
+    """
+    return _folder_files(Path(folder))[0]
+
+
+def _folder_files(folder: Path) -> tuple[list[Path], str | None]:
+    source = str(folder)
+    info = _stat(folder, source)
+    if not stat.S_ISDIR(info.st_mode):
+        raise RecordingError("not a folder", source)
+    try:
+        with os.scandir(folder) as entries:
+            names = sorted(entry.name for entry in entries if _is_file(entry))
+    except OSError as exc:
+        raise RecordingError(f"cannot list: {exc.strerror or exc}", source) from None
+    order, note = _choose_family(names, source)
+    return [folder / names[i] for i in order], note
+
+
+def _is_file(entry: os.DirEntry[str]) -> bool:
+    try:
+        return entry.is_file()
+    except OSError:
+        return False
+
+
+def _choose_family(names: Sequence[str], where: str) -> tuple[list[int], str | None]:
+    """Pick the per-joint files among ``names``.
+
+    Returns:
+        Indexes into ``names`` in joint order, and a note when other families were ignored.
+    """
+    bases = dict(FAMILIES)
+    members: dict[str, list[tuple[int, int]]] = {prefix: [] for prefix in bases}
+    for index, name in enumerate(names):
+        found = _FAMILY_RE.fullmatch(name)
+        if found:
+            prefix = found["prefix"].lower()
+            members[prefix].append((int(found["number"]) - bases[prefix] + 1, index))
+    present = [prefix for prefix, _ in FAMILIES if members[prefix]]
+    if not present:
+        raise RecordingError(
+            "no joint recordings found: expected j1.csv.., joint0.log.., DH_J0.txt.. "
+            "(.csv .txt .log .dat) or a recording.yaml",
+            where,
+        )
+    prefix = present[0]
+    chosen = sorted(members[prefix])
+    if chosen[0][0] < 1:
+        raise RecordingError(
+            f"{names[chosen[0][1]]}: {prefix} files are numbered from {prefix}{bases[prefix]}",
+            where,
+        )
+    for (joint_a, a), (joint_b, b) in itertools.pairwise(chosen):
+        if joint_a == joint_b:
+            raise RecordingError(f"{names[a]} and {names[b]} are both joint {joint_a}", where)
+    if len(chosen) > MAX_JOINTS:
+        raise RecordingError(f"{len(chosen)} joint files: at most {MAX_JOINTS} joints", where)
+    for expected, (joint, index) in enumerate(chosen, 1):
+        if joint != expected:
+            wanted = f"{prefix}{expected - 1 + bases[prefix]}"
+            raise RecordingError(
+                f"no file for joint {expected} ({wanted}.*) before {names[index]}", where
+            )
+    order = [index for _, index in chosen]
+    note = None
+    if len(present) > 1:
+        ignored = [_span(names, [i for _, i in sorted(members[p])]) for p in present[1:]]
+        label = Path(where).name or where
+        note = f"{label}: used {_span(names, order)}; ignored {', '.join(ignored)}"
+    return order, note
+
+
+def _span(names: Sequence[str], order: Sequence[int]) -> str:
+    if len(order) == 1:
+        return names[order[0]]
+    return f"{names[order[0]]}..{names[order[-1]]} ({len(order)} files)"
+
+
+# --------------------------------------------------------------------------- units
+
+
+def decide_units(arrays: Sequence[np.ndarray], units: UnitsOption) -> tuple[LengthUnit, str]:
+    """Decide the length unit of a recording's point files (one unit for all joints).
+
+    Args:
+        arrays: Points of every joint, in the files' unit.
+        units: ``auto`` decides from the largest absolute coordinate (above
+            :data:`AUTO_MM_ABOVE` means mm); ``m`` or ``mm`` force it.
+
+    Returns:
+        The unit and a one-line note saying what was decided and why.
+
+    Raises:
+        RecordingError: Unknown option, or no points to decide from.
+    """
+    _check_units_option(units)
+    if not arrays or all(len(a) == 0 for a in arrays):
+        raise RecordingError("no points to decide the unit from", "units")
+    largest = max(float(max(a.max(), -a.min())) for a in arrays if len(a))
+    if units != "auto":
+        return units, f"units: {units} (given; largest coordinate {largest:.4g})"
+    if largest > AUTO_MM_ABOVE:
+        return "mm", f"units: auto chose mm (largest coordinate {largest:.4g})"
+    note = f"units: auto chose m (largest coordinate {largest:.4g})"
+    if largest > WORKSPACE_MAX_M:
+        note += f"; uncertain above {WORKSPACE_MAX_M:g} m: pass units to be sure"
+    return "m", note
+
+
+def _check_units_option(units: str) -> None:
+    if units not in ("auto", "m", "mm"):
+        raise RecordingError(f"units must be auto, m or mm, not {units!r}", "units")
+
+
+def _resolve_units(
+    arrays: Sequence[np.ndarray], units: UnitsOption, declared: LengthUnit | None, where: str
+) -> tuple[LengthUnit, str]:
+    if declared is None:
+        return decide_units(arrays, units)
+    if units == "auto":
+        return declared, f"units: {declared} (from {where})"
+    unit, note = decide_units(arrays, units)
+    if unit != declared:
+        note += f"; overrides units: {declared} in {where}"
+    return unit, note
+
+
+# --------------------------------------------------------------------------- recordings
+
+
+def read_recording(
+    sources: Sequence[str | Path],
+    *,
+    units: UnitsOption = "auto",
+    max_bytes: int = MAX_FILE_BYTES,
+) -> Recording:
+    """Read a recording given as the CLI's SOURCE... arguments.
+
+    Args:
+        sources: One folder (per-joint files, or a ``recording.yaml`` inside it), one
+            ``recording.yaml`` (any ``.yaml``/``.yml`` path), or point files in joint
+            order.
+        units: Unit of the point files (``auto`` decides; a ``units`` key in the yaml is
+            used when this is ``auto``).
+        max_bytes: Largest accepted point file, in bytes.
+
+    Returns:
+        The recording, points in metres.
+
+    Raises:
+        RecordingError: Anything that makes the recording unusable.
+    """
+    _check_units_option(units)
+    if isinstance(sources, str | Path):
+        sources = [sources]
+    if not sources:
+        raise RecordingError("no recording given: pass a folder, a recording.yaml or files")
+    notes: list[str] = []
+    if len(sources) == 1:
+        path = Path(sources[0])
+        info = _stat(path, str(sources[0]))
+        if stat.S_ISDIR(info.st_mode):
+            for name in YAML_NAMES:
+                if (path / name).is_file():
+                    return _recording_from_yaml_file(path / name, units, max_bytes)
+            files, note = _folder_files(path)
+            notes.extend([note] if note else [])
+            return _read_files([str(f) for f in files], units, max_bytes, notes)
+        if path.suffix.lower() in _YAML_SUFFIXES:
+            return _recording_from_yaml_file(path, units, max_bytes)
+    for source in sources:
+        path = Path(source)
+        if path.is_dir():
+            raise RecordingError("a folder must be the only source given", str(source))
+        if path.suffix.lower() in _YAML_SUFFIXES:
+            raise RecordingError("a recording.yaml must be the only source given", str(source))
+    return _read_files([str(s) for s in sources], units, max_bytes, notes)
+
+
+def recording_from_uploads(
+    files: Sequence[tuple[str, bytes]],
+    *,
+    units: UnitsOption = "auto",
+    max_bytes: int = MAX_FILE_BYTES,
+) -> Recording:
+    """Build a recording from uploaded ``(name, content)`` pairs.
+
+    Joint order comes from the names, by the same families as folders (any folder part
+    of a name is dropped). A ``recording.yaml`` (or a single ``.yaml``/``.yml``) among the
+    uploads describes the recording; its ``file`` entries are matched by file name.
+
+    Args:
+        files: Uploaded names and contents.
+        units: As :func:`read_recording`.
+        max_bytes: Largest accepted upload, in bytes.
+
+    Returns:
+        The recording, points in metres.
+
+    Raises:
+        RecordingError: Anything that makes the recording unusable.
+    """
+    _check_units_option(units)
+    if not files:
+        raise RecordingError("no files uploaded", "upload")
+    names = [_upload_name(name) for name, _ in files]
+    contents: dict[str, bytes] = {}
+    for name, (_, content) in zip(names, files, strict=True):
+        if name in contents:
+            raise RecordingError("uploaded twice", name)
+        contents[name] = content
+    yamls = [n for n in names if n.lower().endswith(_YAML_SUFFIXES)]
+    if len(yamls) > 1:
+        raise RecordingError("more than one yaml uploaded: " + ", ".join(yamls), "upload")
+    if yamls:
+        source = yamls[0]
+        spec = _parse_yaml(contents[source], source)
+        arrays, paths = [], []
+        lowered = {n.lower(): n for n in names}
+        for entry in spec.files:
+            name = PurePosixPath(entry.file.replace("\\", "/")).name
+            match = name if name in contents else lowered.get(name.lower())
+            if match is None:
+                raise RecordingError(
+                    f"joint {entry.joint}: file {entry.file} was not uploaded", source, entry.line
+                )
+            arrays.append(parse_points(contents[match], match, max_bytes=max_bytes))
+            paths.append(match)
+        return _assemble(arrays, paths, units, spec.notes, spec, source)
+    order, note = _choose_family(names, "upload")
+    arrays = [parse_points(contents[names[i]], names[i], max_bytes=max_bytes) for i in order]
+    return _assemble(arrays, [names[i] for i in order], units, [note] if note else [])
+
+
+def _upload_name(name: str) -> str:
+    return name.replace("\\", "/").rsplit("/", 1)[-1]
+
+
+def _read_files(
+    sources: list[str], units: UnitsOption, max_bytes: int, notes: list[str]
+) -> Recording:
+    if len(sources) > MAX_JOINTS:
+        raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
+    arrays = [read_points_file(s, max_bytes=max_bytes) for s in sources]
+    return _assemble(arrays, sources, units, notes)
+
+
+def _assemble(
+    arrays: list[np.ndarray],
+    sources: list[str],
+    units: UnitsOption,
+    notes: list[str],
+    spec: _YamlSpec | None = None,
+    yaml_source: str = "",
+) -> Recording:
+    declared = spec.units if spec else None
+    unit, unit_note = _resolve_units(arrays, units, declared, Path(yaml_source).name)
+    names = [m.name for m in spec.meta] if spec else [f"j{i}" for i in range(1, len(arrays) + 1)]
+    notes = list(notes)
+    joints = []
+    for points, source, name in zip(arrays, sources, names, strict=True):
+        repeats = leading_repeats(points)
+        if repeats >= NOTE_REPEATS_FROM:
+            notes.append(f"{_upload_name(source)}: first {repeats} samples repeat the same point")
+        metres = points / MM_PER_M if unit == "mm" else points
+        joints.append(JointRecording(points=metres, source=source, name=name))
+    return Recording(
+        joints=tuple(joints),
+        unit=unit,
+        unit_note=unit_note,
+        meta=tuple(spec.meta) if spec else None,
+        tracked_point=spec.tracked_point if spec else None,
+        end_link=spec.end_link if spec else None,
+        robot=spec.robot if spec else None,
+        notes=tuple(notes),
+    )
+
+
+# --------------------------------------------------------------------------- recording.yaml
+
+
+@dataclass(frozen=True)
+class _FileEntry:
+    joint: int
+    file: str
+    line: int | None
+
+
+@dataclass
+class _YamlSpec:
+    meta: list[JointMeta]
+    files: list[_FileEntry]
+    tracked_point: np.ndarray | None = None
+    end_link: str | None = None
+    robot: str | None = None
+    units: LengthUnit | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) -> Recording:
+    source = str(path)
+    info = _stat(path, source)
+    if not stat.S_ISREG(info.st_mode):
+        raise RecordingError("not a regular file", source)
+    limit = min(max_bytes, MAX_YAML_BYTES)
+    _check_size(info.st_size, limit, source)
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(limit + 1)
+    except OSError as exc:
+        raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
+    spec = _parse_yaml(data, source, limit)
+    folder = path.parent
+    try:
+        root = folder.resolve(strict=True)
+    except OSError as exc:
+        raise RecordingError(f"cannot resolve its folder: {exc.strerror or exc}", source) from None
+    arrays, paths = [], []
+    for entry in spec.files:
+        target = folder / entry.file.replace("\\", "/")
+        try:
+            inside = target.resolve().is_relative_to(root)
+        except (OSError, RuntimeError):  # RuntimeError: symlink loop
+            inside = False
+        if not inside:
+            raise RecordingError(
+                f"joint {entry.joint}: file {entry.file} is outside the yaml's folder",
+                source,
+                entry.line,
+            )
+        if not target.exists():
+            raise RecordingError(
+                f"joint {entry.joint}: file {entry.file} does not exist", source, entry.line
+            )
+        arrays.append(read_points_file(target, max_bytes=max_bytes))
+        paths.append(str(target))
+    return _assemble(arrays, paths, units, spec.notes, spec, source)
+
+
+def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> _YamlSpec:
+    """Validate a ``recording.yaml`` (content) into a spec; files are not read here."""
+    _check_size(len(data), limit, source)
+    text = _decode(data, source).removeprefix("\ufeff")
+    _check_flow_depth(text, source)
+    doc, root = _load_yaml(text, source)
+    if not isinstance(doc, dict):
+        raise RecordingError(
+            f"must be a mapping with a joints list, not {_kind(doc)}", source, _line(root)
+        )
+    notes = []
+    unknown = [str(k) for k in doc if k not in _TOP_KEYS]
+    if unknown:
+        notes.append(f"{Path(source).name}: ignored unknown keys: {', '.join(unknown)}")
+    joints = doc.get("joints")
+    joints_line = _line(root, "joints")
+    if joints is None:
+        raise RecordingError("missing joints: the list of joints, in joint order", source)
+    if not isinstance(joints, list):
+        raise RecordingError(f"joints must be a list, not {_kind(joints)}", source, joints_line)
+    if not joints:
+        raise RecordingError("joints is empty", source, joints_line)
+    if len(joints) > MAX_JOINTS:
+        raise RecordingError(f"{len(joints)} joints: at most {MAX_JOINTS}", source, joints_line)
+    meta, files = [], []
+    for number, joint in enumerate(joints, 1):
+        where = _line(root, "joints", number - 1)
+        meta_i, entry, joint_notes = _parse_joint(joint, number, source, root)
+        meta.append(meta_i)
+        files.append(_FileEntry(number, entry, _line(root, "joints", number - 1, "file") or where))
+        notes.extend(joint_notes)
+    spec = _YamlSpec(meta=meta, files=files, notes=notes)
+    point = doc.get("tracked_point")
+    if point is not None:
+        line = _line(root, "tracked_point")
+        if not isinstance(point, list) or len(point) != 3:
+            raise RecordingError("tracked_point must be [x, y, z] in metres", source, line)
+        spec.tracked_point = np.array(
+            [_finite(v, "tracked_point", source, line) for v in point], dtype=np.float64
+        )
+    spec.end_link = _optional_text(doc, "end_link", source, root)
+    spec.robot = _optional_text(doc, "source", source, root)
+    declared = doc.get("units")
+    if declared is not None and declared != "auto":
+        if declared not in ("m", "mm"):
+            raise RecordingError(
+                f"units must be m or mm, not {_shown(str(declared))}", source, _line(root, "units")
+            )
+        spec.units = declared
+    return spec
+
+
+def _parse_joint(
+    joint: Any, number: int, source: str, root: yaml.Node | None
+) -> tuple[JointMeta, str, list[str]]:
+    path: tuple[str | int, ...] = ("joints", number - 1)
+    line = _line(root, *path)
+    if not isinstance(joint, dict):
+        raise RecordingError(
+            f"joint {number} must be a mapping like {{name: ..., type: R, file: j{number}.csv}}",
+            source,
+            line,
+        )
+    label = f"joint {number}"
+    notes = []
+    name = joint.get("name")
+    if name is None:
+        name = f"j{number}"
+    elif isinstance(name, bool) or not isinstance(name, str | int):
+        raise RecordingError(f"{label}: name must be text", source, _line(root, *path, "name"))
+    name = str(name)
+    label = f"joint {number} ({name})" if "name" in joint else label
+    file = joint.get("file")
+    file_line = _line(root, *path, "file")
+    if not isinstance(file, str) or not file.strip():
+        raise RecordingError(
+            f"{label}: no file (the joint's point file)", source, file_line or line
+        )
+    _check_relative(file, label, source, file_line or line)
+    kind = joint.get("type")
+    if not isinstance(kind, str) or kind.upper() not in ("R", "P"):
+        shown = "missing" if kind is None else _shown(str(kind))
+        raise RecordingError(
+            f"{label}: type must be R (revolute) or P (prismatic), not {shown}",
+            source,
+            _line(root, *path, "type") or line,
+        )
+    joint_type: JointType = "R" if kind.upper() == "R" else "P"
+    values: dict[str, float | None] = {}
+    for key in ("home", "start", "end"):
+        raw = joint.get(key)
+        key_line = _line(root, *path, key) or line
+        values[key] = None if raw is None else _finite(raw, f"{label}: {key}", source, key_line)
+    home = values["home"]
+    if home is None:
+        home = 0.0
+        notes.append(f"{Path(source).name}: {label} has no home; taken as 0")
+    unknown = [str(k) for k in joint if k not in _JOINT_KEYS]
+    if unknown:
+        notes.append(f"{Path(source).name}: {label}: ignored unknown keys: {', '.join(unknown)}")
+    meta = JointMeta(
+        name=name,
+        type=joint_type,
+        home=home,
+        start=values["start"],
+        end=values["end"],
+        file=file,
+    )
+    return meta, file, notes
+
+
+def _check_relative(file: str, label: str, source: str, line: int | None) -> None:
+    """Refuse a joint file that is absolute or climbs out of the yaml's folder (lexically)."""
+    posix = file.replace("\\", "/")
+    if "\x00" in file or posix.startswith("/") or _DRIVE_RE.match(posix):
+        raise RecordingError(
+            f"{label}: file {_shown(file)} must be relative to the yaml's folder", source, line
+        )
+    depth = 0
+    for part in PurePosixPath(posix).parts:
+        if part == "..":
+            depth -= 1
+            if depth < 0:
+                raise RecordingError(
+                    f"{label}: file {_shown(file)} is outside the yaml's folder", source, line
+                )
+        elif part not in ("", "."):
+            depth += 1
+
+
+def _check_flow_depth(text: str, source: str) -> None:
+    if text.count("[") + text.count("{") <= MAX_YAML_FLOW_DEPTH:
+        return
+    brackets = _NOT_BRACKETS_RE.sub("", text)
+    depth = max(itertools.accumulate(1 if c in "[{" else -1 for c in brackets))
+    if depth > MAX_YAML_FLOW_DEPTH:
+        raise RecordingError(
+            f"[ ] and {{ }} nested {depth} deep: at most {MAX_YAML_FLOW_DEPTH}", source
+        )
+
+
+def _load_yaml(text: str, source: str) -> tuple[Any, yaml.Node | None]:
+    """``yaml.safe_load`` that also returns the node tree (for line numbers)."""
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        doc = loader.construct_document(root) if root is not None else None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise RecordingError(
+            f"not valid YAML: {problem}", source, mark.line + 1 if mark else None
+        ) from None
+    except RecursionError:
+        raise RecordingError("not valid YAML: nested too deeply", source) from None
+    finally:
+        loader.dispose()
+    return doc, root
+
+
+def _line(node: yaml.Node | None, *path: str | int) -> int | None:
+    """1-based line of the node at ``path`` (mapping keys, sequence indexes), or its parent's."""
+    if node is None:
+        return None
+    for key in path:
+        child = None
+        if isinstance(node, yaml.MappingNode):
+            child = next(
+                (v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == key),
+                None,
+            )
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
+            child = node.value[key] if key < len(node.value) else None
+        if child is None:
+            break
+        node = child
+    return node.start_mark.line + 1
+
+
+def _finite(value: Any, what: str, source: str, line: int | None) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise RecordingError(f"{what} must be a number, not {_shown(str(value))}", source, line)
+    number = float(value)
+    if not math.isfinite(number):
+        raise RecordingError(f"{what} must be finite, not {number}", source, line)
+    return number
+
+
+def _optional_text(
+    doc: dict[str, Any], key: str, source: str, root: yaml.Node | None
+) -> str | None:
+    value = doc.get(key)
+    if value is None:
+        return None
+    if not isinstance(value, str):
+        raise RecordingError(f"{key} must be text, not {_kind(value)}", source, _line(root, key))
+    return value
+
+
+def _kind(value: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "text", type(None): "empty"}.get(
+        type(value), type(value).__name__
+    )
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _stat(path: Path, source: str) -> os.stat_result:
+    try:
+        return path.stat()
+    except FileNotFoundError:
+        raise RecordingError("does not exist", source) from None
+    except (OSError, ValueError) as exc:  # ValueError: embedded NUL in the path
+        raise RecordingError(
+            f"cannot read: {getattr(exc, 'strerror', None) or exc}", source
+        ) from None
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _check_size(n_bytes: int, limit: int, source: str) -> None:
+    if n_bytes > limit:
+        raise RecordingError(f"{n_bytes:,} bytes is over the limit of {limit:,} bytes", source)
+
+
+__all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_JOINTS",
+    "MIN_DISTINCT_POINTS",
+    "UnitsOption",
+    "decide_units",
+    "joint_files_in_folder",
+    "leading_repeats",
+    "parse_points",
+    "read_points_file",
+    "read_recording",
+    "recording_from_uploads",
+]
