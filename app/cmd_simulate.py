@@ -1,0 +1,154 @@
+"""``dhscope simulate SOURCE OUTDIR``: a recording of the paper's protocol, simulated.
+
+SOURCE is a bundled robot (``dhscope simulate ur3 out/``), a URDF file or a robot
+YAML file. OUTDIR receives ``j1.csv .. jN.csv`` (``t,x,y,z``) and a
+``recording.yaml`` that ``dhscope identify OUTDIR`` reads on its own. Noise and
+jitter are typed in mm and degrees here and converted to SI at this edge.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from identify.errors import InputError
+from identify.simulate import DEFAULT_SAMPLES
+
+EXIT_BAD_INPUT = 2
+"""Exit status for bad input (as the CLI's and argparse's)."""
+
+MM = 1e-3
+"""Metres per millimetre."""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register the subcommand."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate recordings of the paper's protocol on a robot or a URDF",
+        description="Simulate one recording per joint (each joint swept alone from its start "
+        "to its end position, the others at their initial positions) and write them with a "
+        "recording.yaml that `dhscope identify OUTDIR` reads.",
+    )
+    p.add_argument("source", metavar="SOURCE", help="bundled robot name, URDF file or robot YAML")
+    p.add_argument("outdir", metavar="OUTDIR", type=Path, help="folder to write the recording to")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=DEFAULT_SAMPLES,
+        help=f"samples per joint (default {DEFAULT_SAMPLES})",
+    )
+    p.add_argument(
+        "--noise-mm",
+        type=float,
+        default=0.0,
+        help="standard deviation of isotropic Gaussian noise on the points, per coordinate (mm)",
+    )
+    p.add_argument(
+        "--jitter-deg",
+        type=float,
+        default=0.0,
+        help="standard deviation of revolute joint-value noise on every sample (degrees)",
+    )
+    p.add_argument(
+        "--jitter-mm",
+        type=float,
+        default=0.0,
+        help="standard deviation of prismatic joint-value noise on every sample (mm)",
+    )
+    p.add_argument(
+        "--outliers",
+        type=float,
+        default=0.0,
+        metavar="FRACTION",
+        help="fraction of samples moved 10-50 mm by a gross error (default 0)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--tracked-point",
+        metavar="x,y,z",
+        help="the recorded point, in the end link's frame (m); default: the robot's, or "
+        "0.1 m off the last axis in the plane through the end link origin",
+    )
+    p.add_argument(
+        "--ranges",
+        choices=["protocol", "limits"],
+        default="protocol",
+        help="sweeps from the robot's protocol (Table I) or its joint limits; "
+        "a URDF has no protocol unless --robot gives one",
+    )
+    p.add_argument(
+        "--robot",
+        help="bundled robot (or robot YAML) whose protocol (initial, start, end) to run on SOURCE",
+    )
+    p.add_argument("--base-link", help="URDF source: base link of the chain (default: the root)")
+    p.add_argument(
+        "--end-link", help="URDF source: end link of the chain (default: the tool point)"
+    )
+    p.set_defaults(run=run)
+
+
+def _tracked_point(text: str | None) -> np.ndarray | None:
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"expected x,y,z in metres, got {text!r}", "--tracked-point") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise InputError(
+            f"expected three finite numbers x,y,z (m), got {text!r}", "--tracked-point"
+        )
+    return np.array(values)
+
+
+def _identify_hint(outdir: Path, offsets: dict[int, np.ndarray], nominal: str | None) -> str:
+    parts = ["dhscope", "identify", str(outdir)]
+    if nominal:
+        parts += ["--nominal", nominal]
+    for joint, vec in sorted(offsets.items()):
+        parts += ["--tracked-offset", f"{joint}:" + ",".join(f"{v:.6g}" for v in vec)]
+    return " ".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate and write; bad input is one line on stderr and exit status 2."""
+    from identify.robots import RobotModel, load_robot
+    from identify.simulate import resolve_source, simulate, write_recording
+
+    try:
+        source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
+        protocol = load_robot(args.robot).joints if args.robot else None
+        recording = simulate(
+            source,
+            samples=args.samples,
+            noise=args.noise_mm * MM,
+            jitter=(math.radians(args.jitter_deg), args.jitter_mm * MM),
+            outlier_fraction=args.outliers,
+            seed=args.seed,
+            tracked_point=_tracked_point(args.tracked_point),
+            ranges=args.ranges,
+            protocol=protocol,
+        )
+        files = write_recording(recording, args.outdir)
+    except InputError as exc:
+        print(f"dhscope: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"dhscope: {exc.filename or args.outdir}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    point = ", ".join(f"{v:.6g}" for v in recording.tracked_point)  # type: ignore[union-attr]
+    print(
+        f"wrote {len(files) - 1} joint recordings and recording.yaml to {args.outdir} "
+        f"(source {recording.robot}, end link {recording.end_link}, tracked point [{point}] m)"
+    )
+    for note in recording.notes:
+        print(f"  {note}")
+    nominal = args.robot or (recording.robot if isinstance(source, RobotModel) else None)
+    print(f"identify it with: {_identify_hint(args.outdir, recording.tracked_offsets, nominal)}")
+    return 0
