@@ -109,8 +109,8 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
         home = np.zeros(len(joint_types))
 
     offsets = parse_tracked_offsets(args.tracked_offset)
-    if not offsets and robot is not None:
-        offsets = dict(robot.tracked_offsets)
+    if not offsets:
+        offsets = dict(recording.tracked_offsets or (robot.tracked_offsets if robot else {}))
     return recording, joint_types, home, nominal, offsets
 
 

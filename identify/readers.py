@@ -126,7 +126,7 @@ _NOT_BRACKETS_RE = re.compile(r"[^\[\]{}]+")
 _HEADER_SPLIT_RE = re.compile(r"[,;\s]+")
 _YAML_SUFFIXES = (".yaml", ".yml")
 _JOINT_KEYS = ("name", "type", "home", "start", "end", "file")
-_TOP_KEYS = ("joints", "tracked_point", "end_link", "source", "units")
+_TOP_KEYS = ("joints", "tracked_point", "tracked_offsets", "end_link", "source", "units")
 
 
 # --------------------------------------------------------------------------- points
@@ -850,6 +850,7 @@ def _assemble(
         unit_note=unit_note,
         meta=tuple(spec.meta) if spec else None,
         tracked_point=spec.tracked_point if spec else None,
+        tracked_offsets=dict(spec.tracked_offsets) if spec else {},
         end_link=spec.end_link if spec else None,
         robot=spec.robot if spec else None,
         notes=tuple(notes),
@@ -871,6 +872,7 @@ class _YamlSpec:
     meta: list[JointMeta]
     files: list[_FileEntry]
     tracked_point: np.ndarray | None = None
+    tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
     end_link: str | None = None
     robot: str | None = None
     units: LengthUnit | None = None
@@ -957,6 +959,29 @@ def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> _YamlS
         spec.tracked_point = np.array(
             [_finite(v, "tracked_point", source, line) for v in point], dtype=np.float64
         )
+    offsets = doc.get("tracked_offsets")
+    if offsets is not None:
+        line = _line(root, "tracked_offsets")
+        if not isinstance(offsets, dict):
+            raise RecordingError(
+                "tracked_offsets must map a joint number to [x, y, z] (m)", source, line
+            )
+        for joint_no, vec in offsets.items():
+            if (
+                not isinstance(joint_no, int)
+                or not 1 <= joint_no <= len(meta)
+                or not isinstance(vec, list)
+                or len(vec) != 3
+            ):
+                raise RecordingError(
+                    f"tracked_offsets: {joint_no!r}: expected a joint 1..{len(meta)} "
+                    "and [x, y, z] in metres",
+                    source,
+                    line,
+                )
+            spec.tracked_offsets[joint_no] = np.array(
+                [_finite(v, "tracked_offsets", source, line) for v in vec], dtype=np.float64
+            )
     spec.end_link = _optional_text(doc, "end_link", source, root)
     spec.robot = _optional_text(doc, "source", source, root)
     declared = doc.get("units")

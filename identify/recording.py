@@ -64,6 +64,9 @@ class Recording:
     """End link the tracked point is fixed in, from ``recording.yaml``."""
     robot: str | None = None
     """Bundled robot name, URDF path or DH file the recording was simulated from."""
+    tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
+    """Joint (1-based) -> offset (m, base frame) of the tracked point from that
+    joint's axis, to subtract before fitting (``recording.yaml``'s ``tracked_offsets``)."""
     notes: tuple[str, ...] = field(default_factory=tuple)
     """Things the reader noticed (repeated leading samples, kept; files ignored...)."""
 

@@ -95,9 +95,6 @@ enough for noise-free recordings to identify to 1e-6 m."""
 class SimulatedRecording(Recording):
     """A :class:`~identify.recording.Recording` made by :func:`simulate`, with what it knows."""
 
-    tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
-    """Prismatic joint (1-based) -> offset (m, base frame, at home) of the tracked
-    point from the joint's axis: subtract it before fitting (``--tracked-offset``)."""
     settings: dict[str, float | int | str] = field(default_factory=dict)
     """Samples, noise, jitter, outliers, seed, ranges: how it was made."""
 

@@ -138,7 +138,7 @@ def test_revolute_joint_on_a_line_is_refused(tmp_path):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--home", "0,0"], "--home"),
+        (["--home", "0,0,0"], "--home"),
         (["--joint-types", "RX"], "--joint-types"),
         (["--tracked-offset", "9:0,0,0"], "--tracked-offset"),
         (["--nominal", "no-such-robot"], "no-such-robot"),
@@ -160,3 +160,34 @@ def test_missing_folder_and_empty_folder(tmp_path):
     assert out.returncode == 2 and "nowhere" in out.stderr and "Traceback" not in out.stderr
     out = dhscope("identify", str(tmp_path))
     assert out.returncode == 2 and "Traceback" not in out.stderr
+
+
+def test_robot_flag_needs_nothing_else_and_follows_the_nominal(faria_data):
+    """--robot takes types, home and nominal: no 112 mm jump, no 180 deg flip."""
+    out = dhscope("identify", str(faria_data / "UR3"), "--robot", "ur3", "--format", "json")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    diff = np.array(
+        [[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["nominal"]["difference"]]
+    )
+    assert np.abs(diff[:, [0, 2]]).max() < 1e-3  # every a and d within a millimetre
+    assert np.abs(diff[:, [1, 3]]).max() < math.radians(0.5)
+    assert doc["conventions"]["sign_rule"] == "nominal"
+    assert doc["nominal"]["fk_max"] < 5e-3
+
+
+@pytest.mark.parametrize("robot", ["cobra650", "ur3"])
+def test_simulate_then_identify_needs_no_flags(tmp_path, robot):
+    out = dhscope("simulate", robot, str(tmp_path), "--noise-mm", "0", "--samples", "100")
+    assert out.returncode == 0, out.stderr
+    for preset in ("paper", "recommended"):
+        res = dhscope(
+            "identify", str(tmp_path), "--preset", preset, "--nominal", robot, "--format", "json"
+        )
+        assert res.returncode == 0, res.stderr
+        doc = json.loads(res.stdout)
+        # Same joint values as the simulation: the kinematics is the nominal's.
+        assert doc["nominal"]["fk_max"] < 1e-5, preset
+        if robot == "cobra650":
+            # The tracked offset comes from recording.yaml: axis 3 lands on axis 4.
+            assert doc["relations"][2]["kind"] == "identical", preset
