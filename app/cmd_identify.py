@@ -25,8 +25,13 @@ from app.options import (
 )
 from identify.dh import DHTable
 from identify.errors import InputError
+from identify.export import table_csv, table_markdown
 from identify.pipeline import Identification, identify
+from identify.readers import read_recording
 from identify.recording import Recording
+from identify.report import format_text, to_document
+from identify.robots import RobotModel, load_robot
+from identify.urdf import load_chain, model_identification
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
 
@@ -65,22 +70,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="J:x,y,z",
         help="subtract x,y,z (m, base frame) from joint J's points; repeatable",
     )
+    p.add_argument("--base-link", help="URDF source: first link of the chain")
+    p.add_argument("--end-link", help="URDF source: last link of the chain")
     p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
     p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
     add_convention_arguments(p)
     p.set_defaults(run=run)
 
 
-def _load_robot(name: str):  # -> RobotModel, imported lazily
-    from identify.robots import load_robot
-
+def _load_robot(name: str) -> RobotModel:
     return load_robot(name)
 
 
 def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
     """Read the recording and settle joint types, home, nominal and offsets."""
-    from identify.readers import read_recording
-
     recording = read_recording(args.sources, units=args.units)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
@@ -116,28 +119,42 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
 
 def render(ident: Identification, fmt: OutputFormat) -> str:
     """The identification in the chosen format."""
-    from identify.report import format_text, to_document
-
     if fmt == "text":
         return format_text(ident)
     if fmt == "json":
         return json.dumps(to_document(ident), indent=2) + "\n"
     if fmt == "yaml":
         return yaml.safe_dump(to_document(ident), sort_keys=False)
-    from identify.export import table_csv, table_markdown
-
     if fmt == "csv":
         return table_csv(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
 
 
+def is_urdf(sources: list[str]) -> bool:
+    """A single ``.urdf`` source asks for the model's DH table, not a recording's."""
+    return len(sources) == 1 and sources[0].lower().endswith(".urdf")
+
+
+def model_dh(args: argparse.Namespace) -> Identification:
+    """The exact DH table of a URDF chain, through the same line geometry."""
+    chain = load_chain(Path(args.sources[0]), base_link=args.base_link, end_link=args.end_link)
+    robot = _load_robot(args.robot) if args.robot else None
+    nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
+    home = parse_home(args.home, chain.joint_types) if args.home else None
+    conv = conventions_from_args(args, has_nominal=nominal is not None)
+    return model_identification(chain, conv, home=home, nominal=nominal)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; InputError propagates to the CLI's one-line handler."""
-    recording, joint_types, home, nominal, offsets = prepare(args)
-    conv = conventions_from_args(args, has_nominal=nominal is not None)
-    ident = identify(
-        recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
-    )
+    if is_urdf(args.sources):
+        ident = model_dh(args)
+    else:
+        recording, joint_types, home, nominal, offsets = prepare(args)
+        conv = conventions_from_args(args, has_nominal=nominal is not None)
+        ident = identify(
+            recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
+        )
     text = render(ident, args.format)
     if args.output:
         args.output.write_text(text)

@@ -93,11 +93,16 @@ def to_document(ident: Identification) -> dict[str, Any]:
     return doc
 
 
+def _shown(value: float) -> float:
+    """Rounded as printed, without a "-0.0000" for a value that rounds to zero."""
+    return round(value, 4) + 0.0
+
+
 def _row_text(i: int, jt: str, vals: np.ndarray) -> str:
     a, alpha, d, theta = vals
     return (
-        f"{i:>3} {jt:>2} {a * 1e3:>12.4f} {math.degrees(alpha):>11.4f} "
-        f"{d * 1e3:>12.4f} {math.degrees(theta):>11.4f}"
+        f"{i:>3} {jt:>2} {_shown(a * 1e3):>12.4f} {_shown(math.degrees(alpha)):>11.4f} "
+        f"{_shown(d * 1e3):>12.4f} {_shown(math.degrees(theta)):>11.4f}"
     )
 
 

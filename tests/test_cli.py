@@ -191,3 +191,34 @@ def test_simulate_then_identify_needs_no_flags(tmp_path, robot):
         if robot == "cobra650":
             # The tracked offset comes from recording.yaml: axis 3 lands on axis 4.
             assert doc["relations"][2]["kind"] == "identical", preset
+
+
+def test_urdf_source_gives_its_model_dh_equal_to_the_datasheet(shared_urdfs):
+    """Truth: the UR3 datasheet (bundled nominal) against the URDF's exact axes."""
+    out = dhscope(
+        "identify",
+        str(shared_urdfs / "ur3/urdf/ur3_robot.urdf"),
+        "--nominal",
+        "ur3",
+        "--format",
+        "json",
+    )
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    diff = np.array(
+        [[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["nominal"]["difference"]]
+    )
+    assert np.abs(diff).max() < 1e-9
+    text = dhscope("identify", str(shared_urdfs / "ur3/urdf/ur3_robot.urdf")).stdout
+    assert "-0.0000" not in text and "243.6500" in text
+
+
+def test_hostile_urdf_is_one_line(tmp_path):
+    bomb = tmp_path / "bomb.urdf"
+    bomb.write_text(
+        '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa"><!ENTITY b "&a;&a;">]>'
+        '<robot name="&b;"><link name="x"/></robot>'
+    )
+    out = dhscope("identify", str(bomb))
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "bomb.urdf" in out.stderr and len(out.stderr.strip().splitlines()) == 1
