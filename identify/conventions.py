@@ -111,6 +111,9 @@ class Conventions:
     copy_previous_x: bool = False
     """Paper: when the new x is within tolerance of the previous x, use the
     previous x itself (theta exactly 0) instead of the computed one."""
+    orthonormal_frames: bool = True
+    """Make every x exactly normal to its z and keep identical-pair origins on the
+    axis. The paper's code does neither, so its frames are a hair off orthonormal."""
 
     def describe(self) -> dict[str, object]:
         """Plain dict for reports (angles in degrees, lengths in mm, labelled)."""
@@ -136,6 +139,7 @@ PAPER = Conventions(
     base_frame="identity",
     prismatic_axis="measured",
     copy_previous_x=True,
+    orthonormal_frames=False,
 )
 """The paper's public code, exactly (reproduces Table II)."""
 

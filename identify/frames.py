@@ -204,7 +204,7 @@ def build_frames(
     follow_nominal = nominal is not None and conv.sign_rule == "nominal"
     pose0, rule0 = base_frame(axes[0], conv, nominal.base if follow_nominal else None)
     steps = [FrameStep(0, pose0, None, rule0, (), None, None, None)]
-    strict = conv.preset != "paper"  # orthonormal frames exactly on their axes
+    strict = conv.orthonormal_frames
 
     for i in range(1, n):
         prev = steps[-1].pose
