@@ -4,8 +4,10 @@ The CLI, the viewer and the tests all build a :class:`Conventions` through
 :func:`resolve_conventions`, so that "paper" and "recommended" mean the same thing
 everywhere. Conventions change the DH *table* (which of several equivalent
 parameter sets is written down), never the robot: every combination gives the
-same forward kinematics for the same measured axes (tests check it), except the
-``paper`` base rule, which assumes the first axis is the base z axis.
+same forward kinematics for the same measured axes (tests check it), with two
+exceptions of the paper's code, kept for Table II: the ``identity`` base assumes
+the first axis is the base z axis, and ``copy_previous_x`` snaps x onto the previous
+x when within 2.56 deg (the pipeline warns when it snaps more than 0.01 deg).
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ linear in the number of samples and cheap at a million points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,11 @@ CHUNK = 32_768
 ANGLE_SAMPLES = 20_000
 """Samples kept to unwrap the swept angle (direction and arc span); a recording
 would need 10,000 turns before consecutive kept samples were half a turn apart."""
+
+MIN_FLATNESS = 10.0
+"""An arc whose in-plane width (second singular value) is under 10 x its
+out-of-plane scatter (third) has a plane tilted by up to ~1/10 rad by noise alone:
+refused. (A 2 deg arc of 100 mm radius under 0.05 mm noise is ~1.)"""
 
 GEOMETRIC_FIT_MAX_POINTS = 20_000
 """The geometric circle fit refines on at most this many evenly strided points:
@@ -75,6 +81,9 @@ class AxisFit:
     """Number of points fitted."""
     method: str
     """How the fit was made (``algebraic``, ``geometric``, ``line``)."""
+    flatness: float
+    """R: second over third singular value, how well the plane is determined
+    (inf for exact points; the paper's recordings: 240 and up). P: NaN."""
     points: np.ndarray
     """(N, 3) the points fitted (m), after any tracked-point offset."""
 
@@ -188,6 +197,7 @@ def fit_line(points: np.ndarray, source: str = "") -> AxisFit:
         span=float(hi - lo),
         samples=len(points),
         method="line",
+        flatness=float("nan"),
         points=points,
     )
 
@@ -220,6 +230,13 @@ def fit_circle(
     if sigma[1] < COLLINEAR_RATIO * sigma[0]:
         raise GeometryError(
             "points lie on a line, not an arc: is this joint prismatic, not revolute?", source
+        )
+    flatness = float(sigma[1] / sigma[2]) if sigma[2] > 0 else math.inf
+    if flatness < MIN_FLATNESS:
+        raise GeometryError(
+            f"arc too short for its noise: its plane is not determined (the arc's width is "
+            f"only {flatness:.1f} x its out-of-plane scatter); sweep the joint further",
+            source,
         )
     normal = vecs[2]
     bu, bv = _plane_basis(normal)
@@ -267,6 +284,7 @@ def fit_circle(
         span=float(angles.max() - angles.min()),
         samples=len(points),
         method=method,
+        flatness=flatness,
         points=points,
     )
 
@@ -288,6 +306,7 @@ __all__ = [
     "ANGLE_SAMPLES",
     "COLLINEAR_RATIO",
     "GEOMETRIC_FIT_MAX_POINTS",
+    "MIN_FLATNESS",
     "MIN_SPREAD",
     "AxisFit",
     "JointAxis",

@@ -18,6 +18,7 @@ import numpy as np
 
 from identify.conventions import Conventions
 from identify.dh import DHTable, row_between, wrap_angle
+from identify.errors import GeometryError
 from identify.fits import JointAxis
 from identify.lines import (
     LineRelation,
@@ -61,6 +62,9 @@ class FrameStep:
     feet: tuple[np.ndarray, np.ndarray] | None
     """Common-normal segment drawn for this pair: its foot on axis ``index`` and
     on axis ``index + 1`` (None for identical axes and the end frames)."""
+    snapped: float = 0.0
+    """Angle (rad) by which x was replaced with the previous x (the paper's
+    ``copy_previous_x``); not 0 means the table no longer follows the axes exactly."""
 
     @property
     def origin(self) -> np.ndarray:
@@ -81,8 +85,20 @@ def _pose(x: np.ndarray, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
+MIN_NORMAL_LENGTH = 1e-6
+"""A parallel pair's common normal shorter than this (m) at the chosen point means
+the two lines cross there: the placement falls back to the circle centre."""
+
+MIN_VECTOR = 1e-12
+"""Shorter vectors (m, or unitless for directions) have no direction to normalise:
+normalising one would turn rounding noise into a random axis."""
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    norm = float(np.linalg.norm(v))
+    if norm < MIN_VECTOR:
+        raise GeometryError("degenerate frame: a common normal of zero length")
+    return v / norm
 
 
 def _normal_to(v: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -211,7 +227,7 @@ def build_frames(
         p_prev, z_prev = prev[:3, 3], prev[:3, 2]
         l1, l2 = lines[i - 1], lines[i]
         z = l2.direction
-        rel = relate(l1, l2, conv)
+        rel = relate(l1, l2, conv, near=axes[i - 1].point)
         target = _nominal_target(nominal, home_arr, i, axes[i - 1].joint_type)
         cross = np.cross(l1.direction, l2.direction)
         x_alt = origin_alt = feet = None
@@ -243,6 +259,13 @@ def build_frames(
             placement = (
                 conv.parallel_origin if conv.parallel_origin in anchors else "previous-origin"
             )
+            if placement != "paper":
+                # Lines within the parallel tolerance may still cross (at a shallow angle)
+                # near the chosen point: no normal there. The pair was judged parallel at
+                # the circle centre, where the separation is above tolerance: use it.
+                gap = np.linalg.norm(l2.foot(anchors[placement]) - l1.foot(anchors[placement]))
+                if gap < MIN_NORMAL_LENGTH:
+                    placement = "paper"
             anchor = anchors[placement]
             foot1 = l1.foot(anchor)
             if conv.intersection == "paper":
@@ -292,9 +315,18 @@ def build_frames(
         if strict:
             x_signed = _normal_to(x_signed, z)
         x_alt = -x_signed
+        snapped = math.atan2(float(np.linalg.norm(np.cross(x_signed, x))), abs(float(x_signed @ x)))
         steps.append(
             FrameStep(
-                i, _pose(x_signed, z, p), rel, f"{why}; {sign_why}", free, x_alt, origin_alt, feet
+                i,
+                _pose(x_signed, z, p),
+                rel,
+                f"{why}; {sign_why}",
+                free,
+                x_alt,
+                origin_alt,
+                feet,
+                snapped,
             )
         )
 
@@ -316,6 +348,8 @@ def build_frames(
 
 __all__ = [
     "CONTINUITY_TIE",
+    "MIN_NORMAL_LENGTH",
+    "MIN_VECTOR",
     "NOMINAL_LENGTH_SCALE",
     "PAPER_SIGN_Y_THRESHOLD",
     "FrameStep",

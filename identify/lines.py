@@ -77,15 +77,27 @@ class LineRelation:
     """One sentence: which test decided and with what numbers."""
 
 
-def relate(l1: PluckerLine, l2: PluckerLine, conv: Conventions) -> LineRelation:
-    """Classify two lines by the dual dot product, with the conventions' tolerances."""
+def relate(
+    l1: PluckerLine, l2: PluckerLine, conv: Conventions, near: np.ndarray | None = None
+) -> LineRelation:
+    """Classify two lines by the dual dot product, with the conventions' tolerances.
+
+    Args:
+        l1, l2: The lines.
+        conv: Tolerances.
+        near: Where on ``l1`` the pair matters (axis i's circle centre). Two lines
+            within the parallel tolerance still diverge slowly, so their distance is
+            measured there, not at the points nearest the base origin, which would
+            make the verdict depend on where the base frame is.
+    """
     n1, n2, k1, k2 = l1.direction, l2.direction, l1.moment, l2.moment
     real = float(n1 @ n2)
     dual = float(n1 @ k2 + k1 @ n2)
     cross = np.cross(n1, n2)
     sin_g = float(np.linalg.norm(cross))
     angle = math.atan2(sin_g, abs(real))
-    parallel_distance = float(np.linalg.norm(np.cross(l2.point - l1.point, n1)))
+    foot1 = l1.foot(l1.point if near is None else np.asarray(near, dtype=float))
+    parallel_distance = float(np.linalg.norm(l2.foot(foot1) - foot1))
     # For nearly parallel lines |dual| / sin is ill-conditioned: use the parallel
     # distance there, the exact skew distance elsewhere.
     distance = abs(dual) / sin_g if sin_g > 1e-6 else parallel_distance

@@ -31,6 +31,11 @@ recommends a third of the joint's range)."""
 LARGE_RESIDUAL = 1e-3
 """RMS residuals above this (m) suggest the wrong joint, a loose part or outliers."""
 
+POOR_FLATNESS = 100.0
+"""Arcs whose width is under 100 x their out-of-plane scatter leave the axis
+direction uncertain to ~1/100 rad (0.6 deg): warn. (Refused under
+:data:`identify.fits.MIN_FLATNESS`.)"""
+
 NEAR_PARALLEL_WARN = math.radians(5.0)
 """A pair classified skew under this angle has its common normal far out and a
 d that swings with the slightest tilt: warn."""
@@ -38,6 +43,10 @@ d that swings with the slightest tilt: warn."""
 PARALLEL_FIT_SAMPLES = 200_000
 """Recordings with more samples than this (all joints) are fitted on a thread pool;
 below it, starting threads costs more than it saves."""
+
+SNAP_WARN = math.radians(0.01)
+"""The paper's copy of the previous x snaps anything within 2.56 deg; above this
+angle the snap changes the kinematics measurably (0.2 mm at 1 m): warn."""
 
 FK_SAMPLES = 1000
 """Random configurations for the forward-kinematics comparison with the nominal."""
@@ -163,12 +172,23 @@ def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> li
             out.append(
                 f"joint {j}: short arc ({math.degrees(fit.span):.1f} deg): centre poorly determined"
             )
+        if fit.axis.joint_type == "R" and fit.flatness < POOR_FLATNESS:
+            out.append(
+                f"joint {j}: arc plane poorly determined (width only {fit.flatness:.0f} x the "
+                "out-of-plane scatter): the axis direction may be off by degrees"
+            )
         if fit.rms_radial > LARGE_RESIDUAL or (fit.rms_plane > LARGE_RESIDUAL):
             out.append(
                 f"joint {j}: large residuals (radial {fit.rms_radial * 1e3:.2f} mm, "
                 f"plane {fit.rms_plane * 1e3:.2f} mm)"
             )
     for step in frames:
+        if step.snapped > SNAP_WARN:
+            out.append(
+                f"frame {step.index}: x replaced by the previous x "
+                f"{math.degrees(step.snapped):.3f} deg away (paper rule): "
+                "the table no longer follows the measured axes exactly"
+            )
         rel = step.relation
         if rel is None:
             continue

@@ -24,6 +24,7 @@ conventions:
   base_frame: computed
   prismatic_axis: through-next
   copy_previous_x: false
+  orthonormal_frames: true
 simulation:
   samples: 200
   noise_mm: 0.05

@@ -24,6 +24,7 @@ conventions:
   base_frame: identity
   prismatic_axis: measured
   copy_previous_x: true
+  orthonormal_frames: false
 simulation:
   samples: 200
   noise_mm: 0.05

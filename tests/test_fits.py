@@ -76,3 +76,14 @@ def test_refusals_name_the_source():
         fit_circle(same, source="j1.csv")
     with pytest.raises(GeometryError, match="same point"):
         fit_line(same, source="j3.csv")
+
+
+def test_arc_too_short_for_its_noise_is_refused_not_guessed():
+    """A 2 deg arc of 100 mm radius under 0.05 mm noise: the plane is noise."""
+    pts = arc([0, 0, 0], [0, 0, 1], 0.1, 0, math.radians(2), n=400, noise=5e-5, seed=1)
+    with pytest.raises(GeometryError, match=r"^j4\.csv: arc too short for its noise"):
+        fit_circle(pts, source="j4.csv")
+    # Swept further, the same noise is fine and the axis comes back.
+    pts = arc([0, 0, 0], [0, 0, 1], 0.1, 0, math.radians(90), n=400, noise=5e-5, seed=1)
+    fit = fit_circle(pts)
+    assert fit.axis.direction @ [0, 0, 1] > math.cos(math.radians(0.2))

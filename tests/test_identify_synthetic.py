@@ -145,27 +145,82 @@ def ur3_like() -> tuple[DHTable, np.ndarray]:
 
 
 def test_every_convention_combination_gives_the_same_robot():
-    """Conventions change the table, never the robot (noise-free, parallel axes)."""
+    """Conventions change the table, never the robot (noise-free, parallel axes).
+
+    Every field is varied. The two documented exceptions of the paper's code are
+    left out: the identity base (this robot's base is tilted and shifted), and the
+    copy of the previous x without orthonormal frames (it snaps x by up to 2.56 deg).
+    """
     truth, home = ur3_like()
     point = tracked_point_local(truth, home)
     rec = sweep(truth, home, point)
-    fits = fit_axes(rec, truth.joint_types, resolve_conventions())
     q = random_q(truth, np.random.default_rng(4))
+    fits = {
+        key: fit_axes(
+            rec, truth.joint_types, resolve_conventions(circle_fit=key[0], direction_rule=key[1])
+        )
+        for key in itertools.product(["algebraic", "geometric"], ["paper", "robust"])
+    }
     tables = []
-    for sign, parallel, inter, tol in itertools.product(
+    for sign, parallel, inter, tol, fit_key, ortho, copy in itertools.product(
         ["paper", "continuity", "nominal"],
         ["paper", "previous-origin", "nominal"],
         ["paper", "foot"],
         ["raw", "metric"],
+        list(fits),
+        [True, False],
+        [True, False],
     ):
+        if copy and not ortho:
+            continue
         conv = resolve_conventions(
-            sign_rule=sign, parallel_origin=parallel, intersection=inter, tolerance_mode=tol
+            sign_rule=sign,
+            parallel_origin=parallel,
+            intersection=inter,
+            tolerance_mode=tol,
+            circle_fit=fit_key[0],
+            direction_rule=fit_key[1],
+            orthonormal_frames=ortho,
+            copy_previous_x=copy,
         )
-        ident = identify(rec, truth.joint_types, conv, home=home, nominal=truth, fits=fits)
+        ident = identify(rec, truth.joint_types, conv, home=home, nominal=truth, fits=fits[fit_key])
         assert fk_error(ident.table, truth, home, q, point) < NOISE_FREE_FK, conv
         tables.append(ident.table.as_array())
     # ... while the tables do differ (d2 moves with the parallel-origin rule).
     assert np.ptp(np.array(tables)[:, 1, 2]) > 0.01
+
+
+def test_prismatic_placement_changes_the_table_not_the_robot():
+    home = np.array([0.3, 0.2, 0.05, 0.1])
+    point = tracked_point_local(SCARA, home)
+    rec = sweep(SCARA, home, point)
+    q = random_q(SCARA, np.random.default_rng(6))
+    kinds = {}
+    for placement in ("measured", "through-next"):
+        ident = identify(
+            rec, SCARA.joint_types, resolve_conventions(prismatic_axis=placement), home=home
+        )
+        assert fk_error(ident.table, SCARA, home, q, point) < NOISE_FREE_FK
+        kinds[placement] = ident.relations[2].kind
+    # Measured, the quill's line runs through the tracked point; moved, it is axis 4.
+    assert kinds == {"measured": "parallel", "through-next": "identical"}
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.5, 2.0])
+def test_classification_does_not_depend_on_where_the_base_is(shift):
+    """Two axes 0.3 deg apart that meet: identical wherever the base origin is."""
+    g = math.radians(0.3)
+    truth = DHTable.from_array(
+        [[0, math.pi / 2, 0.3, 0], [0, g, 0, 0], [0.2, 0, 0, 0]],
+        "RRR",
+        pose(0, 0, 0, (0.0, shift, 0.0)),
+    )
+    home = np.zeros(3)
+    point = tracked_point_local(truth, home)
+    ident = identify(sweep(truth, home, point), "RRR", resolve_conventions(), home=home)
+    assert [r.kind for r in ident.relations] == ["intersecting", "identical"]
+    q = random_q(truth, np.random.default_rng(7))
+    assert fk_error(ident.table, truth, home, q, point) < NOISE_FREE_FK
 
 
 def test_nominal_rules_remove_the_parallel_jump_and_the_sign_flip():
