@@ -137,6 +137,20 @@ def is_urdf(sources: list[str]) -> bool:
 
 def model_dh(args: argparse.Namespace) -> Identification:
     """The exact DH table of a URDF chain, through the same line geometry."""
+    ignored = [
+        flag
+        for flag, given in (
+            ("--joint-types", args.joint_types),
+            ("--tracked-offset", args.tracked_offset),
+            ("--units", args.units != "auto"),
+        )
+        if given
+    ]
+    if ignored:
+        raise InputError(
+            f"{', '.join(ignored)} applies to recordings; a URDF has exact axes and types",
+            args.sources[0],
+        )
     chain = load_chain(Path(args.sources[0]), base_link=args.base_link, end_link=args.end_link)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)

@@ -10,16 +10,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from identify.errors import InputError
 from identify.simulate import DEFAULT_SAMPLES
-
-EXIT_BAD_INPUT = 2
-"""Exit status for bad input (as the CLI's and argparse's)."""
 
 MM = 1e-3
 """Metres per millimetre."""
@@ -116,31 +112,24 @@ def _identify_hint(outdir: Path, offsets: dict[int, np.ndarray], nominal: str | 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Simulate and write; bad input is one line on stderr and exit status 2."""
+    """Simulate and write; bad input raises InputError (the CLI prints one line, exit 2)."""
     from identify.robots import RobotModel, load_robot
     from identify.simulate import resolve_source, simulate, write_recording
 
-    try:
-        source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
-        protocol = load_robot(args.robot).joints if args.robot else None
-        recording = simulate(
-            source,
-            samples=args.samples,
-            noise=args.noise_mm * MM,
-            jitter=(math.radians(args.jitter_deg), args.jitter_mm * MM),
-            outlier_fraction=args.outliers,
-            seed=args.seed,
-            tracked_point=_tracked_point(args.tracked_point),
-            ranges=args.ranges,
-            protocol=protocol,
-        )
-        files = write_recording(recording, args.outdir)
-    except InputError as exc:
-        print(f"dhscope: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:
-        print(f"dhscope: {exc.filename or args.outdir}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
+    protocol = load_robot(args.robot).joints if args.robot else None
+    recording = simulate(
+        source,
+        samples=args.samples,
+        noise=args.noise_mm * MM,
+        jitter=(math.radians(args.jitter_deg), args.jitter_mm * MM),
+        outlier_fraction=args.outliers,
+        seed=args.seed,
+        tracked_point=_tracked_point(args.tracked_point),
+        ranges=args.ranges,
+        protocol=protocol,
+    )
+    files = write_recording(recording, args.outdir)
 
     point = ", ".join(f"{v:.6g}" for v in recording.tracked_point)  # type: ignore[union-attr]
     print(

@@ -184,8 +184,10 @@ def resolve_conventions(
         allowed = choices(key)
         if allowed and value not in allowed:
             raise ValueError(f"{key} must be one of {', '.join(allowed)}, not {value!r}")
-        if key.endswith("tolerance") and not (isinstance(value, float | int) and value > 0):
-            raise ValueError(f"{key} must be a positive number, not {value!r}")
+        if key.endswith("tolerance") and not (
+            isinstance(value, float | int) and math.isfinite(value) and value > 0
+        ):
+            raise ValueError(f"{key} must be a positive finite number, not {value!r}")
     changed = {k: v for k, v in given.items() if getattr(conv, k) != v}
     if changed:
         conv = replace(conv, preset="custom", **changed)

@@ -83,6 +83,11 @@ MIN_DISTINCT_POINTS: int = 3
 MIN_FLAT_VALUES: int = 3 * MIN_DISTINCT_POINTS
 """A one-line flat list of x,y,z triples must hold at least this many values (3 points)."""
 
+MAX_ABS_COORDINATE = 1e5
+"""Largest accepted |coordinate| in the file's own unit: 100 m in mm, 100 km in m,
+far beyond any arm; larger values are garbage, and squaring them in the fits
+would overflow (1e300) or swamp a sub-millimetre axis (1e8)."""
+
 COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
 """Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
 
@@ -517,6 +522,15 @@ def _points_from_table(table: np.ndarray, source: str, line_no: int) -> np.ndarr
     else:
         raise RecordingError(_columns_problem(n_columns), source, line_no)
     points = np.ascontiguousarray(points, dtype=np.float64)
+    largest = float(np.abs(points).max())
+    if largest > MAX_ABS_COORDINATE:
+        row = int(np.abs(points).max(axis=1).argmax())
+        raise RecordingError(
+            f"coordinate {largest:.6g} is beyond {MAX_ABS_COORDINATE:g} (in the file's unit): "
+            "not a robot recording",
+            source,
+            line_no + row if n_rows > 1 else line_no,
+        )
     _check_distinct(points, source)
     return points
 

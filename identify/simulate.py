@@ -83,6 +83,10 @@ MAX_OUTLIER_FRACTION: float = 0.5
 MIN_SWEEP: float = 1e-9
 """Start and end closer than this (rad or m) would not move the joint."""
 
+MIN_ARC_EXTENT = 1e-6
+"""A revolute sweep whose points span less than this (m) was tracked on the joint's
+own axis: the recording would be one point, which identify refuses."""
+
 URDF_SUFFIXES: tuple[str, ...] = (".urdf", ".xml")
 """File suffixes taken as URDF sources."""
 
@@ -364,6 +368,12 @@ def simulate(
         if sigma.any():
             q = q + rng.normal(0.0, 1.0, q.shape) * sigma
         pts = model.points(q)
+        if joint.type == "R" and float(np.ptp(pts, axis=0).max()) < MIN_ARC_EXTENT:
+            raise InputError(
+                f"the tracked point lies on joint {i + 1}'s axis ({joint.name}): its recording "
+                "would be a single point; choose a point off the axis",
+                "--tracked-point",
+            )
         if noise > 0:
             pts = pts + rng.normal(0.0, noise, pts.shape)
         count = round(outlier_fraction * samples)

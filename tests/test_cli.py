@@ -222,3 +222,21 @@ def test_hostile_urdf_is_one_line(tmp_path):
     out = dhscope("identify", str(bomb))
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert "bomb.urdf" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_nonsense_numbers_are_refused(tmp_path):
+    t = np.linspace(0, 1.5, 60)
+    write_csv(tmp_path / "j1.csv", 1e300 * np.column_stack([np.cos(t), np.sin(t), 0 * t]))
+    out = dhscope("identify", str(tmp_path / "j1.csv"))
+    assert out.returncode == 2 and "j1.csv" in out.stderr and "Traceback" not in out.stderr
+    write_csv(tmp_path / "j1.csv", np.column_stack([np.cos(t), np.sin(t), 0 * t]))
+    out = dhscope(
+        "identify", str(tmp_path / "j1.csv"), "--tolerance-mode", "raw", "--raw-tol", "inf"
+    )
+    assert out.returncode == 2 and "raw_tolerance" in out.stderr
+
+
+def test_simulate_refuses_a_tracked_point_on_the_last_axis(tmp_path):
+    out = dhscope("simulate", "ur3", str(tmp_path), "--tracked-point", "0,0,0")
+    assert out.returncode == 2 and "--tracked-point" in out.stderr
+    assert "Traceback" not in out.stderr

@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from identify import readers
 from identify.errors import RecordingError
 from identify.readers import (
+    MAX_ABS_COORDINATE,
     MAX_FILE_BYTES,
     decide_units,
     joint_files_in_folder,
@@ -447,7 +448,7 @@ def test_any_bytes_give_points_or_one_line_error(data: bytes) -> None:
         assert "\n" not in str(error) and str(error).startswith("fuzz.bin")
 
 
-_FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
+_FINITE = st.floats(-MAX_ABS_COORDINATE, MAX_ABS_COORDINATE, allow_nan=False, width=64)
 
 
 @settings(max_examples=150, deadline=None)

@@ -9,7 +9,6 @@ back through identify.readers, as ``dhscope identify OUTDIR`` reads them.
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from app import cmd_simulate
+from app.cli import main
 from identify.conventions import resolve_conventions
 from identify.dh import table_difference
 from identify.errors import InputError
@@ -310,10 +309,8 @@ def test_recording_yaml_schema(tmp_path: Path) -> None:
 
 
 def cli(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="dhscope")
-    cmd_simulate.add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.run(args)
+    """The real entry point, with its one-line error handling."""
+    return main(argv)
 
 
 def test_cli_writes_an_identifiable_recording(

@@ -17,11 +17,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from identify.conventions import resolve_conventions  # noqa: E402
-from identify.dh import DHTable  # noqa: E402
-from identify.pipeline import fit_axes, identify  # noqa: E402
-from identify.readers import read_recording  # noqa: E402
-from tests.synthetic import sweep, tracked_point_local  # noqa: E402
+from identify.conventions import resolve_conventions
+from identify.dh import DHTable
+from identify.pipeline import fit_axes, identify
+from identify.readers import read_recording
+from tests.synthetic import sweep, tracked_point_local
 
 SIZES = (1_000, 10_000, 100_000, 1_000_000)
 REPEATS = 3
@@ -54,8 +54,10 @@ def main() -> None:
     home = np.radians([90, -90, 0, -90, 0, 90, 0])
     point = tracked_point_local(KUKA, home)
     conv = resolve_conventions()
-    print(f"{'samples/joint':>14} {'parse (s)':>10} {'identify (ms)':>14} "
-          f"{'reuse fits (ms)':>16} {'total (s)':>10} {'MB':>7}")
+    print(
+        f"{'samples/joint':>14} {'parse (s)':>10} {'identify (ms)':>14} "
+        f"{'reuse fits (ms)':>16} {'total (s)':>10} {'MB':>7}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         for n in SIZES:
             rec = sweep(KUKA, home, point, samples=n, noise=5e-5)
@@ -63,19 +65,29 @@ def main() -> None:
             folder.mkdir()
             t = np.arange(n) * 1e-3
             for j, jr in enumerate(rec.joints, start=1):
-                np.savetxt(folder / f"j{j}.csv", np.column_stack([t, jr.points]),
-                           fmt="%.6f", delimiter=",")
+                np.savetxt(
+                    folder / f"j{j}.csv", np.column_stack([t, jr.points]), fmt="%.6f", delimiter=","
+                )
             size_mb = sum(f.stat().st_size for f in folder.iterdir()) / 1e6
             loaded = read_recording([folder])
             parse = best(lambda folder=folder: read_recording([folder]), 1 if n >= 1e6 else REPEATS)
-            ident_t = best(lambda loaded=loaded: identify(loaded, KUKA.joint_types, conv, home=home))
+            ident_t = best(
+                lambda loaded=loaded: identify(loaded, KUKA.joint_types, conv, home=home)
+            )
             fits = fit_axes(loaded, KUKA.joint_types, conv)
-            frames_t = best(lambda loaded=loaded, fits=fits: identify(
-                loaded, KUKA.joint_types, conv, home=home, fits=fits))
-            print(f"{n:>14,} {parse:>10.3f} {ident_t * 1e3:>14.2f} {frames_t * 1e3:>16.2f} "
-                  f"{parse + ident_t:>10.3f} {size_mb:>7.1f}")
-    print("(identify = fits + frames + table; the last column but one is parse + identify;"
-          " 'reuse fits': frames and table only, fits reused — a convention change)")
+            frames_t = best(
+                lambda loaded=loaded, fits=fits: identify(
+                    loaded, KUKA.joint_types, conv, home=home, fits=fits
+                )
+            )
+            print(
+                f"{n:>14,} {parse:>10.3f} {ident_t * 1e3:>14.2f} {frames_t * 1e3:>16.2f} "
+                f"{parse + ident_t:>10.3f} {size_mb:>7.1f}"
+            )
+    print(
+        "(identify = fits + frames + table; the last column but one is parse + identify;"
+        " 'reuse fits': frames and table only, fits reused — a convention change)"
+    )
 
 
 if __name__ == "__main__":
