@@ -46,6 +46,7 @@ import yaml
 
 from identify.errors import RecordingError
 from identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
+from identify.yaml_safe import load_yaml_nodes
 
 UnitsOption = Literal["auto", "m", "mm"]
 """``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
@@ -57,11 +58,6 @@ leaves room for long recordings while keeping a hostile upload from exhausting m
 
 MAX_YAML_BYTES: int = 2**20
 """Largest ``recording.yaml`` read (bytes): a real one is a few hundred bytes."""
-
-MAX_YAML_FLOW_DEPTH: int = 200
-"""Deepest nesting of ``[ ]`` / ``{ }`` accepted in a ``recording.yaml``. A real one nests
-2-3 levels, but brackets are counted anywhere (also in comments and strings), hence the
-margin. PyYAML's scanner is quadratic in this depth: ~3 s at 1500 levels, ~0.05 s at 200."""
 
 MAX_JOINTS: int = 64
 """Most joints in one recording; serial arms have fewer than 10, this only bounds work."""
@@ -127,7 +123,6 @@ _UTF8_BOM = b"\xef\xbb\xbf"
 _HAS_MEMFD = hasattr(os, "memfd_create") and os.path.isdir("/proc/self/fd")
 _DRIVE_RE = re.compile(r"[A-Za-z]:")
 _LEADING_BLANK_RE = re.compile(r"\s*")  # str.isspace(), as numpy and str.split
-_NOT_BRACKETS_RE = re.compile(r"[^\[\]{}]+")
 _HEADER_SPLIT_RE = re.compile(r"[,;\s]+")
 _YAML_SUFFIXES = (".yaml", ".yml")
 _JOINT_KEYS = ("name", "type", "home", "start", "end", "file")
@@ -937,8 +932,7 @@ def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> _YamlS
     """Validate a ``recording.yaml`` (content) into a spec; files are not read here."""
     _check_size(len(data), limit, source)
     text = _decode(data, source).removeprefix("\ufeff")
-    _check_flow_depth(text, source)
-    doc, root = _load_yaml(text, source)
+    doc, root = load_yaml_nodes(text, source, RecordingError)
     if not isinstance(doc, dict):
         raise RecordingError(
             f"must be a mapping with a joints list, not {_kind(doc)}", source, _line(root)
@@ -1084,36 +1078,6 @@ def _check_relative(file: str, label: str, source: str, line: int | None) -> Non
                 )
         elif part not in ("", "."):
             depth += 1
-
-
-def _check_flow_depth(text: str, source: str) -> None:
-    if text.count("[") + text.count("{") <= MAX_YAML_FLOW_DEPTH:
-        return
-    brackets = _NOT_BRACKETS_RE.sub("", text)
-    depth = max(itertools.accumulate(1 if c in "[{" else -1 for c in brackets))
-    if depth > MAX_YAML_FLOW_DEPTH:
-        raise RecordingError(
-            f"[ ] and {{ }} nested {depth} deep: at most {MAX_YAML_FLOW_DEPTH}", source
-        )
-
-
-def _load_yaml(text: str, source: str) -> tuple[Any, yaml.Node | None]:
-    """``yaml.safe_load`` that also returns the node tree (for line numbers)."""
-    loader = yaml.SafeLoader(text)
-    try:
-        root = loader.get_single_node()
-        doc = loader.construct_document(root) if root is not None else None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise RecordingError(
-            f"not valid YAML: {problem}", source, mark.line + 1 if mark else None
-        ) from None
-    except RecursionError:
-        raise RecordingError("not valid YAML: nested too deeply", source) from None
-    finally:
-        loader.dispose()
-    return doc, root
 
 
 def _line(node: yaml.Node | None, *path: str | int) -> int | None:

@@ -49,6 +49,7 @@ import yaml
 
 from identify.dh import DHTable
 from identify.errors import InputError
+from identify.yaml_safe import load_yaml_nodes
 
 ROBOTS_DIR: Path = Path(__file__).resolve().parents[1] / "assets" / "robots"
 """Where the bundled robot files are."""
@@ -251,26 +252,8 @@ def parse_robot(
             data = data.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise InputError(f"not UTF-8 text (offset {exc.start})", source) from None
-    doc, root = _load_yaml(data.removeprefix("\ufeff"), source)
+    doc, root = load_yaml_nodes(data.removeprefix("\ufeff"), source)
     return _Parser(source, root, folder).robot(doc, path)
-
-
-def _load_yaml(text: str, source: str) -> tuple[Any, yaml.Node | None]:
-    loader = yaml.SafeLoader(text)
-    try:
-        root = loader.get_single_node()
-        doc = loader.construct_document(root) if root is not None else None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise InputError(
-            f"not valid YAML: {problem}", source, mark.line + 1 if mark else None
-        ) from None
-    except RecursionError:
-        raise InputError("not valid YAML: nested too deeply", source) from None
-    finally:
-        loader.dispose()
-    return doc, root
 
 
 def _kind(value: Any) -> str:
