@@ -1,0 +1,90 @@
+"""``dhscope serve [SOURCE]``: the viewer, in a browser.
+
+SOURCE is a bundled robot name, a URDF, a folder (or files) of recordings, or a
+saved session; without it, the demo: the UR3 simulated by the paper's protocol,
+whose parallel axes show the parallel-axis ambiguity of d at once. Listens on
+127.0.0.1 only unless ``--host`` says otherwise; no share link, no outside contact.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+from pathlib import Path
+
+from app.sessions import SESSIONS_DIR_DEFAULT
+
+DEFAULT_MAX_UPLOAD_MB = 50
+"""Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register the subcommand."""
+    p = subparsers.add_parser(
+        "serve",
+        help="inspect an identification in the 3D web viewer",
+        description="Serve the viewer: identification, conventions, diagnostics, step by step.",
+    )
+    p.add_argument(
+        "source",
+        nargs="?",
+        metavar="SOURCE",
+        help="bundled robot, URDF, recordings folder/file or session (default: UR3 demo)",
+    )
+    p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any free port)")
+    p.add_argument(
+        "--sessions-dir",
+        type=Path,
+        default=SESSIONS_DIR_DEFAULT,
+        help="folder of saved sessions (default ./sessions)",
+    )
+    p.add_argument(
+        "--max-upload-mb",
+        type=float,
+        default=DEFAULT_MAX_UPLOAD_MB,
+        help=f"largest accepted upload in MB (default {DEFAULT_MAX_UPLOAD_MB})",
+    )
+    p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
+    p.set_defaults(run=run)
+
+
+def run(
+    args: argparse.Namespace,
+    *,
+    ready: threading.Event | None = None,
+    stop: threading.Event | None = None,
+) -> int:
+    """Serve until interrupted (Ctrl-C). InputError on a bad SOURCE, before listening.
+
+    Args:
+        args: Parsed options.
+        ready: Set once the server listens (tests).
+        stop: Serve until this is set (tests); default: until Ctrl-C.
+    """
+    from app.viewer.app import ServeConfig, ViewerApp
+    from identify.errors import InputError
+
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"{args.port} is not a port number (0-65535)", "--port")
+    if not args.max_upload_mb > 0:
+        raise InputError(f"must be positive, got {args.max_upload_mb}", "--max-upload-mb")
+    config = ServeConfig(
+        source=args.source,
+        host=args.host,
+        port=args.port,
+        sessions_dir=args.sessions_dir,
+        max_upload_bytes=int(args.max_upload_mb * 2**20),
+        verbose=args.verbose,
+    )
+    viewer = ViewerApp(config)
+    viewer.start()
+    print(f"dhscope viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+    stop = stop or threading.Event()
+    if ready is not None:
+        ready.set()
+    try:
+        stop.wait()
+    finally:
+        viewer.stop()
+    return 0

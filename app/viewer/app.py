@@ -1,0 +1,228 @@
+"""The viser server of ``dhscope serve``, and one :class:`ClientSession` per browser tab.
+
+The server's own scene and GUI (shared by every tab) stay empty: each tab gets its
+state, panels, controller and scene nodes in ``on_client_connect``, built on
+``client.gui`` and ``client.scene``, so that nothing one tab loads or changes reaches
+another. The startup source is loaded once and shared read-only by the tabs.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import viser
+
+from app.sessions import SESSIONS_DIR_DEFAULT
+from app.viewer.controller import Controller
+from app.viewer.panels import Panels
+from app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source, resolve_source
+from app.viewer.state import ConventionChoice, Inputs, SessionState
+from identify.robots import bundled_robot_names
+
+log = logging.getLogger(__name__)
+
+DEFAULT_HOST = "127.0.0.1"
+"""Listen on this machine only: the viewer reads uploads and writes sessions, so
+exposing it to a network is the user's explicit choice (``--host``)."""
+
+DEFAULT_PORT = 8080
+"""viser's usual port (a busy port moves to the next free one)."""
+
+BRAND_COLOR = (31, 119, 180)
+"""Accent colour of the panel (the first joint's colour)."""
+
+CONTROL_WIDTH = "large"
+"""Panel width: the DH tables have six columns of numbers."""
+
+INITIAL_CAMERA_DISTANCE = 0.9
+"""Camera distance from the robot, in multiples of the recording's extent."""
+
+GRID_EXTENTS = 3.0
+"""Floor grid side, in multiples of the recording's extent."""
+
+GRID_CELL = 0.05
+"""Floor grid cell (m): 5 cm cells, 25 cm sections, readable at arm scale."""
+
+
+@dataclass(frozen=True)
+class ServeConfig:
+    """How ``dhscope serve`` runs."""
+
+    source: str | None = None
+    """Bundled robot, URDF, recordings or session; None: the demo (UR3, simulated)."""
+    host: str = DEFAULT_HOST
+    """Interface to listen on."""
+    port: int = DEFAULT_PORT
+    """Port (0: any free one)."""
+    sessions_dir: Path = field(default_factory=lambda: SESSIONS_DIR_DEFAULT)
+    """Folder of saved sessions."""
+    max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
+    """Largest accepted upload."""
+    verbose: bool = False
+    """Let viser print its own connection messages."""
+
+
+class ClientSession:
+    """Everything of one browser tab: state, controller, panels, scene.
+
+    Args:
+        client: The tab.
+        config: Server settings.
+        inputs: The startup inputs (immutable, shared).
+        conventions: The startup conventions.
+        shared: Sources already loaded (read-only).
+    """
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        config: ServeConfig,
+        inputs: Inputs,
+        conventions: ConventionChoice,
+        shared: tuple[LoadedSource, ...] = (),
+    ) -> None:
+        self.client = client
+        self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.controller = Controller(
+            client,
+            self.state,
+            sessions_dir=config.sessions_dir,
+            max_upload_bytes=config.max_upload_bytes,
+            shared=shared,
+        )
+        client.gui.configure_theme(
+            show_share_button=False, brand_color=BRAND_COLOR, control_width=CONTROL_WIDTH
+        )
+        self.panels = Panels(
+            client.gui,
+            self.state,
+            self.controller,
+            robot_names=bundled_robot_names(),
+            session_names=self.controller.session_names(),
+        )
+        self.controller.attach(self.panels)
+        self.controller.request_update()
+        self._aim_camera()
+
+    def _aim_camera(self) -> None:
+        """Look at the robot from the front-right, above (z up), and lay a floor grid."""
+        scale = self.controller.layers.scale
+        if scale is None:
+            return
+        centre = (scale.lo + scale.hi) / 2
+        d = INITIAL_CAMERA_DISTANCE * scale.extent
+        camera = self.client.camera
+        camera.up_direction = (0.0, 0.0, 1.0)
+        # Position first: setting it moves look_at along (viser keeps the orientation).
+        camera.position = (centre[0] + 0.6 * d, centre[1] - 0.9 * d, centre[2] + 0.5 * d)
+        camera.look_at = tuple(centre)
+        size = GRID_EXTENTS * scale.extent
+        self.client.scene.add_grid(
+            "/dhscope_grid",
+            width=size,
+            height=size,
+            cell_size=GRID_CELL,
+            section_size=GRID_CELL * 5,
+            position=(centre[0], centre[1], min(float(scale.lo[2]), 0.0)),
+        )
+
+    def close(self) -> None:
+        """The tab is gone."""
+        self.controller.close()
+
+
+class ViewerApp:
+    """The viewer server.
+
+    Args:
+        config: How to run.
+
+    Raises:
+        InputError: (from :meth:`start`) a startup source that cannot be loaded.
+    """
+
+    def __init__(self, config: ServeConfig) -> None:
+        self.config = config
+        self.server: viser.ViserServer | None = None
+        self.sessions: dict[int, ClientSession] = {}
+        """Live tabs by client id."""
+        self._lock = threading.Lock()
+        self._inputs: Inputs | None = None
+        self._conventions = ConventionChoice()
+        self._shared: tuple[LoadedSource, ...] = ()
+
+    def start(self) -> viser.ViserServer:
+        """Load the startup source (fails before listening if it is bad), then serve."""
+        self._inputs, self._conventions = resolve_source(self.config.source)
+        loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
+        self._shared = (loaded,)
+        server = viser.ViserServer(
+            host=self.config.host,
+            port=self.config.port,
+            label="dhscope",
+            verbose=self.config.verbose,
+        )
+        server.gui.configure_theme(
+            show_share_button=False, brand_color=BRAND_COLOR, control_width=CONTROL_WIDTH
+        )
+        # A technical scene needs neither shadows nor image-based lighting; both cost
+        # the most to render (software WebGL: 2 fps with them, 45 fps without).
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        server.on_client_connect(self._connect)
+        server.on_client_disconnect(self._disconnect)
+        self.server = server
+        return server
+
+    @property
+    def url(self) -> str:
+        """Where the viewer is served."""
+        assert self.server is not None, "start() first"
+        host = self.server.get_host()
+        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        if ":" in shown:  # IPv6
+            shown = f"[{shown}]"
+        return f"http://{shown}:{self.server.get_port()}"
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        assert self._inputs is not None
+        try:
+            session = ClientSession(
+                client, self.config, self._inputs, self._conventions, self._shared
+            )
+        except Exception:
+            log.exception("could not build the session of client %s", client.client_id)
+            client.add_notification(
+                "Internal error", "the viewer could not start for this tab", color="red"
+            )
+            return
+        with self._lock:
+            self.sessions[client.client_id] = session
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+
+    def session(self, client_id: int) -> ClientSession | None:
+        """The session of a tab, once built."""
+        with self._lock:
+            return self.sessions.get(client_id)
+
+    def stop(self) -> None:
+        """Stop serving and every tab's player."""
+        with self._lock:
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        for session in sessions:
+            session.close()
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ClientSession", "ServeConfig", "ViewerApp"]

@@ -1,0 +1,296 @@
+"""The viewer in a real browser: Debian's chromium, driven headless by Playwright.
+
+Each test starts its own server on a free port and opens the page as a user would;
+GUI edits go through the DOM (clicks, option menus, file inputs), and results are
+read back from the DOM (the rendered tables) and from the per-tab Python state.
+Screenshots go to ``test-artifacts/`` (look at them: they are the check that the
+scene draws what the numbers say).
+
+Skipped, with the reason, when /usr/bin/chromium or the playwright package is
+missing (``.ci/run`` installs both; never ``playwright install``: no internet).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from viewer_clients import wait_for
+
+from app.viewer.app import ClientSession, ServeConfig, ViewerApp
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parents[2]
+ARTIFACTS = REPO / "test-artifacts"
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+VIEWPORT = {"width": 1280, "height": 800}
+PAGE_TIMEOUT_MS = 60_000  # software WebGL and the UR3's meshes: first paint takes seconds
+UR3_TABLE_II = [  # a (mm), alpha (deg), d (mm), theta (deg): the paper's Table II
+    (0.0853, -90.0221, 152.0021, 0.0000),
+    (243.3269, 0.0008, 112.3699, 0.1516),
+    (213.4347, -0.0056, -0.0344, -0.0200),
+    (-0.0218, -90.0030, 0.0483, 0.0000),
+    (0.0167, -89.9977, 85.3869, -179.9813),
+    (0.0000, 0.0000, 81.7164, 0.0000),
+]
+TABLE_II_TOL = 0.002  # the table prints 4 decimals
+
+
+def _missing() -> str | None:
+    if not CHROMIUM.exists():
+        return f"{CHROMIUM} not found (apt-get install chromium; .ci/run does it)"
+    if importlib.util.find_spec("playwright") is None:
+        return "the playwright package is not installed (pip install playwright)"
+    return None
+
+
+if _missing():
+    pytest.skip(_missing(), allow_module_level=True)
+
+from playwright.sync_api import Browser, Page, sync_playwright  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def app(tmp_path: Path) -> Iterator[ViewerApp]:
+    """A fresh demo server on a free port."""
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path / "sessions"))
+    viewer.start()
+    yield viewer
+    viewer.stop()
+
+
+def open_page(
+    browser: Browser, app: ViewerApp, requests: list[str] | None = None
+) -> tuple[Page, ClientSession]:
+    """A new tab on the viewer, once connected and drawn; the WebGL notice closed.
+
+    Args:
+        requests: If given, every URL the page requests is appended to it.
+    """
+    before = set(app.sessions)
+    page = browser.new_page(viewport=VIEWPORT)
+    if requests is not None:
+        page.on("request", lambda request: requests.append(request.url))
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
+    page.goto(f"{app.url}/?fixedDpr=1")
+    page.wait_for_selector("canvas")
+    assert wait_for(lambda: "Connecting..." not in page.inner_text("body"), timeout=60)
+
+    def ready() -> ClientSession | None:
+        new = set(app.sessions) - before
+        if not new:
+            return None
+        session = app.sessions[new.pop()]
+        computed = session.controller.computed
+        return session if computed is not None and computed.diagnoses is not None else None
+
+    assert wait_for(ready, timeout=60), "the tab's session was not built"
+    session = ready()
+    assert session is not None
+    notice = page.get_by_text("Software WebGL rendering detected")
+    if notice.count():
+        page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
+    return page, session
+
+
+def shot(page: Page, name: str) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    time.sleep(0.5)  # let the last frame render
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+
+
+def open_tab(page: Page, label: str) -> None:
+    page.get_by_role("tab", name=label).click()
+
+
+def choose(page: Page, handle, option: str) -> None:
+    """Pick ``option`` in a dropdown through its menu; wait for the server to have it."""
+    page.locator(f"[id='{handle._impl.uuid}']").click()
+    page.get_by_role("option", name=option, exact=True).click()
+    assert wait_for(lambda: handle.value == option), f"{option} did not reach the server"
+
+
+def upload(page: Page, handle, name: str, content: bytes) -> None:
+    page.set_input_files(
+        f"[id='file_upload_{handle._impl.uuid}']",
+        files=[{"name": name, "mimeType": "text/csv", "buffer": content}],
+    )
+
+
+def dh_rows(page: Page) -> list[list[str]]:
+    """The DH table as rendered (the Tables tab's first table): cells per row.
+
+    Read in one script call: every Playwright call waits for the page's main thread,
+    which software WebGL keeps busy, so cell-by-cell reads take seconds each.
+    """
+    open_tab(page, "Tables")
+    page.locator("table").first.wait_for()
+    return page.evaluate(
+        """() => Array.from(document.querySelector("table").querySelectorAll("tbody tr"))
+            .map(tr => Array.from(tr.querySelectorAll("td")).map(td => td.innerText.trim()))"""
+    )
+
+
+def dh_values(page: Page) -> np.ndarray:
+    """(n, 4) a, alpha, d, theta as displayed (mm, deg)."""
+    return np.array([[float(c) for c in row[2:6]] for row in dh_rows(page)])
+
+
+def wait_for_d2(page: Page, predicate) -> float:
+    """Poll the displayed d2 (mm) until ``predicate(d2)``."""
+    values: list[float] = []
+
+    def check() -> bool:
+        values.append(dh_values(page)[1, 2])
+        return bool(predicate(values[-1]))
+
+    wait_for(check, timeout=20, interval=0.2)
+    return values[-1]
+
+
+def test_page_renders_the_scene_and_one_row_per_joint(browser: Browser, app: ViewerApp) -> None:
+    requests: list[str] = []
+    page, session = open_page(browser, app, requests)
+    nodes = page.evaluate("Object.keys(window.__viserMutable.nodeRefFromName)")
+    for name in (
+        "/dhscope/dh/points/joint1",
+        "/dhscope/dh/fits/circle6",
+        "/dhscope/dh/axes/arrows",
+        "/dhscope/dh/frames/frame0",
+        "/dhscope/dh/stick/links",
+        "/dhscope/urdf",
+    ):
+        assert name in nodes, f"{name} not drawn"
+    image = session.client.get_render(360, 480)
+    assert image.std() > 5, "the canvas is blank"
+    shot(page, "01_demo_load_tab")
+    rows = dh_rows(page)
+    assert [r[0] for r in rows] == ["1", "2", "3", "4", "5", "6"]
+    shot(page, "02_demo_tables")
+    local = ("http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:")
+    outside = [url for url in requests if not url.startswith(local)]
+    assert not outside, f"the page contacted {outside}"
+    page.close()
+
+
+def test_parallel_origin_switches_d2_between_112_and_0(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    widget = session.panels.convention_inputs["parallel_origin"]
+    open_tab(page, "Conventions")
+    choose(page, widget, "paper")
+    d2 = wait_for_d2(page, lambda d: abs(d - 112.4) < 0.5)
+    assert d2 == pytest.approx(112.37, abs=0.3)
+    shot(page, "03_ur3_paper_origin_d2_112")
+    open_tab(page, "Conventions")
+    choose(page, widget, "previous-origin")
+    d2 = wait_for_d2(page, lambda d: abs(d) < 0.5)
+    assert abs(d2) < 0.05
+    open_tab(page, "Conventions")
+    assert "d2 112.3" in page.inner_text("body")  # "table: d2 112.36 -> -0.00 mm"
+    assert "max FK difference" in page.inner_text("body")
+    shot(page, "04_ur3_previous_origin_d2_0")
+    page.close()
+
+
+def test_uploading_ur3_recordings_gives_table_ii(
+    browser: Browser, app: ViewerApp, faria_data: Path
+) -> None:
+    page, session = open_page(browser, app)
+    open_tab(page, "Conventions")
+    choose(page, session.panels.preset, "paper")
+    open_tab(page, "Load")
+    assert session.panels.robot.value == "ur3"  # joint types, home, nominal from the robot
+    for k in range(1, 7):
+        upload(
+            page,
+            session.panels.recording_upload,
+            f"j{k}.csv",
+            (faria_data / "UR3" / f"j{k}.csv").read_bytes(),
+        )
+        assert wait_for(lambda k=k: len(session.state.staged.files) == k), f"j{k}.csv not received"
+    assert wait_for(lambda: not session.controller.computed.loaded.simulated, timeout=30)
+    shown: list[np.ndarray] = []
+
+    def matches() -> bool:
+        shown.append(dh_values(page))
+        return shown[-1].shape == (6, 4) and np.allclose(shown[-1], UR3_TABLE_II, atol=TABLE_II_TOL)
+
+    assert wait_for(matches, timeout=20, interval=0.3), f"displayed {shown[-1]}"
+    shot(page, "05_ur3_uploads_table_ii")
+    page.close()
+
+
+def test_bad_upload_notifies_and_keeps_the_table(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    before_rows = dh_rows(page)
+    before = session.controller.computed
+    open_tab(page, "Load")
+    upload(page, session.panels.recording_upload, "j1.csv", b"0.1,0.2,0.3\nnot,a,number\n")
+    note = page.get_by_text(re.compile(r"j1\.csv: line 2"))
+    note.first.wait_for()
+    assert page.get_by_text("Upload refused").count() >= 1
+    shot(page, "06_bad_upload_notification")
+    assert session.controller.computed is before
+    assert dh_rows(page) == before_rows
+    page.close()
+
+
+def test_two_tabs_stay_independent(browser: Browser, app: ViewerApp) -> None:
+    page_a, session_a = open_page(browser, app)
+    page_b, session_b = open_page(browser, app)
+    assert session_a is not session_b
+    open_tab(page_a, "Conventions")
+    choose(page_a, session_a.panels.convention_inputs["parallel_origin"], "paper")
+    assert wait_for_d2(page_a, lambda d: abs(d - 112.4) < 0.5) == pytest.approx(112.37, abs=0.3)
+    open_tab(page_a, "View")
+    slider = session_a.panels.joint_sliders[1]
+    # A slider's number box: fill and Enter (arrow keys would orbit the camera too).
+    box = page_a.locator(f"[id='{slider._impl.uuid}']").locator("xpath=..").locator("input").last
+    box.fill("-45")
+    box.press("Enter")
+    assert wait_for(lambda: session_a.state.view.q is not None)
+    assert session_a.state.view.q[1] == pytest.approx(np.radians(-45.0))
+    assert abs(dh_values(page_b)[1, 2]) < 0.5  # tab B: still the nominal's d2
+    assert session_b.state.view.q is None
+    assert session_b.panels.convention_inputs["parallel_origin"].value == "nominal"
+    shot(page_a, "07_tab_a_paper_origin_moved")
+    shot(page_b, "08_tab_b_untouched")
+    page_a.close()
+    page_b.close()
+
+
+def test_step_by_step_shows_the_construction(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    open_tab(page, "Step")
+    for _ in range(2):
+        page.get_by_role("button", name="Next").click()
+        time.sleep(0.3)
+    assert wait_for(lambda: session.state.view.step == 2)
+    page.get_by_text("frame 2, from axes 2 and 3").first.wait_for()
+    nodes = page.evaluate("Object.keys(window.__viserMutable.nodeRefFromName)")
+    assert "/dhscope/stepper/moving" in nodes
+    shot(page, "09_stepper_parallel_pair")
+    page.close()

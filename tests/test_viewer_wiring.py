@@ -1,0 +1,605 @@
+"""The viewer's GUI wiring, Python-side: handle values assigned as a browser would set them.
+
+Each test opens its own headless tab (a real viser client over the websocket, no
+browser), so every test starts from a fresh per-tab state. Assigning ``handle.value``
+fires the callbacks synchronously (viser), and the controller's update runs inside
+that call: after the assignment, the tab's state, panels and scene are up to date.
+Uploads cannot be assigned; :func:`upload` fires the upload callbacks as viser does.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from viewer_clients import HeadlessClient, wait_for
+from viser import GuiApi, GuiEvent
+from viser._gui_handles import UploadedFile
+
+from app.sessions import load_session
+from app.viewer import controller as controller_module
+from app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
+from app.viewer.state import ConventionChoice
+
+UR3_TABLE_II = [  # a (mm), alpha (deg), d (mm), theta (deg): the paper's Table II
+    (0.0853, -90.0221, 152.0021, 0.0000),
+    (243.3269, 0.0008, 112.3699, 0.1516),
+    (213.4347, -0.0056, -0.0344, -0.0200),
+    (-0.0218, -90.0030, 0.0483, 0.0000),
+    (0.0167, -89.9977, 85.3869, -179.9813),
+    (0.0000, 0.0000, 81.7164, 0.0000),
+]
+TABLE_II_TOL = 0.002  # mm and deg: the rows are printed to 4 decimals
+
+
+@dataclass
+class Tab:
+    """One headless tab: its client, session, and what it was notified of / sent."""
+
+    headless: HeadlessClient
+    session: ClientSession
+    notes: list[tuple[str, str, dict]] = field(default_factory=list)
+    downloads: list[tuple[str, bytes]] = field(default_factory=list)
+
+    @property
+    def panels(self):
+        return self.session.panels
+
+    @property
+    def controller(self):
+        return self.session.controller
+
+    @property
+    def table(self) -> np.ndarray:
+        """The identified table in mm and degrees."""
+        arr = self.controller.computed.ident.table.as_array().copy()
+        arr[:, [0, 2]] *= 1e3
+        arr[:, [1, 3]] = np.degrees(arr[:, [1, 3]])
+        return arr
+
+    def errors(self) -> list[tuple[str, str, dict]]:
+        return [n for n in self.notes if n[2].get("color") == "red"]
+
+
+def open_tab(app: ViewerApp) -> Tab:
+    """A new tab of ``app``, once its first identification is drawn."""
+    headless = HeadlessClient(app.server)
+    assert wait_for(
+        lambda: (
+            (s := app.session(headless.client_id)) is not None
+            and s.controller.computed is not None
+            and s.controller.computed.diagnoses is not None
+        )
+    ), "the tab's session was not built"
+    session = app.session(headless.client_id)
+    tab = Tab(headless, session)
+    client = session.client
+    client.add_notification = lambda title, body, **kw: tab.notes.append((title, body, kw))  # type: ignore[method-assign]
+    client.send_file_download = lambda name, data, **kw: tab.downloads.append((name, data))  # type: ignore[method-assign]
+    return tab
+
+
+def upload(handle, name: str, content: bytes) -> None:
+    """What viser does when a browser finishes an upload: set the value, fire the callbacks."""
+    handle._impl.value = UploadedFile(name=name, content=content)
+    for cb in list(handle._impl.update_cb):
+        cb(GuiEvent(client=None, client_id=None, target=handle))
+
+
+def click(button) -> None:
+    """A button press (viser: assigning a button's value fires on_click)."""
+    button.value = True
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    """The demo server (UR3 simulated), one per module; every test opens its own tab."""
+    sessions = tmp_path_factory.mktemp("sessions")
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=sessions))
+    viewer.start()
+    yield viewer
+    viewer.stop()
+
+
+@pytest.fixture
+def tab(app: ViewerApp) -> Iterator[Tab]:
+    t = open_tab(app)
+    yield t
+    t.headless.close()
+
+
+# ----------------------------------------------------------------------------- startup
+
+
+def test_demo_is_ur3_recommended_with_one_row_per_joint(tab: Tab) -> None:
+    comp = tab.controller.computed
+    assert comp.loaded.robot.name == "ur3"
+    assert comp.loaded.simulated
+    assert comp.choice == ConventionChoice("recommended")
+    # Recommended + a nominal: the parallel pair's d follows the nominal (0).
+    assert abs(tab.table[1, 2]) < 0.5
+    rows = [ln for ln in tab.panels.dh_table.content.splitlines() if ln.startswith("| ")]
+    assert len(rows) == 2 + 6  # header, alignment, six joints
+    assert "ur3" in tab.panels.status.content
+    assert tab.panels.robot.value == "ur3"
+    assert tab.panels.joint_types.value == "RRRRRR"
+    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
+    assert "Forward kinematics" in tab.panels.comparison_table.content
+    assert "Axes 2-3" in tab.panels.diagnosis.content
+    assert len(tab.panels.joint_sliders) == 6
+    drawn = tab.controller.layers
+    assert drawn["points"].has_content and drawn["stick"].has_content
+    assert tab.controller.urdf_model.has_content  # the UR3's URDF with its meshes
+
+
+def test_localhost_by_default_and_no_share_button(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert (ServeConfig().host, ServeConfig().port) == ("127.0.0.1", 8080)
+    themes: list[dict] = []
+    real = GuiApi.configure_theme
+    monkeypatch.setattr(
+        GuiApi, "configure_theme", lambda self, **kw: themes.append(kw) or real(self, **kw)
+    )
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path))
+    viewer.start()
+    try:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        t = open_tab(viewer)
+        t.headless.close()
+    finally:
+        viewer.stop()
+    assert len(themes) == 2  # the server's, then the tab's
+    assert all(kw["show_share_button"] is False for kw in themes)
+
+
+# ----------------------------------------------------------------------------- conventions
+
+
+def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
+    tab: Tab, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls = []
+    real_fit = controller_module.fit_axes
+    monkeypatch.setattr(
+        controller_module, "fit_axes", lambda *a, **k: calls.append(1) or real_fit(*a, **k)
+    )
+    widget = tab.panels.convention_inputs["parallel_origin"]
+    widget.value = "paper"
+    assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
+    change = tab.controller.last_change
+    assert "parallel_origin" in change and "d2" in change and "112.3" in change
+    fk_mm = float(change.split("max FK difference ")[1].split(" mm")[0])
+    assert fk_mm < 0.02  # same robot (within the noise of near-parallel fitted axes)
+    widget.value = "previous-origin"
+    assert abs(tab.table[1, 2]) < 0.05
+    assert "d2 112.3" in tab.controller.last_change
+    assert "-> -0.00 mm" in tab.controller.last_change or "-> 0.00 mm" in tab.controller.last_change
+    assert calls == []  # a convention change reuses the fits
+    assert tab.panels.status.content.count("Last change") == 1
+    assert "Last change" in tab.panels.change_info.content
+
+
+def test_circle_fit_change_refits_once(tab: Tab) -> None:
+    cache = tab.controller.computed.loaded.fits_cache
+    before = len(cache)
+    tab.panels.convention_inputs["circle_fit"].value = "geometric"
+    assert len(cache) == before + 1
+    assert tab.controller.computed.conventions.circle_fit == "geometric"
+    assert tab.controller.computed.ident.fits[0].method == "geometric"
+
+
+def test_preset_resets_overrides_and_shows_the_presets_values(tab: Tab) -> None:
+    tab.panels.convention_inputs["sign_rule"].value = "continuity"
+    assert tab.session.state.conventions.overrides == (("sign_rule", "continuity"),)
+    tab.panels.preset.value = "paper"
+    assert tab.session.state.conventions == ConventionChoice("paper")
+    conv = tab.controller.computed.conventions
+    assert conv.preset == "paper" and conv.parallel_origin == "paper"
+    assert tab.panels.convention_inputs["parallel_origin"].value == "paper"
+    assert tab.panels.convention_inputs["tolerance_mode"].value == "raw"
+    # UR3 under the paper's rules: the paper's d2 ~ 112 mm, flagged in the table.
+    assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
+    assert "⚠" in tab.panels.dh_table.content
+
+
+def test_tolerances_are_typed_in_degrees_and_mm(tab: Tab) -> None:
+    angle = tab.panels.convention_inputs["angle_tolerance"]
+    assert angle.value == pytest.approx(0.5)  # degrees shown
+    angle.value = 0.001  # below the fitted 0.003-0.004 deg: pairs 2-3, 3-4 become skew
+    conv = tab.controller.computed.conventions
+    assert conv.angle_tolerance == pytest.approx(math.radians(0.001))
+    kinds = [r.kind for r in tab.controller.computed.ident.relations]
+    assert kinds[1] == "skew" and kinds[2] == "skew"
+    assert "classified skew" in tab.panels.dh_table.content  # warned in the table
+    tab.panels.convention_inputs["distance_tolerance"].value = 2.0
+    assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(2e-3)
+
+
+def test_zero_tolerance_is_refused_and_the_panel_set_back(tab: Tab) -> None:
+    before = tab.controller.computed
+    widget = tab.panels.convention_inputs["angle_tolerance"]
+    widget.value = 0.0
+    assert tab.errors() and "positive" in tab.errors()[-1][1]
+    assert tab.controller.computed is before
+    assert widget.value == pytest.approx(0.5)
+
+
+def test_switching_back_reuses_the_identification(tab: Tab) -> None:
+    widget = tab.panels.convention_inputs["parallel_origin"]
+    first = tab.controller.computed.ident
+    widget.value = "paper"
+    widget.value = "nominal"
+    assert tab.controller.computed.ident is first
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def _ur3_files(data: Path) -> list[tuple[str, bytes]]:
+    return [(f"j{k}.csv", (data / "UR3" / f"j{k}.csv").read_bytes()) for k in range(1, 7)]
+
+
+def test_uploading_the_ur3_recordings_gives_table_ii_under_the_paper_preset(
+    tab: Tab, faria_data: Path
+) -> None:
+    tab.panels.preset.value = "paper"
+    files = _ur3_files(faria_data)
+    for name, content in files[:5]:
+        upload(tab.panels.recording_upload, name, content)
+        assert tab.controller.computed.loaded.simulated  # not identified before the 6th
+    assert r"j5\.csv" in tab.panels.staged_info.content  # escaped markdown
+    upload(tab.panels.recording_upload, *files[5])
+    comp = tab.controller.computed
+    assert not comp.loaded.simulated
+    assert comp.loaded.sources == tuple(f"j{k}.csv" for k in range(1, 7))
+    np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
+    assert comp.ident.comparison is not None  # the UR3's nominal, from the robot
+    assert "(identified)" in tab.panels.staged_info.content
+    assert not tab.errors()
+
+
+def test_joint_order_comes_from_the_names_and_is_editable(tab: Tab, faria_data: Path) -> None:
+    tab.panels.preset.value = "paper"
+    files = _ur3_files(faria_data)
+    for name, content in reversed(files):
+        upload(tab.panels.recording_upload, name, content)
+    # Identified at the 6th upload, in name order whatever the upload order.
+    assert tab.panels.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
+    tab.panels.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
+    assert "missing j4.csv, j5.csv, j6.csv" in tab.errors()[-1][1]
+    tab.panels.order.value = "j2.csv, j1.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    assert tab.controller.computed.loaded.sources[:2] == ("j2.csv", "j1.csv")
+    assert not np.allclose(tab.table, np.array(UR3_TABLE_II), atol=1.0)  # other axes, other rows
+
+
+def test_bad_upload_notifies_and_keeps_the_previous_table(tab: Tab) -> None:
+    before = tab.controller.computed
+    shown = tab.panels.dh_table.content
+    upload(tab.panels.recording_upload, "j1.csv", b"1,2,3\nnot,a,number\n")
+    assert tab.errors()
+    _, body, _ = tab.errors()[-1]
+    assert "j1.csv" in body and "line 2" in body
+    assert tab.controller.computed is before
+    assert tab.panels.dh_table.content == shown
+    assert tab.session.state.staged.files == []
+
+
+def test_oversize_upload_is_refused(app: ViewerApp, tab: Tab) -> None:
+    tab.controller._max_bytes = 1000  # the cap's check, without a 50 MB test file
+    upload(tab.panels.recording_upload, "j1.csv", b"0.1,0.2,0.3\n" * 200)
+    assert "over the upload limit" in tab.errors()[-1][1]
+
+
+def test_upload_names_are_escaped(tab: Tab, faria_data: Path) -> None:
+    content = (faria_data / "UR3" / "j1.csv").read_bytes()
+    upload(tab.panels.recording_upload, "<img src=x onerror=alert(1)>j1.csv", content)
+    assert "<img" not in tab.panels.staged_info.content
+    assert "&lt;img" in tab.panels.staged_info.content
+
+
+def test_bad_home_is_refused_and_set_back(tab: Tab) -> None:
+    tab.panels.home.value = "0, 0, nope"
+    assert "initial positions" in tab.errors()[-1][1]
+    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
+    tab.panels.home.value = "1, 2, 3"
+    assert "3 values for 6 joints" in tab.errors()[-1][1]
+    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
+
+
+def test_typed_values_are_converted_to_si() -> None:
+    assert parse_home("90, 10", "RP") == pytest.approx((math.pi / 2, 0.01))
+    assert parse_offsets("3: 100, 0, 0") == ((3, (0.1, 0.0, 0.0)),)
+
+
+def test_robot_menu_loads_another_robot_and_a_bad_urdf_keeps_it(tab: Tab) -> None:
+    tab.panels.robot.value = "irb140"
+    comp = tab.controller.computed
+    assert comp.loaded.robot.name == "irb140"
+    assert len(tab.panels.joint_sliders) == 6
+    upload(tab.panels.urdf_upload, "evil.urdf", b"<!DOCTYPE x [<!ENTITY a 'b'>]><robot/>")
+    assert tab.errors() and "evil.urdf" in tab.errors()[-1][1]
+    assert tab.controller.computed is comp
+    assert tab.panels.robot.value == "irb140"
+
+
+def test_urdf_upload_gives_model_dh_and_a_simulated_recording(tab: Tab, shared_urdfs: Path) -> None:
+    upload(tab.panels.urdf_upload, "iiwa7.urdf", (shared_urdfs / "iiwa7.urdf").read_bytes())
+    comp = tab.controller.computed
+    assert not tab.errors(), tab.errors()
+    assert comp.loaded.chain is not None and comp.loaded.simulated
+    assert comp.model is not None and comp.ident.table.n == 7
+    assert "URDF model DH" in tab.panels.comparison_table.content
+    assert comp.ident.comparison.fk_max < 1e-3  # identified vs exact model: noise only
+    assert tab.panels.robot.value == NO_ROBOT
+    tab.panels.convention_inputs["sign_rule"].value = "paper"  # model DH recomputed too
+    assert tab.controller.computed.model is not comp.model
+
+
+# ----------------------------------------------------------------------------- view
+
+
+def test_joint_slider_moves_the_chains(tab: Tab) -> None:
+    stick = tab.controller.layers["stick"]
+    before = stick.end_pose.copy()
+    tab.panels.joint_sliders[0].value = 30.0  # degrees
+    assert tab.session.state.view.q[0] == pytest.approx(math.radians(30.0))
+    assert not np.allclose(stick.end_pose, before)
+    click(tab.panels.recording_pose)
+    assert tab.session.state.view.q is None
+    assert tab.panels.joint_sliders[0].value == pytest.approx(0.0)
+    np.testing.assert_allclose(stick.end_pose, before, atol=1e-12)
+
+
+def test_layer_checkboxes_hide_layers(tab: Tab) -> None:
+    tab.panels.layer_checkboxes["points"].value = False
+    assert not tab.controller.layers["points"].visible
+    tab.panels.layer_checkboxes["urdf"].value = False
+    assert tab.session.state.view.layers["urdf"] is False
+    tab.panels.layer_checkboxes["points"].value = True
+    assert tab.controller.layers["points"].visible
+
+
+def test_strict_normal_of_a_parallel_pair_is_pointed_at(tab: Tab) -> None:
+    scene = tab.session.client.scene
+    label = scene.get_handle_by_name("/dhscope/diagnosis/pair2/label")
+    assert label is not None
+    assert "away this way" in label.text and "d2 = " in label.text  # metres away: an arrow
+    assert scene.get_handle_by_name("/dhscope/diagnosis/pair2/pointer") is not None
+    tab.panels.layer_checkboxes["diagnosis"].value = False
+    assert scene.get_handle_by_name("/dhscope/diagnosis").visible is False
+
+
+def test_nominal_beside_shifts_the_nominal_and_the_model(tab: Tab) -> None:
+    nominal = tab.controller.layers["nominal"]
+    assert np.allclose(nominal.offset, 0.0)
+    tab.panels.beside.value = True
+    assert nominal.offset[1] > 0.1
+    root = tab.session.client.scene.get_handle_by_name("/dhscope/urdf")
+    np.testing.assert_allclose(root.position, nominal.offset)
+    tab.panels.beside.value = False
+    assert np.allclose(nominal.offset, 0.0)
+
+
+def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
+    click(tab.panels.next_step)
+    view = tab.session.state.view
+    assert view.stepping and view.step == 1
+    assert "Step 1" in tab.panels.step_text.content
+    assert "| **1** |" in tab.panels.dh_table.content
+    assert tab.controller.stepper.handles  # drawn
+    tab.panels.step.value = 2
+    assert "axes 2 and 3" in tab.panels.step_text.content
+    assert "**parallel**" in tab.panels.step_text.content
+    tab.panels.phase.value = 2.5
+    assert tab.controller.stepper.moving_pose is not None
+    click(tab.panels.prev_step)
+    assert tab.session.state.view.step == 1
+    tab.panels.stepping.value = False
+    assert not tab.controller.stepper.handles
+    assert "**1**" not in tab.panels.dh_table.content
+
+
+def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(controller_module, "MOTION_SECONDS", 0.02)
+    monkeypatch.setattr(controller_module, "STEP_HOLD_SECONDS", 0.0)
+    tab.panels.step.value = 5
+    click(tab.panels.play)
+    assert tab.session.state.view.playing
+    assert wait_for(lambda: not tab.session.state.view.playing, timeout=10)
+    assert tab.session.state.view.step == 6
+    assert tab.panels.play.label == "Play"
+
+
+# ----------------------------------------------------------------------------- export, sessions
+
+
+def test_exports_send_every_format(tab: Tab) -> None:
+    for kind in ("yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"):
+        click(tab.panels.export_buttons[kind])
+    names = [n for n, _ in tab.downloads]
+    assert names == [
+        "ur3_dh.yaml",
+        "ur3_dh.csv",
+        "ur3_dh.md",
+        "ur3_dh.tex",
+        "ur3_identified.urdf",
+        "ur3_dhrobot.py",
+        "ur3_session.yaml",
+    ]
+    files = dict(tab.downloads)
+    assert len(yaml.safe_load(files["ur3_dh.yaml"])["dh"]) == 6
+    assert len(files["ur3_dh.csv"].decode().splitlines()) == 7
+    assert ET.fromstring(files["ur3_identified.urdf"]).tag == "robot"
+    assert b"DHRobot" in files["ur3_dhrobot.py"]
+    assert b"tabular" in files["ur3_dh.tex"]
+    assert load_session(files["ur3_session.yaml"]).robot == "ur3"
+
+
+def test_session_save_and_load_round_trip(app: ViewerApp, tab: Tab) -> None:
+    tab.panels.convention_inputs["parallel_origin"].value = "paper"
+    tab.panels.session_name.value = "demo paper origin"
+    click(tab.panels.save_session)
+    saved = app.config.sessions_dir / "demo paper origin.yaml"
+    assert saved.is_file(), tab.notes
+    assert "demo paper origin.yaml" in tab.panels.session_choice.options
+    tab.panels.convention_inputs["parallel_origin"].value = "previous-origin"
+    tab.panels.session_choice.value = "demo paper origin.yaml"
+    click(tab.panels.load_session)
+    assert tab.session.state.conventions.overrides == (("parallel_origin", "paper"),)
+    assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
+
+
+def test_session_names_cannot_escape(app: ViewerApp, tab: Tab) -> None:
+    for name in ("../escape", "/tmp/escape", "a/b"):
+        tab.panels.session_name.value = name
+        click(tab.panels.save_session)
+        assert tab.errors()[-1][0] == "Session not saved"
+    assert not (app.config.sessions_dir.parent / "escape.yaml").exists()
+    tab.panels.session_choice.value = "../../etc/passwd"
+    click(tab.panels.load_session)
+    assert tab.errors()[-1][0] == "Session not loaded"
+
+
+def test_broken_session_upload_is_a_message(tab: Tab) -> None:
+    before = tab.controller.computed
+    upload(tab.panels.session_upload, "broken.yaml", b"dhscope_session: 1\nsource: [unclosed\n")
+    assert tab.errors()[-1][0] == "Session not loaded"
+    assert "broken.yaml" in tab.errors()[-1][1]
+    assert tab.controller.computed is before
+
+
+def test_session_with_embedded_recordings_reloads_the_same_table(
+    tab: Tab, faria_data: Path
+) -> None:
+    tab.panels.preset.value = "paper"
+    for name, content in _ur3_files(faria_data):
+        upload(tab.panels.recording_upload, name, content)
+    click(tab.panels.export_buttons["session"])
+    name, data = tab.downloads[-1]
+    tab.panels.robot.value = "irb140"
+    upload(tab.panels.session_upload, name, data)
+    assert not tab.errors(), tab.errors()
+    np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
+
+
+# ----------------------------------------------------------------------------- robustness
+
+
+def test_internal_error_is_a_notification_and_the_tab_lives_on(
+    tab: Tab, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = tab.controller.computed
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(tab.controller, "compute", broken)
+    tab.panels.convention_inputs["sign_rule"].value = "paper"
+    assert tab.errors()[-1][0] == "Internal error"
+    assert tab.controller.computed is before
+    monkeypatch.undo()
+    tab.panels.convention_inputs["sign_rule"].value = "paper"
+    assert tab.controller.computed.conventions.sign_rule == "paper"
+
+
+def test_concurrent_requests_coalesce(tab: Tab) -> None:
+    ctl, state = tab.controller, tab.session.state
+    start = ctl.updates
+
+    def move(k: int) -> None:
+        with state.lock:
+            state.view.q = tuple(math.radians(k) for _ in range(6))
+        ctl.request_update()
+
+    threads = [threading.Thread(target=move, args=(k,)) for k in range(16)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert wait_for(lambda: not ctl._run_lock.locked())
+    assert ctl.updates - start <= 16
+    final = state.view.q
+    np.testing.assert_allclose(ctl.layers["stick"]._drawn[1], final)
+
+
+def test_two_tabs_are_independent(app: ViewerApp, tab: Tab, faria_data: Path) -> None:
+    other = open_tab(app)
+    try:
+        assert other.session is not tab.session
+        tab.panels.convention_inputs["parallel_origin"].value = "paper"
+        tab.panels.joint_sliders[1].value = 20.0
+        for name, content in _ur3_files(faria_data):
+            upload(tab.panels.recording_upload, name, content)
+        assert not tab.controller.computed.loaded.simulated
+        assert other.controller.computed.loaded.simulated
+        assert abs(other.table[1, 2]) < 0.5
+        assert other.panels.convention_inputs["parallel_origin"].value == "nominal"
+        assert other.session.state.view.q is None
+        assert other.panels.joint_sliders[1].value == pytest.approx(0.0)
+        assert tab.session.client.scene is not other.session.client.scene
+        other.panels.robot.value = "mico"
+        assert tab.controller.computed.loaded.robot.name == "ur3"
+        assert not other.errors() and not tab.errors()
+    finally:
+        other.headless.close()
+
+
+def test_closing_a_tab_drops_its_session(app: ViewerApp) -> None:
+    t = open_tab(app)
+    cid = t.headless.client_id
+    t.headless.close()
+    assert wait_for(lambda: app.session(cid) is None)
+
+
+def test_bad_startup_source_fails_before_listening(tmp_path: Path) -> None:
+    from identify.errors import InputError
+
+    viewer = ViewerApp(ServeConfig(source=str(tmp_path / "missing"), port=0))
+    with pytest.raises(InputError, match="no such file"):
+        viewer.start()
+    assert viewer.server is None
+
+
+def test_serve_subcommand_options() -> None:
+    import argparse
+
+    from app import cmd_serve
+
+    parser = argparse.ArgumentParser()
+    cmd_serve.add_parser(parser.add_subparsers())
+    args = parser.parse_args(["serve"])
+    assert (args.source, args.host, args.port, args.max_upload_mb) == (None, "127.0.0.1", 8080, 50)
+    assert args.run is cmd_serve.run
+    args = parser.parse_args(["serve", "ur3", "--port", "0", "--host", "0.0.0.0"])
+    assert (args.source, args.port, args.host) == ("ur3", 0, "0.0.0.0")
+
+
+def test_serve_runs_and_prints_the_url(capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from app import cmd_serve
+
+    parser = argparse.ArgumentParser()
+    cmd_serve.add_parser(parser.add_subparsers())
+    args = parser.parse_args(["serve", "irb140", "--port", "0"])
+    ready, stop = threading.Event(), threading.Event()
+    result: list[int] = []
+    thread = threading.Thread(
+        target=lambda: result.append(cmd_serve.run(args, ready=ready, stop=stop)), daemon=True
+    )
+    thread.start()
+    assert ready.wait(30)
+    stop.set()
+    thread.join(10)
+    assert result == [0]
+    assert "dhscope viewer: http://127.0.0.1:" in capsys.readouterr().out

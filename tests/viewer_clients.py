@@ -1,0 +1,82 @@
+"""Headless viser clients for tests and benchmarks: real ``ClientHandle``s without a browser.
+
+A :class:`HeadlessClient` opens viser's websocket with the matching protocol
+version, sends the first camera message (viser registers a client only then),
+and drains whatever the server sends, so that the server's per-tab code
+(``on_client_connect``, ``client.gui``, ``client.scene``) runs exactly as for a
+browser tab.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import msgspec
+import viser
+from viser import _messages
+from websockets.sync.client import connect
+
+CONNECT_TIMEOUT = 10.0
+"""Seconds to wait for the server to register a client (it takes ~0.1 s)."""
+
+
+class HeadlessClient:
+    """One fake browser tab connected to ``server``."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        before = set(server.get_clients())
+        url = f"ws://127.0.0.1:{server.get_port()}"
+        self._ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
+        self.received_bytes = 0
+        """Bytes the server sent this tab (the drain counts them)."""
+        self._closed = False
+        self._drain = threading.Thread(target=self._read, daemon=True)
+        self._drain.start()
+        camera = _messages.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0),
+            position=(1.0, -1.0, 1.0),
+            fov=1.0,
+            near=0.01,
+            far=100.0,
+            image_height=720,
+            image_width=1280,
+            look_at=(0.0, 0.0, 0.3),
+            up_direction=(0.0, 0.0, 1.0),
+        )
+        self._ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
+        deadline = time.monotonic() + CONNECT_TIMEOUT
+        while time.monotonic() < deadline:
+            new = set(server.get_clients()) - before
+            if new:
+                self.client_id = new.pop()
+                self.client = server.get_clients()[self.client_id]
+                return
+            time.sleep(0.01)
+        raise TimeoutError("the viser server did not register the headless client")
+
+    def _read(self) -> None:
+        try:
+            while not self._closed:
+                message = self._ws.recv()
+                self.received_bytes += len(message)
+        except Exception:
+            return
+
+    def close(self) -> None:
+        """Disconnect (the server runs its disconnect callbacks)."""
+        self._closed = True
+        self._ws.close()
+
+
+def wait_for(
+    predicate: Callable[[], object], timeout: float = 20.0, interval: float = 0.02
+) -> bool:
+    """Poll ``predicate()`` until true or ``timeout`` seconds passed."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return bool(predicate())
