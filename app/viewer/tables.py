@@ -78,7 +78,9 @@ def changed_cells(before: DHTable, after: DHTable) -> list[str]:
             a, b = old[i, col], new[i, col]
             if abs(b - a) >= MIN_CELL_CHANGE:
                 unit = "deg" if col in ANGLE_COLUMNS else "mm"
-                out.append(f"{name}{i + 1} {a + 0.0:.2f} -> {b + 0.0:.2f} {unit}")
+                # round(..) + 0.0: no "-0.00" for a value that rounds to zero
+                before_text, after_text = (f"{round(v, 2) + 0.0:.2f}" for v in (a, b))
+                out.append(f"{name}{i + 1} {before_text} -> {after_text} {unit}")
     return out
 
 
