@@ -88,18 +88,24 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
 
-    joint_types = None
+    # Where the joint types come from, to name it when they do not fit the recording.
     if args.joint_types:
-        joint_types = parse_joint_types(args.joint_types)
+        joint_types, origin = parse_joint_types(args.joint_types), "--joint-types"
     elif recording.meta:
-        joint_types = "".join(m.type for m in recording.meta)
+        joint_types, origin = "".join(m.type for m in recording.meta), "recording.yaml"
     elif robot is not None:
-        joint_types = robot.joint_types
-    joint_types = joint_types or "R" * recording.n_joints
+        joint_types, origin = robot.joint_types, f"--robot {args.robot}"
+    else:
+        joint_types, origin = "R" * recording.n_joints, "--joint-types"
     if len(joint_types) != recording.n_joints:
         raise InputError(
             f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
-            "--joint-types",
+            origin,
+        )
+    if nominal is not None and nominal.joint_types != joint_types:
+        raise InputError(
+            f"the nominal has joints {nominal.joint_types}, the recording {joint_types}",
+            f"--nominal {args.nominal}" if args.nominal else f"--robot {args.robot}",
         )
 
     if args.home:
