@@ -603,3 +603,28 @@ def test_serve_runs_and_prints_the_url(capsys: pytest.CaptureFixture[str]) -> No
     thread.join(10)
     assert result == [0]
     assert "dhscope viewer: http://127.0.0.1:" in capsys.readouterr().out
+
+
+SHIPPED_SESSIONS = sorted((Path(__file__).resolve().parents[1] / "sessions").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_SESSIONS, ids=[p.stem for p in SHIPPED_SESSIONS])
+def test_shipped_sessions_open_in_the_viewer_and_identify_their_robot(path):
+    """Each example session loads as the viewer loads it; its robot comes back (FK)."""
+    from app.viewer.sources import load_source, resolve_source
+    from identify.pipeline import identify
+
+    inputs, choice = resolve_source(str(path))
+    loaded = load_source(inputs)
+    conv = choice.resolve(has_nominal=loaded.nominal is not None)
+    ident = identify(
+        loaded.recording,
+        loaded.joint_types,
+        conv,
+        home=loaded.home,
+        nominal=loaded.nominal,
+        tracked_offsets=loaded.tracked_offsets,
+    )
+    assert ident.comparison is not None
+    # Simulated with 0.05 mm noise: the identified robot is the nominal within a few mm.
+    assert ident.comparison.fk_max < 5e-3

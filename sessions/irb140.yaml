@@ -1,0 +1,32 @@
+# dhscope session (format: sessions/README.md). Open it with: dhscope serve <this file>
+# Units are in the key names: _deg degrees, _mm millimetres, points_m metres.
+# Paths are relative to this file's folder and must stay inside it.
+dhscope_session: 1
+name: irb140
+description: |
+  ABB IRB 140, simulated by the paper's protocol. Recommended conventions with
+  the nominal: axes 2-3 are parallel, so d2 follows the nominal; axis 1 and 2
+  are skew (a1 = 70 mm).
+source:
+  robot: irb140
+units: auto
+conventions:
+  preset: recommended
+  sign_rule: nominal
+  parallel_origin: nominal
+  circle_fit: algebraic
+  direction_rule: robust
+  tolerance_mode: metric
+  raw_tolerance: 0.001
+  angle_tolerance_deg: 0.5
+  distance_tolerance_mm: 0.5
+  intersection: foot
+  base_frame: computed
+  prismatic_axis: through-next
+  copy_previous_x: false
+  orthonormal_frames: true
+simulation:
+  samples: 200
+  noise_mm: 0.05
+  seed: 0
+  ranges: protocol
