@@ -35,6 +35,7 @@ import os
 import re
 import stat
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal
@@ -58,6 +59,10 @@ leaves room for long recordings while keeping a hostile upload from exhausting m
 
 MAX_YAML_BYTES: int = 2**20
 """Largest ``recording.yaml`` read (bytes): a real one is a few hundred bytes."""
+
+PARALLEL_READ_BYTES: int = 16 * 2**20
+"""Recordings larger than this (all files) are read on a thread pool; below it,
+threads cost more than they save."""
 
 MAX_JOINTS: int = 64
 """Most joints in one recording; serial arms have fewer than 10, this only bounds work."""
@@ -830,8 +835,30 @@ def _read_files(
 ) -> Recording:
     if len(sources) > MAX_JOINTS:
         raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
-    arrays = [read_points_file(s, max_bytes=max_bytes) for s in sources]
+    arrays = _read_all(sources, max_bytes)
     return _assemble(arrays, sources, units, notes)
+
+
+def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
+    """Read point files, several at once when they are large.
+
+    Arrow parses without the GIL, so while one file is parsed the next one is read
+    and decoded. Errors are those of the first bad file in joint order, as in a
+    sequential read.
+    """
+    sizes = [_size_or_zero(s) for s in sources]
+    if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
+        return [read_points_file(s, max_bytes=max_bytes) for s in sources]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        futures = [pool.submit(read_points_file, s, max_bytes=max_bytes) for s in sources]
+        return [f.result() for f in futures]
+
+
+def _size_or_zero(source: str | Path) -> int:
+    try:
+        return os.stat(source).st_size
+    except (OSError, ValueError):
+        return 0  # the sequential read reports it
 
 
 def _assemble(
