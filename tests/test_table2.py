@@ -119,3 +119,36 @@ def test_table_ii_shows_the_parallel_ambiguity_the_paper_reports(faria_data):
     assert d[1] + d[2] + d[3] == pytest.approx(0.11235, abs=0.5e-3)
     kinds = [r.kind for r in ident.relations]
     assert kinds == ["intersecting", "parallel", "parallel", "intersecting", "intersecting"]
+
+
+BUNDLED = {
+    "ABB": "irb140",
+    "UR3": "ur3",
+    "MICO": "mico",
+    "COBRA": "cobra650",
+    "KUKA": "iiwa7",
+    "SAWYER1": "sawyer",
+}
+
+
+@pytest.mark.parametrize("robot", list(BUNDLED))
+def test_recommended_with_the_nominal_has_no_jumps_or_flips(faria_data, robot):
+    """Table II's 112 mm d jumps and 180 deg flips are convention, not measurement:
+    with every free choice following the datasheet, each parameter lands near it."""
+    from identify.conventions import resolve_conventions
+    from identify.robots import load_robot
+
+    model = load_robot(BUNDLED[robot])
+    ident = identify(
+        read_recording([faria_data / robot]),
+        model.joint_types,
+        resolve_conventions(has_nominal=True),
+        home=model.home,
+        nominal=model.dh,
+        tracked_offsets=model.tracked_offsets,
+    )
+    assert ident.comparison is not None
+    diff = ident.comparison.difference
+    # Real robots (KUKA, Sawyer) and simulator noise: within a millimetre and 0.5 deg.
+    assert np.abs(diff[:, [0, 2]]).max() < 1e-3
+    assert np.abs(diff[:, [1, 3]]).max() < math.radians(0.5)
