@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Literal
 
 import numpy as np
 
@@ -116,35 +117,52 @@ def parse_floats(text: str, option: str) -> list[float]:
     return values
 
 
-def parse_home(text: str, joint_types: str) -> np.ndarray:
-    """--home: degrees for revolute joints, metres for prismatic ones, to SI."""
-    values = parse_floats(text, "--home")
+TypedLength = Literal["m", "mm"]
+"""Unit people type lengths in: the CLI's ``--home`` and ``--tracked-offset`` take
+metres (as the issue's examples), the viewer's panel millimetres."""
+
+_PER_METRE: dict[str, float] = {"m": 1.0, "mm": 1e3}
+
+
+def parse_home(
+    text: str, joint_types: str, *, option: str = "--home", length: TypedLength = "m"
+) -> np.ndarray:
+    """Initial positions as typed (degrees for revolute joints, ``length`` for
+    prismatic ones) to SI."""
+    values = parse_floats(text, option)
     if len(values) != len(joint_types):
         raise InputError(
-            f"{len(values)} values for {len(joint_types)} joints ({joint_types})", "--home"
+            f"{len(values)} values for {len(joint_types)} joints ({joint_types})", option
         )
+    scale = _PER_METRE[length]
     return np.array(
-        [math.radians(v) if t == "R" else v for v, t in zip(values, joint_types, strict=True)]
+        [
+            math.radians(v) if t == "R" else v / scale
+            for v, t in zip(values, joint_types, strict=True)
+        ]
     )
 
 
-def parse_tracked_offsets(items: list[str] | None) -> dict[int, np.ndarray]:
-    """--tracked-offset J:x,y,z (metres, base frame), repeatable."""
+def parse_tracked_offsets(
+    items: list[str] | None, *, option: str = "--tracked-offset", length: TypedLength = "m"
+) -> dict[int, np.ndarray]:
+    """Tracked offsets as typed, ``J:x,y,z`` each (base frame, ``length``), to SI."""
     out: dict[int, np.ndarray] = {}
     for item in items or []:
         joint, sep, vec = item.partition(":")
-        values = parse_floats(vec, "--tracked-offset")
+        values = parse_floats(vec, option)
         if not sep or not joint.strip().isdigit() or len(values) != 3:
-            raise InputError(f"expected J:x,y,z (e.g. 3:0.1,0,0), got {item!r}", "--tracked-offset")
-        out[int(joint)] = np.array(values)
+            example = "3:0.1,0,0" if length == "m" else "3: 100, 0, 0"
+            raise InputError(
+                f"expected J:x,y,z in {length} (e.g. {example}), got {item.strip()!r}", option
+            )
+        out[int(joint)] = np.array(values) / _PER_METRE[length]
     return out
 
 
-def parse_joint_types(text: str) -> str:
-    """--joint-types RRPR."""
-    jt = text.strip().upper()
+def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
+    """Joint types as typed: ``RRPR`` (spaces and commas ignored)."""
+    jt = text.strip().upper().replace(" ", "").replace(",", "")
     if not jt or set(jt) - {"R", "P"}:
-        raise InputError(
-            f"joint types are letters R and P (e.g. RRPR), got {text!r}", "--joint-types"
-        )
+        raise InputError(f"joint types are letters R and P (e.g. RRPR), got {text!r}", option)
     return jt

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
+from app import options
 from app.viewer.state import (
     LAYER_KEYS,
     ConventionChoice,
@@ -189,39 +190,15 @@ def format_home(home: Sequence[float], joint_types: str) -> str:
     return ", ".join(parts)
 
 
-def parse_numbers(text: str, source: str) -> list[float]:
-    """Numbers separated by commas or spaces, or InputError naming ``source``."""
-    try:
-        values = [float(v) for v in text.replace(",", " ").split()]
-    except ValueError:
-        raise InputError(f"expected numbers separated by commas, got {text!r}", source) from None
-    if not all(math.isfinite(v) for v in values):
-        raise InputError(f"numbers must be finite, got {text!r}", source)
-    return values
-
-
 def parse_home(text: str, joint_types: str) -> tuple[float, ...]:
     """Typed initial positions (deg for R, mm for P) to SI."""
-    values = parse_numbers(text, "initial positions")
-    if len(values) != len(joint_types):
-        raise InputError(
-            f"{len(values)} values for {len(joint_types)} joints ({joint_types})",
-            "initial positions",
-        )
-    return tuple(
-        math.radians(v) if t == "R" else v / MM_PER_M
-        for v, t in zip(values, joint_types, strict=True)
-    )
+    home = options.parse_home(text, joint_types, option="initial positions", length="mm")
+    return tuple(float(v) for v in home)
 
 
 def parse_joint_types(text: str) -> str:
     """Typed joint types (``RRPR``)."""
-    jt = text.strip().upper().replace(" ", "").replace(",", "")
-    if not jt or set(jt) - {"R", "P"}:
-        raise InputError(
-            f"joint types are letters R and P (e.g. RRPR), got {text!r}", "joint types"
-        )
-    return jt
+    return options.parse_joint_types(text, option="joint types")
 
 
 def format_offsets(offsets: dict[int, np.ndarray]) -> str:
@@ -233,18 +210,9 @@ def format_offsets(offsets: dict[int, np.ndarray]) -> str:
 
 def parse_offsets(text: str) -> tuple[tuple[int, tuple[float, float, float]], ...]:
     """Typed tracked offsets (``3: 100, 0, 0; 4: 0 0 10``, mm) to SI."""
-    out = []
-    for item in (part for part in text.split(";") if part.strip()):
-        joint, sep, vec = item.partition(":")
-        values = parse_numbers(vec, "tracked offset")
-        if not sep or not joint.strip().isdigit() or len(values) != 3:
-            raise InputError(
-                f"expected J: x, y, z in mm (e.g. 3: 100, 0, 0), got {item.strip()!r}",
-                "tracked offset",
-            )
-        x, y, z = (v / MM_PER_M for v in values)
-        out.append((int(joint), (x, y, z)))
-    return tuple(out)
+    items = [part for part in text.split(";") if part.strip()]
+    offsets = options.parse_tracked_offsets(items, option="tracked offset", length="mm")
+    return tuple((j, (float(v[0]), float(v[1]), float(v[2]))) for j, v in offsets.items())
 
 
 def parse_order(text: str) -> tuple[str, ...]:
