@@ -28,16 +28,10 @@ from app.viewer import controller as controller_module
 from app.viewer.app import ClientSession, ServeConfig, ViewerApp
 from app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
 from app.viewer.state import ConventionChoice
+from tests.paper_data import TABLE_II, TOL_MM
 
-UR3_TABLE_II = [  # a (mm), alpha (deg), d (mm), theta (deg): the paper's Table II
-    (0.0853, -90.0221, 152.0021, 0.0000),
-    (243.3269, 0.0008, 112.3699, 0.1516),
-    (213.4347, -0.0056, -0.0344, -0.0200),
-    (-0.0218, -90.0030, 0.0483, 0.0000),
-    (0.0167, -89.9977, 85.3869, -179.9813),
-    (0.0000, 0.0000, 81.7164, 0.0000),
-]
-TABLE_II_TOL = 0.002  # mm and deg: the rows are printed to 4 decimals
+UR3_TABLE_II = TABLE_II["UR3"]
+TABLE_II_TOL = TOL_MM  # mm and deg alike: Table II prints 4 decimals
 
 
 @dataclass

@@ -23,6 +23,7 @@ import pytest
 from viewer_clients import wait_for
 
 from app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from tests.paper_data import TABLE_II, TOL_MM
 
 pytestmark = pytest.mark.browser
 
@@ -40,15 +41,8 @@ CHROMIUM_ARGS = [
 ]
 VIEWPORT = {"width": 1280, "height": 800}
 PAGE_TIMEOUT_MS = 60_000  # software WebGL and the UR3's meshes: first paint takes seconds
-UR3_TABLE_II = [  # a (mm), alpha (deg), d (mm), theta (deg): the paper's Table II
-    (0.0853, -90.0221, 152.0021, 0.0000),
-    (243.3269, 0.0008, 112.3699, 0.1516),
-    (213.4347, -0.0056, -0.0344, -0.0200),
-    (-0.0218, -90.0030, 0.0483, 0.0000),
-    (0.0167, -89.9977, 85.3869, -179.9813),
-    (0.0000, 0.0000, 81.7164, 0.0000),
-]
-TABLE_II_TOL = 0.002  # the table prints 4 decimals
+UR3_TABLE_II = TABLE_II["UR3"]
+TABLE_II_TOL = TOL_MM  # mm and deg alike: Table II prints 4 decimals
 
 
 def _missing() -> str | None:
