@@ -115,3 +115,30 @@ SCARA = DHTable.from_array(
     [[0.35, 0, 0.4, 0], [0.3, math.pi, 0, 0], [0, 0, 0.1, 0], [0, 0, 0.05, 0]],
     "RRPR",
 )
+
+
+UR3 = DHTable.from_array(
+    [
+        [0.0, -math.pi / 2, 0.1519, 0.0],
+        [0.24365, 0.0, 0.0, 0.0],
+        [0.21325, 0.0, 0.0, 0.0],
+        [0.0, -math.pi / 2, 0.11235, 0.0],
+        [0.0, math.pi / 2, 0.08535, 0.0],
+        [0.0, 0.0, 0.0819, 0.0],
+    ],
+    "RRRRRR",
+)
+"""UR3 nominal standard DH (a, alpha, d, theta; m, rad), base = identity."""
+
+COBRA_LIKE = DHTable.from_array(
+    [[0.4, 0.0, 0.205, 0.0], [0.25, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]],
+    "RRPR",
+)
+"""A COBRA-like SCARA: parallel axes 1-2-3-4, identical axes 3-4, a prismatic joint."""
+
+RECORDING_POSES = {
+    "RRRRRR": np.array([0.1, -0.4, 0.6, -0.3, 0.5, 0.2]),
+    "RRPR": np.array([0.2, 0.3, 0.05, 0.1]),
+}
+"""Joint values at the recording pose (rad, m), by joint types: non-zero, to exercise
+the compensation of theta and d."""

@@ -32,31 +32,9 @@ from identify.dh import DHTable
 from identify.fits import AxisFit, fit_joint
 from identify.kinematics import frame_poses
 from identify.pipeline import Identification, identify_axes
-
-UR3 = DHTable.from_array(
-    [
-        [0.0, -math.pi / 2, 0.1519, 0.0],
-        [0.24365, 0.0, 0.0, 0.0],
-        [0.21325, 0.0, 0.0, 0.0],
-        [0.0, -math.pi / 2, 0.11235, 0.0],
-        [0.0, math.pi / 2, 0.08535, 0.0],
-        [0.0, 0.0, 0.0819, 0.0],
-    ],
-    "RRRRRR",
-)
-"""UR3 nominal standard DH (a, alpha, d, theta; m, rad)."""
-
-SCARA = DHTable.from_array(
-    [[0.4, 0.0, 0.205, 0.0], [0.25, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]],
-    "RRPR",
-)
-"""A COBRA-like SCARA with a prismatic third joint."""
-
-HOME = {
-    "RRRRRR": np.array([0.1, -0.4, 0.6, -0.3, 0.5, 0.2]),
-    "RRPR": np.array([0.2, 0.3, 0.05, 0.1]),
-}
-"""Joint values at the recording pose (rad, m): non-zero to exercise compensation."""
+from tests.synthetic import COBRA_LIKE as SCARA
+from tests.synthetic import RECORDING_POSES as HOME
+from tests.synthetic import UR3
 
 SAMPLES = 40
 """Points per joint: enough for exact fits, few enough to keep the tests fast."""
