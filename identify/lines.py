@@ -118,7 +118,8 @@ def relate(
         meet_margin = conv.distance_tolerance - (parallel_distance if parallel else distance)
         reason = (
             f"angle {math.degrees(angle):.4g} deg vs {math.degrees(conv.angle_tolerance):.4g}"
-            f" deg; distance {distance * 1e3:.4g} mm vs {conv.distance_tolerance * 1e3:.4g} mm"
+            f" deg; distance {(parallel_distance if parallel else distance) * 1e3:.4g} mm vs "
+            f"{conv.distance_tolerance * 1e3:.4g} mm"
         )
     meets = meet_margin > 0
     if parallel:

@@ -24,6 +24,10 @@ from identify.kinematics import fk_deviation
 from identify.lines import LineRelation
 from identify.recording import JointRecording, Recording
 
+FEW_SAMPLES = 10
+"""A circle needs 3 points and passes through them exactly: under this many samples
+the residuals cannot reveal a bad recording: warn."""
+
 SHORT_ARC = math.radians(20.0)
 """Arcs shorter than this give poorly determined centres: warn (the paper
 recommends a third of the joint's range)."""
@@ -168,6 +172,11 @@ def compare_with_nominal(table: DHTable, nominal: DHTable) -> NominalComparison:
 def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> list[str]:
     out: list[str] = []
     for j, fit in enumerate(fits or (), start=1):
+        if fit.samples < FEW_SAMPLES:
+            out.append(
+                f"joint {j}: only {fit.samples} samples: the fit has little or no redundancy "
+                "(its residuals say nothing)"
+            )
         if fit.axis.joint_type == "R" and fit.span < SHORT_ARC:
             out.append(
                 f"joint {j}: short arc ({math.degrees(fit.span):.1f} deg): centre poorly determined"

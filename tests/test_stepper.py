@@ -158,7 +158,7 @@ def test_step_text_explains_the_pair(ident) -> None:
     assert "base frame" in step_text(ident, 0)
     text = step_text(ident, 2)  # axes 2 and 3: parallel
     rel = ident.frames[2].relation
-    assert f"Step 2 of {n}" in text and "**parallel**" in text
+    assert f"Step 2 (of 0..{n})" in text and "**parallel**" in text
     assert f"{rel.real:.6f}" in text and "margin" in text and "| parallel: angle |" in text
     for word in ("rotate θ", "slide d", "slide a", "rotate α", "*What DH means here:*"):
         assert word in text

@@ -35,6 +35,7 @@ from app.sessions import Session, embed_recording, load_session, save_session
 from app.viewer.diagnosis_layer import DiagnosisLayer
 from app.viewer.layers import SceneLayers
 from app.viewer.panels import (
+    NUMBER_SCALES,
     PHASE_MAX,
     JointSliderSpec,
     Panels,
@@ -177,7 +178,10 @@ def _convention_changes(before: Conventions, after: Conventions) -> list[str]:
         a, b = getattr(before, f.name), getattr(after, f.name)
         if a != b:
             if isinstance(a, float):
-                out.append(f"`{f.name}` {a:.6g} -> {b:.6g}")
+                # As typed in the panel: degrees and millimetres, not SI.
+                scale = NUMBER_SCALES.get(f.name, (1.0, 0.0))[0]
+                unit = {"angle_tolerance": " deg", "distance_tolerance": " mm"}.get(f.name, "")
+                out.append(f"`{f.name}` {a * scale:.6g} -> {b * scale:.6g}{unit}")
             else:
                 out.append(f"`{f.name}` {a} -> {b}")
     return out

@@ -758,9 +758,13 @@ class Panels:
             spec = self._slider_spec
             if spec is None:
                 return
+            sliders = list(self.joint_sliders)
+            if len(sliders) != len(spec.joint_types):
+                return  # the sliders are being rebuilt for another chain
+            # A typed value is not clamped by viser: keep it inside the joint's limits.
             q = tuple(
-                math.radians(s.value) if jt == "R" else s.value / MM_PER_M
-                for s, jt in zip(self.joint_sliders, spec.joint_types, strict=True)
+                float(np.clip(math.radians(s.value) if jt == "R" else s.value / MM_PER_M, lo, hi))
+                for s, jt, (lo, hi) in zip(sliders, spec.joint_types, spec.limits, strict=True)
             )
             self._edit(lambda s: setattr(s.view, "q", q))
 

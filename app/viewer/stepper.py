@@ -210,8 +210,13 @@ def _motion_lines(ident: Identification, i: int) -> list[str]:
         "",
         f"*What DH means here:* frame {i} sits on frame {i - 1} by turning about joint "
         f"{i}'s axis by θ and sliding along it by d to the common normal, then going a "
-        f"along that normal to axis {i + 1} and twisting by α to line z up with it. "
-        f"Moving joint {i} only adds to {var}.",
+        + (
+            f"along that normal to axis {i + 1} and twisting by α to line z up with it. "
+            if i < ident.table.n
+            else "along x and twisting by α: with no axis after the last, frame n is where "
+            "the tracked point is, parallel to the frame before. "
+        )
+        + f"Moving joint {i} only adds to {var}.",
     ]
     return lines
 
@@ -264,7 +269,7 @@ def step_text(ident: Identification, step: int) -> str:
     _check_step(ident, step)
     n = len(ident.axes)
     fs = ident.frames[step]
-    head = f"### Step {step} of {n}: "
+    head = f"### Step {step} (of 0..{n}): "
     if step == 0:
         return "\n".join(
             [
@@ -297,9 +302,15 @@ def step_text(ident: Identification, step: int) -> str:
         "",
         f"Why: the dual dot product of the two axis lines, n·n' + ε (n·k' + k·n'), is "
         f"{rel.real:.6f} + ε {rel.dual * 1e3:.4f} mm. Its real part is cos(angle), angle "
-        f"{fmt_deg(rel.angle)}; its dual part is −distance·sin(angle), distance "
-        f"{fmt_mm(rel.distance)}. Against the `{ident.conventions.tolerance_mode}` "
-        "tolerances:",
+        f"{fmt_deg(rel.angle)}; the size of its dual part is distance·sin(angle) (its sign "
+        "follows the lines' directions)"
+        + (
+            ", too small to measure a distance by: for parallel lines the distance is taken "
+            f"at axis {i}'s circle centre, {fmt_mm(rel.distance)}"
+            if rel.kind in ("parallel", "identical")
+            else f", distance {fmt_mm(rel.distance)}"
+        )
+        + f". Against the `{ident.conventions.tolerance_mode}` tolerances:",
         "",
         *_test_rows(ident, i),
         "",
