@@ -117,6 +117,11 @@ RESULT_CACHE_SIZE = 8
 """Identifications kept per source, by conventions: switching back to conventions
 seen before (comparing two rules) redraws without recomputing."""
 
+STEPPER_REPLACES: tuple[str, ...] = ("axes", "normals", "diagnosis")
+"""Layers hidden while stepping: the stepper draws every axis (the pair highlighted)
+and the pair's common normal itself, with their own labels; frames stay, to show the
+chain built so far."""
+
 DIAGNOSIS_PENDING = "_Diagnosing the pairs..._"
 """Shown in the diagnostics for the few ms between the redraw and the diagnosis."""
 
@@ -387,11 +392,21 @@ class Controller:
             *(["diagnosis"] if self.diagnosis_layer.has_content else []),
         ]
 
+    @staticmethod
+    def _shown_layers(view: ViewState) -> dict[str, bool]:
+        """The user's layer choice, less what the stepper draws itself while stepping
+        (its own axes, normals and frames): two sets of labels on top of each other
+        are unreadable."""
+        shown = dict(view.layers)
+        if view.stepping:
+            shown.update(dict.fromkeys(STEPPER_REPLACES, False))
+        return shown
+
     def _draw_diagnosis(self, computed: Computed, view: ViewState) -> None:
         scale = self.layers.scale
         if computed.diagnoses is not None and scale is not None:
             self.diagnosis_layer.update(computed.ident, computed.diagnoses, scale.extent)
-        self.diagnosis_layer.set_visible(view.layers.get("diagnosis", True))
+        self.diagnosis_layer.set_visible(self._shown_layers(view).get("diagnosis", True))
 
     def _remember(self, computed: Computed) -> None:
         """Keep ``computed`` for its source and conventions (a few, most recent last)."""
@@ -552,7 +567,7 @@ class Controller:
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
             self.layers.update(ident, q)
-            self.layers.set_visibility(view.layers)
+            self.layers.set_visibility(self._shown_layers(view))
             self.urdf_model.update(q)
             self.urdf_model.set_visible(view.layers.get("urdf", True))
             self._draw_diagnosis(computed, view)
