@@ -244,13 +244,14 @@ def _tolerances(ident: Identification) -> tuple[float, float]:
 def fmt_mm(metres: float) -> str:
     """A length in mm for text: 2 decimals, scientific from :data:`HUGE_MM` on."""
     mm = metres * 1e3
-    return f"{mm:.3e} mm" if abs(mm) >= HUGE_MM else f"{mm:.2f} mm"
+    # round(..) + 0.0: no "-0.00" for a value that rounds to zero.
+    return f"{mm:.3e} mm" if abs(mm) >= HUGE_MM else f"{round(mm, 2) + 0.0:.2f} mm"
 
 
 def fmt_deg(radians: float) -> str:
     """An angle in degrees for text, with enough digits for near-parallel pairs."""
     deg = math.degrees(radians)
-    return f"{deg:.4f} deg" if abs(deg) < 1 else f"{deg:.2f} deg"
+    return f"{round(deg, 4) + 0.0:.4f} deg" if abs(deg) < 1 else f"{deg:.2f} deg"
 
 
 def _explain(diag: PairDiagnosis, ident: Identification, tables: dict[str, DHTable]) -> str:
