@@ -316,8 +316,11 @@ def test_typed_values_are_converted_to_si() -> None:
 
 
 def test_robot_menu_loads_another_robot_and_a_bad_urdf_keeps_it(tab: Tab) -> None:
+    before = np.array(tab.session.client.camera.look_at)
     tab.panels.robot.value = "irb140"
     comp = tab.controller.computed
+    # The camera is re-aimed at the new robot (the IRB 140 is larger than the UR3).
+    assert not np.allclose(tab.session.client.camera.look_at, before)
     assert comp.loaded.robot.name == "irb140"
     assert len(tab.panels.joint_sliders) == 6
     upload(tab.panels.urdf_upload, "evil.urdf", b"<!DOCTYPE x [<!ENTITY a 'b'>]><robot/>")

@@ -104,6 +104,7 @@ class ClientSession:
             session_names=self.controller.session_names(),
         )
         self.controller.attach(self.panels)
+        self.controller.on_new_source = self._aim_camera
         self.controller.request_update()
         self._aim_camera()
 

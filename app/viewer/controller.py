@@ -246,6 +246,8 @@ class Controller:
         self._tried_uploads: tuple[tuple[int, ...], tuple[str, ...]] | None = None
         self.last_change = ""
         """What the last change did (kinematics, table), as shown (markdown, escaped)."""
+        self.on_new_source: Callable[[], None] | None = None
+        """Called after the first drawing of another source (the tab re-aims its camera)."""
         self._results: dict[tuple[int, ConventionChoice], Computed] = {}
         self.last_update_seconds = 0.0
         """Duration of the last update, everything included (s)."""
@@ -353,6 +355,9 @@ class Controller:
         computed = self._computed
         assert computed is not None
         self._draw(computed, view, full=full or self._drawn is None)
+        new_source = full and previous is not None and previous.loaded is not computed.loaded
+        if new_source and self.on_new_source is not None:
+            self.on_new_source()  # another robot: frame it, as on connect
         self._client.flush()
         self.last_redraw_seconds = time.perf_counter() - start
         if computed.diagnoses is None:
