@@ -271,6 +271,9 @@ def test_joint_order_comes_from_the_names_and_is_editable(tab: Tab, faria_data: 
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     tab.panels.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
     assert "missing j4.csv, j5.csv, j6.csv" in tab.errors()[-1][1]
+    # The refused order is not left in the field: it shows the order in use again.
+    assert tab.panels.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     tab.panels.order.value = "j2.csv, j1.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     assert tab.controller.computed.loaded.sources[:2] == ("j2.csv", "j1.csv")
     assert not np.allclose(tab.table, np.array(UR3_TABLE_II), atol=1.0)  # other axes, other rows

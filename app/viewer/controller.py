@@ -736,6 +736,8 @@ class Controller:
             ordered = tuple(self._ordered(files, order))
         except InputError as exc:
             self.report_error("Uploads not identified", exc)
+            with self._state.lock:  # the field goes back to the order from the names
+                self._state.staged.order = tuple(natural_order([f.name for f in files]))
             return
         if len(ordered) == len(in_use) and all(
             a is b for a, b in zip(ordered, in_use, strict=True)
