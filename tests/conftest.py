@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import viser
 
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
@@ -32,3 +34,13 @@ def shared_urdfs() -> Path:
     if not URDFS.is_dir():
         pytest.skip(f"needs {URDFS} (real URDFs, in ../shared/ beside the repo)")
     return URDFS
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[viser.ViserServer]:
+    """A viser server on a free loopback port, one per test module, always stopped."""
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield srv
+    finally:
+        srv.stop()

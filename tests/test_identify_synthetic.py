@@ -23,6 +23,7 @@ from tests.synthetic import (
     PUMA560,
     SCARA,
     STANFORD,
+    UR3,
     fk_error,
     pose,
     pose_error,
@@ -129,18 +130,7 @@ def test_classic_arms(truth):
 
 def ur3_like() -> tuple[DHTable, np.ndarray]:
     """UR3 datasheet DH under a tilted, shifted base: parallel axes 2-3-4."""
-    table = DHTable.from_array(
-        [
-            [0, -math.pi / 2, 0.1519, 0],
-            [0.24365, 0, 0, 0],
-            [0.21325, 0, 0, 0],
-            [0, -math.pi / 2, 0.11235, 0],
-            [0, math.pi / 2, 0.08535, 0],
-            [0, 0, 0.0819, 0],
-        ],
-        "RRRRRR",
-        pose(0.1, -0.2, 0.3, (0.05, -0.02, 0.1)),
-    )
+    table = DHTable(UR3.rows, UR3.joint_types, pose(0.1, -0.2, 0.3, (0.05, -0.02, 0.1)))
     return table, np.radians([0, 0, -90, 0, 90, 0])
 
 

@@ -10,7 +10,6 @@ the server's scene registry.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -67,15 +66,6 @@ def make_ident(
         fits.append(fit_joint(pts, jt))  # type: ignore[arg-type]
     conv = resolve_conventions(preset, has_nominal=nominal is not None)  # type: ignore[arg-type]
     return identify_axes([f.axis for f in fits], conv, home=home, fits=fits, nominal=nominal)
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[viser.ViserServer]:
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield srv
-    finally:
-        srv.stop()
 
 
 @pytest.fixture(scope="module")

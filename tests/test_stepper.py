@@ -8,8 +8,6 @@ the animation must land on it to rounding.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 import viser
@@ -48,15 +46,6 @@ def chain_ident(table: DHTable, preset: str = "recommended") -> Identification:
         for i, jt in enumerate(table.joint_types)
     ]
     return identify_axes(axes, resolve_conventions(preset), home=home)  # type: ignore[arg-type]
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[viser.ViserServer]:
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield srv
-    finally:
-        srv.stop()
 
 
 @pytest.fixture(scope="module")
