@@ -65,9 +65,6 @@ paper; minus any ``--tracked-offset``). ``through-next``: through the next
 joint's axis point, so that it meets (or coincides with) the next axis, as a
 designer would draw it (SCARA, Stanford arm)."""
 
-PARAMETERS = ("sign_rule", "parallel_origin", "circle_fit", "direction_rule")
-"""Enumerated conventions a user may override by name."""
-
 PAPER_RAW_TOLERANCE = 1e-3
 """The paper's classification tolerance, on both dual-number parts (unitless real
 part; dual part in the recording's length unit, metres here)."""
@@ -212,7 +209,6 @@ def choices(name: str) -> tuple[str, ...]:
 __all__ = [
     "PAPER",
     "PAPER_RAW_TOLERANCE",
-    "PARAMETERS",
     "PRESETS",
     "RECOMMENDED",
     "RECOMMENDED_ANGLE_TOLERANCE",
