@@ -12,9 +12,9 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from identify.errors import InputError
+from dhscope.identify.errors import InputError
 
-SUBCOMMANDS = ("app.cmd_identify", "app.cmd_simulate", "app.cmd_serve")
+SUBCOMMANDS = ("dhscope.app.cmd_identify", "dhscope.app.cmd_simulate", "dhscope.app.cmd_serve")
 """Modules providing subcommands, in help order."""
 
 EXIT_BAD_INPUT = 2

@@ -16,22 +16,22 @@ from typing import Literal
 import numpy as np
 import yaml
 
-from app.options import (
+from dhscope.app.options import (
     add_convention_arguments,
     conventions_from_args,
     parse_home,
     parse_joint_types,
     parse_tracked_offsets,
 )
-from identify.dh import DHTable
-from identify.errors import InputError
-from identify.export import table_csv, table_markdown
-from identify.pipeline import Identification, identify
-from identify.readers import read_recording
-from identify.recording import Recording
-from identify.report import format_text, to_document
-from identify.robots import RobotModel, load_robot
-from identify.urdf import load_chain, model_identification
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
+from dhscope.identify.export import table_csv, table_markdown
+from dhscope.identify.pipeline import Identification, identify
+from dhscope.identify.readers import read_recording
+from dhscope.identify.recording import Recording
+from dhscope.identify.report import format_text, to_document
+from dhscope.identify.robots import RobotModel, load_robot
+from dhscope.identify.urdf import load_chain, model_identification
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
 

@@ -12,7 +12,7 @@ import argparse
 import threading
 from pathlib import Path
 
-from app.sessions import SESSIONS_DIR_DEFAULT
+from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
 
 DEFAULT_MAX_UPLOAD_MB = 50
 """Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
@@ -62,8 +62,8 @@ def run(
         ready: Set once the server listens (tests).
         stop: Serve until this is set (tests); default: until Ctrl-C.
     """
-    from app.viewer.app import ServeConfig, ViewerApp
-    from identify.errors import InputError
+    from dhscope.app.viewer.app import ServeConfig, ViewerApp
+    from dhscope.identify.errors import InputError
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"{args.port} is not a port number (0-65535)", "--port")

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from identify.errors import InputError
-from identify.simulate import DEFAULT_SAMPLES
+from dhscope.identify.errors import InputError
+from dhscope.identify.simulate import DEFAULT_SAMPLES
 
 MM = 1e-3
 """Metres per millimetre."""
@@ -113,8 +113,8 @@ def _identify_hint(outdir: Path, offsets: dict[int, np.ndarray], nominal: str | 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; bad input raises InputError (the CLI prints one line, exit 2)."""
-    from identify.robots import RobotModel, load_robot
-    from identify.simulate import resolve_source, simulate, write_recording
+    from dhscope.identify.robots import RobotModel, load_robot
+    from dhscope.identify.simulate import resolve_source, simulate, write_recording
 
     source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
     protocol = load_robot(args.robot).joints if args.robot else None

@@ -12,8 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-from identify.conventions import Conventions, Preset, choices, resolve_conventions
-from identify.errors import InputError
+from dhscope.identify.conventions import Conventions, Preset, choices, resolve_conventions
+from dhscope.identify.errors import InputError
 
 
 def add_convention_arguments(parser: argparse.ArgumentParser) -> None:

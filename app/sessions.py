@@ -47,10 +47,10 @@ from typing import Any, Literal, get_args
 import numpy as np
 import yaml
 
-from identify.conventions import PRESETS, Conventions, Preset, choices, resolve_conventions
-from identify.errors import InputError
-from identify.readers import MAX_JOINTS, MIN_DISTINCT_POINTS, UnitsOption
-from identify.recording import JointRecording, Recording
+from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices, resolve_conventions
+from dhscope.identify.errors import InputError
+from dhscope.identify.readers import MAX_JOINTS, MIN_DISTINCT_POINTS, UnitsOption
+from dhscope.identify.recording import JointRecording, Recording
 
 SESSION_FORMAT = 1
 """Version of the file format, written as ``dhscope_session: 1``; a file of another
@@ -323,7 +323,7 @@ def session_recording(session: Session) -> Recording | None:
         )
         return Recording(joints, unit="m", unit_note="embedded in the session (metres)")
     if session.recording_paths:
-        from identify.readers import read_recording
+        from dhscope.identify.readers import read_recording
 
         return read_recording(list(session.recording_paths), units=session.units)
     return None
@@ -599,7 +599,7 @@ def _robot_name(ctx: _Context, key: str, value: object) -> str:
 def _bundled_robot_names() -> tuple[str, ...] | None:
     """The bundled robots, or None while :mod:`identify.robots` is not installed."""
     try:
-        from identify.robots import bundled_robot_names
+        from dhscope.identify.robots import bundled_robot_names
     except ImportError:
         return None
     return tuple(bundled_robot_names())

@@ -14,15 +14,27 @@ Modules, in the order the data flows:
   robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
 """
 
-from identify.conventions import PAPER, PRESETS, RECOMMENDED, Conventions, resolve_conventions
-from identify.dh import DHRow, DHTable
-from identify.errors import GeometryError, InputError, RecordingError, UrdfError
-from identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
-from identify.frames import FrameStep, build_frames
-from identify.kinematics import end_pose, frame_poses
-from identify.lines import LineKind, LineRelation, PluckerLine, relate
-from identify.pipeline import Identification, NominalComparison, fit_axes, identify, identify_axes
-from identify.recording import JointMeta, JointRecording, Recording
+from dhscope.identify.conventions import (
+    PAPER,
+    PRESETS,
+    RECOMMENDED,
+    Conventions,
+    resolve_conventions,
+)
+from dhscope.identify.dh import DHRow, DHTable
+from dhscope.identify.errors import GeometryError, InputError, RecordingError, UrdfError
+from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
+from dhscope.identify.frames import FrameStep, build_frames
+from dhscope.identify.kinematics import end_pose, frame_poses
+from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
+from dhscope.identify.pipeline import (
+    Identification,
+    NominalComparison,
+    fit_axes,
+    identify,
+    identify_axes,
+)
+from dhscope.identify.recording import JointMeta, JointRecording, Recording
 
 __all__ = [
     "PAPER",

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from identify.recording import JointType
+from dhscope.identify.recording import JointType
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:

@@ -25,11 +25,11 @@ from typing import Literal
 
 import numpy as np
 
-from identify.conventions import choices
-from identify.dh import DHTable, table_from_frames
-from identify.frames import FrameStep, build_frames
-from identify.lines import LineKind, PluckerLine, closest_points
-from identify.pipeline import NEAR_PARALLEL_WARN, Identification
+from dhscope.identify.conventions import choices
+from dhscope.identify.dh import DHTable, table_from_frames
+from dhscope.identify.frames import FrameStep, build_frames
+from dhscope.identify.lines import LineKind, PluckerLine, closest_points
+from dhscope.identify.pipeline import NEAR_PARALLEL_WARN, Identification
 
 NEAR_PARALLEL_DIAGNOSE = NEAR_PARALLEL_WARN
 """Pairs closer to parallel than this (rad; 5 deg) get the strict-normal and tilt

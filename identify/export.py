@@ -28,8 +28,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import yaml
 
-from identify.dh import DHTable
-from identify.pipeline import NominalComparison
+from dhscope.identify.dh import DHTable
+from dhscope.identify.pipeline import NominalComparison
 
 MM_PER_M = 1000.0
 """Millimetres in a metre (tables for people are in mm)."""

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from identify.conventions import CircleFit, DirectionRule
-from identify.errors import GeometryError
-from identify.recording import JointType
+from dhscope.identify.conventions import CircleFit, DirectionRule
+from dhscope.identify.errors import GeometryError
+from dhscope.identify.recording import JointType
 
 COLLINEAR_RATIO = 1e-6
 """Second over first singular value below which points are taken to lie on a line:

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from identify.conventions import Conventions
-from identify.dh import DHTable, row_between, wrap_angle
-from identify.errors import GeometryError
-from identify.fits import JointAxis
-from identify.lines import (
+from dhscope.identify.conventions import Conventions
+from dhscope.identify.dh import DHTable, row_between, wrap_angle
+from dhscope.identify.errors import GeometryError
+from dhscope.identify.fits import JointAxis
+from dhscope.identify.lines import (
     LineRelation,
     PluckerLine,
     closest_points,

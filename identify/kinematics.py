@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from identify.dh import DHTable
+from dhscope.identify.dh import DHTable
 
 
 def dh_matrices(a, alpha, d, theta) -> np.ndarray:

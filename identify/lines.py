@@ -15,7 +15,7 @@ from typing import Literal
 
 import numpy as np
 
-from identify.conventions import Conventions
+from dhscope.identify.conventions import Conventions
 
 LineKind = Literal["intersecting", "identical", "parallel", "skew"]
 """How two consecutive joint axes lie."""

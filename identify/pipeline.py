@@ -15,14 +15,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from identify.conventions import Conventions
-from identify.dh import DHTable, table_difference, table_from_frames
-from identify.errors import InputError
-from identify.fits import AxisFit, JointAxis, fit_joint
-from identify.frames import FrameStep, build_frames
-from identify.kinematics import fk_deviation
-from identify.lines import LineRelation
-from identify.recording import JointRecording, Recording
+from dhscope.identify.conventions import Conventions
+from dhscope.identify.dh import DHTable, table_difference, table_from_frames
+from dhscope.identify.errors import InputError
+from dhscope.identify.fits import AxisFit, JointAxis, fit_joint
+from dhscope.identify.frames import FrameStep, build_frames
+from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.lines import LineRelation
+from dhscope.identify.recording import JointRecording, Recording
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples

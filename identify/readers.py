@@ -45,9 +45,9 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import yaml
 
-from identify.errors import RecordingError
-from identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
-from identify.yaml_safe import load_yaml_nodes
+from dhscope.identify.errors import RecordingError
+from dhscope.identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
+from dhscope.identify.yaml_safe import load_yaml_nodes
 
 UnitsOption = Literal["auto", "m", "mm"]
 """``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from identify.pipeline import Identification
+from dhscope.identify.pipeline import Identification
 
 DOCUMENT_UNITS = {"length": "m", "angle": "rad"}
 

@@ -47,9 +47,9 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from identify.dh import DHTable
-from identify.errors import InputError
-from identify.yaml_safe import load_yaml_nodes
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
+from dhscope.identify.yaml_safe import load_yaml_nodes
 
 ROBOTS_DIR: Path = Path(__file__).resolve().parents[1] / "assets" / "robots"
 """Where the bundled robot files are."""

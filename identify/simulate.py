@@ -39,13 +39,13 @@ from typing import Literal
 import numpy as np
 import yaml
 
-from identify.dh import DHTable
-from identify.errors import InputError
-from identify.kinematics import end_pose, frame_poses
-from identify.recording import JointMeta, JointRecording, Recording
-from identify.robots import ROBOTS_DIR, RobotJoint, RobotModel, dh_robot, load_robot
-from identify.urdf import UrdfChain, load_chain
-from identify.urdf_export import FLANGE_LINK
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
+from dhscope.identify.kinematics import end_pose, frame_poses
+from dhscope.identify.recording import JointMeta, JointRecording, Recording
+from dhscope.identify.robots import ROBOTS_DIR, RobotJoint, RobotModel, dh_robot, load_robot
+from dhscope.identify.urdf import UrdfChain, load_chain
+from dhscope.identify.urdf_export import FLANGE_LINK
 
 Ranges = Literal["protocol", "limits"]
 """Sweep ranges: the robot's protocol (start, end), or its joint limits."""

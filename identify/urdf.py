@@ -52,12 +52,12 @@ from typing import Any
 
 import numpy as np
 
-from identify.conventions import Conventions
-from identify.dh import DHTable
-from identify.errors import UrdfError
-from identify.fits import JointAxis
-from identify.pipeline import Identification, identify_axes
-from identify.recording import JointType
+from dhscope.identify.conventions import Conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import UrdfError
+from dhscope.identify.fits import JointAxis
+from dhscope.identify.pipeline import Identification, identify_axes
+from dhscope.identify.recording import JointType
 
 MAX_URDF_BYTES: int = 16 * 2**20
 """Largest URDF read (bytes). Real arm URDFs are 10-100 kB and a humanoid's a few

@@ -27,9 +27,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from identify.dh import DHTable
-from identify.errors import InputError
-from identify.kinematics import dh_matrices
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
+from dhscope.identify.kinematics import dh_matrices
 
 FLANGE_LINK: str = "flange"
 """Name of the exported end link: DH frame n."""

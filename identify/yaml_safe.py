@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from identify.errors import InputError
+from dhscope.identify.errors import InputError
 
 MAX_YAML_FLOW_DEPTH: int = 200
 """Deepest nesting of ``[ ]`` / ``{ }`` accepted. Real files nest 2-3 levels, but

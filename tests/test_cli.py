@@ -24,7 +24,7 @@ BAD_INPUT_SECONDS = 20
 
 def dhscope(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "app", *args],
+        [sys.executable, "-m", "dhscope", *args],
         capture_output=True,
         text=True,
         cwd=REPO,

@@ -16,16 +16,16 @@ import math
 import numpy as np
 import pytest
 
-from identify.conventions import resolve_conventions
-from identify.diagnostics import (
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.diagnostics import (
     DIAG_TILT,
     NEAR_PARALLEL_DIAGNOSE,
     diagnose,
     diagnosis_markdown,
 )
-from identify.fits import JointAxis
-from identify.lines import PluckerLine, closest_points
-from identify.pipeline import identify_axes
+from dhscope.identify.fits import JointAxis
+from dhscope.identify.lines import PluckerLine, closest_points
+from dhscope.identify.pipeline import identify_axes
 
 D = 0.25
 """Distance between the two axes (m)."""
@@ -147,8 +147,8 @@ def test_markdown_table_and_explanations() -> None:
 @pytest.mark.shared
 def test_ur3_parallel_origin_rules(faria_data) -> None:
     """UR3 with the paper's rules: d2 = 112.37 mm (paper) against 0.00 (previous-origin)."""
-    from identify.pipeline import identify
-    from identify.recording import JointRecording, Recording
+    from dhscope.identify.pipeline import identify
+    from dhscope.identify.recording import JointRecording, Recording
 
     folder = faria_data / "UR3"
     joints = tuple(

@@ -15,10 +15,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from identify.conventions import resolve_conventions
-from identify.dh import DHTable
-from identify.fits import fit_circle
-from identify.pipeline import fit_axes, identify
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.fits import fit_circle
+from dhscope.identify.pipeline import fit_axes, identify
 from tests.synthetic import (
     PUMA560,
     SCARA,

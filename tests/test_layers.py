@@ -16,7 +16,7 @@ import pytest
 import viser
 import viser.transforms as vtf
 
-from app.viewer.layers import (
+from dhscope.app.viewer.layers import (
     BASE_FRAME_SCALE,
     JOINT_COLORS,
     LAYER_NAMES,
@@ -26,11 +26,11 @@ from app.viewer.layers import (
     StickRobotLayer,
     rotation_wxyz,
 )
-from identify.conventions import resolve_conventions
-from identify.dh import DHTable
-from identify.fits import AxisFit, fit_joint
-from identify.kinematics import frame_poses
-from identify.pipeline import Identification, identify_axes
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.fits import AxisFit, fit_joint
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA
 from tests.synthetic import RECORDING_POSES as HOME
 from tests.synthetic import UR3

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from identify.conventions import PAPER, RECOMMENDED
-from identify.lines import PluckerLine, closest_points, intersection_paper, relate
+from dhscope.identify.conventions import PAPER, RECOMMENDED
+from dhscope.identify.lines import PluckerLine, closest_points, intersection_paper, relate
 
 vec = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array)
 

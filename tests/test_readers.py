@@ -21,9 +21,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from identify import readers
-from identify.errors import RecordingError
-from identify.readers import (
+from dhscope.identify import readers
+from dhscope.identify.errors import RecordingError
+from dhscope.identify.readers import (
     MAX_ABS_COORDINATE,
     MAX_FILE_BYTES,
     decide_units,

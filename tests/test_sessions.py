@@ -15,8 +15,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import app.sessions as sessions
-from app.sessions import (
+import dhscope.app.sessions as sessions
+from dhscope.app.sessions import (
     MAX_SESSION_BYTES,
     EmbeddedRecording,
     Session,
@@ -27,9 +27,9 @@ from app.sessions import (
     session_conventions,
     session_recording,
 )
-from identify.conventions import RECOMMENDED, resolve_conventions
-from identify.errors import InputError
-from identify.robots import bundled_robot_names
+from dhscope.identify.conventions import RECOMMENDED, resolve_conventions
+from dhscope.identify.errors import InputError
+from dhscope.identify.robots import bundled_robot_names
 from tests.synthetic import SCARA, sweep
 
 REPO = Path(__file__).resolve().parents[1]

@@ -16,16 +16,16 @@ import numpy as np
 import pytest
 import yaml
 
-from app.cli import main
-from identify.conventions import resolve_conventions
-from identify.dh import table_difference
-from identify.errors import InputError
-from identify.kinematics import end_pose
-from identify.pipeline import identify
-from identify.readers import read_recording
-from identify.robots import bundled_robot_names, load_robot
-from identify.simulate import OUTLIER_DISTANCE, simulate, write_recording
-from identify.urdf import load_chain
+from dhscope.app.cli import main
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import table_difference
+from dhscope.identify.errors import InputError
+from dhscope.identify.kinematics import end_pose
+from dhscope.identify.pipeline import identify
+from dhscope.identify.readers import read_recording
+from dhscope.identify.robots import bundled_robot_names, load_robot
+from dhscope.identify.simulate import OUTLIER_DISTANCE, simulate, write_recording
+from dhscope.identify.urdf import load_chain
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 URDF_DIR = SHARED / "urdf"

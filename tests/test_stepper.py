@@ -13,7 +13,7 @@ import pytest
 import viser
 import viser.transforms as vtf
 
-from app.viewer.stepper import (
+from dhscope.app.viewer.stepper import (
     PHASE_MAX,
     FrameStepper,
     ghosts_for,
@@ -24,11 +24,11 @@ from app.viewer.stepper import (
     step_count,
     step_text,
 )
-from identify.conventions import resolve_conventions
-from identify.dh import DHTable
-from identify.fits import JointAxis
-from identify.kinematics import dh_matrices, frame_poses
-from identify.pipeline import Identification, identify_axes
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.fits import JointAxis
+from dhscope.identify.kinematics import dh_matrices, frame_poses
+from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA
 from tests.synthetic import RECORDING_POSES as HOME
 from tests.synthetic import UR3

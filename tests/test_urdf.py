@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from identify import urdf as urdf_module
-from identify.conventions import resolve_conventions
-from identify.dh import DHTable
-from identify.errors import InputError, UrdfError
-from identify.kinematics import end_pose
-from identify.urdf import load_chain, load_urdf, model_identification, serial_chain
+from dhscope.identify import urdf as urdf_module
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError, UrdfError
+from dhscope.identify.kinematics import end_pose
+from dhscope.identify.urdf import load_chain, load_urdf, model_identification, serial_chain
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 URDF_DIR = SHARED / "urdf"

@@ -23,11 +23,11 @@ from viewer_clients import HeadlessClient, wait_for
 from viser import GuiApi, GuiEvent
 from viser._gui_handles import UploadedFile
 
-from app.sessions import load_session
-from app.viewer import controller as controller_module
-from app.viewer.app import ClientSession, ServeConfig, ViewerApp
-from app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
-from app.viewer.state import ConventionChoice
+from dhscope.app.sessions import load_session
+from dhscope.app.viewer import controller as controller_module
+from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
+from dhscope.app.viewer.state import ConventionChoice
 from tests.paper_data import TABLE_II, TOL_MM
 
 UR3_TABLE_II = TABLE_II["UR3"]
@@ -562,7 +562,7 @@ def test_closing_a_tab_drops_its_session(app: ViewerApp) -> None:
 
 
 def test_bad_startup_source_fails_before_listening(tmp_path: Path) -> None:
-    from identify.errors import InputError
+    from dhscope.identify.errors import InputError
 
     viewer = ViewerApp(ServeConfig(source=str(tmp_path / "missing"), port=0))
     with pytest.raises(InputError, match="no such file"):
@@ -573,7 +573,7 @@ def test_bad_startup_source_fails_before_listening(tmp_path: Path) -> None:
 def test_serve_subcommand_options() -> None:
     import argparse
 
-    from app import cmd_serve
+    from dhscope.app import cmd_serve
 
     parser = argparse.ArgumentParser()
     cmd_serve.add_parser(parser.add_subparsers())
@@ -587,7 +587,7 @@ def test_serve_subcommand_options() -> None:
 def test_serve_runs_and_prints_the_url(capsys: pytest.CaptureFixture[str]) -> None:
     import argparse
 
-    from app import cmd_serve
+    from dhscope.app import cmd_serve
 
     parser = argparse.ArgumentParser()
     cmd_serve.add_parser(parser.add_subparsers())
@@ -611,8 +611,8 @@ SHIPPED_SESSIONS = sorted((Path(__file__).resolve().parents[1] / "sessions").glo
 @pytest.mark.parametrize("path", SHIPPED_SESSIONS, ids=[p.stem for p in SHIPPED_SESSIONS])
 def test_shipped_sessions_open_in_the_viewer_and_identify_their_robot(path):
     """Each example session loads as the viewer loads it; its robot comes back (FK)."""
-    from app.viewer.sources import load_source, resolve_source
-    from identify.pipeline import identify
+    from dhscope.app.viewer.sources import load_source, resolve_source
+    from dhscope.identify.pipeline import identify
 
     inputs, choice = resolve_source(str(path))
     loaded = load_source(inputs)

@@ -12,6 +12,6 @@ Modules, one job each:
   urdf_model   the robot's URDF model
 """
 
-from app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
 
 __all__ = ["ClientSession", "ServeConfig", "ViewerApp"]

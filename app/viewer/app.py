@@ -15,12 +15,17 @@ from pathlib import Path
 
 import viser
 
-from app.sessions import SESSIONS_DIR_DEFAULT
-from app.viewer.controller import Controller
-from app.viewer.panels import Panels
-from app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source, resolve_source
-from app.viewer.state import ConventionChoice, Inputs, SessionState
-from identify.robots import bundled_robot_names
+from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
+from dhscope.app.viewer.controller import Controller
+from dhscope.app.viewer.panels import Panels
+from dhscope.app.viewer.sources import (
+    DEFAULT_MAX_UPLOAD_BYTES,
+    LoadedSource,
+    load_source,
+    resolve_source,
+)
+from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
+from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
 

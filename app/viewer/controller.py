@@ -31,24 +31,24 @@ from pathlib import Path
 import numpy as np
 import viser
 
-from app.sessions import Session, embed_recording, load_session, save_session
-from app.viewer.diagnosis_layer import DiagnosisLayer
-from app.viewer.layers import SceneLayers
-from app.viewer.panels import (
+from dhscope.app.sessions import Session, embed_recording, load_session, save_session
+from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
+from dhscope.app.viewer.layers import SceneLayers
+from dhscope.app.viewer.panels import (
     NUMBER_SCALES,
     PHASE_MAX,
     JointSliderSpec,
     Panels,
     TablesText,
 )
-from app.viewer.sources import (
+from dhscope.app.viewer.sources import (
     DEFAULT_MAX_UPLOAD_BYTES,
     LoadedSource,
     inputs_from_session,
     load_source,
     natural_order,
 )
-from app.viewer.state import (
+from dhscope.app.viewer.state import (
     ConventionChoice,
     ExportKind,
     Inputs,
@@ -59,25 +59,25 @@ from app.viewer.state import (
     UploadedBytes,
     ViewState,
 )
-from app.viewer.stepper import FrameStepper, row_for_step, step_count, step_text
-from app.viewer.tables import (
+from dhscope.app.viewer.stepper import FrameStepper, row_for_step, step_count, step_text
+from dhscope.app.viewer.tables import (
     change_summary,
     difference_markdown,
     fit_quality_markdown,
     relations_markdown,
     warnings_markdown,
 )
-from app.viewer.urdf_model import UrdfModelLayer
-from identify.conventions import Conventions
-from identify.diagnostics import (
+from dhscope.app.viewer.urdf_model import UrdfModelLayer
+from dhscope.identify.conventions import Conventions
+from dhscope.identify.diagnostics import (
     NEAR_PARALLEL_DIAGNOSE,
     PairDiagnosis,
     diagnose,
     diagnosis_markdown,
     fmt_deg,
 )
-from identify.errors import InputError
-from identify.export import (
+from dhscope.identify.errors import InputError
+from dhscope.identify.export import (
     escape_markdown,
     rtb_snippet,
     table_csv,
@@ -85,10 +85,10 @@ from identify.export import (
     table_markdown,
     table_yaml,
 )
-from identify.pipeline import Identification, fit_axes, identify
-from identify.readers import parse_points
-from identify.urdf import model_identification
-from identify.urdf_export import dh_to_urdf
+from dhscope.identify.pipeline import Identification, fit_axes, identify
+from dhscope.identify.readers import parse_points
+from dhscope.identify.urdf import model_identification
+from dhscope.identify.urdf_export import dh_to_urdf
 
 log = logging.getLogger(__name__)
 

@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
-from identify.diagnostics import PairDiagnosis, fmt_mm
-from identify.pipeline import Identification
+from dhscope.identify.diagnostics import PairDiagnosis, fmt_mm
+from dhscope.identify.pipeline import Identification
 
 STRICT_COLOR = (255, 140, 0)
 """Orange: unlike the frames (RGB), the joints (palette) and the normals (dark grey)."""

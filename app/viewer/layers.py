@@ -22,10 +22,10 @@ from typing import Literal, get_args
 import numpy as np
 import viser
 
-from identify.dh import DHTable
-from identify.fits import AxisFit
-from identify.kinematics import frame_poses
-from identify.pipeline import Identification
+from dhscope.identify.dh import DHTable
+from dhscope.identify.fits import AxisFit
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.pipeline import Identification
 
 RGB = tuple[int, int, int]
 """A colour, 0-255 per channel."""

@@ -22,8 +22,8 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
-from app import options
-from app.viewer.state import (
+from dhscope.app import options
+from dhscope.app.viewer.state import (
     LAYER_KEYS,
     ConventionChoice,
     ExportKind,
@@ -33,9 +33,9 @@ from app.viewer.state import (
     StagedRecordings,
     UploadedBytes,
 )
-from identify.conventions import PRESETS, Conventions, Preset, choices
-from identify.errors import InputError
-from identify.export import escape_markdown
+from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices
+from dhscope.identify.errors import InputError
+from dhscope.identify.export import escape_markdown
 
 log = logging.getLogger(__name__)
 

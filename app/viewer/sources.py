@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from app.sessions import Session, load_session
-from app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
-from identify.dh import DHTable
-from identify.errors import InputError
-from identify.fits import AxisFit
-from identify.readers import (
+from dhscope.app.sessions import Session, load_session
+from dhscope.app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
+from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
+from dhscope.identify.fits import AxisFit
+from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
     decide_units,
@@ -29,10 +29,10 @@ from identify.readers import (
     read_recording,
     recording_from_uploads,
 )
-from identify.recording import JointRecording, Recording
-from identify.robots import RobotModel, bundled_robot_names, load_robot
-from identify.simulate import simulate
-from identify.urdf import UrdfChain, load_chain
+from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
+from dhscope.identify.simulate import simulate
+from dhscope.identify.urdf import UrdfChain, load_chain
 
 DEFAULT_MAX_UPLOAD_BYTES = 50 * 2**20
 """Largest accepted upload (50 MiB): tracker recordings of a million samples are ~40 MB,
@@ -220,7 +220,7 @@ def _limits(robot: RobotModel | None, chain, joint_types: str) -> tuple[tuple[fl
 
 
 def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str:
-    from identify.export import escape_markdown
+    from dhscope.identify.export import escape_markdown
 
     if robot is not None:
         what = f"**{escape_markdown(robot.name)}**"

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
-from app.sessions import EmbeddedRecording, SimulationSettings
-from app.viewer.layers import LAYER_NAMES, LayerName
-from identify.conventions import Conventions, Preset, resolve_conventions
-from identify.readers import UnitsOption
+from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
+from dhscope.app.viewer.layers import LAYER_NAMES, LayerName
+from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
+from dhscope.identify.readers import UnitsOption
 
 ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"]
 """Files the Export panel offers for download."""

@@ -25,7 +25,7 @@ from typing import Literal
 import numpy as np
 import viser
 
-from app.viewer.layers import (
+from dhscope.app.viewer.layers import (
     ARROW_HEAD_LENGTH,
     ARROW_HEAD_RADIUS,
     ARROW_SHAFT,
@@ -42,11 +42,11 @@ from app.viewer.layers import (
     place,
     rotation_wxyz,
 )
-from identify.dh import DHRow, row_between
-from identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
-from identify.kinematics import dh_matrices
-from identify.lines import PluckerLine
-from identify.pipeline import Identification
+from dhscope.identify.dh import DHRow, row_between
+from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
+from dhscope.identify.kinematics import dh_matrices
+from dhscope.identify.lines import PluckerLine
+from dhscope.identify.pipeline import Identification
 
 PHASE_MAX = 4.0
 """Phase at which all four elementary motions are done."""

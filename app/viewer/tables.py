@@ -12,10 +12,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from identify.dh import DHTable
-from identify.export import escape_markdown
-from identify.kinematics import fk_deviation
-from identify.pipeline import Identification, NominalComparison
+from dhscope.identify.dh import DHTable
+from dhscope.identify.export import escape_markdown
+from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.pipeline import Identification, NominalComparison
 
 MM_PER_M = 1e3
 """Millimetres in a metre: lengths are shown in mm."""

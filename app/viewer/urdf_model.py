@@ -16,9 +16,9 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
-from app.viewer.state import UploadedBytes
-from identify.errors import InputError
-from identify.urdf import load_urdf
+from dhscope.app.viewer.state import UploadedBytes
+from dhscope.identify.errors import InputError
+from dhscope.identify.urdf import load_urdf
 
 log = logging.getLogger(__name__)
 

@@ -17,10 +17,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from identify.conventions import resolve_conventions
-from identify.dh import DHTable
-from identify.pipeline import fit_axes, identify
-from identify.readers import read_recording
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.pipeline import fit_axes, identify
+from dhscope.identify.readers import read_recording
 from tests.synthetic import sweep, tracked_point_local
 
 SIZES = (1_000, 10_000, 100_000, 1_000_000)

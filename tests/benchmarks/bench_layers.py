@@ -30,12 +30,12 @@ import viser
 import zstandard
 from websockets.sync.client import connect
 
-from app.viewer.layers import SceneLayers
-from app.viewer.stepper import FrameStepper
-from identify.conventions import resolve_conventions
-from identify.diagnostics import diagnose, diagnosis_markdown
-from identify.pipeline import fit_axes, identify_axes
-from identify.recording import JointRecording, Recording
+from dhscope.app.viewer.layers import SceneLayers
+from dhscope.app.viewer.stepper import FrameStepper
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
+from dhscope.identify.pipeline import fit_axes, identify_axes
+from dhscope.identify.recording import JointRecording, Recording
 
 UR3 = Path(__file__).resolve().parents[3] / "shared" / "data" / "faria2019" / "UR3"
 """The paper's UR3 recording (``t,x,y,z`` CSV files, metres)."""
@@ -56,7 +56,7 @@ RECV_TIMEOUT = 5.0
 def load_recording() -> tuple[Recording, str]:
     """The UR3 recording, through the project's reader when it is there."""
     try:
-        from identify.readers import read_recording
+        from dhscope.identify.readers import read_recording
 
         return read_recording([UR3]), "identify.readers.read_recording"
     except ImportError:

@@ -39,7 +39,7 @@ sys.path.insert(0, str(REPO / "tests"))
 
 from viewer_clients import HeadlessClient, wait_for  # noqa: E402
 
-from app.viewer.app import ClientSession, ServeConfig, ViewerApp  # noqa: E402
+from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp  # noqa: E402
 
 UR3 = REPO.parent / "shared" / "data" / "faria2019" / "UR3"
 """The paper's UR3 recording (six files, 237-370 samples each)."""

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from viewer_clients import wait_for
 
-from app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
 from tests.paper_data import TABLE_II, TOL_MM
 
 pytestmark = pytest.mark.browser

@@ -1,0 +1,1 @@
+"""Example sessions shipped with dhscope (package data: YAML files, no code)."""
