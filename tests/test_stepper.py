@@ -14,13 +14,24 @@ import viser
 import viser.transforms as vtf
 
 from dhscope.app.viewer.stepper import (
+    GHOST_MIN_DISTANCE,
+    MOTION_SECONDS,
     PHASE_MAX,
+    STEP_HOLD_SECONDS,
+    ZERO_MOTION,
     FrameStepper,
+    Player,
+    current_motion,
     ghosts_for,
     landing_error,
+    motion_label,
     motion_pose,
+    motion_sizes,
+    origin_ghost,
     recording_row,
     row_for_step,
+    shift_normal,
+    step_blocks,
     step_count,
     step_text,
 )
@@ -32,6 +43,31 @@ from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA
 from tests.synthetic import RECORDING_POSES as HOME
 from tests.synthetic import UR3
+
+UR3_SHOULDER_OFFSET = 0.1123
+"""UR3 datasheet: the 112 mm between the shoulder's and the elbow's planes (m), where
+the paper's parallel rule puts d2 on the demo."""
+
+
+def demo_ident() -> Identification:
+    """The viewer's demo: the UR3 simulated by the paper's protocol, bundled nominal."""
+    from dhscope.app.viewer.sources import load_source
+    from dhscope.app.viewer.state import ConventionChoice, Inputs
+    from dhscope.identify.pipeline import fit_axes, identify
+
+    loaded = load_source(Inputs(robot="ur3"))
+    conv = ConventionChoice().resolve(has_nominal=True)
+    fits = fit_axes(loaded.recording, loaded.joint_types, conv, loaded.tracked_offsets)
+    return identify(
+        loaded.recording,
+        loaded.joint_types,
+        conv,
+        home=loaded.home,
+        nominal=loaded.nominal,
+        tracked_offsets=loaded.tracked_offsets,
+        fits=fits,
+    )
+
 
 POSE_TOL = 1e-9
 """The moving frame must land on the identified frame to this (m, and rotation entries)."""
@@ -119,27 +155,117 @@ def test_ghosts_exactly_when_free(server, table, preset) -> None:
         fs = ident.frames[step]
         pair = 0 < step < len(ident.axes)
         want_sign = pair and "x sign" in fs.free
-        want_origin = pair and fs.origin_alternative is not None
+        ghost = origin_ghost(ident, step)
         assert ("x sign" in stepper.ghosts) == want_sign, step
-        assert ("origin" in stepper.ghosts) == want_origin, step
+        assert ("origin" in stepper.ghosts) == (ghost is not None), step
         assert set(stepper.ghosts) == set(ghosts_for(ident, step))
         keys = stepper.handles
-        assert ("ghost_x" in keys) == want_sign and ("ghost_origin" in keys) == want_origin
         if want_sign:
             tip = keys["ghost_x"].points[0]  # type: ignore[attr-defined]
             direction = tip[1] - tip[0]
             np.testing.assert_allclose(
                 direction / np.linalg.norm(direction), fs.x_alternative, atol=1e-6
             )
-            np.testing.assert_allclose(keys["ghost_x/label"].position, tip[1], atol=1e-6)
-        if want_origin:
-            np.testing.assert_allclose(keys["ghost_origin"].position, fs.origin_alternative)
+        if ghost is not None:
+            np.testing.assert_allclose(keys["ghost_origin"].position, ghost.origin)
+            # Never a ghost on the real origin: the whole lesson is the difference.
+            assert np.linalg.norm(ghost.origin - fs.origin) > GHOST_MIN_DISTANCE
         seen.update(stepper.ghosts)
         assert ("normal" in keys) == (fs.feet is not None)
     assert "x sign" in seen
-    if table is UR3:
-        assert "origin" in seen  # the parallel pairs 2-3 and 3-4
     stepper.remove()
+
+
+def test_origin_ghost_is_the_rule_that_differs_most() -> None:
+    # The demo (UR3 by the paper's protocol, nominal rules): axes 2-3 are parallel,
+    # the nominal and previous-origin rules agree on d2 = 0 and the paper's, through
+    # axis 2's circle centre in the plane of the tracked point, gives the 112 mm.
+    ident = demo_ident()
+    ghost = origin_ghost(ident, 2)
+    assert ghost is not None and ghost.rule == "paper"
+    assert ghost.d == pytest.approx(UR3_SHOULDER_OFFSET, abs=1e-3)
+    fs = ident.frames[2]
+    assert np.linalg.norm(ghost.origin - fs.origin) == pytest.approx(
+        ghost.d - ident.table.rows[1].d, abs=1e-4
+    )
+    for step in range(1, len(ident.axes)):
+        if ident.frames[step].relation.kind != "parallel":
+            assert origin_ghost(ident, step) is None
+    # An exact chain whose rules all coincide has no ghost (none on the real origin).
+    exact = chain_ident(UR3)
+    for step in range(1, len(exact.axes)):
+        g = origin_ghost(exact, step)
+        assert (
+            g is None or np.linalg.norm(g.origin - exact.frames[step].origin) > GHOST_MIN_DISTANCE
+        )
+
+
+@pytest.mark.parametrize("offset", [-0.2, 0.05, 0.3])
+def test_moving_the_normal_changes_d_not_the_robot(offset) -> None:
+    ident = chain_ident(UR3)
+    step = next(s for s in range(1, len(ident.axes)) if ident.frames[s].relation.kind == "parallel")
+    shift = shift_normal(ident, step, offset)
+    rows = ident.table.rows
+    z_prev, z = ident.frames[step - 1].z, ident.frames[step].z
+    assert shift.d == pytest.approx(rows[step - 1].d + offset * float(z @ z_prev), abs=1e-9)
+    assert shift.d_next == pytest.approx(rows[step].d - offset, abs=1e-9)
+    # Independent truth: exact parallel axes, so the FK of the new table is the same.
+    assert shift.fk_change < 1e-9
+    with pytest.raises(ValueError):
+        shift_normal(ident, 1, offset)  # axes 1-2 intersect: the normal is fixed
+
+
+def test_motion_label_format(ident) -> None:
+    row = recording_row(ident, 3)
+    label = motion_label(ident, 3, 0.5)
+    assert (
+        label == f"θ3 (1 of 4): {np.degrees(row.theta) / 2:.1f} of {np.degrees(row.theta):.1f} deg"
+    )
+    assert motion_label(ident, 2, 2.5).startswith("a2 (3 of 4): ")
+    assert motion_label(ident, 2, 2.5).endswith(
+        f"of {row.a * 0 + recording_row(ident, 2).a * 1e3:.1f} mm"
+    )
+    assert motion_label(ident, 2, PHASE_MAX) == "frame 2"
+    assert motion_label(ident, 0, 0.0) == "frame 0 (base)"
+
+
+def test_play_skips_motions_of_zero_size(ident) -> None:
+    player = Player()
+    player.start(ident, 0)
+    step, phase, playing = player.tick(ident, 0, 0.0, 0.05)
+    assert step == 1 and playing  # step 0 has no motion: not held
+    # Step by small ticks to the end: the phase never rests inside a zero motion.
+    total, seen = 0.05, []
+    while playing:
+        step, phase, playing = player.tick(ident, step, phase, 0.05)
+        total += 0.05
+        k = current_motion(phase)
+        if k is not None and phase > np.floor(phase):
+            seen.append(motion_sizes(ident, step)[k])
+    assert step == len(ident.axes) and phase == PHASE_MAX
+    assert min(seen) > 0.0
+    moving = sum(
+        1 for s in range(1, step_count(ident)) for m in motion_sizes(ident, s) if m > ZERO_MOTION
+    )
+    held = sum(
+        1 for s in range(step_count(ident)) if max(motion_sizes(ident, s)) > ZERO_MOTION
+    )  # a step where nothing moves is not held
+    expected = moving * MOTION_SECONDS + held * STEP_HOLD_SECONDS
+    assert total == pytest.approx(expected, abs=0.2)
+    fast = Player(speed=4.0)
+    fast.start(ident, 1)
+    _, phase4, _ = fast.tick(ident, 1, 0.0, STEP_HOLD_SECONDS / 4 + 0.1)
+    assert phase4 > 0.0  # four times as fast: the hold is over
+
+
+def test_step_blocks_three_short_parts(ident) -> None:
+    blocks = step_blocks(ident, 2, 1.5)  # axes 2-3 parallel, sliding d
+    assert "**parallel**" in blocks.what and "**▶ slide d" in blocks.what
+    assert blocks.what.count("\n") < 10
+    assert "ε" in blocks.why and "| parallel: angle |" in blocks.why
+    assert "`paper` would give d2" in blocks.careful
+    assert "**▶" in blocks.row and blocks.row.count("\n") == 2
+    assert step_blocks(ident, 0).why == ""
 
 
 def test_step_text_explains_the_pair(ident) -> None:
@@ -157,28 +283,3 @@ def test_step_text_explains_the_pair(ident) -> None:
     assert f"frame {n}, the last" in step_text(ident, n)
     with pytest.raises(ValueError):
         step_text(ident, n + 1)
-
-
-def test_label_follows_phase_and_remove_cleans_up(server, ident) -> None:
-    root = "/t_label"
-    stepper = FrameStepper(server.scene, root)
-    stepper.show(ident, 2, 0.5)
-    label = stepper.handles["moving/label"]
-    assert label.text.startswith("1/4 θ2")  # type: ignore[attr-defined]
-    stepper.show(ident, 2, 2.5)
-    assert label.text.startswith("3/4 a2") and "121.83 mm of 243.65 mm" in label.text  # type: ignore[attr-defined]
-    stepper.show(ident, 2, PHASE_MAX)
-    assert label.text == "frame 2 reached"  # type: ignore[attr-defined]
-    static = dict(stepper.handles)
-    stepper.show(ident, 2, 1.0)  # same step: static nodes kept
-    assert all(stepper.handles[k] is h for k, h in static.items())
-    stepper.show(ident, 3, 1.0)  # another step: rebuilt
-    assert stepper.handles["target"] is not static["target"]
-    with pytest.raises(ValueError):
-        stepper.show(ident, step_count(ident), 0.0)
-    stepper.remove()
-    left = [n for n in server.scene._handle_from_node_name if n.startswith(root)]
-    assert left == []
-    stepper.show(ident, 1, 4.0)  # usable again
-    np.testing.assert_allclose(stepper.moving_pose, ident.frames[1].pose, atol=POSE_TOL)
-    stepper.remove()

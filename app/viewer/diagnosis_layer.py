@@ -14,7 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
-from dhscope.identify.diagnostics import PairDiagnosis, fmt_mm
+from dhscope.identify.diagnostics import PairDiagnosis
+from dhscope.identify.numbers import fmt_length
 from dhscope.identify.pipeline import Identification
 
 STRICT_COLOR = (255, 140, 0)
@@ -33,21 +34,13 @@ ARROW_SHAFT_FRACTION = 0.001
 ARROW_HEAD_FRACTION = 0.02
 """Arrow head length, as a fraction of the robot's extent (radius: a third of it)."""
 
-KM = 1000.0
-"""Metres in a kilometre (strict normals of nearly parallel axes can be that far)."""
-
 MARKER_FRACTION = 0.008
 """Radius of the spheres on the strict feet, as a fraction of the robot's extent."""
 
 
 def fmt_far(metres: float) -> str:
-    """A length that may be huge, for a label: mm under 1 m, m under 1 km, else km."""
-    size = abs(metres)
-    if size < 1.0:
-        return fmt_mm(metres)
-    if size < KM:
-        return f"{metres:.2f} m"
-    return f"{metres / KM:,.1f} km"
+    """A length that may be huge, for a label (the one format: :func:`fmt_length`)."""
+    return fmt_length(metres)
 
 
 class DiagnosisLayer:
@@ -92,6 +85,10 @@ class DiagnosisLayer:
             i, j = dg.pair
             foot_i, foot_j = dg.strict_feet  # type: ignore[misc]
             start = ident.frames[i].origin
+            if float(np.linalg.norm(start - ident.axes[i].point)) > reach:
+                # Frame i itself is far (the pair was taken as skew): start at axis
+                # i+1's fitted point, inside the scene, so the arrow stays clipped to it.
+                start = ident.axes[i].point
             away = foot_j - start
             distance = float(np.linalg.norm(away))
             name = f"{self._root_name}/pair{i}"

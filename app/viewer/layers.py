@@ -37,19 +37,31 @@ LAYER_NAMES: tuple[LayerName, ...] = get_args(LayerName)
 """Every layer, in drawing order."""
 
 JOINT_COLORS: tuple[RGB, ...] = (
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (214, 39, 40),
-    (148, 103, 189),
-    (140, 86, 75),
-    (227, 119, 194),
-    (127, 127, 127),
-    (188, 189, 34),
-    (23, 190, 207),
+    (230, 159, 0),
+    (51, 34, 136),
+    (68, 170, 153),
+    (204, 121, 167),
+    (153, 153, 51),
+    (136, 34, 85),
+    (86, 180, 233),
+    (221, 204, 119),
 )
-"""One colour per joint (matplotlib's tab10: distinct, and readable on white);
-joint j (1-based) takes ``JOINT_COLORS[(j - 1) % 10]``, in every layer and panel."""
+"""One colour per joint, colour-blind safe (Okabe-Ito orange, sky blue and reddish
+purple; Paul Tol's muted indigo, teal, olive, wine and sand) and kept apart from the
+frames' pure x/y/z red, green and blue: no joint is ever read as an axis direction.
+Joint j (1-based) takes ``JOINT_COLORS[(j - 1) % 8]``, in every layer and panel."""
+
+JOINT_COLOR_NAMES: tuple[str, ...] = (
+    "orange",
+    "indigo",
+    "teal",
+    "pink",
+    "olive",
+    "wine",
+    "sky blue",
+    "sand",
+)
+"""Words for :data:`JOINT_COLORS`, for the legend."""
 
 NORMAL_COLOR: RGB = (30, 30, 30)
 """Common normals: near-black, distinct from every joint colour."""
@@ -117,8 +129,105 @@ POSE_NUDGE = 1.0
 """Shift (m) of the throw-away position that forces a sub-tolerance move past viser's
 change filter (see :func:`place`); anything well beyond its 1e-8 + 1e-5 |p| does."""
 
+FAR_FRAME_FACTOR = 2.0
+"""Frame origins farther than this many robot extents from the robot's points are
+not part of the scene's size (see :meth:`SceneScale.of`), nor of the axes' span."""
+
 LABEL_OFFSET = 0.25
 """Frame labels sit this fraction of the axes' length off the origin (along x+y)."""
+
+
+LayerPreset = Literal["Teach", "Inspect", "Everything"]
+"""Named sets of visible layers (the View tab's preset buttons)."""
+
+LAYER_PRESETS: dict[LayerPreset, dict[str, bool]] = {
+    # The stepper draws what a step is about itself; only the mesh stays, translucent.
+    "Teach": {
+        "points": False,
+        "fits": False,
+        "axes": False,
+        "normals": False,
+        "frames": False,
+        "stick": False,
+        "nominal": False,
+        "diagnosis": False,
+        "urdf": True,
+    },
+    # The identification and the model, without the loud far-away strict normals.
+    "Inspect": {
+        "points": True,
+        "fits": True,
+        "axes": True,
+        "normals": True,
+        "frames": True,
+        "stick": True,
+        "nominal": False,
+        "diagnosis": False,
+        "urdf": True,
+    },
+    "Everything": {
+        "points": True,
+        "fits": True,
+        "axes": True,
+        "normals": True,
+        "frames": True,
+        "stick": True,
+        "nominal": True,
+        "diagnosis": True,
+        "urdf": True,
+    },
+}
+"""Visibility per layer key (:data:`LAYER_NAMES` plus the app's ``diagnosis`` and
+``urdf``) for each preset. The first view is ``Inspect``: strict normals are off
+by default (they point kilometres away and were the loudest labels)."""
+
+DEFAULT_LAYER_PRESET: LayerPreset = "Inspect"
+"""The preset of a new tab."""
+
+
+def preset_layers(preset: LayerPreset = DEFAULT_LAYER_PRESET) -> dict[str, bool]:
+    """A copy of the visibility of ``preset`` (every layer key)."""
+    return dict(LAYER_PRESETS[preset])
+
+
+def _swatch(color: RGB, text: str) -> str:
+    r, g, b = color
+    return f'<span style="color:rgb({r},{g},{b})">&#9632;</span>&nbsp;{text}'
+
+
+def legend_markdown(
+    n_joints: int, visible: Mapping[str, bool] | None = None, *, nominal: bool = False
+) -> str:
+    """The colour legend (markdown with inline HTML swatches), for the panel.
+
+    Args:
+        n_joints: Joints of the identification (one swatch each).
+        visible: Layer visibility; lines of hidden layers are left out (None: all).
+        nominal: The identification has a nominal chain.
+    """
+    shown = (lambda k: True) if visible is None else (lambda k: bool(visible.get(k, False)))
+    joints = " ".join(_swatch(joint_color(j), f"joint {j}") for j in range(1, n_joints + 1))
+    lines = [joints + " (points, circles, axes)"]
+    lines.append(
+        _swatch((230, 0, 0), "x")
+        + " "
+        + _swatch((0, 200, 0), "y")
+        + " "
+        + _swatch((0, 0, 230), "z")
+        + " frame axes; "
+        + _swatch(FRAME_ORIGIN_COLOR, "frame origin")
+        + " "
+        + _swatch(BASE_ORIGIN_COLOR, "base")
+    )
+    extra = [_swatch(NORMAL_COLOR, "common normal")]
+    if shown("stick"):
+        extra.append(_swatch(STICK_COLOR, "identified chain"))
+    if nominal and shown("nominal"):
+        extra.append(_swatch(NOMINAL_COLOR, "nominal chain"))
+    if shown("diagnosis"):
+        extra.append(_swatch((255, 140, 0), "strict normal (near-parallel pair)"))
+    lines.append(" ".join(extra))
+    return "<br/>".join(lines)
 
 
 def rotation_wxyz(rotation: np.ndarray) -> np.ndarray:
@@ -231,12 +340,35 @@ class SceneScale:
 
     @classmethod
     def of(cls, ident: Identification) -> SceneScale:
-        """The scale of an identification's robot (points when fitted, else axes and frames)."""
+        """The scale of an identification's robot: its points and axis points, and the
+        frame origins near them.
+
+        A frame origin farther than :data:`FAR_FRAME_FACTOR` extents from the box of
+        the rest is left out: a nearly parallel pair classified skew puts its frame at
+        the strict common normal, kilometres away, and sizing the markers (and the
+        view) by it would draw kilometre-long frame axes around an invisible robot.
+        """
         parts = [np.array([ax.point for ax in ident.axes])]
-        parts.append(np.array([f.origin for f in ident.frames]))
         for fit in ident.fits or ():
             parts.append(np.array([fit.points.min(axis=0), fit.points.max(axis=0)]))
-        return cls.of_points(np.concatenate(parts))
+        core = cls.of_points(np.concatenate(parts))
+        origins = np.array([f.origin for f in ident.frames])
+        near = [o for o in origins if core.distance_to(o) <= FAR_FRAME_FACTOR * core.extent]
+        return cls.of_points(np.concatenate([*parts, np.array(near).reshape(-1, 3)]))
+
+    def distance_to(self, point: np.ndarray) -> float:
+        """Distance (m) from ``point`` to the box (0 inside)."""
+        gap = np.maximum(np.maximum(self.lo - point, point - self.hi), 0.0)
+        return float(np.linalg.norm(gap))
+
+    def contains(self, point: np.ndarray, margin: float = 0.0) -> bool:
+        """Whether ``point`` is within ``margin`` extents of the box."""
+        return self.distance_to(point) <= margin * self.extent
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) centre of the box (m)."""
+        return (self.lo + self.hi) / 2
 
     @classmethod
     def of_points(cls, points: np.ndarray) -> SceneScale:
@@ -533,11 +665,13 @@ class FitsLayer(Layer):
 def axis_segments(ident: Identification, scale: SceneScale) -> np.ndarray:
     """(n, 2, 3) start and end of each joint axis's arrow (m), spanning the robot.
 
-    Each axis runs over the projection of the robot's bounding box and frame
-    origins onto it, plus :data:`AXIS_MARGIN` of the extent at both ends; the
-    head is at the positive end (the joint's direction).
+    Each axis runs over the projection of the robot's bounding box and the frame
+    origins near it (not a frame kilometres away) onto it, plus :data:`AXIS_MARGIN`
+    of the extent at both ends; the head is at the positive end (the joint's
+    direction).
     """
-    ref = np.concatenate([scale.corners, np.array([f.origin for f in ident.frames])])
+    near = [f.origin for f in ident.frames if scale.contains(f.origin, FAR_FRAME_FACTOR)]
+    ref = np.concatenate([scale.corners, np.array(near).reshape(-1, 3)])
     margin = scale.size(AXIS_MARGIN)
     out = np.empty((len(ident.axes), 2, 3))
     for k, ax in enumerate(ident.axes):
@@ -685,14 +819,39 @@ def _put_label(layer: Layer, key: str, text: str, position: np.ndarray) -> None:
         _assign(label, text=text)
 
 
+def riding_poses(ident: Identification, q: np.ndarray | None = None) -> np.ndarray:
+    """(n+1, 4, 4) the identified frames carried by the joints to ``q`` (m).
+
+    Frame i rides on link i: it moves by the identified chain's motion of frame i
+    from the recording pose to ``q``, T_i(q) T_i(home)^-1 F_i, so that at ``q =
+    home`` it is exactly the identified frame (also one of the paper's rules leaves
+    a hair off a DH frame) and elsewhere it is where Robotics Toolbox's teach()
+    would draw it. None: the recording pose.
+    """
+    frames = np.array([f.pose for f in ident.frames])
+    if q is None:
+        return frames
+    q_arr = np.asarray(q, dtype=float).reshape(ident.table.n)
+    home = np.asarray(ident.home, dtype=float)
+    if np.array_equal(q_arr, home):
+        return frames
+    at_q, at_home = frame_poses(ident.table, q_arr), frame_poses(ident.table, home)
+    return at_q @ np.linalg.inv(at_home) @ frames
+
+
 class FramesLayer(Layer):
-    """The DH frames at the recording pose (x red, y green, z blue), labelled, base larger."""
+    """The DH frames (x red, y green, z blue), labelled, base larger, riding on the joints.
+
+    At joint values q the frames follow the chain (:func:`riding_poses`), labels
+    with them (each label is a child of its frame).
+    """
 
     def update(self, ident: Identification, q: np.ndarray | None = None) -> None:
-        """Draw frames 0..n of ``ident`` at their identified poses."""
+        """Draw frames 0..n of ``ident`` at joint values ``q`` (None: the recording pose)."""
         self._ensure_root()
         scale = self._scale_for(ident)
         length = scale.size(FRAME_AXES_LENGTH)
+        poses = riding_poses(ident, q)
         keep: set[str] = set()
         for step in ident.frames:
             i = step.index
@@ -703,7 +862,7 @@ class FramesLayer(Layer):
             _put_frame(
                 self,
                 key,
-                step.pose,
+                poses[i],
                 axes_length=frame_len,
                 origin_color=BASE_ORIGIN_COLOR if base else FRAME_ORIGIN_COLOR,
             )
@@ -711,6 +870,7 @@ class FramesLayer(Layer):
             offset = np.array([1.0, 1.0, 0.0]) * frame_len * LABEL_OFFSET
             _put_label(self, f"{key}/label", "frame 0 (base)" if base else f"frame {i}", offset)
         self._prune(keep)
+        self.poses = poses
 
     def frame_handle(self, i: int) -> viser.FrameHandle | None:
         """The handle of frame ``i`` (None if not drawn)."""
@@ -976,13 +1136,17 @@ class SceneLayers:
 
 
 __all__ = [
+    "DEFAULT_LAYER_PRESET",
     "JOINT_COLORS",
+    "JOINT_COLOR_NAMES",
     "LAYER_NAMES",
+    "LAYER_PRESETS",
     "AxesLayer",
     "FitsLayer",
     "FramesLayer",
     "Layer",
     "LayerName",
+    "LayerPreset",
     "NominalRobotLayer",
     "NormalsLayer",
     "PointsLayer",
@@ -994,6 +1158,9 @@ __all__ = [
     "chain_points",
     "circle_points",
     "joint_color",
+    "legend_markdown",
     "place",
+    "preset_layers",
+    "riding_poses",
     "rotation_wxyz",
 ]

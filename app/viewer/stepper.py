@@ -15,37 +15,54 @@ alpha about x_i), built from :func:`identify.kinematics.dh_matrices` pieces, so
 that at phase 4 the moving frame is frame i-1 times the row: frame i itself.
 The row animated is the one at the recording pose (theta or d includes the
 joint's value there); the text gives the table's row too.
+
+Teach mode (:class:`FrameStepper`) draws only what the step is about: the two
+axes (spanning the step, not the robot), the points and fits of their joints,
+the common normal, the frame being built (large, magenta origin), the frames
+already built faded, the ghost of the alternative rule that differs most, and
+for a parallel pair a translucent strip of the equally valid common normals with
+a movable "where the normal sits" origin. Its labels go through a
+:class:`~app.viewer.labels.LabelBoard` (one per object, never two at one place);
+:meth:`FrameStepper.focus_points` is what the camera frames. For the panel:
+:func:`step_blocks` (what happens / why / careful, and the one-row DH table),
+:func:`motion_label`, :class:`Player` (Play: skips motions of zero size, has a
+speed) and :func:`shift_normal` (d_i, d_i+1 and the forward-kinematics change
+when the normal of a parallel pair is moved along the axes).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 import viser
 
+from dhscope.app.viewer.camera import CameraView
+from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import (
-    ARROW_HEAD_LENGTH,
-    ARROW_HEAD_RADIUS,
-    ARROW_SHAFT,
     CENTRE_RADIUS,
+    FAR_FRAME_FACTOR,
     FRAME_AXES_LENGTH,
     FRAME_AXES_RADIUS,
     LINE_THICKNESS,
     NORMAL_COLOR,
+    POINT_SIZE,
     RGB,
     ScaleCache,
     SceneScale,
-    axis_segments,
+    circle_points,
     joint_color,
     place,
     rotation_wxyz,
 )
-from dhscope.identify.dh import DHRow, row_between
+from dhscope.identify.conventions import choices
+from dhscope.identify.dh import DHRow, DHTable, row_between, table_from_frames
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
-from dhscope.identify.kinematics import dh_matrices
-from dhscope.identify.lines import PluckerLine
+from dhscope.identify.frames import build_frames
+from dhscope.identify.kinematics import dh_matrices, fk_deviation
+from dhscope.identify.numbers import fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification
 
 PHASE_MAX = 4.0
@@ -152,7 +169,8 @@ def landing_error(ident: Identification, step: int) -> tuple[float, float]:
 
 def ghosts_for(ident: Identification, step: int) -> tuple[Ghost, ...]:
     """The alternatives a step shows as ghosts: the other x sign when the sign was
-    free, the other origin when the placement was (a parallel pair)."""
+    free; for a parallel pair, the origin of the placement rule that differs most
+    (:func:`origin_ghost`), when one differs at all."""
     _check_step(ident, step)
     if step == 0 or step == len(ident.axes):
         return ()
@@ -160,9 +178,215 @@ def ghosts_for(ident: Identification, step: int) -> tuple[Ghost, ...]:
     out: list[Ghost] = []
     if "x sign" in fs.free and fs.x_alternative is not None:
         out.append("x sign")
-    if fs.origin_alternative is not None:
+    if origin_ghost(ident, step) is not None:
         out.append("origin")
     return tuple(out)
+
+
+GHOST_MIN_DISTANCE = 1e-4
+"""An alternative origin nearer than this (m; 0.1 mm) to the chosen one is not
+drawn: a ghost on top of the real origin shows nothing (the 0.000 mm ghost)."""
+
+
+@dataclass(frozen=True)
+class OriginGhost:
+    """Where another parallel-origin rule would put frame i's origin."""
+
+    rule: str
+    """The rule (a ``parallel_origin`` value)."""
+    origin: np.ndarray
+    """(3,) its origin of frame i (m)."""
+    d: float
+    """Row i's d under it (m)."""
+    d_next: float
+    """Row i+1's d under it (m)."""
+
+
+_GHOST_CACHE: dict[tuple[int, int], tuple[Identification, OriginGhost | None]] = {}
+_GHOST_CACHE_SIZE = 64
+
+
+def origin_ghost(ident: Identification, step: int) -> OriginGhost | None:
+    """For a parallel pair, the other rule whose frame-i origin is farthest from the
+    chosen one (for the UR3 the 112 mm ``paper`` rule), None when every rule
+    coincides within :data:`GHOST_MIN_DISTANCE` or the pair is not parallel.
+
+    Every rule's frames come from :func:`identify.frames.build_frames`, everything
+    else in the conventions unchanged (as the diagnostics compare them).
+    """
+    if not 0 < step < len(ident.axes):
+        return None
+    rel = ident.frames[step].relation
+    if rel is None or rel.kind != "parallel":
+        return None
+    key = (id(ident), step)
+    hit = _GHOST_CACHE.get(key)
+    if hit is not None and hit[0] is ident:
+        return hit[1]
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+    here = ident.frames[step].origin
+    best: OriginGhost | None = None
+    best_gap = GHOST_MIN_DISTANCE
+    for rule in choices("parallel_origin"):
+        if rule == ident.conventions.parallel_origin or (rule == "nominal" and nominal is None):
+            continue
+        conv = replace(ident.conventions, parallel_origin=rule)
+        frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
+        gap = float(np.linalg.norm(frames[step].origin - here))
+        if gap > best_gap:
+            jt = "".join(ax.joint_type for ax in ident.axes)
+            table = table_from_frames([f.pose for f in frames], jt, ident.home)
+            best_gap = gap
+            best = OriginGhost(
+                rule,
+                frames[step].origin.copy(),
+                table.rows[step - 1].d,
+                table.rows[step].d,
+            )
+    if len(_GHOST_CACHE) > _GHOST_CACHE_SIZE:
+        _GHOST_CACHE.clear()
+    _GHOST_CACHE[key] = (ident, best)
+    return best
+
+
+# ------------------------------------------------------------------ where the normal sits
+
+FK_CHECK_SAMPLES = 200
+"""Random configurations over which a moved normal's forward kinematics is compared."""
+
+FK_CHECK_SEED = 7
+"""Seed of those configurations (the same every time: the figure does not flicker)."""
+
+
+@dataclass(frozen=True)
+class NormalShift:
+    """What moving a parallel pair's common normal along the axes does."""
+
+    offset: float
+    """How far frame i's origin moved along axis i+1 (m)."""
+    table: DHTable
+    """The DH table with frame i there."""
+    d: float
+    """Row i's d (m)."""
+    d_next: float
+    """Row i+1's d (m)."""
+    fk_change: float
+    """Largest end-point distance (m) between this table's and the identification's
+    forward kinematics over :data:`FK_CHECK_SAMPLES` random configurations: 0 up to
+    rounding for exactly parallel axes, the DH approximation for nearly parallel ones."""
+
+
+def normal_range(ident: Identification, step: int) -> tuple[float, float]:
+    """Offsets (m) along axis i+1 the "where the normal sits" slider spans: the
+    robot's extent either way, and the ghost rule's origin."""
+    extent = SceneScale.of(ident).extent
+    lo, hi = -0.5 * extent, 0.5 * extent
+    ghost = origin_ghost(ident, step)
+    if ghost is not None:
+        fs = ident.frames[step]
+        t = float((ghost.origin - fs.origin) @ fs.z)
+        lo, hi = min(lo, t), max(hi, t)
+    return lo, hi
+
+
+def shift_normal(ident: Identification, step: int, offset: float) -> NormalShift:
+    """Frame i moved by ``offset`` (m) along its z (axis i+1): the table and its FK change.
+
+    Raises:
+        ValueError: ``step`` is not a parallel pair.
+    """
+    _check_step(ident, step)
+    rel = ident.frames[step].relation
+    if rel is None or rel.kind != "parallel":
+        raise ValueError(f"step {step} is not a parallel pair: its normal is fixed")
+    poses = [f.pose.copy() for f in ident.frames]
+    poses[step][:3, 3] += float(offset) * poses[step][:3, 2]
+    jt = "".join(ax.joint_type for ax in ident.axes)
+    table = table_from_frames(poses, jt, ident.home)
+    rng = np.random.default_rng(FK_CHECK_SEED)
+    lo = np.array([-math.pi if t == "R" else -0.1 for t in jt])
+    q = rng.uniform(lo, -lo, size=(FK_CHECK_SAMPLES, len(jt)))
+    change = float(fk_deviation(table, ident.table, q).max())
+    return NormalShift(float(offset), table, table.rows[step - 1].d, table.rows[step].d, change)
+
+
+# ----------------------------------------------------------------------------- play
+
+ZERO_MOTION = 1e-7
+"""A motion smaller than this (m or rad) has nothing to show: Play skips it."""
+
+MOTION_SECONDS = 1.2
+"""Seconds each elementary motion takes at speed 1: slow enough for a newcomer to
+follow which parameter is moving."""
+
+STEP_HOLD_SECONDS = 1.5
+"""Seconds at speed 1 a step's pair and normal are shown before its motions play
+(steps without motion are not held: nothing moves on step 0)."""
+
+
+def motion_sizes(ident: Identification, step: int) -> tuple[float, float, float, float]:
+    """|theta|, |d|, |a|, |alpha| of the step's recording-pose row (zeros for step 0)."""
+    if step == 0:
+        return (0.0, 0.0, 0.0, 0.0)
+    row = recording_row(ident, step)
+    return (abs(row.theta), abs(row.d), abs(row.a), abs(row.alpha))
+
+
+def _next_motion(ident: Identification, step: int, phase: float) -> float | None:
+    """The phase where the first motion of size > 0 at or after ``phase`` starts."""
+    sizes = motion_sizes(ident, step)
+    for k in range(math.floor(phase + 1e-12), 4):
+        if sizes[k] > ZERO_MOTION:
+            return max(float(k), phase)
+    return None
+
+
+class Player:
+    """Play: advances (step, phase) in time, skipping motions of zero size.
+
+    Args:
+        speed: Playback speed (1: a motion takes :data:`MOTION_SECONDS`).
+    """
+
+    def __init__(self, speed: float = 1.0) -> None:
+        self.speed = float(speed)
+        """Playback speed factor (> 0)."""
+        self._hold = 0.0
+
+    def start(self, ident: Identification, step: int) -> None:
+        """Begin playing at ``step`` (held a moment when it has motions)."""
+        self._hold = STEP_HOLD_SECONDS if _next_motion(ident, step, 0.0) is not None else 0.0
+
+    def tick(
+        self, ident: Identification, step: int, phase: float, dt: float
+    ) -> tuple[int, float, bool]:
+        """(step, phase, still playing) after ``dt`` seconds."""
+        count = step_count(ident)
+        speed = max(self.speed, 1e-3)
+        budget = dt * speed
+        while True:
+            if self._hold > 0:
+                used = min(self._hold, budget)
+                self._hold -= used
+                budget -= used
+                if self._hold > 0:
+                    return step, phase, True
+            start = _next_motion(ident, step, phase)
+            if start is None:  # nothing (more) moves here: on to the next step
+                if step + 1 >= count:
+                    return step, PHASE_MAX, False
+                step, phase = step + 1, 0.0
+                self.start(ident, step)
+                if budget <= 0:
+                    return step, phase, True
+                continue
+            phase = start
+            k = math.floor(phase + 1e-12)
+            room = (k + 1 - phase) * MOTION_SECONDS
+            if budget < room:
+                return step, phase + budget / MOTION_SECONDS, True
+            budget -= room
+            phase = float(k + 1)
 
 
 # ----------------------------------------------------------------------------- text
@@ -340,15 +564,250 @@ def step_text(ident: Identification, step: int) -> str:
     return "\n".join(lines)
 
 
+# ----------------------------------------------------------------------------- step blocks
+
+MOTION_SYMBOLS: tuple[str, ...] = ("θ", "d", "a", "α")
+"""How the four motions are written."""
+
+
+def _short(value: float, full: float, k: int) -> str:
+    """``12.3 of 45.0 deg``: a motion's progress, one decimal, the unit once (deg for
+    angles; mm for lengths, m or km when the full motion is that long)."""
+    if k in (0, 3):
+        a, b, unit = math.degrees(value), math.degrees(full), "deg"
+    elif abs(full) < 10.0:
+        a, b, unit = value * 1e3, full * 1e3, "mm"
+    elif abs(full) < 1000.0:
+        a, b, unit = value, full, "m"
+    else:
+        a, b, unit = value / 1e3, full / 1e3, "km"
+    return f"{round(a, 1) + 0.0:.1f} of {round(b, 1) + 0.0:.1f} {unit}"
+
+
+def current_motion(phase: float) -> int | None:
+    """The motion (0..3) playing at ``phase``; None at 4 (done)."""
+    if phase >= PHASE_MAX:
+        return None
+    return min(int(max(phase, 0.0)), 3)
+
+
+def motion_label(ident: Identification, step: int, phase: float) -> str:
+    """The moving frame's label: ``θ2 (1 of 4): 12.3 of 45.0 deg``; ``frame 2`` when done;
+    ``frame 0 (base)`` on step 0."""
+    _check_step(ident, step)
+    if step == 0:
+        return "frame 0 (base)"
+    k = current_motion(phase)
+    if k is None:
+        return f"frame {step}"
+    row = recording_row(ident, step)
+    full = (row.theta, row.d, row.a, row.alpha)[k]
+    done = motion_fractions(phase)[k] * full
+    return f"{MOTION_SYMBOLS[k]}{step} ({k + 1} of 4): {_short(done, full, k)}"
+
+
+def motion_label_reserve(ident: Identification, step: int) -> str:
+    """The widest :func:`motion_label` of a step (its box is sized for it)."""
+    if step == 0:
+        return "frame 0 (base)"
+    row = recording_row(ident, step)
+    full = (row.theta, row.d, row.a, row.alpha)
+    texts = [
+        f"{MOTION_SYMBOLS[k]}{step} ({k + 1} of 4): -{_short(full[k], -full[k], k)}"
+        for k in range(4)
+    ]
+    return max(texts, key=len)
+
+
+@dataclass(frozen=True)
+class StepBlocks:
+    """The Step tab's text in three short blocks, and the row being built."""
+
+    title: str
+    """One line: ``Step 2 of 6: frame 2, from axes 2 and 3 (parallel)``."""
+    what: str
+    """Markdown: what happens, the four motions, the current one in bold."""
+    why: str
+    """Markdown (collapsible): the relation, the dual numbers, the tolerance test."""
+    careful: str
+    """Markdown (collapsible): the diagnosis of a near-parallel pair; empty if none."""
+    row: str
+    """Markdown: the one-row DH table of the step, the animated cell highlighted."""
+
+
+def _cell(text: str, on: bool) -> str:
+    return f"**▶ {text}**" if on else text
+
+
+def step_row_markdown(ident: Identification, step: int, phase: float) -> str:
+    """The step's DH row (table values, mm and deg) as a one-row table, the cell of the
+    motion playing in bold with a marker."""
+    if step == 0:
+        return "_Step 0 builds no row: frame 0 is where the chain starts._"
+    row = ident.table.rows[step - 1]
+    k = current_motion(phase)
+    cells = [
+        _cell(fmt_angle(row.theta), k == 0),
+        _cell(fmt_length(row.d), k == 1),
+        _cell(fmt_length(row.a), k == 2),
+        _cell(fmt_angle(row.alpha), k == 3),
+    ]
+    return "\n".join(
+        [
+            f"| row | θ{step} | d{step} | a{step} | α{step} |",
+            "|---|---|---|---|---|",
+            f"| {step} | " + " | ".join(cells) + " |",
+        ]
+    )
+
+
+def _what_lines(ident: Identification, step: int, phase: float) -> list[str]:
+    i = step
+    row = recording_row(ident, i)
+    k_now = current_motion(phase)
+    sizes = motion_sizes(ident, i)
+    steps = [
+        f"rotate θ = {fmt_angle(row.theta)} about z{i - 1}",
+        f"slide d = {fmt_length(row.d)} along z{i - 1}",
+        f"slide a = {fmt_length(row.a)} along x{i}",
+        f"rotate α = {fmt_angle(row.alpha)} about x{i}",
+    ]
+    out = []
+    for k, text in enumerate(steps):
+        zero = " (nothing to do)" if sizes[k] <= ZERO_MOTION else ""
+        line = f"{k + 1}. {text}{zero}"
+        out.append(f"{k + 1}. **▶ {text}**{zero}" if k == k_now else line)
+    return out
+
+
+def step_blocks(
+    ident: Identification, step: int, phase: float = 0.0, diagnosis: str | None = None
+) -> StepBlocks:
+    """The Step tab's text for ``step`` at ``phase`` (lengths mm/m/km, angles deg).
+
+    Args:
+        ident: The identification.
+        step: 0..n.
+        phase: Animation phase in [0, 4] (the current motion is highlighted).
+        diagnosis: The pair's diagnosis text; None: computed when the pair is near
+            parallel (a few ms).
+    """
+    _check_step(ident, step)
+    n = len(ident.axes)
+    fs = ident.frames[step]
+    row_md = step_row_markdown(ident, step, phase)
+    if step == 0:
+        return StepBlocks(
+            title=f"Step 0 of {n}: the base frame",
+            what=(
+                f"Frame 0 is where the chain starts: {_rule(fs.rule)}. Its z is axis 1. "
+                "Nothing moves in this step; every next step builds one frame from two "
+                "neighbouring axes and reads one DH row off the move."
+            ),
+            why="",
+            careful="",
+            row=row_md,
+        )
+    if step == n:
+        what = [
+            f"No axis {n + 1} follows, so frame {n} is placed by a convention: "
+            f"{_rule(fs.rule)}. Frame {n - 1} moves onto it:",
+            "",
+            *_what_lines(ident, step, phase),
+        ]
+        return StepBlocks(
+            title=f"Step {n} of {n}: frame {n}, the last",
+            what="\n".join(what),
+            why="",
+            careful="",
+            row=row_md,
+        )
+    i, j = step, step + 1
+    rel = fs.relation
+    assert rel is not None
+    what = [
+        f"Axes {i} and {j} are **{rel.kind}**. Frame {i} goes on axis {j}: "
+        f"{_rule(fs.rule)}. Frame {i - 1} moves onto it:",
+        "",
+        *_what_lines(ident, step, phase),
+    ]
+    meaning = _KIND_MEANING[rel.kind].format(j=j, p=i - 1)
+    why = [
+        f"{meaning[0].upper()}{meaning[1:]}.",
+        "",
+        f"Dual dot product of the axis lines: {rel.real:.6f} + ε {rel.dual * 1e3:.4f} mm "
+        f"(real part cos(angle): {fmt_angle(rel.angle)}; dual part distance·sin(angle); "
+        f"distance {fmt_length(rel.distance)}). Against the "
+        f"`{ident.conventions.tolerance_mode}` tolerances:",
+        "",
+        *_test_rows(ident, i),
+    ]
+    careful = ""
+    if rel.angle < NEAR_PARALLEL_DIAGNOSE:
+        careful = diagnosis if diagnosis is not None else diagnose(ident)[i - 1].explanation
+    ghost = origin_ghost(ident, step)
+    if ghost is not None:
+        careful += (
+            ("\n\n" if careful else "")
+            + f"The ghost (pale blue) is where `{ghost.rule}` would put the origin: "
+            f"d{i} = {fmt_length(ghost.d)}, d{j} = {fmt_length(ghost.d_next)}, the same robot."
+        )
+    return StepBlocks(
+        title=f"Step {i} of {n}: frame {i}, from axes {i} and {j} ({rel.kind})",
+        what="\n".join(what),
+        why="\n".join(why),
+        careful=careful,
+        row=row_md,
+    )
+
+
 # ----------------------------------------------------------------------------- scene
+
+FADED_AXES: tuple[RGB, RGB, RGB] = ((255, 185, 185), (175, 225, 175), (180, 180, 255))
+"""x, y, z of the frames already built: pale, so the frame being built stands out."""
+
+STRIP_COLOR: RGB = (120, 160, 255)
+"""The strip of equally valid common normals of a parallel pair."""
+
+STRIP_OPACITY = 0.22
+"""The strip is translucent: the axes and frames show through it."""
+
+SITS_COLOR: RGB = (40, 90, 230)
+"""The common normal moved by "where the normal sits"."""
+
+FOCUS_MARGIN = 0.3
+"""The step's axes reach this fraction of the step's size beyond what it shows."""
+
+MOVING_FRACTION = 0.22
+"""The frame being built: axes this fraction of the step's size, to stay readable
+when the camera frames a wrist step of a few centimetres."""
+
+MOVING_MIN, MOVING_MAX = 0.6, 3.0
+"""... but between these multiples of the robot's frame size."""
+
+STEP_LINE = 0.004
+"""Line thickness of the step's normal (fraction of the step's size)."""
+
+STEP_SHAFT = 0.003
+"""Axis arrow shaft radius (fraction of the step's size)."""
+
+MIN_FOCUS = 0.03
+"""Smallest step size (m) the drawing is scaled to."""
+
+
+def _pale_frame_segments(pose: np.ndarray, length: float) -> np.ndarray:
+    o = pose[:3, 3]
+    return np.array([[o, o + length * pose[:3, c]] for c in range(3)])
 
 
 class FrameStepper:
-    """Owns the scene nodes of the step-by-step construction under ``root``.
+    """Owns the scene nodes of the step-by-step construction (teach mode) under ``root``.
 
-    ``show`` rebuilds the step's static nodes only when the identification or
-    the step changes; a phase change moves the animated frame and relabels it
-    (a few property assignments), so a play timer can call it every tick.
+    ``show`` rebuilds the step's static nodes only when the identification or the
+    step changes; a phase change moves the animated frame and relabels it (a few
+    property assignments and a label layout), so a play timer can call it every tick.
+    ``relayout(view)`` places the labels for another camera view (call it when the
+    camera moves). ``focus_points(ident, step)`` is what the camera should frame.
     """
 
     def __init__(self, scene: viser.SceneApi, root: str = "/stepper") -> None:
@@ -357,12 +816,20 @@ class FrameStepper:
         self._root: viser.FrameHandle | None = None
         self._group: viser.FrameHandle | None = None
         self._moving: viser.FrameHandle | None = None
-        self._label: viser.LabelHandle | None = None
         self._static: dict[str, viser.SceneNodeHandle] = {}
         self._shown: tuple[Identification, int] | None = None
         self._scales = ScaleCache()
+        self._board = LabelBoard(scene, f"{self._root_name}/labels")
+        self._specs: list[LabelSpec] = []
+        self._span: tuple[float, float] = (0.0, 0.0)
+        self.view: CameraView | None = None
+        """The camera view labels are laid out for (None: labels at their points)."""
         self.moving_pose: np.ndarray | None = None
         """(4, 4) pose of the animated frame as last shown (float64)."""
+        self.normal_offset = 0.0
+        """Where the normal of a parallel pair sits: offset (m) along axis i+1."""
+        self.shift: NormalShift | None = None
+        """The last :meth:`set_normal_offset` result (None: not a parallel step)."""
 
     # -- bookkeeping ---------------------------------------------------------------
 
@@ -372,6 +839,11 @@ class FrameStepper:
         return self._root_name
 
     @property
+    def labels(self) -> LabelBoard:
+        """The step's labels."""
+        return self._board
+
+    @property
     def ghosts(self) -> tuple[Ghost, ...]:
         """The ghosts currently drawn."""
         names: dict[str, Ghost] = {"ghost_x": "x sign", "ghost_origin": "origin"}
@@ -379,12 +851,10 @@ class FrameStepper:
 
     @property
     def handles(self) -> dict[str, viser.SceneNodeHandle]:
-        """Live handles by key: the step's static nodes, plus ``moving`` and ``moving/label``."""
+        """Live handles by key: the step's static nodes, plus ``moving``."""
         out = dict(self._static)
         if self._moving is not None:
             out["moving"] = self._moving
-        if self._label is not None:
-            out["moving/label"] = self._label
         return out
 
     def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
@@ -393,101 +863,197 @@ class FrameStepper:
     def _ensure_root(self) -> None:
         if not self._alive(self._root, self._root_name):
             self._root = self._scene.add_frame(self._root_name, show_axes=False)
-            self._group = self._moving = self._label = None
+            self._group = self._moving = None
             self._static.clear()
             self._shown = None
+            self._board.remove()
+
+    # -- what the step is about ---------------------------------------------------
+
+    def _near(self, ident: Identification, point: np.ndarray) -> bool:
+        return self._scales.get(ident).contains(point, FAR_FRAME_FACTOR)
+
+    def focus_points(self, ident: Identification, step: int) -> np.ndarray:
+        """(N, 3) what ``step`` is about, for the camera to frame (m): the frames it
+        moves between, the common normal's feet, the points of its joints and the
+        ghost origin, less anything kilometres away (shown by a pointer instead)."""
+        _check_step(ident, step)
+        n = len(ident.axes)
+        fs = ident.frames[step]
+        pts = [ident.frames[max(step - 1, 0)].origin, fs.origin]
+        if fs.feet is not None:
+            pts += list(fs.feet)
+        joints = [1] if step == 0 else ([step] if step == n else [step, step + 1])
+        for j in joints:
+            fit = (ident.fits or (None,) * n)[j - 1]
+            if fit is not None:
+                pts.append(fit.points.min(axis=0))
+                pts.append(fit.points.max(axis=0))
+            else:
+                pts.append(ident.axes[j - 1].point)
+        ghost = origin_ghost(ident, step)
+        if ghost is not None:
+            pts.append(ghost.origin)
+        near = [p for p in pts if self._near(ident, p)]
+        out = np.array(near if near else [ident.axes[max(step, 1) - 1].point], dtype=float)
+        # The moving frame's axes reach past its origin: frame them too.
+        size = self._focus_size(out)
+        length = self._moving_length(ident, size)
+        return np.concatenate([out, out[:2] + length, out[:2] - length])
+
+    @staticmethod
+    def _focus_size(points: np.ndarray) -> float:
+        return max(float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))), MIN_FOCUS)
+
+    def _moving_length(self, ident: Identification, size: float) -> float:
+        robot = self._scales.get(ident).size(FRAME_AXES_LENGTH)
+        return min(max(MOVING_FRACTION * size, MOVING_MIN * robot), MOVING_MAX * robot)
 
     # -- drawing -------------------------------------------------------------------
 
-    def _add(self, key: str, handle: viser.SceneNodeHandle) -> None:
+    def _add(self, key: str, handle: viser.SceneNodeHandle) -> viser.SceneNodeHandle:
         self._static[key] = handle
+        return handle
+
+    def _label(
+        self, key: str, text: str, point: np.ndarray, priority: int, reserve: str = ""
+    ) -> None:
+        self._specs.append(LabelSpec(key, text, np.asarray(point, dtype=float), priority, reserve))
 
     def _build_static(self, ident: Identification, step: int, scale: SceneScale) -> None:
         group_name = f"{self._root_name}/step"
         if self._alive(self._group, group_name):
             self._group.remove()  # type: ignore[union-attr]
         self._static.clear()
+        self._specs = []
         self._group = self._scene.add_frame(group_name, show_axes=False)
         sc, n = self._scene, len(ident.axes)
+        self.normal_offset, self.shift = 0.0, None
 
         def name(key: str) -> str:
             return f"{group_name}/{key}"
 
-        hi = [step] if step in (0, n) else [step, step + 1]
-        hi = [max(k, 1) for k in hi]  # step 0 highlights axis 1
-        segs = axis_segments(ident, scale)
-        arrow = {
-            "shaft_radius": scale.size(ARROW_SHAFT),
-            "head_radius": scale.size(ARROW_HEAD_RADIUS),
-            "head_length": scale.size(ARROW_HEAD_LENGTH),
-        }
-        dim = [k for k in range(1, n + 1) if k not in hi]
-        if dim:
-            self._add(
-                "axes_dim",
-                sc.add_arrows(
-                    name("axes_dim"),
-                    points=segs[[k - 1 for k in dim]],
-                    colors=np.array(DIM_COLOR, np.uint8),
-                    **arrow,
-                ),
+        focus = self.focus_points(ident, step)[:-4]
+        size = self._focus_size(focus)
+        hi = [1] if step == 0 else ([step] if step == n else [step, step + 1])
+        # The step's axes, spanning what the step shows (not the whole robot).
+        margin = FOCUS_MARGIN * size
+        segs = []
+        for k in hi:
+            ax = ident.axes[k - 1]
+            t = (focus - ax.point) @ ax.direction
+            segs.append(
+                [
+                    ax.point + (t.min() - margin) * ax.direction,
+                    ax.point + (t.max() + margin) * ax.direction,
+                ]
             )
+        segs_arr = np.array(segs)
+        shaft = STEP_SHAFT * size
         self._add(
             "axes_hi",
             sc.add_arrows(
                 name("axes_hi"),
-                points=segs[[k - 1 for k in hi]],
+                points=segs_arr,
                 colors=np.array([joint_color(k) for k in hi], np.uint8),
-                **{k: v * HIGHLIGHT_SCALE for k, v in arrow.items()},
+                shaft_radius=shaft,
+                head_radius=shaft * 3,
+                head_length=shaft * 9,
             ),
         )
-        for k in hi:
-            self._add(
-                f"axis_label{k}",
-                sc.add_label(name(f"axis_label{k}"), f"axis {k}", position=segs[k - 1, 1]),
-            )
+        for k, seg in zip(hi, segs_arr, strict=True):
+            self._label(f"axis{k}", f"axis {k} ({ident.axes[k - 1].joint_type})", seg[1], 2)
 
+        # Points and fits of the step's joints.
+        for k in hi:
+            fit = (ident.fits or (None,) * n)[k - 1]
+            if fit is None:
+                continue
+            color = joint_color(k)
+            self._add(
+                f"points{k}",
+                sc.add_point_cloud(
+                    name(f"points{k}"),
+                    points=np.asarray(fit.points, dtype=np.float32),
+                    colors=np.array(color, np.uint8),
+                    point_size=scale.size(POINT_SIZE),
+                    point_shape="circle",
+                    precision="float32",
+                ),
+            )
+            if fit.axis.joint_type == "R":
+                self._add(
+                    f"circle{k}",
+                    sc.add_spline_catmull_rom(
+                        name(f"circle{k}"),
+                        points=circle_points(fit.axis.point, fit.axis.direction, fit.radius),
+                        closed=True,
+                        thickness=scale.size(LINE_THICKNESS),
+                        color=color,
+                    ),
+                )
+
+        # Frames already built, faded; frame i-1 labelled (where the motion starts).
         length = scale.size(FRAME_AXES_LENGTH)
-        radius = length * FRAME_AXES_RADIUS
-        fs = ident.frames[step]
+        built = [f for f in ident.frames[: max(step, 1)] if self._near(ident, f.origin)]
+        if built:
+            segs_b = np.concatenate([_pale_frame_segments(f.pose, length) for f in built])
+            colors = np.array([FADED_AXES[c] for _ in built for c in range(3)], np.uint8)
+            colors = np.repeat(colors[:, None, :], 2, axis=1)
+            self._add(
+                "built",
+                sc.add_line_segments(
+                    name("built"),
+                    points=segs_b,
+                    colors=colors,
+                    thickness=2.0,
+                    thickness_units="screen",
+                ),
+            )
         if step > 0:
             prev = ident.frames[step - 1]
+            self._label("previous", f"frame {step - 1}", prev.origin, 3)
+        fs = ident.frames[step]
+        if step > 0:
+            # Where the motion ends: frame i, faded (the moving frame lands on it).
             self._add(
-                "previous", self._frame(name("previous"), prev.pose, length, PREVIOUS_ORIGIN_COLOR)
+                "target",
+                sc.add_line_segments(
+                    name("target"),
+                    points=_pale_frame_segments(fs.pose, self._moving_length(ident, size)),
+                    colors=np.repeat(np.array(FADED_AXES, np.uint8)[:, None, :], 2, axis=1),
+                    thickness=2.0,
+                    thickness_units="screen",
+                ),
             )
-            self._add(
-                "previous/label",
-                sc.add_label(name("previous/label"), f"frame {step - 1}", anchor="top-right"),
-            )
-        self._add("target", self._frame(name("target"), fs.pose, length))
-        self._add("target/label", sc.add_label(name("target/label"), f"frame {step}"))
+            if self._near(ident, fs.origin):
+                self._label("target", f"frame {step} (goal)", fs.origin, 3)
+        if not self._near(ident, fs.origin):
+            self._far_pointer(ident, step, scale, size, name)
 
-        if fs.feet is not None:
+        rel = fs.relation
+        if fs.feet is not None and all(self._near(ident, f) for f in fs.feet):
             self._add(
                 "normal",
                 sc.add_line_segments(
                     name("normal"),
                     points=np.array([fs.feet]),
                     colors=np.array(NORMAL_COLOR, np.uint8),
-                    thickness=scale.size(LINE_THICKNESS) * HIGHLIGHT_SCALE,
+                    thickness=STEP_LINE * size,
                 ),
             )
-        rel = fs.relation
-        if rel is not None:
-            where = 0.5 * (fs.feet[0] + fs.feet[1]) if fs.feet is not None else fs.origin
-            self._add(
-                "relation",
-                sc.add_label(
-                    name("relation"),
-                    f"axes {step}-{step + 1}: {rel.kind}, {fmt_deg(rel.angle)}, "
-                    f"{fmt_mm(rel.distance)}",
-                    position=where,
-                    anchor="top-center",
-                ),
-            )
+            if rel is not None:
+                self._label(
+                    "relation",
+                    f"common normal: {rel.kind}, {fmt_angle(rel.angle)}, "
+                    f"{fmt_length(rel.distance)}",
+                    0.5 * (fs.feet[0] + fs.feet[1]),
+                    1,
+                )
         ghosts = ghosts_for(ident, step)
+        radius = length * FRAME_AXES_RADIUS
         if "x sign" in ghosts:
-            tip = fs.origin + length * 1.2 * fs.x_alternative  # type: ignore[operator]
+            tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative  # type: ignore[operator]
             self._add(
                 "ghost_x",
                 sc.add_arrows(
@@ -499,71 +1065,137 @@ class FrameStepper:
                     head_length=length * 0.25,
                 ),
             )
-            # The arrows node sits at the identity: its points, and so this child
-            # label's position, are in world coordinates.
-            self._add(
-                "ghost_x/label",
-                sc.add_label(name("ghost_x/label"), "other x sign", position=tip),
-            )
-        if "origin" in ghosts:
-            alt = fs.origin_alternative
-            assert alt is not None
-            l1 = PluckerLine.through(ident.axes[step - 1].point, ident.axes[step - 1].direction)
+            self._label("ghost_x", "other x sign", tip, 4)
+        if rel is not None and rel.kind == "parallel" and fs.feet is not None:
+            self._strip(ident, step, fs, size, name)
+        ghost = origin_ghost(ident, step)
+        if ghost is not None:
+            foot = fs.feet[0] + (ghost.origin - fs.origin) if fs.feet is not None else ghost.origin
             self._add(
                 "ghost_origin",
                 sc.add_icosphere(
                     name("ghost_origin"),
                     radius=scale.size(CENTRE_RADIUS) * 1.5,
                     color=GHOST_ORIGIN_COLOR,
-                    opacity=0.6,
-                    position=alt,
+                    opacity=0.7,
+                    position=ghost.origin,
                 ),
             )
             self._add(
                 "ghost_normal",
                 sc.add_line_segments(
                     name("ghost_normal"),
-                    points=np.array([[l1.foot(alt), alt]]),
+                    points=np.array([[foot, ghost.origin]]),
                     colors=np.array(GHOST_ORIGIN_COLOR, np.uint8),
-                    thickness=scale.size(LINE_THICKNESS),
+                    thickness=STEP_LINE * size,
                 ),
             )
-            self._add(
-                "ghost_origin/label",
-                sc.add_label(name("ghost_origin/label"), "other origin rule"),
+            self._label(
+                "ghost_origin",
+                f"`{ghost.rule}` rule: d{step} = {fmt_length(ghost.d)}",
+                ghost.origin,
+                4,
             )
 
-    def _frame(
-        self, name: str, pose: np.ndarray, length: float, origin: RGB = (236, 236, 0)
-    ) -> viser.FrameHandle:
+    def _strip(self, ident: Identification, step: int, fs, size: float, name) -> None:
+        """The translucent strip of common normals between a parallel pair, and the
+        movable normal ("where the normal sits")."""
+        u = fs.z
+        lo, hi = normal_range(ident, step)
+        margin = FOCUS_MARGIN * size
+        focus = self.focus_points(ident, step)[:-4]
+        t = (focus - fs.origin) @ u
+        lo, hi = max(lo, t.min() - margin), min(hi, t.max() + margin)
+        self._span = (lo, hi)
+        a, b = fs.feet
+        verts = np.array([a + lo * u, a + hi * u, b + hi * u, b + lo * u], dtype=np.float32)
+        self._add(
+            "strip",
+            self._scene.add_mesh_simple(
+                name("strip"),
+                vertices=verts,
+                faces=np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32),
+                color=STRIP_COLOR,
+                opacity=STRIP_OPACITY,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            ),
+        )
+        self._label("strip", "every line here is a common normal", verts[1], 5)
+        self._add(
+            "normal_sits",
+            self._scene.add_line_segments(
+                name("normal_sits"),
+                points=np.array([[a, b]]),
+                colors=np.array(SITS_COLOR, np.uint8),
+                thickness=STEP_LINE * size,
+                visible=False,
+            ),
+        )
+
+    def _far_pointer(
+        self, ident: Identification, step: int, scale: SceneScale, size: float, name
+    ) -> None:
+        """Frame i lies kilometres away (a near-parallel pair taken as skew): an arrow
+        from the last near frame towards it, labelled with the distance."""
+        start = ident.frames[step - 1].origin if step > 0 else ident.axes[0].point
+        far = ident.frames[step].origin
+        away = far - start
+        dist = float(np.linalg.norm(away))
+        tip = start + away / dist * size
+        shaft = STEP_SHAFT * size
+        self._add(
+            "far",
+            self._scene.add_arrows(
+                name("far"),
+                points=np.array([[start, tip]]),
+                colors=np.array((255, 140, 0), np.uint8),
+                shaft_radius=shaft,
+                head_radius=shaft * 3,
+                head_length=shaft * 9,
+            ),
+        )
+        self._label("far", f"frame {step} is {fmt_length(dist)} away this way", tip, 1)
+
+    def set_normal_offset(self, ident: Identification, step: int, offset: float) -> NormalShift:
+        """Move the parallel pair's normal (and frame i's origin) by ``offset`` (m) along
+        the axes: draws it, returns d_i, d_i+1 and the forward-kinematics change.
+
+        Raises:
+            ValueError: ``step`` is not a parallel pair.
+        """
+        shift = shift_normal(ident, step, offset)
+        self.normal_offset, self.shift = float(offset), shift
+        handle = self._static.get("normal_sits")
+        fs = ident.frames[step]
+        if handle is not None and fs.feet is not None:
+            u = fs.z
+            handle.points = np.array([[fs.feet[0] + offset * u, fs.feet[1] + offset * u]])  # type: ignore[attr-defined]
+            handle.visible = abs(offset) > 0.0
+        return shift
+
+    def _frame(self, name: str, pose: np.ndarray, length: float, origin: RGB) -> viser.FrameHandle:
         return self._scene.add_frame(
             name,
             axes_length=length,
             axes_radius=length * FRAME_AXES_RADIUS,
+            origin_radius=length * FRAME_AXES_RADIUS * 2.5,
             origin_color=origin,
             wxyz=rotation_wxyz(pose[:3, :3]),
             position=pose[:3, 3],
         )
 
-    def _motion_text(self, ident: Identification, step: int, phase: float) -> str:
-        if step == 0:
-            return "frame 0"
-        if phase >= PHASE_MAX:
-            return f"frame {step} reached"
-        i = step
-        row = recording_row(ident, i)
-        k = min(int(max(phase, 0.0)), 3)
-        s = motion_fractions(phase)[k]
-        value, full, unit_fmt, what = {
-            0: (s * row.theta, row.theta, fmt_deg, f"θ{i} about z{i - 1}"),
-            1: (s * row.d, row.d, fmt_mm, f"d{i} along z{i - 1}"),
-            2: (s * row.a, row.a, fmt_mm, f"a{i} along x{i}"),
-            3: (s * row.alpha, row.alpha, fmt_deg, f"α{i} about x{i}"),
-        }[k]
-        return f"{k + 1}/4 {what}: {unit_fmt(value)} of {unit_fmt(full)}"
-
-    def show(self, ident: Identification, step: int, phase: float) -> None:
+    def show(
+        self, ident: Identification, step: int, phase: float, view: CameraView | None = None
+    ) -> None:
         """Show ``step`` of the construction of ``ident`` at animation ``phase`` in [0, 4].
+
+        Args:
+            ident: The identification.
+            step: 0..n.
+            phase: Animation phase.
+            view: The camera view to lay the labels out for (None: the last one).
 
         Raises:
             ValueError: ``step`` outside 0..step_count(ident) - 1.
@@ -573,6 +1205,7 @@ class FrameStepper:
         self._ensure_root()
         scale = self._scales.get(ident)
         shown = self._shown
+        rebuilt = False
         if (
             shown is None
             or shown[0] is not ident
@@ -581,28 +1214,45 @@ class FrameStepper:
         ):
             self._build_static(ident, step, scale)
             self._shown = (ident, step)
+            rebuilt = True
         pose = motion_pose(ident, step, phase)
         wxyz, pos = rotation_wxyz(pose[:3, :3]), pose[:3, 3]
-        length = scale.size(FRAME_AXES_LENGTH) * MOVING_SCALE
+        size = self._focus_size(self.focus_points(ident, step)[:-4])
+        length = self._moving_length(ident, size)
         moving_name = f"{self._root_name}/moving"
-        if not self._alive(self._moving, moving_name):
-            self._moving = self._scene.add_frame(
-                moving_name,
-                axes_length=length,
-                axes_radius=length * FRAME_AXES_RADIUS,
-                origin_color=MOVING_ORIGIN_COLOR,
-                wxyz=wxyz,
-                position=pos,
-            )
-            self._label = self._scene.add_label(
-                f"{moving_name}/label", "", anchor="bottom-left", position=(0.0, 0.0, length)
-            )
+        if not self._alive(self._moving, moving_name) or rebuilt:
+            if self._alive(self._moving, moving_name):
+                self._moving.remove()  # type: ignore[union-attr]
+            self._moving = self._frame(moving_name, pose, length, MOVING_ORIGIN_COLOR)
         else:
             place(self._moving, pos, wxyz)  # type: ignore[arg-type]
-        text = self._motion_text(ident, step, phase)
-        if self._label is not None and self._label.text != text:
-            self._label.text = text
         self.moving_pose = pose
+        specs = [s for s in self._specs if s.key != "moving"]
+        if self._near(ident, pos):
+            specs.append(
+                LabelSpec(
+                    "moving",
+                    motion_label(ident, step, phase),
+                    pos.copy(),
+                    0,
+                    motion_label_reserve(ident, step),
+                )
+            )
+        self._specs = specs
+        if view is not None:
+            self.view = view
+        self._board.set(self._specs, self.view)
+
+    def relayout(self, view: CameraView) -> None:
+        """Lay the labels out for ``view`` (the camera moved)."""
+        self.view = view
+        if self._shown is not None:
+            self._board.set(self._specs, view)
+
+    @property
+    def label_texts(self) -> dict[str, str]:
+        """Label key -> text as drawn (merged labels under their first key)."""
+        return {p.keys[0]: p.text for p in self._board.placed}
 
     def set_visible(self, visible: bool) -> None:
         """Show or hide the whole construction."""
@@ -613,24 +1263,42 @@ class FrameStepper:
         """Remove every node of the stepper (a later ``show`` draws it afresh)."""
         if self._alive(self._root, self._root_name):
             self._root.remove()  # type: ignore[union-attr]
-        self._root = self._group = self._moving = self._label = None
+        self._root = self._group = self._moving = None
+        self._board.remove()
         self._static.clear()
+        self._specs = []
         self._shown = None
         self.moving_pose = None
+        self.shift = None
 
 
 __all__ = [
     "MOTIONS",
+    "MOTION_SECONDS",
     "PHASE_MAX",
+    "STEP_HOLD_SECONDS",
+    "ZERO_MOTION",
     "FrameStepper",
     "Ghost",
     "Motion",
+    "NormalShift",
+    "OriginGhost",
+    "Player",
+    "StepBlocks",
+    "current_motion",
     "ghosts_for",
     "landing_error",
     "motion_fractions",
+    "motion_label",
     "motion_pose",
+    "motion_sizes",
+    "normal_range",
+    "origin_ghost",
     "recording_row",
     "row_for_step",
+    "shift_normal",
+    "step_blocks",
     "step_count",
+    "step_row_markdown",
     "step_text",
 ]

@@ -1,0 +1,309 @@
+"""Label placement: one readable label per object, never two at one place.
+
+viser draws a label as a screen-space text box (a 12 px font in a white box)
+at a world point; two labels at nearby points print over each other ("other
+fxsign1"). A :class:`LabelBoard` owns a set of labels (key, text, the world
+point they describe) and lays them out for a :class:`~app.viewer.camera.CameraView`:
+
+* labels whose points fall within :data:`MERGE_PX` on screen are merged into
+  one ("frame 0 / θ1 (1 of 4)...");
+* each label, most important first, takes the first free place among its
+  point's corner and rings of candidates around it, inside the part of the
+  canvas left of the panel; a label set off its point gets a thin leader line
+  back to it.
+
+Box sizes are estimated from the text (:func:`label_box`, a little wider than
+the browser's DejaVu/system sans at 12 px), so that estimated boxes apart
+means drawn boxes apart. SI inside; pixels are canvas CSS pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from dhscope.app.viewer.camera import CameraView
+
+CHAR_PX = 7.6
+"""Estimated advance of one character at viser's 12 px label font (DejaVu Sans
+averages ~6.9 px, digits 7.6 px): an over-estimate keeps boxes apart."""
+
+BOX_PAD_PX = 6.0
+"""Padding of a label's white box around the text (viser: 0.2 line heights), plus slack."""
+
+LINE_PX = 17.0
+"""Height of one line of label text with its box (px)."""
+
+GAP_PX = 3.0
+"""Least gap between two label boxes (px)."""
+
+CORNER_PX = 6.0
+"""A label at its point sits this far up-right of it (px), as a tag does."""
+
+MERGE_PX = 6.0
+"""Labels whose points are closer than this on screen (px) become one label."""
+
+RING_RADII_PX: tuple[float, ...] = (34.0, 60.0, 90.0, 125.0, 165.0, 210.0)
+"""Distances (px) of the candidate places around a label's point, nearest first."""
+
+RING_DIRECTIONS = 16
+"""Candidate places per ring."""
+
+EDGE_PX = 6.0
+"""Labels keep this far from the canvas's edges and the panel (px)."""
+
+LEADER_COLOR = (90, 90, 90)
+"""Leader lines from a label set off its point back to the point."""
+
+LEADER_THICKNESS_PX = 1.5
+"""Leader line thickness (screen px)."""
+
+
+def label_box(text: str) -> tuple[float, float]:
+    """Estimated (width, height) in px of viser's box around ``text``."""
+    lines = text.split("\n")
+    return max(len(line) for line in lines) * CHAR_PX + BOX_PAD_PX, LINE_PX * len(lines)
+
+
+@dataclass(frozen=True)
+class LabelSpec:
+    """A label to place."""
+
+    key: str
+    """Name of the label under the board's root (unique)."""
+    text: str
+    """What it says."""
+    point: np.ndarray
+    """(3,) the world point it describes (m)."""
+    priority: int = 0
+    """Lower is placed first (gets the place nearest its point)."""
+    reserve: str = ""
+    """Text as wide as the label can get (e.g. a motion's full value), to size its box."""
+
+
+@dataclass(frozen=True)
+class Placed:
+    """Where a label went."""
+
+    keys: tuple[str, ...]
+    """The specs merged into it (first: the node's key)."""
+    text: str
+    """Its text."""
+    position: np.ndarray
+    """(3,) world position of the box's centre (m)."""
+    point: np.ndarray
+    """(3,) the point it describes (m)."""
+    rect: tuple[float, float, float, float]
+    """(x0, y0, x1, y1) estimated box on the canvas (px)."""
+    leader: bool
+    """The box was set off its point: a leader line joins them."""
+
+
+def _overlap(a: tuple[float, ...], b: tuple[float, ...]) -> float:
+    w = min(a[2], b[2]) - max(a[0], b[0]) + GAP_PX
+    h = min(a[3], b[3]) - max(a[1], b[1]) + GAP_PX
+    return w * h if w > 0 and h > 0 else 0.0
+
+
+def _outside(rect: tuple[float, ...], view: CameraView) -> float:
+    """Area (px^2) of ``rect`` outside the visible canvas (a big penalty)."""
+    x0, y0 = EDGE_PX, EDGE_PX
+    x1, y1 = view.visible_width - EDGE_PX, view.height - EDGE_PX
+    w, h = rect[2] - rect[0], rect[3] - rect[1]
+    iw = max(0.0, min(rect[2], x1) - max(rect[0], x0))
+    ih = max(0.0, min(rect[3], y1) - max(rect[1], y0))
+    return w * h - iw * ih
+
+
+def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
+    """Merge labels of coinciding points and give each a free place (see the module)."""
+    if not specs:
+        return []
+    order = sorted(range(len(specs)), key=lambda k: (specs[k].priority, k))
+    points = np.array([s.point for s in specs], dtype=float)
+    px, depth = view.project(points)
+    groups: list[list[int]] = []
+    for k in order:
+        for g in groups:
+            if depth[k] > 0 and float(np.linalg.norm(px[g[0]] - px[k])) < MERGE_PX:
+                g.append(k)
+                break
+        else:
+            groups.append([k])
+    placed: list[Placed] = []
+    rects: list[tuple[float, float, float, float]] = []
+    for g in groups:
+        head = specs[g[0]]
+        text = " / ".join(specs[k].text for k in g)
+        wide = " / ".join(specs[k].reserve or specs[k].text for k in g)
+        w, h = label_box(max(text, wide, key=len))
+        ax, ay = px[g[0]]
+        d = float(depth[g[0]])
+        if d <= 0:  # behind the eye: leave it at its point (viser hides it)
+            placed.append(
+                Placed(
+                    tuple(specs[k].key for k in g),
+                    text,
+                    head.point,
+                    head.point,
+                    (0.0, 0.0, 0.0, 0.0),
+                    False,
+                )
+            )
+            continue
+        # Candidates: the tag corner, then rings around the point, nearest first.
+        cands = [(ax + CORNER_PX + w / 2, ay - CORNER_PX - h / 2)]
+        for r in RING_RADII_PX:
+            for t in range(RING_DIRECTIONS):
+                ang = 2 * math.pi * t / RING_DIRECTIONS - math.pi / 4
+                c, sn = math.cos(ang), math.sin(ang)
+                # The box's near edge at distance r from the point, in that direction.
+                cands.append((ax + c * (r + w / 2 * abs(c)), ay - sn * (r + h / 2 * abs(sn))))
+        best, best_cost = cands[0], math.inf
+        for cx, cy in cands:
+            rect = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+            cost = 100.0 * _outside(rect, view) + 10.0 * sum(_overlap(rect, o) for o in rects)
+            if cost == 0.0:
+                best = (cx, cy)
+                break
+            if cost < best_cost:
+                best, best_cost = (cx, cy), cost
+        cx, cy = best
+        rect = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+        rects.append(rect)
+        leader = (cx, cy) != cands[0]
+        position = view.unproject(np.array([cx, cy]), d)
+        placed.append(
+            Placed(tuple(specs[k].key for k in g), text, position, head.point, rect, leader)
+        )
+    return placed
+
+
+class LabelBoard:
+    """The labels of one drawing under ``root``, laid out together.
+
+    ``set(specs)`` says what to label; ``layout(view)`` places the labels for a
+    camera (call it again when the camera moves). Without a view, labels sit at
+    their points. Labels are ``center-center`` anchored nodes ``{root}/{key}``;
+    leader lines are one line-segments node ``{root}/leaders``.
+    """
+
+    def __init__(self, scene: viser.SceneApi, root: str) -> None:
+        self._scene = scene
+        self._root_name = "/" + root.strip("/")
+        self._specs: list[LabelSpec] = []
+        self._labels: dict[str, viser.LabelHandle] = {}
+        self._leaders: viser.LineSegmentsHandle | None = None
+        self.placed: list[Placed] = []
+        """The layout last applied."""
+        self.view: CameraView | None = None
+        """The view last laid out for."""
+
+    @property
+    def root(self) -> str:
+        """Name of the board's root node."""
+        return self._root_name
+
+    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
+        return handle is not None and self._scene.get_handle_by_name(name) is handle
+
+    def set(self, specs: Sequence[LabelSpec], view: CameraView | None = None) -> None:
+        """Label ``specs`` (replacing the previous set) and lay them out for ``view``
+        (None: the last view)."""
+        self._specs = list(specs)
+        self.layout(view or self.view)
+
+    def update_text(self, key: str, text: str, point: np.ndarray | None = None) -> None:
+        """Change one label's text (and point) and lay out again."""
+        self._specs = [
+            LabelSpec(
+                s.key,
+                text,
+                s.point if point is None else np.asarray(point, float),
+                s.priority,
+                s.reserve,
+            )
+            if s.key == key
+            else s
+            for s in self._specs
+        ]
+        self.layout(self.view)
+
+    def layout(self, view: CameraView | None) -> None:
+        """Place the labels for ``view`` (None: each at its point, unmerged)."""
+        self.view = view
+        if view is None:
+            placed = [
+                Placed((s.key,), s.text, s.point, s.point, (0.0, 0.0, 0.0, 0.0), False)
+                for s in self._specs
+            ]
+        else:
+            placed = layout_labels(self._specs, view)
+        keep: set[str] = set()
+        for p in placed:
+            key = p.keys[0]
+            keep.add(key)
+            name = f"{self._root_name}/{key}"
+            handle = self._labels.get(key)
+            if not self._alive(handle, name):
+                self._labels[key] = self._scene.add_label(
+                    name, p.text, position=p.position, anchor="center-center"
+                )
+            else:
+                assert handle is not None
+                if handle.text != p.text:
+                    handle.text = p.text
+                if not np.allclose(handle.position, p.position, rtol=0.0, atol=1e-9):
+                    handle.position = p.position
+        for key in [k for k in self._labels if k not in keep]:
+            handle = self._labels.pop(key)
+            if self._alive(handle, f"{self._root_name}/{key}"):
+                handle.remove()
+        self._draw_leaders([p for p in placed if p.leader], view)
+        self.placed = placed
+
+    def _draw_leaders(self, placed: list[Placed], view: CameraView | None) -> None:
+        name = f"{self._root_name}/leaders"
+        if not placed or view is None:
+            if self._alive(self._leaders, name):
+                self._leaders.remove()  # type: ignore[union-attr]
+            self._leaders = None
+            return
+        segs = []
+        for p in placed:
+            # To the nearest point of the box's edge, so the line never crosses the text.
+            x0, y0, x1, y1 = p.rect
+            apx, depth = view.project(p.point[None])
+            ax, ay = apx[0]
+            ex, ey = min(max(ax, x0), x1), min(max(ay, y0), y1)
+            segs.append([p.point, view.unproject(np.array([ex, ey]), float(depth[0]))])
+        points = np.array(segs, dtype=float)
+        if self._alive(self._leaders, name):
+            self._leaders.points = points  # type: ignore[union-attr]
+        else:
+            self._leaders = self._scene.add_line_segments(
+                name,
+                points=points,
+                colors=np.array(LEADER_COLOR, np.uint8),
+                thickness=LEADER_THICKNESS_PX,
+                thickness_units="screen",
+            )
+
+    def remove(self) -> None:
+        """Remove every label and leader (the specs are forgotten)."""
+        for key, handle in self._labels.items():
+            if self._alive(handle, f"{self._root_name}/{key}"):
+                handle.remove()
+        self._labels.clear()
+        if self._alive(self._leaders, f"{self._root_name}/leaders"):
+            self._leaders.remove()  # type: ignore[union-attr]
+        self._leaders = None
+        self._specs = []
+        self.placed = []
+
+
+__all__ = ["LabelBoard", "LabelSpec", "Placed", "label_box", "layout_labels"]

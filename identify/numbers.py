@@ -1,0 +1,57 @@
+"""How lengths and angles are written for people: one format, used by scene and tables.
+
+Lengths: millimetres below :data:`MM_BELOW` (10 m), then metres, then kilometres
+from :data:`KM_FROM` on, always two decimals ("112.37 mm", "914.55 m", "1.19 km"):
+the strict common normal of a nearly parallel pair can land kilometres away, and
+"1.290e+06 mm" or "914667.12 mm" reads as noise. Angles: degrees, four decimals
+under 1 degree (near-parallel pairs are a few thousandths apart), else two.
+Pure Python; SI (m, rad) in, text out.
+"""
+
+from __future__ import annotations
+
+import math
+
+MM_BELOW = 10.0
+"""Lengths under this (m) are written in mm: every link of an arm, to 0.01 mm."""
+
+KM_FROM = 1000.0
+"""Lengths from this (m) on are written in km."""
+
+DECIMALS = 2
+"""Decimals of every length (0.01 mm resolution for link lengths)."""
+
+SMALL_ANGLE_DEG = 1.0
+"""Angles under this (deg) get four decimals instead of two."""
+
+
+def _no_minus_zero(value: float, decimals: int) -> float:
+    # round(..) + 0.0: a value that rounds to zero prints as 0.00, not -0.00.
+    return round(value, decimals) + 0.0
+
+
+def fmt_length(metres: float) -> str:
+    """A length for text: mm below 10 m, m below 1 km, km above, two decimals.
+
+    >>> fmt_length(0.11237), fmt_length(914.55), fmt_length(1190.0)
+    ('112.37 mm', '914.55 m', '1.19 km')
+    """
+    if not math.isfinite(metres):
+        return f"{metres} m"
+    size = abs(metres)
+    if size < MM_BELOW:
+        return f"{_no_minus_zero(metres * 1e3, DECIMALS):.{DECIMALS}f} mm"
+    if size < KM_FROM:
+        return f"{_no_minus_zero(metres, DECIMALS):.{DECIMALS}f} m"
+    return f"{_no_minus_zero(metres / 1e3, DECIMALS):,.{DECIMALS}f} km"
+
+
+def fmt_angle(radians: float) -> str:
+    """An angle in degrees for text: four decimals under 1 deg, else two."""
+    deg = math.degrees(radians)
+    if abs(deg) < SMALL_ANGLE_DEG:
+        return f"{_no_minus_zero(deg, 4):.4f} deg"
+    return f"{_no_minus_zero(deg, 2):.2f} deg"
+
+
+__all__ = ["KM_FROM", "MM_BELOW", "fmt_angle", "fmt_length"]
