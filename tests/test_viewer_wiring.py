@@ -24,7 +24,8 @@ from viser import GuiApi, GuiEvent
 from viser._gui_handles import UploadedFile
 
 from dhscope.app.sessions import load_session
-from dhscope.app.viewer import controller as controller_module
+from dhscope.app.viewer import compute as compute_module
+from dhscope.app.viewer import player as player_module
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
 from dhscope.app.viewer.state import ConventionChoice
@@ -120,15 +121,15 @@ def test_demo_is_ur3_recommended_with_one_row_per_joint(tab: Tab) -> None:
     assert comp.choice == ConventionChoice("recommended")
     # Recommended + a nominal: the parallel pair's d follows the nominal (0).
     assert abs(tab.table[1, 2]) < 0.5
-    rows = [ln for ln in tab.panels.dh_table.content.splitlines() if ln.startswith("| ")]
+    rows = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln.startswith("| ")]
     assert len(rows) == 2 + 6  # header, alignment, six joints
     assert "ur3" in tab.panels.status.content
-    assert tab.panels.robot.value == "ur3"
-    assert tab.panels.joint_types.value == "RRRRRR"
-    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
-    assert "Forward kinematics" in tab.panels.comparison_table.content
-    assert "Axes 2-3" in tab.panels.diagnosis.content
-    assert len(tab.panels.joint_sliders) == 6
+    assert tab.panels.source.robot.value == "ur3"
+    assert tab.panels.source.joint_types.value == "RRRRRR"
+    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    assert "Forward kinematics" in tab.panels.tables.comparison_table.content
+    assert "Axes 2-3" in tab.panels.diagnostics.text.content
+    assert len(tab.panels.layers.joint_sliders) == 6
     drawn = tab.controller.layers
     assert drawn["points"].has_content and drawn["stick"].has_content
     assert tab.controller.urdf_model.has_content  # the UR3's URDF with its meshes
@@ -162,11 +163,11 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     tab: Tab, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls = []
-    real_fit = controller_module.fit_axes
+    real_fit = compute_module.fit_axes
     monkeypatch.setattr(
-        controller_module, "fit_axes", lambda *a, **k: calls.append(1) or real_fit(*a, **k)
+        compute_module, "fit_axes", lambda *a, **k: calls.append(1) or real_fit(*a, **k)
     )
-    widget = tab.panels.convention_inputs["parallel_origin"]
+    widget = tab.panels.conventions.inputs["parallel_origin"]
     widget.value = "paper"
     assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
     change = tab.controller.last_change
@@ -179,48 +180,48 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     assert "-> -0.00 mm" in tab.controller.last_change or "-> 0.00 mm" in tab.controller.last_change
     assert calls == []  # a convention change reuses the fits
     assert tab.panels.status.content.count("Last change") == 1
-    assert "Last change" in tab.panels.change_info.content
+    assert "Last change" in tab.panels.conventions.change_info.content
 
 
 def test_circle_fit_change_refits_once(tab: Tab) -> None:
     cache = tab.controller.computed.loaded.fits_cache
     before = len(cache)
-    tab.panels.convention_inputs["circle_fit"].value = "geometric"
+    tab.panels.conventions.inputs["circle_fit"].value = "geometric"
     assert len(cache) == before + 1
     assert tab.controller.computed.conventions.circle_fit == "geometric"
     assert tab.controller.computed.ident.fits[0].method == "geometric"
 
 
 def test_preset_resets_overrides_and_shows_the_presets_values(tab: Tab) -> None:
-    tab.panels.convention_inputs["sign_rule"].value = "continuity"
+    tab.panels.conventions.inputs["sign_rule"].value = "continuity"
     assert tab.session.state.conventions.overrides == (("sign_rule", "continuity"),)
-    tab.panels.preset.value = "paper"
+    tab.panels.conventions.preset.value = "paper"
     assert tab.session.state.conventions == ConventionChoice("paper")
     conv = tab.controller.computed.conventions
     assert conv.preset == "paper" and conv.parallel_origin == "paper"
-    assert tab.panels.convention_inputs["parallel_origin"].value == "paper"
-    assert tab.panels.convention_inputs["tolerance_mode"].value == "raw"
+    assert tab.panels.conventions.inputs["parallel_origin"].value == "paper"
+    assert tab.panels.conventions.inputs["tolerance_mode"].value == "raw"
     # UR3 under the paper's rules: the paper's d2 ~ 112 mm, flagged in the table.
     assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
-    assert "⚠" in tab.panels.dh_table.content
+    assert "⚠" in tab.panels.tables.dh_table.content
 
 
 def test_tolerances_are_typed_in_degrees_and_mm(tab: Tab) -> None:
-    angle = tab.panels.convention_inputs["angle_tolerance"]
+    angle = tab.panels.conventions.inputs["angle_tolerance"]
     assert angle.value == pytest.approx(0.5)  # degrees shown
     angle.value = 0.001  # below the fitted 0.003-0.004 deg: pairs 2-3, 3-4 become skew
     conv = tab.controller.computed.conventions
     assert conv.angle_tolerance == pytest.approx(math.radians(0.001))
     kinds = [r.kind for r in tab.controller.computed.ident.relations]
     assert kinds[1] == "skew" and kinds[2] == "skew"
-    assert "classified skew" in tab.panels.dh_table.content  # warned in the table
-    tab.panels.convention_inputs["distance_tolerance"].value = 2.0
+    assert "classified skew" in tab.panels.tables.dh_table.content  # warned in the table
+    tab.panels.conventions.inputs["distance_tolerance"].value = 2.0
     assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(2e-3)
 
 
 def test_zero_tolerance_is_refused_and_the_panel_set_back(tab: Tab) -> None:
     before = tab.controller.computed
-    widget = tab.panels.convention_inputs["angle_tolerance"]
+    widget = tab.panels.conventions.inputs["angle_tolerance"]
     widget.value = 0.0
     assert tab.errors() and "positive" in tab.errors()[-1][1]
     assert tab.controller.computed is before
@@ -228,7 +229,7 @@ def test_zero_tolerance_is_refused_and_the_panel_set_back(tab: Tab) -> None:
 
 
 def test_switching_back_reuses_the_identification(tab: Tab) -> None:
-    widget = tab.panels.convention_inputs["parallel_origin"]
+    widget = tab.panels.conventions.inputs["parallel_origin"]
     first = tab.controller.computed.ident
     widget.value = "paper"
     widget.value = "nominal"
@@ -245,72 +246,72 @@ def _ur3_files(data: Path) -> list[tuple[str, bytes]]:
 def test_uploading_the_ur3_recordings_gives_table_ii_under_the_paper_preset(
     tab: Tab, faria_data: Path
 ) -> None:
-    tab.panels.preset.value = "paper"
+    tab.panels.conventions.preset.value = "paper"
     files = _ur3_files(faria_data)
     for name, content in files[:5]:
-        upload(tab.panels.recording_upload, name, content)
+        upload(tab.panels.source.recording_upload, name, content)
         assert tab.controller.computed.loaded.simulated  # not identified before the 6th
-    assert r"j5\.csv" in tab.panels.staged_info.content  # escaped markdown
-    upload(tab.panels.recording_upload, *files[5])
+    assert r"j5\.csv" in tab.panels.source.staged_info.content  # escaped markdown
+    upload(tab.panels.source.recording_upload, *files[5])
     comp = tab.controller.computed
     assert not comp.loaded.simulated
     assert comp.loaded.sources == tuple(f"j{k}.csv" for k in range(1, 7))
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     assert comp.ident.comparison is not None  # the UR3's nominal, from the robot
-    assert "(identified)" in tab.panels.staged_info.content
+    assert "(identified)" in tab.panels.source.staged_info.content
     assert not tab.errors()
 
 
 def test_joint_order_comes_from_the_names_and_is_editable(tab: Tab, faria_data: Path) -> None:
-    tab.panels.preset.value = "paper"
+    tab.panels.conventions.preset.value = "paper"
     files = _ur3_files(faria_data)
     for name, content in reversed(files):
-        upload(tab.panels.recording_upload, name, content)
+        upload(tab.panels.source.recording_upload, name, content)
     # Identified at the 6th upload, in name order whatever the upload order.
-    assert tab.panels.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    assert tab.panels.source.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
-    tab.panels.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
+    tab.panels.source.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
     assert "missing j4.csv, j5.csv, j6.csv" in tab.errors()[-1][1]
     # The refused order is not left in the field: it shows the order in use again.
-    assert tab.panels.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    assert tab.panels.source.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
-    tab.panels.order.value = "j2.csv, j1.csv, j3.csv, j4.csv, j5.csv, j6.csv"
+    tab.panels.source.order.value = "j2.csv, j1.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     assert tab.controller.computed.loaded.sources[:2] == ("j2.csv", "j1.csv")
     assert not np.allclose(tab.table, np.array(UR3_TABLE_II), atol=1.0)  # other axes, other rows
 
 
 def test_bad_upload_notifies_and_keeps_the_previous_table(tab: Tab) -> None:
     before = tab.controller.computed
-    shown = tab.panels.dh_table.content
-    upload(tab.panels.recording_upload, "j1.csv", b"1,2,3\nnot,a,number\n")
+    shown = tab.panels.tables.dh_table.content
+    upload(tab.panels.source.recording_upload, "j1.csv", b"1,2,3\nnot,a,number\n")
     assert tab.errors()
     _, body, _ = tab.errors()[-1]
     assert "j1.csv" in body and "line 2" in body
     assert tab.controller.computed is before
-    assert tab.panels.dh_table.content == shown
+    assert tab.panels.tables.dh_table.content == shown
     assert tab.session.state.staged.files == []
 
 
 def test_oversize_upload_is_refused(app: ViewerApp, tab: Tab) -> None:
-    tab.controller._max_bytes = 1000  # the cap's check, without a 50 MB test file
-    upload(tab.panels.recording_upload, "j1.csv", b"0.1,0.2,0.3\n" * 200)
+    tab.controller.stager.max_bytes = 1000  # the cap's check, without a 50 MB test file
+    upload(tab.panels.source.recording_upload, "j1.csv", b"0.1,0.2,0.3\n" * 200)
     assert "over the upload limit" in tab.errors()[-1][1]
 
 
 def test_upload_names_are_escaped(tab: Tab, faria_data: Path) -> None:
     content = (faria_data / "UR3" / "j1.csv").read_bytes()
-    upload(tab.panels.recording_upload, "<img src=x onerror=alert(1)>j1.csv", content)
-    assert "<img" not in tab.panels.staged_info.content
-    assert "&lt;img" in tab.panels.staged_info.content
+    upload(tab.panels.source.recording_upload, "<img src=x onerror=alert(1)>j1.csv", content)
+    assert "<img" not in tab.panels.source.staged_info.content
+    assert "&lt;img" in tab.panels.source.staged_info.content
 
 
 def test_bad_home_is_refused_and_set_back(tab: Tab) -> None:
-    tab.panels.home.value = "0, 0, nope"
+    tab.panels.source.home.value = "0, 0, nope"
     assert "initial positions" in tab.errors()[-1][1]
-    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
-    tab.panels.home.value = "1, 2, 3"
+    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    tab.panels.source.home.value = "1, 2, 3"
     assert "3 values for 6 joints" in tab.errors()[-1][1]
-    assert tab.panels.home.value == "0, 0, -90, 0, 90, 0"
+    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
 
 
 def test_typed_values_are_converted_to_si() -> None:
@@ -320,28 +321,28 @@ def test_typed_values_are_converted_to_si() -> None:
 
 def test_robot_menu_loads_another_robot_and_a_bad_urdf_keeps_it(tab: Tab) -> None:
     before = np.array(tab.session.client.camera.look_at)
-    tab.panels.robot.value = "irb140"
+    tab.panels.source.robot.value = "irb140"
     comp = tab.controller.computed
     # The camera is re-aimed at the new robot (the IRB 140 is larger than the UR3).
     assert not np.allclose(tab.session.client.camera.look_at, before)
     assert comp.loaded.robot.name == "irb140"
-    assert len(tab.panels.joint_sliders) == 6
-    upload(tab.panels.urdf_upload, "evil.urdf", b"<!DOCTYPE x [<!ENTITY a 'b'>]><robot/>")
+    assert len(tab.panels.layers.joint_sliders) == 6
+    upload(tab.panels.source.urdf_upload, "evil.urdf", b"<!DOCTYPE x [<!ENTITY a 'b'>]><robot/>")
     assert tab.errors() and "evil.urdf" in tab.errors()[-1][1]
     assert tab.controller.computed is comp
-    assert tab.panels.robot.value == "irb140"
+    assert tab.panels.source.robot.value == "irb140"
 
 
 def test_urdf_upload_gives_model_dh_and_a_simulated_recording(tab: Tab, shared_urdfs: Path) -> None:
-    upload(tab.panels.urdf_upload, "iiwa7.urdf", (shared_urdfs / "iiwa7.urdf").read_bytes())
+    upload(tab.panels.source.urdf_upload, "iiwa7.urdf", (shared_urdfs / "iiwa7.urdf").read_bytes())
     comp = tab.controller.computed
     assert not tab.errors(), tab.errors()
     assert comp.loaded.chain is not None and comp.loaded.simulated
     assert comp.model is not None and comp.ident.table.n == 7
-    assert "URDF model DH" in tab.panels.comparison_table.content
+    assert "URDF model DH" in tab.panels.tables.comparison_table.content
     assert comp.ident.comparison.fk_max < 1e-3  # identified vs exact model: noise only
-    assert tab.panels.robot.value == NO_ROBOT
-    tab.panels.convention_inputs["sign_rule"].value = "paper"  # model DH recomputed too
+    assert tab.panels.source.robot.value == NO_ROBOT
+    tab.panels.conventions.inputs["sign_rule"].value = "paper"  # model DH recomputed too
     assert tab.controller.computed.model is not comp.model
 
 
@@ -351,21 +352,21 @@ def test_urdf_upload_gives_model_dh_and_a_simulated_recording(tab: Tab, shared_u
 def test_joint_slider_moves_the_chains(tab: Tab) -> None:
     stick = tab.controller.layers["stick"]
     before = stick.end_pose.copy()
-    tab.panels.joint_sliders[0].value = 30.0  # degrees
+    tab.panels.layers.joint_sliders[0].value = 30.0  # degrees
     assert tab.session.state.view.q[0] == pytest.approx(math.radians(30.0))
     assert not np.allclose(stick.end_pose, before)
-    click(tab.panels.recording_pose)
+    click(tab.panels.layers.recording_pose)
     assert tab.session.state.view.q is None
-    assert tab.panels.joint_sliders[0].value == pytest.approx(0.0)
+    assert tab.panels.layers.joint_sliders[0].value == pytest.approx(0.0)
     np.testing.assert_allclose(stick.end_pose, before, atol=1e-12)
 
 
 def test_layer_checkboxes_hide_layers(tab: Tab) -> None:
-    tab.panels.layer_checkboxes["points"].value = False
+    tab.panels.layers.checkboxes["points"].value = False
     assert not tab.controller.layers["points"].visible
-    tab.panels.layer_checkboxes["urdf"].value = False
+    tab.panels.layers.checkboxes["urdf"].value = False
     assert tab.session.state.view.layers["urdf"] is False
-    tab.panels.layer_checkboxes["points"].value = True
+    tab.panels.layers.checkboxes["points"].value = True
     assert tab.controller.layers["points"].visible
 
 
@@ -375,49 +376,49 @@ def test_strict_normal_of_a_parallel_pair_is_pointed_at(tab: Tab) -> None:
     assert label is not None
     assert "away this way" in label.text and "d2 = " in label.text  # metres away: an arrow
     assert scene.get_handle_by_name("/dhscope/diagnosis/pair2/pointer") is not None
-    tab.panels.layer_checkboxes["diagnosis"].value = False
+    tab.panels.layers.checkboxes["diagnosis"].value = False
     assert scene.get_handle_by_name("/dhscope/diagnosis").visible is False
 
 
 def test_nominal_beside_shifts_the_nominal_and_the_model(tab: Tab) -> None:
     nominal = tab.controller.layers["nominal"]
     assert np.allclose(nominal.offset, 0.0)
-    tab.panels.beside.value = True
+    tab.panels.layers.beside.value = True
     assert nominal.offset[1] > 0.1
     root = tab.session.client.scene.get_handle_by_name("/dhscope/urdf")
     np.testing.assert_allclose(root.position, nominal.offset)
-    tab.panels.beside.value = False
+    tab.panels.layers.beside.value = False
     assert np.allclose(nominal.offset, 0.0)
 
 
 def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
-    click(tab.panels.next_step)
+    click(tab.panels.step.next_step)
     view = tab.session.state.view
     assert view.stepping and view.step == 1
-    assert "Step 1" in tab.panels.step_text.content
-    assert "| **1** |" in tab.panels.dh_table.content
+    assert "Step 1" in tab.panels.step.text.content
+    assert "| **1** |" in tab.panels.tables.dh_table.content
     assert tab.controller.stepper.handles  # drawn
-    tab.panels.step.value = 2
-    assert "axes 2 and 3" in tab.panels.step_text.content
-    assert "**parallel**" in tab.panels.step_text.content
-    tab.panels.phase.value = 2.5
+    tab.panels.step.step.value = 2
+    assert "axes 2 and 3" in tab.panels.step.text.content
+    assert "**parallel**" in tab.panels.step.text.content
+    tab.panels.step.phase.value = 2.5
     assert tab.controller.stepper.moving_pose is not None
-    click(tab.panels.prev_step)
+    click(tab.panels.step.prev_step)
     assert tab.session.state.view.step == 1
-    tab.panels.stepping.value = False
+    tab.panels.step.stepping.value = False
     assert not tab.controller.stepper.handles
-    assert "**1**" not in tab.panels.dh_table.content
+    assert "**1**" not in tab.panels.tables.dh_table.content
 
 
 def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(controller_module, "MOTION_SECONDS", 0.02)
-    monkeypatch.setattr(controller_module, "STEP_HOLD_SECONDS", 0.0)
-    tab.panels.step.value = 5
-    click(tab.panels.play)
+    monkeypatch.setattr(player_module, "MOTION_SECONDS", 0.02)
+    monkeypatch.setattr(player_module, "STEP_HOLD_SECONDS", 0.0)
+    tab.panels.step.step.value = 5
+    click(tab.panels.step.play)
     assert tab.session.state.view.playing
     assert wait_for(lambda: not tab.session.state.view.playing, timeout=10)
     assert tab.session.state.view.step == 6
-    assert tab.panels.play.label == "Play"
+    assert tab.panels.step.play.label == "Play"
 
 
 # ----------------------------------------------------------------------------- export, sessions
@@ -425,7 +426,7 @@ def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.Monkey
 
 def test_exports_send_every_format(tab: Tab) -> None:
     for kind in ("yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"):
-        click(tab.panels.export_buttons[kind])
+        click(tab.panels.session.export_buttons[kind])
     names = [n for n, _ in tab.downloads]
     assert names == [
         "ur3_dh.yaml",
@@ -446,33 +447,33 @@ def test_exports_send_every_format(tab: Tab) -> None:
 
 
 def test_session_save_and_load_round_trip(app: ViewerApp, tab: Tab) -> None:
-    tab.panels.convention_inputs["parallel_origin"].value = "paper"
-    tab.panels.session_name.value = "demo paper origin"
-    click(tab.panels.save_session)
+    tab.panels.conventions.inputs["parallel_origin"].value = "paper"
+    tab.panels.session.session_name.value = "demo paper origin"
+    click(tab.panels.session.save_session)
     saved = app.config.sessions_dir / "demo paper origin.yaml"
     assert saved.is_file(), tab.notes
-    assert "demo paper origin.yaml" in tab.panels.session_choice.options
-    tab.panels.convention_inputs["parallel_origin"].value = "previous-origin"
-    tab.panels.session_choice.value = "demo paper origin.yaml"
-    click(tab.panels.load_session)
+    assert "demo paper origin.yaml" in tab.panels.session.session_choice.options
+    tab.panels.conventions.inputs["parallel_origin"].value = "previous-origin"
+    tab.panels.session.session_choice.value = "demo paper origin.yaml"
+    click(tab.panels.session.load_session)
     assert tab.session.state.conventions.overrides == (("parallel_origin", "paper"),)
     assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
 
 
 def test_session_names_cannot_escape(app: ViewerApp, tab: Tab) -> None:
     for name in ("../escape", "/tmp/escape", "a/b"):
-        tab.panels.session_name.value = name
-        click(tab.panels.save_session)
+        tab.panels.session.session_name.value = name
+        click(tab.panels.session.save_session)
         assert tab.errors()[-1][0] == "Session not saved"
     assert not (app.config.sessions_dir.parent / "escape.yaml").exists()
-    tab.panels.session_choice.value = "../../etc/passwd"
-    click(tab.panels.load_session)
+    tab.panels.session.session_choice.value = "../../etc/passwd"
+    click(tab.panels.session.load_session)
     assert tab.errors()[-1][0] == "Session not loaded"
 
 
 def test_broken_session_upload_is_a_message(tab: Tab) -> None:
     before = tab.controller.computed
-    upload(tab.panels.session_upload, "broken.yaml", b"dhscope_session: 1\nsource: [unclosed\n")
+    upload(tab.panels.session.session_upload, "broken.yaml", b"dhscope_session: 1\nsource: [unclosed\n")
     assert tab.errors()[-1][0] == "Session not loaded"
     assert "broken.yaml" in tab.errors()[-1][1]
     assert tab.controller.computed is before
@@ -481,13 +482,13 @@ def test_broken_session_upload_is_a_message(tab: Tab) -> None:
 def test_session_with_embedded_recordings_reloads_the_same_table(
     tab: Tab, faria_data: Path
 ) -> None:
-    tab.panels.preset.value = "paper"
+    tab.panels.conventions.preset.value = "paper"
     for name, content in _ur3_files(faria_data):
-        upload(tab.panels.recording_upload, name, content)
-    click(tab.panels.export_buttons["session"])
+        upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.session.export_buttons["session"])
     name, data = tab.downloads[-1]
-    tab.panels.robot.value = "irb140"
-    upload(tab.panels.session_upload, name, data)
+    tab.panels.source.robot.value = "irb140"
+    upload(tab.panels.session.session_upload, name, data)
     assert not tab.errors(), tab.errors()
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
 
@@ -504,11 +505,11 @@ def test_internal_error_is_a_notification_and_the_tab_lives_on(
         raise RuntimeError("boom")
 
     monkeypatch.setattr(tab.controller, "compute", broken)
-    tab.panels.convention_inputs["sign_rule"].value = "paper"
+    tab.panels.conventions.inputs["sign_rule"].value = "paper"
     assert tab.errors()[-1][0] == "Internal error"
     assert tab.controller.computed is before
     monkeypatch.undo()
-    tab.panels.convention_inputs["sign_rule"].value = "paper"
+    tab.panels.conventions.inputs["sign_rule"].value = "paper"
     assert tab.controller.computed.conventions.sign_rule == "paper"
 
 
@@ -536,18 +537,18 @@ def test_two_tabs_are_independent(app: ViewerApp, tab: Tab, faria_data: Path) ->
     other = open_tab(app)
     try:
         assert other.session is not tab.session
-        tab.panels.convention_inputs["parallel_origin"].value = "paper"
-        tab.panels.joint_sliders[1].value = 20.0
+        tab.panels.conventions.inputs["parallel_origin"].value = "paper"
+        tab.panels.layers.joint_sliders[1].value = 20.0
         for name, content in _ur3_files(faria_data):
-            upload(tab.panels.recording_upload, name, content)
+            upload(tab.panels.source.recording_upload, name, content)
         assert not tab.controller.computed.loaded.simulated
         assert other.controller.computed.loaded.simulated
         assert abs(other.table[1, 2]) < 0.5
-        assert other.panels.convention_inputs["parallel_origin"].value == "nominal"
+        assert other.panels.conventions.inputs["parallel_origin"].value == "nominal"
         assert other.session.state.view.q is None
-        assert other.panels.joint_sliders[1].value == pytest.approx(0.0)
+        assert other.panels.layers.joint_sliders[1].value == pytest.approx(0.0)
         assert tab.session.client.scene is not other.session.client.scene
-        other.panels.robot.value = "mico"
+        other.panels.source.robot.value = "mico"
         assert tab.controller.computed.loaded.robot.name == "ur3"
         assert not other.errors() and not tab.errors()
     finally:

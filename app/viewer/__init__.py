@@ -5,7 +5,13 @@ Modules, one job each:
   state        what a tab asked for (inputs, conventions, view, one-shot requests)
   sources      inputs to a loaded source; the ``serve SOURCE`` argument
   controller   the one place that recomputes and redraws (inside client.atomic())
-  panels       the GUI: callbacks record requests, ``show_*`` methods display results
+  compute      one complete identification of a tab, with its caches
+  staging      recording uploads: checked, staged, identified together
+  session_io   saved sessions and exports
+  player       the stepper's Play thread
+  panels       the GUI: a status line and one class per tab (``tabs/``)
+  tabs         source, conventions, tables, diagnostics, step, layers, session
+  typed        values typed and shown (deg, mm) to SI and back
   tables       markdown of fit quality, pair relations and change summaries
   layers       scene layers of an identification (points, fits, axes, frames, chains)
   stepper      the step-by-step construction of the frames

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import fields
 
 import numpy as np
 
+from dhscope.app.viewer.tabs.conventions import NUMBER_SCALES
+from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.export import escape_markdown
 from dhscope.identify.kinematics import fk_deviation
@@ -103,6 +106,24 @@ def change_summary(before: DHTable, after: DHTable) -> str:
     return f"{kin}; {tab}"
 
 
+def convention_changes(before: Conventions, after: Conventions) -> list[str]:
+    """``parallel_origin paper -> previous-origin`` for every field that differs."""
+    out = []
+    for f in fields(Conventions):
+        if f.name == "preset":
+            continue
+        a, b = getattr(before, f.name), getattr(after, f.name)
+        if a != b:
+            if isinstance(a, float):
+                # As typed in the panel: degrees and millimetres, not SI.
+                scale = NUMBER_SCALES.get(f.name, (1.0, 0.0))[0]
+                unit = {"angle_tolerance": " deg", "distance_tolerance": " mm"}.get(f.name, "")
+                out.append(f"`{f.name}` {a * scale:.6g} -> {b * scale:.6g}{unit}")
+            else:
+                out.append(f"`{f.name}` {a} -> {b}")
+    return out
+
+
 def _mm(value: float) -> str:
     return "–" if not math.isfinite(value) else f"{value * MM_PER_M:.3f}"
 
@@ -185,6 +206,7 @@ __all__ = [
     "MAX_CHANGED_CELLS",
     "change_summary",
     "changed_cells",
+    "convention_changes",
     "difference_markdown",
     "fit_quality_markdown",
     "fk_difference",

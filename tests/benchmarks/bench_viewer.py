@@ -74,9 +74,9 @@ def _measure(session: ClientSession, tab: HeadlessClient, changes: int, cold: bo
     for k in range(changes):
         name, value = CHANGES[k % len(CHANGES)]
         if cold:
-            controller._results.clear()  # nothing cached but the fits
+            controller.computer.results.clear()  # nothing cached but the fits
         received = tab.received_bytes
-        widget = panels.convention_inputs[name]
+        widget = panels.conventions.inputs[name]
         worker = threading.Thread(target=lambda w=widget, v=value: setattr(w, "value", v))
         start = time.perf_counter()
         worker.start()  # the change, as a browser's callback would run it
@@ -109,7 +109,7 @@ def main() -> int:
             assert session is not None
             for robot in (None, "ur3"):
                 if robot:
-                    session.panels.robot.value = robot
+                    session.panels.source.robot.value = robot
                 what = "with the bundled ur3 (nominal)" if robot else "recording alone"
                 n = session.controller.computed.loaded.n
                 print(f"UR3 recording ({n} joints), {what}:")

@@ -192,7 +192,7 @@ def test_page_renders_the_scene_and_one_row_per_joint(browser: Browser, app: Vie
 
 def test_parallel_origin_switches_d2_between_112_and_0(browser: Browser, app: ViewerApp) -> None:
     page, session = open_page(browser, app)
-    widget = session.panels.convention_inputs["parallel_origin"]
+    widget = session.panels.conventions.inputs["parallel_origin"]
     open_tab(page, "Conventions")
     choose(page, widget, "paper")
     d2 = wait_for_d2(page, lambda d: abs(d - 112.4) < 0.5)
@@ -214,13 +214,13 @@ def test_uploading_ur3_recordings_gives_table_ii(
 ) -> None:
     page, session = open_page(browser, app)
     open_tab(page, "Conventions")
-    choose(page, session.panels.preset, "paper")
+    choose(page, session.panels.conventions.preset, "paper")
     open_tab(page, "Load")
-    assert session.panels.robot.value == "ur3"  # joint types, home, nominal from the robot
+    assert session.panels.source.robot.value == "ur3"  # joint types, home, nominal from the robot
     for k in range(1, 7):
         upload(
             page,
-            session.panels.recording_upload,
+            session.panels.source.recording_upload,
             f"j{k}.csv",
             (faria_data / "UR3" / f"j{k}.csv").read_bytes(),
         )
@@ -242,7 +242,7 @@ def test_bad_upload_notifies_and_keeps_the_table(browser: Browser, app: ViewerAp
     before_rows = dh_rows(page)
     before = session.controller.computed
     open_tab(page, "Load")
-    upload(page, session.panels.recording_upload, "j1.csv", b"0.1,0.2,0.3\nnot,a,number\n")
+    upload(page, session.panels.source.recording_upload, "j1.csv", b"0.1,0.2,0.3\nnot,a,number\n")
     note = page.get_by_text(re.compile(r"j1\.csv: line 2"))
     note.first.wait_for()
     assert page.get_by_text("Upload refused").count() >= 1
@@ -257,10 +257,10 @@ def test_two_tabs_stay_independent(browser: Browser, app: ViewerApp) -> None:
     page_b, session_b = open_page(browser, app)
     assert session_a is not session_b
     open_tab(page_a, "Conventions")
-    choose(page_a, session_a.panels.convention_inputs["parallel_origin"], "paper")
+    choose(page_a, session_a.panels.conventions.inputs["parallel_origin"], "paper")
     assert wait_for_d2(page_a, lambda d: abs(d - 112.4) < 0.5) == pytest.approx(112.37, abs=0.3)
     open_tab(page_a, "View")
-    slider = session_a.panels.joint_sliders[1]
+    slider = session_a.panels.layers.joint_sliders[1]
     # A slider's number box: fill and Enter (arrow keys would orbit the camera too).
     box = page_a.locator(f"[id='{slider._impl.uuid}']").locator("xpath=..").locator("input").last
     box.fill("-45")
@@ -269,7 +269,7 @@ def test_two_tabs_stay_independent(browser: Browser, app: ViewerApp) -> None:
     assert session_a.state.view.q[1] == pytest.approx(np.radians(-45.0))
     assert abs(dh_values(page_b)[1, 2]) < 0.5  # tab B: still the nominal's d2
     assert session_b.state.view.q is None
-    assert session_b.panels.convention_inputs["parallel_origin"].value == "nominal"
+    assert session_b.panels.conventions.inputs["parallel_origin"].value == "nominal"
     shot(page_a, "07_tab_a_paper_origin_moved")
     shot(page_b, "08_tab_b_untouched")
     page_a.close()

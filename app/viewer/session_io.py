@@ -1,0 +1,157 @@
+"""Files a tab reads and writes: saved sessions (folder and uploads) and exports.
+
+No viser here: the controller notifies and sends the downloads.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from dhscope.app.sessions import Session, embed_recording, load_session, save_session
+from dhscope.app.viewer.compute import Computed
+from dhscope.app.viewer.sources import inputs_from_session
+from dhscope.app.viewer.state import ConventionChoice, ExportKind, Inputs, SessionLoad
+from dhscope.identify.errors import InputError
+from dhscope.identify.export import rtb_snippet, table_csv, table_latex, table_markdown, table_yaml
+from dhscope.identify.urdf_export import dh_to_urdf
+
+EXPORT_STEM_CHARS = 40
+"""Longest robot-name part of a downloaded file's name."""
+
+
+def safe_stem(text: str) -> str:
+    """A file-name part from any text: letters, digits, ``_ - .`` only."""
+    kept = "".join(ch if ch.isascii() and (ch.isalnum() or ch in "_-.") else "_" for ch in text)
+    return kept.strip("._-")[:EXPORT_STEM_CHARS] or "robot"
+
+
+class SessionFiles:
+    """Sessions and exports of one tab.
+
+    Args:
+        sessions_dir: Folder of saved sessions.
+        max_bytes: Largest accepted session upload.
+    """
+
+    def __init__(self, sessions_dir: Path, max_bytes: int) -> None:
+        self.sessions_dir = Path(sessions_dir)
+        """Folder of saved sessions."""
+        self.max_bytes = max_bytes
+        """Largest accepted upload (bytes)."""
+
+    def names(self) -> list[str]:
+        """Session files in the sessions folder."""
+        folder = self.sessions_dir
+        if not folder.is_dir():
+            return []
+        return sorted(p.name for p in folder.iterdir() if p.suffix in (".yaml", ".yml"))
+
+    def load(self, request: SessionLoad) -> tuple[Inputs, ConventionChoice]:
+        """The inputs and conventions of a saved or uploaded session.
+
+        Raises:
+            InputError: Not a session, over the limit, or not in the sessions folder.
+        """
+        if request.upload is not None:
+            upload = request.upload
+            if len(upload.content) > self.max_bytes:
+                raise InputError("over the upload limit", upload.name or "session upload")
+            session = load_session(upload.content, name=upload.name or "session upload")
+        else:
+            if request.name not in self.names():
+                raise InputError("no such session in the sessions folder", request.name)
+            session = load_session(self.sessions_dir / request.name)
+        return inputs_from_session(session)
+
+    def session_of(self, computed: Computed, name: str, *, embed_files: bool = False) -> Session:
+        """The tab's inputs and conventions as a session (measured recordings embedded)."""
+        inputs, loaded = computed.loaded.inputs, computed.loaded
+        urdf_path, urdf_text, urdf_name = inputs.urdf_path, None, ""
+        if inputs.urdf_upload is not None or (
+            urdf_path is not None and (embed_files or not self._inside_sessions(urdf_path))
+        ):
+            raw = (
+                inputs.urdf_upload.content
+                if inputs.urdf_upload is not None
+                else Path(urdf_path).read_bytes()  # type: ignore[arg-type]
+            )
+            try:
+                urdf_text = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise InputError("the URDF is not UTF-8 text: cannot embed it", "session") from None
+            source_name = inputs.urdf_upload.name if inputs.urdf_upload else Path(urdf_path).name  # type: ignore[arg-type]
+            urdf_name = safe_stem(Path(source_name).stem) + ".urdf"
+            urdf_path = None
+        recordings = () if loaded.simulated else embed_recording(loaded.recording)
+        needs_types = bool(recordings) or inputs.home is not None
+        return Session(
+            robot=inputs.robot,
+            urdf_path=urdf_path,
+            urdf_text=urdf_text,
+            urdf_name=urdf_name,
+            recordings=recordings,
+            joint_types=loaded.joint_types if needs_types else inputs.joint_types,
+            home=inputs.home,
+            tracked_offsets=inputs.tracked_offsets,
+            units="auto",
+            nominal=inputs.nominal_robot,
+            nominal_file=inputs.nominal_file,
+            preset=computed.choice.preset,
+            overrides=computed.choice.overrides,
+            simulation=inputs.simulation,
+            name=name,
+        )
+
+    def _inside_sessions(self, path: Path) -> bool:
+        return Path(path).resolve().is_relative_to(self.sessions_dir.resolve())
+
+    def save(self, name: str, computed: Computed) -> Path:
+        """Save the session in the sessions folder.
+
+        Raises:
+            InputError: A refused name, or the file cannot be written.
+        """
+        try:
+            session = self.session_of(computed, name.strip())
+            return save_session(session, name, sessions_dir=self.sessions_dir)
+        except OSError as exc:
+            raise InputError(f"cannot write: {exc.strerror or exc}", "session") from None
+
+    def export(self, kind: ExportKind, computed: Computed) -> tuple[str, bytes]:
+        """A download: file name and contents.
+
+        Raises:
+            InputError: The identification cannot be written in that format.
+        """
+        loaded, table = computed.loaded, computed.ident.table
+        robot = loaded.robot.name if loaded.robot else loaded.chain.name if loaded.chain else ""
+        stem = safe_stem(robot or "identified")
+        desc = f"Identified by dhscope from {robot or 'recordings'} ({computed.choice.preset})."
+        try:
+            if kind == "yaml":
+                return f"{stem}_dh.yaml", table_yaml(table, name=stem, description=desc).encode()
+            if kind == "csv":
+                return f"{stem}_dh.csv", table_csv(table).encode()
+            if kind == "markdown":
+                text = table_markdown(table, comparison=computed.ident.comparison)
+                return f"{stem}_dh.md", text.encode()
+            if kind == "latex":
+                return f"{stem}_dh.tex", table_latex(table, caption=desc).encode()
+            if kind == "urdf":
+                text = dh_to_urdf(table, name=f"{stem}_identified", limits=loaded.limits)
+                return f"{stem}_identified.urdf", text.encode()
+            if kind == "rtb":
+                text = rtb_snippet(table, name=f"{stem}_identified", qlim=loaded.limits)
+                return f"{stem}_dhrobot.py", text.encode()
+            with tempfile.TemporaryDirectory() as tmp:
+                session = self.session_of(computed, stem, embed_files=True)
+                path = save_session(session, Path(tmp) / f"{stem}_session.yaml")
+                return path.name, path.read_bytes()
+        except ValueError as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(str(exc), kind) from None
+
+
+__all__ = ["EXPORT_STEM_CHARS", "SessionFiles", "safe_stem"]

@@ -1,0 +1,107 @@
+"""What every tab shares: the tab's state, the controller to call back, and the
+"syncing" flag that tells a user's edit from the program's own assignment.
+
+In viser, assigning ``handle.value`` fires the handle's callbacks synchronously. The
+``show_*`` / ``update`` methods of the tabs assign inside :meth:`Wiring.syncing`, and
+callbacks registered with :meth:`Wiring.wire` skip those; a user's edit is recorded in
+the :class:`~app.viewer.state.SessionState` and the controller asked to update.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+from typing import Any, Protocol
+
+from dhscope.app.viewer.state import SessionState
+from dhscope.identify.errors import InputError
+
+
+class PanelActions(Protocol):
+    """What the panels need from the controller."""
+
+    def request_update(self) -> None:
+        """Recompute and redraw whatever the recorded requests need."""
+
+    def report_error(self, title: str, exc: BaseException) -> None:
+        """Show a failure to the user (and log it if it is a bug)."""
+
+
+class Wiring:
+    """The state, the controller and the syncing flag of one browser tab.
+
+    Args:
+        state: The tab's state, written by the callbacks.
+        actions: The controller.
+    """
+
+    def __init__(self, state: SessionState, actions: PanelActions) -> None:
+        self.state = state
+        self.actions = actions
+        self._sync = threading.local()
+
+    @contextlib.contextmanager
+    def syncing(self) -> Iterator[None]:
+        """Assignments made inside are the program's, not the user's: callbacks skip them."""
+        previous = getattr(self._sync, "active", False)
+        self._sync.active = True
+        try:
+            yield
+        finally:
+            self._sync.active = previous
+
+    def user(self) -> bool:
+        """The callback running now is a user's edit."""
+        return not getattr(self._sync, "active", False)
+
+    def wire(self, register: Callable[[Callable[[Any], None]], Any]) -> Callable:
+        """Decorator: ``register`` a callback that runs only for user edits, never raises.
+
+        A refused value (:class:`InputError`) is notified and the panels are redrawn
+        from the state, so that the field shows the value in use again.
+        """
+
+        def decorate(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+            def callback(event: Any) -> None:
+                if not self.user():
+                    return
+                try:
+                    fn(event)
+                except InputError as exc:
+                    self.actions.report_error("Not applied", exc)
+                    self.actions.request_update()  # redraw the panels from the state
+                except Exception as exc:
+                    self.actions.report_error("Internal error", exc)
+                    return
+                self.actions.request_update()
+
+            register(callback)
+            return fn
+
+        return decorate
+
+    def set(self, handle: Any, value: Any) -> None:
+        """Assign a handle's value (no callback effect)."""
+        with self.syncing():
+            handle.value = value
+
+    def edit(self, fn: Callable[[SessionState], None]) -> None:
+        """Change the state under its lock."""
+        with self.state.lock:
+            fn(self.state)
+
+    def edit_inputs(self, **changes: Any) -> None:
+        """Replace fields of the (frozen) inputs under the lock."""
+        with self.state.lock:
+            self.state.inputs = replace(self.state.inputs, **changes)
+
+
+def set_content(handle: Any, content: str) -> None:
+    """Replace a markdown's content, sending nothing when it is unchanged."""
+    if handle.content != content:
+        handle.content = content
+
+
+__all__ = ["PanelActions", "Wiring", "set_content"]

@@ -1,0 +1,158 @@
+"""The Conventions tab: the preset, every convention field, and what the last change did.
+
+Each field's widget follows the one definition of the conventions
+(:mod:`identify.conventions`): a dropdown for enumerated fields (``choices()``), a
+checkbox for flags, a number for tolerances (typed in degrees and millimetres).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+import viser
+
+from dhscope.app.viewer.state import ConventionChoice
+from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.app.viewer.typed import MM_PER_M
+from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices
+from dhscope.identify.errors import InputError
+
+CONVENTION_LABELS: dict[str, str] = {
+    "sign_rule": "Sign rule",
+    "parallel_origin": "Parallel origin",
+    "circle_fit": "Circle fit",
+    "direction_rule": "Axis direction",
+    "tolerance_mode": "Tolerance mode",
+    "intersection": "Intersection",
+    "base_frame": "Base frame",
+    "prismatic_axis": "Prismatic axis",
+    "raw_tolerance": "Raw tolerance",
+    "angle_tolerance": "Angle tol. (deg)",
+    "distance_tolerance": "Distance tol. (mm)",
+    "copy_previous_x": "Copy previous x",
+    "orthonormal_frames": "Orthonormal frames",
+}
+"""Panel label per convention field (unknown fields get their name)."""
+
+CONVENTION_HINTS: dict[str, str] = {
+    "sign_rule": "Sign of a common normal x where both signs are valid.",
+    "parallel_origin": "Where a parallel pair's common normal sits: it sets that row's d.",
+    "circle_fit": "algebraic: the paper's least squares; geometric: orthogonal distances.",
+    "direction_rule": "Orientation of revolute axes.",
+    "tolerance_mode": "raw: the paper's 1e-3 on dual numbers; metric: an angle and a distance.",
+    "intersection": "Origin of intersecting axes that do not quite meet (noise).",
+    "base_frame": "Frame 0: the base frame, or computed from axis 1.",
+    "raw_tolerance": "Raw mode: tolerance on both dual-number parts.",
+    "angle_tolerance": "Metric mode: axes within this angle are parallel.",
+    "distance_tolerance": "Metric mode: axes closer than this meet.",
+    "copy_previous_x": "Paper: an x aligned with the previous one within tolerance is copied.",
+    "prismatic_axis": "Where a prismatic axis line sits: its position is not measurable.",
+    "orthonormal_frames": "Frames exactly orthonormal and on their axes (the paper's are not).",
+}
+"""Hover hint per convention field."""
+
+NUMBER_SCALES: dict[str, tuple[float, float]] = {
+    "angle_tolerance": (180.0 / math.pi, 0.01),
+    "distance_tolerance": (MM_PER_M, 0.001),
+    "raw_tolerance": (1.0, 1e-5),
+}
+"""Numeric convention fields: (shown per SI unit, input step)."""
+
+
+def convention_label(name: str) -> str:
+    """The panel's label of a convention field."""
+    return CONVENTION_LABELS.get(name, name.replace("_", " "))
+
+
+class ConventionsTab:
+    """The Conventions tab's handles.
+
+    Args:
+        gui: The tab's GUI, inside the tab's context.
+        wiring: State, controller and syncing flag.
+    """
+
+    def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
+        self._w = wiring
+        self._has_nominal = False
+        self.inputs: dict[str, Any] = {}
+        """Widget per convention field."""
+        w = wiring
+        self.preset = gui.add_dropdown(
+            "Preset",
+            tuple(PRESETS),
+            initial_value="recommended",
+            hint="paper: the paper's public code (Table II); recommended: for new work.",
+        )
+
+        @w.wire(self.preset.on_update)
+        def _(event: Any) -> None:
+            preset: Preset = event.target.value
+            w.edit(lambda s: setattr(s, "conventions", s.conventions.with_preset(preset)))
+
+        defaults = Conventions()
+        for f in dataclasses.fields(Conventions):
+            if f.name == "preset":
+                continue
+            label = convention_label(f.name)
+            hint = CONVENTION_HINTS.get(f.name)
+            value = getattr(defaults, f.name)
+            options = choices(f.name)
+            if options:
+                handle: Any = gui.add_dropdown(label, options, initial_value=value, hint=hint)
+            elif isinstance(value, bool):
+                handle = gui.add_checkbox(label, value, hint=hint)
+            elif isinstance(value, float):
+                scale, step = NUMBER_SCALES.get(f.name, (1.0, 1e-4))
+                handle = gui.add_number(label, value * scale, min=0.0, step=step, hint=hint)
+            else:
+                continue
+            self.inputs[f.name] = handle
+            w.wire(handle.on_update)(self._callback(f.name))
+        self.change_info = gui.add_markdown("")
+
+    def _callback(self, name: str) -> Callable[[Any], None]:
+        scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
+        w = self._w
+
+        def fn(event: Any) -> None:
+            value = event.target.value
+            if isinstance(value, float | int) and not isinstance(value, bool):
+                if not value > 0:
+                    raise InputError(f"must be positive, got {value}", convention_label(name))
+                value = float(value) / scale
+            with w.state.lock:
+                w.state.conventions = w.state.conventions.with_override(
+                    name, value, has_nominal=self._has_nominal
+                )
+
+        return fn
+
+    def show(self, choice: ConventionChoice, conv: Conventions, has_nominal: bool) -> None:
+        """Show the preset and every resolved convention."""
+        self._has_nominal = has_nominal
+        with self._w.syncing():
+            self.preset.value = choice.preset
+            for name, handle in self.inputs.items():
+                value = getattr(conv, name)
+                if isinstance(value, float):
+                    scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
+                    value = round(value * scale, 9)
+                handle.value = value
+
+    def show_change(self, text: str) -> None:
+        """What the last change did (kinematics, table)."""
+        with self._w.syncing():
+            set_content(self.change_info, text)
+
+
+__all__ = [
+    "CONVENTION_HINTS",
+    "CONVENTION_LABELS",
+    "NUMBER_SCALES",
+    "ConventionsTab",
+    "convention_label",
+]

@@ -1,0 +1,159 @@
+"""The View tab: which scene layers are drawn, nominal beside or over, joint sliders."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import viser
+
+from dhscope.app.viewer.state import LAYER_KEYS
+from dhscope.app.viewer.tabs.base import Wiring
+from dhscope.app.viewer.typed import MM_PER_M
+from dhscope.identify.export import escape_markdown
+
+SLIDER_STEP_DEG = 0.5
+"""Joint slider resolution for revolute joints (deg)."""
+
+SLIDER_STEP_MM = 1.0
+"""Joint slider resolution for prismatic joints (mm)."""
+
+LAYER_LABELS: dict[str, str] = {
+    "points": "Raw points",
+    "fits": "Fitted circles / lines",
+    "axes": "Joint axes and centres",
+    "normals": "Common normals",
+    "frames": "DH frames",
+    "stick": "Identified chain",
+    "nominal": "Nominal chain",
+    "diagnosis": "Strict normals (near-parallel)",
+    "urdf": "URDF model",
+}
+"""Checkbox label per layer key."""
+
+
+@dataclass(frozen=True)
+class JointSliderSpec:
+    """What the joint sliders must look like (rebuilt only when this changes)."""
+
+    joint_types: str
+    """R/P per joint."""
+    names: tuple[str, ...]
+    """Joint names."""
+    limits: tuple[tuple[float, float], ...]
+    """(lower, upper) per joint (rad, m)."""
+
+
+class LayersTab:
+    """The View tab's handles.
+
+    Args:
+        gui: The tab's GUI, inside the tab's context.
+        wiring: State, controller and syncing flag.
+    """
+
+    def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
+        self._gui = gui
+        self._w = wiring
+        w = wiring
+        self._slider_spec: JointSliderSpec | None = None
+        self.checkboxes: dict[str, viser.GuiCheckboxHandle] = {}
+        """Visibility checkbox per layer key."""
+        self.joint_sliders: list[viser.GuiSliderHandle[float]] = []
+        """One per joint (deg or mm)."""
+        with gui.add_folder("Layers"):
+            for key in LAYER_KEYS:
+                box = gui.add_checkbox(LAYER_LABELS.get(key, key), True)
+                self.checkboxes[key] = box
+                w.wire(box.on_update)(self._layer_callback(key))
+            self.beside = gui.add_checkbox(
+                "Nominal beside",
+                False,
+                hint="Draw the nominal chain and the URDF model beside the identified "
+                "chain instead of over it.",
+            )
+
+        @w.wire(self.beside.on_update)
+        def _(event: Any) -> None:
+            on = bool(event.target.value)
+            w.edit(lambda s: setattr(s.view, "beside", on))
+
+        self.joint_folder = gui.add_folder("Joint values")
+        with self.joint_folder:
+            self.recording_pose = gui.add_button(
+                "Recording pose", icon=viser.Icon.HOME, hint="Back to the initial positions."
+            )
+
+        @w.wire(self.recording_pose.on_click)
+        def _(_: Any) -> None:
+            w.edit(lambda s: setattr(s.view, "q", None))
+
+    def _layer_callback(self, key: str) -> Callable[[Any], None]:
+        def fn(event: Any) -> None:
+            on = bool(event.target.value)
+            self._w.edit(lambda s: s.view.layers.__setitem__(key, on))
+
+        return fn
+
+    def show_layers(
+        self, layers: dict[str, bool], available: Sequence[str], *, beside: bool = False
+    ) -> None:
+        """Layer checkboxes: values, and hidden when the layer has nothing to draw."""
+        with self._w.syncing():
+            self.beside.value = beside
+            for key, box in self.checkboxes.items():
+                box.value = layers.get(key, True)
+                box.visible = key in available
+
+    def set_joints(self, spec: JointSliderSpec, q: Sequence[float]) -> None:
+        """Joint sliders: rebuilt when the joints change, else only their values set."""
+        if spec != self._slider_spec:
+            for slider in self.joint_sliders:
+                slider.remove()
+            self.joint_sliders = []
+            with self.joint_folder:
+                for j, (jt, name, (lo, hi)) in enumerate(
+                    zip(spec.joint_types, spec.names, spec.limits, strict=True), start=1
+                ):
+                    revolute = jt == "R"
+                    scale = 180.0 / math.pi if revolute else MM_PER_M
+                    step = SLIDER_STEP_DEG if revolute else SLIDER_STEP_MM
+                    unit = "deg" if revolute else "mm"
+                    slider = self._gui.add_slider(
+                        f"q{j} ({unit})",
+                        min=round(lo * scale, 3),
+                        max=round(hi * scale, 3),
+                        step=step,
+                        initial_value=float(np.clip(q[j - 1] * scale, lo * scale, hi * scale)),
+                        hint=escape_markdown(name),
+                    )
+                    self._w.wire(slider.on_update)(self._joint_callback())
+                    self.joint_sliders.append(slider)
+            self._slider_spec = spec
+        with self._w.syncing():
+            for slider, value, jt in zip(self.joint_sliders, q, spec.joint_types, strict=True):
+                scale = 180.0 / math.pi if jt == "R" else MM_PER_M
+                slider.value = round(float(value) * scale, 6)
+
+    def _joint_callback(self) -> Callable[[Any], None]:
+        def fn(_: Any) -> None:
+            spec = self._slider_spec
+            if spec is None:
+                return
+            sliders = list(self.joint_sliders)
+            if len(sliders) != len(spec.joint_types):
+                return  # the sliders are being rebuilt for another chain
+            # A typed value is not clamped by viser: keep it inside the joint's limits.
+            q = tuple(
+                float(np.clip(math.radians(s.value) if jt == "R" else s.value / MM_PER_M, lo, hi))
+                for s, jt, (lo, hi) in zip(sliders, spec.joint_types, spec.limits, strict=True)
+            )
+            self._w.edit(lambda s: setattr(s.view, "q", q))
+
+        return fn
+
+
+__all__ = ["LAYER_LABELS", "JointSliderSpec", "LayersTab"]

@@ -1,0 +1,223 @@
+"""The Load tab: which robot, URDF and recordings are identified, and their joint data.
+
+Owns the robot menu, the URDF and recording uploads, the staged-files list, the
+joint fields (types, initial positions, units, tracked offsets) and the simulation
+settings. Values are typed in degrees and millimetres and stored in SI.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import viser
+
+from dhscope.app.viewer.state import Inputs, StagedRecordings, UploadedBytes
+from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.app.viewer.typed import (
+    MM_PER_M,
+    format_home,
+    format_offsets,
+    parse_home,
+    parse_joint_types,
+    parse_offsets,
+    parse_order,
+)
+from dhscope.identify.export import escape_markdown
+
+NO_ROBOT = "(none)"
+"""Robot menu entry for recordings or a URDF without a bundled robot."""
+
+MAX_SAMPLES = 20_000
+"""Most samples per simulated joint: more than enough for any fit, and 7 joints stay
+under ~150k points (software WebGL in headless browsers slows beyond ~100k)."""
+
+MIME_RECORDINGS = ".csv,.txt,.log,.dat,.yaml,.yml,.zip"
+"""File types offered by the recordings upload (a zip holds several recordings)."""
+
+MIME_URDF = ".urdf,.xml"
+"""File types offered by the URDF upload."""
+
+
+class SourceTab:
+    """The Load tab's handles.
+
+    Args:
+        gui: The tab's GUI (``client.gui``), inside the tab's context.
+        wiring: State, controller and syncing flag.
+        robot_names: Bundled robots for the menu.
+    """
+
+    def __init__(self, gui: viser.GuiApi, wiring: Wiring, robot_names: Sequence[str]) -> None:
+        self._gui = gui
+        self._w = wiring
+        self._shown_joint_types = ""
+        w = wiring
+        self.robot = gui.add_dropdown(
+            "Robot",
+            (NO_ROBOT, *robot_names),
+            initial_value=NO_ROBOT,
+            hint="A bundled robot: nominal DH, joint types, home, URDF model. "
+            "Without recordings, its recording is simulated.",
+        )
+        self.urdf_upload = gui.add_upload_button(
+            "Open URDF", icon=viser.Icon.UPLOAD, mime_type=MIME_URDF
+        )
+        self.source_info = gui.add_markdown("")
+
+        @w.wire(self.robot.on_update)
+        def _(event: Any) -> None:
+            name = event.target.value
+            with w.state.lock:
+                w.state.inputs = w.state.inputs.with_robot(None if name == NO_ROBOT else name)
+
+        @w.wire(self.urdf_upload.on_upload)
+        def _(event: Any) -> None:
+            upload = UploadedBytes(event.target.value.name, event.target.value.content)
+            with w.state.lock:
+                w.state.inputs = w.state.inputs.with_urdf(upload)
+
+        with gui.add_folder("Recordings"):
+            self.recording_upload = gui.add_upload_button(
+                "Add recording file",
+                icon=viser.Icon.FILE_UPLOAD,
+                mime_type=MIME_RECORDINGS,
+                hint="One file per joint (j1.csv, j2.csv...), one per click, or a zip of "
+                "them; they are identified once there is one per joint.",
+            )
+            self.staged_info = gui.add_markdown("_No files uploaded._")
+            self.order = gui.add_text(
+                "Joint order", "", hint="Uploaded file names in joint order, comma-separated."
+            )
+            self.apply_uploads = gui.add_button("Identify uploads", icon=viser.Icon.MATH_FUNCTION)
+            self.clear_uploads = gui.add_button("Clear uploads", icon=viser.Icon.TRASH)
+
+        @w.wire(self.recording_upload.on_upload)
+        def _(event: Any) -> None:
+            upload = UploadedBytes(event.target.value.name, event.target.value.content)
+            w.edit(lambda s: s.requests.recording_uploads.append(upload))
+
+        @w.wire(self.order.on_update)
+        def _(event: Any) -> None:
+            order = parse_order(event.target.value)
+            w.edit(lambda s: setattr(s.staged, "order", order))
+
+        @w.wire(self.apply_uploads.on_click)
+        def _(_: Any) -> None:
+            w.edit(lambda s: setattr(s.requests, "apply_staged", True))
+
+        @w.wire(self.clear_uploads.on_click)
+        def _(_: Any) -> None:
+            w.edit(lambda s: setattr(s.requests, "clear_staged", True))
+
+        with gui.add_folder("Joints"):
+            self.joint_types = gui.add_text("Joint types", "", hint="R or P per joint, e.g. RRPR.")
+            self.home = gui.add_text(
+                "Initial positions",
+                "",
+                hint="Joint values while the others moved: deg (R), mm (P), comma-separated.",
+            )
+            self.units = gui.add_dropdown(
+                "File units", ("auto", "m", "mm"), initial_value="auto", hint="Of the files."
+            )
+            self.offsets = gui.add_text(
+                "Tracked offset",
+                "",
+                hint="Subtracted from a joint's points (mm, base frame): '3: 100, 0, 0; ...'.",
+            )
+
+        @w.wire(self.joint_types.on_update)
+        def _(event: Any) -> None:
+            w.edit_inputs(joint_types=parse_joint_types(event.target.value))
+
+        @w.wire(self.home.on_update)
+        def _(event: Any) -> None:
+            with w.state.lock:
+                types = w.state.inputs.joint_types or self._shown_joint_types
+            w.edit_inputs(home=parse_home(event.target.value, types))
+
+        @w.wire(self.units.on_update)
+        def _(event: Any) -> None:
+            w.edit_inputs(units=event.target.value)
+
+        @w.wire(self.offsets.on_update)
+        def _(event: Any) -> None:
+            w.edit_inputs(tracked_offsets=parse_offsets(event.target.value))
+
+        with gui.add_folder("Simulation", expand_by_default=False):
+            self.sim_samples = gui.add_number(
+                "Samples / joint", 200, min=10, max=MAX_SAMPLES, step=1
+            )
+            self.sim_noise = gui.add_number("Noise (mm)", 0.05, min=0.0, max=10.0, step=0.0001)
+            self.sim_ranges = gui.add_dropdown(
+                "Sweep ranges", ("protocol", "limits"), initial_value="protocol"
+            )
+            self.sim_seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+
+        def sim_edit(**changes: Any) -> None:
+            with w.state.lock:
+                sim = replace(w.state.inputs.simulation, **changes)
+                w.state.inputs = replace(w.state.inputs, simulation=sim)
+
+        @w.wire(self.sim_samples.on_update)
+        def _(event: Any) -> None:
+            sim_edit(samples=int(event.target.value))
+
+        @w.wire(self.sim_noise.on_update)
+        def _(event: Any) -> None:
+            sim_edit(noise=float(event.target.value) / MM_PER_M)
+
+        @w.wire(self.sim_ranges.on_update)
+        def _(event: Any) -> None:
+            sim_edit(ranges=event.target.value)
+
+        @w.wire(self.sim_seed.on_update)
+        def _(event: Any) -> None:
+            sim_edit(seed=int(event.target.value))
+
+    def show_inputs(
+        self,
+        inputs: Inputs,
+        *,
+        joint_types: str,
+        home: Sequence[float],
+        offsets: dict[int, np.ndarray],
+        simulated: bool,
+        source_markdown: str,
+    ) -> None:
+        """Show what is loaded (after a load, or to undo a refused edit)."""
+        self._shown_joint_types = joint_types
+        with self._w.syncing():
+            self.robot.value = inputs.robot if inputs.robot in self.robot.options else NO_ROBOT
+            self.joint_types.value = joint_types
+            self.home.value = format_home(home, joint_types)
+            self.units.value = inputs.units
+            self.offsets.value = format_offsets(offsets)
+            sim = inputs.simulation
+            self.sim_samples.value = sim.samples
+            self.sim_noise.value = round(sim.noise * MM_PER_M, 6)
+            self.sim_ranges.value = sim.ranges
+            self.sim_seed.value = sim.seed
+            for handle in (self.sim_samples, self.sim_noise, self.sim_ranges, self.sim_seed):
+                handle.disabled = not simulated
+            self.units.disabled = simulated
+            set_content(self.source_info, source_markdown)
+
+    def show_staged(self, staged: StagedRecordings, *, in_use: bool = False) -> None:
+        """List the uploaded files (waiting for the rest, or identified: ``in_use``)."""
+        if staged.files:
+            names = ", ".join(escape_markdown(f.name) for f in staged.files)
+            state = "identified" if in_use else "waiting for one per joint"
+            text = f"{len(staged.files)} file(s) uploaded ({state}): {names}"
+        else:
+            text = "_No files uploaded._"
+        with self._w.syncing():
+            set_content(self.staged_info, text)
+            self.order.value = ", ".join(staged.order)
+            self.apply_uploads.disabled = not staged.files
+            self.clear_uploads.disabled = not staged.files
+
+
+__all__ = ["MAX_SAMPLES", "NO_ROBOT", "SourceTab"]

@@ -1,0 +1,110 @@
+"""The Step tab: the step-by-step construction of the DH frames (controls and text).
+
+The scene side (what is drawn at each step and phase) is :mod:`app.viewer.stepper`;
+this tab records which step and phase the user wants, and shows the step's text.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import viser
+
+from dhscope.app.viewer.tabs.base import Wiring, set_content
+
+PHASE_MAX = 4.0
+"""The four elementary motions of a DH row (theta, d, a, alpha) span phase 0..4."""
+
+PHASE_STEP = 0.05
+"""Motion slider resolution (a twentieth of one elementary motion)."""
+
+
+class StepTab:
+    """The Step tab's handles.
+
+    Args:
+        gui: The tab's GUI, inside the tab's context.
+        wiring: State, controller and syncing flag.
+    """
+
+    def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
+        self._w = wiring
+        w = wiring
+        self.stepping = gui.add_checkbox(
+            "Show the construction", False, hint="Build the DH frames one at a time."
+        )
+        self.prev_step = gui.add_button("Previous", icon=viser.Icon.PLAYER_TRACK_PREV)
+        self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+        self.next_step = gui.add_button("Next", icon=viser.Icon.PLAYER_TRACK_NEXT)
+        self.step = gui.add_slider("Step", min=0, max=1, step=1, initial_value=0)
+        self.phase = gui.add_slider(
+            "Motion",
+            min=0.0,
+            max=PHASE_MAX,
+            step=PHASE_STEP,
+            initial_value=0.0,
+            marks=((0.0, "θ"), (1.0, "d"), (2.0, "a"), (3.0, "α"), (4.0, "✓")),
+            hint="Frame i-1 onto frame i: rotate theta about z, slide d along z, "
+            "slide a along x, twist alpha about x.",
+        )
+        self.text = gui.add_markdown("")
+
+        @w.wire(self.stepping.on_update)
+        def _(event: Any) -> None:
+            on = bool(event.target.value)
+            w.edit(lambda s: setattr(s.view, "stepping", on))
+
+        def move(delta: int) -> Callable[[Any], None]:
+            def fn(_: Any) -> None:
+                with w.state.lock:
+                    view = w.state.view
+                    view.stepping, view.playing = True, False
+                    view.step = max(0, min(int(self.step.max), view.step + delta))
+                    view.phase = 0.0  # at frame i-1: Play or the Motion slider moves it
+
+            return fn
+
+        w.wire(self.prev_step.on_click)(move(-1))
+        w.wire(self.next_step.on_click)(move(+1))
+
+        @w.wire(self.play.on_click)
+        def _(_: Any) -> None:
+            with w.state.lock:
+                view = w.state.view
+                view.stepping, view.playing = True, not view.playing
+                if view.playing and view.phase >= PHASE_MAX and view.step >= int(self.step.max):
+                    view.step, view.phase = 0, 0.0
+
+        @w.wire(self.step.on_update)
+        def _(event: Any) -> None:
+            with w.state.lock:
+                view = w.state.view
+                view.stepping, view.playing = True, False
+                view.step, view.phase = int(event.target.value), 0.0
+
+        @w.wire(self.phase.on_update)
+        def _(event: Any) -> None:
+            with w.state.lock:
+                view = w.state.view
+                view.stepping, view.playing = True, False
+                view.phase = float(event.target.value)
+
+    def show(
+        self, *, count: int, step: int, phase: float, stepping: bool, playing: bool, text: str
+    ) -> None:
+        """Show the stepper's position and explanation."""
+        with self._w.syncing():
+            self.stepping.value = stepping
+            self.step.max = max(count - 1, 1)
+            self.step.disabled = count <= 1
+            self.step.value = step
+            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP
+            label = "Pause" if playing else "Play"
+            if self.play.label != label:
+                self.play.label = label
+                self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+            set_content(self.text, text)
+
+
+__all__ = ["PHASE_MAX", "PHASE_STEP", "StepTab"]
