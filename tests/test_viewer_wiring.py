@@ -473,7 +473,9 @@ def test_session_names_cannot_escape(app: ViewerApp, tab: Tab) -> None:
 
 def test_broken_session_upload_is_a_message(tab: Tab) -> None:
     before = tab.controller.computed
-    upload(tab.panels.session.session_upload, "broken.yaml", b"dhscope_session: 1\nsource: [unclosed\n")
+    upload(
+        tab.panels.session.session_upload, "broken.yaml", b"dhscope_session: 1\nsource: [unclosed\n"
+    )
     assert tab.errors()[-1][0] == "Session not loaded"
     assert "broken.yaml" in tab.errors()[-1][1]
     assert tab.controller.computed is before
