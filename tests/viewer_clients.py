@@ -64,6 +64,11 @@ class HeadlessClient:
         except Exception:
             return
 
+    def send_update(self, uuid: str, value: object) -> None:
+        """What a browser sends when the user edits an input (viser's GuiUpdateMessage)."""
+        message = _messages.GuiUpdateMessage(uuid, {"value": value})
+        self._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
     def close(self) -> None:
         """Disconnect (the server runs its disconnect callbacks)."""
         self._closed = True

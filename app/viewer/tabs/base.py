@@ -41,6 +41,9 @@ class Wiring:
         self.state = state
         self.actions = actions
         self._sync = threading.local()
+        self._recorded: dict[str, float] = {}
+        """Per input (uuid): ``update_timestamp`` of the last value recorded in the state
+        or shown by the program. A newer timestamp is a user's edit not yet recorded."""
 
     @contextlib.contextmanager
     def syncing(self) -> Iterator[None]:
@@ -63,12 +66,36 @@ class Wiring:
         from the state, so that the field shows the value in use again.
         """
 
+        handle = getattr(register, "__self__", None)
+        # Inputs whose latest value is all that matters (not buttons, not uploads):
+        # browser callbacks run concurrently on viser's thread pool and may record
+        # out of order; a callback older than the value recorded last is skipped.
+        latest_wins = (
+            handle is not None
+            and getattr(register, "__name__", "") == "on_update"
+            and not handle._impl.is_button
+        )
+
+        if latest_wins:
+            self._recorded.setdefault(handle._impl.uuid, handle.update_timestamp)
+
         def decorate(fn: Callable[[Any], None]) -> Callable[[Any], None]:
             def callback(event: Any) -> None:
                 if not self.user():
+                    if latest_wins:  # the program's own assignment: shown, so recorded
+                        self._recorded[handle._impl.uuid] = handle.update_timestamp
                     return
                 try:
-                    fn(event)
+                    if latest_wins:
+                        with self.state.lock:
+                            stamp = handle.update_timestamp
+                            uuid = handle._impl.uuid
+                            if stamp < self._recorded.get(uuid, 0.0):
+                                return  # a later edit of this input is recorded already
+                            self._recorded[uuid] = stamp
+                            fn(event)  # reads the input's value now: the latest one
+                    else:
+                        fn(event)
                 except InputError as exc:
                     self.actions.report_error("Not applied", exc)
                     self.actions.request_update()  # redraw the panels from the state
@@ -83,9 +110,16 @@ class Wiring:
         return decorate
 
     def set(self, handle: Any, value: Any) -> None:
-        """Assign a handle's value (no callback effect)."""
-        with self.syncing():
-            handle.value = value
+        """Show ``value`` in an input, unless the user edited it since the state was
+        taken: that edit's callback is still to record it, and the update it asks for
+        will show it (overwriting it here would make the last choice lose)."""
+        uuid = handle._impl.uuid
+        with self.state.lock:
+            seen = self._recorded.get(uuid)
+            if seen is not None and handle.update_timestamp > seen and handle.value != value:
+                return
+            with self.syncing():
+                handle.value = value
 
     def edit(self, fn: Callable[[SessionState], None]) -> None:
         """Change the state under its lock."""

@@ -134,14 +134,13 @@ class ConventionsTab:
     def show(self, choice: ConventionChoice, conv: Conventions, has_nominal: bool) -> None:
         """Show the preset and every resolved convention."""
         self._has_nominal = has_nominal
-        with self._w.syncing():
-            self.preset.value = choice.preset
-            for name, handle in self.inputs.items():
-                value = getattr(conv, name)
-                if isinstance(value, float):
-                    scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
-                    value = round(value * scale, 9)
-                handle.value = value
+        self._w.set(self.preset, choice.preset)
+        for name, handle in self.inputs.items():
+            value = getattr(conv, name)
+            if isinstance(value, float):
+                scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
+                value = round(value * scale, 9)
+            self._w.set(handle, value)
 
     def show_change(self, text: str) -> None:
         """What the last change did (kinematics, table)."""
