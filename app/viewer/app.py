@@ -119,12 +119,8 @@ class ClientSession:
         if scale is None:
             return
         centre = (scale.lo + scale.hi) / 2
-        d = INITIAL_CAMERA_DISTANCE * scale.extent
-        camera = self.client.camera
-        camera.up_direction = (0.0, 0.0, 1.0)
-        # Position first: setting it moves look_at along (viser keeps the orientation).
-        camera.position = (centre[0] + 0.6 * d, centre[1] - 0.9 * d, centre[2] + 0.5 * d)
-        camera.look_at = tuple(centre)
+        # Framed left of the panel (a quarter of the canvas is under it).
+        self.controller.director.aim()
         size = GRID_EXTENTS * scale.extent
         self.client.scene.add_grid(
             "/dhscope_grid",

@@ -73,11 +73,15 @@ class CameraView:
     def of(cls, camera: viser.CameraHandle, panel_fraction: float = PANEL_FRACTION) -> CameraView:
         """The view of a client's camera as last reported (defaults before the first report)."""
         w, h = int(camera.image_width), int(camera.image_height)
+        position = np.asarray(camera.position, dtype=float).copy()
+        look_at = np.asarray(camera.look_at, dtype=float).copy()
+        if np.allclose(position, look_at):  # nothing reported yet: viser's default eye
+            position = look_at + np.array([3.0, 3.0, 3.0])
         fov = float(camera.fov)
         up = np.asarray(camera.up_direction, dtype=float)
         return cls(
-            position=np.asarray(camera.position, dtype=float).copy(),
-            look_at=np.asarray(camera.look_at, dtype=float).copy(),
+            position=position,
+            look_at=look_at,
             up=up if np.linalg.norm(up) > 0 else np.array([0.0, 0.0, 1.0]),
             fov=fov if fov > 0 else DEFAULT_FOV,
             width=w if w > 0 else DEFAULT_SIZE[0],
@@ -186,6 +190,7 @@ class CameraDirector:
         self._lock = threading.Lock()
         self._move_id = 0
         self._target: CameraView | None = None
+        self._stopped = False
         self.on_view: Callable[[CameraView], None] | None = None
         """Called with the view a move ends on (labels are laid out for it)."""
 
@@ -196,6 +201,17 @@ class CameraDirector:
             if self._target is not None:
                 return self._target
         return CameraView.of(self._client.camera, self.panel_fraction)
+
+    def stop(self) -> None:
+        """Cancel any move and make later ones no-ops (the tab is gone)."""
+        with self._lock:
+            self._move_id += 1
+            self._stopped = True
+
+    def forget_target(self) -> None:
+        """The user moved the camera: :attr:`view` is where it is, not where a move went."""
+        with self._lock:
+            self._target = None
 
     def current(self) -> CameraView:
         """The camera as the client last reported it."""
@@ -222,12 +238,16 @@ class CameraDirector:
         """Go to ``target``: at once, or eased over :data:`MOVE_SECONDS` on a thread
         (a newer move cancels an older one)."""
         with self._lock:
+            if self._stopped:
+                return
             self._move_id += 1
             move_id = self._move_id
             start = self._target
             self._target = target
         if start is None:
             start = self.current()
+            if np.allclose(start.position, start.look_at):  # no report yet
+                start = target
         if not animate:
             self._apply(target)
             self._done(target)
@@ -237,6 +257,8 @@ class CameraDirector:
         ).start()
 
     def _apply(self, view: CameraView) -> None:
+        if self._stopped:
+            return
         camera = self._client.camera
         try:
             with self._client.atomic():

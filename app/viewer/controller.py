@@ -35,11 +35,13 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
-from dhscope.app.viewer.layers import SceneLayers
+from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
 from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.player import StepPlayer
+from dhscope.app.viewer.readout import end_effector
 from dhscope.app.viewer.session_io import SessionFiles
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
 from dhscope.app.viewer.staging import UploadStager
@@ -52,7 +54,14 @@ from dhscope.app.viewer.state import (
     StagedRecordings,
     ViewState,
 )
-from dhscope.app.viewer.stepper import FrameStepper, row_for_step, step_count, step_text
+from dhscope.app.viewer.stepper import (
+    FrameStepper,
+    NormalShift,
+    StepBlocks,
+    row_for_step,
+    step_blocks,
+    step_count,
+)
 from dhscope.app.viewer.tables import change_summary, convention_changes
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
@@ -74,10 +83,10 @@ BESIDE_FACTOR = 0.8
 """With "nominal beside", the nominal chain and URDF model are shifted this many robot
 extents along base y: side by side, close enough to compare poses at a glance."""
 
-STEPPER_REPLACES: tuple[str, ...] = ("axes", "normals", "diagnosis")
-"""Layers hidden while stepping: the stepper draws every axis (the pair highlighted)
-and the pair's common normal itself, with their own labels; frames stay, to show the
-chain built so far."""
+STEPPER_REPLACES: tuple[str, ...] = tuple(k for k, on in LAYER_PRESETS["Teach"].items() if not on)
+"""Layers hidden while stepping (teach mode): the stepper draws what the step is about
+itself (its axes, points, fits, normal, the frames built so far), with one label per
+object; only the mesh stays, translucent."""
 
 
 class Controller:
@@ -111,7 +120,7 @@ class Controller:
         """Checks and stages recording uploads."""
         self.files = SessionFiles(sessions_dir, int(max_upload_bytes))
         """Sessions and exports."""
-        self.player = StepPlayer(state, self._step_count, self.request_update, self._is_closed)
+        self.player = StepPlayer(state, self._drawn_ident, self.request_update, self._is_closed)
         """Plays the stepper."""
         self.layers = SceneLayers(client.scene, f"{SCENE_ROOT}/dh")
         """The identification's scene layers."""
@@ -121,12 +130,15 @@ class Controller:
         """The URDF model."""
         self.diagnosis_layer = DiagnosisLayer(client.scene, f"{SCENE_ROOT}/diagnosis")
         """Strict common normals of near-parallel pairs."""
+        self.director = SceneDirector(client, self.stepper, self.layers)
+        """Camera and label choreography (teach-mode framing, fit view)."""
+        self._shift: NormalShift | None = None
         self._run_lock = threading.Lock()
         self._pending = False
         self._closed = False
         self._computed: Computed | None = None
         self._drawn: tuple[object, ...] | None = None
-        self._step_cache: tuple[Identification, int, str] | None = None
+        self._step_cache: tuple[Identification, tuple[int, int], StepBlocks] | None = None
         self.last_change = ""
         """What the last change did (kinematics, table), as shown (markdown, escaped)."""
         self.on_new_source: Callable[[], None] | None = None
@@ -193,6 +205,7 @@ class Controller:
         with self._state.lock:
             self._closed = True
             self._state.view.playing = False
+        self.director.close()
         self.player.join()
 
     def session_names(self) -> list[str]:
@@ -206,9 +219,9 @@ class Controller:
     def _is_closed(self) -> bool:
         return self._closed
 
-    def _step_count(self) -> int | None:
+    def _drawn_ident(self) -> Identification | None:
         computed = self._computed
-        return None if computed is None else step_count(computed.ident)
+        return None if computed is None else computed.ident
 
     # ------------------------------------------------------------------ one update
 
@@ -257,6 +270,8 @@ class Controller:
             self._send_export(kind, computed)
         if requests.save is not None:
             self._save_session(requests.save, computed)
+        if requests.fit_view:
+            self.director.fit_view()
         if view.playing:
             self.player.start()
 
@@ -352,7 +367,8 @@ class Controller:
     # ------------------------------------------------------------------ drawing
 
     def _q(self, computed: Computed, view: ViewState) -> np.ndarray:
-        if view.q is not None and len(view.q) == computed.loaded.n:
+        # Teach mode builds the frames at the recording pose: the mesh stands there too.
+        if view.q is not None and len(view.q) == computed.loaded.n and not view.stepping:
             return np.array(view.q, dtype=float)
         return np.asarray(computed.loaded.home, dtype=float)
 
@@ -391,11 +407,14 @@ class Controller:
                 nominal.offset = offset  # type: ignore[attr-defined]
             self.urdf_model.set_offset(offset)
             if view.stepping:
-                self.stepper.show(ident, step, phase)
+                offset = view.normal_offset if view.normal_step == step else None
+                self._shift = self.director.draw_step(ident, step, phase, offset)
             else:
-                self.stepper.remove()
+                self._shift = None
+                self.director.leave_step()
             if panels is not None:
                 self._draw_panels(panels, computed, view, q, step, phase, highlight, full)
+        self.director.after_draw()
 
     def _draw_panels(
         self,
@@ -440,6 +459,13 @@ class Controller:
         elif self._drawn is not None and self._drawn[0] != tuple(q):
             panels.layers.set_joints(spec, q)
         panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
+        nominal_kind = "nominal" if loaded.nominal is not None else "URDF model"
+        panels.layers.show_readout(
+            legend_markdown(
+                ident.table.n, self._shown_layers(view), nominal=loaded.nominal is not None
+            ),
+            end_effector(ident, q, nominal_kind=nominal_kind).markdown(),
+        )
         dh = table_markdown(
             ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
         )
@@ -450,17 +476,22 @@ class Controller:
             phase=phase,
             stepping=view.stepping,
             playing=view.playing,
-            text=self._step_text(ident, step) if view.stepping else "",
+            text="",
         )
+        if view.stepping:
+            panels.step.show_blocks(self._step_blocks(ident, step, phase), self._shift, step)
+        else:
+            panels.step.show_blocks(None, None, step)
         self._drawn = (tuple(q), step, phase, highlight)
 
-    def _step_text(self, ident: Identification, step: int) -> str:
+    def _step_blocks(self, ident: Identification, step: int, phase: float) -> StepBlocks:
         cached = self._step_cache
-        if cached is not None and cached[0] is ident and cached[1] == step:
+        motion = min(int(phase), 4)  # the highlight changes with the motion, not every tick
+        if cached is not None and cached[0] is ident and cached[1] == (step, motion):
             return cached[2]
-        text = step_text(ident, step)
-        self._step_cache = (ident, step, text)
-        return text
+        blocks = step_blocks(ident, step, phase)
+        self._step_cache = (ident, (step, motion), blocks)
+        return blocks
 
     def _source_markdown(self, computed: Computed) -> str:
         loaded = computed.loaded

@@ -11,18 +11,11 @@ import time
 from collections.abc import Callable
 
 from dhscope.app.viewer.state import SessionState
-from dhscope.app.viewer.tabs.step import PHASE_MAX
+from dhscope.app.viewer.stepper import MOTION_SECONDS, STEP_HOLD_SECONDS, Player
+from dhscope.identify.pipeline import Identification
 
 PLAY_INTERVAL = 1 / 30
 """Seconds between animation frames while the stepper plays (30 fps)."""
-
-MOTION_SECONDS = 1.2
-"""Seconds each elementary motion (theta, d, a, alpha) takes while playing: slow
-enough for a newcomer to follow which parameter is moving."""
-
-STEP_HOLD_SECONDS = 2.0
-"""Seconds a step's pair, common normal and ghosts are shown before its motions
-play: time to read which relation the axes are in."""
 
 
 class StepPlayer:
@@ -30,7 +23,9 @@ class StepPlayer:
 
     Args:
         state: The tab's state.
-        step_count: Steps of the construction drawn now (None: nothing loaded).
+        step_count: The identification drawn now (None: nothing loaded); the
+            schedule of its motions (:class:`~app.viewer.stepper.Player`) skips those
+            of zero size.
         request_update: The controller's update.
         closed: Whether the tab is gone.
     """
@@ -38,7 +33,7 @@ class StepPlayer:
     def __init__(
         self,
         state: SessionState,
-        step_count: Callable[[], int | None],
+        step_count: Callable[[], Identification | None],
         request_update: Callable[[], None],
         closed: Callable[[], bool],
     ) -> None:
@@ -47,13 +42,18 @@ class StepPlayer:
         self._update = request_update
         self._closed = closed
         self._thread: threading.Thread | None = None
-        self._hold_until = 0.0
+        self._player = Player()
 
     def start(self) -> None:
         """Play from the current step (no-op when already playing)."""
         if self._thread is not None and self._thread.is_alive():
             return
-        self._hold_until = time.perf_counter() + STEP_HOLD_SECONDS
+        ident = self._count()
+        if ident is not None:
+            with self._state.lock:
+                step, phase = self._state.view.step, self._state.view.phase
+            if phase <= 0.0:
+                self._player.start(ident, step)
         self._thread = threading.Thread(target=self._run, name="dhscope-stepper", daemon=True)
         self._thread.start()
 
@@ -69,19 +69,15 @@ class StepPlayer:
             time.sleep(PLAY_INTERVAL)
             now = time.perf_counter()
             dt, last = now - last, now
-            count = self._count()
+            ident = self._count()
             with self._state.lock:
                 view = self._state.view
-                if self._closed() or not view.playing or count is None:
+                if self._closed() or not view.playing or ident is None:
                     return
-                if now >= self._hold_until:
-                    view.phase += dt / MOTION_SECONDS
-                if view.phase >= PHASE_MAX:
-                    if view.step + 1 >= count:
-                        view.phase, view.playing = PHASE_MAX, False
-                    else:
-                        view.step, view.phase = view.step + 1, 0.0
-                        self._hold_until = now + STEP_HOLD_SECONDS
+                self._player.speed = view.speed
+                view.step, view.phase, view.playing = self._player.tick(
+                    ident, min(view.step, len(ident.axes)), view.phase, dt
+                )
             self._update()
 
 

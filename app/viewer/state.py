@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Literal
 
 from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
-from dhscope.app.viewer.layers import LAYER_NAMES, LayerName
+from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
 from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
@@ -153,8 +153,8 @@ class ConventionChoice:
 class ViewState:
     """What is shown, and how (no recomputation needed when only this changes)."""
 
-    layers: dict[str, bool] = field(default_factory=lambda: dict.fromkeys(LAYER_KEYS, True))
-    """Visibility per layer key."""
+    layers: dict[str, bool] = field(default_factory=preset_layers)
+    """Visibility per layer key (first view: the ``Inspect`` preset, strict normals off)."""
     q: tuple[float, ...] | None = None
     """Joint values of the drawn chains (rad, m); None: the recording pose (home)."""
     beside: bool = False
@@ -168,6 +168,12 @@ class ViewState:
     """Progress of the four elementary motions of the step, in [0, 4]."""
     playing: bool = False
     """The stepper plays on its own."""
+    speed: float = 1.0
+    """Play speed (1: each elementary motion takes 1.2 s)."""
+    normal_step: int | None = None
+    """The step whose parallel pair's normal was moved ("where the normal sits")."""
+    normal_offset: float = 0.0
+    """How far that normal was moved along the axes (m)."""
 
 
 @dataclass
@@ -206,6 +212,8 @@ class Requests:
     """Save the session under this name (in the sessions folder)."""
     load: SessionLoad | None = None
     """Load this session."""
+    fit_view: bool = False
+    """Frame the whole robot (the Fit view button)."""
 
 
 @dataclass

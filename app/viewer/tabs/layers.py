@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from dhscope.app.viewer.layers import LAYER_PRESETS, preset_layers
 from dhscope.app.viewer.state import LAYER_KEYS
 from dhscope.app.viewer.tabs.base import Wiring
 from dhscope.app.viewer.typed import MM_PER_M
@@ -64,6 +65,28 @@ class LayersTab:
         """Visibility checkbox per layer key."""
         self.joint_sliders: list[viser.GuiSliderHandle[float]] = []
         """One per joint (deg or mm)."""
+        self.presets = gui.add_button_group("Show", options=tuple(LAYER_PRESETS))
+        self.fit_view = gui.add_button(
+            "Fit view", icon=viser.Icon.ZOOM_PAN, hint="Frame the whole robot."
+        )
+        self.legend = gui.add_markdown("")
+
+        @w.wire(self.presets.on_click)
+        def _(event: Any) -> None:
+            preset = str(event.target.value)
+            layers = preset_layers(preset)  # type: ignore[arg-type]
+
+            def apply(s: Any) -> None:
+                s.view.layers = layers
+                s.view.stepping = preset == "Teach"  # teach mode is the stepper
+                s.view.playing = False
+
+            w.edit(apply)
+
+        @w.wire(self.fit_view.on_click)
+        def _(_: Any) -> None:
+            w.edit(lambda s: setattr(s.requests, "fit_view", True))
+
         with gui.add_folder("Layers"):
             for key in LAYER_KEYS:
                 box = gui.add_checkbox(LAYER_LABELS.get(key, key), True)
@@ -86,6 +109,7 @@ class LayersTab:
             self.recording_pose = gui.add_button(
                 "Recording pose", icon=viser.Icon.HOME, hint="Back to the initial positions."
             )
+            self.readout = gui.add_markdown("")
 
         @w.wire(self.recording_pose.on_click)
         def _(_: Any) -> None:
@@ -107,6 +131,13 @@ class LayersTab:
             for key, box in self.checkboxes.items():
                 box.value = layers.get(key, True)
                 box.visible = key in available
+
+    def show_readout(self, legend: str, readout: str) -> None:
+        """The colour legend and the end-effector readout (pose, distance to the nominal)."""
+        if self.legend.content != legend:
+            self.legend.content = legend
+        if self.readout.content != readout:
+            self.readout.content = readout
 
     def set_joints(self, spec: JointSliderSpec, q: Sequence[float]) -> None:
         """Joint sliders: rebuilt when the joints change, else only their values set."""

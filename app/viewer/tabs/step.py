@@ -11,13 +11,21 @@ from typing import Any
 
 import viser
 
+from dhscope.app.viewer.stepper import NormalShift, StepBlocks
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.identify.numbers import fmt_length
 
 PHASE_MAX = 4.0
 """The four elementary motions of a DH row (theta, d, a, alpha) span phase 0..4."""
 
 PHASE_STEP = 0.05
 """Motion slider resolution (a twentieth of one elementary motion)."""
+
+SPEEDS = (0.25, 4.0)
+"""Play speed range (x): a quarter to four times the normal pace."""
+
+NORMAL_STEP_MM = 1.0
+"""Resolution of "where the normal sits" (mm)."""
 
 
 class StepTab:
@@ -48,7 +56,46 @@ class StepTab:
             hint="Frame i-1 onto frame i: rotate theta about z, slide d along z, "
             "slide a along x, twist alpha about x.",
         )
+        self.speed = gui.add_slider(
+            "Speed",
+            min=SPEEDS[0],
+            max=SPEEDS[1],
+            step=0.25,
+            initial_value=1.0,
+            hint="Play speed: 1 is 1.2 s per motion.",
+        )
+        self.row = gui.add_markdown("")
         self.text = gui.add_markdown("")
+        self.normal_folder = gui.add_folder("Where the normal sits", visible=False)
+        with self.normal_folder:
+            self.normal = gui.add_slider(
+                "Offset (mm)",
+                min=-500.0,
+                max=500.0,
+                step=NORMAL_STEP_MM,
+                initial_value=0.0,
+                hint="Move the common normal of the parallel pair along the axes: d changes, "
+                "the robot does not.",
+            )
+            self.normal_text = gui.add_markdown("")
+        self.why_folder = gui.add_folder("Why", expand_by_default=False, visible=False)
+        with self.why_folder:
+            self.why = gui.add_markdown("")
+        self.careful_folder = gui.add_folder("Careful", expand_by_default=False, visible=False)
+        with self.careful_folder:
+            self.careful = gui.add_markdown("")
+
+        @w.wire(self.speed.on_update)
+        def _(event: Any) -> None:
+            speed = float(event.target.value)
+            w.edit(lambda s: setattr(s.view, "speed", min(max(speed, SPEEDS[0]), SPEEDS[1])))
+
+        @w.wire(self.normal.on_update)
+        def _(event: Any) -> None:
+            offset = float(event.target.value) / 1e3
+            with w.state.lock:
+                view = w.state.view
+                view.normal_step, view.normal_offset = view.step, offset
 
         @w.wire(self.stepping.on_update)
         def _(event: Any) -> None:
@@ -104,7 +151,40 @@ class StepTab:
             if self.play.label != label:
                 self.play.label = label
                 self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
-            set_content(self.text, text)
+            if text:
+                set_content(self.text, text)
+
+    def show_blocks(self, blocks: StepBlocks | None, shift: NormalShift | None, step: int) -> None:
+        """The step's three blocks, its DH row, and "where the normal sits" (parallel pairs).
+
+        Args:
+            blocks: From :func:`~app.viewer.stepper.step_blocks`; None: not stepping.
+            shift: What moving the normal does (None: not a parallel pair).
+            step: The step shown.
+        """
+        with self._w.syncing():
+            if blocks is None:
+                for handle in (self.row, self.text, self.why, self.careful, self.normal_text):
+                    set_content(handle, "")
+                self.normal_folder.visible = self.why_folder.visible = False
+                self.careful_folder.visible = False
+                return
+            set_content(self.row, blocks.row)
+            set_content(self.text, f"**{blocks.title}**\n\n{blocks.what}")
+            set_content(self.why, blocks.why)
+            set_content(self.careful, blocks.careful)
+            self.why_folder.visible = bool(blocks.why)
+            self.careful_folder.visible = bool(blocks.careful)
+            self.normal_folder.visible = shift is not None
+            if shift is not None:
+                mm = round(shift.offset * 1e3 / NORMAL_STEP_MM) * NORMAL_STEP_MM
+                if self.normal.value != mm:
+                    self.normal.value = mm
+                set_content(
+                    self.normal_text,
+                    f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}; "
+                    f"forward kinematics unchanged: {shift.fk_change * 1e3:.3f} mm",
+                )
 
 
 __all__ = ["PHASE_MAX", "PHASE_STEP", "StepTab"]
