@@ -128,7 +128,7 @@ def test_labels_merge_coinciding_points_and_never_overlap() -> None:
     p = np.zeros(3)
     specs = [
         LabelSpec("a", "frame 0", p, 3),
-        LabelSpec("b", "θ1 (1 of 4): 0.0 of 45.0 deg", p + 1e-6, 0),
+        LabelSpec("b", "θ1 (1 of 4): 0.0 of 45.0 deg", p + 1e-9, 0),
         *[LabelSpec(f"c{k}", f"label number {k}", p + [0.005 * k, 0, 0], 2) for k in range(8)],
     ]
     placed = layout_labels(specs, view)

@@ -264,7 +264,7 @@ def test_step_blocks_three_short_parts(ident) -> None:
     assert blocks.what.count("\n") < 10
     assert "ε" in blocks.why and "| parallel: angle |" in blocks.why
     assert "`paper` would give d2" in blocks.careful
-    assert "**▶" in blocks.row and blocks.row.count("\n") == 2
+    assert "**▶" in blocks.row and blocks.row.count("|\n|") == 2
     assert step_blocks(ident, 0).why == ""
 
 

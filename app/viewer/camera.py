@@ -23,9 +23,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import viser
 
-PANEL_FRACTION = 0.25
+PANEL_FRACTION = 0.3
 """Fraction of the canvas width under the GUI panel (docked right, "large"): at
-1400x900 a quarter of the canvas. Framing and labels keep off it."""
+1400x900 it starts at x = 1001 px (measured in Chromium), 28.5 % of the canvas; 0.3
+keeps a margin. Framing and labels keep off it."""
 
 FRAME_MARGIN = 0.15
 """Framed points fill the visible part of the canvas but this fraction of it."""

@@ -5,8 +5,8 @@ at a world point; two labels at nearby points print over each other ("other
 fxsign1"). A :class:`LabelBoard` owns a set of labels (key, text, the world
 point they describe) and lays them out for a :class:`~app.viewer.camera.CameraView`:
 
-* labels whose points fall within :data:`MERGE_PX` on screen are merged into
-  one ("frame 0 / θ1 (1 of 4)...");
+* labels of one place (points within :data:`MERGE_DISTANCE`) are merged into
+  one ("frame 0 / θ1 (1 of 4)..."), a text another contains said once;
 * each label, most important first, takes the first free place among its
   point's corner and rings of candidates around it, inside the part of the
   canvas left of the panel; a label set off its point gets a thin leader line
@@ -44,8 +44,10 @@ GAP_PX = 3.0
 CORNER_PX = 6.0
 """A label at its point sits this far up-right of it (px), as a tag does."""
 
-MERGE_PX = 6.0
-"""Labels whose points are closer than this on screen (px) become one label."""
+MERGE_DISTANCE = 1e-6
+"""Labels of points closer than this (m) describe one place (frame i-1 and the moving
+frame before it moves) and become one label; labels of different places that only
+look close from this side are set apart instead."""
 
 RING_RADII_PX: tuple[float, ...] = (34.0, 60.0, 90.0, 125.0, 165.0, 210.0)
 """Distances (px) of the candidate places around a label's point, nearest first."""
@@ -129,7 +131,7 @@ def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
     groups: list[list[int]] = []
     for k in order:
         for g in groups:
-            if depth[k] > 0 and float(np.linalg.norm(px[g[0]] - px[k])) < MERGE_PX:
+            if float(np.linalg.norm(points[g[0]] - points[k])) < MERGE_DISTANCE:
                 g.append(k)
                 break
         else:
@@ -138,7 +140,13 @@ def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
     rects: list[tuple[float, float, float, float]] = []
     for g in groups:
         head = specs[g[0]]
-        text = " / ".join(specs[k].text for k in g)
+        parts: list[str] = []
+        for k in g:  # "frame 2" and "frame 2 (goal)" at one place: say it once
+            t = specs[k].text
+            if any(t in p for p in parts):
+                continue
+            parts = [p for p in parts if p not in t] + [t]
+        text = " / ".join(parts)
         wide = " / ".join(specs[k].reserve or specs[k].text for k in g)
         w, h = label_box(max(text, wide, key=len))
         ax, ay = px[g[0]]

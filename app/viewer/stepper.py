@@ -207,9 +207,11 @@ _GHOST_CACHE_SIZE = 64
 
 
 def origin_ghost(ident: Identification, step: int) -> OriginGhost | None:
-    """For a parallel pair, the other rule whose frame-i origin is farthest from the
-    chosen one (for the UR3 the 112 mm ``paper`` rule), None when every rule
-    coincides within :data:`GHOST_MIN_DISTANCE` or the pair is not parallel.
+    """For a parallel pair, the other rule whose row-i d differs most from the chosen
+    one (for the UR3 the 112 mm ``paper`` rule), None when every rule coincides
+    within :data:`GHOST_MIN_DISTANCE` or the pair is not parallel. The ghost origin is
+    frame i's origin moved by that difference along the axes (the frames before it
+    kept), and d_i+1 takes the difference back, as for :func:`shift_normal`.
 
     Every rule's frames come from :func:`identify.frames.build_frames`, everything
     else in the conventions unchanged (as the diagnostics compare them).
@@ -224,7 +226,9 @@ def origin_ghost(ident: Identification, step: int) -> OriginGhost | None:
     if hit is not None and hit[0] is ident:
         return hit[1]
     nominal = ident.comparison.nominal if ident.comparison is not None else None
-    here = ident.frames[step].origin
+    fs, prev = ident.frames[step], ident.frames[step - 1]
+    d_here, d_next_here = ident.table.rows[step - 1].d, ident.table.rows[step].d
+    jt = "".join(ax.joint_type for ax in ident.axes)
     best: OriginGhost | None = None
     best_gap = GHOST_MIN_DISTANCE
     for rule in choices("parallel_origin"):
@@ -232,16 +236,19 @@ def origin_ghost(ident: Identification, step: int) -> OriginGhost | None:
             continue
         conv = replace(ident.conventions, parallel_origin=rule)
         frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
-        gap = float(np.linalg.norm(frames[step].origin - here))
+        table = table_from_frames([f.pose for f in frames], jt, ident.home)
+        # Row i's d under the rule, the frames before it as they are: what this pair's
+        # rule decides (a rule that moved an earlier frame moves this origin too, but
+        # that is the earlier pair's lesson).
+        gap = abs(table.rows[step - 1].d - d_here)
         if gap > best_gap:
-            jt = "".join(ax.joint_type for ax in ident.axes)
-            table = table_from_frames([f.pose for f in frames], jt, ident.home)
             best_gap = gap
+            delta = table.rows[step - 1].d - d_here
             best = OriginGhost(
                 rule,
-                frames[step].origin.copy(),
+                fs.origin + delta * prev.z,
                 table.rows[step - 1].d,
-                table.rows[step].d,
+                d_next_here - delta * float(fs.z @ prev.z),
             )
     if len(_GHOST_CACHE) > _GHOST_CACHE_SIZE:
         _GHOST_CACHE.clear()
@@ -652,13 +659,21 @@ def step_row_markdown(ident: Identification, step: int, phase: float) -> str:
         _cell(fmt_length(row.a), k == 2),
         _cell(fmt_angle(row.alpha), k == 3),
     ]
-    return "\n".join(
-        [
-            f"| row | θ{step} | d{step} | a{step} | α{step} |",
-            "|---|---|---|---|---|",
-            f"| {step} | " + " | ".join(cells) + " |",
+    lines = [
+        f"| row | θ{step} | d{step} | a{step} | α{step} |",
+        "|---|---|---|---|---|",
+        f"| {step} | " + " | ".join(cells) + " |",
+    ]
+    home = float(ident.home[step - 1])
+    if home != 0.0:
+        jtype = ident.axes[step - 1].joint_type
+        value = fmt_angle(home) if jtype == "R" else fmt_length(home)
+        lines += [
+            "",
+            f"_The motions play this row at the recording pose, where joint {step} stood at "
+            f"{value}: the table takes that off {'θ' if jtype == 'R' else 'd'}._",
         ]
-    )
+    return "\n".join(lines)
 
 
 def _what_lines(ident: Identification, step: int, phase: float) -> list[str]:
@@ -791,6 +806,9 @@ STEP_LINE = 0.004
 STEP_SHAFT = 0.003
 """Axis arrow shaft radius (fraction of the step's size)."""
 
+FAR_POINTER = 0.5
+"""The arrow towards a frame kilometres away is this fraction of the step's size long."""
+
 MIN_FOCUS = 0.03
 """Smallest step size (m) the drawing is scaled to."""
 
@@ -873,11 +891,8 @@ class FrameStepper:
     def _near(self, ident: Identification, point: np.ndarray) -> bool:
         return self._scales.get(ident).contains(point, FAR_FRAME_FACTOR)
 
-    def focus_points(self, ident: Identification, step: int) -> np.ndarray:
-        """(N, 3) what ``step`` is about, for the camera to frame (m): the frames it
-        moves between, the common normal's feet, the points of its joints and the
-        ghost origin, less anything kilometres away (shown by a pointer instead)."""
-        _check_step(ident, step)
+    def _core_points(self, ident: Identification, step: int) -> np.ndarray:
+        """The step's near objects (see :meth:`focus_points`), without pointer or axes."""
         n = len(ident.axes)
         fs = ident.frames[step]
         pts = [ident.frames[max(step - 1, 0)].origin, fs.origin]
@@ -895,9 +910,22 @@ class FrameStepper:
         if ghost is not None:
             pts.append(ghost.origin)
         near = [p for p in pts if self._near(ident, p)]
-        out = np.array(near if near else [ident.axes[max(step, 1) - 1].point], dtype=float)
-        # The moving frame's axes reach past its origin: frame them too.
+        return np.array(near if near else [ident.axes[max(step, 1) - 1].point], dtype=float)
+
+    def _step_size(self, ident: Identification, step: int) -> float:
+        """Size (m) of what the step is about: its drawing is scaled to it."""
+        return self._focus_size(self._core_points(ident, step))
+
+    def focus_points(self, ident: Identification, step: int) -> np.ndarray:
+        """(N, 3) what ``step`` is about, for the camera to frame (m): the frames it
+        moves between, the common normal's feet, the points of its joints, the ghost
+        origin, the pointer to a frame kilometres away (not the frame itself), and
+        the reach of the moving frame's axes."""
+        _check_step(ident, step)
+        out = self._core_points(ident, step)
         size = self._focus_size(out)
+        if not self._near(ident, ident.frames[step].origin):
+            out = np.concatenate([out, self._far_tip(ident, step, size)[None]])
         length = self._moving_length(ident, size)
         return np.concatenate([out, out[:2] + length, out[:2] - length])
 
@@ -934,7 +962,7 @@ class FrameStepper:
             return f"{group_name}/{key}"
 
         focus = self.focus_points(ident, step)[:-4]
-        size = self._focus_size(focus)
+        size = self._step_size(ident, step)
         hi = [1] if step == 0 else ([step] if step == n else [step, step + 1])
         # The step's axes, spanning what the step shows (not the whole robot).
         margin = FOCUS_MARGIN * size
@@ -1052,7 +1080,7 @@ class FrameStepper:
                 )
         ghosts = ghosts_for(ident, step)
         radius = length * FRAME_AXES_RADIUS
-        if "x sign" in ghosts:
+        if "x sign" in ghosts and self._near(ident, fs.origin):
             tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative  # type: ignore[operator]
             self._add(
                 "ghost_x",
@@ -1069,7 +1097,7 @@ class FrameStepper:
         if rel is not None and rel.kind == "parallel" and fs.feet is not None:
             self._strip(ident, step, fs, size, name)
         ghost = origin_ghost(ident, step)
-        if ghost is not None:
+        if ghost is not None and self._near(ident, ghost.origin):
             foot = fs.feet[0] + (ghost.origin - fs.origin) if fs.feet is not None else ghost.origin
             self._add(
                 "ghost_origin",
@@ -1122,7 +1150,8 @@ class FrameStepper:
                 receive_shadow=False,
             ),
         )
-        self._label("strip", "every line here is a common normal", verts[1], 5)
+        # On the strip, away from the axes' ends and the origin.
+        self._label("strip", "every line here is a common normal", 0.5 * (a + b) + 0.7 * hi * u, 5)
         self._add(
             "normal_sits",
             self._scene.add_line_segments(
@@ -1139,11 +1168,9 @@ class FrameStepper:
     ) -> None:
         """Frame i lies kilometres away (a near-parallel pair taken as skew): an arrow
         from the last near frame towards it, labelled with the distance."""
-        start = ident.frames[step - 1].origin if step > 0 else ident.axes[0].point
-        far = ident.frames[step].origin
-        away = far - start
-        dist = float(np.linalg.norm(away))
-        tip = start + away / dist * size
+        start = self._far_start(ident, step)
+        dist = float(np.linalg.norm(ident.frames[step].origin - start))
+        tip = self._far_tip(ident, step, size)
         shaft = STEP_SHAFT * size
         self._add(
             "far",
@@ -1157,6 +1184,16 @@ class FrameStepper:
             ),
         )
         self._label("far", f"frame {step} is {fmt_length(dist)} away this way", tip, 1)
+
+    @staticmethod
+    def _far_start(ident: Identification, step: int) -> np.ndarray:
+        return ident.frames[step - 1].origin if step > 0 else ident.axes[0].point
+
+    def _far_tip(self, ident: Identification, step: int, size: float) -> np.ndarray:
+        """Tip of the arrow towards a far frame i: :data:`FAR_POINTER` of the step's size."""
+        start = self._far_start(ident, step)
+        away = ident.frames[step].origin - start
+        return start + away / float(np.linalg.norm(away)) * FAR_POINTER * size
 
     def set_normal_offset(self, ident: Identification, step: int, offset: float) -> NormalShift:
         """Move the parallel pair's normal (and frame i's origin) by ``offset`` (m) along
@@ -1217,7 +1254,7 @@ class FrameStepper:
             rebuilt = True
         pose = motion_pose(ident, step, phase)
         wxyz, pos = rotation_wxyz(pose[:3, :3]), pose[:3, 3]
-        size = self._focus_size(self.focus_points(ident, step)[:-4])
+        size = self._step_size(ident, step)
         length = self._moving_length(ident, size)
         moving_name = f"{self._root_name}/moving"
         if not self._alive(self._moving, moving_name) or rebuilt:

@@ -1,0 +1,353 @@
+"""Teach mode and scene hygiene in a real browser (headless Chromium, 1400x900).
+
+For every step of the UR3 demo and the COBRA 650: the labels drawn must not overlap
+(their screen rectangles are computed in the page, from the three.js nodes viser
+draws them at and the text measured in the label font), and the step's objects must
+project inside the canvas and left of the panel (measured from the DOM). Then the
+frames must follow a joint slider, and a tolerance that turns a pair skew must keep
+the robot framed. Screenshots go to ``test-artifacts/teach_*.png``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+import viser.transforms as vtf
+from viewer_clients import wait_for
+
+from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.layers import riding_poses
+from tests.browser.test_browser import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    PAGE_TIMEOUT_MS,
+    open_tab,
+    shot,
+)
+
+pytestmark = pytest.mark.browser
+
+from playwright.sync_api import Browser, Page, sync_playwright  # noqa: E402
+
+VIEWPORT = {"width": 1400, "height": 900}
+"""The size the issue was reported at: a quarter of the canvas is under the panel."""
+
+
+RECT_JS = """
+([labels, points]) => {
+  const m = window.__viserMutable;
+  const cam = m.camera;
+  const canvas = m.canvas.getBoundingClientRect();
+  const ctx = document.createElement("canvas").getContext("2d");
+  ctx.font = '12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", ' +
+    '"Helvetica Neue", Arial, sans-serif';
+  const probe = ctx.measureText("Mg");
+  const lineH = probe.fontBoundingBoxAscent + probe.fontBoundingBoxDescent;
+  const pad = 0.2 * lineH;
+  cam.updateMatrixWorld();
+  const toPx = (v) => {
+    const p = v.clone().project(cam);
+    return [canvas.left + (p.x + 1) / 2 * canvas.width,
+            canvas.top + (1 - p.y) / 2 * canvas.height, p.z];
+  };
+  const ref = m.nodeRefFromName["/dhscope/dh"];
+  ref.updateMatrixWorld();
+  const out = [];
+  for (const [name, text, anchor, world] of labels) {
+    const v = cam.position.clone();
+    v.set(world[0], world[1], world[2]);
+    v.applyMatrix4(ref.matrixWorld);  // viser's world (z up) -> three's
+    const [x, y, z] = toPx(v);
+    if (z > 1) continue;  // behind the camera
+    const lines = text.split("\\n");
+    const w = Math.max(...lines.map((l) => ctx.measureText(l).width)) + pad;
+    const h = lineH * lines.length + pad;
+    const [ay, ax] = anchor.split("-");
+    const x0 = ax === "left" ? x : ax === "right" ? x - w : x - w / 2;
+    const y0 = ay === "top" ? y : ay === "bottom" ? y - h : y - h / 2;
+    out.push({name, text, rect: [x0, y0, x0 + w, y0 + h]});
+  }
+  // Scene points are in viser's world (z up): through the root's transform into three's.
+  const pts = points.map((p) => {
+    const v = cam.position.clone();
+    v.set(p[0], p[1], p[2]);
+    v.applyMatrix4(ref.matrixWorld);
+    return toPx(v);
+  });
+  return {labels: out, points: pts, canvas: [canvas.left, canvas.top, canvas.right,
+          canvas.bottom]};
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found")
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def serve(tmp_path: Path, source: str | None = None) -> ViewerApp:
+    viewer = ViewerApp(ServeConfig(source=source, port=0, sessions_dir=tmp_path / "sessions"))
+    viewer.start()
+    return viewer
+
+
+@pytest.fixture
+def app(tmp_path: Path) -> Iterator[ViewerApp]:
+    viewer = serve(tmp_path)
+    yield viewer
+    viewer.stop()
+
+
+def open_page(browser: Browser, app: ViewerApp) -> tuple[Page, ClientSession]:
+    before = set(app.sessions)
+    page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
+    page.goto(f"{app.url}/?fixedDpr=1")
+    page.wait_for_selector("canvas")
+    assert wait_for(lambda: "Connecting..." not in page.inner_text("body"), timeout=60)
+
+    def ready() -> ClientSession | None:
+        new = set(app.sessions) - before
+        if not new:
+            return None
+        session = app.sessions[new.pop()]
+        computed = session.controller.computed
+        return session if computed is not None and computed.diagnoses is not None else None
+
+    assert wait_for(ready, timeout=60)
+    session = ready()
+    assert session is not None
+    notice = page.get_by_text("Software WebGL rendering detected")
+    if notice.count():
+        page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
+    assert wait_for(lambda: session.client.camera.image_width > 0, timeout=20)
+    return page, session
+
+
+def settle(page: Page, timeout: float = 8.0) -> None:
+    """Wait until the camera has stopped moving (our eased move, then the client's
+    own smoothing): two reads 0.25 s apart agree."""
+    read = "() => window.__viserMutable.camera.matrixWorld.elements.slice()"
+    last = page.evaluate(read)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(0.25)
+        now = page.evaluate(read)
+        if np.allclose(now, last, atol=1e-7):
+            return
+        last = now
+
+
+def panel_left(page: Page) -> float:
+    """x (px) where the GUI panel starts: the left edge of its tab list."""
+    box = page.get_by_role("tablist").first.bounding_box()
+    assert box is not None
+    return float(box["x"])
+
+
+def _pose(handle: viser.SceneNodeHandle) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = vtf.SO3(np.asarray(handle.wxyz)).as_matrix()
+    out[:3, 3] = handle.position
+    return out
+
+
+def label_nodes(session: ClientSession) -> list[tuple[str, str, str, list[float]]]:
+    """(name, text, anchor, world position) of every label the tab shows.
+
+    The world position and visibility come from the scene tree as sent to the page
+    (each node's pose and visibility along its parents), the projection and the text
+    size from the page itself.
+    """
+    registry = dict(session.client.scene._handle_from_node_name)
+    out = []
+    for name, handle in registry.items():
+        if not isinstance(handle, viser.LabelHandle):
+            continue
+        parts = name.strip("/").split("/")
+        pose, shown = np.eye(4), True
+        for k in range(1, len(parts) + 1):
+            node = registry.get("/" + "/".join(parts[:k]))
+            if node is None:
+                continue
+            shown = shown and bool(node.visible)
+            pose = pose @ _pose(node)
+        if shown:
+            out.append((name, handle.text, handle.anchor, pose[:3, 3].tolist()))
+    return out
+
+
+def measure(page: Page, session: ClientSession, points: np.ndarray) -> dict:
+    """Label rectangles and projected ``points`` (canvas px), once every label is mounted."""
+    labels = label_nodes(session)
+    return page.evaluate(RECT_JS, [labels, np.asarray(points).tolist()])
+
+
+def overlaps(labels: list[dict]) -> list[tuple[str, str]]:
+    bad = []
+    for i, a in enumerate(labels):
+        for b in labels[i + 1 :]:
+            ra, rb = a["rect"], b["rect"]
+            if min(ra[2], rb[2]) > max(ra[0], rb[0]) and min(ra[3], rb[3]) > max(ra[1], rb[1]):
+                bad.append((a["text"], b["text"]))
+    return bad
+
+
+def check_every_step(page: Page, session: ClientSession, tag: str) -> None:
+    open_tab(page, "Step")
+    page.get_by_role("checkbox", name="Show the construction").check()
+    assert wait_for(lambda: session.state.view.stepping)
+    ident = session.controller.computed.ident
+    n = len(ident.axes)
+    left = panel_left(page)
+    for step in range(n + 1):
+        if step > 0:
+            page.get_by_role("button", name="Next").click()
+        assert wait_for(lambda step=step: session.state.view.step == step)
+        settle(page)
+        for phase_label in ("start", "end"):
+            if phase_label == "end" and step > 0:
+                # The motion slider's number box: the moving frame at frame i.
+                slider = session.panels.step.phase
+                box = page.locator(f"[id='{slider._impl.uuid}']").locator("xpath=..")
+                box.locator("input").last.fill("4")
+                box.locator("input").last.press("Enter")
+                assert wait_for(lambda: session.state.view.phase == 4.0)
+                time.sleep(0.5)  # the moving frame and its label redrawn
+            focus = session.controller.stepper.focus_points(ident, step)
+            got = measure(page, session, focus)
+            shot(page, f"teach_{tag}_step{step}_{phase_label}")
+            clash = overlaps(got["labels"])
+            assert not clash, f"{tag} step {step} ({phase_label}): labels overlap: {clash}"
+            texts = [lab["text"] for lab in got["labels"]]
+            assert sum(t.count("frame 0") for t in texts) <= 1, texts
+            for lab in got["labels"]:
+                x0, y0, x1, y1 = lab["rect"]
+                assert x1 <= left + 1 and x0 >= -1, f"{tag} step {step}: {lab} under the panel"
+                assert y0 >= -1 and y1 <= VIEWPORT["height"] + 1, f"{tag} step {step}: {lab} cut"
+            for x, y, _ in got["points"]:
+                assert 0 <= x <= left and 0 <= y <= VIEWPORT["height"], (
+                    f"{tag} step {step}: a focus point at ({x:.0f}, {y:.0f}) is out of view "
+                    f"(panel from x = {left:.0f})"
+                )
+
+
+def test_every_ur3_step_is_framed_and_readable(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    shot(page, "teach_ur3_first_view")
+    # First view: strict normals off, the robot left of the panel.
+    assert session.state.view.layers["diagnosis"] is False
+    corners = session.controller.layers.scale.corners
+    left = panel_left(page)
+    assert left <= 0.8 * VIEWPORT["width"]
+    got = measure(page, session, corners)
+    assert all(0 <= x <= left + 1 for x, _, _ in got["points"]), got["points"]
+    check_every_step(page, session, "ur3")
+    page.close()
+
+
+def test_every_cobra_step_is_framed_and_readable(browser: Browser, tmp_path: Path) -> None:
+    viewer = serve(tmp_path, "cobra650")
+    try:
+        page, session = open_page(browser, viewer)
+        check_every_step(page, session, "cobra")
+        page.close()
+    finally:
+        viewer.stop()
+
+
+def test_frames_follow_a_joint_slider(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    open_tab(page, "View")
+    slider = session.panels.layers.joint_sliders[1]
+    box = page.locator(f"[id='{slider._impl.uuid}']").locator("xpath=..").locator("input").last
+    box.fill("-60")
+    box.press("Enter")
+    assert wait_for(lambda: session.state.view.q is not None)
+    ident = session.controller.computed.ident
+    want = riding_poses(ident, np.asarray(session.state.view.q))
+
+    def drawn() -> np.ndarray:
+        return np.array(
+            page.evaluate(
+                """(n) => {
+                  const m = window.__viserMutable;
+                  const back = m.nodeRefFromName["/dhscope/dh"].matrixWorld.clone().invert();
+                  return Array.from({length: n}, (_, i) => {
+                    const o = m.nodeRefFromName[`/dhscope/dh/frames/frame${i}`];
+                    const v = o.position.clone();
+                    o.getWorldPosition(v);
+                    v.applyMatrix4(back);  // three's world -> viser's (z up)
+                    return [v.x, v.y, v.z];
+                  });
+                }""",
+                len(ident.frames),
+            )
+        )
+
+    assert wait_for(lambda: np.allclose(drawn(), want[:, :3, 3], atol=1e-4), timeout=10)
+    moved = np.linalg.norm(want[3, :3, 3] - ident.frames[3].origin)
+    assert moved > 0.05  # frame 3 rode with joint 2: far from the recording pose
+    got = measure(page, session, want[:, :3, 3])
+    frame_labels = [lab for lab in got["labels"] if "/frames/" in lab["name"]]
+    assert len(frame_labels) == len(ident.frames)  # the labels ride with their frames
+    shot(page, "teach_frames_ride_on_joint2")
+    page.close()
+
+
+def test_a_skew_pair_keeps_the_scene_framed(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    widget = session.panels.conventions.inputs["angle_tolerance"]
+    open_tab(page, "Conventions")
+    box = page.locator(f"[id='{widget._impl.uuid}']")
+    box.fill("0.003")
+    box.press("Enter")
+    if not wait_for(
+        lambda: session.controller.computed.ident.frames[2].relation.kind == "skew", timeout=10
+    ):
+        widget.value = 0.003  # the field rounds typed values (panels' fix): set it directly
+    assert wait_for(
+        lambda: session.controller.computed.ident.frames[2].relation.kind == "skew", timeout=20
+    )
+    ident = session.controller.computed.ident
+    far = np.linalg.norm(ident.frames[2].origin - ident.frames[1].origin)
+    assert far > 100.0  # the strict normal: hundreds of metres away
+    settle(page)
+    scale = session.controller.layers.scale
+    assert scale.extent < 3.0  # the scene is the robot, not the far frame
+    got = measure(page, session, scale.corners)
+    left = panel_left(page)
+    assert all(0 <= x <= left + 1 and 0 <= y <= VIEWPORT["height"] for x, y, _ in got["points"])
+    shot(page, "teach_skew_pair_inspect")
+    open_tab(page, "Step")
+    page.get_by_role("checkbox", name="Show the construction").check()
+    for _ in range(2):
+        page.get_by_role("button", name="Next").click()
+        time.sleep(0.3)
+    assert wait_for(lambda: session.state.view.step == 2)
+    settle(page)
+    focus = session.controller.stepper.focus_points(ident, 2)
+    got = measure(page, session, focus)
+    shot(page, "teach_skew_pair_step2")
+    assert not overlaps(got["labels"])
+    for lab in got["labels"]:  # the pointer's label too: inside the canvas, left of the panel
+        x0, y0, x1, y1 = lab["rect"]
+        assert x0 >= -1 and x1 <= left + 1 and y0 >= -1 and y1 <= VIEWPORT["height"] + 1, lab
+    assert any(
+        ("away" in lab["text"] and "km" in lab["text"]) or " m away" in lab["text"]
+        for lab in got["labels"]
+    ), [lab["text"] for lab in got["labels"]]
+    assert all(0 <= x <= left + 1 for x, _, _ in got["points"])
+    assert math.isfinite(far)
+    page.close()
