@@ -250,15 +250,22 @@ def test_uploading_the_ur3_recordings_gives_table_ii_under_the_paper_preset(
     files = _ur3_files(faria_data)
     for name, content in files[:5]:
         upload(tab.panels.source.recording_upload, name, content)
-        assert tab.controller.computed.loaded.simulated  # not identified before the 6th
+        assert tab.controller.computed.loaded.simulated  # staged, not identified
     assert r"j5\.csv" in tab.panels.source.staged_info.content  # escaped markdown
     upload(tab.panels.source.recording_upload, *files[5])
+    # Six files: the panel asks which 6-joint robot's protocol goes with them.
+    assert "Identify as irb140, mico, ur3 or none (RRRRRR)?" in (
+        tab.panels.source.staged_info.content
+    )
+    assert tab.controller.computed.loaded.simulated  # not before the user says so
+    assert tab.panels.source.identify_as.value == "ur3"  # the loaded robot fits: offered
+    click(tab.panels.source.apply_uploads)
     comp = tab.controller.computed
     assert not comp.loaded.simulated
     assert comp.loaded.sources == tuple(f"j{k}.csv" for k in range(1, 7))
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     assert comp.ident.comparison is not None  # the UR3's nominal, from the robot
-    assert "(identified)" in tab.panels.source.staged_info.content
+    assert "**Identified** as ur3" in tab.panels.source.staged_info.content
     assert not tab.errors()
 
 
@@ -267,7 +274,8 @@ def test_joint_order_comes_from_the_names_and_is_editable(tab: Tab, faria_data: 
     files = _ur3_files(faria_data)
     for name, content in reversed(files):
         upload(tab.panels.source.recording_upload, name, content)
-    # Identified at the 6th upload, in name order whatever the upload order.
+    click(tab.panels.source.apply_uploads)
+    # Identified in name order whatever the upload order.
     assert tab.panels.source.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     tab.panels.source.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
@@ -487,6 +495,7 @@ def test_session_with_embedded_recordings_reloads_the_same_table(
     tab.panels.conventions.preset.value = "paper"
     for name, content in _ur3_files(faria_data):
         upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.source.apply_uploads)
     click(tab.panels.session.export_buttons["session"])
     name, data = tab.downloads[-1]
     tab.panels.source.robot.value = "irb140"
@@ -543,6 +552,7 @@ def test_two_tabs_are_independent(app: ViewerApp, tab: Tab, faria_data: Path) ->
         tab.panels.layers.joint_sliders[1].value = 20.0
         for name, content in _ur3_files(faria_data):
             upload(tab.panels.source.recording_upload, name, content)
+        click(tab.panels.source.apply_uploads)
         assert not tab.controller.computed.loaded.simulated
         assert other.controller.computed.loaded.simulated
         assert abs(other.table[1, 2]) < 0.5

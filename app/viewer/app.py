@@ -25,6 +25,7 @@ from dhscope.app.viewer.sources import (
     resolve_source,
 )
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
+from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
@@ -91,12 +92,15 @@ class ClientSession:
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.notices = UploadNotices(client)
+        """Notifications of uploads, in place of viser's."""
         self.controller = Controller(
             client,
             self.state,
             sessions_dir=config.sessions_dir,
             max_upload_bytes=config.max_upload_bytes,
             shared=shared,
+            notices=self.notices,
         )
         client.gui.configure_theme(
             show_share_button=False, brand_color=BRAND_COLOR, control_width=CONTROL_WIDTH
@@ -108,6 +112,13 @@ class ClientSession:
             robot_names=bundled_robot_names(),
             session_names=self.controller.session_names(),
         )
+        self.panels.wiring.transfer_of = self.notices.transfer_of
+        for button in (
+            self.panels.source.recording_upload,
+            self.panels.source.urdf_upload,
+            self.panels.session.session_upload,
+        ):
+            self.notices.watch(button)
         self.controller.attach(self.panels)
         self.controller.on_new_source = self._aim_camera
         self.controller.request_update()

@@ -42,11 +42,12 @@ from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.session_io import SessionFiles
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
-from dhscope.app.viewer.staging import UploadStager
+from dhscope.app.viewer.staging import UploadOutcome, UploadStager
 from dhscope.app.viewer.state import (
     ConventionChoice,
     ExportKind,
     Inputs,
+    Requests,
     SessionLoad,
     SessionState,
     StagedRecordings,
@@ -56,6 +57,8 @@ from dhscope.app.viewer.stepper import FrameStepper, row_for_step, step_count, s
 from dhscope.app.viewer.tables import change_summary, convention_changes
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
+from dhscope.app.viewer.tabs.tables import TablesText
+from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
 from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
 from dhscope.identify.errors import InputError
@@ -101,8 +104,11 @@ class Controller:
         max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
         loader: Callable[..., LoadedSource] = load_source,
         shared: Sequence[LoadedSource] = (),
+        notices: UploadNotices | None = None,
     ) -> None:
         self._client = client
+        self._notices = notices
+        self._errors = 0
         self._state = state
         self._panels: Panels | None = None
         self.computer = Computer(max_upload_bytes=max_upload_bytes, loader=loader, shared=shared)
@@ -178,6 +184,7 @@ class Controller:
         a field is replaced by the value in use.
         """
         self._drawn = None
+        self._errors += 1
         if isinstance(exc, InputError):
             body = str(exc)
         else:
@@ -224,15 +231,61 @@ class Controller:
     def _process(self, start: float) -> None:
         with self._state.lock:
             requests = self._state.take_requests()
+        errors_before = self._errors
         if requests.load is not None:
             self._load_session(requests.load)
-        computed = self._computed
-        expected = computed.loaded.n if computed is not None else None
-        if self.stager.stage(requests, expected):
+        changed, outcomes = self.stager.stage(requests)
+        for outcome in outcomes:
+            self._notify_upload(outcome)
+        if changed:
             self._drawn = None  # show the staged list
         with self._state.lock:
             inputs, choice = self._state.inputs, self._state.conventions
             view = copy.deepcopy(self._state.view)
+        try:
+            self._process_inputs(inputs, choice, view, requests, start)
+        finally:
+            self._settle_uploads(inputs, ok=self._errors == errors_before)
+
+    def _notify_upload(self, outcome: UploadOutcome) -> None:
+        """The upload's own notice says what became of it (else a notification)."""
+        upload, notices = outcome.upload, self._notices
+        name = upload.name[:80] or "upload"
+        if outcome.error is not None:
+            if notices is None or not notices.finish(
+                upload.transfer, "Upload refused", str(outcome.error), ok=False
+            ):
+                self.report_error("Upload refused", outcome.error)
+            else:
+                self._drawn = None
+        elif notices is not None:
+            notices.finish(upload.transfer, f"{name} received", outcome.summary, ok=True)
+
+    def _settle_uploads(self, inputs: Inputs, *, ok: bool) -> None:
+        """URDF and session uploads: their notice says loaded, or goes (the error says)."""
+        notices = self._notices
+        if notices is None:
+            return
+        for upload in (inputs.urdf_upload,):
+            if upload is None or not upload.transfer:
+                continue
+            if ok:
+                notices.finish(upload.transfer, f"{upload.name[:80]} loaded", "", ok=True)
+            else:
+                notices.drop(upload.transfer)
+
+    def _process_inputs(
+        self,
+        inputs: Inputs,
+        choice: ConventionChoice,
+        view: ViewState,
+        requests: Requests,
+        start: float,
+    ) -> None:
+        if inputs.is_empty:
+            self._draw_empty(inputs)
+            return
+        was_empty = self._drawn == ("empty",)
         previous = self._computed
         full = False
         if previous is None or previous.loaded.inputs is not inputs or previous.choice != choice:
@@ -246,7 +299,9 @@ class Controller:
         computed = self._computed
         assert computed is not None
         self._draw(computed, view, full=full or self._drawn is None)
-        new_source = full and previous is not None and previous.loaded is not computed.loaded
+        new_source = full and (
+            was_empty or (previous is not None and previous.loaded is not computed.loaded)
+        )
         if new_source and self.on_new_source is not None:
             self.on_new_source()  # another robot: frame it, as on connect
         self._client.flush()
@@ -259,6 +314,39 @@ class Controller:
             self._save_session(requests.save, computed)
         if view.playing:
             self.player.start()
+
+    def _draw_empty(self, inputs: Inputs) -> None:
+        """Nothing to identify ("(none)" and no files): a valid state, not an error."""
+        if self._computed is None and self._drawn == ("empty",):
+            return
+        self._computed = None
+        self.last_change = ""
+        panels = self._panels
+        with self._client.atomic():
+            self.layers.remove()
+            self.stepper.remove()
+            self.urdf_model.remove()
+            self.diagnosis_layer.remove()
+            if panels is not None:
+                with self._state.lock:
+                    staged = self._state.staged
+                    staged = StagedRecordings(
+                        list(staged.files), staged.order, staged.identify_as, staged.ignored
+                    )
+                panels.source.show_empty(inputs)
+                panels.source.show_staged(staged)
+                empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
+                panels.tables.show(empty)
+                panels.diagnostics.show("_Nothing identified yet._")
+                panels.layers.set_joints(JointSliderSpec("", (), ()), ())
+                panels.layers.show_layers({}, ())
+                panels.step.show(count=1, step=0, phase=0.0, stepping=False, playing=False, text="")
+                panels.show_status(
+                    "**Nothing loaded.** Load tab: upload recordings (one file per joint, "
+                    "or a zip), open a URDF, or pick a robot."
+                )
+        self._drawn = ("empty",)
+        self._client.flush()
 
     def _diagnose(self, computed: Computed, view: ViewState) -> None:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
@@ -362,6 +450,7 @@ class Controller:
         lines = [f"{computed.loaded.label}. Conventions: **{preset}**."]
         if conv.sign_rule == "nominal" or conv.parallel_origin == "nominal":
             lines[0] += " Free choices follow the nominal."
+        lines += [f"⚠ {escape_markdown(w)}" for w in computed.loaded.warnings]
         if self.last_change:
             lines.append(f"**Last change:** {self.last_change}")
         return "\n\n".join(lines)
@@ -415,7 +504,9 @@ class Controller:
                 staged = self._state.staged
                 inputs, staged = (
                     self._state.inputs,
-                    StagedRecordings(list(staged.files), staged.order),
+                    StagedRecordings(
+                        list(staged.files), staged.order, staged.identify_as, staged.ignored
+                    ),
                 )
             panels.source.show_inputs(
                 inputs,
@@ -469,6 +560,7 @@ class Controller:
             lines.append("Nominal: the robot's DH table.")
         elif computed.model is not None:
             lines.append("Nominal: the URDF's exact model DH (same conventions).")
+        lines += [f"- ⚠ {escape_markdown(w)}" for w in loaded.warnings]
         notes = [*self.urdf_model.notes]
         lines += [f"- {escape_markdown(n)}" for n in notes]
         return "\n\n".join(lines)

@@ -87,6 +87,9 @@ class LoadedSource:
     fits_cache: dict[tuple[str, ...], tuple[AxisFit, ...]] = field(default_factory=dict)
     """Fits of this recording by ``Conventions.fit_key()``: a convention change refits
     only when the fit key changes."""
+    warnings: tuple[str, ...] = ()
+    """What the user must know about the inputs (plain text), e.g. initial positions
+    assumed zero because nothing gave them."""
 
     @property
     def n(self) -> int:
@@ -192,6 +195,24 @@ def _joint_types(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain
     return types
 
 
+HOME_MISSING = (
+    "initial positions not given: 0 assumed for every joint. The table's theta (and d of "
+    "prismatic joints) is offset by the real ones: type them under Joints (deg, mm)"
+)
+"""Warning when nothing gives the joint values of the recording (a silent zero would
+shift every theta by the real initial position)."""
+
+
+def _home_given(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> bool:
+    """Something gives the initial positions (typed, recording.yaml, robot, URDF)."""
+    return (
+        inputs.home is not None
+        or bool(rec.meta)
+        or (robot is not None and len(robot.home) == n)
+        or (chain is not None and chain.n == n)
+    )
+
+
 def _home(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> np.ndarray:
     if inputs.home is not None:
         home = np.array(inputs.home, dtype=float)
@@ -255,6 +276,9 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
     joint_types = _joint_types(inputs, rec, robot, chain)
     home = _home(inputs, rec, robot, chain, len(joint_types))
+    warnings: list[str] = []
+    if not simulated and not _home_given(inputs, rec, robot, chain, len(joint_types)):
+        warnings.append(HOME_MISSING)
     if inputs.tracked_offsets is not None:
         offsets = {j: np.array(off, dtype=float) for j, off in inputs.tracked_offsets}
     elif simulated:
@@ -277,8 +301,17 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     else:
         nominal = robot.dh if robot is not None else None
     if nominal is not None and nominal.n != len(joint_types):
+        n = len(joint_types)
+        fits = [name for name in bundled_robot_names() if load_robot(name).dh.n == n]
+        which = (
+            f"{robot.name} has"
+            if robot is not None and inputs.nominal_robot is None
+            else ("the nominal has")
+        )
+        choose = ", ".join([*fits, "(none)"])
         raise InputError(
-            f"{len(joint_types)} recordings, but the nominal has {nominal.n} joints",
+            f"{n} recordings, but {which} {nominal.n} joints: its protocol does not apply; "
+            f"pick a robot with {n} joints or none ({choose})",
             "recordings",
         )
     if inputs.urdf_upload is not None:
@@ -307,6 +340,7 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         urdf_display=display,
         joint_names=tuple(names),
         limits=_limits(robot, chain, joint_types),
+        warnings=tuple(warnings),
     )
 
 
@@ -369,6 +403,7 @@ def _is_session(path: Path) -> bool:
 
 __all__ = [
     "DEFAULT_MAX_UPLOAD_BYTES",
+    "HOME_MISSING",
     "LoadedSource",
     "inputs_from_session",
     "load_source",

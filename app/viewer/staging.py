@@ -1,22 +1,63 @@
-"""Recording uploads: checked one by one as they arrive, staged, and identified together
-once there is one per joint (or when the user asks).
+"""Recording uploads: checked as they arrive (one file per click, or a zip of them),
+staged, and identified together when the user says as what.
 
-The stager writes only :class:`~app.viewer.state.SessionState` (under its lock): the
+The joint count comes from the files: n staged files are n joints. A bundled robot's
+protocol (joint types, initial positions, tracked offsets, nominal) goes with them
+only when the user picks that robot among those with n joints ("7 files: iiwa7,
+sawyer or none (RRRRRRR)?"); never is a robot of another joint count applied. The
+stager writes only :class:`~app.viewer.state.SessionState` (under its lock): the
 controller takes it from there, like any other input change.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from dhscope.app.viewer.sources import natural_order
 from dhscope.app.viewer.state import Requests, SessionState, StagedRecordings, UploadedBytes
+from dhscope.app.viewer.zip_uploads import is_zip, read_zip
 from dhscope.identify.errors import InputError
-from dhscope.identify.readers import parse_points
+from dhscope.identify.export import escape_markdown
+from dhscope.identify.readers import MAX_JOINTS, parse_points
+from dhscope.identify.robots import bundled_robot_names, load_robot
 
 ReportError = Callable[[str, BaseException], None]
 """The controller's ``report_error(title, exc)``."""
+
+
+@dataclass(frozen=True)
+class UploadOutcome:
+    """What became of one upload (its notification says it)."""
+
+    upload: UploadedBytes
+    """The upload (a zip, or one file)."""
+    error: InputError | None
+    """Why it was refused (None: staged)."""
+    summary: str
+    """One line for the notification (plain text)."""
+
+
+@functools.cache
+def robots_with_joints(n: int) -> tuple[str, ...]:
+    """Bundled robots with ``n`` joints: the ones whose protocol may go with n files."""
+    return tuple(name for name in bundled_robot_names() if load_robot(name).dh.n == n)
+
+
+def staged_question(staged: StagedRecordings) -> str:
+    """What the panel asks about the staged files: ``7 files: iiwa7, sawyer or none
+    (RRRRRRR)?`` (markdown, escaped)."""
+    n = len(staged.files)
+    if n == 0:
+        return "_No files uploaded._"
+    names = ", ".join(escape_markdown(f.name) for f in staged.files)
+    head = f"**{n} file{'s' if n != 1 else ''}**: {names}."
+    if n > MAX_JOINTS:
+        return f"{head}\n\n⚠ At most {MAX_JOINTS} joints: clear and upload fewer."
+    robots = [*robots_with_joints(n), f"none ({'R' * n})"]
+    options = ", ".join(robots[:-1]) + (" or " if len(robots) > 1 else "") + robots[-1]
+    return f"{head} Identify as {options}?"
 
 
 class UploadStager:
@@ -24,7 +65,7 @@ class UploadStager:
 
     Args:
         state: The tab's state.
-        report_error: Notifies the tab of a refused upload.
+        report_error: Notifies the tab of a refused upload or joint order.
         max_bytes: Largest accepted upload.
     """
 
@@ -33,75 +74,107 @@ class UploadStager:
         self._report = report_error
         self.max_bytes = max_bytes
         """Largest accepted upload (bytes)."""
-        self._tried: tuple[tuple[int, ...], tuple[str, ...]] | None = None
 
-    def stage(self, requests: Requests, expected: int | None) -> bool:
-        """Check and stage the uploads of ``requests``; identify the staged files once
-        there is one per joint (``expected``; again when the joint order is edited), or
-        when asked to. Returns whether the staged list changed (the panel shows it)."""
-        for upload in requests.recording_uploads:
-            try:
-                self.check(upload)
-            except InputError as exc:
-                self._report("Upload refused", exc)
-                continue
-            with self._state.lock:
-                staged = self._state.staged
-                staged.files = [f for f in staged.files if f.name != upload.name] + [upload]
-                staged.order = tuple(natural_order([f.name for f in staged.files]))
+    def stage(self, requests: Requests) -> tuple[bool, list[UploadOutcome]]:
+        """Check and stage the uploads of ``requests``; identify the staged files when
+        asked to (or again when the joint order of identified files is edited).
+
+        Returns:
+            Whether the staged list changed (the panel shows it), and per upload what
+            became of it.
+        """
+        outcomes = [self._take(upload) for upload in requests.recording_uploads]
         with self._state.lock:
             if requests.clear_staged:
                 self._state.staged = StagedRecordings()
-                self._tried = None
             staged = self._state.staged
             files, order = list(staged.files), staged.order
-            in_use = self._state.inputs.uploads
-            if self._state.inputs.joint_types:
-                expected = len(self._state.inputs.joint_types)
+            inputs = self._state.inputs
+            in_use = inputs.uploads
+            self._default_robot(staged, inputs.robot)
+            identify_as = staged.identify_as
         changed = bool(requests.recording_uploads or requests.clear_staged)
         if not files:
-            return changed
-        attempt = (tuple(id(f) for f in files), order)
-        complete = len(files) == expected and attempt != self._tried
-        if not (requests.apply_staged or complete):
-            return changed
-        self._tried = attempt  # a refused set is not retried on every update
+            return changed, outcomes
+        identified = {id(f) for f in files} == {id(f) for f in in_use}
+        reorder = identified and [f.name for f in in_use] != list(order)
+        if not (requests.apply_staged or reorder):
+            return changed, outcomes
         try:
             ordered = tuple(self.ordered(files, order))
+            if len(ordered) > MAX_JOINTS:
+                raise InputError(f"{len(ordered)} files: at most {MAX_JOINTS} joints", "uploads")
         except InputError as exc:
             self._report("Uploads not identified", exc)
             with self._state.lock:  # the field goes back to the order from the names
                 self._state.staged.order = tuple(natural_order([f.name for f in files]))
-            return True
-        if len(ordered) == len(in_use) and all(
-            a is b for a, b in zip(ordered, in_use, strict=True)
-        ):
-            return changed
+            return True, outcomes
         with self._state.lock:
-            self._state.inputs = replace(
-                self._state.inputs,
-                uploads=ordered,
-                recording_paths=(),
-                embedded=(),
-                urdf_path=None if self._state.inputs.robot else self._state.inputs.urdf_path,
-            )
-        return changed
+            current = self._state.inputs
+            if reorder:
+                self._state.inputs = replace(current, uploads=ordered)
+            else:
+                fresh = current.with_robot(identify_as)
+                self._state.inputs = replace(
+                    fresh, uploads=ordered, recording_paths=(), embedded=()
+                )
+        return True, outcomes
 
-    def check(self, upload: UploadedBytes) -> None:
+    def _default_robot(self, staged: StagedRecordings, robot: str | None) -> None:
+        """Keep the user's pick if it fits the file count; else the loaded robot if it
+        fits; else none (call under the lock)."""
+        fits = robots_with_joints(len(staged.files)) if staged.files else ()
+        if staged.identify_as in fits:
+            return
+        staged.identify_as = robot if robot in fits else None
+
+    def _take(self, upload: UploadedBytes) -> UploadOutcome:
+        """Check one upload and stage it (a zip replaces the staged files)."""
+        try:
+            if is_zip(upload):
+                contents = read_zip(upload, self.max_bytes)
+                if len(contents.files) > MAX_JOINTS:
+                    raise InputError(
+                        f"{len(contents.files)} recordings: at most {MAX_JOINTS} joints",
+                        upload.name or "upload.zip",
+                    )
+                for member in contents.files:
+                    self.check(member, within=upload.name)
+                with self._state.lock:
+                    self._state.staged = StagedRecordings(
+                        files=list(contents.files),
+                        order=tuple(natural_order([f.name for f in contents.files])),
+                        ignored=contents.ignored,
+                    )
+                skipped = f"; skipped {', '.join(contents.ignored)}" if contents.ignored else ""
+                summary = f"{len(contents.files)} recordings staged{skipped}"
+                return UploadOutcome(upload, None, summary)
+            self.check(upload)
+        except InputError as exc:
+            return UploadOutcome(upload, exc, str(exc))
+        with self._state.lock:
+            staged = self._state.staged
+            staged.files = [f for f in staged.files if f.name != upload.name] + [upload]
+            staged.order = tuple(natural_order([f.name for f in staged.files]))
+            count = len(staged.files)
+        return UploadOutcome(upload, None, f"staged: {count} file{'s' if count != 1 else ''}")
+
+    def check(self, upload: UploadedBytes, within: str = "") -> None:
         """Refuse an upload that is too large or not a recording.
 
         Raises:
-            InputError: Naming the file and the problem.
+            InputError: Naming the file (``zip/member``) and the problem.
         """
+        where = f"{within}/{upload.name}" if within else upload.name or "upload"
         if len(upload.content) > self.max_bytes:
             raise InputError(
                 f"{len(upload.content) / 2**20:.1f} MB is over the upload limit of "
                 f"{self.max_bytes / 2**20:.0f} MB",
-                upload.name or "upload",
+                where,
             )
         if upload.name.lower().endswith((".yaml", ".yml")):
             return  # a recording.yaml: checked with the files it names
-        parse_points(upload.content, upload.name or "upload", max_bytes=self.max_bytes)
+        parse_points(upload.content, where, max_bytes=self.max_bytes)
 
     @staticmethod
     def ordered(files: list[UploadedBytes], order: Sequence[str]) -> list[UploadedBytes]:
@@ -123,4 +196,4 @@ class UploadStager:
         return [by_name[name] for name in order]
 
 
-__all__ = ["UploadStager"]
+__all__ = ["UploadOutcome", "UploadStager", "robots_with_joints", "staged_question"]

@@ -42,6 +42,9 @@ class UploadedBytes:
     """File name as the browser gave it."""
     content: bytes
     """The file's bytes."""
+    transfer: str = field(default="", compare=False)
+    """viser's transfer id of the upload ("" when not known): the upload's notification
+    (:mod:`app.viewer.upload_notices`) is updated with what became of the file."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,11 @@ class Inputs:
     def has_recordings(self) -> bool:
         """Measured recordings are given (else the robot or URDF is simulated)."""
         return bool(self.uploads or self.embedded or self.recording_paths)
+
+    @property
+    def is_empty(self) -> bool:
+        """Nothing to identify: no robot, URDF nor recordings ("(none)" picked)."""
+        return not (self.robot or self.has_urdf or self.has_recordings)
 
     @property
     def has_urdf(self) -> bool:
@@ -178,6 +186,11 @@ class StagedRecordings:
     """Accepted files (each parsed alone), in upload order."""
     order: tuple[str, ...] = ()
     """File names in joint order (from the names; the user may edit it)."""
+    identify_as: str | None = None
+    """Bundled robot whose protocol (joint types, initial positions, nominal) goes with
+    the files once identified; None: none (joint types from the files, all R)."""
+    ignored: tuple[str, ...] = ()
+    """Members of the last zip that are not recordings (listed, not staged)."""
 
 
 @dataclass
@@ -197,7 +210,7 @@ class Requests:
     recording_uploads: list[UploadedBytes] = field(default_factory=list)
     """Recording files to check and stage."""
     apply_staged: bool = False
-    """Identify the staged recordings now (else when their count matches the joints)."""
+    """Identify the staged recordings now, as ``staged.identify_as``."""
     clear_staged: bool = False
     """Forget the staged recordings."""
     exports: list[ExportKind] = field(default_factory=list)

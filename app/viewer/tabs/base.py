@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any, Protocol
 
-from dhscope.app.viewer.state import SessionState
+from dhscope.app.viewer.state import SessionState, UploadedBytes
 from dhscope.identify.errors import InputError
 
 
@@ -41,6 +41,9 @@ class Wiring:
         self.state = state
         self.actions = actions
         self._sync = threading.local()
+        self.transfer_of: Callable[[Any], str] = lambda handle: ""
+        """The transfer id of the upload just finished on an upload button (set by the
+        tab's :class:`~app.viewer.upload_notices.UploadNotices`)."""
         self._recorded: dict[str, float] = {}
         """Per input (uuid): ``update_timestamp`` of the last value recorded in the state
         or shown by the program. A newer timestamp is a user's edit not yet recorded."""
@@ -108,6 +111,11 @@ class Wiring:
             return fn
 
         return decorate
+
+    def uploaded(self, handle: Any) -> UploadedBytes:
+        """The file an upload button just received, with its transfer id."""
+        value = handle.value
+        return UploadedBytes(value.name, value.content, transfer=self.transfer_of(handle))
 
     def set(self, handle: Any, value: Any) -> None:
         """Show ``value`` in an input, unless the user edited it since the state was

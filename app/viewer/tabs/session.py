@@ -7,7 +7,7 @@ from typing import Any
 
 import viser
 
-from dhscope.app.viewer.state import ExportKind, SessionLoad, UploadedBytes
+from dhscope.app.viewer.state import ExportKind, SessionLoad
 from dhscope.app.viewer.tabs.base import Wiring
 from dhscope.identify.errors import InputError
 
@@ -70,7 +70,7 @@ class SessionTab:
 
         @w.wire(self.session_upload.on_upload)
         def _(event: Any) -> None:
-            upload = UploadedBytes(event.target.value.name, event.target.value.content)
+            upload = w.uploaded(event.target)
             w.edit(lambda s: setattr(s.requests, "load", SessionLoad(upload=upload)))
 
     def _export_callback(self, kind: ExportKind) -> Callable[[Any], None]:

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 import viser
 
-from dhscope.app.viewer.state import Inputs, StagedRecordings, UploadedBytes
+from dhscope.app.viewer.staging import robots_with_joints, staged_question
+from dhscope.app.viewer.state import Inputs, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import (
     MM_PER_M,
@@ -25,7 +26,6 @@ from dhscope.app.viewer.typed import (
     parse_offsets,
     parse_order,
 )
-from dhscope.identify.export import escape_markdown
 
 NO_ROBOT = "(none)"
 """Robot menu entry for recordings or a URDF without a bundled robot."""
@@ -75,29 +75,47 @@ class SourceTab:
 
         @w.wire(self.urdf_upload.on_upload)
         def _(event: Any) -> None:
-            upload = UploadedBytes(event.target.value.name, event.target.value.content)
+            upload = w.uploaded(event.target)
             with w.state.lock:
                 w.state.inputs = w.state.inputs.with_urdf(upload)
 
         with gui.add_folder("Recordings"):
             self.recording_upload = gui.add_upload_button(
-                "Add recording file",
+                "Add recordings (file or .zip)",
                 icon=viser.Icon.FILE_UPLOAD,
                 mime_type=MIME_RECORDINGS,
-                hint="One file per joint (j1.csv, j2.csv...), one per click, or a zip of "
-                "them; they are identified once there is one per joint.",
+                hint="One file per joint (j1.csv, j2.csv...): one per click, they add up; "
+                "or a zip of them all (it replaces the files uploaded before).",
             )
             self.staged_info = gui.add_markdown("_No files uploaded._")
+            self.identify_as = gui.add_dropdown(
+                "Identify as",
+                (NO_ROBOT,),
+                initial_value=NO_ROBOT,
+                disabled=True,
+                hint="A bundled robot with as many joints as files: its joint types, "
+                "initial positions and nominal go with them. (none): joint types R, "
+                "initial positions to type.",
+            )
             self.order = gui.add_text(
                 "Joint order", "", hint="Uploaded file names in joint order, comma-separated."
             )
-            self.apply_uploads = gui.add_button("Identify uploads", icon=viser.Icon.MATH_FUNCTION)
-            self.clear_uploads = gui.add_button("Clear uploads", icon=viser.Icon.TRASH)
+            self.apply_uploads = gui.add_button(
+                "Identify uploads", icon=viser.Icon.MATH_FUNCTION, disabled=True
+            )
+            self.clear_uploads = gui.add_button(
+                "Clear uploads", icon=viser.Icon.TRASH, disabled=True
+            )
 
         @w.wire(self.recording_upload.on_upload)
         def _(event: Any) -> None:
-            upload = UploadedBytes(event.target.value.name, event.target.value.content)
+            upload = w.uploaded(event.target)
             w.edit(lambda s: s.requests.recording_uploads.append(upload))
+
+        @w.wire(self.identify_as.on_update)
+        def _(event: Any) -> None:
+            name = event.target.value
+            w.edit(lambda s: setattr(s.staged, "identify_as", None if name == NO_ROBOT else name))
 
         @w.wire(self.order.on_update)
         def _(event: Any) -> None:
@@ -206,18 +224,44 @@ class SourceTab:
             set_content(self.source_info, source_markdown)
 
     def show_staged(self, staged: StagedRecordings, *, in_use: bool = False) -> None:
-        """List the uploaded files (waiting for the rest, or identified: ``in_use``)."""
-        if staged.files:
-            names = ", ".join(escape_markdown(f.name) for f in staged.files)
-            state = "identified" if in_use else "waiting for one per joint"
-            text = f"{len(staged.files)} file(s) uploaded ({state}): {names}"
-        else:
-            text = "_No files uploaded._"
+        """What was uploaded and what the files could be identified as (``in_use``:
+        they are the recordings identified now)."""
+        n = len(staged.files)
+        text = staged_question(staged)
+        if in_use:
+            what = staged.identify_as or f"none ({self._shown_joint_types})"
+            text = text.split(" Identify as ")[0] + f" **Identified** as {what}."
+        if staged.ignored:
+            text += "\n\nSkipped (not recordings): " + ", ".join(
+                f"`{name[:60]}`" for name in staged.ignored
+            )
+        options = (*robots_with_joints(n), NO_ROBOT) if n else (NO_ROBOT,)
         with self._w.syncing():
             set_content(self.staged_info, text)
+            if tuple(self.identify_as.options) != options:
+                self.identify_as.options = options
+            self.identify_as.value = staged.identify_as or NO_ROBOT
+            self.identify_as.disabled = not staged.files
             self.order.value = ", ".join(staged.order)
+            label = f"Identify {n} file{'s' if n != 1 else ''}" if n else "Identify uploads"
+            if self.apply_uploads.label != label:
+                self.apply_uploads.label = label
             self.apply_uploads.disabled = not staged.files
             self.clear_uploads.disabled = not staged.files
+
+    def show_empty(self, inputs: Inputs) -> None:
+        """Nothing loaded ("(none)" and no files): say what to do."""
+        self._shown_joint_types = inputs.joint_types or ""
+        with self._w.syncing():
+            self.robot.value = NO_ROBOT
+            self.joint_types.value = inputs.joint_types or ""
+            self.home.value = ""
+            self.offsets.value = ""
+            set_content(
+                self.source_info,
+                "**Nothing loaded.** Upload recordings below (one file per joint, one per "
+                "click, or a zip of them), open a URDF, or pick a robot.",
+            )
 
 
 __all__ = ["MAX_SAMPLES", "NO_ROBOT", "SourceTab"]

@@ -1,0 +1,93 @@
+"""One notification per upload that says what became of the file, in place of viser's.
+
+viser's client shows "File uploaded successfully" when the last chunk is acknowledged,
+before the server has looked at the file: a refusal then contradicts it. For the
+upload buttons it watches, this module hides viser's notification as soon as the
+transfer starts (its id is ``upload-<transfer uuid>``; later updates of a hidden
+notification are no-ops in the client) and shows its own "Receiving j1.csv" instead,
+which the controller turns into the outcome: staged (green, closes itself) or
+refused (red, stays). Uploads made without a transfer (tests assigning values in
+Python) have no notice; the controller notifies those as before.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import viser
+from viser import _messages
+
+NOTICE_SECONDS = 6.0
+"""Seconds an accepted upload's notification stays."""
+
+
+class UploadNotices:
+    """The upload notifications of one tab.
+
+    Args:
+        client: The tab.
+    """
+
+    def __init__(self, client: viser.ClientHandle) -> None:
+        self._client = client
+        self._lock = threading.Lock()
+        self._watched: set[str] = set()
+        self._latest: dict[str, str] = {}
+        self._notices: dict[str, viser.NotificationHandle] = {}
+        client._websock_connection.register_handler(
+            _messages.FileTransferStartUpload, self._on_start
+        )
+
+    def watch(self, handle: Any) -> None:
+        """Replace viser's notification for uploads through this button."""
+        self._watched.add(handle._impl.uuid)
+
+    def _on_start(self, client_id: int, message: _messages.FileTransferStartUpload) -> None:
+        uuid = message.source_component_uuid
+        if uuid not in self._watched:
+            return
+        transfer = message.transfer_uuid
+        connection = self._client._websock_connection
+        connection.queue_message(_messages.RemoveNotificationMessage(f"upload-{transfer}"))
+        size = message.size_bytes
+        shown = f"{size / 2**20:.1f} MB" if size >= 2**20 else f"{size / 2**10:.1f} KB"
+        # Notification text is plain text in viser (no markdown): the name as given.
+        notice = self._client.add_notification(
+            f"Receiving {message.filename[:80]}",
+            shown,
+            loading=True,
+            with_close_button=False,
+        )
+        with self._lock:
+            self._latest[uuid] = transfer
+            self._notices[transfer] = notice
+
+    def transfer_of(self, handle: Any) -> str:
+        """The transfer of the upload just finished on ``handle`` ("" if none)."""
+        with self._lock:
+            return self._latest.pop(handle._impl.uuid, "")
+
+    def finish(self, transfer: str, title: str, body: str, *, ok: bool) -> bool:
+        """Turn an upload's notice into its outcome; False when it has none."""
+        with self._lock:
+            notice = self._notices.pop(transfer, None) if transfer else None
+        if notice is None:
+            return False
+        notice.title = title
+        notice.body = body
+        notice.loading = False
+        notice.with_close_button = True
+        notice.color = "green" if ok else "red"
+        notice.auto_close_seconds = NOTICE_SECONDS if ok else None
+        return True
+
+    def drop(self, transfer: str) -> None:
+        """Remove an upload's notice (its outcome is notified otherwise)."""
+        with self._lock:
+            notice = self._notices.pop(transfer, None) if transfer else None
+        if notice is not None:
+            notice.remove()
+
+
+__all__ = ["NOTICE_SECONDS", "UploadNotices"]

@@ -1,0 +1,185 @@
+"""Uploads that cannot go wrong (issue 7): the joint count comes from the files, a
+robot's protocol goes with them only when its joint count fits and the user picks it,
+"(none)" is a valid empty state, missing initial positions are warned, and zips are
+checked before any member is read.
+
+Truth: the paper's Table II (KUKA rows under the paper preset, tests/paper_data.py).
+"""
+
+from __future__ import annotations
+
+import io
+import stat
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_viewer_wiring import Tab, click, open_tab, upload
+
+from dhscope.app.viewer.app import ServeConfig, ViewerApp
+from dhscope.app.viewer.panels import NO_ROBOT
+from dhscope.app.viewer.sources import HOME_MISSING
+from dhscope.app.viewer.zip_uploads import MAX_ZIP_MEMBERS
+from tests.paper_data import TABLE_II, TOL_MM
+
+KUKA_TABLE_II = np.array(TABLE_II["KUKA"])
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s")))
+    viewer.start()
+    yield viewer
+    viewer.stop()
+
+
+@pytest.fixture
+def tab(app: ViewerApp) -> Iterator[Tab]:
+    t = open_tab(app)
+    yield t
+    t.headless.close()
+
+
+def kuka_files(data: Path) -> list[tuple[str, bytes]]:
+    return [(f"j{k}.csv", (data / "KUKA" / f"j{k}.csv").read_bytes()) for k in range(1, 8)]
+
+
+def table_mm_deg(tab: Tab) -> np.ndarray:
+    arr = tab.controller.computed.ident.table.as_array().copy()
+    arr[:, [0, 2]] *= 1e3
+    arr[:, [1, 3]] = np.degrees(arr[:, [1, 3]])
+    return arr
+
+
+def make_zip(members: list[tuple[str, bytes]], *, symlink: str | None = None) -> bytes:
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, content in members:
+            zf.writestr(name, content)
+        if symlink is not None:
+            info = zipfile.ZipInfo(symlink)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            zf.writestr(info, "/etc/passwd")
+    return buf.getvalue()
+
+
+def test_seven_kuka_files_in_the_demo_tab_are_never_a_ur3(tab: Tab, faria_data: Path) -> None:
+    tab.panels.conventions.preset.value = "paper"
+    for name, content in kuka_files(faria_data):
+        upload(tab.panels.source.recording_upload, name, content)
+        # The demo's UR3 has 6 joints: the 6th file must not be identified as one.
+        assert tab.controller.computed.loaded.simulated
+    assert not tab.errors(), tab.errors()
+    text = tab.panels.source.staged_info.content
+    assert "**7 files**" in text
+    assert "Identify as iiwa7, sawyer or none (RRRRRRR)?" in text
+    assert tab.panels.source.identify_as.options == ("iiwa7", "sawyer", NO_ROBOT)
+    assert tab.panels.source.identify_as.value == NO_ROBOT  # the UR3 does not fit
+    tab.panels.source.identify_as.value = "iiwa7"
+    click(tab.panels.source.apply_uploads)
+    assert not tab.errors(), tab.errors()
+    comp = tab.controller.computed
+    assert comp.loaded.n == 7 and not comp.loaded.simulated
+    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
+    rows = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln[:3] == "| 7"]
+    assert rows, "the DH table has no 7th row"
+    assert "Identified** as iiwa7" in tab.panels.source.staged_info.content
+
+
+def test_seven_files_as_none_warn_that_initial_positions_are_missing(
+    tab: Tab, faria_data: Path
+) -> None:
+    for name, content in kuka_files(faria_data):
+        upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.source.apply_uploads)  # as "(none)": nothing gives the protocol
+    comp = tab.controller.computed
+    assert comp.loaded.n == 7 and comp.loaded.joint_types == "RRRRRRR"
+    assert comp.loaded.robot is None
+    assert HOME_MISSING in comp.loaded.warnings
+    assert "initial positions not given" in tab.panels.status.content
+    assert "initial positions not given" in tab.panels.source.source_info.content
+    # Typed initial positions: the warning goes, and the paper's rows come back.
+    tab.panels.conventions.preset.value = "paper"
+    tab.panels.source.home.value = "90, -90, 0, -90, 0, 90, 0"
+    assert not tab.errors(), tab.errors()
+    assert not tab.controller.computed.loaded.warnings
+    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
+
+
+def test_a_zip_of_the_kuka_files_gives_table_ii(tab: Tab, faria_data: Path) -> None:
+    tab.panels.conventions.preset.value = "paper"
+    members = [(f"KUKA/{n}", c) for n, c in kuka_files(faria_data)]
+    members += [("KUKA/README.md", b"# notes"), ("__MACOSX/KUKA/._j1.csv", b"junk")]
+    upload(tab.panels.source.recording_upload, "kuka.zip", make_zip(members))
+    assert not tab.errors(), tab.errors()
+    staged = tab.session.state.staged
+    assert [f.name for f in staged.files] == [f"j{k}.csv" for k in range(1, 8)]
+    assert "README.md" in tab.panels.source.staged_info.content  # listed as skipped
+    tab.panels.source.identify_as.value = "iiwa7"
+    click(tab.panels.source.apply_uploads)
+    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
+
+
+@pytest.mark.parametrize(
+    ("members", "symlink", "message"),
+    [
+        ([("../evil.csv", b"0,0,0\n")], None, "points out of the zip"),
+        ([("/abs/j1.csv", b"0,0,0\n")], None, "points out of the zip"),
+        ([("j1.csv", b"0,0,0\n")], "j2.csv", "symbolic link"),
+        ([(f"j{k}.csv", b"0,0,0\n") for k in range(MAX_ZIP_MEMBERS + 1)], None, "entries"),
+        ([("a/j1.csv", b"0,0,0\n"), ("b/j1.csv", b"0,0,0\n")], None, "two members"),
+        ([("j1.csv", b"0,0,0\nnot,a,number\n")], None, "line 2"),
+        ([("notes.md", b"x")], None, "no recordings"),
+    ],
+)
+def test_hostile_zips_are_refused_and_nothing_is_staged(
+    tab: Tab, members: list[tuple[str, bytes]], symlink: str | None, message: str
+) -> None:
+    before = tab.controller.computed
+    upload(tab.panels.source.recording_upload, "evil.zip", make_zip(members, symlink=symlink))
+    errors = tab.errors()
+    assert errors and errors[-1][0] == "Upload refused"
+    assert message in errors[-1][1] and "evil.zip" in errors[-1][1]
+    assert not tab.session.state.staged.files
+    assert tab.controller.computed is before
+
+
+def test_a_zip_bomb_is_refused_by_its_uncompressed_size(tab: Tab) -> None:
+    tab.controller.stager.max_bytes = 100_000
+    bomb = make_zip([("j1.csv", b"0.1,0.2,0.3\n" * 50_000)])  # 600 kB, compresses to ~1 kB
+    assert len(bomb) < 10_000
+    upload(tab.panels.source.recording_upload, "bomb.zip", bomb)
+    assert "over the upload limit" in tab.errors()[-1][1]
+    assert not tab.session.state.staged.files
+
+
+def test_none_is_an_empty_state_not_an_error(tab: Tab) -> None:
+    tab.panels.source.robot.value = NO_ROBOT
+    assert not tab.errors(), tab.errors()
+    assert tab.controller.computed is None
+    assert "Nothing loaded" in tab.panels.status.content
+    assert not tab.panels.layers.joint_sliders
+    assert "/dhscope/dh/frames/frame0" not in tab.session.client.scene._handle_from_node_name
+    tab.panels.conventions.inputs["parallel_origin"].value = "paper"  # still recorded
+    assert not tab.errors()
+    tab.panels.source.robot.value = "irb140"
+    assert tab.controller.computed is not None and tab.controller.computed.loaded.n == 6
+    assert tab.controller.computed.conventions.parallel_origin == "paper"
+
+
+def test_a_robot_of_another_joint_count_is_refused_for_the_files(
+    tab: Tab, faria_data: Path
+) -> None:
+    for name, content in kuka_files(faria_data):
+        upload(tab.panels.source.recording_upload, name, content)
+    tab.panels.source.identify_as.value = "iiwa7"
+    click(tab.panels.source.apply_uploads)
+    table = tab.controller.computed
+    tab.panels.source.robot.value = "ur3"
+    _, body, _ = tab.errors()[-1]
+    assert "7 recordings, but ur3 has 6 joints" in body
+    assert "iiwa7, sawyer" in body
+    assert tab.controller.computed is table  # the KUKA identification stays
+    assert tab.panels.source.robot.value == "iiwa7"
