@@ -13,8 +13,10 @@ missing (``.ci/run`` installs both; never ``playwright install``: no internet).
 from __future__ import annotations
 
 import importlib.util
+import io
 import re
 import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -225,6 +227,8 @@ def test_uploading_ur3_recordings_gives_table_ii(
             (faria_data / "UR3" / f"j{k}.csv").read_bytes(),
         )
         assert wait_for(lambda k=k: len(session.state.staged.files) == k), f"j{k}.csv not received"
+    page.get_by_text("Identify as irb140, mico, ur3 or none (RRRRRR)?").wait_for()
+    page.get_by_role("button", name="Identify 6 files").click()
     assert wait_for(lambda: not session.controller.computed.loaded.simulated, timeout=30)
     shown: list[np.ndarray] = []
 
@@ -242,13 +246,84 @@ def test_bad_upload_notifies_and_keeps_the_table(browser: Browser, app: ViewerAp
     before_rows = dh_rows(page)
     before = session.controller.computed
     open_tab(page, "Load")
+    seen: list[str] = []
     upload(page, session.panels.source.recording_upload, "j1.csv", b"0.1,0.2,0.3\nnot,a,number\n")
     note = page.get_by_text(re.compile(r"j1\.csv: line 2"))
+
+    def refused() -> bool:
+        seen.append(page.inner_text("body"))
+        return "Upload refused" in seen[-1]
+
+    assert wait_for(refused, timeout=20, interval=0.01)
     note.first.wait_for()
-    assert page.get_by_text("Upload refused").count() >= 1
+    # viser's own "File uploaded successfully" never showed: it would contradict.
+    assert not any("uploaded successfully" in text for text in seen)
     shot(page, "06_bad_upload_notification")
     assert session.controller.computed is before
     assert dh_rows(page) == before_rows
+    page.close()
+
+
+def test_a_newcomer_uploads_the_kuka_files_into_the_demo(
+    browser: Browser, app: ViewerApp, faria_data: Path
+) -> None:
+    """The path a newcomer takes: the paper preset, seven files one per click into a
+    freshly opened demo (a UR3), then the robot the panel offers for seven files."""
+    page, session = open_page(browser, app)
+    open_tab(page, "Conventions")
+    choose(page, session.panels.conventions.preset, "paper")
+    open_tab(page, "Load")
+    for k in range(1, 8):
+        upload(
+            page,
+            session.panels.source.recording_upload,
+            f"j{k}.csv",
+            (faria_data / "KUKA" / f"j{k}.csv").read_bytes(),
+        )
+        assert wait_for(lambda k=k: len(session.state.staged.files) == k), f"j{k}.csv not received"
+    page.get_by_text("Identify as iiwa7, sawyer or none (RRRRRRR)?").wait_for()
+    assert session.controller.computed.loaded.robot.name == "ur3"  # nothing applied yet
+    assert "uploaded successfully" not in page.inner_text("body")
+    shot(page, "10_kuka_uploaded_asks_which_robot")
+    choose(page, session.panels.source.identify_as, "iiwa7")
+    page.get_by_role("button", name="Identify 7 files").click()
+    assert wait_for(lambda: session.controller.computed.loaded.n == 7, timeout=30)
+    shown: list[np.ndarray] = []
+
+    def matches() -> bool:
+        shown.append(dh_values(page))
+        return shown[-1].shape == (7, 4) and np.allclose(
+            shown[-1], TABLE_II["KUKA"], atol=TABLE_II_TOL
+        )
+
+    assert wait_for(matches, timeout=20, interval=0.3), f"displayed {shown[-1]}"
+    shot(page, "11_kuka_table_ii")
+    page.close()
+
+
+def test_a_zip_upload_in_the_browser(browser: Browser, app: ViewerApp, faria_data: Path) -> None:
+    page, session = open_page(browser, app)
+    open_tab(page, "Conventions")
+    choose(page, session.panels.conventions.preset, "paper")
+    open_tab(page, "Load")
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for k in range(1, 7):
+            zf.write(faria_data / "UR3" / f"j{k}.csv", f"UR3/j{k}.csv")
+    page.set_input_files(
+        f"[id='file_upload_{session.panels.source.recording_upload._impl.uuid}']",
+        files=[{"name": "ur3.zip", "mimeType": "application/zip", "buffer": buf.getvalue()}],
+    )
+    page.get_by_text("Identify as irb140, mico, ur3 or none (RRRRRR)?").wait_for()
+    page.get_by_text("ur3.zip received").wait_for()
+    page.get_by_role("button", name="Identify 6 files").click()
+    shown: list[np.ndarray] = []
+
+    def matches() -> bool:
+        shown.append(dh_values(page))
+        return shown[-1].shape == (6, 4) and np.allclose(shown[-1], UR3_TABLE_II, atol=TABLE_II_TOL)
+
+    assert wait_for(matches, timeout=30, interval=0.3), f"displayed {shown[-1]}"
     page.close()
 
 
