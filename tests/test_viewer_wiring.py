@@ -9,6 +9,7 @@ Uploads cannot be assigned; :func:`upload` fires the upload callbacks as viser d
 
 from __future__ import annotations
 
+import html
 import math
 import threading
 import xml.etree.ElementTree as ET
@@ -80,6 +81,11 @@ def open_tab(app: ViewerApp) -> Tab:
     client.add_notification = lambda title, body, **kw: tab.notes.append((title, body, kw))  # type: ignore[method-assign]
     client.send_file_download = lambda name, data, **kw: tab.downloads.append((name, data))  # type: ignore[method-assign]
     return tab
+
+
+def plain(markdown: str) -> str:
+    """Markdown as read on screen: escapes undone (``\\.`` -> ``.``, ``&#39;`` -> ``'``)."""
+    return html.unescape(markdown).replace("\\", "")
 
 
 def upload(handle, name: str, content: bytes) -> None:
@@ -208,24 +214,50 @@ def test_preset_resets_overrides_and_shows_the_presets_values(tab: Tab) -> None:
 
 def test_tolerances_are_typed_in_degrees_and_mm(tab: Tab) -> None:
     angle = tab.panels.conventions.inputs["angle_tolerance"]
-    assert angle.value == pytest.approx(0.5)  # degrees shown
-    angle.value = 0.001  # below the fitted 0.003-0.004 deg: pairs 2-3, 3-4 become skew
+    assert angle.value == "0.5"  # degrees shown
+    angle.value = "0.003"  # below the fitted ~0.004 deg of pair 2-3: it becomes skew
     conv = tab.controller.computed.conventions
-    assert conv.angle_tolerance == pytest.approx(math.radians(0.001))
+    assert conv.angle_tolerance == pytest.approx(math.radians(0.003), rel=1e-12)
+    assert angle.value == "0.003"  # kept as typed, not rounded to a step
     kinds = [r.kind for r in tab.controller.computed.ident.relations]
-    assert kinds[1] == "skew" and kinds[2] == "skew"
+    assert kinds[1] == "skew"
     assert "classified skew" in tab.panels.tables.dh_table.content  # warned in the table
-    tab.panels.conventions.inputs["distance_tolerance"].value = 2.0
-    assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(2e-3)
+    tab.panels.conventions.inputs["distance_tolerance"].value = "0.0005"
+    assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(5e-7)
+    assert tab.panels.conventions.inputs["distance_tolerance"].value == "0.0005"
+
+
+def test_fields_of_the_other_tolerance_mode_are_disabled(tab: Tab) -> None:
+    inputs = tab.panels.conventions.inputs
+    assert inputs["raw_tolerance"].disabled  # metric by default (recommended)
+    assert not inputs["angle_tolerance"].disabled
+    inputs["tolerance_mode"].value = "raw"
+    assert not inputs["raw_tolerance"].disabled
+    assert inputs["angle_tolerance"].disabled and inputs["distance_tolerance"].disabled
+
+
+def test_simulated_noise_keeps_what_was_typed(tab: Tab) -> None:
+    tab.panels.source.sim_noise.value = "0.0005"
+    assert tab.controller.computed.loaded.inputs.simulation.noise == pytest.approx(5e-7)
+    assert tab.panels.source.sim_noise.value == "0.0005"
+    tab.panels.source.sim_noise.value = "-1"
+    assert "'-1'" in plain(tab.panels.source.refused_note.content)
+    assert tab.controller.computed.loaded.inputs.simulation.noise == pytest.approx(5e-7)
 
 
 def test_zero_tolerance_is_refused_and_the_panel_set_back(tab: Tab) -> None:
     before = tab.controller.computed
     widget = tab.panels.conventions.inputs["angle_tolerance"]
-    widget.value = 0.0
-    assert tab.errors() and "positive" in tab.errors()[-1][1]
+    widget.value = "0.0"
+    note = plain(tab.panels.conventions.refused_note.content)
+    assert "positive" in note and "'0.0'" in note  # the value as typed
     assert tab.controller.computed is before
-    assert widget.value == pytest.approx(0.5)
+    assert widget.value == "0.0"  # kept while the user types on
+    widget.value = "0,003"
+    assert "'0,003'" in plain(tab.panels.conventions.refused_note.content)
+    tab.panels.conventions.preset.value = "paper"  # the preset's values replace it
+    assert tab.panels.conventions.refused_note.content == ""
+    assert widget.value == "0.5"
 
 
 def test_switching_back_reuses_the_identification(tab: Tab) -> None:
@@ -313,13 +345,25 @@ def test_upload_names_are_escaped(tab: Tab, faria_data: Path) -> None:
     assert "&lt;img" in tab.panels.source.staged_info.content
 
 
-def test_bad_home_is_refused_and_set_back(tab: Tab) -> None:
+def test_bad_home_is_refused_beside_the_field_while_typing(tab: Tab) -> None:
+    """Text fields arrive at every keystroke: a text on its way ("0, 0, -9") is said
+    not applied next to the field, kept there, and never notified."""
+    before = tab.controller.computed
     tab.panels.source.home.value = "0, 0, nope"
-    assert "initial positions" in tab.errors()[-1][1]
-    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    note = plain(tab.panels.source.refused_note.content)
+    assert "initial positions" in note and "nope" in note
+    assert tab.panels.source.home.value == "0, 0, nope"  # the user's text stays
     tab.panels.source.home.value = "1, 2, 3"
-    assert "3 values for 6 joints" in tab.errors()[-1][1]
-    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    assert "3 values for 6 joints" in plain(tab.panels.source.refused_note.content)
+    assert tab.controller.computed is before
+    assert not tab.errors()
+    tab.panels.source.home.value = "0, 0, -90, 0, 90, 10"  # corrected: applied
+    assert tab.panels.source.refused_note.content == ""
+    assert tab.controller.computed.loaded.home[5] == pytest.approx(math.radians(10))
+    tab.panels.source.home.value = "0, 0, "
+    tab.panels.source.robot.value = "irb140"  # another source: its values shown
+    assert tab.panels.source.home.value == "0, 0, 0, 0, 0, 0"
+    assert tab.panels.source.refused_note.content == ""
 
 
 def test_typed_values_are_converted_to_si() -> None:

@@ -79,6 +79,11 @@ class Panels:
             self.layers = LayersTab(gui, self.wiring)
         with self.tab_group.add_tab("Session", viser.Icon.DEVICE_FLOPPY):
             self.session = SessionTab(gui, self.wiring, session_names)
+        self.wiring.on_refused = self._show_refused
+
+    def _show_refused(self) -> None:
+        self.source.show_refused()
+        self.conventions.show_refused()
 
     def show_status(self, text: str) -> None:
         """The line above the tabs."""

@@ -73,6 +73,22 @@ def parse_positive(text: str, field: str) -> float:
     return value
 
 
+def parse_nonnegative(text: str, field: str) -> float:
+    """A typed number >= 0, exactly as typed (a noise of ``0`` or ``0.0005``).
+
+    Raises:
+        InputError: Not a finite number >= 0; the message quotes what was typed.
+    """
+    typed = text.strip()
+    try:
+        value = float(typed)
+    except ValueError:
+        raise InputError(f"expected a number >= 0, got {typed!r}", field) from None
+    if not math.isfinite(value) or value < 0:
+        raise InputError(f"must be a number >= 0, got {typed!r}", field)
+    return value
+
+
 def format_number(value: float) -> str:
     """A number as a person would type it back: up to 9 significant digits, no trailing
     zeros (``0.003``, not ``0.0030000``)."""
@@ -86,6 +102,7 @@ __all__ = [
     "format_offsets",
     "parse_home",
     "parse_joint_types",
+    "parse_nonnegative",
     "parse_offsets",
     "parse_order",
     "parse_positive",

@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 from dhscope.app.viewer.state import SessionState, UploadedBytes
 from dhscope.identify.errors import InputError
+from dhscope.identify.export import escape_markdown
 
 
 class PanelActions(Protocol):
@@ -44,6 +45,11 @@ class Wiring:
         self.transfer_of: Callable[[Any], str] = lambda handle: ""
         """The transfer id of the upload just finished on an upload button (set by the
         tab's :class:`~app.viewer.upload_notices.UploadNotices`)."""
+        self.refused: dict[str, tuple[str, str]] = {}
+        """Text fields (uuid) holding a refused text: (text, why). Shown next to them;
+        the field keeps the text until the user corrects it or the source changes."""
+        self.on_refused: Callable[[], None] = lambda: None
+        """Called when :attr:`refused` changed (the panels show it)."""
         self._recorded: dict[str, float] = {}
         """Per input (uuid): ``update_timestamp`` of the last value recorded in the state
         or shown by the program. A newer timestamp is a user's edit not yet recorded."""
@@ -66,7 +72,10 @@ class Wiring:
         """Decorator: ``register`` a callback that runs only for user edits, never raises.
 
         A refused value (:class:`InputError`) is notified and the panels are redrawn
-        from the state, so that the field shows the value in use again.
+        from the state, so that the field shows the value in use again. Text fields
+        are the exception: viser sends them at every keystroke, and "0.00" on the way
+        to "0.003" is no mistake. A refused text is kept in its field and said next
+        to it (:attr:`refused`), never notified nor replaced while the user types.
         """
 
         handle = getattr(register, "__self__", None)
@@ -81,6 +90,7 @@ class Wiring:
 
         if latest_wins:
             self._recorded.setdefault(handle._impl.uuid, handle.update_timestamp)
+        typed = latest_wins and isinstance(handle.value, str) and not hasattr(handle, "options")
 
         def decorate(fn: Callable[[Any], None]) -> Callable[[Any], None]:
             def callback(event: Any) -> None:
@@ -97,9 +107,16 @@ class Wiring:
                                 return  # a later edit of this input is recorded already
                             self._recorded[uuid] = stamp
                             fn(event)  # reads the input's value now: the latest one
+                            if self.refused.pop(uuid, None) is not None:
+                                self.on_refused()
                     else:
                         fn(event)
                 except InputError as exc:
+                    if typed:
+                        with self.state.lock:
+                            self.refused[handle._impl.uuid] = (handle.value, str(exc))
+                        self.on_refused()
+                        return
                     self.actions.report_error("Not applied", exc)
                     self.actions.request_update()  # redraw the panels from the state
                 except Exception as exc:
@@ -112,6 +129,23 @@ class Wiring:
 
         return decorate
 
+    def forget_refused(self, handles: Any) -> None:
+        """Drop the refused texts of ``handles`` (the source changed: show its values)."""
+        uuids = {h._impl.uuid for h in handles}
+        with self.state.lock:
+            dropped = [u for u in self.refused if u in uuids]
+            for u in dropped:
+                del self.refused[u]
+        if dropped:
+            self.on_refused()
+
+    def refused_markdown(self, labelled: dict[str, str]) -> str:
+        """The refused texts among ``labelled`` (uuid -> label), one line each."""
+        with self.state.lock:
+            items = [(labelled[u], t, why) for u, (t, why) in self.refused.items() if u in labelled]
+        # The error names the field already ("Angle tol. (deg): must be ...").
+        return "\n\n".join(f"⚠ Not applied: {escape_markdown(why)}." for _, _, why in items)
+
     def uploaded(self, handle: Any) -> UploadedBytes:
         """The file an upload button just received, with its transfer id."""
         value = handle.value
@@ -123,6 +157,8 @@ class Wiring:
         will show it (overwriting it here would make the last choice lose)."""
         uuid = handle._impl.uuid
         with self.state.lock:
+            if uuid in self.refused:
+                return  # the user's refused text stays until corrected
             seen = self._recorded.get(uuid)
             if seen is not None and handle.update_timestamp > seen and handle.value != value:
                 return

@@ -16,9 +16,8 @@ import viser
 
 from dhscope.app.viewer.state import ConventionChoice
 from dhscope.app.viewer.tabs.base import Wiring, set_content
-from dhscope.app.viewer.typed import MM_PER_M
+from dhscope.app.viewer.typed import MM_PER_M, format_number, parse_positive
 from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices
-from dhscope.identify.errors import InputError
 
 CONVENTION_LABELS: dict[str, str] = {
     "sign_rule": "Sign rule",
@@ -59,7 +58,15 @@ NUMBER_SCALES: dict[str, tuple[float, float]] = {
     "distance_tolerance": (MM_PER_M, 0.001),
     "raw_tolerance": (1.0, 1e-5),
 }
-"""Numeric convention fields: (shown per SI unit, input step)."""
+"""Numeric convention fields: (shown per SI unit, typical step). They are text fields:
+viser's number input rounds what is typed to its step (0.003 deg became 0.0)."""
+
+APPLIES_IN_MODE: dict[str, str] = {
+    "raw_tolerance": "raw",
+    "angle_tolerance": "metric",
+    "distance_tolerance": "metric",
+}
+"""Fields that only apply in one tolerance mode: disabled in the other."""
 
 
 def convention_label(name: str) -> str:
@@ -78,6 +85,7 @@ class ConventionsTab:
     def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
         self._w = wiring
         self._has_nominal = False
+        self._typed: dict[str, str] = {}
         self.inputs: dict[str, Any] = {}
         """Widget per convention field."""
         w = wiring
@@ -91,6 +99,7 @@ class ConventionsTab:
         @w.wire(self.preset.on_update)
         def _(event: Any) -> None:
             preset: Preset = event.target.value
+            w.forget_refused(self.inputs.values())  # the preset's values replace them
             w.edit(lambda s: setattr(s, "conventions", s.conventions.with_preset(preset)))
 
         defaults = Conventions()
@@ -106,12 +115,14 @@ class ConventionsTab:
             elif isinstance(value, bool):
                 handle = gui.add_checkbox(label, value, hint=hint)
             elif isinstance(value, float):
-                scale, step = NUMBER_SCALES.get(f.name, (1.0, 1e-4))
-                handle = gui.add_number(label, value * scale, min=0.0, step=step, hint=hint)
+                scale = NUMBER_SCALES.get(f.name, (1.0, 1e-4))[0]
+                handle = gui.add_text(label, format_number(value * scale), hint=hint)
             else:
                 continue
             self.inputs[f.name] = handle
             w.wire(handle.on_update)(self._callback(f.name))
+        self.refused_note = gui.add_markdown("")
+        """Typed values not applied, and why (the fields keep what was typed)."""
         self.change_info = gui.add_markdown("")
 
     def _callback(self, name: str) -> Callable[[Any], None]:
@@ -120,10 +131,10 @@ class ConventionsTab:
 
         def fn(event: Any) -> None:
             value = event.target.value
-            if isinstance(value, float | int) and not isinstance(value, bool):
-                if not value > 0:
-                    raise InputError(f"must be positive, got {value}", convention_label(name))
-                value = float(value) / scale
+            if name in NUMBER_SCALES:
+                typed = str(value).strip()
+                value = parse_positive(typed, convention_label(name)) / scale
+                self._typed[name] = typed
             with w.state.lock:
                 w.state.conventions = w.state.conventions.with_override(
                     name, value, has_nominal=self._has_nominal
@@ -137,10 +148,24 @@ class ConventionsTab:
         self._w.set(self.preset, choice.preset)
         for name, handle in self.inputs.items():
             value = getattr(conv, name)
-            if isinstance(value, float):
-                scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
-                value = round(value * scale, 9)
+            if name in NUMBER_SCALES:
+                typed = self._typed.get(name)
+                shown = value * NUMBER_SCALES[name][0]
+                # Keep the text as typed when it means the value in use ("0.0030").
+                if typed is None or not math.isclose(float(typed), shown, rel_tol=1e-9):
+                    typed = format_number(shown)
+                value = typed
             self._w.set(handle, value)
+            mode = APPLIES_IN_MODE.get(name)
+            disabled = mode is not None and conv.tolerance_mode != mode
+            if handle.disabled != disabled:
+                handle.disabled = disabled
+
+    def show_refused(self) -> None:
+        """Say which typed values are not applied (next to the fields)."""
+        labels = {h._impl.uuid: convention_label(n) for n, h in self.inputs.items()}
+        with self._w.syncing():
+            set_content(self.refused_note, self._w.refused_markdown(labels))
 
     def show_change(self, text: str) -> None:
         """What the last change did (kinematics, table)."""

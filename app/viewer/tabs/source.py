@@ -7,6 +7,7 @@ settings. Values are typed in degrees and millimetres and stored in SI.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -20,12 +21,15 @@ from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import (
     MM_PER_M,
     format_home,
+    format_number,
     format_offsets,
     parse_home,
     parse_joint_types,
+    parse_nonnegative,
     parse_offsets,
     parse_order,
 )
+from dhscope.identify.errors import InputError
 
 NO_ROBOT = "(none)"
 """Robot menu entry for recordings or a URDF without a bundled robot."""
@@ -33,6 +37,17 @@ NO_ROBOT = "(none)"
 MAX_SAMPLES = 20_000
 """Most samples per simulated joint: more than enough for any fit, and 7 joints stay
 under ~150k points (software WebGL in headless browsers slows beyond ~100k)."""
+
+MAX_NOISE_MM = 10.0
+"""Largest simulated noise (mm): beyond it no fit of an arm's joint is meaningful."""
+
+
+def _as_float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
 
 MIME_RECORDINGS = ".csv,.txt,.log,.dat,.yaml,.yml,.zip"
 """File types offered by the recordings upload (a zip holds several recordings)."""
@@ -54,6 +69,7 @@ class SourceTab:
         self._gui = gui
         self._w = wiring
         self._shown_joint_types = ""
+        self._shown_inputs: Inputs | None = None
         w = wiring
         self.robot = gui.add_dropdown(
             "Robot",
@@ -146,6 +162,9 @@ class SourceTab:
                 hint="Subtracted from a joint's points (mm, base frame): '3: 100, 0, 0; ...'.",
             )
 
+        self.refused_note = gui.add_markdown("")
+        """Typed values not applied, and why (the fields keep what was typed)."""
+
         @w.wire(self.joint_types.on_update)
         def _(event: Any) -> None:
             w.edit_inputs(joint_types=parse_joint_types(event.target.value))
@@ -168,7 +187,9 @@ class SourceTab:
             self.sim_samples = gui.add_number(
                 "Samples / joint", 200, min=10, max=MAX_SAMPLES, step=1
             )
-            self.sim_noise = gui.add_number("Noise (mm)", 0.05, min=0.0, max=10.0, step=0.0001)
+            self.sim_noise = gui.add_text(
+                "Noise (mm)", "0.05", hint="Standard deviation of the simulated tracker noise."
+            )
             self.sim_ranges = gui.add_dropdown(
                 "Sweep ranges", ("protocol", "limits"), initial_value="protocol"
             )
@@ -185,7 +206,13 @@ class SourceTab:
 
         @w.wire(self.sim_noise.on_update)
         def _(event: Any) -> None:
-            sim_edit(noise=float(event.target.value) / MM_PER_M)
+            noise = parse_nonnegative(event.target.value, "noise (mm)")
+            if noise > MAX_NOISE_MM:
+                raise InputError(
+                    f"at most {MAX_NOISE_MM:g} mm, got {event.target.value.strip()!r}",
+                    "noise (mm)",
+                )
+            sim_edit(noise=noise / MM_PER_M)
 
         @w.wire(self.sim_ranges.on_update)
         def _(event: Any) -> None:
@@ -207,21 +234,43 @@ class SourceTab:
     ) -> None:
         """Show what is loaded (after a load, or to undo a refused edit)."""
         self._shown_joint_types = joint_types
+        if inputs is not self._shown_inputs:  # another source: show its values
+            self._w.forget_refused(self._typed_fields())
+            self._shown_inputs = inputs
+        w = self._w
+        w.set(self.robot, inputs.robot if inputs.robot in self.robot.options else NO_ROBOT)
+        w.set(self.joint_types, joint_types)
+        w.set(self.home, format_home(home, joint_types))
+        w.set(self.offsets, format_offsets(offsets))
         with self._w.syncing():
-            self.robot.value = inputs.robot if inputs.robot in self.robot.options else NO_ROBOT
-            self.joint_types.value = joint_types
-            self.home.value = format_home(home, joint_types)
             self.units.value = inputs.units
-            self.offsets.value = format_offsets(offsets)
             sim = inputs.simulation
             self.sim_samples.value = sim.samples
-            self.sim_noise.value = round(sim.noise * MM_PER_M, 6)
+            if not math.isclose(
+                _as_float(self.sim_noise.value), sim.noise * MM_PER_M, rel_tol=1e-9
+            ):
+                self.sim_noise.value = format_number(sim.noise * MM_PER_M)
             self.sim_ranges.value = sim.ranges
             self.sim_seed.value = sim.seed
             for handle in (self.sim_samples, self.sim_noise, self.sim_ranges, self.sim_seed):
                 handle.disabled = not simulated
             self.units.disabled = simulated
             set_content(self.source_info, source_markdown)
+
+    def _typed_fields(self) -> tuple[Any, ...]:
+        return (self.joint_types, self.home, self.offsets, self.order, self.sim_noise)
+
+    def show_refused(self) -> None:
+        """Say which typed values are not applied (next to the fields)."""
+        labels = {
+            self.joint_types._impl.uuid: "Joint types",
+            self.home._impl.uuid: "Initial positions",
+            self.offsets._impl.uuid: "Tracked offset",
+            self.order._impl.uuid: "Joint order",
+            self.sim_noise._impl.uuid: "Noise (mm)",
+        }
+        with self._w.syncing():
+            set_content(self.refused_note, self._w.refused_markdown(labels))
 
     def show_staged(self, staged: StagedRecordings, *, in_use: bool = False) -> None:
         """What was uploaded and what the files could be identified as (``in_use``:
