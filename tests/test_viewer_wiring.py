@@ -134,7 +134,8 @@ def test_demo_is_ur3_recommended_with_one_row_per_joint(tab: Tab) -> None:
     assert tab.panels.source.joint_types.value == "RRRRRR"
     assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
     assert "Forward kinematics" in tab.panels.tables.comparison_table.content
-    assert "Axes 2-3" in tab.panels.diagnostics.text.content
+    assert "axes 2-3" in tab.panels.diagnostics.text.content
+    assert tab.panels.diagnostics.cards[0][0].label.startswith("Axes 2-3")
     assert len(tab.panels.layers.joint_sliders) == 6
     drawn = tab.controller.layers
     assert drawn["points"].has_content and drawn["stick"].has_content

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from dhscope.app.viewer.diagnosis_cards import PairCard
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
 from dhscope.app.viewer.state import ConventionChoice, Inputs
 from dhscope.app.viewer.tables import (
@@ -60,6 +61,8 @@ class Computed:
     """The Tables tab's markdown (DH table without highlight)."""
     seconds: float
     """Time the computation took (s)."""
+    cards: tuple[PairCard, ...] = ()
+    """The Diagnostics tab's cards (with the diagnoses)."""
 
     @property
     def has_nominal(self) -> bool:

@@ -36,6 +36,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.compute import Computed, Computer
+from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import SceneLayers
 from dhscope.app.viewer.panels import Panels
@@ -60,7 +61,7 @@ from dhscope.app.viewer.tabs.step import PHASE_MAX
 from dhscope.app.viewer.tabs.tables import TablesText
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
-from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
+from dhscope.identify.diagnostics import diagnose
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown, table_markdown
 from dhscope.identify.pipeline import Identification
@@ -352,19 +353,20 @@ class Controller:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
         try:
             diags = diagnose(computed.ident)
-            text = diagnosis_markdown(diags)
+            text = summary_markdown(diags)
+            cards = tuple(pair_cards(diags, computed.ident))
         except Exception as exc:  # a bug there must not cost the tab its identification
             self.report_error("Internal error", exc)
-            diags, text = (), "_The diagnosis failed (logged on the server)._"
+            diags, text, cards = (), "_The diagnosis failed (logged on the server)._", ()
         tables = replace(computed.tables, diagnosis=text)
-        done = replace(computed, diagnoses=diags, tables=tables)
+        done = replace(computed, diagnoses=diags, tables=tables, cards=cards)
         self.computer.remember(done)
         if self._computed is computed:
             self._computed = done
         with self._client.atomic():
             self._draw_diagnosis(done, view)
             if self._panels is not None:
-                self._panels.diagnostics.show(tables.diagnosis)
+                self._panels.diagnostics.show(tables.diagnosis, cards)
                 self._panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
         self._client.flush()
 
@@ -522,7 +524,7 @@ class Controller:
             )
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
-            panels.diagnostics.show(computed.tables.diagnosis)
+            panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
             panels.conventions.show_change(
                 f"**Last change:** {self.last_change}" if self.last_change else ""
             )

@@ -42,6 +42,8 @@ class Wiring:
         self.state = state
         self.actions = actions
         self._sync = threading.local()
+        self.has_nominal = False
+        """The loaded source has a nominal (the "nominal" rules resolve to it)."""
         self.transfer_of: Callable[[Any], str] = lambda handle: ""
         """The transfer id of the upload just finished on an upload button (set by the
         tab's :class:`~app.viewer.upload_notices.UploadNotices`)."""

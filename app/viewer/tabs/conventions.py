@@ -145,6 +145,7 @@ class ConventionsTab:
     def show(self, choice: ConventionChoice, conv: Conventions, has_nominal: bool) -> None:
         """Show the preset and every resolved convention."""
         self._has_nominal = has_nominal
+        self._w.has_nominal = has_nominal
         self._w.set(self.preset, choice.preset)
         for name, handle in self.inputs.items():
             value = getattr(conv, name)
