@@ -18,6 +18,7 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.export import escape_markdown
 from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.numbers import fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification, NominalComparison
 
 MM_PER_M = 1e3
@@ -104,38 +105,6 @@ def change_summary(before: DHTable, after: DHTable) -> str:
     else:
         tab = "table: " + ", ".join(cells)
     return f"{kin}; {tab}"
-
-
-MM_BELOW_M = 10.0
-"""Lengths below this (m) are shown in mm: an arm's dimensions and the sub-mm residuals."""
-
-M_BELOW_KM = 1000.0
-"""Lengths from :data:`MM_BELOW_M` up to this (m) are shown in m, beyond in km: strict
-normals of near-parallel pairs land hundreds of metres or kilometres away."""
-
-
-def fmt_length(metres: float, decimals: int = 2) -> str:
-    """One length format for the panels: mm below 10 m, then m, then km.
-
-    ``fmt_length(0.11237) == "112.37 mm"``, ``fmt_length(914.55) == "914.55 m"``,
-    ``fmt_length(1290.0) == "1.29 km"``; no "-0.00" for a value that rounds to zero.
-    """
-    if not math.isfinite(metres):
-        return "–"
-    size = abs(metres)
-    if size < MM_BELOW_M:
-        value, unit = metres * MM_PER_M, "mm"
-    elif size < M_BELOW_KM:
-        value, unit = metres, "m"
-    else:
-        value, unit = metres / M_BELOW_KM, "km"
-    return f"{round(value, decimals) + 0.0:.{decimals}f} {unit}"
-
-
-def fmt_angle(radians: float) -> str:
-    """An angle in degrees with the digits near-parallel pairs need (0.0041 deg)."""
-    deg = math.degrees(radians)
-    return f"{round(deg, 4) + 0.0:.4f} deg" if abs(deg) < 1 else f"{deg:.2f} deg"
 
 
 def convention_changes(before: Conventions, after: Conventions) -> list[str]:
