@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -177,17 +178,39 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     widget = tab.panels.conventions.inputs["parallel_origin"]
     widget.value = "paper"
     assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
+    # One line in the header, in the panel's words; the details in the Conventions tab.
     change = tab.controller.last_change
-    assert "parallel_origin" in change and "d2" in change and "112.3" in change
-    fk_mm = float(change.split("max FK difference ")[1].split(" mm")[0])
+    assert change.startswith("Parallel origin: nominal -> paper · FK moved ")
+    assert "\n" not in change and "parallel_origin" not in change
+    details = tab.panels.conventions.change_info.content
+    assert "- Parallel origin: nominal -> paper" in details and "112.3" in details
+    fk_mm = float(details.split("max FK difference ")[1].split(" mm")[0])
     assert fk_mm < 0.02  # same robot (within the noise of near-parallel fitted axes)
+    # The moved cells are marked in the DH table, for a moment.
+    d2 = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln.startswith("| 2 ")]
+    assert "<mark>112.3" in d2[0]
     widget.value = "previous-origin"
     assert abs(tab.table[1, 2]) < 0.05
-    assert "d2 112.3" in tab.controller.last_change
-    assert "-> -0.00 mm" in tab.controller.last_change or "-> 0.00 mm" in tab.controller.last_change
+    details = tab.panels.conventions.change_info.content
+    assert "d2 112.3" in details
+    assert "-> -0.00 mm" in details or "-> 0.00 mm" in details
     assert calls == []  # a convention change reuses the fits
     assert tab.panels.status.content.count("Last change") == 1
-    assert "Last change" in tab.panels.conventions.change_info.content
+    assert tab.panels.status.content.count("Parallel origin") == 1
+    assert wait_for(lambda: "<mark>" not in tab.panels.tables.dh_table.content, timeout=5)
+
+
+def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(tab: Tab) -> None:
+    tab.panels.conventions.preset.value = "paper"  # moves the FK by ~0.07 mm on the demo
+    details = tab.panels.conventions.change_info.content
+    assert "Preset" not in tab.controller.last_change  # fields, not the preset's name
+    assert "Copy previous x: off -> on" in details
+    assert "Recorded points from each model (RMS): previous" in details
+    old, new = (float(x) for x in re.findall(r"(\d+\.\d+) mm", details.split("(RMS)")[1])[:2])
+    # The recommended rules are exact for the simulated (noise 0.05 mm) demo: it fits
+    # the points better than the paper's approximations.
+    assert old < new
+    assert "the previous table fits them better" in details
 
 
 def test_circle_fit_change_refits_once(tab: Tab) -> None:

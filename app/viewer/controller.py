@@ -64,7 +64,12 @@ from dhscope.app.viewer.stepper import (
     step_blocks,
     step_count,
 )
-from dhscope.app.viewer.tables import change_summary, convention_changes
+from dhscope.app.viewer.tables import (
+    describe_change,
+    fit_comparison,
+    fit_verdict,
+    mark_cells,
+)
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
 from dhscope.app.viewer.tabs.tables import TablesText
@@ -73,12 +78,15 @@ from dhscope.app.viewer.urdf_model import UrdfModelLayer
 from dhscope.identify.diagnostics import diagnose
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown, table_markdown
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.pipeline import Identification, apply_tracked_offsets
 
 log = logging.getLogger(__name__)
 
 SCENE_ROOT = "/dhscope"
 """Scene node every drawing of a tab hangs from."""
+
+FLASH_SECONDS = 1.5
+"""Seconds the DH table cells a change moved stay marked: long enough to see which."""
 
 NOTIFY_SECONDS = 8.0
 """Seconds a success notification stays (errors stay until closed)."""
@@ -147,7 +155,11 @@ class Controller:
         self._drawn: tuple[object, ...] | None = None
         self._step_cache: tuple[Identification, tuple[int, int], StepBlocks] | None = None
         self.last_change = ""
-        """What the last change did (kinematics, table), as shown (markdown, escaped)."""
+        """What the last change did, in one line (the header's; markdown, escaped)."""
+        self.change_details = ""
+        """The last change in full (the Conventions tab's markdown)."""
+        self._flash: tuple[Identification, frozenset[tuple[int, int]], float] | None = None
+        self._fit_pending: tuple[Identification, Identification, LoadedSource] | None = None
         self.on_new_source: Callable[[], None] | None = None
         """Called after the first drawing of another source (the tab re-aims its camera)."""
         self.last_update_seconds = 0.0
@@ -322,6 +334,7 @@ class Controller:
         self.last_redraw_seconds = time.perf_counter() - start
         if computed.diagnoses is None:
             self._diagnose(computed, view)
+        self._score_change()
         for kind in requests.exports:
             self._send_export(kind, computed)
         if requests.save is not None:
@@ -444,15 +457,42 @@ class Controller:
         return previous
 
     def _describe_change(self, previous: Computed | None, new: Computed) -> None:
+        """The header's one line and the Conventions tab's details of what changed; the
+        changed cells flash; a change beyond the fit residuals is scored on the points."""
+        self._fit_pending = None
         if previous is None:
-            self.last_change = ""
+            self.last_change, self.change_details = "", ""
         elif previous.loaded is not new.loaded:
             self.last_change = f"Loaded {new.loaded.label}."
+            self.change_details = ""
         else:
-            changes = convention_changes(previous.conventions, new.conventions)
-            what = "; ".join(changes) if changes else "conventions"
-            summary = change_summary(previous.ident.table, new.ident.table)
-            self.last_change = f"{what}: {summary}"
+            change = describe_change(previous.ident, new.ident)
+            self.last_change, self.change_details = change.headline, change.details
+            if change.cells:
+                self._flash = (new.ident, change.cells, time.perf_counter() + FLASH_SECONDS)
+                timer = threading.Timer(FLASH_SECONDS, self.request_update)
+                timer.daemon = True
+                timer.start()
+            if change.moved_beyond_fits:
+                self._fit_pending = (previous.ident, new.ident, new.loaded)
+
+    def _score_change(self) -> None:
+        """After the redraw: which table fits the recorded points better (~20-60 ms)."""
+        pending, self._fit_pending = self._fit_pending, None
+        if pending is None:
+            return
+        before, after, loaded = pending
+        try:
+            points = apply_tracked_offsets(loaded.recording, loaded.tracked_offsets)
+            old, new = fit_comparison(before, after, points)
+        except Exception as exc:  # a scoring bug must not cost the change
+            self.report_error("Internal error", exc)
+            return
+        self.change_details += "\n\n" + fit_verdict(old, new)
+        if self._panels is not None:
+            with self._client.atomic():
+                self._panels.conventions.show_change(self.change_details)
+            self._client.flush()
 
     # ------------------------------------------------------------------ drawing
 
@@ -544,9 +584,7 @@ class Controller:
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
             panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
-            panels.conventions.show_change(
-                f"**Last change:** {self.last_change}" if self.last_change else ""
-            )
+            panels.conventions.show_change(self.change_details)
             panels.show_status(self._status(computed))
             panels.layers.set_joints(spec, q)
         elif self._drawn is not None and self._drawn[0] != tuple(q):
@@ -562,6 +600,9 @@ class Controller:
         dh = table_markdown(
             ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
         )
+        flash = self._flash
+        if flash is not None and flash[0] is ident and time.perf_counter() < flash[2]:
+            dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
         panels.tables.show_dh_table(dh)
         panels.step.show(
             count=step_count(ident),

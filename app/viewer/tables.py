@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from dhscope.app.viewer.tabs.conventions import NUMBER_SCALES
+from dhscope.app.viewer.tabs.conventions import NUMBER_SCALES, convention_label
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.export import escape_markdown
 from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.model_fit import model_rms
 from dhscope.identify.numbers import fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification, NominalComparison
 
@@ -107,22 +108,148 @@ def change_summary(before: DHTable, after: DHTable) -> str:
     return f"{kin}; {tab}"
 
 
+def _shown_value(name: str, value: object) -> str:
+    """A convention value as the panel shows it: deg / mm as typed, on / off for flags."""
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        scale = NUMBER_SCALES.get(name, (1.0, 0.0))[0]
+        return f"{value * scale:.6g}"
+    return str(value)
+
+
 def convention_changes(before: Conventions, after: Conventions) -> list[str]:
-    """``parallel_origin paper -> previous-origin`` for every field that differs."""
+    """Every field that differs, in the panel's words: ``Parallel origin: nominal -> paper``,
+    ``Angle tol. (deg): 0.5 -> 0.003``, ``Copy previous x: off -> on``."""
     out = []
     for f in fields(Conventions):
         if f.name == "preset":
             continue
         a, b = getattr(before, f.name), getattr(after, f.name)
         if a != b:
-            if isinstance(a, float):
-                # As typed in the panel: degrees and millimetres, not SI.
-                scale = NUMBER_SCALES.get(f.name, (1.0, 0.0))[0]
-                unit = {"angle_tolerance": " deg", "distance_tolerance": " mm"}.get(f.name, "")
-                out.append(f"`{f.name}` {a * scale:.6g} -> {b * scale:.6g}{unit}")
-            else:
-                out.append(f"`{f.name}` {a} -> {b}")
+            label = convention_label(f.name)
+            out.append(f"{label}: {_shown_value(f.name, a)} -> {_shown_value(f.name, b)}")
     return out
+
+
+def changed_positions(before: DHTable, after: DHTable) -> set[tuple[int, int]]:
+    """(row 1-based, column in :data:`PARAM_NAMES`) of the cells whose shown value changed."""
+    if before.n != after.n:
+        return set()
+    old, new = shown_values(before), shown_values(after)
+    moved = np.abs(new - old) >= MIN_CELL_CHANGE
+    return {(int(i) + 1, int(c)) for i, c in zip(*np.nonzero(moved), strict=True)}
+
+
+FIRST_PARAM_CELL = 2
+"""Cells of a DH table row before ``a`` (``i``, ``type``) in :func:`table_markdown`."""
+
+
+def mark_cells(markdown: str, cells: set[tuple[int, int]]) -> str:
+    """The DH table's markdown with ``cells`` marked (``<mark>``): what a change moved."""
+    if not cells:
+        return markdown
+    out = []
+    for line in markdown.splitlines():
+        parts = line.split("|")
+        if len(parts) > 7 and parts[1].strip().isdigit():
+            row = int(parts[1].strip())
+            for col in range(4):
+                if (row, col) in cells:
+                    k = 1 + FIRST_PARAM_CELL + col
+                    parts[k] = f" <mark>{parts[k].strip()}</mark> "
+            line = "|".join(parts)
+        out.append(line)
+    return "\n".join(out) + ("\n" if markdown.endswith("\n") else "")
+
+
+def fit_comparison(
+    before: Identification, after: Identification, points: Sequence[np.ndarray]
+) -> tuple[float, float]:
+    """RMS distance (m) of the recorded points from the previous and the new model."""
+    old, _ = model_rms(before.table, before.home, points)
+    new, _ = model_rms(after.table, after.home, points)
+    return old, new
+
+
+def fit_residual(ident: Identification) -> float | None:
+    """RMS of the axis fits' residuals (m): the scale below which the kinematics did not
+    move, as far as the measurement can tell (None: exact axes, no fits)."""
+    if not ident.fits:
+        return None
+    values = [f.rms_radial**2 + f.rms_plane**2 for f in ident.fits]
+    values = [v for v in values if math.isfinite(v)]
+    return math.sqrt(sum(values) / len(values)) if values else None
+
+
+@dataclass(frozen=True)
+class ChangeText:
+    """What a change did, in the panel's words."""
+
+    headline: str
+    """One line for the status: the first change, FK movement, how many cells."""
+    details: str
+    """Markdown for the Conventions tab: every change, the kinematics, the cells."""
+    cells: frozenset[tuple[int, int]]
+    """Cells that changed (highlighted for a moment)."""
+    moved_beyond_fits: bool
+    """The kinematics moved by more than the fits' residuals: the fit to the measured
+    points is worth comparing."""
+
+
+def describe_change(before: Identification, after: Identification) -> ChangeText:
+    """The convention change from ``before`` to ``after`` (same source)."""
+    changes = convention_changes(before.conventions, after.conventions) or ["conventions"]
+    fk = fk_difference(before.table, after.table)
+    cells = changed_positions(before.table, after.table)
+    cell_text = changed_cells(before.table, after.table)
+    head = changes[0] + (f" (+{len(changes) - 1} more)" if len(changes) > 1 else "")
+    kin = "another chain" if fk is None else f"FK moved {fk * MM_PER_M:.3f} mm"
+    n_cells = (
+        f"{len(cells)} cell{'s' if len(cells) != 1 else ''} changed"
+        if cells
+        else ("table unchanged")
+    )
+    headline = f"{head} · {kin} · {n_cells}"
+    lines = ["**Last change**", *[f"- {c}" for c in changes]]
+    if fk is None:
+        lines.append("\nKinematics: a different chain (joint types changed).")
+    else:
+        lines.append(
+            f"\nKinematics: max FK difference {fk * MM_PER_M:.3f} mm over {CHANGE_SAMPLES} "
+            "random configurations."
+        )
+    if not cell_text:
+        lines.append("Table: unchanged.")
+    elif len(cell_text) > MAX_CHANGED_CELLS:
+        more = len(cell_text) - MAX_CHANGED_CELLS
+        lines.append("Table: " + ", ".join(cell_text[:MAX_CHANGED_CELLS]) + f" and {more} more.")
+    else:
+        lines.append("Table: " + ", ".join(cell_text) + ".")
+    residual = fit_residual(after)
+    beyond = fk is not None and residual is not None and fk > residual
+    return ChangeText(headline, "\n".join(lines), frozenset(cells), beyond)
+
+
+def fit_verdict(old: float, new: float) -> str:
+    """Which table fits the measured points better, in one sentence (markdown)."""
+    if abs(old - new) < FIT_TIE:
+        better = "both fit them equally"
+    else:
+        better = (
+            "the new table fits them better"
+            if new < old
+            else ("the previous table fits them better")
+        )
+    return (
+        "The kinematics moved by more than the fit residuals. Recorded points from each "
+        f"model (RMS): previous {old * MM_PER_M:.3f} mm, new {new * MM_PER_M:.3f} mm: "
+        f"{better}."
+    )
+
+
+FIT_TIE = 1e-6
+"""Fits within this (m, 1 um) of each other are reported as equal."""
 
 
 def _mm(value: float) -> str:
@@ -205,14 +332,20 @@ def warnings_markdown(ident: Identification, extra: Sequence[str] = ()) -> str:
 __all__ = [
     "CHANGE_SAMPLES",
     "MAX_CHANGED_CELLS",
+    "ChangeText",
     "change_summary",
     "changed_cells",
     "convention_changes",
+    "describe_change",
     "difference_markdown",
+    "fit_comparison",
     "fit_quality_markdown",
+    "fit_residual",
+    "fit_verdict",
     "fk_difference",
     "fmt_angle",
     "fmt_length",
+    "mark_cells",
     "relations_markdown",
     "shown_values",
     "warnings_markdown",
