@@ -23,9 +23,12 @@ import numpy as np
 from dhscope.identify.dh import DHTable
 from dhscope.identify.kinematics import frame_poses
 
-POINT_ITERATIONS = 8
-"""Alternations of the tracked-point estimate: converges to < 1 um in 3-5 on the
-paper's recordings (a well-posed 3-unknown least squares)."""
+POINT_ITERATIONS = 60
+"""Most alternations of the tracked-point estimate. It converges linearly: on a
+simulated UR3 the point is 0.5 mm off after 8, 2 um after 16, 1e-11 m after 32."""
+
+POINT_TOLERANCE = 1e-9
+"""Stop once the estimated point moves by less than this (m) in one alternation."""
 
 
 def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
@@ -78,11 +81,13 @@ def model_rms(
                 rows_b.append(x - o - np.einsum("mij,j->mi", rot, t_n - o))
         a = np.concatenate(rows_a).reshape(-1, 3)
         b = np.concatenate(rows_b).reshape(-1)
-        p_n, *_ = np.linalg.lstsq(a, b, rcond=None)
+        previous, (p_n, *_) = p_n, np.linalg.lstsq(a, b, rcond=None)
         residuals = a @ p_n - b
+        if np.linalg.norm(p_n - previous) < POINT_TOLERANCE:
+            break
     flat = np.concatenate([residuals, *across])
     rms = float(np.sqrt(np.mean(flat.reshape(-1, 3) ** 2) * 3))
     return rms, p_n
 
 
-__all__ = ["POINT_ITERATIONS", "model_rms"]
+__all__ = ["POINT_ITERATIONS", "POINT_TOLERANCE", "model_rms"]
