@@ -200,16 +200,21 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     assert wait_for(lambda: "<mark>" not in tab.panels.tables.dh_table.content, timeout=5)
 
 
-def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(tab: Tab) -> None:
-    tab.panels.conventions.preset.value = "paper"  # moves the FK by ~0.07 mm on the demo
+def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(
+    tab: Tab, faria_data: Path
+) -> None:
+    for name, content in _ur3_files(faria_data):
+        upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.source.apply_uploads)
+    tab.panels.conventions.preset.value = "paper"  # moves the FK by ~0.08 mm (UR3)
     details = tab.panels.conventions.change_info.content
     assert "Preset" not in tab.controller.last_change  # fields, not the preset's name
     assert "Copy previous x: off -> on" in details
     assert "Recorded points from each model (RMS): previous" in details
     old, new = (float(x) for x in re.findall(r"(\d+\.\d+) mm", details.split("(RMS)")[1])[:2])
-    # The recommended rules are exact for the simulated (noise 0.05 mm) demo: it fits
-    # the points better than the paper's approximations.
-    assert old < new
+    # The paper's approximating rules (frames not orthonormal, x copied) fit the
+    # paper's own UR3 recording worse than the recommended ones: ~0.10 against 0.04 mm.
+    assert old < new - 0.01
     assert "the previous table fits them better" in details
 
 
