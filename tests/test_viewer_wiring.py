@@ -9,7 +9,9 @@ Uploads cannot be assigned; :func:`upload` fires the upload callbacks as viser d
 
 from __future__ import annotations
 
+import html
 import math
+import re
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -82,6 +84,11 @@ def open_tab(app: ViewerApp) -> Tab:
     return tab
 
 
+def plain(markdown: str) -> str:
+    """Markdown as read on screen: escapes undone (``\\.`` -> ``.``, ``&#39;`` -> ``'``)."""
+    return html.unescape(markdown).replace("\\", "")
+
+
 def upload(handle, name: str, content: bytes) -> None:
     """What viser does when a browser finishes an upload: set the value, fire the callbacks."""
     handle._impl.value = UploadedFile(name=name, content=content)
@@ -128,7 +135,8 @@ def test_demo_is_ur3_recommended_with_one_row_per_joint(tab: Tab) -> None:
     assert tab.panels.source.joint_types.value == "RRRRRR"
     assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
     assert "Forward kinematics" in tab.panels.tables.comparison_table.content
-    assert "Axes 2-3" in tab.panels.diagnostics.text.content
+    assert "axes 2-3" in tab.panels.diagnostics.text.content
+    assert tab.panels.diagnostics.cards[0][0].label.startswith("Axes 2-3")
     assert len(tab.panels.layers.joint_sliders) == 6
     drawn = tab.controller.layers
     assert drawn["points"].has_content and drawn["stick"].has_content
@@ -170,17 +178,44 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     widget = tab.panels.conventions.inputs["parallel_origin"]
     widget.value = "paper"
     assert tab.table[1, 2] == pytest.approx(112.36, abs=0.2)
+    # One line in the header, in the panel's words; the details in the Conventions tab.
     change = tab.controller.last_change
-    assert "parallel_origin" in change and "d2" in change and "112.3" in change
-    fk_mm = float(change.split("max FK difference ")[1].split(" mm")[0])
+    assert change.startswith("Parallel origin: nominal -> paper · FK moved ")
+    assert "\n" not in change and "parallel_origin" not in change
+    details = tab.panels.conventions.change_info.content
+    assert "- Parallel origin: nominal -> paper" in details and "112.3" in details
+    fk_mm = float(details.split("max FK difference ")[1].split(" mm")[0])
     assert fk_mm < 0.02  # same robot (within the noise of near-parallel fitted axes)
+    # The moved cells are marked in the DH table, for a moment.
+    d2 = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln.startswith("| 2 ")]
+    assert "<mark>112.3" in d2[0]
     widget.value = "previous-origin"
     assert abs(tab.table[1, 2]) < 0.05
-    assert "d2 112.3" in tab.controller.last_change
-    assert "-> -0.00 mm" in tab.controller.last_change or "-> 0.00 mm" in tab.controller.last_change
+    details = tab.panels.conventions.change_info.content
+    assert "d2 112.3" in details
+    assert "-> -0.00 mm" in details or "-> 0.00 mm" in details
     assert calls == []  # a convention change reuses the fits
     assert tab.panels.status.content.count("Last change") == 1
-    assert "Last change" in tab.panels.conventions.change_info.content
+    assert tab.panels.status.content.count("Parallel origin") == 1
+    assert wait_for(lambda: "<mark>" not in tab.panels.tables.dh_table.content, timeout=5)
+
+
+def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(
+    tab: Tab, faria_data: Path
+) -> None:
+    for name, content in _ur3_files(faria_data):
+        upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.source.apply_uploads)
+    tab.panels.conventions.preset.value = "paper"  # moves the FK by ~0.08 mm (UR3)
+    details = tab.panels.conventions.change_info.content
+    assert "Preset" not in tab.controller.last_change  # fields, not the preset's name
+    assert "Copy previous x: off -> on" in details
+    assert "Recorded points from each model (RMS): previous" in details
+    old, new = (float(x) for x in re.findall(r"(\d+\.\d+) mm", details.split("(RMS)")[1])[:2])
+    # The paper's approximating rules (frames not orthonormal, x copied) fit the
+    # paper's own UR3 recording worse than the recommended ones: ~0.10 against 0.04 mm.
+    assert old < new - 0.01
+    assert "the previous table fits them better" in details
 
 
 def test_circle_fit_change_refits_once(tab: Tab) -> None:
@@ -208,24 +243,50 @@ def test_preset_resets_overrides_and_shows_the_presets_values(tab: Tab) -> None:
 
 def test_tolerances_are_typed_in_degrees_and_mm(tab: Tab) -> None:
     angle = tab.panels.conventions.inputs["angle_tolerance"]
-    assert angle.value == pytest.approx(0.5)  # degrees shown
-    angle.value = 0.001  # below the fitted 0.003-0.004 deg: pairs 2-3, 3-4 become skew
+    assert angle.value == "0.5"  # degrees shown
+    angle.value = "0.003"  # below the fitted ~0.004 deg of pair 2-3: it becomes skew
     conv = tab.controller.computed.conventions
-    assert conv.angle_tolerance == pytest.approx(math.radians(0.001))
+    assert conv.angle_tolerance == pytest.approx(math.radians(0.003), rel=1e-12)
+    assert angle.value == "0.003"  # kept as typed, not rounded to a step
     kinds = [r.kind for r in tab.controller.computed.ident.relations]
-    assert kinds[1] == "skew" and kinds[2] == "skew"
+    assert kinds[1] == "skew"
     assert "classified skew" in tab.panels.tables.dh_table.content  # warned in the table
-    tab.panels.conventions.inputs["distance_tolerance"].value = 2.0
-    assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(2e-3)
+    tab.panels.conventions.inputs["distance_tolerance"].value = "0.0005"
+    assert tab.controller.computed.conventions.distance_tolerance == pytest.approx(5e-7)
+    assert tab.panels.conventions.inputs["distance_tolerance"].value == "0.0005"
+
+
+def test_fields_of_the_other_tolerance_mode_are_disabled(tab: Tab) -> None:
+    inputs = tab.panels.conventions.inputs
+    assert inputs["raw_tolerance"].disabled  # metric by default (recommended)
+    assert not inputs["angle_tolerance"].disabled
+    inputs["tolerance_mode"].value = "raw"
+    assert not inputs["raw_tolerance"].disabled
+    assert inputs["angle_tolerance"].disabled and inputs["distance_tolerance"].disabled
+
+
+def test_simulated_noise_keeps_what_was_typed(tab: Tab) -> None:
+    tab.panels.source.sim_noise.value = "0.0005"
+    assert tab.controller.computed.loaded.inputs.simulation.noise == pytest.approx(5e-7)
+    assert tab.panels.source.sim_noise.value == "0.0005"
+    tab.panels.source.sim_noise.value = "-1"
+    assert "'-1'" in plain(tab.panels.source.refused_note.content)
+    assert tab.controller.computed.loaded.inputs.simulation.noise == pytest.approx(5e-7)
 
 
 def test_zero_tolerance_is_refused_and_the_panel_set_back(tab: Tab) -> None:
     before = tab.controller.computed
     widget = tab.panels.conventions.inputs["angle_tolerance"]
-    widget.value = 0.0
-    assert tab.errors() and "positive" in tab.errors()[-1][1]
+    widget.value = "0.0"
+    note = plain(tab.panels.conventions.refused_note.content)
+    assert "positive" in note and "'0.0'" in note  # the value as typed
     assert tab.controller.computed is before
-    assert widget.value == pytest.approx(0.5)
+    assert widget.value == "0.0"  # kept while the user types on
+    widget.value = "0,003"
+    assert "'0,003'" in plain(tab.panels.conventions.refused_note.content)
+    tab.panels.conventions.preset.value = "paper"  # the preset's values replace it
+    assert tab.panels.conventions.refused_note.content == ""
+    assert widget.value == "0.5"
 
 
 def test_switching_back_reuses_the_identification(tab: Tab) -> None:
@@ -250,15 +311,22 @@ def test_uploading_the_ur3_recordings_gives_table_ii_under_the_paper_preset(
     files = _ur3_files(faria_data)
     for name, content in files[:5]:
         upload(tab.panels.source.recording_upload, name, content)
-        assert tab.controller.computed.loaded.simulated  # not identified before the 6th
+        assert tab.controller.computed.loaded.simulated  # staged, not identified
     assert r"j5\.csv" in tab.panels.source.staged_info.content  # escaped markdown
     upload(tab.panels.source.recording_upload, *files[5])
+    # Six files: the panel asks which 6-joint robot's protocol goes with them.
+    assert "Identify as irb140, mico, ur3 or none (RRRRRR)?" in (
+        tab.panels.source.staged_info.content
+    )
+    assert tab.controller.computed.loaded.simulated  # not before the user says so
+    assert tab.panels.source.identify_as.value == "ur3"  # the loaded robot fits: offered
+    click(tab.panels.source.apply_uploads)
     comp = tab.controller.computed
     assert not comp.loaded.simulated
     assert comp.loaded.sources == tuple(f"j{k}.csv" for k in range(1, 7))
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     assert comp.ident.comparison is not None  # the UR3's nominal, from the robot
-    assert "(identified)" in tab.panels.source.staged_info.content
+    assert "**Identified** as ur3" in tab.panels.source.staged_info.content
     assert not tab.errors()
 
 
@@ -267,7 +335,8 @@ def test_joint_order_comes_from_the_names_and_is_editable(tab: Tab, faria_data: 
     files = _ur3_files(faria_data)
     for name, content in reversed(files):
         upload(tab.panels.source.recording_upload, name, content)
-    # Identified at the 6th upload, in name order whatever the upload order.
+    click(tab.panels.source.apply_uploads)
+    # Identified in name order whatever the upload order.
     assert tab.panels.source.order.value == "j1.csv, j2.csv, j3.csv, j4.csv, j5.csv, j6.csv"
     np.testing.assert_allclose(tab.table, np.array(UR3_TABLE_II), atol=TABLE_II_TOL)
     tab.panels.source.order.value = "j1.csv, j2.csv, j3.csv"  # not every file: refused
@@ -305,13 +374,25 @@ def test_upload_names_are_escaped(tab: Tab, faria_data: Path) -> None:
     assert "&lt;img" in tab.panels.source.staged_info.content
 
 
-def test_bad_home_is_refused_and_set_back(tab: Tab) -> None:
+def test_bad_home_is_refused_beside_the_field_while_typing(tab: Tab) -> None:
+    """Text fields arrive at every keystroke: a text on its way ("0, 0, -9") is said
+    not applied next to the field, kept there, and never notified."""
+    before = tab.controller.computed
     tab.panels.source.home.value = "0, 0, nope"
-    assert "initial positions" in tab.errors()[-1][1]
-    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    note = plain(tab.panels.source.refused_note.content)
+    assert "initial positions" in note and "nope" in note
+    assert tab.panels.source.home.value == "0, 0, nope"  # the user's text stays
     tab.panels.source.home.value = "1, 2, 3"
-    assert "3 values for 6 joints" in tab.errors()[-1][1]
-    assert tab.panels.source.home.value == "0, 0, -90, 0, 90, 0"
+    assert "3 values for 6 joints" in plain(tab.panels.source.refused_note.content)
+    assert tab.controller.computed is before
+    assert not tab.errors()
+    tab.panels.source.home.value = "0, 0, -90, 0, 90, 10"  # corrected: applied
+    assert tab.panels.source.refused_note.content == ""
+    assert tab.controller.computed.loaded.home[5] == pytest.approx(math.radians(10))
+    tab.panels.source.home.value = "0, 0, "
+    tab.panels.source.robot.value = "irb140"  # another source: its values shown
+    assert tab.panels.source.home.value == "0, 0, 0, 0, 0, 0"
+    assert tab.panels.source.refused_note.content == ""
 
 
 def test_typed_values_are_converted_to_si() -> None:
@@ -487,6 +568,7 @@ def test_session_with_embedded_recordings_reloads_the_same_table(
     tab.panels.conventions.preset.value = "paper"
     for name, content in _ur3_files(faria_data):
         upload(tab.panels.source.recording_upload, name, content)
+    click(tab.panels.source.apply_uploads)
     click(tab.panels.session.export_buttons["session"])
     name, data = tab.downloads[-1]
     tab.panels.source.robot.value = "irb140"
@@ -543,6 +625,7 @@ def test_two_tabs_are_independent(app: ViewerApp, tab: Tab, faria_data: Path) ->
         tab.panels.layers.joint_sliders[1].value = 20.0
         for name, content in _ur3_files(faria_data):
             upload(tab.panels.source.recording_upload, name, content)
+        click(tab.panels.source.apply_uploads)
         assert not tab.controller.computed.loaded.simulated
         assert other.controller.computed.loaded.simulated
         assert abs(other.table[1, 2]) < 0.5

@@ -37,6 +37,7 @@ import viser
 
 from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
+from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
 from dhscope.app.viewer.panels import Panels
@@ -44,11 +45,12 @@ from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.readout import end_effector
 from dhscope.app.viewer.session_io import SessionFiles
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
-from dhscope.app.viewer.staging import UploadStager
+from dhscope.app.viewer.staging import UploadOutcome, UploadStager
 from dhscope.app.viewer.state import (
     ConventionChoice,
     ExportKind,
     Inputs,
+    Requests,
     SessionLoad,
     SessionState,
     StagedRecordings,
@@ -62,19 +64,29 @@ from dhscope.app.viewer.stepper import (
     step_blocks,
     step_count,
 )
-from dhscope.app.viewer.tables import change_summary, convention_changes
+from dhscope.app.viewer.tables import (
+    describe_change,
+    fit_comparison,
+    fit_verdict,
+    mark_cells,
+)
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
+from dhscope.app.viewer.tabs.tables import TablesText
+from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
-from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
+from dhscope.identify.diagnostics import diagnose
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown, table_markdown
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.pipeline import Identification, apply_tracked_offsets
 
 log = logging.getLogger(__name__)
 
 SCENE_ROOT = "/dhscope"
 """Scene node every drawing of a tab hangs from."""
+
+FLASH_SECONDS = 1.5
+"""Seconds the DH table cells a change moved stay marked: long enough to see which."""
 
 NOTIFY_SECONDS = 8.0
 """Seconds a success notification stays (errors stay until closed)."""
@@ -110,8 +122,11 @@ class Controller:
         max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
         loader: Callable[..., LoadedSource] = load_source,
         shared: Sequence[LoadedSource] = (),
+        notices: UploadNotices | None = None,
     ) -> None:
         self._client = client
+        self._notices = notices
+        self._errors = 0
         self._state = state
         self._panels: Panels | None = None
         self.computer = Computer(max_upload_bytes=max_upload_bytes, loader=loader, shared=shared)
@@ -140,7 +155,11 @@ class Controller:
         self._drawn: tuple[object, ...] | None = None
         self._step_cache: tuple[Identification, tuple[int, int], StepBlocks] | None = None
         self.last_change = ""
-        """What the last change did (kinematics, table), as shown (markdown, escaped)."""
+        """What the last change did, in one line (the header's; markdown, escaped)."""
+        self.change_details = ""
+        """The last change in full (the Conventions tab's markdown)."""
+        self._flash: tuple[Identification, frozenset[tuple[int, int]], float] | None = None
+        self._fit_pending: tuple[Identification, Identification, LoadedSource] | None = None
         self.on_new_source: Callable[[], None] | None = None
         """Called after the first drawing of another source (the tab re-aims its camera)."""
         self.last_update_seconds = 0.0
@@ -190,6 +209,7 @@ class Controller:
         a field is replaced by the value in use.
         """
         self._drawn = None
+        self._errors += 1
         if isinstance(exc, InputError):
             body = str(exc)
         else:
@@ -237,15 +257,61 @@ class Controller:
     def _process(self, start: float) -> None:
         with self._state.lock:
             requests = self._state.take_requests()
+        errors_before = self._errors
         if requests.load is not None:
             self._load_session(requests.load)
-        computed = self._computed
-        expected = computed.loaded.n if computed is not None else None
-        if self.stager.stage(requests, expected):
+        changed, outcomes = self.stager.stage(requests)
+        for outcome in outcomes:
+            self._notify_upload(outcome)
+        if changed:
             self._drawn = None  # show the staged list
         with self._state.lock:
             inputs, choice = self._state.inputs, self._state.conventions
             view = copy.deepcopy(self._state.view)
+        try:
+            self._process_inputs(inputs, choice, view, requests, start)
+        finally:
+            self._settle_uploads(inputs, ok=self._errors == errors_before)
+
+    def _notify_upload(self, outcome: UploadOutcome) -> None:
+        """The upload's own notice says what became of it (else a notification)."""
+        upload, notices = outcome.upload, self._notices
+        name = upload.name[:80] or "upload"
+        if outcome.error is not None:
+            if notices is None or not notices.finish(
+                upload.transfer, "Upload refused", str(outcome.error), ok=False
+            ):
+                self.report_error("Upload refused", outcome.error)
+            else:
+                self._drawn = None
+        elif notices is not None:
+            notices.finish(upload.transfer, f"{name} received", outcome.summary, ok=True)
+
+    def _settle_uploads(self, inputs: Inputs, *, ok: bool) -> None:
+        """URDF and session uploads: their notice says loaded, or goes (the error says)."""
+        notices = self._notices
+        if notices is None:
+            return
+        for upload in (inputs.urdf_upload,):
+            if upload is None or not upload.transfer:
+                continue
+            if ok:
+                notices.finish(upload.transfer, f"{upload.name[:80]} loaded", "", ok=True)
+            else:
+                notices.drop(upload.transfer)
+
+    def _process_inputs(
+        self,
+        inputs: Inputs,
+        choice: ConventionChoice,
+        view: ViewState,
+        requests: Requests,
+        start: float,
+    ) -> None:
+        if inputs.is_empty:
+            self._draw_empty(inputs)
+            return
+        was_empty = self._drawn == ("empty",)
         previous = self._computed
         full = False
         if previous is None or previous.loaded.inputs is not inputs or previous.choice != choice:
@@ -259,13 +325,16 @@ class Controller:
         computed = self._computed
         assert computed is not None
         self._draw(computed, view, full=full or self._drawn is None)
-        new_source = full and previous is not None and previous.loaded is not computed.loaded
+        new_source = full and (
+            was_empty or (previous is not None and previous.loaded is not computed.loaded)
+        )
         if new_source and self.on_new_source is not None:
             self.on_new_source()  # another robot: frame it, as on connect
         self._client.flush()
         self.last_redraw_seconds = time.perf_counter() - start
         if computed.diagnoses is None:
             self._diagnose(computed, view)
+        self._score_change()
         for kind in requests.exports:
             self._send_export(kind, computed)
         if requests.save is not None:
@@ -275,23 +344,57 @@ class Controller:
         if view.playing:
             self.player.start()
 
+    def _draw_empty(self, inputs: Inputs) -> None:
+        """Nothing to identify ("(none)" and no files): a valid state, not an error."""
+        if self._computed is None and self._drawn == ("empty",):
+            return
+        self._computed = None
+        self.last_change = ""
+        panels = self._panels
+        with self._client.atomic():
+            self.layers.remove()
+            self.stepper.remove()
+            self.urdf_model.remove()
+            self.diagnosis_layer.remove()
+            if panels is not None:
+                with self._state.lock:
+                    staged = self._state.staged
+                    staged = StagedRecordings(
+                        list(staged.files), staged.order, staged.identify_as, staged.ignored
+                    )
+                panels.source.show_empty(inputs)
+                panels.source.show_staged(staged)
+                empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
+                panels.tables.show(empty)
+                panels.diagnostics.show("_Nothing identified yet._")
+                panels.layers.set_joints(JointSliderSpec("", (), ()), ())
+                panels.layers.show_layers({}, ())
+                panels.step.show(count=1, step=0, phase=0.0, stepping=False, playing=False, text="")
+                panels.show_status(
+                    "**Nothing loaded.** Load tab: upload recordings (one file per joint, "
+                    "or a zip), open a URDF, or pick a robot."
+                )
+        self._drawn = ("empty",)
+        self._client.flush()
+
     def _diagnose(self, computed: Computed, view: ViewState) -> None:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
         try:
             diags = diagnose(computed.ident)
-            text = diagnosis_markdown(diags)
+            text = summary_markdown(diags)
+            cards = tuple(pair_cards(diags, computed.ident))
         except Exception as exc:  # a bug there must not cost the tab its identification
             self.report_error("Internal error", exc)
-            diags, text = (), "_The diagnosis failed (logged on the server)._"
+            diags, text, cards = (), "_The diagnosis failed (logged on the server)._", ()
         tables = replace(computed.tables, diagnosis=text)
-        done = replace(computed, diagnoses=diags, tables=tables)
+        done = replace(computed, diagnoses=diags, tables=tables, cards=cards)
         self.computer.remember(done)
         if self._computed is computed:
             self._computed = done
         with self._client.atomic():
             self._draw_diagnosis(done, view)
             if self._panels is not None:
-                self._panels.diagnostics.show(tables.diagnosis)
+                self._panels.diagnostics.show(tables.diagnosis, cards)
                 self._panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
         self._client.flush()
 
@@ -354,15 +457,42 @@ class Controller:
         return previous
 
     def _describe_change(self, previous: Computed | None, new: Computed) -> None:
+        """The header's one line and the Conventions tab's details of what changed; the
+        changed cells flash; a change beyond the fit residuals is scored on the points."""
+        self._fit_pending = None
         if previous is None:
-            self.last_change = ""
+            self.last_change, self.change_details = "", ""
         elif previous.loaded is not new.loaded:
             self.last_change = f"Loaded {new.loaded.label}."
+            self.change_details = ""
         else:
-            changes = convention_changes(previous.conventions, new.conventions)
-            what = "; ".join(changes) if changes else "conventions"
-            summary = change_summary(previous.ident.table, new.ident.table)
-            self.last_change = f"{what}: {summary}"
+            change = describe_change(previous.ident, new.ident)
+            self.last_change, self.change_details = change.headline, change.details
+            if change.cells:
+                self._flash = (new.ident, change.cells, time.perf_counter() + FLASH_SECONDS)
+                timer = threading.Timer(FLASH_SECONDS, self.request_update)
+                timer.daemon = True
+                timer.start()
+            if change.moved_beyond_fits:
+                self._fit_pending = (previous.ident, new.ident, new.loaded)
+
+    def _score_change(self) -> None:
+        """After the redraw: which table fits the recorded points better (~20-60 ms)."""
+        pending, self._fit_pending = self._fit_pending, None
+        if pending is None:
+            return
+        before, after, loaded = pending
+        try:
+            points = apply_tracked_offsets(loaded.recording, loaded.tracked_offsets)
+            old, new = fit_comparison(before, after, points)
+        except Exception as exc:  # a scoring bug must not cost the change
+            self.report_error("Internal error", exc)
+            return
+        self.change_details += "\n\n" + fit_verdict(old, new)
+        if self._panels is not None:
+            with self._client.atomic():
+                self._panels.conventions.show_change(self.change_details)
+            self._client.flush()
 
     # ------------------------------------------------------------------ drawing
 
@@ -378,6 +508,7 @@ class Controller:
         lines = [f"{computed.loaded.label}. Conventions: **{preset}**."]
         if conv.sign_rule == "nominal" or conv.parallel_origin == "nominal":
             lines[0] += " Free choices follow the nominal."
+        lines += [f"⚠ {escape_markdown(w)}" for w in computed.loaded.warnings]
         if self.last_change:
             lines.append(f"**Last change:** {self.last_change}")
         return "\n\n".join(lines)
@@ -434,7 +565,9 @@ class Controller:
                 staged = self._state.staged
                 inputs, staged = (
                     self._state.inputs,
-                    StagedRecordings(list(staged.files), staged.order),
+                    StagedRecordings(
+                        list(staged.files), staged.order, staged.identify_as, staged.ignored
+                    ),
                 )
             panels.source.show_inputs(
                 inputs,
@@ -450,10 +583,8 @@ class Controller:
             )
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
-            panels.diagnostics.show(computed.tables.diagnosis)
-            panels.conventions.show_change(
-                f"**Last change:** {self.last_change}" if self.last_change else ""
-            )
+            panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
+            panels.conventions.show_change(self.change_details)
             panels.show_status(self._status(computed))
             panels.layers.set_joints(spec, q)
         elif self._drawn is not None and self._drawn[0] != tuple(q):
@@ -469,6 +600,9 @@ class Controller:
         dh = table_markdown(
             ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
         )
+        flash = self._flash
+        if flash is not None and flash[0] is ident and time.perf_counter() < flash[2]:
+            dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
         panels.tables.show_dh_table(dh)
         panels.step.show(
             count=step_count(ident),
@@ -500,6 +634,7 @@ class Controller:
             lines.append("Nominal: the robot's DH table.")
         elif computed.model is not None:
             lines.append("Nominal: the URDF's exact model DH (same conventions).")
+        lines += [f"- ⚠ {escape_markdown(w)}" for w in loaded.warnings]
         notes = [*self.urdf_model.notes]
         lines += [f"- {escape_markdown(n)}" for n in notes]
         return "\n\n".join(lines)
