@@ -39,18 +39,33 @@ import re
 import stat
 import tempfile
 import unicodedata
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, fields
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path, PurePosixPath
-from typing import Any, Literal, get_args
+from typing import Annotated, Any, Literal
 
+import msgspec
 import numpy as np
 import yaml
+from msgspec import Meta
 
 from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices, resolve_conventions
 from dhscope.identify.errors import InputError
-from dhscope.identify.readers import MAX_JOINTS, MIN_DISTINCT_POINTS, UnitsOption
+from dhscope.identify.readers import MIN_DISTINCT_POINTS, UnitsOption
 from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.robots import bundled_robot_names
+from dhscope.identify.schema import (
+    MAX_ABS_LENGTH,
+    MAX_JOINTS,
+    JointTypes,
+    bounded,
+    check_one_line,
+    convert,
+    kind,
+    line_of,
+    positive,
+)
+from dhscope.identify.yaml_safe import load_yaml_nodes
 
 SESSION_FORMAT = 1
 """Version of the file format, written as ``dhscope_session: 1``; a file of another
@@ -83,20 +98,24 @@ characters leaves room for the ``.yaml`` suffix and multi-byte UTF-8."""
 MAX_DESCRIPTION_CHARS = 10_000
 """Longest description: a few paragraphs, not a place for data."""
 
-MIN_SIMULATION_SAMPLES = MIN_DISTINCT_POINTS
-"""Fewest simulated samples per joint: a circle or a line needs 3 distinct points."""
+MAX_PATH_CHARS = 4096
+"""Longest path in a session (PATH_MAX on Linux)."""
 
-MAX_SIMULATION_SAMPLES = 1_000_000
-"""Most simulated samples per joint: the fits are built to stay interactive at a
-million points; more only costs memory and time."""
+MIN_SIMULATION_SAMPLES = 10
+"""Fewest simulated samples per joint, as the viewer's input allows (a circle or a
+line needs 3 distinct points; 10 leave some over for noise)."""
+
+MAX_SIMULATION_SAMPLES = 20_000
+"""Most simulated samples per joint, as the viewer's input allows: a session may not
+ask the server for more than a person can (a million took 26 s and 2.6 GB)."""
 
 MAX_SIMULATION_NOISE = 0.01
 """Largest simulated tracker noise (m, 10 mm): beyond it no arc of a real arm can be
 fitted, so a larger value is a mistake (often metres typed for millimetres)."""
 
-MAX_SEED = 2**32 - 1
-"""Largest random seed: 32 bits, what numpy's legacy seeding and GUI number inputs
-take, and exactly representable everywhere YAML or JSON goes."""
+MAX_SEED = 2**31 - 1
+"""Largest random seed, as the viewer's input allows: 31 bits, which numpy's legacy
+seeding takes and which is exactly representable everywhere YAML or JSON goes."""
 
 MM_PER_M = 1000.0
 """Millimetres in a metre."""
@@ -356,7 +375,7 @@ def save_session(
     folder = dest.parent.resolve()
     doc = _to_document(session, folder, str(dest))
     # Never write what loading would refuse: check the document as a loaded file is.
-    _from_document(doc, _Context(str(dest), folder), default_name=dest.stem)
+    _from_document(doc, str(dest), folder, default_name=dest.stem)
     _write_atomic(dest, doc)
     return dest
 
@@ -388,10 +407,10 @@ def load_session(source: str | Path | bytes, *, name: str = "") -> Session:
         path = Path(source)
         label = name or str(path)
         data = _read_capped(path, label)
-        folder, stem = path.resolve().parent, path.stem
-    doc = _parse_yaml(data, label)
+        folder, stem = path.absolute().parent.resolve(), path.stem
+    doc, root = _parse_yaml(data, label)
     default_name = _clean_line(stem)[:MAX_NAME_CHARS]
-    return _from_document(doc, _Context(label, folder), default_name=default_name)
+    return _from_document(doc, label, folder, default_name=default_name, root=root)
 
 
 # --------------------------------------------------------------------------- reading
@@ -403,11 +422,15 @@ def _too_big(size: int) -> str:
 
 
 def _read_capped(path: Path, label: str) -> bytes:
-    """The file's bytes, refusing non-regular files and files over the size cap."""
+    """The file's bytes, refusing non-regular files, symlinks out of the file's folder
+    and files over the size cap (nothing of a refused file is read)."""
     try:
         info = os.stat(path)
-    except (OSError, ValueError) as exc:
+        inside = path.resolve().is_relative_to(path.absolute().parent.resolve())
+    except (OSError, ValueError, RuntimeError) as exc:  # RuntimeError: a symlink loop
         raise InputError(f"cannot read: {getattr(exc, 'strerror', None) or exc}", label) from None
+    if not inside:
+        raise InputError("a symlink to a file outside its folder: not followed", label)
     if not stat.S_ISREG(info.st_mode):
         raise InputError("not a regular file", label)
     if info.st_size > MAX_SESSION_BYTES:
@@ -422,245 +445,13 @@ def _read_capped(path: Path, label: str) -> bytes:
     return data
 
 
-def _parse_yaml(data: bytes, label: str) -> object:
-    """Decode and ``yaml.safe_load``, every failure as one line; refuse aliases."""
+def _parse_yaml(data: bytes, label: str) -> tuple[object, yaml.Node | None]:
+    """Decode and load (:mod:`identify.yaml_safe`: no tags, no aliases, bounded)."""
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text (byte {exc.start})", label) from None
-    depth = _bracket_depth(data)
-    if depth > MAX_YAML_DEPTH:
-        raise InputError(f"not a session: brackets nested {depth} deep", label)
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.constructor.ConstructorError as exc:
-        line = exc.problem_mark.line + 1 if exc.problem_mark else None
-        raise InputError(f"YAML tag not allowed in a session: {exc.problem}", label, line) from None
-    except yaml.MarkedYAMLError as exc:
-        line = exc.problem_mark.line + 1 if exc.problem_mark else None
-        raise InputError(f"not valid YAML: {exc.problem or exc.context}", label, line) from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}", label) from None
-    except RecursionError:
-        raise InputError("not a session: YAML nested too deeply", label) from None
-    except ValueError as exc:  # e.g. an integer of more digits than Python converts
-        reason = str(exc).split(":")[0]
-        raise InputError(f"not a session: a value cannot be read ({reason})", label) from None
-    _check_structure(doc, label)
-    return doc
-
-
-def _bracket_depth(data: bytes) -> int:
-    """Deepest nesting of ``[``/``{`` (ignoring quoting: an upper bound on flow depth)."""
-    arr = np.frombuffer(data, dtype=np.uint8)
-    step = np.zeros(len(arr), dtype=np.int32)
-    step[(arr == ord("[")) | (arr == ord("{"))] = 1
-    step[(arr == ord("]")) | (arr == ord("}"))] = -1
-    return int(np.cumsum(step).max(initial=0))
-
-
-def _check_structure(doc: object, label: str) -> None:
-    """Refuse aliases (a shared container) and documents of too many values.
-
-    ``yaml.safe_load`` builds an alias as a second reference to the same object, so
-    a "billion laughs" file loads small but is exponential to walk: this walk counts
-    each container once and stops at the first one met twice, before anything else
-    walks the document.
-    """
-    seen: set[int] = set()
-    stack = [doc]
-    count = 0
-    while stack:
-        node = stack.pop()
-        count += 1
-        if count > MAX_YAML_NODES:
-            raise InputError(f"not a session: more than {MAX_YAML_NODES} YAML values", label)
-        if isinstance(node, dict | list):
-            if id(node) in seen:
-                raise InputError("YAML aliases (*name) are not allowed in a session", label)
-            seen.add(id(node))
-            stack.extend(node.values() if isinstance(node, dict) else node)
-            if isinstance(node, dict):
-                stack.extend(node.keys())
-
-
-@dataclass(frozen=True)
-class _Context:
-    """Where a document comes from: the name in messages, and the folder paths are in."""
-
-    label: str
-    """The file or upload, as messages name it."""
-    folder: Path | None
-    """The session file's resolved folder; None for an upload (no paths allowed)."""
-
-    def fail(self, key: str, problem: str) -> InputError:
-        return InputError(f"{key}: {problem}", self.label)
-
-
-def _shown(value: object) -> str:
-    """A short description of a value for messages (never the repr of a container)."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        text = _clean_line(value)
-        return repr(text if len(text) <= 40 else text[:37] + "...")
-    if isinstance(value, int | float):
-        text = repr(value)
-        return text if len(text) <= 40 else text[:37] + "..."
-    return {dict: "a mapping", list: "a list"}.get(type(value), f"a {type(value).__name__}")
-
-
-def _mapping(ctx: _Context, key: str, value: object, allowed: Iterable[str]) -> dict[str, Any]:
-    """A mapping with text keys among ``allowed`` (unknown keys are refused: typos)."""
-    if not isinstance(value, dict):
-        raise ctx.fail(key, f"expected a mapping, got {_shown(value)}")
-    allowed = tuple(allowed)
-    for k in value:
-        if not isinstance(k, str) or k not in allowed:
-            raise ctx.fail(key, f"unknown key {_shown(k)} (allowed: {', '.join(allowed)})")
-    return value
-
-
-def _text(ctx: _Context, key: str, value: object, max_chars: int, *, one_line: bool = True) -> str:
-    if not isinstance(value, str):
-        raise ctx.fail(key, f"expected text, got {_shown(value)}")
-    if len(value) > max_chars:
-        raise ctx.fail(key, f"{len(value)} characters: at most {max_chars}")
-    if one_line:
-        bad = any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in value)
-    else:  # long text (points, URDF): a C-speed scan for control characters
-        bad = _CONTROL_RE.search(value) is not None
-    if bad:
-        raise ctx.fail(key, f"control characters are not allowed in {_shown(value)}")
-    return value
-
-
-_CONTROL_RE = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
-"""Control characters refused in multi-line text (tab, LF and CR are layout), and the
-bidi overrides that make text read differently from what it is."""
-
-
-def _bare_file_name(ctx: _Context, key: str, value: object) -> str:
-    text = _text(ctx, key, value, MAX_NAME_CHARS)
-    if not text.strip() or "/" in text or "\\" in text or text in (".", ".."):
-        raise ctx.fail(key, f"expected a bare file name, got {_shown(value)}")
-    return text
-
-
-def _number(ctx: _Context, key: str, value: object) -> float:
-    """A finite number (YAML ints and floats; not booleans, not text)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ctx.fail(key, f"expected a number, got {_shown(value)}")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ctx.fail(key, f"number too large: {_shown(value)}") from None
-    if not math.isfinite(number):
-        raise ctx.fail(key, f"expected a finite number, got {_shown(value)}")
-    return number
-
-
-def _integer(ctx: _Context, key: str, value: object, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ctx.fail(key, f"expected an integer, got {_shown(value)}")
-    if not lo <= value <= hi:
-        raise ctx.fail(key, f"{_shown(value)} is outside {lo}..{hi}")
-    return value
-
-
-def _choice(ctx: _Context, key: str, value: object, allowed: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in allowed:
-        raise ctx.fail(key, f"expected one of {', '.join(allowed)}, got {_shown(value)}")
-    return value
-
-
-def _numbers(ctx: _Context, key: str, value: object, count: int | None = None) -> list[float]:
-    if not isinstance(value, list):
-        raise ctx.fail(key, f"expected a list of numbers, got {_shown(value)}")
-    if count is not None and len(value) != count:
-        raise ctx.fail(key, f"{len(value)} values, expected {count}")
-    if len(value) > MAX_JOINTS:
-        raise ctx.fail(key, f"{len(value)} values: at most {MAX_JOINTS}")
-    return [_number(ctx, f"{key}[{k}]", v) for k, v in enumerate(value)]
-
-
-def _robot_name(ctx: _Context, key: str, value: object) -> str:
-    text = _text(ctx, key, value, MAX_NAME_CHARS)
-    if not _ROBOT_NAME_RE.fullmatch(text):
-        raise ctx.fail(key, f"not a robot name: {_shown(value)}")
-    names = _bundled_robot_names()
-    if names is not None and text not in names:
-        raise ctx.fail(key, f"no bundled robot {_shown(text)} (bundled: {', '.join(names)})")
-    return text
-
-
-def _bundled_robot_names() -> tuple[str, ...] | None:
-    """The bundled robots, or None while :mod:`identify.robots` is not installed."""
-    try:
-        from dhscope.identify.robots import bundled_robot_names
-    except ImportError:
-        return None
-    return tuple(bundled_robot_names())
-
-
-_DRIVE_RE = re.compile(r"[A-Za-z]:")
-
-
-def _inside(ctx: _Context, key: str, value: object) -> Path:
-    """A path of the file, resolved in the session's folder; refused if it leaves it."""
-    text = _text(ctx, key, value, 4096)
-    if ctx.folder is None:
-        raise ctx.fail(
-            key, "a session that is not a file (an upload) cannot refer to files: embed them"
-        )
-    posix = text.replace("\\", "/")
-    if not posix.strip():
-        raise ctx.fail(key, "empty path")
-    if posix.startswith(("/", "~")) or _DRIVE_RE.match(posix):
-        raise ctx.fail(
-            key, f"{_shown(text)}: paths must be relative to the session's folder, not absolute"
-        )
-    resolved = (ctx.folder / PurePosixPath(posix)).resolve()
-    if not resolved.is_relative_to(ctx.folder):
-        raise ctx.fail(key, f"{_shown(text)} leaves the session's folder: not allowed")
-    if not resolved.exists():
-        raise ctx.fail(key, f"{_shown(text)} does not exist (next to the session file)")
-    return resolved
-
-
-def _points(ctx: _Context, key: str, value: object, samples: int) -> np.ndarray:
-    """``x y z`` lines (metres) to an (N, 3) array, with N == ``samples``."""
-    text = _text(ctx, key, value, MAX_SESSION_BYTES, one_line=False)
-    rows: list[list[str]] = []
-    for line_no, line in enumerate(text.split("\n"), start=1):
-        parts = line.split()
-        if not parts:
-            continue
-        if len(parts) != 3:
-            raise ctx.fail(key, f"line {line_no}: {len(parts)} values, expected x y z")
-        rows.append(parts)
-    try:
-        points = np.array(rows, dtype=float).reshape(-1, 3)
-    except ValueError:
-        for line_no, parts in enumerate(rows, start=1):
-            for part in parts:
-                try:
-                    float(part)
-                except ValueError:
-                    raise ctx.fail(
-                        key, f"point {line_no}: {_shown(part)} is not a number"
-                    ) from None
-        raise ctx.fail(key, "not a list of numbers") from None
-    if not np.isfinite(points).all():
-        bad = int(np.flatnonzero(~np.isfinite(points).all(axis=1))[0]) + 1
-        raise ctx.fail(key, f"point {bad}: coordinates must be finite")
-    if len(points) != samples:
-        raise ctx.fail(key, f"{len(points)} points, but samples says {samples} (truncated?)")
-    if len(points) < MIN_DISTINCT_POINTS:
-        raise ctx.fail(key, f"{len(points)} points: a joint needs {MIN_DISTINCT_POINTS}")
-    return points
+    return load_yaml_nodes(text, label, max_depth=MAX_YAML_DEPTH, max_nodes=MAX_YAML_NODES)
 
 
 def _human_keys() -> dict[str, tuple[str, Callable[[float], float], Callable[[float], float]]]:
@@ -689,260 +480,326 @@ def _convention_fields() -> list[tuple[str, str]]:
     ]
 
 
-def _read_conventions(
-    ctx: _Context, value: object, has_nominal: bool
-) -> tuple[Preset, tuple[tuple[str, object], ...]]:
-    """Preset and overrides from the ``conventions`` block (any subset of fields)."""
-    keys = _convention_fields()
-    block = _mapping(ctx, "conventions", value, ["preset", *(k for _, k in keys)])
-    presets = tuple(PRESETS)
-    preset: Preset = _choice(ctx, "conventions.preset", block.get("preset", "recommended"), presets)  # type: ignore[assignment]
-    base = resolve_conventions(preset, has_nominal=has_nominal)
-    human = _human_keys()
-    overrides: list[tuple[str, object]] = []
-    for name, key in keys:
-        if key not in block:
-            continue
-        raw = block[key]
-        where = f"conventions.{key}"
-        default = getattr(base, name)
-        parsed: object
-        if choices(name):
-            parsed = _choice(ctx, where, raw, choices(name))
-        elif isinstance(default, bool):
-            if not isinstance(raw, bool):
-                raise ctx.fail(where, f"expected true or false, got {_shown(raw)}")
-            parsed = raw
-        else:
-            number = _number(ctx, where, raw)
-            if number <= 0:
-                raise ctx.fail(where, f"expected a positive number, got {_shown(raw)}")
-            parsed = human[name][2](number) if name in human else number
-        if parsed != default:
-            overrides.append((name, parsed))
-    try:
-        resolve_conventions(preset, has_nominal=has_nominal, **dict(overrides))
-    except ValueError as exc:
-        raise ctx.fail("conventions", str(exc)) from None
-    return preset, tuple(overrides)
+# The file's schema, as written (degrees, mm); checked by identify.schema.convert.
 
 
-_TOP_KEYS = (
-    "dhscope_session",
-    "name",
-    "description",
-    "source",
-    "joint_types",
-    "home_deg_mm",
-    "tracked_offsets_mm",
-    "units",
-    "nominal",
-    "nominal_file",
-    "conventions",
-    "simulation",
-)
-_SOURCE_KEYS = (
-    "robot",
-    "urdf",
-    "urdf_text",
-    "urdf_name",
-    "recording_files",
-    "embedded_recordings",
-)
-_EMBEDDED_KEYS = ("file_name", "joint_name", "samples", "points_m")
-_SIMULATION_KEYS = ("samples", "noise_mm", "seed", "ranges")
+class _RobotName(str):
+    """A bundled robot's name."""
 
 
-def _from_document(doc: object, ctx: _Context, *, default_name: str) -> Session:
-    """A checked :class:`Session` from a loaded YAML document."""
-    if doc is None:
-        raise InputError("empty file: not a session", ctx.label)
-    top = _mapping(ctx, "session", doc, _TOP_KEYS)
-    if "dhscope_session" not in top:
-        raise InputError("not a dhscope session (no 'dhscope_session: 1' line)", ctx.label)
-    version = top["dhscope_session"]
-    if isinstance(version, bool) or version != SESSION_FORMAT:
-        raise ctx.fail(
-            "dhscope_session",
-            f"format {_shown(version)}: this dhscope reads format {SESSION_FORMAT}",
-        )
+class _FilePath(str):
+    """A path relative to the session's folder, resolved inside it (absolute once checked)."""
 
-    name = _text(ctx, "name", top.get("name", default_name), MAX_NAME_CHARS)
-    description = _text(
-        ctx, "description", top.get("description", ""), MAX_DESCRIPTION_CHARS, one_line=False
+
+class _FileName(str):
+    """A bare file name, shown to people and never opened."""
+
+
+class _LongText(str):
+    """Multi-line text (points, URDF, description): no control characters but layout."""
+
+
+class _Points:
+    """``points_m``: ``x y z`` lines (metres), parsed to an (N, 3) array."""
+
+    def __init__(self, array: np.ndarray):
+        self.array = array
+
+
+class _Name(str):
+    """A one-line name, at most :data:`MAX_NAME_CHARS` characters."""
+
+
+class _Description(str):
+    """Multi-line text of at most :data:`MAX_DESCRIPTION_CHARS` characters."""
+
+
+_HumanLength = bounded(-MAX_ABS_LENGTH * MM_PER_M, MAX_ABS_LENGTH * MM_PER_M)
+"""A length in mm, or (``home_deg_mm``) an angle in degrees: within 1 km / 2800 turns."""
+
+
+class _Simulation(msgspec.Struct, forbid_unknown_fields=True):
+    samples: bounded(MIN_SIMULATION_SAMPLES, MAX_SIMULATION_SAMPLES, integer=True) = (  # type: ignore[valid-type]
+        DEFAULT_SIMULATION_SAMPLES
     )
+    noise_mm: bounded(0.0, MAX_SIMULATION_NOISE * MM_PER_M) = DEFAULT_SIMULATION_NOISE * MM_PER_M  # type: ignore[valid-type]
+    seed: bounded(0, MAX_SEED, integer=True) = 0  # type: ignore[valid-type]
+    ranges: SweepRanges = "protocol"
 
-    # Sources.
-    if "source" not in top:
-        raise ctx.fail("source", "missing: a robot, a URDF or recordings")
-    src = _mapping(ctx, "source", top["source"], _SOURCE_KEYS)
-    robot = _robot_name(ctx, "source.robot", src["robot"]) if "robot" in src else None
-    urdf_path = _inside(ctx, "source.urdf", src["urdf"]) if "urdf" in src else None
-    urdf_text = None
-    if "urdf_text" in src:
-        urdf_text = _text(
-            ctx, "source.urdf_text", src["urdf_text"], MAX_SESSION_BYTES, one_line=False
-        )
-    urdf_name = ""
-    if "urdf_name" in src:
-        urdf_name = _bare_file_name(ctx, "source.urdf_name", src["urdf_name"])
-    recording_paths: tuple[Path, ...] = ()
-    if "recording_files" in src:
-        files = src["recording_files"]
-        if not isinstance(files, list) or not files:
-            raise ctx.fail("source.recording_files", "expected a list of paths")
-        if len(files) > MAX_JOINTS:
-            raise ctx.fail("source.recording_files", f"{len(files)} paths: at most {MAX_JOINTS}")
-        recording_paths = tuple(
-            _inside(ctx, f"source.recording_files[{k}]", p) for k, p in enumerate(files)
-        )
-    recordings: tuple[EmbeddedRecording, ...] = ()
-    if "embedded_recordings" in src:
-        recordings = _read_embedded(ctx, src["embedded_recordings"])
 
-    # Joint data.
-    joint_types = None
-    if top.get("joint_types") is not None:
-        jt = _text(ctx, "joint_types", top["joint_types"], MAX_JOINTS).strip().upper()
-        if not jt or set(jt) - {"R", "P"}:
-            raise ctx.fail("joint_types", f"letters R and P, e.g. RRPR; got {_shown(jt)}")
-        joint_types = jt
+class _Embedded(msgspec.Struct, forbid_unknown_fields=True):
+    file_name: _FileName
+    samples: bounded(1, MAX_SESSION_BYTES, integer=True)  # type: ignore[valid-type]
+    points_m: _Points
+    joint_name: _Name = _Name("")
+
+
+_Files = Annotated[list[_FilePath], Meta(min_length=1, max_length=MAX_JOINTS)]
+
+
+class _Source(msgspec.Struct, forbid_unknown_fields=True):
+    robot: _RobotName | None = None
+    urdf: _FilePath | None = None
+    urdf_text: _LongText | None = None
+    urdf_name: _FileName | None = None
+    recording_files: _Files | None = None
+    embedded_recordings: (
+        Annotated[list[_Embedded], Meta(min_length=1, max_length=MAX_JOINTS)] | None
+    ) = None
+
+
+def _conventions_schema() -> type[msgspec.Struct]:
+    """The ``conventions`` block: ``preset`` and any Conventions field (file key, unit)."""
+    human = _human_keys()
+    items: list[tuple[str, Any, Any]] = [("preset", Preset, "recommended")]
+    for f in fields(Conventions):
+        if f.name == "preset":
+            continue
+        options = choices(f.name)
+        tp = Literal[options] if options else bool if f.type in (bool, "bool") else positive()  # type: ignore[valid-type]
+        items.append((human[f.name][0] if f.name in human else f.name, tp, msgspec.UNSET))
+    return msgspec.defstruct("_Conventions", items, forbid_unknown_fields=True)
+
+
+_Conventions = _conventions_schema()
+
+
+class _SessionFile(msgspec.Struct, forbid_unknown_fields=True):
+    dhscope_session: int
+    source: Annotated[_Source, Meta(extra={"help": "a robot, a URDF or recordings"})]
+    name: _Name | None = None
+    description: _Description = _Description("")
+    joint_types: JointTypes | None = None
+    home_deg_mm: Annotated[list[_HumanLength], Meta(max_length=MAX_JOINTS)] | None = None
+    tracked_offsets_mm: (
+        dict[bounded(1, MAX_JOINTS, integer=True), tuple[_HumanLength, _HumanLength, _HumanLength]]
+        | None
+    ) = None  # type: ignore[valid-type]
+    units: UnitsOption = "auto"
+    nominal: _RobotName | None = None
+    nominal_file: _FilePath | None = None
+    conventions: _Conventions = msgspec.field(default_factory=_Conventions)  # type: ignore[valid-type]
+    simulation: _Simulation = msgspec.field(default_factory=_Simulation)
+
+
+def _hooks(folder: Path | None) -> dict[type, Callable[[Any], Any]]:
+    """The checks of the custom types, for a session in ``folder`` (None: an upload)."""
+
+    def text(value: object, max_chars: int) -> str:
+        if not isinstance(value, str):
+            raise TypeError(f"must be text, not {kind(value)}")
+        if len(value) > max_chars:
+            raise ValueError(f"has {len(value)} characters: at most {max_chars}")
+        return value
+
+    def long_text(value: object, max_chars: int = MAX_SESSION_BYTES) -> _LongText:
+        if _CONTROL_RE.search(text(value, max_chars)) is not None:
+            raise ValueError("must not hold control characters")
+        return _LongText(value)
+
+    def file_name(value: object) -> _FileName:
+        name = check_one_line(text(value, MAX_NAME_CHARS))
+        if not name.strip() or "/" in name or "\\" in name or name in (".", ".."):
+            raise ValueError(f"must be a bare file name, not {kind(value)}")
+        return _FileName(name)
+
+    def robot_name(value: object) -> _RobotName:
+        name = text(value, MAX_NAME_CHARS)
+        if not _ROBOT_NAME_RE.fullmatch(name):
+            raise ValueError(f"is not a robot name: {kind(value)}")
+        names = bundled_robot_names()
+        if name not in names:
+            raise ValueError(f"has no bundled robot {kind(name)} (bundled: {', '.join(names)})")
+        return _RobotName(name)
+
+    def file_path(value: object) -> _FilePath:
+        posix = text(value, MAX_PATH_CHARS).replace("\\", "/")
+        if folder is None:
+            raise ValueError(
+                "cannot refer to files in a session that is not a file (an upload): embed them"
+            )
+        if not posix.strip() or "\x00" in posix:
+            raise ValueError("must be a path, not empty")
+        if posix.startswith(("/", "~")) or _DRIVE_RE.match(posix):
+            raise ValueError(
+                f"{kind(value)}: paths must be relative to the session's folder, not absolute"
+            )
+        resolved = (folder / PurePosixPath(posix)).resolve()
+        if not resolved.is_relative_to(folder):
+            raise ValueError(f"{kind(value)} leaves the session's folder: not allowed")
+        if not resolved.exists():
+            raise ValueError(f"{kind(value)} does not exist (next to the session file)")
+        return _FilePath(resolved)
+
+    return {
+        _LongText: long_text,
+        _Description: lambda value: _Description(long_text(value, MAX_DESCRIPTION_CHARS)),
+        _Name: lambda value: _Name(check_one_line(text(value, MAX_NAME_CHARS))),
+        _FileName: file_name,
+        _RobotName: robot_name,
+        _FilePath: file_path,
+        _Points: lambda value: _Points(_points(long_text(value))),
+    }
+
+
+_CONTROL_RE = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+"""Control characters refused in multi-line text (tab, LF and CR are layout), and the
+bidi overrides that make text read differently from what it is."""
+
+_DRIVE_RE = re.compile(r"[A-Za-z]:")
+
+
+def _points(text: str) -> np.ndarray:
+    """``x y z`` lines (metres) to an (N, 3) array of finite numbers; ValueError if not."""
+    rows: list[list[str]] = []
+    for line_no, line in enumerate(text.split("\n"), start=1):
+        parts = line.split()
+        if parts and len(parts) != 3:
+            raise ValueError(f": line {line_no}: {len(parts)} values, expected x y z")
+        if parts:
+            rows.append(parts)
+    try:
+        points = np.array(rows, dtype=float).reshape(-1, 3)
+    except ValueError:
+        bad = next((p, k) for k, row in enumerate(rows, 1) for p in row if not _is_number(p))
+        raise ValueError(f": point {bad[1]}: {kind(bad[0])} is not a number") from None
+    if not np.isfinite(points).all():
+        bad_row = int(np.flatnonzero(~np.isfinite(points).all(axis=1))[0]) + 1
+        raise ValueError(f": point {bad_row}: coordinates must be finite")
+    if len(points) < MIN_DISTINCT_POINTS:
+        raise ValueError(f"has {len(points)} points: a joint needs {MIN_DISTINCT_POINTS}")
+    return points
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _from_document(
+    doc: object,
+    label: str,
+    folder: Path | None,
+    *,
+    default_name: str,
+    root: yaml.Node | None = None,
+) -> Session:
+    """A checked :class:`Session` from a loaded YAML document (``folder``: None for an upload)."""
+    # What is not a session is refused before anything of it is quoted.
+    if doc is None:
+        raise InputError("empty file: not a session", label)
+    if not isinstance(doc, dict) or "dhscope_session" not in doc:
+        raise InputError("not a dhscope session (no 'dhscope_session: 1' line)", label)
+    version = doc["dhscope_session"]
+    if isinstance(version, bool) or version != SESSION_FORMAT:
+        raise InputError(
+            f"dhscope_session: format {kind(version)}: this dhscope reads format {SESSION_FORMAT}",
+            label,
+            line_of(root, ("dhscope_session",)),
+        )
+    spec = convert(doc, _SessionFile, label, root=root, subject="a session", hooks=_hooks(folder))
+
+    def fail(key: str, problem: str) -> InputError:
+        return InputError(f"{key}: {problem}", label, line_of(root, tuple(key.split("."))))
+
+    src = spec.source
+    joint_types = None if spec.joint_types is None else str(spec.joint_types)
+    n = len(joint_types) if joint_types else None
     home = None
-    if top.get("home_deg_mm") is not None:
+    if spec.home_deg_mm is not None:
         if joint_types is None:
-            raise ctx.fail("home_deg_mm", "needs joint_types (degrees for R, mm for P)")
-        values = _numbers(ctx, "home_deg_mm", top["home_deg_mm"], len(joint_types))
+            raise fail("home_deg_mm", "needs joint_types (degrees for R, mm for P)")
+        if len(spec.home_deg_mm) != n:
+            raise fail(
+                "home_deg_mm", f"{len(spec.home_deg_mm)} values for joint types {joint_types}"
+            )
         home = tuple(
             math.radians(v) if t == "R" else _mm_to_m(v)
-            for v, t in zip(values, joint_types, strict=True)
+            for v, t in zip(spec.home_deg_mm, joint_types, strict=True)
         )
     tracked = None
-    if top.get("tracked_offsets_mm") is not None:
-        tracked = _read_offsets(ctx, top["tracked_offsets_mm"], joint_types)
-    units: UnitsOption = _choice(ctx, "units", top.get("units", "auto"), get_args(UnitsOption))  # type: ignore[assignment]
-    nominal = _robot_name(ctx, "nominal", top["nominal"]) if top.get("nominal") else None
-    nominal_file = (
-        _inside(ctx, "nominal_file", top["nominal_file"]) if top.get("nominal_file") else None
+    if spec.tracked_offsets_mm is not None:
+        for joint in spec.tracked_offsets_mm:
+            if n is not None and joint > n:
+                raise fail("tracked_offsets_mm", f"{joint} is not a joint 1..{n}")
+        tracked = tuple(
+            (j, tuple(_mm_to_m(v) for v in off)) for j, off in spec.tracked_offsets_mm.items()
+        )
+    recordings = tuple(
+        EmbeddedRecording(str(r.file_name), r.points_m.array, str(r.joint_name))
+        for r in src.embedded_recordings or ()
     )
-
-    simulation = _read_simulation(ctx, top.get("simulation", {}))
+    for k, (r, raw) in enumerate(zip(recordings, src.embedded_recordings or (), strict=True)):
+        if len(r.points) != raw.samples:
+            raise fail(
+                f"source.embedded_recordings[{k}].points_m",
+                f"{len(r.points)} points, but samples says {raw.samples} (truncated?)",
+            )
+    sim = spec.simulation
     session = Session(
-        robot=robot,
-        urdf_path=urdf_path,
-        urdf_text=urdf_text,
-        urdf_name=urdf_name,
-        recording_paths=recording_paths,
+        robot=None if src.robot is None else str(src.robot),
+        urdf_path=None if src.urdf is None else Path(src.urdf),
+        urdf_text=None if src.urdf_text is None else str(src.urdf_text),
+        urdf_name="" if src.urdf_name is None else str(src.urdf_name),
+        recording_paths=tuple(Path(p) for p in src.recording_files or ()),
         recordings=recordings,
         joint_types=joint_types,
         home=home,
         tracked_offsets=tracked,
-        units=units,
-        nominal=nominal,
-        nominal_file=nominal_file,
-        simulation=simulation,
-        name=name,
-        description=description,
+        units=spec.units,
+        nominal=None if spec.nominal is None else str(spec.nominal),
+        nominal_file=None if spec.nominal_file is None else Path(spec.nominal_file),
+        simulation=SimulationSettings(sim.samples, _mm_to_m(sim.noise_mm), sim.seed, sim.ranges),
+        name=default_name if spec.name is None else str(spec.name),
+        description=str(spec.description),
     )
-    preset, overrides = _read_conventions(ctx, top.get("conventions", {}), session.has_nominal)
-    session = Session(**{**_session_fields(session), "preset": preset, "overrides": overrides})
-    _check_consistency(session, ctx)
+    # Overrides: the conventions given that differ from the preset's (SI inside).
+    conv = spec.conventions
+    base = resolve_conventions(conv.preset, has_nominal=session.has_nominal)
+    human = _human_keys()
+    overrides = []
+    for name, key in _convention_fields():
+        value = getattr(conv, key)
+        if value is msgspec.UNSET:
+            continue
+        value = human[name][2](value) if name in human else value
+        if value != getattr(base, name):
+            overrides.append((name, value))
+    try:
+        resolve_conventions(conv.preset, has_nominal=session.has_nominal, **dict(overrides))
+    except ValueError as exc:
+        raise fail("conventions", str(exc)) from None
+    session = replace(session, preset=conv.preset, overrides=tuple(overrides))
+    _check_consistency(session, fail)
     return session
 
 
-def _session_fields(session: Session) -> dict[str, Any]:
-    return {f.name: getattr(session, f.name) for f in fields(Session)}
-
-
-def _read_embedded(ctx: _Context, value: object) -> tuple[EmbeddedRecording, ...]:
-    key = "source.embedded_recordings"
-    if not isinstance(value, list) or not value:
-        raise ctx.fail(key, "expected a list of recordings")
-    if len(value) > MAX_JOINTS:
-        raise ctx.fail(key, f"{len(value)} recordings: at most {MAX_JOINTS}")
-    out = []
-    for k, item in enumerate(value):
-        where = f"{key}[{k}]"
-        entry = _mapping(ctx, where, item, _EMBEDDED_KEYS)
-        for required in ("file_name", "samples", "points_m"):
-            if required not in entry:
-                raise ctx.fail(where, f"missing {required}")
-        samples = _integer(ctx, f"{where}.samples", entry["samples"], 1, MAX_SESSION_BYTES)
-        out.append(
-            EmbeddedRecording(
-                file_name=_bare_file_name(ctx, f"{where}.file_name", entry["file_name"]),
-                points=_points(ctx, f"{where}.points_m", entry["points_m"], samples),
-                joint_name=_text(
-                    ctx, f"{where}.joint_name", entry.get("joint_name", ""), MAX_NAME_CHARS
-                ),
-            )
-        )
-    return tuple(out)
-
-
-def _read_offsets(
-    ctx: _Context, value: object, joint_types: str | None
-) -> tuple[tuple[int, tuple[float, float, float]], ...]:
-    key = "tracked_offsets_mm"
-    if not isinstance(value, dict):
-        raise ctx.fail(key, f"expected a mapping joint: [x, y, z], got {_shown(value)}")
-    n = len(joint_types) if joint_types else MAX_JOINTS
-    out = []
-    for joint, vec in value.items():
-        j = _integer(ctx, f"{key} joint", joint, 1, n)
-        x, y, z = _numbers(ctx, f"{key}.{j}", vec, 3)
-        out.append((j, (_mm_to_m(x), _mm_to_m(y), _mm_to_m(z))))
-    return tuple(out)
-
-
-def _read_simulation(ctx: _Context, value: object) -> SimulationSettings:
-    block = _mapping(ctx, "simulation", value, _SIMULATION_KEYS)
-    default = SimulationSettings()
-    samples = _integer(
-        ctx,
-        "simulation.samples",
-        block.get("samples", default.samples),
-        MIN_SIMULATION_SAMPLES,
-        MAX_SIMULATION_SAMPLES,
-    )
-    noise = default.noise
-    if "noise_mm" in block:
-        noise_mm = _number(ctx, "simulation.noise_mm", block["noise_mm"])
-        if not 0 <= noise_mm <= MAX_SIMULATION_NOISE * MM_PER_M:
-            raise ctx.fail(
-                "simulation.noise_mm",
-                f"{_shown(noise_mm)} is outside 0..{MAX_SIMULATION_NOISE * MM_PER_M:g} mm",
-            )
-        noise = _mm_to_m(noise_mm)
-    seed = _integer(ctx, "simulation.seed", block.get("seed", default.seed), 0, MAX_SEED)
-    ranges: SweepRanges = _choice(
-        ctx, "simulation.ranges", block.get("ranges", default.ranges), get_args(SweepRanges)
-    )  # type: ignore[assignment]
-    return SimulationSettings(samples=samples, noise=noise, seed=seed, ranges=ranges)
-
-
-def _check_consistency(session: Session, ctx: _Context) -> None:
+def _check_consistency(session: Session, fail: Callable[[str, str], InputError]) -> None:
     """Rules between fields (each field is already checked on its own)."""
     if session.urdf_path is not None and session.urdf_text is not None:
-        raise ctx.fail("source", "a URDF file or an embedded URDF, not both")
+        raise fail("source", "a URDF file or an embedded URDF, not both")
     if session.robot and session.has_urdf:
-        raise ctx.fail("source", "a bundled robot or a URDF, not both")
+        raise fail("source", "a bundled robot or a URDF, not both")
     if session.urdf_name and session.urdf_text is None:
-        raise ctx.fail("source.urdf_name", "only goes with urdf_text")
+        raise fail("source.urdf_name", "only goes with urdf_text")
     if session.recording_paths and session.recordings:
-        raise ctx.fail("source", "recording files or embedded recordings, not both")
+        raise fail("source", "recording files or embedded recordings, not both")
     if not (session.robot or session.has_urdf or session.has_recordings):
-        raise ctx.fail("source", "empty: give a robot, a URDF or recordings")
+        raise fail("source", "empty: give a robot, a URDF or recordings")
     n = len(session.joint_types) if session.joint_types else None
     if session.recordings:
         if n is None:
-            raise ctx.fail("joint_types", "needed with embedded recordings")
+            raise fail("joint_types", "needed with embedded recordings")
         if len(session.recordings) != n:
-            raise ctx.fail(
+            raise fail(
                 "source.embedded_recordings",
                 f"{len(session.recordings)} recordings for joint types {session.joint_types}",
             )
     if n is not None and len(session.recording_paths) > 1 and len(session.recording_paths) != n:
-        raise ctx.fail(
+        raise fail(
             "source.recording_files",
             f"{len(session.recording_paths)} files for joint types {session.joint_types}",
         )
@@ -964,7 +821,7 @@ def _destination(name_or_path: str | Path, sessions_dir: Path) -> Path:
     sessions_dir.mkdir(parents=True, exist_ok=True)
     dest = sessions_dir / f"{name}.yaml"
     if dest.resolve().parent != sessions_dir.resolve():  # defence in depth
-        raise InputError(f"session name {_shown(name)} leaves {sessions_dir}", "session name")
+        raise InputError(f"session name {kind(name)} leaves {sessions_dir}", "session name")
     return dest
 
 
@@ -972,24 +829,24 @@ def _checked_name(raw: str) -> str:
     """A bare, portable session name, or InputError saying why not (never altered)."""
     label = "session name"
     if not isinstance(raw, str):
-        raise InputError(f"expected text, got {_shown(raw)}", label)
-    name = raw.strip()
+        raise InputError(f"expected text, got {kind(raw)}", label)
+    name = raw
     for suffix in _YAML_SUFFIXES:
         if name.lower().endswith(suffix):
             name = name[: -len(suffix)]
-    rule = "letters, digits, spaces and . _ - only, not starting with . or -"
+    rule = "letters, digits, spaces and . _ - only, not starting with . - or a space"
     if not name:
         raise InputError("empty: give the session a name", label)
     if len(name) > MAX_NAME_CHARS:
         raise InputError(f"{len(name)} characters: at most {MAX_NAME_CHARS}", label)
     if any(sep in name for sep in ("/", "\\", "\x00")) or ".." in name:
-        raise InputError(f"{_shown(raw)}: a name, not a path ({rule})", label)
+        raise InputError(f"{kind(raw)}: a name, not a path ({rule})", label)
     if not all(ch.isalnum() or ch in _NAME_PUNCTUATION for ch in name):
-        raise InputError(f"{_shown(raw)}: {rule}", label)
-    if name[0] in ".-" or name[-1] in ". ":
-        raise InputError(f"{_shown(raw)}: {rule}, not ending with . or a space", label)
+        raise InputError(f"{kind(raw)}: {rule}", label)
+    if name[0] in ".- " or name[-1] in ". ":
+        raise InputError(f"{kind(raw)}: {rule}, not ending with . or a space", label)
     if name.split(".")[0].strip().lower() in _WINDOWS_RESERVED:
-        raise InputError(f"{_shown(raw)}: a reserved device name on Windows", label)
+        raise InputError(f"{kind(raw)}: a reserved device name on Windows", label)
     return name
 
 

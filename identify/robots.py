@@ -7,7 +7,8 @@ where every number comes from. Bundled robots live in ``assets/robots/NAME.yaml`
 their names are :func:`bundled_robot_names`, and the paper's folder names are
 accepted as aliases (``abb``, ``kuka``, ``cobra``, ``sawyer1``...).
 
-YAML schema (``yaml.safe_load``; unknown keys are an error, to catch typos)::
+YAML schema (:class:`_RobotFile`, checked by :func:`identify.schema.convert`; unknown
+keys are an error, to catch typos)::
 
     name: ur3                      # default: the file's stem
     description: one line          # default: empty
@@ -15,8 +16,9 @@ YAML schema (``yaml.safe_load``; unknown keys are an error, to catch typos)::
                                    #   length m|mm, angle deg|rad (default m, rad);
                                    #   bundled files use m + deg for readability
     joint_types: RRRRRR            # R (revolute) or P (prismatic), one per joint
-    dh:                            # standard DH rows i = 1..n: [a, alpha, d, theta]
+    dh:                            # DH rows i = 1..n: [a, alpha, d, theta]
       - [0, -90, 0.1519, 0]
+    convention: standard           # optional: standard (default) or modified DH rows
     base: [[1,0,0,0], [0,1,0,0], [0,0,1,0], [0,0,0,1]]   # optional: pose of frame 0
     joints:                        # optional, one per joint, every key optional
       - {name: j1, lower: -360, upper: 360, home: 0, start: -90, end: 90}
@@ -42,13 +44,26 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+import msgspec
 import numpy as np
 import yaml
+from msgspec import Meta
 
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
+from dhscope.identify.schema import (
+    MAX_ABS_ANGLE,
+    MAX_ABS_LENGTH,
+    MAX_JOINTS,
+    Finite,
+    JointTypes,
+    Vector3,
+    convert,
+    dotted,
+    line_of,
+)
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 ROBOTS_DIR: Path = Path(__file__).resolve().parents[1] / "assets" / "robots"
@@ -67,19 +82,12 @@ ALIASES: dict[str, str] = {
 MAX_ROBOT_BYTES: int = 1 * 2**20
 """Largest robot file read (bytes); a real one is 2-4 kB."""
 
-MAX_JOINTS: int = 64
-"""Most joints in a robot file (serial arms have fewer than 10)."""
-
-MAX_ABS_LENGTH: float = 1e3
-"""Largest accepted length (m): no arm is a kilometre long; this keeps absurd or
-hostile numbers (1e308) out of the arithmetic."""
-
-MAX_ABS_ANGLE: float = 200 * math.pi
-"""Largest accepted angle (rad): 100 turns, beyond any multi-turn joint's limit."""
-
 BASE_ROTATION_TOLERANCE: float = 1e-3
 """A ``base`` rotation must be orthonormal to this (|R^T R - I|): values typed with
 4-5 digits pass and are re-orthonormalised; anything else is not a rotation."""
+
+MAX_ABS_BASE_ROTATION: float = 2.0
+"""Largest entry of a ``base`` rotation as typed (a rotation's are at most 1)."""
 
 DEFAULT_REVOLUTE_LIMITS: tuple[float, float] = (-math.pi, math.pi)
 """Limits (rad) of a revolute joint the file gives none for: one turn."""
@@ -93,24 +101,76 @@ about a third of the range gives parameters as good as the full range)."""
 
 LengthUnit = Literal["m", "mm"]
 AngleUnit = Literal["deg", "rad"]
+DHConvention = Literal["standard", "modified"]
+"""How the nominal table's rows are meant: standard (Denavit-Hartenberg) or modified (Craig)."""
 _LENGTH_SCALE: dict[str, float] = {"m": 1.0, "mm": 1e-3}
 _ANGLE_SCALE: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0}
-_TOP_KEYS = (
-    "name",
-    "description",
-    "units",
-    "joint_types",
-    "dh",
-    "base",
-    "joints",
-    "tracked_offsets",
-    "tracked_point",
-    "urdf",
-    "sources",
-)
-_JOINT_KEYS = ("name", "lower", "upper", "home", "start", "end")
 _NAME_RE = re.compile(r"[A-Za-z0-9_.-]+")
-_NUMBER_RE = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+_DH_COLUMNS = ("a", "alpha", "d", "theta")
+
+
+# --------------------------------------------------------------------------- the file schema
+
+
+class _Units(msgspec.Struct, forbid_unknown_fields=True):
+    length: LengthUnit = "m"
+    angle: AngleUnit = "rad"
+
+
+class _JointEntry(msgspec.Struct, forbid_unknown_fields=True):
+    name: str | int | None = None
+    lower: Finite | None = None
+    upper: Finite | None = None
+    home: Finite | None = None
+    start: Finite | None = None
+    end: Finite | None = None
+
+
+_Row4 = tuple[Finite, Finite, Finite, Finite]
+_DHRow = Annotated[_Row4, Meta(extra={"help": "[a, alpha, d, theta]"})]
+
+
+class _RobotFile(msgspec.Struct, forbid_unknown_fields=True):
+    """A robot YAML file as written (file units); see the module docstring."""
+
+    joint_types: Annotated[JointTypes, Meta(extra={"help": "R or P per joint, e.g. RRRRRR"})]
+    dh: Annotated[
+        list[_DHRow],
+        Meta(max_length=MAX_JOINTS, extra={"help": "one [a, alpha, d, theta] row per joint"}),
+    ]
+    name: str | None = None
+    description: str | None = None
+    units: _Units | None = None
+    convention: DHConvention = "standard"
+    base: tuple[_Row4, _Row4, _Row4, _Row4] | None = None
+    joints: Annotated[list[_JointEntry], Meta(max_length=MAX_JOINTS)] | None = None
+    tracked_offsets: dict[int, Vector3] | None = None
+    tracked_point: Vector3 | None = None
+    urdf: Annotated[str, Meta(min_length=1, max_length=4096)] | None = None
+    sources: str | None = None
+
+
+def _field_name(path: tuple[str | int, ...]) -> str:
+    """How a robot file's field is called in messages: ``dh row 2: alpha``, ``joint 1: home``."""
+    match path:
+        case ("dh", int(i)):
+            return f"dh row {i + 1}"
+        case ("dh", int(i), int(k)):
+            return f"dh row {i + 1}: {_DH_COLUMNS[k]}"
+        case ("joints", int(i)):
+            return f"joint {i + 1}"
+        case ("joints", int(i), str(key), *_):
+            return f"joint {i + 1}: {key}"
+        case ("base", int(i), int(k)):
+            return f"base[{i}][{k}]"
+        case ("tracked_point", *_):
+            return "tracked_point"
+        case ("tracked_offsets", joint, *_):
+            return f"tracked_offsets[{joint}]"
+    return dotted(path)
+
+
+# --------------------------------------------------------------------------- the model
 
 
 @dataclass(frozen=True)
@@ -142,7 +202,7 @@ class RobotModel:
     description: str
     """One line saying what the robot is."""
     dh: DHTable
-    """The nominal standard DH table (SI), with its base transform."""
+    """The nominal DH table (SI), with its base transform."""
     joints: tuple[RobotJoint, ...]
     """Joints 1..n: limits and protocol."""
     tracked_offsets: dict[int, np.ndarray]
@@ -156,6 +216,9 @@ class RobotModel:
     """Where each number comes from."""
     path: Path | None = field(default=None, compare=False)
     """The YAML file this was read from."""
+    dh_convention: DHConvention = "standard"
+    """How :attr:`dh`'s rows are meant: ``standard`` DH or ``modified`` (Craig) DH
+    (the file's ``convention``)."""
 
     @property
     def n(self) -> int:
@@ -191,6 +254,9 @@ class RobotModel:
     def limits(self) -> np.ndarray:
         """(n, 2) lower and upper limits (rad, m)."""
         return np.array([[j.lower, j.upper] for j in self.joints]).reshape(-1, 2)
+
+
+# --------------------------------------------------------------------------- reading
 
 
 def bundled_robot_names() -> list[str]:
@@ -253,190 +319,83 @@ def parse_robot(
         except UnicodeDecodeError as exc:
             raise InputError(f"not UTF-8 text (offset {exc.start})", source) from None
     doc, root = load_yaml_nodes(data.removeprefix("\ufeff"), source)
-    return _Parser(source, root, folder).robot(doc, path)
+    spec = convert(doc, _RobotFile, source, root=root, name=_field_name, subject="a robot file")
+    return _Builder(source, root, spec).robot(folder, path)
 
 
-def _kind(value: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "text", type(None): "empty"}.get(
-        type(value), type(value).__name__
-    )
+class _Builder:
+    """The rules between fields of a checked file, and its conversion to SI."""
 
-
-class _Parser:
-    """Validation of one document, with line numbers from the YAML node tree."""
-
-    def __init__(self, source: str, root: yaml.Node | None, folder: Path | None):
-        self.source, self.root, self.folder = source, root, folder
-        self.length, self.angle = 1.0, 1.0
+    def __init__(self, source: str, root: yaml.Node | None, spec: _RobotFile):
+        self.source, self.root, self.spec = source, root, spec
+        units = spec.units or _Units()
+        self.length, self.angle = _LENGTH_SCALE[units.length], _ANGLE_SCALE[units.angle]
 
     def fail(self, problem: str, *path: str | int) -> InputError:
-        return InputError(problem, self.source, self.line(*path))
+        sep = "" if problem.startswith(":") else " "
+        return InputError(
+            f"{_field_name(path)}{sep}{problem}", self.source, line_of(self.root, path)
+        )
 
-    def line(self, *path: str | int) -> int | None:
-        node = self.root
-        if node is None:
-            return None
-        for key in path:
-            child = None
-            if isinstance(node, yaml.MappingNode):
-                child = next(
-                    (
-                        v
-                        for k, v in node.value
-                        if isinstance(k, yaml.ScalarNode) and k.value == str(key)
-                    ),
-                    None,
-                )
-            elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
-                child = node.value[key] if 0 <= key < len(node.value) else None
-            if child is None:
-                break
-            node = child
-        return node.start_mark.line + 1
-
-    def number(self, value: Any, what: str, *path: str | int, scale: float, bound: float) -> float:
-        if isinstance(value, str) and _NUMBER_RE.fullmatch(value.strip()):
-            value = float(value)  # YAML 1.1 reads 1e-3 (no dot) as text: accept it
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(f"{what} must be a number, not {_kind(value)}", *path)
-        out = float(value)
-        if not math.isfinite(out):
-            raise self.fail(f"{what} must be finite, not {out}", *path)
-        out *= scale
-        if abs(out) > bound:
-            raise self.fail(f"{what} = {value} is out of range", *path)
+    def si(self, value: float, scale: float, bound: float, *path: str | int) -> float:
+        """``value`` in SI, refused beyond ``bound`` (SI) as typed."""
+        out = value * scale
+        if not abs(out) <= bound:
+            raise self.fail(f"= {value!r} is out of range", *path)
         return out
 
-    def length_value(self, value: Any, what: str, *path: str | int) -> float:
-        return self.number(value, what, *path, scale=self.length, bound=MAX_ABS_LENGTH)
-
-    def angle_value(self, value: Any, what: str, *path: str | int) -> float:
-        return self.number(value, what, *path, scale=self.angle, bound=MAX_ABS_ANGLE)
-
-    def vector3(self, value: Any, what: str, *path: str | int) -> np.ndarray:
-        if not isinstance(value, list) or len(value) != 3:
-            raise self.fail(f"{what} must be [x, y, z], not {_kind(value)}", *path)
-        return np.array([self.length_value(v, what, *path) for v in value])
-
-    def text(self, doc: dict[str, Any], key: str, default: str) -> str:
-        value = doc.get(key, default)
-        if value is None:
-            return default
-        if not isinstance(value, str):
-            raise self.fail(f"{key} must be text, not {_kind(value)}", key)
-        return value
-
-    def robot(self, doc: Any, path: Path | None) -> RobotModel:
-        if not isinstance(doc, dict):
-            raise self.fail(
-                f"a robot file must be a mapping (name, joint_types, dh...), not {_kind(doc)}"
-            )
-        unknown = [str(k) for k in doc if k not in _TOP_KEYS]
-        if unknown:
-            raise self.fail(
-                f"unknown key {unknown[0]!r} (known: {', '.join(_TOP_KEYS)})", unknown[0]
-            )
-        self.units(doc.get("units"))
+    def robot(self, folder: Path | None, path: Path | None) -> RobotModel:
+        spec = self.spec
+        n = len(spec.joint_types)
+        if len(spec.dh) != n:
+            raise self.fail(f"has {len(spec.dh)} rows for {n} joint types", "dh")
+        rows = np.array(
+            [
+                [
+                    self.si(v, self.length if k % 2 == 0 else self.angle, bound, "dh", i, k)
+                    for k, (v, bound) in enumerate(zip(row, _DH_BOUNDS, strict=True))
+                ]
+                for i, row in enumerate(spec.dh)
+            ]
+        ).reshape(n, 4)
         default_name = path.stem if path is not None else "robot"
-        name = self.text(doc, "name", default_name).strip() or default_name
-        joint_types = self.joint_types(doc.get("joint_types"))
-        table = DHTable.from_array(
-            self.dh(doc.get("dh"), len(joint_types)), joint_types, self.base(doc.get("base"))
-        )
-        joints = self.joints(doc.get("joints"), joint_types)
+        offsets = {}
+        for joint, vec in (spec.tracked_offsets or {}).items():
+            if not 1 <= joint <= n:
+                raise self.fail(f": {joint!r} is not a joint number 1..{n}", "tracked_offsets")
+            offsets[joint] = self.vector(vec, "tracked_offsets", joint)
         return RobotModel(
-            name=name,
-            description=" ".join(self.text(doc, "description", "").split()),
-            dh=table,
-            joints=joints,
-            tracked_offsets=self.offsets(doc.get("tracked_offsets"), len(joint_types)),
-            tracked_point=(
-                None
-                if doc.get("tracked_point") is None
-                else self.vector3(doc["tracked_point"], "tracked_point", "tracked_point")
-            ),
-            urdf=self.urdf(doc.get("urdf")),
-            sources=self.text(doc, "sources", "").strip(),
+            name=(spec.name or "").strip() or default_name,
+            description=" ".join((spec.description or "").split()),
+            dh=DHTable.from_array(rows, str(spec.joint_types), self.base()),
+            joints=self.joints(),
+            tracked_offsets=offsets,
+            tracked_point=None
+            if spec.tracked_point is None
+            else self.vector(spec.tracked_point, "tracked_point"),
+            urdf=self.urdf(folder),
+            sources=(spec.sources or "").strip(),
             path=path,
+            dh_convention=spec.convention,
         )
 
-    def units(self, units: Any) -> None:
-        if units is None:
-            return
-        if not isinstance(units, dict):
-            raise self.fail(
-                f"units must be a mapping like {{length: m, angle: deg}}, not {_kind(units)}",
-                "units",
-            )
-        extra = [str(k) for k in units if k not in ("length", "angle")]
-        if extra:
-            raise self.fail(f"units: unknown key {extra[0]!r} (length, angle)", "units")
-        length, angle = units.get("length", "m"), units.get("angle", "rad")
-        if length not in _LENGTH_SCALE:
-            raise self.fail(f"units.length must be m or mm, not {length!r}", "units", "length")
-        if angle not in _ANGLE_SCALE:
-            raise self.fail(f"units.angle must be deg or rad, not {angle!r}", "units", "angle")
-        self.length, self.angle = _LENGTH_SCALE[length], _ANGLE_SCALE[angle]
+    def vector(self, vec: tuple[float, ...], *path: str | int) -> np.ndarray:
+        return np.array([self.si(v, self.length, MAX_ABS_LENGTH, *path) for v in vec])
 
-    def joint_types(self, value: Any) -> str:
-        if value is None:
-            raise self.fail("missing joint_types (R or P per joint, e.g. RRRRRR)")
-        if not isinstance(value, str):
-            raise self.fail(
-                f"joint_types must be text like RRPR, not {_kind(value)}", "joint_types"
-            )
-        jt = value.strip().upper()
-        bad = sorted(set(jt) - {"R", "P"})
-        if not jt or bad:
-            shown = bad[0] if bad else "nothing"
-            raise self.fail(
-                f"joint_types: unknown joint type {shown!r} (R revolute, P prismatic)",
-                "joint_types",
-            )
-        if len(jt) > MAX_JOINTS:
-            raise self.fail(f"{len(jt)} joints: at most {MAX_JOINTS}", "joint_types")
-        return jt
-
-    def dh(self, rows: Any, n: int) -> np.ndarray:
-        if rows is None:
-            raise self.fail("missing dh: one [a, alpha, d, theta] row per joint")
-        if not isinstance(rows, list):
-            raise self.fail(
-                f"dh must be a list of [a, alpha, d, theta] rows, not {_kind(rows)}", "dh"
-            )
-        if len(rows) != n:
-            raise self.fail(f"dh has {len(rows)} rows for {n} joint types", "dh")
-        out = np.empty((n, 4))
-        for i, row in enumerate(rows):
-            if not isinstance(row, list) or len(row) != 4:
-                count = len(row) if isinstance(row, list) else _kind(row)
-                raise self.fail(
-                    f"dh row {i + 1} must be [a, alpha, d, theta], not {count} values", "dh", i
-                )
-            a, alpha, d, theta = row
-            out[i] = (
-                self.length_value(a, f"dh row {i + 1}: a", "dh", i),
-                self.angle_value(alpha, f"dh row {i + 1}: alpha", "dh", i),
-                self.length_value(d, f"dh row {i + 1}: d", "dh", i),
-                self.angle_value(theta, f"dh row {i + 1}: theta", "dh", i),
-            )
-        return out
-
-    def base(self, value: Any) -> np.ndarray:
-        if value is None:
+    def base(self) -> np.ndarray:
+        if self.spec.base is None:
             return np.eye(4)
-        if (
-            not isinstance(value, list)
-            or len(value) != 4
-            or not all(isinstance(r, list) and len(r) == 4 for r in value)
-        ):
-            raise self.fail("base must be a 4x4 matrix (4 rows of 4 numbers)", "base")
-        pose = np.empty((4, 4))
-        for i, row in enumerate(value):
-            for k, v in enumerate(row):
-                scale = self.length if (k == 3 and i < 3) else 1.0
-                bound = MAX_ABS_LENGTH if (k == 3 and i < 3) else 2.0
-                pose[i, k] = self.number(v, f"base[{i}][{k}]", "base", i, scale=scale, bound=bound)
+        pose = np.array(
+            [
+                [
+                    self.si(v, self.length, MAX_ABS_LENGTH, "base", i, k)
+                    if k == 3 and i < 3
+                    else self.si(v, 1.0, MAX_ABS_BASE_ROTATION, "base", i, k)
+                    for k, v in enumerate(row)
+                ]
+                for i, row in enumerate(self.spec.base)
+            ]
+        )
         rot = pose[:3, :3]
         if (
             np.abs(pose[3] - [0, 0, 0, 1]).max() > 0
@@ -444,104 +403,96 @@ class _Parser:
             or np.linalg.det(rot) <= 0
         ):
             raise self.fail(
-                "base is not a rigid transform (rotation and translation, last row 0 0 0 1)", "base"
+                "is not a rigid transform (rotation and translation, last row 0 0 0 1)", "base"
             )
         u, _, vt = np.linalg.svd(rot)
         pose[:3, :3] = u @ vt
         return pose
 
-    def joints(self, value: Any, joint_types: str) -> tuple[RobotJoint, ...]:
-        n = len(joint_types)
-        if value is None:
-            value = [{} for _ in range(n)]
-        if not isinstance(value, list):
-            raise self.fail(f"joints must be a list, not {_kind(value)}", "joints")
-        if len(value) != n:
-            raise self.fail(f"joints has {len(value)} entries for {n} joint types", "joints")
+    def joints(self) -> tuple[RobotJoint, ...]:
+        joint_types = str(self.spec.joint_types)
+        entries = self.spec.joints
+        if entries is None:
+            entries = [_JointEntry() for _ in joint_types]
+        if len(entries) != len(joint_types):
+            raise self.fail(
+                f"has {len(entries)} entries for {len(joint_types)} joint types", "joints"
+            )
         out, names = [], set()
-        for i, entry in enumerate(value):
+        for i, (entry, jt) in enumerate(zip(entries, joint_types, strict=True)):
             where = ("joints", i)
-            if not isinstance(entry, dict):
-                raise self.fail(
-                    f"joint {i + 1} must be a mapping like {{name: j{i + 1}, lower: ...}}", *where
-                )
-            extra = [str(k) for k in entry if k not in _JOINT_KEYS]
-            if extra:
-                raise self.fail(
-                    f"joint {i + 1}: unknown key {extra[0]!r} ({', '.join(_JOINT_KEYS)})", *where
-                )
-            jt = joint_types[i]
-            name = entry.get("name", f"j{i + 1}")
-            if isinstance(name, bool) or not isinstance(name, str | int) or not str(name).strip():
-                raise self.fail(f"joint {i + 1}: name must be text", *where)
-            name = str(name).strip()
+            name = f"j{i + 1}" if entry.name is None else str(entry.name).strip()
+            if not name:
+                raise self.fail("name must be text", *where)
             if name in names:
-                raise self.fail(f"joint {i + 1}: name {name!r} is used twice", *where)
+                raise self.fail(f"name {name!r} is used twice", *where)
             names.add(name)
-            value_of = self.angle_value if jt == "R" else self.length_value
-            values: dict[str, float | None] = {
+            scale, bound = (
+                (self.angle, MAX_ABS_ANGLE) if jt == "R" else (self.length, MAX_ABS_LENGTH)
+            )
+            values = {
                 key: None
-                if entry.get(key) is None
-                else value_of(entry[key], f"joint {i + 1}: {key}", *where, key)
+                if (v := getattr(entry, key)) is None
+                else self.si(v, scale, bound, *where, key)
                 for key in ("lower", "upper", "home", "start", "end")
             }
-            lo_default, hi_default = (
-                DEFAULT_REVOLUTE_LIMITS if jt == "R" else DEFAULT_PRISMATIC_LIMITS
-            )
-            lower = lo_default if values["lower"] is None else values["lower"]
-            upper = hi_default if values["upper"] is None else values["upper"]
-            if not lower < upper:
-                raise self.fail(f"joint {i + 1}: lower limit must be below the upper one", *where)
-            home = 0.0 if values["home"] is None else values["home"]
-            half = 0.5 * DEFAULT_SWEEP_FRACTION * (upper - lower)
-            start = max(lower, home - half) if values["start"] is None else values["start"]
-            end = min(upper, home + half) if values["end"] is None else values["end"]
-            if start == end:
-                raise self.fail(
-                    f"joint {i + 1}: start and end are the same: the joint would not move", *where
-                )
-            out.append(RobotJoint(name, jt, lower, upper, home, start, end))  # type: ignore[arg-type]
+            try:
+                out.append(_joint(name, jt, **values))  # type: ignore[arg-type]
+            except ValueError as exc:
+                raise self.fail(str(exc), *where) from None
         return tuple(out)
 
-    def offsets(self, value: Any, n: int) -> dict[int, np.ndarray]:
-        if value is None:
-            return {}
-        if not isinstance(value, dict):
-            raise self.fail(
-                f"tracked_offsets must be a mapping like {{3: [0.1, 0, 0]}}, not {_kind(value)}",
-                "tracked_offsets",
-            )
-        out = {}
-        for key, vec in value.items():
-            if isinstance(key, bool) or not isinstance(key, int) or not 1 <= key <= n:
-                raise self.fail(
-                    f"tracked_offsets: {key!r} is not a joint number 1..{n}", "tracked_offsets"
-                )
-            out[key] = self.vector3(vec, f"tracked_offsets[{key}]", "tracked_offsets", key)
-        return out
-
-    def urdf(self, value: Any) -> Path | None:
+    def urdf(self, folder: Path | None) -> Path | None:
+        value = self.spec.urdf
         if value is None:
             return None
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail(f"urdf must be a relative path, not {_kind(value)}", "urdf")
         posix = value.replace("\\", "/")
         parts = PurePosixPath(posix).parts
+        outside = f"{value!r} must be a path inside the robot file's folder"
         if (
             posix.startswith("/")
             or re.match(r"[A-Za-z]:", posix)
             or ".." in parts
             or "\x00" in posix
         ):
-            raise self.fail(f"urdf {value!r} must be a path inside the robot file's folder", "urdf")
-        if self.folder is None:
+            raise self.fail(outside, "urdf")
+        if folder is None:
             return None
-        target = (self.folder / posix).resolve()
-        if not target.is_relative_to(self.folder):
-            raise self.fail(f"urdf {value!r} must be a path inside the robot file's folder", "urdf")
+        target = (folder / posix).resolve()
+        if not target.is_relative_to(folder):
+            raise self.fail(outside, "urdf")
         if not target.is_file():
-            raise self.fail(f"urdf {value!r} does not exist", "urdf")
+            raise self.fail(f"{value!r} does not exist", "urdf")
         return target
+
+
+_DH_BOUNDS = (MAX_ABS_LENGTH, MAX_ABS_ANGLE, MAX_ABS_LENGTH, MAX_ABS_ANGLE)
+"""Bounds (SI) of a DH row's a, alpha, d, theta."""
+
+
+def _joint(
+    name: str,
+    jt: Literal["R", "P"],
+    lower: float | None = None,
+    upper: float | None = None,
+    home: float | None = None,
+    start: float | None = None,
+    end: float | None = None,
+) -> RobotJoint:
+    """A joint with the defaults of the module docstring; ValueError for limits or a sweep
+    that cannot be."""
+    lo_default, hi_default = DEFAULT_REVOLUTE_LIMITS if jt == "R" else DEFAULT_PRISMATIC_LIMITS
+    lower = lo_default if lower is None else lower
+    upper = hi_default if upper is None else upper
+    if not lower < upper:
+        raise ValueError("lower limit must be below the upper one")
+    home = 0.0 if home is None else home
+    half = 0.5 * DEFAULT_SWEEP_FRACTION * (upper - lower)
+    start = max(lower, home - half) if start is None else start
+    end = min(upper, home + half) if end is None else end
+    if start == end:
+        raise ValueError("start and end are the same: the joint would not move")
+    return RobotJoint(name, jt, lower, upper, home, start, end)
 
 
 def robot_to_yaml(robot: RobotModel, *, angle: AngleUnit = "deg") -> str:
@@ -557,6 +508,7 @@ def robot_to_yaml(robot: RobotModel, *, angle: AngleUnit = "deg") -> str:
         "description": robot.description,
         "units": {"length": "m", "angle": angle},
         "joint_types": robot.joint_types,
+        **({"convention": robot.dh_convention} if robot.dh_convention != "standard" else {}),
         "dh": [[float(r[0]), float(r[1] * scale), float(r[2]), float(r[3] * scale)] for r in arr],
     }
     if not np.allclose(robot.dh.base, np.eye(4)):
@@ -593,8 +545,7 @@ def dh_robot(
 ) -> RobotModel:
     """A robot from a bare DH table (joints default as in robot files)."""
     if joints is None:
-        parser = _Parser(name, None, None)
-        joints = parser.joints(None, table.joint_types)
+        joints = tuple(_joint(f"j{i}", jt) for i, jt in enumerate(table.joint_types, start=1))  # type: ignore[arg-type]
     return RobotModel(
         name=name,
         description=description,
@@ -609,8 +560,12 @@ def dh_robot(
 
 __all__ = [
     "ALIASES",
+    "MAX_ABS_ANGLE",
+    "MAX_ABS_LENGTH",
+    "MAX_JOINTS",
     "MAX_ROBOT_BYTES",
     "ROBOTS_DIR",
+    "DHConvention",
     "RobotJoint",
     "RobotModel",
     "bundled_robot_names",

@@ -363,6 +363,17 @@ BAD = {
         "inside the robot",
     ),
     "binary": (b"\xff\xfe\x00garbage", "UTF-8"),
+    # Issue 11: Python's int() raises ValueError beyond 4300 digits (was a traceback).
+    "huge int": (b"joint_types: R\ndh: [[0, 0, " + b"9" * 5000 + b", 0]]\n", "5000 digits"),
+    "convention": (
+        b"joint_types: R\ndh: [[0, 0, 0, 0]]\nconvention: craig\n",
+        "convention must be one of standard, modified, not 'craig'",
+    ),
+    "joint key": (
+        b"joint_types: R\ndh: [[0, 0, 0, 0]]\njoints: [{nmae: j1}]\n",
+        "joint 1: unknown key 'nmae'",
+    ),
+    "row value": (b"joint_types: RR\ndh: [[0, 0, 0, 0], [0, 0, 0, '1']]\n", "dh row 2: theta"),
     # Billion laughs: aliases are shared by safe_load, and the row checks stop at the first list.
     "alias bomb": (
         b"a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
@@ -384,6 +395,25 @@ def test_malformed_robot_files_are_one_line_errors(case: str, tmp_path: Path) ->
     assert time.perf_counter() - started < 1.0
     text = str(info.value)
     assert message in text and "\n" not in text and str(path) in text
+
+
+def test_dh_convention_is_carried() -> None:
+    """Issue 9: ``convention: modified`` is read and kept; standard is the default."""
+    text = b"joint_types: RR\ndh: [[0.1, 90, 0, 0], [0.2, 0, 0, 0]]\nunits: {angle: deg}\n"
+    assert parse_robot(text, "std.yaml").dh_convention == "standard"
+    modified = parse_robot(text + b"convention: modified\n", "mod.yaml")
+    assert modified.dh_convention == "modified"
+    assert modified.dh.rows[0].alpha == pytest.approx(math.pi / 2)
+    back = parse_robot(robot_to_yaml(modified), "back.yaml")
+    assert back.dh_convention == "modified"
+    assert load_robot("ur3").dh_convention == "standard"
+
+
+def test_error_lines_point_at_the_field(tmp_path: Path) -> None:
+    path = tmp_path / "lines.yaml"
+    path.write_bytes(b"joint_types: R\ndh: [[0, 0, 0, 0]]\njoints:\n  - name: a\n    home: x\n")
+    with pytest.raises(InputError, match=r"line 5: joint 1: home must be a number"):
+        load_robot(path)
 
 
 def test_huge_robot_file_is_refused(tmp_path: Path) -> None:

@@ -296,6 +296,8 @@ def test_saved_file_is_readable_by_others(tmp_path: Path) -> None:
         "lpt1",
         "",
         "   ",
+        " spaced ",  # refused, not trimmed: names are never changed (issue 11)
+        "trailing ",
         "a" * 101,
         "x:y",
         "x*y",
@@ -321,7 +323,6 @@ def test_unsafe_names_are_refused(name: str, tmp_path: Path) -> None:
         ("ur3-parallel.yaml", "ur3-parallel.yaml"),
         ("run_2.v1", "run_2.v1.yaml"),
         ("sessão", "sessão.yaml"),
-        ("  padded  ", "padded.yaml"),
     ],
 )
 def test_safe_names_are_saved_in_the_sessions_folder(name: str, file: str, tmp_path: Path) -> None:
@@ -510,6 +511,55 @@ def test_hostile_files_are_refused_in_one_line(case: str, tmp_path: Path) -> Non
         load_session(path)
     one_line_error(excinfo, str(path))
     assert time.perf_counter() - start < 5.0  # no expansion, no backtracking
+
+
+def test_exponents_without_a_dot_are_numbers() -> None:
+    # Issue 11: YAML 1.1 reads 1e-3 as text ("expected a number, got '1e-3'").
+    data = _with("simulation", {"noise_mm": "NOISE"}).replace(b"NOISE", b"1e-3")
+    session = load_session(data, name="e.yaml")
+    assert session.simulation.noise == 1e-6
+
+
+@pytest.mark.parametrize(
+    ("block", "words"),
+    [
+        ({"samples": 1_000_000}, "simulation.samples = 1000000 is out of range"),
+        ({"samples": sessions.MAX_SIMULATION_SAMPLES + 1}, "simulation.samples"),
+        ({"seed": 2**31}, "simulation.seed"),
+        ({"noise_mm": 10.5}, "simulation.noise_mm"),
+    ],
+)
+def test_server_side_limits_are_the_browsers(block: dict, words: str) -> None:
+    # Issue 11: a session asked for 1,000,000 samples a joint (26 s, 2.6 GB).
+    with pytest.raises(InputError, match=words) as excinfo:
+        load_session(_with("simulation", block), name="big.yaml")
+    one_line_error(excinfo, "big.yaml")
+    at_limit = {"samples": sessions.MAX_SIMULATION_SAMPLES, "seed": 2**31 - 1, "noise_mm": 10.0}
+    assert load_session(_with("simulation", at_limit), name="ok.yaml").simulation.samples == (
+        sessions.MAX_SIMULATION_SAMPLES
+    )
+
+
+def test_symlinks_out_of_the_folder_are_not_followed(tmp_path: Path) -> None:
+    # Issue 11: a symlinked *.yaml in sessions/ was read and its first characters echoed.
+    secret = tmp_path / "secret.txt"
+    secret.write_text("SECRET-TOKEN-123: hunter2\n", encoding="utf-8")
+    folder = tmp_path / "sessions"
+    folder.mkdir()
+    (folder / "evil.yaml").symlink_to(secret)
+    with pytest.raises(InputError) as excinfo:
+        load_session(folder / "evil.yaml")
+    message = one_line_error(excinfo, "evil.yaml")
+    assert "SECRET" not in message and "hunter2" not in message and "symlink" in message
+    # A file that is not a session is refused without quoting it.
+    (folder / "other.yaml").write_text("SECRET-TOKEN-123: hunter2\n", encoding="utf-8")
+    with pytest.raises(InputError, match="not a dhscope session") as excinfo:
+        load_session(folder / "other.yaml")
+    assert "SECRET" not in str(excinfo.value)
+    # A symlink that stays in the folder is fine.
+    real = save_session(Session(robot=ROBOT), "real", sessions_dir=folder)
+    (folder / "alias.yaml").symlink_to(real.name)
+    assert load_session(folder / "alias.yaml").robot == ROBOT
 
 
 def test_the_valid_document_of_the_hostile_cases_loads() -> None:
