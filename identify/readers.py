@@ -2,8 +2,9 @@
 
 This module owns everything between bytes on disk (or in an upload) and a
 :class:`~identify.recording.Recording`: the accepted row formats, the per-joint file
-naming families of a folder, the ``recording.yaml`` schema, the length-unit decision,
-and every refusal of a bad input, each raised as a one-line
+naming families of a folder, ``recording.yaml`` (its schema is
+:mod:`identify.recording_yaml`), the length-unit decision, and every refusal of a bad
+input, each raised as a one-line
 :class:`~identify.errors.RecordingError` that names the file and, where it applies,
 the line.
 
@@ -36,18 +37,16 @@ import re
 import stat
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
-import yaml
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
-from dhscope.identify.yaml_safe import load_yaml_nodes
+from dhscope.identify.recording import JointRecording, LengthUnit, Recording
+from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
 
 UnitsOption = Literal["auto", "m", "mm"]
 """``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
@@ -126,12 +125,9 @@ _FAMILY_RE = re.compile(
 )
 _UTF8_BOM = b"\xef\xbb\xbf"
 _HAS_MEMFD = hasattr(os, "memfd_create") and os.path.isdir("/proc/self/fd")
-_DRIVE_RE = re.compile(r"[A-Za-z]:")
 _LEADING_BLANK_RE = re.compile(r"\s*")  # str.isspace(), as numpy and str.split
 _HEADER_SPLIT_RE = re.compile(r"[,;\s]+")
 _YAML_SUFFIXES = (".yaml", ".yml")
-_JOINT_KEYS = ("name", "type", "home", "start", "end", "file")
-_TOP_KEYS = ("joints", "tracked_point", "tracked_offsets", "end_link", "source", "units")
 
 
 # --------------------------------------------------------------------------- points
@@ -866,7 +862,7 @@ def _assemble(
     sources: list[str],
     units: UnitsOption,
     notes: list[str],
-    spec: _YamlSpec | None = None,
+    spec: YamlSpec | None = None,
     yaml_source: str = "",
 ) -> Recording:
     declared = spec.units if spec else None
@@ -894,25 +890,6 @@ def _assemble(
 
 
 # --------------------------------------------------------------------------- recording.yaml
-
-
-@dataclass(frozen=True)
-class _FileEntry:
-    joint: int
-    file: str
-    line: int | None
-
-
-@dataclass
-class _YamlSpec:
-    meta: list[JointMeta]
-    files: list[_FileEntry]
-    tracked_point: np.ndarray | None = None
-    tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
-    end_link: str | None = None
-    robot: str | None = None
-    units: LengthUnit | None = None
-    notes: list[str] = field(default_factory=list)
 
 
 def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) -> Recording:
@@ -955,201 +932,10 @@ def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) ->
     return _assemble(arrays, paths, units, spec.notes, spec, source)
 
 
-def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> _YamlSpec:
-    """Validate a ``recording.yaml`` (content) into a spec; files are not read here."""
+def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> YamlSpec:
+    """Check a ``recording.yaml`` (content) into a spec (:mod:`identify.recording_yaml`)."""
     _check_size(len(data), limit, source)
-    text = _decode(data, source).removeprefix("\ufeff")
-    doc, root = load_yaml_nodes(text, source, RecordingError)
-    if not isinstance(doc, dict):
-        raise RecordingError(
-            f"must be a mapping with a joints list, not {_kind(doc)}", source, _line(root)
-        )
-    notes = []
-    unknown = [str(k) for k in doc if k not in _TOP_KEYS]
-    if unknown:
-        notes.append(f"{Path(source).name}: ignored unknown keys: {', '.join(unknown)}")
-    joints = doc.get("joints")
-    joints_line = _line(root, "joints")
-    if joints is None:
-        raise RecordingError("missing joints: the list of joints, in joint order", source)
-    if not isinstance(joints, list):
-        raise RecordingError(f"joints must be a list, not {_kind(joints)}", source, joints_line)
-    if not joints:
-        raise RecordingError("joints is empty", source, joints_line)
-    if len(joints) > MAX_JOINTS:
-        raise RecordingError(f"{len(joints)} joints: at most {MAX_JOINTS}", source, joints_line)
-    meta, files = [], []
-    for number, joint in enumerate(joints, 1):
-        where = _line(root, "joints", number - 1)
-        meta_i, entry, joint_notes = _parse_joint(joint, number, source, root)
-        meta.append(meta_i)
-        files.append(_FileEntry(number, entry, _line(root, "joints", number - 1, "file") or where))
-        notes.extend(joint_notes)
-    spec = _YamlSpec(meta=meta, files=files, notes=notes)
-    point = doc.get("tracked_point")
-    if point is not None:
-        line = _line(root, "tracked_point")
-        if not isinstance(point, list) or len(point) != 3:
-            raise RecordingError("tracked_point must be [x, y, z] in metres", source, line)
-        spec.tracked_point = np.array(
-            [_finite(v, "tracked_point", source, line) for v in point], dtype=np.float64
-        )
-    offsets = doc.get("tracked_offsets")
-    if offsets is not None:
-        line = _line(root, "tracked_offsets")
-        if not isinstance(offsets, dict):
-            raise RecordingError(
-                "tracked_offsets must map a joint number to [x, y, z] (m)", source, line
-            )
-        for joint_no, vec in offsets.items():
-            if (
-                not isinstance(joint_no, int)
-                or not 1 <= joint_no <= len(meta)
-                or not isinstance(vec, list)
-                or len(vec) != 3
-            ):
-                raise RecordingError(
-                    f"tracked_offsets: {joint_no!r}: expected a joint 1..{len(meta)} "
-                    "and [x, y, z] in metres",
-                    source,
-                    line,
-                )
-            spec.tracked_offsets[joint_no] = np.array(
-                [_finite(v, "tracked_offsets", source, line) for v in vec], dtype=np.float64
-            )
-    spec.end_link = _optional_text(doc, "end_link", source, root)
-    spec.robot = _optional_text(doc, "source", source, root)
-    declared = doc.get("units")
-    if declared is not None and declared != "auto":
-        if declared not in ("m", "mm"):
-            raise RecordingError(
-                f"units must be m or mm, not {_shown(str(declared))}", source, _line(root, "units")
-            )
-        spec.units = declared
-    return spec
-
-
-def _parse_joint(
-    joint: Any, number: int, source: str, root: yaml.Node | None
-) -> tuple[JointMeta, str, list[str]]:
-    path: tuple[str | int, ...] = ("joints", number - 1)
-    line = _line(root, *path)
-    if not isinstance(joint, dict):
-        raise RecordingError(
-            f"joint {number} must be a mapping like {{name: ..., type: R, file: j{number}.csv}}",
-            source,
-            line,
-        )
-    label = f"joint {number}"
-    notes = []
-    name = joint.get("name")
-    if name is None:
-        name = f"j{number}"
-    elif isinstance(name, bool) or not isinstance(name, str | int):
-        raise RecordingError(f"{label}: name must be text", source, _line(root, *path, "name"))
-    name = str(name)
-    label = f"joint {number} ({name})" if "name" in joint else label
-    file = joint.get("file")
-    file_line = _line(root, *path, "file")
-    if not isinstance(file, str) or not file.strip():
-        raise RecordingError(
-            f"{label}: no file (the joint's point file)", source, file_line or line
-        )
-    _check_relative(file, label, source, file_line or line)
-    kind = joint.get("type")
-    if not isinstance(kind, str) or kind.upper() not in ("R", "P"):
-        shown = "missing" if kind is None else _shown(str(kind))
-        raise RecordingError(
-            f"{label}: type must be R (revolute) or P (prismatic), not {shown}",
-            source,
-            _line(root, *path, "type") or line,
-        )
-    joint_type: JointType = "R" if kind.upper() == "R" else "P"
-    values: dict[str, float | None] = {}
-    for key in ("home", "start", "end"):
-        raw = joint.get(key)
-        key_line = _line(root, *path, key) or line
-        values[key] = None if raw is None else _finite(raw, f"{label}: {key}", source, key_line)
-    home = values["home"]
-    if home is None:
-        home = 0.0
-        notes.append(f"{Path(source).name}: {label} has no home; taken as 0")
-    unknown = [str(k) for k in joint if k not in _JOINT_KEYS]
-    if unknown:
-        notes.append(f"{Path(source).name}: {label}: ignored unknown keys: {', '.join(unknown)}")
-    meta = JointMeta(
-        name=name,
-        type=joint_type,
-        home=home,
-        start=values["start"],
-        end=values["end"],
-        file=file,
-    )
-    return meta, file, notes
-
-
-def _check_relative(file: str, label: str, source: str, line: int | None) -> None:
-    """Refuse a joint file that is absolute or climbs out of the yaml's folder (lexically)."""
-    posix = file.replace("\\", "/")
-    if "\x00" in file or posix.startswith("/") or _DRIVE_RE.match(posix):
-        raise RecordingError(
-            f"{label}: file {_shown(file)} must be relative to the yaml's folder", source, line
-        )
-    depth = 0
-    for part in PurePosixPath(posix).parts:
-        if part == "..":
-            depth -= 1
-            if depth < 0:
-                raise RecordingError(
-                    f"{label}: file {_shown(file)} is outside the yaml's folder", source, line
-                )
-        elif part not in ("", "."):
-            depth += 1
-
-
-def _line(node: yaml.Node | None, *path: str | int) -> int | None:
-    """1-based line of the node at ``path`` (mapping keys, sequence indexes), or its parent's."""
-    if node is None:
-        return None
-    for key in path:
-        child = None
-        if isinstance(node, yaml.MappingNode):
-            child = next(
-                (v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == key),
-                None,
-            )
-        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
-            child = node.value[key] if key < len(node.value) else None
-        if child is None:
-            break
-        node = child
-    return node.start_mark.line + 1
-
-
-def _finite(value: Any, what: str, source: str, line: int | None) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise RecordingError(f"{what} must be a number, not {_shown(str(value))}", source, line)
-    number = float(value)
-    if not math.isfinite(number):
-        raise RecordingError(f"{what} must be finite, not {number}", source, line)
-    return number
-
-
-def _optional_text(
-    doc: dict[str, Any], key: str, source: str, root: yaml.Node | None
-) -> str | None:
-    value = doc.get(key)
-    if value is None:
-        return None
-    if not isinstance(value, str):
-        raise RecordingError(f"{key} must be text, not {_kind(value)}", source, _line(root, key))
-    return value
-
-
-def _kind(value: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "text", type(None): "empty"}.get(
-        type(value), type(value).__name__
-    )
+    return parse_recording_yaml(_decode(data, source).removeprefix("\ufeff"), source)
 
 
 # --------------------------------------------------------------------------- helpers
