@@ -29,15 +29,22 @@ from msgspec import Meta
 
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.recording import JointMeta, LengthUnit
-from dhscope.identify.schema import MAX_JOINTS, Finite, Vector3, convert, dotted, kind, line_of
+from dhscope.identify.schema import (
+    MAX_JOINTS,
+    Finite,
+    JointLetter,
+    Vector3,
+    convert,
+    dotted,
+    kind,
+    line_of,
+)
 from dhscope.identify.yaml_safe import load_yaml_nodes
-
-_TYPE_HELP = "R (revolute) or P (prismatic)"
 
 
 class _Joint(msgspec.Struct):
     file: str | None = None
-    type: Annotated[Literal["R", "P", "r", "p"], Meta(extra={"help": _TYPE_HELP})] | None = None
+    type: JointLetter | None = None
     name: str | int | None = None
     home: Finite | None = None
     start: Finite | None = None
@@ -129,7 +136,9 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
         _check_relative(joint.file, label, source, file_line)
         if joint.type is None:
             raise RecordingError(
-                f"{label}: type must be {_TYPE_HELP}, not missing", source, line_of(root, where)
+                f"{label}: type must be R (revolute) or P (prismatic), not missing",
+                source,
+                line_of(root, where),
             )
         if joint.home is None:
             notes.append(f"{stem}: {label} has no home; taken as 0")

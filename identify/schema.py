@@ -50,10 +50,10 @@ Finite = Annotated[float, Meta(ge=-sys.float_info.max, le=sys.float_info.max)]
 Vector3 = tuple[Finite, Finite, Finite]
 """``[x, y, z]``: three finite numbers."""
 
-JointType = Literal["R", "P"]
-"""R (revolute) or P (prismatic)."""
-
-JOINT_TYPE_HELP = "R (revolute) or P (prismatic)"
+JointLetter = Annotated[
+    Literal["R", "P", "r", "p"], Meta(extra={"help": "R (revolute) or P (prismatic)"})
+]
+"""One joint's type: R (revolute) or P (prismatic), either case."""
 
 
 def bounded(lo: float, hi: float, *, integer: bool = False) -> Any:
@@ -391,12 +391,11 @@ def line_of(root: yaml.Node | None, path: Path_) -> int | None:
 
 __all__ = [
     "BASE_HOOKS",
-    "JOINT_TYPE_HELP",
     "MAX_ABS_ANGLE",
     "MAX_ABS_LENGTH",
     "MAX_JOINTS",
     "Finite",
-    "JointType",
+    "JointLetter",
     "JointTypes",
     "OneLine",
     "Vector3",
