@@ -191,32 +191,27 @@ def explain(message: str, obj: object, type_: Any) -> tuple[str, Path_, Path_]:
         path.append(key)
         node = _child(node, key)
     tp = _type_at(type_, path)
-    meta = _meta(tp)
-    help_ = meta.extra.get("help") if meta is not None and meta.extra else None
     at = tuple(path)
     if is_key:
         key_type = _strip(typing.get_args(_strip(tp))[0]) if typing.get_args(_strip(tp)) else str
         what = "an integer" if key_type is int else "text"
         return f": key {kind(_bad_key(node, tp))} must be {what}", at, at
     if raw.startswith("Object contains unknown field"):
-        known = ", ".join(
-            msgspec.structs.fields(_strip(tp))[k].encode_name
-            for k in range(len(msgspec.structs.fields(_strip(tp))))
-        )
+        known = ", ".join(f.encode_name for f in msgspec.structs.fields(_strip(tp)))
         unknown = raw.split("`")[1]
         return f": unknown key {unknown!r} (known: {known})", at, (*at, unknown)
     if raw.startswith("Object missing required field"):
         missing = raw.split("`")[1]
-        field_type = _type_at(type_, [*path, missing])
-        field_meta = _meta(field_type)
-        extra = field_meta.extra if field_meta is not None and field_meta.extra else {}
-        return f": missing {missing}" + (f" ({extra['help']})" if "help" in extra else ""), at, at
-    return _value_problem(raw, node, tp, help_), at, at
+        field_help = _help(_type_at(type_, [*path, missing]))
+        return f": missing {missing}" + (f" ({field_help})" if field_help else ""), at, at
+    return _value_problem(raw, node, tp), at, at
 
 
-def _value_problem(raw: str, value: Any, tp: Any, help_: str | None) -> str:
+def _value_problem(raw: str, value: Any, tp: Any) -> str:
+    help_ = _help(tp)
     wanted = f"must be {help_}" if help_ else None
     got = kind(value)
+    options = ", ".join(str(v) for v in typing.get_args(_strip(tp)))
     if isinstance(value, float) and not math.isfinite(value):
         return f"must be finite, not {value}"
     bound = _BOUND_RE.match(raw)
@@ -227,16 +222,15 @@ def _value_problem(raw: str, value: Any, tp: Any, help_: str | None) -> str:
         count = len(value) if isinstance(value, list | str | dict) else got
         unit = "characters" if isinstance(value, str) else "values"
         return (wanted or f"must have {length['rule']} {unit}") + f", not {count}"
-    if raw.startswith("Invalid enum value"):
-        options = ", ".join(str(v) for v in typing.get_args(_strip(tp)))
-        return (wanted or f"must be one of {options}") + f", not {_shown(value)}"
+    if raw.startswith("Invalid enum value") or (
+        raw.startswith("Expected `") and typing.get_origin(_strip(tp)) is Literal
+    ):
+        shown = _shown(value) if isinstance(value, str) else got
+        return (wanted or f"must be one of {options}") + f", not {shown}"
     if raw == "Number out of range":
         return f"= {_shown(value)} is out of range"
     if raw.startswith("Expected `"):
         expected = raw.split("`")[1]
-        if typing.get_origin(_strip(tp)) is Literal:
-            options = ", ".join(str(v) for v in typing.get_args(_strip(tp)))
-            return (wanted or f"must be one of {options}") + f", not {got}"
         what = {
             "float": "a number",
             "int": "an integer",
@@ -304,14 +298,10 @@ def _failing_key(node: Any, tp: Any) -> str | int:
     if isinstance(node, dict) and len(args) == 2:
         for key, value in node.items():
             try:
-                msgspec.convert(value, args[1], strict=True, dec_hook=_pass_hook)
+                msgspec.convert(value, args[1], strict=True)
             except (msgspec.ValidationError, TypeError, ValueError):
                 return key
     return "..."
-
-
-def _pass_hook(tp: type, value: Any) -> Any:
-    return tp(value)
 
 
 def _strip(tp: Any) -> Any:
@@ -329,15 +319,14 @@ def _strip(tp: Any) -> Any:
         return tp
 
 
-def _meta(tp: Any) -> Meta | None:
-    """The :class:`msgspec.Meta` of an ``Annotated`` type (under an optional union)."""
+def _help(tp: Any) -> str | None:
+    """The ``extra={"help": ...}`` of an ``Annotated`` type's Meta (under an optional union)."""
     args = typing.get_args(tp)
     if typing.get_origin(tp) is not Annotated and args and type(None) in args:
         rest = [a for a in args if a is not type(None)]
         tp = rest[0] if len(rest) == 1 else tp
-    if typing.get_origin(tp) is Annotated:
-        return next((m for m in typing.get_args(tp)[1:] if isinstance(m, Meta)), None)
-    return None
+    metas = typing.get_args(tp)[1:] if typing.get_origin(tp) is Annotated else ()
+    return next((m.extra["help"] for m in metas if isinstance(m, Meta) and m.extra), None)
 
 
 def _type_at(tp: Any, path: list[str | int]) -> Any:
@@ -345,10 +334,7 @@ def _type_at(tp: Any, path: list[str | int]) -> Any:
     for key in path:
         tp = _strip(tp)
         if isinstance(tp, type) and issubclass(tp, msgspec.Struct):
-            fields = {f.encode_name: f.type for f in msgspec.structs.fields(tp)}
-            hints = typing.get_type_hints(tp, include_extras=True)
-            names = {f.encode_name: f.name for f in msgspec.structs.fields(tp)}
-            tp = hints.get(names.get(str(key), ""), fields.get(str(key), Any))
+            tp = {f.encode_name: f.type for f in msgspec.structs.fields(tp)}.get(str(key), Any)
             continue
         origin, args = typing.get_origin(tp), typing.get_args(tp)
         if origin is dict and len(args) == 2:
