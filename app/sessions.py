@@ -2,9 +2,10 @@
 
 This module owns the session file format (``sessions/README.md`` documents it for
 people), saving a :class:`Session` atomically and loading one from a file or an
-upload with every field checked. A session holds inputs, not results: the
-identification is recomputed on load, so a session stays valid when dhscope's
-numbers improve.
+upload with every field checked by a declarative schema (``_SessionFile``:
+msgspec types, converted by :func:`identify.schema.convert`). A session holds
+inputs, not results: the identification is recomputed on load, so a session stays
+valid when dhscope's numbers improve.
 
 The file is for people as well as the program: angles are in degrees and lengths
 in millimetres wherever a person reads or types them, and the unit is in the key's
@@ -14,9 +15,14 @@ arrays stay in metres (``points_m``). Inside, a :class:`Session` is SI (m, rad).
 Safety rules, because a session file may come from anyone (an e-mail, a repository,
 a browser upload to a viewer that other people can reach):
 
-* Only ``yaml.safe_load`` reads it: no Python tags. Files over
-  :data:`MAX_SESSION_BYTES` are refused before being read, and YAML aliases are
-  refused (they are how a small file expands into a huge structure).
+* Only the safe loader of :mod:`identify.yaml_safe` reads it: no Python tags. Files
+  over :data:`MAX_SESSION_BYTES` are refused before being read, and YAML aliases are
+  refused (they are how a small file expands into a huge structure). A session file
+  that is a symlink out of its own folder is not read, and a file that does not say
+  ``dhscope_session`` is refused before any of it is quoted in a message.
+* Every number the viewer's inputs bound is bounded the same way here (e.g.
+  :data:`MAX_SIMULATION_SAMPLES`): a session cannot ask the server for more work than
+  a person in the browser can.
 * **Paths inside a session are relative to the session file's folder and must
   resolve (symlinks included) inside that folder.** Absolute paths, ``~`` and
   ``..`` that leave the folder are refused. Whoever loads a session named only
