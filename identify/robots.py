@@ -146,7 +146,7 @@ class _RobotFile(msgspec.Struct, forbid_unknown_fields=True):
     joints: Annotated[list[_JointEntry], Meta(max_length=MAX_JOINTS)] | None = None
     tracked_offsets: dict[int, Vector3] | None = None
     tracked_point: Vector3 | None = None
-    urdf: Annotated[str, Meta(min_length=1, max_length=4096)] | None = None
+    urdf: Annotated[str, Meta(max_length=4096)] | None = None
     sources: str | None = None
 
 
@@ -446,6 +446,8 @@ class _Builder:
         value = self.spec.urdf
         if value is None:
             return None
+        if not value.strip():
+            raise self.fail("must be a relative path, not empty", "urdf")
         posix = value.replace("\\", "/")
         parts = PurePosixPath(posix).parts
         outside = f"{value!r} must be a path inside the robot file's folder"

@@ -373,6 +373,7 @@ BAD = {
         b"joint_types: R\ndh: [[0, 0, 0, 0]]\njoints: [{nmae: j1}]\n",
         "joint 1: unknown key 'nmae'",
     ),
+    "urdf empty": (b"joint_types: R\ndh: [[0, 0, 0, 0]]\nurdf: '  '\n", "urdf must be a relative"),
     "row value": (b"joint_types: RR\ndh: [[0, 0, 0, 0], [0, 0, 0, '1']]\n", "dh row 2: theta"),
     # Billion laughs: aliases are shared by safe_load, and the row checks stop at the first list.
     "alias bomb": (

@@ -562,6 +562,15 @@ def test_symlinks_out_of_the_folder_are_not_followed(tmp_path: Path) -> None:
     assert load_session(folder / "alias.yaml").robot == ROBOT
 
 
+def test_errors_name_the_line_and_the_field() -> None:
+    text = b"dhscope_session: 1\nsource:\n  robot: ur3\nsimulation:\n  samples: 200\n  seed: lots\n"
+    with pytest.raises(InputError) as excinfo:
+        load_session(text, name="s.yaml")
+    assert str(excinfo.value) == (
+        "s.yaml: line 6: simulation.seed must be an integer, not text 'lots'"
+    )
+
+
 def test_the_valid_document_of_the_hostile_cases_loads() -> None:
     # The cases above are one change away from this: each fails for its own reason.
     session = load_session(yaml.safe_dump(_valid_doc()).encode(), name="ok.yaml")
