@@ -6,6 +6,9 @@ The controller draws; this decides how the drawing is looked at:
   step's objects (:meth:`FrameStepper.focus_points`) left of the panel, and the
   step's labels are laid out for the view the camera is going to;
 * the user orbits: the labels are laid out again for the new view (throttled);
+* outside teach mode, the axes' and frames' labels go through one label board
+  too (the layers do not draw their own), laid out after every redraw (frames ride
+  on the joint sliders) and when the camera moves;
 * after any redraw, if the robot's box left the view (a new source, a
   reclassified pair), the view is fitted again; ``fit_view`` is the button.
 
@@ -23,6 +26,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
+from dhscope.app.viewer.labels import LabelBoard
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
 from dhscope.app.viewer.stepper import FrameStepper, NormalShift
 from dhscope.identify.pipeline import Identification
@@ -59,6 +63,9 @@ class SceneDirector:
         self._moving_until = 0.0
         self._last_layout = 0.0
         self._trailing: threading.Timer | None = None
+        self.labels = LabelBoard(client.scene, "/dhscope/labels")
+        """The axes' and frames' labels outside teach mode."""
+        layers.set_draw_labels(False)
         client.camera.on_update(self._camera_moved)
 
     # -- teach mode ----------------------------------------------------------------
@@ -83,6 +90,7 @@ class SceneDirector:
             What moving the normal did (d_i, d_i+1, FK change), for a parallel step.
         """
         with self._lock:
+            self.labels.remove()  # teach mode labels its own objects
             key = (id(ident), step)
             view = None
             if key != self._framed:
@@ -144,6 +152,8 @@ class SceneDirector:
             return
         key = tuple(np.round(points.ravel(), 6))
         with self._lock:
+            if self._framed is None:
+                self.labels.set(self._layers.label_specs(), self.camera.view)
             if key == self._robot_key:
                 return
             self._robot_key = key
@@ -164,7 +174,10 @@ class SceneDirector:
     def _arrived(self, view: CameraView) -> None:
         with self._lock:
             self._moving_until = 0.0
-            self._stepper.relayout(view)
+            if self._framed is None:
+                self.labels.layout(view)
+            else:
+                self._stepper.relayout(view)
 
     def _camera_moved(self, camera: viser.CameraHandle) -> None:
         if time.monotonic() < self._moving_until:
@@ -185,12 +198,13 @@ class SceneDirector:
         except Exception:  # the tab is gone
             return
         with self._lock:
-            if self._framed is None:
-                return
             self.camera.forget_target()
             try:
                 with self._client.atomic():
-                    self._stepper.relayout(view)
+                    if self._framed is None:
+                        self.labels.layout(view)
+                    else:
+                        self._stepper.relayout(view)
             except Exception:
                 return
 

@@ -22,6 +22,7 @@ from typing import Literal, get_args
 import numpy as np
 import viser
 
+from dhscope.app.viewer.labels import LabelSpec
 from dhscope.identify.dh import DHTable
 from dhscope.identify.fits import AxisFit
 from dhscope.identify.kinematics import frame_poses
@@ -430,6 +431,10 @@ class Layer:
         self._scales = ScaleCache()
         self.scale: SceneScale | None = None
         """Sizes to use; None: computed from each identification (SceneLayers sets it)."""
+        self.draw_labels = True
+        """Draw the layer's own labels; False: :meth:`label_specs` gives them to a
+        :class:`~app.viewer.labels.LabelBoard`, which keeps them apart."""
+        self._label_specs: list[LabelSpec] = []
         self._ensure_root()
 
     # -- bookkeeping ---------------------------------------------------------------
@@ -497,6 +502,10 @@ class Layer:
         for key in sorted(self._handles, key=len):
             if key in self._handles and key not in keep and key.split("/")[0] not in keep:
                 self._drop(key)
+
+    def label_specs(self) -> list[LabelSpec]:
+        """The labels of the last update: text and the world point each describes."""
+        return list(self._label_specs)
 
     def _scale_for(self, ident: Identification) -> SceneScale:
         return self.scale if self.scale is not None else self._scales.get(ident)
@@ -711,7 +720,13 @@ class AxesLayer(Layer):
             arrows.colors = colors  # type: ignore[attr-defined]
             _assign(arrows, **radii)
         keep = {"arrows"}
+        self._label_specs = [
+            LabelSpec(f"axis{j}", f"axis {j} ({ax.joint_type})", segs[j - 1, 1].copy(), 2)
+            for j, ax in enumerate(ident.axes, start=1)
+        ]
         for j, ax in enumerate(ident.axes, start=1):
+            if not self.draw_labels:
+                break
             key = f"label{j}"
             keep.add(key)
             text = f"axis {j} ({ax.joint_type})"
@@ -853,6 +868,7 @@ class FramesLayer(Layer):
         length = scale.size(FRAME_AXES_LENGTH)
         poses = riding_poses(ident, q)
         keep: set[str] = set()
+        self._label_specs = []
         for step in ident.frames:
             i = step.index
             key = f"frame{i}"
@@ -866,9 +882,15 @@ class FramesLayer(Layer):
                 axes_length=frame_len,
                 origin_color=BASE_ORIGIN_COLOR if base else FRAME_ORIGIN_COLOR,
             )
-            # The label is a child of the frame: it follows it at no cost.
-            offset = np.array([1.0, 1.0, 0.0]) * frame_len * LABEL_OFFSET
-            _put_label(self, f"{key}/label", "frame 0 (base)" if base else f"frame {i}", offset)
+            text = "frame 0 (base)" if base else f"frame {i}"
+            if scale.contains(poses[i, :3, 3], FAR_FRAME_FACTOR):
+                self._label_specs.append(LabelSpec(key, text, poses[i, :3, 3].copy(), 3))
+            if self.draw_labels:
+                # The label is a child of the frame: it follows it at no cost.
+                offset = np.array([1.0, 1.0, 0.0]) * frame_len * LABEL_OFFSET
+                _put_label(self, f"{key}/label", text, offset)
+            else:
+                self._drop(f"{key}/label")
         self._prune(keep)
         self.poses = poses
 
@@ -1105,6 +1127,20 @@ class SceneLayers:
                 layer.update(self._ident, self._q)
                 self._stale.discard(name)  # type: ignore[arg-type]
             layer.set_visible(on)
+
+    def label_specs(self) -> list[LabelSpec]:
+        """Labels of the visible layers (axes, frames) for a label board."""
+        out: list[LabelSpec] = []
+        for name in ("axes", "frames"):
+            layer = self._layers[name]  # type: ignore[index]
+            if layer.visible:
+                out += layer.label_specs()
+        return out
+
+    def set_draw_labels(self, on: bool) -> None:
+        """Let the layers draw their own labels (True), or leave them to a board."""
+        for layer in self._layers.values():
+            layer.draw_labels = bool(on)
 
     def visibility(self) -> dict[LayerName, bool]:
         """Current visibility per layer."""

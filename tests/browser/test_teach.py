@@ -251,8 +251,13 @@ def test_every_ur3_step_is_framed_and_readable(browser: Browser, app: ViewerApp)
     corners = session.controller.layers.scale.corners
     left = panel_left(page)
     assert left <= 0.8 * VIEWPORT["width"]
+    settle(page)
     got = measure(page, session, corners)
     assert all(0 <= x <= left + 1 for x, _, _ in got["points"]), got["points"]
+    # Inspect mode too: the axes' and frames' labels never overlap, none under the panel.
+    assert len(got["labels"]) >= 13, [lab["text"] for lab in got["labels"]]
+    assert not overlaps(got["labels"]), overlaps(got["labels"])
+    assert all(lab["rect"][2] <= left + 1 for lab in got["labels"])
     check_every_step(page, session, "ur3")
     page.close()
 
@@ -300,8 +305,9 @@ def test_frames_follow_a_joint_slider(browser: Browser, app: ViewerApp) -> None:
     moved = np.linalg.norm(want[3, :3, 3] - ident.frames[3].origin)
     assert moved > 0.05  # frame 3 rode with joint 2: far from the recording pose
     got = measure(page, session, want[:, :3, 3])
-    frame_labels = [lab for lab in got["labels"] if "/frames/" in lab["name"]]
+    frame_labels = [lab for lab in got["labels"] if lab["name"].startswith("/dhscope/labels/frame")]
     assert len(frame_labels) == len(ident.frames)  # the labels ride with their frames
+    assert not overlaps(got["labels"]), overlaps(got["labels"])
     shot(page, "teach_frames_ride_on_joint2")
     page.close()
 
