@@ -23,6 +23,7 @@ from dhscope.app.viewer.layers import (
     FramesLayer,
     SceneScale,
     axis_segments,
+    clip_segments,
     legend_markdown,
     preset_layers,
     riding_poses,
@@ -162,3 +163,20 @@ def test_end_effector_readout(ident) -> None:
     flange = frame_poses(UR3, q)[-1][:3, 3]
     assert out.nominal_distance == pytest.approx(np.linalg.norm(want[:3, 3] - flange), abs=1e-9)
     assert "End effector" in out.markdown() and "mm" in out.markdown()
+
+
+def test_stick_links_clipped_to_the_scene() -> None:
+    scale = SceneScale.of_points(np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]))
+    segs = np.array(
+        [
+            [[0.5, 0.5, 0.5], [0.6, 0.5, 0.5]],  # inside: kept
+            [[0.5, 0.5, 0.5], [2000.0, 0.5, 0.5]],  # to a frame 2 km away: cut
+            [[3000.0, 0.0, 0.0], [4000.0, 0.0, 0.0]],  # wholly outside: a point
+        ]
+    )
+    out = clip_segments(segs, scale, 1.0)
+    np.testing.assert_allclose(out[0], segs[0])
+    hi = 1.0 + scale.extent
+    np.testing.assert_allclose(out[1], [[0.5, 0.5, 0.5], [hi, 0.5, 0.5]])
+    np.testing.assert_allclose(out[2, 0], out[2, 1])
+    assert float(np.abs(out).max()) <= hi + 1e-12

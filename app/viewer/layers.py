@@ -915,6 +915,35 @@ def chain_points(table: DHTable, poses: np.ndarray) -> np.ndarray:
     return segs
 
 
+def clip_segments(segs: np.ndarray, scale: SceneScale, margin: float) -> np.ndarray:
+    """(N, 2, 3) segments clipped to the robot's box grown by ``margin`` extents.
+
+    A chain through a frame kilometres away (a near-parallel pair taken as skew)
+    would draw links leaving the scene for a kilometre and back: each segment is cut
+    where it leaves the box (Liang-Barsky), and one wholly outside shrinks to a point
+    on the box's nearest corner side, so the array keeps its shape.
+    """
+    lo = scale.lo - margin * scale.extent
+    hi = scale.hi + margin * scale.extent
+    out = segs.copy()
+    for k, (a, b) in enumerate(segs):
+        d = b - a
+        t0, t1 = 0.0, 1.0
+        for axis in range(3):
+            if abs(d[axis]) < 1e-15:
+                if not lo[axis] <= a[axis] <= hi[axis]:
+                    t0, t1 = 1.0, 0.0
+                continue
+            ta, tb = (lo[axis] - a[axis]) / d[axis], (hi[axis] - a[axis]) / d[axis]
+            t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+        if t0 > t1:  # wholly outside: a point on the box
+            p = np.clip(a, lo, hi)
+            out[k] = (p, p)
+        else:
+            out[k] = (a + t0 * d, a + t1 * d)
+    return out
+
+
 class StickRobotLayer(Layer):
     """The identified chain as a stick robot at joint values q, with small frames."""
 
@@ -948,7 +977,7 @@ class StickRobotLayer(Layer):
         ):
             return
         poses = frame_poses(table, q_arr)
-        segs = chain_points(table, poses)
+        segs = clip_segments(chain_points(table, poses), scale, FAR_FRAME_FACTOR)
         color = _rgb(self.color)
         thickness = scale.size(STICK_THICKNESS)
         links = self._get("links")
@@ -1193,6 +1222,7 @@ __all__ = [
     "axis_segments",
     "chain_points",
     "circle_points",
+    "clip_segments",
     "joint_color",
     "legend_markdown",
     "place",
