@@ -19,7 +19,6 @@ means drawn boxes apart. SI inside; pixels are canvas CSS pixels.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -105,19 +104,21 @@ class Placed:
     """The box was set off its point: a leader line joins them."""
 
 
-def _overlap(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    w = min(a[2], b[2]) - max(a[0], b[0]) + GAP_PX
-    h = min(a[3], b[3]) - max(a[1], b[1]) + GAP_PX
-    return w * h if w > 0 and h > 0 else 0.0
+_ANGLES = 2 * np.pi * np.arange(RING_DIRECTIONS) / RING_DIRECTIONS - np.pi / 4
+_RING_R = np.repeat(np.array(RING_RADII_PX), RING_DIRECTIONS)
+_RING_C = np.tile(np.cos(_ANGLES), len(RING_RADII_PX))
+_RING_S = np.tile(np.sin(_ANGLES), len(RING_RADII_PX))
+# The ring candidates (radius, cos, sin): the box's near edge at distance r from the
+# point, in RING_DIRECTIONS directions, nearest ring first.
 
 
-def _outside(rect: tuple[float, ...], view: CameraView) -> float:
-    """Area (px^2) of ``rect`` outside the visible canvas (a big penalty)."""
+def _outside_many(rects: np.ndarray, view: CameraView) -> np.ndarray:
+    """Area (px^2) of each (x0, y0, x1, y1) rect outside the visible canvas."""
     x0, y0 = EDGE_PX, EDGE_PX
     x1, y1 = view.visible_width - EDGE_PX, view.height - EDGE_PX
-    w, h = rect[2] - rect[0], rect[3] - rect[1]
-    iw = max(0.0, min(rect[2], x1) - max(rect[0], x0))
-    ih = max(0.0, min(rect[3], y1) - max(rect[1], y0))
+    w, h = rects[:, 2] - rects[:, 0], rects[:, 3] - rects[:, 1]
+    iw = np.clip(np.minimum(rects[:, 2], x1) - np.maximum(rects[:, 0], x0), 0, None)
+    ih = np.clip(np.minimum(rects[:, 3], y1) - np.maximum(rects[:, 1], y0), 0, None)
     return w * h - iw * ih
 
 
@@ -164,22 +165,37 @@ def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
             )
             continue
         # Candidates: the tag corner, then rings around the point, nearest first.
-        cands = [(ax + CORNER_PX + w / 2, ay - CORNER_PX - h / 2)]
-        for r in RING_RADII_PX:
-            for t in range(RING_DIRECTIONS):
-                ang = 2 * math.pi * t / RING_DIRECTIONS - math.pi / 4
-                c, sn = math.cos(ang), math.sin(ang)
-                # The box's near edge at distance r from the point, in that direction.
-                cands.append((ax + c * (r + w / 2 * abs(c)), ay - sn * (r + h / 2 * abs(sn))))
-        best, best_cost = cands[0], math.inf
-        for cx, cy in cands:
-            rect = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
-            cost = 100.0 * _outside(rect, view) + 10.0 * sum(_overlap(rect, o) for o in rects)
-            if cost == 0.0:
-                best = (cx, cy)
-                break
-            if cost < best_cost:
-                best, best_cost = (cx, cy), cost
+        centres = np.empty((1 + len(_RING_R), 2))
+        centres[0] = (ax + CORNER_PX + w / 2, ay - CORNER_PX - h / 2)
+        centres[1:, 0] = ax + _RING_C * (_RING_R + w / 2 * np.abs(_RING_C))
+        centres[1:, 1] = ay - _RING_S * (_RING_R + h / 2 * np.abs(_RING_S))
+        rect_c = np.stack(
+            [
+                centres[:, 0] - w / 2,
+                centres[:, 1] - h / 2,
+                centres[:, 0] + w / 2,
+                centres[:, 1] + h / 2,
+            ],
+            axis=1,
+        )
+        cost = 100.0 * _outside_many(rect_c, view)
+        if rects:
+            placed_r = np.array(rects)
+            ow = (
+                np.minimum(rect_c[:, None, 2], placed_r[None, :, 2])
+                - np.maximum(rect_c[:, None, 0], placed_r[None, :, 0])
+                + GAP_PX
+            )
+            oh = (
+                np.minimum(rect_c[:, None, 3], placed_r[None, :, 3])
+                - np.maximum(rect_c[:, None, 1], placed_r[None, :, 1])
+                + GAP_PX
+            )
+            cost = cost + 10.0 * (np.clip(ow, 0, None) * np.clip(oh, 0, None)).sum(axis=1)
+        free = np.flatnonzero(cost == 0.0)
+        pick = int(free[0]) if len(free) else int(np.argmin(cost))
+        best = (float(centres[pick, 0]), float(centres[pick, 1]))
+        cands = [(float(centres[0, 0]), float(centres[0, 1]))]
         cx, cy = best
         rect = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
         rects.append(rect)
