@@ -314,18 +314,16 @@ def test_frames_follow_a_joint_slider(browser: Browser, app: ViewerApp) -> None:
 
 def test_a_skew_pair_keeps_the_scene_framed(browser: Browser, app: ViewerApp) -> None:
     page, session = open_page(browser, app)
-    widget = session.panels.conventions.inputs["angle_tolerance"]
     open_tab(page, "Conventions")
-    box = page.locator(f"[id='{widget._impl.uuid}']")
+    # Typed as a person types it (the field keeps 0.003 deg, not a rounded 0.0).
+    # The two metric tolerance fields hold 0.5 (deg, mm); the angle's comes first.
+    box = page.locator("input.mantine-TextInput-input[value='0.5']").first
     box.fill("0.003")
     box.press("Enter")
-    if not wait_for(
-        lambda: session.controller.computed.ident.frames[2].relation.kind == "skew", timeout=10
-    ):
-        widget.value = 0.003  # the field rounds typed values (panels' fix): set it directly
     assert wait_for(
         lambda: session.controller.computed.ident.frames[2].relation.kind == "skew", timeout=20
-    )
+    ), "0.003 deg did not turn pair 2-3 skew"
+    assert session.panels.conventions.inputs["angle_tolerance"].value == "0.003"
     ident = session.controller.computed.ident
     far = np.linalg.norm(ident.frames[2].origin - ident.frames[1].origin)
     assert far > 100.0  # the strict normal: hundreds of metres away
