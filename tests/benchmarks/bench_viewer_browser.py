@@ -56,10 +56,13 @@ INSTALL = """() => {
     .map(td => td.innerText.trim()).join("|");
   const table = document.querySelector("table");
   const seen = cells();
-  new MutationObserver(() => {
+  if (window.__observer) window.__observer.disconnect();  // one observer, this change's
+  window.__observer = new MutationObserver(() => {
     if (window.__tableChanged === null && cells() !== seen)
       window.__tableChanged = performance.now();
-  }).observe(table.closest("div"), {subtree: true, childList: true, characterData: true});
+  });
+  window.__observer.observe(
+    table.closest("div"), {subtree: true, childList: true, characterData: true});
 }"""
 
 
