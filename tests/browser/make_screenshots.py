@@ -45,8 +45,10 @@ def open_demo(browser, app: ViewerApp):
     assert wait_for(lambda: set(app.sessions) - before, timeout=60)
     session: ClientSession = app.sessions[(set(app.sessions) - before).pop()]
     assert wait_for(
-        lambda: session.controller.computed is not None
-        and session.controller.computed.diagnoses is not None,
+        lambda: (
+            session.controller.computed is not None
+            and session.controller.computed.diagnoses is not None
+        ),
         timeout=60,
     )
     notice = page.get_by_text("Software WebGL rendering detected")

@@ -327,6 +327,40 @@ def test_a_zip_upload_in_the_browser(browser: Browser, app: ViewerApp, faria_dat
     page.close()
 
 
+def text_box(page: Page, label: str):
+    """A text field by its label (viser's text inputs carry no DOM id of their own)."""
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[.//input][1]//input"
+    ).first
+
+
+def test_a_tolerance_of_0_003_deg_is_kept_and_turns_pair_2_3_skew(
+    browser: Browser, app: ViewerApp
+) -> None:
+    page, session = open_page(browser, app)
+    open_tab(page, "Conventions")
+    box = text_box(page, "Angle tol. (deg)")
+    box.fill("0.003")
+    box.press("Enter")
+    assert wait_for(
+        lambda: session.controller.computed.ident.relations[1].kind == "skew", timeout=30
+    )
+    assert session.controller.computed.conventions.angle_tolerance == pytest.approx(
+        np.radians(0.003), rel=1e-12
+    )
+    assert box.input_value() == "0.003"  # not rounded to a step
+    assert text_box(page, "Raw tolerance").is_disabled()  # metric mode: raw does not apply
+    open_tab(page, "Diagnostics")
+    page.get_by_text("Treat 2-3 as parallel").first.wait_for()
+    assert page.get_by_text(re.compile(r"Axes 2-3 · skew")).count() >= 1
+    shot(page, "12_tolerance_0_003_pair_2_3_skew")
+    page.get_by_role("button", name=re.compile("Treat 2-3 as parallel")).click()
+    assert wait_for(
+        lambda: session.controller.computed.ident.relations[1].kind == "parallel", timeout=30
+    )
+    page.close()
+
+
 def test_two_tabs_stay_independent(browser: Browser, app: ViewerApp) -> None:
     page_a, session_a = open_page(browser, app)
     page_b, session_b = open_page(browser, app)
