@@ -82,8 +82,10 @@ def _load_robot(name: str) -> RobotModel:
     return load_robot(name)
 
 
-def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
-    """Read the recording and settle joint types, home, nominal and offsets."""
+def prepare(
+    args: argparse.Namespace,
+) -> tuple[Recording, str, np.ndarray | None, DHTable | None, dict]:
+    """Read the recording and settle joint types, home (None: not given), nominal, offsets."""
     recording = read_recording(args.sources, units=args.units)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
@@ -115,7 +117,7 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     elif robot is not None:
         home = np.asarray(robot.home, dtype=float)
     else:
-        home = np.zeros(len(joint_types))
+        home = None  # the identification takes 0 and warns
 
     offsets = parse_tracked_offsets(args.tracked_offset)
     if not offsets:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -65,6 +66,9 @@ class FrameStep:
     snapped: float = 0.0
     """Angle (rad) by which x was replaced with the previous x (the paper's
     ``copy_previous_x``); not 0 means the table no longer follows the axes exactly."""
+    snapped_identical: bool = False
+    """A nearly (not exactly) identical pair was treated as one line: its measured
+    tilt and offset are not in the table (see :func:`build_frames`)."""
 
     @property
     def origin(self) -> np.ndarray:
@@ -79,6 +83,25 @@ class FrameStep:
         return self.pose[:3, 2]
 
 
+IdenticalRule = Literal["conventions", "snap", "follow"]
+"""A pair classified identical (within the tolerances) but not exactly one line.
+``snap``: one line, the origin and x kept (the measured tilt and offset are
+dropped, and the kinematics with them). ``follow``: the measured lines, through
+their common normal (or the parallel rule when parallel but apart): exact.
+``conventions``: snap under the paper's ``copy_previous_x``, or when the nominal
+rules follow a nominal whose row makes the pair identical (a = 0, alpha = 0 or
+180 deg); follow otherwise. Exactly identical pairs (within
+:data:`EXACTLY_IDENTICAL_ANGLE` and :data:`MIN_NORMAL_LENGTH`) are one line under
+every rule."""
+
+NOMINAL_IDENTICAL = 1e-9
+"""A nominal row with |a| (m) and |sin alpha| under this makes its pair identical."""
+
+
+def _nominal_identical(target: np.ndarray) -> bool:
+    return abs(target[0]) < NOMINAL_IDENTICAL and abs(math.sin(target[1])) < NOMINAL_IDENTICAL
+
+
 def _pose(x: np.ndarray, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     out = np.eye(4)
     out[:3, 0], out[:3, 1], out[:3, 2], out[:3, 3] = x, np.cross(z, x), z, p
@@ -88,6 +111,14 @@ def _pose(x: np.ndarray, z: np.ndarray, p: np.ndarray) -> np.ndarray:
 MIN_NORMAL_LENGTH = 1e-6
 """A parallel pair's common normal shorter than this (m) at the chosen point means
 the two lines cross there: the placement falls back to the circle centre."""
+
+EXACTLY_IDENTICAL_ANGLE = 1e-8
+"""Axes classified identical and closer in angle than this (rad) are treated as
+one line: snapping them moves a point 1 m away by under 0.01 um, and their
+common normal (the exact DH choice) would be rounding noise. Above it, the pair
+is *nearly* identical: the frame follows the measured axes exactly (common
+normal, or the parallel rule when the lines are parallel but apart), unless
+``copy_previous_x`` (the paper's snapping) is set."""
 
 MIN_VECTOR = 1e-12
 """Shorter vectors (m, or unitless for directions) have no direction to normalise:
@@ -205,6 +236,7 @@ def build_frames(
     *,
     home: np.ndarray | None = None,
     nominal: DHTable | None = None,
+    identical_rule: IdenticalRule = "conventions",
 ) -> list[FrameStep]:
     """Frames 0..n at the recording pose from the n joint axes.
 
@@ -213,6 +245,8 @@ def build_frames(
         conv: The conventions.
         home: Joint values at the recording pose (rad, m); needed with a nominal.
         nominal: Nominal table; the ``nominal`` rules follow it.
+        identical_rule: What a pair classified identical becomes (see
+            :data:`IdenticalRule`).
     """
     n = len(axes)
     home_arr = np.zeros(n) if home is None else np.asarray(home, dtype=float)
@@ -231,8 +265,25 @@ def build_frames(
         target = _nominal_target(nominal, home_arr, i, axes[i - 1].joint_type)
         cross = np.cross(l1.direction, l2.direction)
         x_alt = origin_alt = feet = None
+        kind = rel.kind
+        near_identical = kind == "identical" and (
+            rel.angle > EXACTLY_IDENTICAL_ANGLE or rel.distance > MIN_NORMAL_LENGTH
+        )
+        if identical_rule == "conventions":
+            snap = conv.copy_previous_x or (
+                follow_nominal and target is not None and _nominal_identical(target)
+            )
+        else:
+            snap = identical_rule == "snap"
+        if near_identical and not snap:
+            # Nearly identical: the measured lines are still two lines. Follow them
+            # (DH is exact for any pair), and let the pipeline diagnose the pair.
+            if rel.angle > EXACTLY_IDENTICAL_ANGLE:
+                kind = "intersecting"
+            elif rel.distance > MIN_NORMAL_LENGTH:
+                kind = "parallel"
 
-        if rel.kind == "identical":
+        if kind == "identical":
             p = l2.foot(p_prev) if strict else p_prev.copy()
             why = "identical axes: origin stays"
             if conv.parallel_origin == "nominal" and target is not None:
@@ -246,10 +297,22 @@ def build_frames(
                 why += ", x turned by the nominal theta"
             if strict:
                 x = _normal_to(x, z)
-            steps.append(FrameStep(i, _pose(x, z, p), rel, why, ("x", "d"), None, None, None))
+            steps.append(
+                FrameStep(
+                    i,
+                    _pose(x, z, p),
+                    rel,
+                    why,
+                    ("x", "d"),
+                    None,
+                    None,
+                    None,
+                    snapped_identical=near_identical,
+                )
+            )
             continue
 
-        if rel.kind == "parallel":
+        if kind == "parallel":
             anchors = {
                 "paper": axes[i - 1].point,
                 "previous-origin": p_prev,
@@ -287,7 +350,7 @@ def build_frames(
         else:
             e = unit_common_normal(l1, l2)
             f1, f2 = closest_points(l1, l2)
-            if rel.kind == "intersecting" and conv.intersection == "paper":
+            if kind == "intersecting" and conv.intersection == "paper" and rel.kind != "identical":
                 p = intersection_paper(l1, l2, conv.raw_tolerance)
                 feet = (p, p)
             else:
@@ -297,6 +360,9 @@ def build_frames(
             why = (
                 "intersecting axes: origin at the intersection, x = n_i x n_i+1"
                 if rel.kind == "intersecting"
+                else "nearly identical axes, followed as measured: origin at the foot of "
+                "their common normal on axis i+1, x = n_i x n_i+1"
+                if rel.kind == "identical"
                 else "skew axes: origin at the foot of the common normal on axis i+1"
             )
             free = ("x sign",)
@@ -309,7 +375,7 @@ def build_frames(
             cross,
             conv,
             target,
-            rel.kind == "parallel",
+            kind == "parallel",
             float(home_arr[i - 1]) if axes[i - 1].joint_type == "R" else 0.0,
         )
         if strict:
@@ -348,11 +414,14 @@ def build_frames(
 
 __all__ = [
     "CONTINUITY_TIE",
+    "EXACTLY_IDENTICAL_ANGLE",
     "MIN_NORMAL_LENGTH",
     "MIN_VECTOR",
+    "NOMINAL_IDENTICAL",
     "NOMINAL_LENGTH_SCALE",
     "PAPER_SIGN_Y_THRESHOLD",
     "FrameStep",
+    "IdenticalRule",
     "base_frame",
     "build_frames",
 ]

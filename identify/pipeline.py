@@ -19,8 +19,13 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import InputError
 from dhscope.identify.fits import AxisFit, JointAxis, fit_joint
-from dhscope.identify.frames import FrameStep, build_frames
-from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.frames import (
+    EXACTLY_IDENTICAL_ANGLE,
+    MIN_NORMAL_LENGTH,
+    FrameStep,
+    build_frames,
+)
+from dhscope.identify.kinematics import end_pose, fk_deviation
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
 
@@ -51,6 +56,27 @@ below it, starting threads costs more than it saves."""
 SNAP_WARN = math.radians(0.01)
 """The paper's copy of the previous x snaps anything within 2.56 deg; above this
 angle the snap changes the kinematics measurably (0.2 mm at 1 m): warn."""
+
+IDENTITY_BASE_ANGLE_WARN = math.radians(0.5)
+"""The ``identity`` base (the paper's) assumes axis 1 is the base z: tilted by more
+than this (rad) the table is off by the tilt times the reach: warn."""
+
+IDENTITY_BASE_DISTANCE_WARN = 1e-3
+"""... and that axis 1 passes through the base origin: further than this (m), the
+whole table is off by about that distance: warn."""
+
+UNIT_SLIP_ANGLE = 2 * math.pi * math.pi / 180
+"""Revolute initial positions all under this (rad, i.e. all under 6.28 "degrees")
+with some non-zero look like radians typed where degrees were asked: warn."""
+
+SNAP_COST_WARN = 1e-6
+"""Snapping a nearly identical pair onto one line that would move the end by more
+than this (m) is worth a sentence: a noise-free recording identifies to 1e-6 m."""
+
+SNAP_PROBE = 0.1
+"""Metres off frame n's origin (along its x, then its y) where the cost of
+snapping a nearly identical pair is also measured: a tilt about the last axis
+does not move points on it."""
 
 FK_SAMPLES = 1000
 """Random configurations for the forward-kinematics comparison with the nominal."""
@@ -169,7 +195,9 @@ def compare_with_nominal(table: DHTable, nominal: DHTable) -> NominalComparison:
     )
 
 
-def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> list[str]:
+def _warnings(
+    fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep], conv: Conventions
+) -> list[str]:
     out: list[str] = []
     for j, fit in enumerate(fits or (), start=1):
         if fit.samples < FEW_SAMPLES:
@@ -186,17 +214,30 @@ def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> li
                 f"joint {j}: arc plane poorly determined (width only {fit.flatness:.0f} x the "
                 "out-of-plane scatter): the axis direction may be off by degrees"
             )
-        if fit.rms_radial > LARGE_RESIDUAL or (fit.rms_plane > LARGE_RESIDUAL):
+        if fit.axis.joint_type == "P" and fit.rms_radial > LARGE_RESIDUAL:
+            # A line fit has no plane: its one residual is the distance from the line.
+            out.append(
+                f"joint {j}: large residuals ({fit.rms_radial * 1e3:.2f} mm RMS from the line)"
+            )
+        elif fit.axis.joint_type == "R" and (
+            fit.rms_radial > LARGE_RESIDUAL or fit.rms_plane > LARGE_RESIDUAL
+        ):
             out.append(
                 f"joint {j}: large residuals (radial {fit.rms_radial * 1e3:.2f} mm, "
                 f"plane {fit.rms_plane * 1e3:.2f} mm)"
             )
     for step in frames:
         if step.snapped > SNAP_WARN:
+            cause = (
+                "the paper's copy of the previous x (copy_previous_x)"
+                if conv.copy_previous_x
+                else "the sign rule's x made normal to z (orthonormal frames)"
+                if conv.orthonormal_frames
+                else "the sign rule"
+            )
             out.append(
-                f"frame {step.index}: x replaced by the previous x "
-                f"{math.degrees(step.snapped):.3f} deg away (paper rule): "
-                "the table no longer follows the measured axes exactly"
+                f"frame {step.index}: x moved {math.degrees(step.snapped):.3f} deg from the "
+                f"common normal by {cause}: the table no longer follows the measured axes exactly"
             )
         rel = step.relation
         if rel is None:
@@ -213,6 +254,99 @@ def _warnings(fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep]) -> li
                 f"(set by the parallel-origin rule)"
             )
     return out
+
+
+def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
+    """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
+    if conv.base_frame != "identity":
+        return []
+    first = axes[0]
+    n = first.direction / np.linalg.norm(first.direction)
+    angle = math.acos(max(-1.0, min(1.0, float(n[2]))))
+    distance = float(np.linalg.norm(np.cross(first.point, n)))
+    if angle <= IDENTITY_BASE_ANGLE_WARN and distance <= IDENTITY_BASE_DISTANCE_WARN:
+        return []
+    return [
+        f"frame 0 is the base frame (identity base, paper rule), but axis 1 is "
+        f"{math.degrees(angle):.2f} deg from the base z and passes {distance * 1e3:.1f} mm "
+        "from the base origin: the table can be that far off the measured robot; "
+        "use --base-frame computed"
+    ]
+
+
+def _identical_warnings(
+    axes: Sequence[JointAxis],
+    conv: Conventions,
+    frames: Sequence[FrameStep],
+    table: DHTable,
+    home: np.ndarray,
+    nominal: DHTable | None,
+) -> list[str]:
+    """Nearly identical pairs: what treating them as one line does, or would do.
+
+    The other choice is built too (every such pair snapped if none was, else every
+    one followed), so the warning can say what it costs: the largest distance of
+    frame n's origin and of points :data:`SNAP_PROBE` off it, over random joint values.
+    """
+    near = [
+        f
+        for f in frames
+        if f.relation is not None
+        and f.relation.kind == "identical"
+        and (f.relation.angle > EXACTLY_IDENTICAL_ANGLE or f.relation.distance > MIN_NORMAL_LENGTH)
+    ]
+    if not near:
+        return []
+    snapped = any(f.snapped_identical for f in near)
+    other = build_frames(
+        axes, conv, home=home, nominal=nominal, identical_rule="follow" if snapped else "snap"
+    )
+    other_table = table_from_frames([f.pose for f in other], table.joint_types, home)
+    q = _random_configurations(table, FK_SAMPLES)
+    # The two frames n may differ by a turn about the last axis (a DH choice, not the
+    # robot): compare points fixed to the end, placed where they coincide at home.
+    fixed = np.linalg.inv(end_pose(other_table, home)) @ end_pose(table, home)
+    probes = np.array([[0, 0, 0, 1], [SNAP_PROBE, 0, 0, 1], [0, SNAP_PROBE, 0, 1]]).T
+    here = end_pose(table, q) @ probes
+    there = end_pose(other_table, q) @ fixed @ probes
+    cost = float(np.linalg.norm((here - there)[:, :3], axis=1).max())
+    out = []
+    for f in near:
+        rel = f.relation
+        assert rel is not None
+        pair = f"axes {f.index}-{f.index + 1}"
+        apart = f"{math.degrees(rel.angle):.3f} deg and {rel.distance * 1e3:.3f} mm apart"
+        if f.snapped_identical:
+            why = "paper rule, copy_previous_x" if conv.copy_previous_x else "as the nominal has"
+            out.append(
+                f"{pair}: nearly identical ({apart}), snapped onto one line ({why}): the end "
+                f"moves up to {cost * 1e3:.3f} mm from the measured robot; --sign-rule "
+                "continuity (without --copy-previous-x) follows the measured axes"
+            )
+        elif cost > SNAP_COST_WARN:
+            out.append(
+                f"{pair}: nearly identical ({apart}): followed as measured, so theta and a "
+                f"carry the tilt; snapping them onto one line would move the end up to "
+                f"{cost * 1e3:.3f} mm"
+            )
+    return out
+
+
+def _home_warnings(home: np.ndarray | None, joint_types: str) -> list[str]:
+    """Initial positions not given, or looking like radians typed as degrees."""
+    if home is None:
+        return [
+            "initial joint positions not given: taken as 0 for every joint, so theta (R) "
+            "and d (P) are measured from the recording pose (give --home, in degrees and metres)"
+        ]
+    revolute = np.array([h for h, t in zip(home, joint_types, strict=True) if t == "R"])
+    if revolute.size and np.any(revolute) and np.all(np.abs(revolute) < UNIT_SLIP_ANGLE):
+        typed = ", ".join(f"{math.degrees(h):g}" for h in revolute)
+        return [
+            f"initial positions of the revolute joints are all under 6.28 deg ({typed} deg): "
+            "radians typed where degrees are asked? (--home is in degrees)"
+        ]
+    return []
 
 
 def place_prismatic_axes(axes: Sequence[JointAxis], conv: Conventions) -> list[JointAxis]:
@@ -239,13 +373,18 @@ def identify_axes(
     nominal: DHTable | None = None,
     fits: Sequence[AxisFit] | None = None,
     notes: Sequence[str] = (),
+    extra_warnings: Sequence[str] = (),
 ) -> Identification:
-    """Frames, DH table, warnings and nominal comparison from joint axes."""
+    """Frames, DH table, warnings and nominal comparison from joint axes.
+
+    ``home`` None means the initial positions were not given (0 is used, and said);
+    ``extra_warnings`` are the caller's (e.g. about the recording), listed last.
+    """
     if len(axes) < 1:
         raise InputError("no joints to identify")
     joint_types = "".join(ax.joint_type for ax in axes)
     home_arr = np.zeros(len(axes)) if home is None else np.asarray(home, dtype=float)
-    if home_arr.shape != (len(axes),):
+    if home is not None and home_arr.shape != (len(axes),):
         raise InputError(
             f"{home_arr.size} initial joint positions for {len(axes)} joints", "--home"
         )
@@ -260,7 +399,15 @@ def identify_axes(
         table=table,
         conventions=conv,
         home=home_arr,
-        warnings=tuple(_warnings(fits, frames)),
+        warnings=tuple(
+            [
+                *_warnings(fits, frames, conv),
+                *_base_warnings(axes, conv),
+                *_identical_warnings(axes, conv, frames, table, home_arr, nominal),
+                *_home_warnings(home, table.joint_types),
+                *extra_warnings,
+            ]
+        ),
         comparison=comparison,
         notes=tuple(notes),
     )
@@ -292,8 +439,29 @@ def identify(
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
     return identify_axes(
-        [f.axis for f in fits], conv, home=home, nominal=nominal, fits=fits, notes=notes
+        [f.axis for f in fits],
+        conv,
+        home=home,
+        nominal=nominal,
+        fits=fits,
+        notes=notes,
+        extra_warnings=_offset_warnings(recording, tracked_offsets),
     )
+
+
+def _offset_warnings(recording: Recording, offsets: Mapping[int, np.ndarray] | None) -> list[str]:
+    """A tracked offset longer than the whole recording is spread looks like mm typed as m."""
+    if not offsets:
+        return []
+    every = np.concatenate([jr.points for jr in recording.joints])
+    extent = float(np.linalg.norm(np.ptp(every, axis=0)))
+    return [
+        f"joint {j}: tracked offset {np.linalg.norm(off) * 1e3:.0f} mm is longer than the "
+        f"whole recording spans ({extent * 1e3:.0f} mm): millimetres typed where metres "
+        "are asked? (--tracked-offset is in metres)"
+        for j, off in sorted(offsets.items())
+        if float(np.linalg.norm(off)) > extent
+    ]
 
 
 __all__ = [

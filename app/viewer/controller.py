@@ -469,7 +469,7 @@ class Controller:
             loaded.recording,
             loaded.joint_types,
             conv,
-            home=loaded.home,
+            home=loaded.home if loaded.home_given else None,
             nominal=nominal,
             tracked_offsets=loaded.tracked_offsets,
             fits=fits,

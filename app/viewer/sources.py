@@ -84,6 +84,9 @@ class LoadedSource:
     """Joint names (URDF names where known, for the model's sliders)."""
     limits: tuple[tuple[float, float], ...]
     """(lower, upper) per joint (rad, m) for the sliders."""
+    home_given: bool = True
+    """The initial positions came from somewhere (typed, recording, robot, URDF);
+    False: they default to zero, which the identification warns about."""
     fits_cache: dict[tuple[str, ...], tuple[AxisFit, ...]] = field(default_factory=dict)
     """Fits of this recording by ``Conventions.fit_key()``: a convention change refits
     only when the fit key changes."""
@@ -307,6 +310,10 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         urdf_display=display,
         joint_names=tuple(names),
         limits=_limits(robot, chain, joint_types),
+        home_given=inputs.home is not None
+        or bool(rec.meta)
+        or (robot is not None and len(robot.home) == len(joint_types))
+        or (chain is not None and chain.n == len(joint_types)),
     )
 
 
