@@ -73,6 +73,16 @@ SNAP_COST_WARN = 1e-6
 """Snapping a nearly identical pair onto one line that would move the end by more
 than this (m) is worth a sentence: a noise-free recording identifies to 1e-6 m."""
 
+EQ21_OFF_AXIS_RATIO = 2.0
+"""Eq. 21's point on axes that miss by d lies on one of them but 1.4 d off the
+other (median over random pairs), tens or hundreds of d when the base origin is
+near the pair's plane (n2 . k1 small); the closest points are d apart. Beyond
+this many times d, warn..."""
+
+EQ21_OFF_AXIS_WARN = 0.01e-3
+"""... when that is also more than this (m): below it the frame is on the axis for
+any use."""
+
 SNAP_PROBE = 0.1
 """Metres off frame n's origin (along its x, then its y) where the cost of
 snapping a nearly identical pair is also measured: a tilt about the last axis
@@ -196,7 +206,10 @@ def compare_with_nominal(table: DHTable, nominal: DHTable) -> NominalComparison:
 
 
 def _warnings(
-    fits: Sequence[AxisFit] | None, frames: Sequence[FrameStep], conv: Conventions
+    fits: Sequence[AxisFit] | None,
+    frames: Sequence[FrameStep],
+    conv: Conventions,
+    axes: Sequence[JointAxis],
 ) -> list[str]:
     out: list[str] = []
     for j, fit in enumerate(fits or (), start=1):
@@ -243,6 +256,25 @@ def _warnings(
         if rel is None:
             continue
         pair = f"axes {step.index}-{step.index + 1}"
+        if rel.kind == "intersecting" and conv.intersection == "paper":
+            # Eq. 21's point is on one of the two axes (p x n2 = k2 exactly; on axis i
+            # in the branch for an origin near the pair's plane): it is off the other by
+            # at least the pair's distance (the closest points), often by several times.
+            offs = []
+            for k in (step.index - 1, step.index):
+                off = step.origin - axes[k].point
+                offs.append(
+                    float(np.linalg.norm(off - (off @ axes[k].direction) * axes[k].direction))
+                )
+            which = int(np.argmax(offs))
+            off = offs[which]
+            if off > EQ21_OFF_AXIS_WARN and off > EQ21_OFF_AXIS_RATIO * rel.distance:
+                out.append(
+                    f"frame {step.index}: the paper's intersection point (eq. 21) is "
+                    f"{off * 1e3:.3f} mm off axis {step.index + which} where the axes miss by "
+                    f"only {rel.distance * 1e3:.3f} mm: --intersection foot takes their "
+                    "closest point"
+                )
         if rel.kind == "skew" and rel.angle < NEAR_PARALLEL_WARN:
             out.append(
                 f"{pair}: nearly parallel ({math.degrees(rel.angle):.3f} deg) but classified skew: "
@@ -401,7 +433,7 @@ def identify_axes(
         home=home_arr,
         warnings=tuple(
             [
-                *_warnings(fits, frames, conv),
+                *_warnings(fits, frames, conv, axes),
                 *_base_warnings(axes, conv),
                 *_identical_warnings(axes, conv, frames, table, home_arr, nominal),
                 *_home_warnings(home, table.joint_types),

@@ -13,6 +13,8 @@ import pytest
 
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.dh import DHTable
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.lines import PluckerLine, intersection_paper
 from dhscope.identify.pipeline import identify
 from dhscope.identify.readers import read_recording
 from tests.synthetic import (
@@ -142,3 +144,46 @@ def test_unit_slips_and_defaulted_positions_are_warned():
     assert not any("tracked offset" in w for w in fine.warnings)
     defaulted = identify(rec, "RRPRRR", conv)
     assert any(w.startswith("initial joint positions not given") for w in defaulted.warnings)
+
+
+def test_eq21_point_lies_on_one_axis_and_can_be_far_off_the_other():
+    """Measured to correct the README: eq. 21's point is on one of the axes exactly, at
+    least the pair's distance off the other, and many times it when the base origin is
+    near the pair's plane."""
+    rng = np.random.default_rng(0)
+    ratios = []
+    for _ in range(400):
+        n1, n2 = (v / np.linalg.norm(v) for v in rng.normal(size=(2, 3)))
+        e = np.cross(n1, n2)
+        if np.linalg.norm(e) < 0.2:
+            continue
+        e /= np.linalg.norm(e)
+        c = rng.uniform(-1, 1, 3)
+        l1, l2 = PluckerLine.through(c, n1), PluckerLine.through(c + 0.33e-3 * e, n2)
+        p = intersection_paper(l1, l2, 1e-3)
+        offs = sorted(np.linalg.norm(p - line.foot(p)) for line in (l1, l2))
+        assert offs[0] < 1e-9
+        ratios.append(offs[1] / 0.33e-3)
+    assert min(ratios) > 1 - 1e-6
+    assert 1.1 < np.median(ratios) < 2.0
+    assert max(ratios) > 10
+
+
+def test_eq21_point_far_off_its_axis_is_warned():
+    # Axes 1-2 miss by 0.33 mm (Baxter-like); this base puts eq. 21's point ~0.7 mm off.
+    rng = np.random.default_rng(1)
+    base = pose(*rng.uniform(-math.pi, math.pi, 3), tuple(rng.uniform(-0.3, 0.3, 3)))
+    rows = [[0.33e-3, math.pi / 2, 0.3, 0], [0.2, 0, 0, 0], [0.1, 0, 0, 0]]
+    truth = DHTable.from_array(rows, "RRR", base)
+    home = np.array([0.2, 0.3, 0.4])
+    rec = sweep(truth, home, tracked_point_local(truth, home), samples=40)
+    ident = identify(rec, "RRR", resolve_conventions(intersection="paper"), home=home)
+    (said,) = [w for w in ident.warnings if "eq. 21" in w]
+    # Independent: the true axis 1 from the truth's frame 0 at home.
+    z0 = frame_poses(truth, home)[0]
+    origin = ident.frames[1].origin - z0[:3, 3]
+    off = np.linalg.norm(origin - (origin @ z0[:3, 2]) * z0[:3, 2])
+    assert f"{off * 1e3:.3f} mm off axis 1" in said and "miss by only 0.330 mm" in said
+    assert off > 2 * 0.33e-3
+    foot = identify(rec, "RRR", resolve_conventions(), home=home)
+    assert not [w for w in foot.warnings if "eq. 21" in w]
