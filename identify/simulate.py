@@ -62,12 +62,30 @@ MIN_SAMPLES: int = 3
 MAX_SAMPLES: int = 1_000_000
 """Most samples per joint (bounds memory: 1M samples are ~40 MB of text per joint)."""
 
+INTERACTIVE_MAX_SAMPLES: int = 20_000
+"""Most samples per joint where a person waits for the answer (the viewer passes it
+as ``max_samples``, whatever a session or a crafted message asks): more than any fit
+needs, and 7 joints simulate and fit in well under a second."""
+
+POINTS_CHUNK: int = 50_000
+"""Samples whose forward kinematics are computed at once: the 4x4 products per
+frame stay ~100 MB however many samples are asked for."""
+
 SAMPLE_PERIOD: float = 0.005
 """Time between samples (s): the paper's real robots reported every 5 ms."""
 
 DEFAULT_TRACK_RADIUS: float = 0.1
 """Distance (m) of the default tracked point from the last axis: the paper's
 simulated robots tracked a point 0.1 m off it."""
+
+TRACK_CLEARANCE: float = 0.5 * DEFAULT_TRACK_RADIUS
+"""The default tracked point keeps at least this (m) from every revolute axis at
+home: on (or near) an axis, that joint's recording would be a point (or a tiny,
+ill-fitted arc). When the first choice is closer, others around the last axis
+are tried (:data:`TRACK_CANDIDATES`)."""
+
+TRACK_CANDIDATES: int = 12
+"""Directions tried around the last axis (every 30 deg) for the default point."""
 
 MAX_SWEEP: float = math.radians(350.0)
 """Longest revolute sweep taken from joint limits: just under one turn, so that the
@@ -125,6 +143,52 @@ def _perpendicular(direction: np.ndarray, hint: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def _clearance(point: np.ndarray, lines: Sequence[tuple[np.ndarray, np.ndarray]]) -> float:
+    """Smallest distance (m) of ``point`` from the lines (point, unit direction)."""
+    out = math.inf
+    for p, d in lines:
+        v = point - p
+        out = min(out, float(np.linalg.norm(v - (v @ d) * d)))
+    return out
+
+
+def _off_every_axis(
+    first: np.ndarray,
+    lines: Sequence[tuple[np.ndarray, np.ndarray]],
+    types: str,
+) -> np.ndarray:
+    """``first`` (world), or the best point at the same radius around the last axis.
+
+    ``lines`` are every joint's axis at home; ``first`` is the usual default, off the
+    last axis. A point on (or near) another revolute axis would make that joint's
+    recording a point: turn about the last axis until :data:`TRACK_CLEARANCE` is kept
+    from every revolute axis, else take the direction that keeps the most.
+    """
+    revolute = [line for line, t in zip(lines, types, strict=True) if t == "R"]
+    if _clearance(first, revolute) >= TRACK_CLEARANCE:
+        return first
+    centre, axis = lines[-1]
+    foot = centre + ((first - centre) @ axis) * axis
+    radial = first - foot
+    radius = float(np.linalg.norm(radial))
+    if radius < MIN_ARC_EXTENT:  # on the last axis itself: the usual radius instead
+        radial = _perpendicular(axis, np.array([1.0, 0.0, 0.0]))
+        radius = DEFAULT_TRACK_RADIUS
+    radius = max(radius, DEFAULT_TRACK_RADIUS)
+    radial = radial / np.linalg.norm(radial)
+    side = np.cross(axis, radial)
+    best, best_clear = first, -1.0
+    for k in range(TRACK_CANDIDATES):
+        turn = 2 * math.pi * k / TRACK_CANDIDATES
+        candidate = foot + radius * (math.cos(turn) * radial + math.sin(turn) * side)
+        clear = _clearance(candidate, revolute)
+        if clear >= TRACK_CLEARANCE:
+            return candidate
+        if clear > best_clear:
+            best, best_clear = candidate, clear
+    return best
+
+
 def _label_of(robot: RobotModel) -> str:
     if robot.path is not None:
         try:
@@ -156,12 +220,15 @@ def _robot_model(robot: RobotModel, tracked_point: np.ndarray | None) -> _Model:
     if tracked_point is not None:
         local = np.asarray(tracked_point, dtype=float)
         in_n = (to_frame_n @ np.append(local, 1.0))[:3]
+    elif robot.tracked_point is not None:
+        in_n = np.asarray(robot.tracked_point, dtype=float)
+        local = (np.linalg.inv(to_frame_n) @ np.append(in_n, 1.0))[:3]
     else:
-        in_n = (
-            robot.tracked_point
-            if robot.tracked_point is not None
-            else np.array([DEFAULT_TRACK_RADIUS, 0.0, 0.0])
-        )
+        frames = frame_poses(table, home)
+        first = (frames[-1] @ np.array([DEFAULT_TRACK_RADIUS, 0.0, 0.0, 1.0]))[:3]
+        lines = [(frames[i, :3, 3], frames[i, :3, 2]) for i in range(table.n)]
+        world = _off_every_axis(first, lines, table.joint_types)
+        in_n = (np.linalg.inv(frames[-1]) @ np.append(world, 1.0))[:3]
         local = (np.linalg.inv(to_frame_n) @ np.append(in_n, 1.0))[:3]
     ph = np.append(in_n, 1.0)
 
@@ -187,9 +254,12 @@ def _chain_model(chain: UrdfChain, tracked_point: np.ndarray | None) -> _Model:
     home = chain.home()
     if tracked_point is None:
         end = chain.end_pose(home)
-        last = chain.joint_axes(home)[-1]  # its point: the foot of the end link origin
+        axes = chain.joint_axes(home)
+        last = axes[-1]  # its point: the foot of the end link origin
         radial = _perpendicular(last.direction, end[:3, 0])
-        world = last.point + DEFAULT_TRACK_RADIUS * radial
+        first = last.point + DEFAULT_TRACK_RADIUS * radial
+        lines = [(ax.point, ax.direction) for ax in axes]
+        world = _off_every_axis(first, lines, chain.joint_types)
         local = (np.linalg.inv(end) @ np.append(world, 1.0))[:3]
     else:
         local = np.asarray(tracked_point, dtype=float)
@@ -284,13 +354,17 @@ def _limit_sweep(joint: RobotJoint) -> tuple[float, float]:
 
 
 def _check_settings(
-    samples: int, noise: float, jitter: tuple[float, float], outlier_fraction: float
+    samples: int,
+    noise: float,
+    jitter: tuple[float, float],
+    outlier_fraction: float,
+    max_samples: int = MAX_SAMPLES,
 ) -> None:
     if isinstance(samples, bool) or not isinstance(samples, int | np.integer):
         raise InputError(f"samples must be a whole number, not {samples!r}", "--samples")
-    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
+    if not MIN_SAMPLES <= samples <= max_samples:
         raise InputError(
-            f"samples must be {MIN_SAMPLES}..{MAX_SAMPLES:,}, not {samples}", "--samples"
+            f"samples must be {MIN_SAMPLES}..{max_samples:,}, not {samples:,}", "--samples"
         )
     for value, option in (
         (noise, "--noise-mm"),
@@ -316,6 +390,7 @@ def simulate(
     tracked_point: np.ndarray | Sequence[float] | None = None,
     ranges: Ranges = "protocol",
     protocol: Sequence[RobotJoint] | None = None,
+    max_samples: int = MAX_SAMPLES,
 ) -> SimulatedRecording:
     """A recording of the paper's protocol on a model.
 
@@ -334,6 +409,9 @@ def simulate(
             limits) or ``limits`` (the joint limits, at most :data:`MAX_SWEEP`).
         protocol: Joints whose home, start and end replace the source's (e.g. a
             bundled robot's protocol on its URDF); same count and types.
+        max_samples: Most ``samples`` accepted (at most :data:`MAX_SAMPLES`); the
+            viewer passes :data:`INTERACTIVE_MAX_SAMPLES`, so that no session or
+            message can ask it for minutes of work and gigabytes.
 
     Returns:
         The recording, with ``meta``, ``tracked_point``, ``end_link``, ``robot``,
@@ -345,7 +423,13 @@ def simulate(
     jitter_pair = (
         (float(jitter), float(jitter)) if np.isscalar(jitter) else tuple(map(float, jitter))
     )  # type: ignore[arg-type]
-    _check_settings(samples, float(noise), jitter_pair, float(outlier_fraction))  # type: ignore[arg-type]
+    _check_settings(
+        samples,
+        float(noise),
+        jitter_pair,  # type: ignore[arg-type]
+        float(outlier_fraction),
+        min(int(max_samples), MAX_SAMPLES),
+    )
     if ranges not in ("protocol", "limits"):
         raise InputError(f"ranges must be protocol or limits, not {ranges!r}", "--ranges")
     model = _model(source, None if tracked_point is None else np.asarray(tracked_point, float))
@@ -367,7 +451,9 @@ def simulate(
         q[:, i] = np.linspace(start, end, samples)
         if sigma.any():
             q = q + rng.normal(0.0, 1.0, q.shape) * sigma
-        pts = model.points(q)
+        pts = np.concatenate(
+            [model.points(q[k : k + POINTS_CHUNK]) for k in range(0, samples, POINTS_CHUNK)]
+        )
         if joint.type == "R" and float(np.ptp(pts, axis=0).max()) < MIN_ARC_EXTENT:
             raise InputError(
                 f"the tracked point lies on joint {i + 1}'s axis ({joint.name}): its recording "

@@ -31,7 +31,7 @@ from dhscope.identify.readers import (
 )
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
-from dhscope.identify.simulate import simulate
+from dhscope.identify.simulate import INTERACTIVE_MAX_SAMPLES, simulate
 from dhscope.identify.urdf import UrdfChain, load_chain
 
 DEFAULT_MAX_UPLOAD_BYTES = 50 * 2**20
@@ -141,7 +141,14 @@ def _recording(
     if model is None:
         raise InputError("nothing to identify: pick a robot, open a URDF or upload recordings")
     sim = inputs.simulation
-    rec = simulate(model, samples=sim.samples, noise=sim.noise, seed=sim.seed, ranges=sim.ranges)
+    rec = simulate(
+        model,
+        samples=sim.samples,
+        noise=sim.noise,
+        seed=sim.seed,
+        ranges=sim.ranges,
+        max_samples=INTERACTIVE_MAX_SAMPLES,
+    )
     return rec, True
 
 
