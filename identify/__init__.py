@@ -12,6 +12,7 @@ Modules, in the order the data flows:
   kinematics            forward kinematics of a DH table
   pipeline              all of the above, end to end, plus warnings and nominal comparison
   robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
+  paths                 files named inside a folder must stay inside it (symlinks resolved)
 """
 
 from dhscope.identify.conventions import (

@@ -46,6 +46,7 @@ import pyarrow.csv as pacsv
 import yaml
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.paths import confined
 from dhscope.identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
@@ -607,7 +608,10 @@ def _folder_files(folder: Path) -> tuple[list[Path], str | None]:
     except OSError as exc:
         raise RecordingError(f"cannot list: {exc.strerror or exc}", source) from None
     order, note = _choose_family(names, source)
-    return [folder / names[i] for i in order], note
+    files = [folder / names[i] for i in order]
+    for file in files:  # a listed file may be a symlink: it must not lead out of the folder
+        confined(file, folder, str(file))
+    return files, note
 
 
 def _is_file(entry: os.DirEntry[str]) -> bool:
@@ -756,6 +760,7 @@ def read_recording(
         if stat.S_ISDIR(info.st_mode):
             for name in YAML_NAMES:
                 if (path / name).is_file():
+                    confined(path / name, path, str(path / name))  # no link out of the folder
                     return _recording_from_yaml_file(path / name, units, max_bytes)
             files, note = _folder_files(path)
             notes.extend([note] if note else [])

@@ -14,9 +14,17 @@ the kinematic chain the identification works on:
 * **Meshes**. ``package://``, ``file://`` and relative mesh names are looked up in
   the URDF's folder and up to :data:`MESH_SEARCH_LEVELS` parents, trying the name
   and then shorter tails of it (so ``package://pkg/robots/x/meshes/a.dae`` is found
-  as ``meshes/a.dae`` beside ``urdf/``). For uploaded bytes, meshes are only looked
-  up inside an explicitly given ``mesh_dir``. A mesh that cannot be found (or read)
-  is left out and reported in one note, never raised.
+  as ``meshes/a.dae`` beside ``urdf/``), but a file is only taken (symlinks
+  resolved) from below the URDF's folder, its package (the parent of a ``urdf/``
+  folder) or a package root the user named in ``ROS_PACKAGE_PATH``
+  (:mod:`identify.paths`): an absolute or ``../..`` name that leads elsewhere is
+  not found. For uploaded bytes, meshes are only looked up inside an explicitly
+  given ``mesh_dir``. A mesh that cannot be found (or read) is left out and
+  reported in one note, never raised.
+* **Extensions**. Elements and attributes with an undeclared namespace prefix
+  (Gazebo's ``sensor:``/``controller:`` in the official Fetch URDF) are dropped, as
+  ROS's parser ignores them; any other XML fault is still refused. Lengths are
+  capped at :data:`MAX_ABS_LENGTH`.
 * **The serial chain** (:func:`serial_chain`) from a base link to an end link.
   Fixed joints are folded into the next joint's origin (or the end offset);
   revolute, continuous (both ``R``) and prismatic (``P``) joints are the chain's
@@ -56,6 +64,7 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import UrdfError
 from dhscope.identify.fits import JointAxis
+from dhscope.identify.paths import package_roots, resolve_inside, urdf_roots
 from dhscope.identify.pipeline import Identification, identify_axes
 from dhscope.identify.recording import JointType
 
@@ -87,6 +96,14 @@ the value only matters for sweep ranges)."""
 ROTATION_TOLERANCE: float = 1e-6
 """A fixed-joint origin must be a rotation to this (|R^T R - I|); URDF's rpy
 always is, so this only catches non-finite or absurd inputs after folding."""
+
+MAX_ABS_LENGTH: float = 1e3
+"""Largest |coordinate| (m) of a joint origin or prismatic limit, as in robot YAML
+files: an arm is metres across; 1e150 or 1e308 would turn forward kinematics into
+overflow and NaN tables."""
+
+MAX_ABS_ANGLE: float = 200 * math.pi
+"""Largest |revolute limit| (rad) accepted, as in robot YAML files (100 turns)."""
 
 MOVABLE_TYPES: dict[str, JointType] = {"revolute": "R", "continuous": "R", "prismatic": "P"}
 """URDF joint types that are chain joints, and their letter."""
@@ -320,18 +337,20 @@ def _safe_xml(data: bytes, label: str) -> bytes:
             "(they could expand without bound or fetch files)",
             label,
         )
-    parser = etree.XMLParser(
-        resolve_entities=False,
-        no_network=True,
-        load_dtd=False,
-        dtd_validation=False,
-        huge_tree=False,
-        remove_blank_text=True,
-        remove_comments=True,
-        remove_pis=True,
-    )
+    parser = _hardened_parser(etree)
     try:
-        root = etree.fromstring(data, parser=parser)
+        try:
+            root = etree.fromstring(data, parser=parser)
+        except etree.XMLSyntaxError as exc:
+            # ROS's parser ignores namespaces: the official Fetch URDF's <gazebo> block
+            # uses an undeclared sensor: prefix. Only that error is forgiven.
+            root = (
+                _parse_ignoring_prefixes(data, etree)
+                if _only_undeclared_prefixes(exc.error_log)
+                else None
+            )
+            if root is None:
+                raise
     except etree.XMLSyntaxError as exc:
         line = getattr(exc, "lineno", None)
         message = str(exc.msg if hasattr(exc, "msg") else exc).split(", line")[0]
@@ -349,6 +368,50 @@ def _safe_xml(data: bytes, label: str) -> bytes:
         if not isinstance(element.tag, str):  # entity references left unexpanded
             raise UrdfError("entity references are not accepted in a URDF", label)
     return etree.tostring(root)
+
+
+def _hardened_parser(etree: Any, *, recover: bool = False) -> Any:
+    return etree.XMLParser(
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        dtd_validation=False,
+        huge_tree=False,
+        remove_blank_text=True,
+        remove_comments=True,
+        remove_pis=True,
+        recover=recover,
+    )
+
+
+def _only_undeclared_prefixes(log: Any) -> bool:
+    """Every error in an lxml error log is an undeclared namespace prefix."""
+    errors = list(log)
+    return bool(errors) and all(e.type_name == "NS_ERR_UNDEFINED_NAMESPACE" for e in errors)
+
+
+def _parse_ignoring_prefixes(data: bytes, etree: Any) -> Any | None:
+    """Parse XML whose only fault is undeclared prefixes, dropping the prefixed parts.
+
+    libxml2's recovery is used only after the strict parse showed nothing but
+    namespace errors, and its own log is checked again: any other error is raised
+    as the strict parser would. Elements (with their content) and attributes named
+    ``prefix:name`` are removed: URDF itself has no namespaced names, so they are
+    simulator extensions dhscope does not read. None when anything else is wrong.
+    """
+    parser = _hardened_parser(etree, recover=True)
+    root = etree.fromstring(data, parser=parser)
+    if root is None or not _only_undeclared_prefixes(parser.error_log):
+        return None
+    for element in list(root.iter()):
+        if isinstance(element.tag, str) and ":" in element.tag and element is not root:
+            parent = element.getparent()
+            if parent is not None:
+                parent.remove(element)
+            continue
+        for key in [k for k in element.attrib if ":" in k and not k.startswith("{")]:
+            del element.attrib[key]
+    return root
 
 
 def _parse_robot(xml: bytes, label: str) -> Any:
@@ -429,6 +492,14 @@ def _check_joint_numbers(joint: Any, label: str) -> None:
         raise UrdfError(f"joint {joint.name!r}: unknown type {joint.type!r}", label)
     if joint.origin is not None and not np.all(np.isfinite(joint.origin)):
         raise UrdfError(f"joint {joint.name!r}: origin is not finite", label)
+    if joint.origin is not None:
+        largest = float(np.abs(np.asarray(joint.origin, dtype=float)[:3, 3]).max())
+        if largest > MAX_ABS_LENGTH:
+            raise UrdfError(
+                f"joint {joint.name!r}: origin coordinate {largest:.6g} m is beyond "
+                f"{MAX_ABS_LENGTH:g} m",
+                label,
+            )
     if joint.type in MOVABLE_TYPES:
         axis = _joint_axis_vector(joint)
         if not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < AXIS_MIN_NORM:
@@ -438,6 +509,15 @@ def _check_joint_numbers(joint: Any, label: str) -> None:
         for bound in (limit.lower, limit.upper):
             if bound is not None and not math.isfinite(float(bound)):
                 raise UrdfError(f"joint {joint.name!r}: limits are not finite", label)
+            cap, unit = (
+                (MAX_ABS_LENGTH, "m") if joint.type == "prismatic" else (MAX_ABS_ANGLE, "rad")
+            )
+            if bound is not None and abs(float(bound)) > cap:
+                raise UrdfError(
+                    f"joint {joint.name!r}: limit {float(bound):.6g} {unit} is beyond "
+                    f"{cap:g} {unit}",
+                    label,
+                )
 
 
 def _joint_axis_vector(joint: Any) -> np.ndarray:
@@ -445,20 +525,17 @@ def _joint_axis_vector(joint: Any) -> np.ndarray:
     return axis.reshape(-1)[:3] if axis.size >= 3 else np.full(3, np.nan)
 
 
-def _mesh_resolver(
-    search_dirs: Sequence[Path], confine: Path | None, allow_absolute: bool
-) -> Callable[..., str]:
-    """A yourdfpy filename handler: the existing file for a mesh name, or '' when none."""
-    roots = [d.resolve() for d in search_dirs]
-    confine_resolved = confine.resolve() if confine is not None else None
+def _mesh_resolver(search_dirs: Sequence[Path], roots: Sequence[Path]) -> Callable[..., str]:
+    """A yourdfpy filename handler: the existing file for a mesh name, or '' when none.
+
+    Only files that (symlinks resolved) lie below one of ``roots`` are ever returned:
+    a mesh named ``/etc/...``, ``file:///...`` or ``../../..`` that leads elsewhere is
+    treated as not found.
+    """
+    dirs = [d.resolve() for d in search_dirs]
 
     def allowed(candidate: Path) -> bool:
-        if confine_resolved is None:
-            return True
-        try:
-            return candidate.resolve().is_relative_to(confine_resolved)
-        except (OSError, RuntimeError):
-            return False
+        return candidate.is_file() and resolve_inside(candidate, roots) is not None
 
     def resolve(fname: str) -> str:
         name = str(fname).replace("\\", "/")
@@ -467,15 +544,15 @@ def _mesh_resolver(
             rest, scheme = name, ""
         if scheme == "file" or (not scheme and rest.startswith("/")):
             absolute = Path(rest if rest.startswith("/") else "/" + rest)
-            if allow_absolute and absolute.is_file() and allowed(absolute):
-                return str(absolute)
+            if allowed(absolute):
+                return str(absolute.resolve())
             rest = rest.lstrip("/")
         parts = [p for p in rest.split("/") if p not in ("", ".")]
-        for root in roots:
+        for folder in dirs:
             for start in range(len(parts)):
-                candidate = root.joinpath(*parts[start:])
-                if candidate.is_file() and allowed(candidate):
-                    return str(candidate)
+                candidate = folder.joinpath(*parts[start:])
+                if allowed(candidate):
+                    return str(candidate.resolve())
         return ""
 
     def handler(fname: str = "", **_: Any) -> str:
@@ -538,13 +615,16 @@ def load_urdf(
 
     if mesh_dir is not None:
         base = Path(mesh_dir)
-        handler = _mesh_resolver([base], confine=base, allow_absolute=False)
+        handler = _mesh_resolver([base], [base])
     elif path is not None:
+        # Looked up beside the URDF and a few parents up, but only ever taken from
+        # below its own folder (its package, for <pkg>/urdf/) or a package root the
+        # user named (ROS_PACKAGE_PATH).
         folder = path.resolve().parent
-        dirs = [folder, *list(folder.parents)[:MESH_SEARCH_LEVELS]]
-        handler = _mesh_resolver(dirs, confine=None, allow_absolute=True)
+        dirs = [folder, *list(folder.parents)[:MESH_SEARCH_LEVELS], *package_roots()]
+        handler = _mesh_resolver(dirs, urdf_roots(path))
     else:
-        handler = _mesh_resolver([], confine=None, allow_absolute=False)
+        handler = _mesh_resolver([], [])
 
     notes = []
     missing = _drop_missing_meshes(robot, handler)
