@@ -341,12 +341,12 @@ def _safe_xml(data: bytes, label: str) -> bytes:
     try:
         try:
             root = etree.fromstring(data, parser=parser)
-        except etree.XMLSyntaxError as exc:
+        except etree.XMLSyntaxError:
             # ROS's parser ignores namespaces: the official Fetch URDF's <gazebo> block
             # uses an undeclared sensor: prefix. Only that error is forgiven.
             root = (
                 _parse_ignoring_prefixes(data, etree)
-                if _only_undeclared_prefixes(exc.error_log)
+                if _only_undeclared_prefixes(parser.error_log)  # this parse's own log
                 else None
             )
             if root is None:
