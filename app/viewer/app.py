@@ -8,7 +8,11 @@ another. The startup source is loaded once and shared read-only by the tabs.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import logging
+import sys
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +54,24 @@ GRID_EXTENTS = 3.0
 
 GRID_CELL = 0.05
 """Floor grid cell (m): 5 cm cells, 25 cm sections, readable at arm scale."""
+
+
+def return_memory() -> None:
+    """Collect a closed tab's cycles now and hand freed heap back to the system.
+
+    A tab's session is a web of cycles (handles, callbacks, controller), freed by the
+    cycle collector, not at once; and glibc keeps what each connect thread freed in
+    that thread's arena (~12 MB a tab, in RSS, though free). ``malloc_trim`` gives it
+    back, so that the server's memory comes back when tabs close. Best effort: other
+    C libraries have no ``malloc_trim`` and are left alone.
+    """
+    gc.collect()
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            libc.malloc_trim(0)
+        except (OSError, AttributeError):
+            pass
 
 
 @dataclass(frozen=True)
@@ -156,6 +178,13 @@ class ViewerApp:
         self.sessions: dict[int, ClientSession] = {}
         """Live tabs by client id."""
         self._lock = threading.Lock()
+        self._building: set[int] = set()
+        """Tabs whose session is being built (connect handler running)."""
+        self._gone: set[int] = set()
+        """Tabs that disconnected while their session was being built: the connect
+        handler closes and drops the session it finishes, instead of storing it."""
+        self.dropped_while_building = 0
+        """Sessions closed by the connect handler because their tab had gone."""
         self._inputs: Inputs | None = None
         self._conventions = ConventionChoice()
         self._shared: tuple[LoadedSource, ...] = ()
@@ -194,25 +223,60 @@ class ViewerApp:
         return f"http://{shown}:{self.server.get_port()}"
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        """Build the tab's session; if the tab closed meanwhile, close it and drop it.
+
+        viser may run the disconnect handler while this one is still building (the
+        build takes ~0.1-1 s): a session stored after that would never be removed.
+        Both handlers meet under the lock: whichever runs second cleans up.
+        """
         assert self._inputs is not None
+        cid = client.client_id
+        with self._lock:
+            self._building.add(cid)
         try:
             session = ClientSession(
                 client, self.config, self._inputs, self._conventions, self._shared
             )
         except Exception:
-            log.exception("could not build the session of client %s", client.client_id)
-            client.add_notification(
-                "Internal error", "the viewer could not start for this tab", color="red"
-            )
+            with self._lock:
+                self._building.discard(cid)
+                gone = cid in self._gone
+                self._gone.discard(cid)
+            if not gone:
+                log.exception("could not build the session of client %s", cid)
+                client.add_notification(
+                    "Internal error", "the viewer could not start for this tab", color="red"
+                )
             return
         with self._lock:
-            self.sessions[client.client_id] = session
+            self._building.discard(cid)
+            gone = cid in self._gone
+            self._gone.discard(cid)
+            if not gone:
+                self.sessions[cid] = session
+            else:
+                self.dropped_while_building += 1
+        if gone:
+            session.close()
+            del session
+            return_memory()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
+        cid = client.client_id
         with self._lock:
-            session = self.sessions.pop(client.client_id, None)
+            session = self.sessions.pop(cid, None)
+            if session is None and cid in self._building:
+                self._gone.add(cid)
         if session is not None:
             session.close()
+            del session
+            return_memory()
+
+    @property
+    def building(self) -> int:
+        """Tabs whose session is being built right now (for tests and monitoring)."""
+        with self._lock:
+            return len(self._building)
 
     def session(self, client_id: int) -> ClientSession | None:
         """The session of a tab, once built."""
@@ -231,4 +295,11 @@ class ViewerApp:
             self.server = None
 
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ClientSession", "ServeConfig", "ViewerApp"]
+__all__ = [
+    "DEFAULT_HOST",
+    "DEFAULT_PORT",
+    "ClientSession",
+    "ServeConfig",
+    "ViewerApp",
+    "return_memory",
+]
