@@ -10,6 +10,7 @@ Modules, one job each:
   layers       scene layers of an identification (points, fits, axes, frames, chains)
   stepper      the step-by-step construction of the frames
   urdf_model   the robot's URDF model
+  uploads      the upload cap, enforced while an upload's parts arrive
 """
 
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp

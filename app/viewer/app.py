@@ -29,6 +29,7 @@ from dhscope.app.viewer.sources import (
     resolve_source,
 )
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
+from dhscope.app.viewer.uploads import UploadGuard
 from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
@@ -131,6 +132,12 @@ class ClientSession:
             session_names=self.controller.session_names(),
         )
         self.controller.attach(self.panels)
+        self.uploads = UploadGuard(
+            client,
+            config.max_upload_bytes,
+            lambda title, body: client.add_notification(title, body, color="red"),
+        )
+        """The upload cap, enforced while the parts arrive."""
         self.controller.on_new_source = self._aim_camera
         self.controller.request_update()
         self._aim_camera()

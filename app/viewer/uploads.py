@@ -1,0 +1,123 @@
+"""The upload cap, enforced while a tab's file chunks arrive.
+
+viser 1.1.1 has no upload limit: ``GuiApi._handle_file_transfer_start`` records
+the transfer the browser announces (name, ``part_count``, ``size_bytes``) and
+``_handle_file_transfer_part`` keeps every 512 KiB part in memory until all have
+arrived, then joins them and fires ``on_upload``. A cap checked in ``on_upload``
+comes after the whole file (a 200 MB upload: +311 MB of server memory) and a
+client announcing 1000 parts holds them all.
+
+:class:`UploadGuard` wraps those two handlers of one tab, in the tab's connection's
+handler list (``client._websock_connection._incoming_handlers``: viser registers
+the bound methods there when the tab's ``client.gui`` is made; the wrappers take
+their places, so dispatch order is unchanged). A transfer announced over the cap,
+or beyond :data:`MAX_UPLOADS_IN_FLIGHT`, is never recorded; one whose parts add up
+to more than the cap (or than it announced) is dropped, parts and all, at the first
+part over. The tab is told in a notification; its other state is untouched. If
+viser's internals differ (another version), the guard says so in the log and the
+post-upload check in the controller still refuses oversize files.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+import viser
+from viser import _messages
+
+log = logging.getLogger(__name__)
+
+MAX_UPLOADS_IN_FLIGHT = 2
+"""Transfers one tab may have under way at once: the upload button sends one file
+per click, so more is a crafted client multiplying the cap."""
+
+
+def _mb(n: int) -> str:
+    return f"{n / 2**20:.1f} MB"
+
+
+def _safe_name(name: object) -> str:
+    """An upload name for a notification: printable, short, no markup characters."""
+    text = "".join(c for c in str(name) if c.isprintable() and c not in "<>&[]()`*_")
+    return text[:80] or "upload"
+
+
+class UploadGuard:
+    """Enforce ``max_bytes`` on one tab's uploads as their parts arrive.
+
+    Args:
+        client: The tab.
+        max_bytes: Largest accepted upload (bytes).
+        notify: Called with (title, body) when an upload is refused.
+    """
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        max_bytes: int,
+        notify: Callable[[str, str], None],
+    ) -> None:
+        self._gui: Any = client.gui
+        self._max = int(max_bytes)
+        self._notify = notify
+        self.refused = 0
+        """Uploads refused or dropped so far (for tests and monitoring)."""
+        self.installed = False
+        """Both handlers were found and wrapped."""
+        try:
+            handlers = client._websock_connection._incoming_handlers  # type: ignore[attr-defined]
+            start = handlers[_messages.FileTransferStartUpload]
+            part = handlers[_messages.FileTransferPart]
+            i = start.index(self._gui._handle_file_transfer_start)
+            j = part.index(self._gui._handle_file_transfer_part)
+        except (AttributeError, KeyError, ValueError):
+            log.warning("viser's upload handlers not found: the upload cap applies after upload")
+            return
+        self._start_orig = start[i]
+        self._part_orig = part[j]
+        start[i] = self._start
+        part[j] = self._part
+        self.installed = True
+
+    def _refuse(self, name: object, why: str) -> None:
+        self.refused += 1
+        try:
+            self._notify("Upload refused", f"{_safe_name(name)}: {why}")
+        except Exception:  # the tab may be gone
+            log.debug("upload refusal not sent", exc_info=True)
+
+    def _start(self, client_id: Any, message: _messages.FileTransferStartUpload) -> None:
+        size, parts = int(message.size_bytes), int(message.part_count)
+        states = self._gui._current_file_upload_states
+        if size < 0 or parts < 0 or size > self._max:
+            self._refuse(
+                message.filename,
+                f"{_mb(size)} is over the upload limit of {_mb(self._max)}",
+            )
+            return
+        while len(states) >= MAX_UPLOADS_IN_FLIGHT:
+            # A transfer the browser abandoned would block the tab: the oldest goes.
+            stale = states.pop(next(iter(states)))
+            self._refuse(stale["filename"], "not finished before newer uploads: dropped")
+        self._start_orig(client_id, message)
+
+    def _part(self, client_id: Any, message: _messages.FileTransferPart) -> None:
+        states = self._gui._current_file_upload_states
+        state = states.get(message.transfer_uuid)
+        if state is not None:
+            total = int(state["transferred_bytes"]) + len(message.content)
+            if total > min(self._max, int(state["total_bytes"])):
+                # More than allowed, or than announced: drop what was buffered.
+                states.pop(message.transfer_uuid, None)
+                self._refuse(
+                    state["filename"],
+                    f"{_mb(total)} sent, over the upload limit of {_mb(self._max)} "
+                    f"or the {_mb(int(state['total_bytes']))} announced: dropped",
+                )
+                return
+        self._part_orig(client_id, message)
+
+
+__all__ = ["MAX_UPLOADS_IN_FLIGHT", "UploadGuard"]

@@ -1,0 +1,123 @@
+"""The upload cap holds while the parts arrive, against a client that lies.
+
+A real viser websocket client (tests/viewer_clients.py) sends viser 1.1.1's own
+upload messages by hand: what a browser sends, and what a crafted client could.
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+import msgspec
+import pytest
+from viser import _messages
+
+from dhscope.app.viewer.app import ServeConfig, ViewerApp
+from dhscope.app.viewer.uploads import MAX_UPLOADS_IN_FLIGHT
+from tests.viewer_clients import HeadlessClient, wait_for
+
+CAP = 2**20
+"""A 1 MiB cap: the check, without 50 MB of test data."""
+
+PART = 512 * 1024
+"""viser's part size."""
+
+
+@pytest.fixture(scope="module")
+def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    app = ViewerApp(
+        ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s"), max_upload_bytes=CAP)
+    )
+    app.start()
+    yield app
+    app.stop()
+
+
+class Uploader:
+    """A tab that sends uploads part by part, and what it was told."""
+
+    def __init__(self, viewer: ViewerApp) -> None:
+        self.headless = HeadlessClient(viewer.server)
+        cid = self.headless.client_id
+        assert wait_for(lambda: viewer.session(cid) is not None)
+        self.session = viewer.session(cid)
+        self.notes: list[tuple[str, str]] = []
+        self.session.client.add_notification = (  # type: ignore[method-assign]
+            lambda title, body, **kw: self.notes.append((title, body))
+        )
+        self.button = self.session.panels.recording_upload._impl.uuid
+        self.states = self.session.client.gui._current_file_upload_states
+
+    def send(self, message: _messages.Message) -> None:
+        self.headless._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def start(self, name: str, size: int, parts: int) -> str:
+        transfer = str(uuid.uuid4())
+        self.send(
+            _messages.FileTransferStartUpload(self.button, transfer, name, "text/csv", parts, size)
+        )
+        return transfer
+
+    def part(self, transfer: str, index: int, content: bytes) -> None:
+        self.send(_messages.FileTransferPart(self.button, transfer, index, content))
+
+    def close(self) -> None:
+        self.headless.close()
+
+
+@pytest.fixture
+def tab(viewer: ViewerApp) -> Iterator[Uploader]:
+    t = Uploader(viewer)
+    assert t.session.uploads.installed
+    yield t
+    t.close()
+
+
+def test_an_upload_announced_over_the_cap_is_never_buffered(tab: Uploader) -> None:
+    transfer = tab.start("big.csv", 200 * 2**20, 400)
+    tab.part(transfer, 0, b"0" * PART)
+    assert wait_for(lambda: tab.notes)
+    title, body = tab.notes[-1]
+    assert title == "Upload refused" and "big.csv" in body and "over the upload limit" in body
+    assert transfer not in tab.states
+
+
+def test_a_client_sending_more_than_it_announced_is_cut_off_and_dropped(tab: Uploader) -> None:
+    transfer = tab.start("liar.csv", 1000, 1000)  # a small file in 1000 parts, it says
+    for index in range(5):  # 2.5 MB of parts
+        tab.part(transfer, index, b"1" * PART)
+    assert wait_for(lambda: tab.notes)
+    assert "liar.csv" in tab.notes[-1][1] and "dropped" in tab.notes[-1][1]
+    assert wait_for(lambda: transfer not in tab.states)
+    assert not tab.states  # nothing of it is held
+    assert tab.session.uploads.refused == 1
+
+
+def test_parts_adding_up_over_the_cap_are_dropped_at_the_first_part_over(tab: Uploader) -> None:
+    transfer = tab.start("grows.csv", CAP, 4)
+    tab.part(transfer, 0, b"2" * PART)
+    tab.part(transfer, 1, b"2" * PART)
+    assert wait_for(lambda: len(tab.states.get(transfer, {}).get("parts", {})) == 2)
+    tab.part(transfer, 2, b"2" * 10)  # 10 bytes past both the cap and the announced size
+    assert wait_for(lambda: tab.notes) and transfer not in tab.states
+
+
+def test_too_many_uploads_at_once_drop_the_oldest(tab: Uploader) -> None:
+    transfers = [tab.start(f"u{k}.csv", 100, 2) for k in range(MAX_UPLOADS_IN_FLIGHT + 1)]
+    assert wait_for(lambda: transfers[-1] in tab.states)
+    assert transfers[0] not in tab.states and len(tab.states) == MAX_UPLOADS_IN_FLIGHT
+    assert "u0.csv" in tab.notes[-1][1]
+
+
+def test_an_honest_upload_under_the_cap_still_arrives(tab: Uploader, faria_data: Path) -> None:
+    content = (faria_data / "UR3" / "j1.csv").read_bytes()
+    assert len(content) < CAP
+    parts = [content[k : k + PART] for k in range(0, len(content), PART)]
+    transfer = tab.start("j1.csv", len(content), len(parts))
+    for index, chunk in enumerate(parts):
+        tab.part(transfer, index, chunk)
+    staged = tab.session.state
+    assert wait_for(lambda: any(f.name == "j1.csv" for f in staged.staged.files))
+    assert not [n for n in tab.notes if n[0] == "Upload refused"]
