@@ -67,6 +67,16 @@ INTERACTIVE_MAX_SAMPLES: int = 20_000
 as ``max_samples``, whatever a session or a crafted message asks): more than any fit
 needs, and 7 joints simulate and fit in well under a second."""
 
+MAX_NOISE: float = 0.1
+"""Largest point noise (m, standard deviation): 100 mm is no tracker any more; a
+bound so that a crafted value cannot turn a recording into overflow."""
+
+MAX_JITTER: tuple[float, float] = (math.radians(10.0), 0.1)
+"""Largest joint jitter (rad, m): a 10 deg or 100 mm joint error is no encoder."""
+
+MAX_SEED: int = 2**63 - 1
+"""Seeds are 0..this (numpy refuses negative ones)."""
+
 POINTS_CHUNK: int = 50_000
 """Samples whose forward kinematics are computed at once: the 4x4 products per
 frame stay ~100 MB however many samples are asked for."""
@@ -366,13 +376,15 @@ def _check_settings(
         raise InputError(
             f"samples must be {MIN_SAMPLES}..{max_samples:,}, not {samples:,}", "--samples"
         )
-    for value, option in (
-        (noise, "--noise-mm"),
-        (jitter[0], "--jitter-deg"),
-        (jitter[1], "--jitter-mm"),
+    for value, option, cap, shown in (
+        (noise, "--noise-mm", MAX_NOISE, f"{MAX_NOISE * 1e3:g} mm"),
+        (jitter[0], "--jitter-deg", MAX_JITTER[0], f"{math.degrees(MAX_JITTER[0]):g} deg"),
+        (jitter[1], "--jitter-mm", MAX_JITTER[1], f"{MAX_JITTER[1] * 1e3:g} mm"),
     ):
         if not (math.isfinite(value) and value >= 0):
             raise InputError("must be a finite number >= 0", option)
+        if value > cap:
+            raise InputError(f"must be at most {shown}", option)
     if not (math.isfinite(outlier_fraction) and 0 <= outlier_fraction < MAX_OUTLIER_FRACTION):
         raise InputError(
             f"must be in [0, {MAX_OUTLIER_FRACTION}), not {outlier_fraction}", "--outliers"
@@ -423,6 +435,12 @@ def simulate(
     jitter_pair = (
         (float(jitter), float(jitter)) if np.isscalar(jitter) else tuple(map(float, jitter))
     )  # type: ignore[arg-type]
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, int | np.integer)
+        or not (0 <= seed <= MAX_SEED)
+    ):
+        raise InputError(f"seed must be a whole number 0..{MAX_SEED}, not {seed!r}", "--seed")
     _check_settings(
         samples,
         float(noise),

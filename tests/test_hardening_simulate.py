@@ -75,3 +75,19 @@ def test_viewer_passes_the_interactive_cap():
     crafted = replace(inputs, simulation=replace(inputs.simulation, samples=1_000_000))
     with pytest.raises(InputError, match="20,000"):
         load_source(crafted)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"noise": 1e300}, "at most 100 mm"),
+        ({"jitter": 3.0}, "at most 10 deg"),
+        ({"seed": -1}, "seed must be a whole number"),
+        ({"seed": 2**80}, "seed must be a whole number"),
+    ],
+)
+def test_simulation_settings_have_server_side_bounds(kwargs, message):
+    """What the panel's widgets bound, a crafted message or session may not exceed."""
+    home = np.array([0.3, 0.4, 0.0])
+    with pytest.raises(InputError, match=message):
+        simulate((ON_LAST_AXIS, _joints("RRR", home)), samples=10, **kwargs)
