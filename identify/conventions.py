@@ -6,8 +6,9 @@ everywhere. Conventions change the DH *table* (which of several equivalent
 parameter sets is written down), never the robot: every combination gives the
 same forward kinematics for the same measured axes (tests check it), with two
 exceptions of the paper's code, kept for Table II: the ``identity`` base assumes
-the first axis is the base z axis, and ``copy_previous_x`` snaps x onto the previous
-x when within 2.56 deg (the pipeline warns when it snaps more than 0.01 deg).
+the first axis is the base z axis (the pipeline warns when it is not), and
+``copy_previous_x`` snaps x onto the previous x when within 2.56 deg (warned above
+0.01 deg) and nearly identical axes onto one line (warned with what it costs).
 """
 
 from __future__ import annotations
@@ -109,7 +110,9 @@ class Conventions:
     """Where prismatic axes sit (their position is not measurable)."""
     copy_previous_x: bool = False
     """Paper: when the new x is within tolerance of the previous x, use the
-    previous x itself (theta exactly 0) instead of the computed one."""
+    previous x itself (theta exactly 0) instead of the computed one; and a pair
+    classified identical is snapped onto one line even when its measured axes are
+    slightly apart (otherwise they are followed; see ``frames.IdenticalRule``)."""
     orthonormal_frames: bool = True
     """Make every x exactly normal to its z and keep identical-pair origins on the
     axis. The paper's code does neither, so its frames are a hair off orthonormal."""
