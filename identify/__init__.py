@@ -12,6 +12,8 @@ Modules, in the order the data flows:
   kinematics            forward kinematics of a DH table
   pipeline              all of the above, end to end, plus warnings and nominal comparison
   robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
+  modified / hayati / poe / forms     the same frames written as Craig's modified DH,
+                        Hayati's rows (near-parallel pairs) and the product of exponentials
 """
 
 from dhscope.identify.conventions import (
@@ -24,9 +26,19 @@ from dhscope.identify.conventions import (
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.errors import GeometryError, InputError, RecordingError, UrdfError
 from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
+from dhscope.identify.forms import KinematicForms, kinematic_forms
 from dhscope.identify.frames import FrameStep, build_frames
+from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
 from dhscope.identify.kinematics import end_pose, frame_poses
 from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
+from dhscope.identify.modified import (
+    DHConvention,
+    ModifiedRow,
+    ModifiedTable,
+    modified_end_pose,
+    modified_to_standard,
+    standard_to_modified,
+)
 from dhscope.identify.pipeline import (
     Identification,
     NominalComparison,
@@ -34,6 +46,7 @@ from dhscope.identify.pipeline import (
     identify,
     identify_axes,
 )
+from dhscope.identify.poe import PoeModel, poe_end_pose, poe_from_table
 from dhscope.identify.recording import JointMeta, JointRecording, Recording
 
 __all__ = [
@@ -42,19 +55,26 @@ __all__ = [
     "RECOMMENDED",
     "AxisFit",
     "Conventions",
+    "DHConvention",
     "DHRow",
     "DHTable",
     "FrameStep",
     "GeometryError",
+    "HayatiChain",
+    "HayatiRow",
     "Identification",
     "InputError",
     "JointAxis",
     "JointMeta",
     "JointRecording",
+    "KinematicForms",
     "LineKind",
     "LineRelation",
+    "ModifiedRow",
+    "ModifiedTable",
     "NominalComparison",
     "PluckerLine",
+    "PoeModel",
     "Recording",
     "RecordingError",
     "UrdfError",
@@ -65,8 +85,15 @@ __all__ = [
     "fit_joint",
     "fit_line",
     "frame_poses",
+    "hayati_end_pose",
     "identify",
     "identify_axes",
+    "kinematic_forms",
+    "modified_end_pose",
+    "modified_to_standard",
+    "poe_end_pose",
+    "poe_from_table",
     "relate",
     "resolve_conventions",
+    "standard_to_modified",
 ]
