@@ -26,10 +26,12 @@ from dhscope.app.options import (
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import table_csv, table_markdown
+from dhscope.identify.forms import kinematic_forms, modified_comparison
+from dhscope.identify.modified import DH_CONVENTIONS, DHConvention
 from dhscope.identify.pipeline import Identification, identify
 from dhscope.identify.readers import read_recording
 from dhscope.identify.recording import Recording
-from dhscope.identify.report import format_text, to_document
+from dhscope.identify.report import SECTIONS, Section, format_text, to_document
 from dhscope.identify.robots import RobotModel, load_robot
 from dhscope.identify.urdf import load_chain, model_identification
 
@@ -75,7 +77,48 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
     p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
     add_convention_arguments(p)
+    add_form_arguments(p)
     p.set_defaults(run=run)
+
+
+def add_form_arguments(p: argparse.ArgumentParser) -> None:
+    """How the table is written: --dh and --also (their own group)."""
+    group = p.add_argument_group(
+        "table forms", "the same identified axes written in other conventions"
+    )
+    group.add_argument(
+        "--dh",
+        choices=list(DH_CONVENTIONS),
+        default=None,
+        help="DH convention of the table, the nominal differences and csv/markdown output: "
+        "standard, or modified (Craig) (default: the nominal's, else standard)",
+    )
+    group.add_argument(
+        "--also",
+        type=parse_sections,
+        default=(),
+        metavar="LIST",
+        help=f"text report: also these sections, comma-separated ({', '.join(SECTIONS)})",
+    )
+
+
+def parse_sections(text: str) -> tuple[Section, ...]:
+    """``modified,poe`` -> the sections; an unknown name is a one-line error."""
+    names = [t.strip().lower() for t in text.split(",") if t.strip()]
+    bad = [t for t in names if t not in SECTIONS]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown section {bad[0]!r} (choose from {', '.join(SECTIONS)})"
+        )
+    return tuple(names)  # type: ignore[return-value]
+
+
+def dh_convention_of(args: argparse.Namespace) -> DHConvention:
+    """--dh, else the convention the nominal (or robot) file writes, else standard."""
+    if getattr(args, "dh", None):
+        return args.dh
+    source = args.nominal or args.robot
+    return _load_robot(source).dh_convention if source else "standard"
 
 
 def _load_robot(name: str) -> RobotModel:
@@ -123,14 +166,25 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     return recording, joint_types, home, nominal, offsets
 
 
-def render(ident: Identification, fmt: OutputFormat) -> str:
-    """The identification in the chosen format."""
+def render(
+    ident: Identification,
+    fmt: OutputFormat,
+    *,
+    dh_convention: DHConvention = "standard",
+    also: tuple[Section, ...] = (),
+) -> str:
+    """The identification in the chosen format, its table in ``dh_convention``."""
     if fmt == "text":
-        return format_text(ident)
+        return format_text(ident, dh_convention=dh_convention, also=also)
     if fmt == "json":
-        return json.dumps(to_document(ident), indent=2) + "\n"
+        return json.dumps(to_document(ident, dh_convention=dh_convention), indent=2) + "\n"
     if fmt == "yaml":
-        return yaml.safe_dump(to_document(ident), sort_keys=False)
+        return yaml.safe_dump(to_document(ident, dh_convention=dh_convention), sort_keys=False)
+    if dh_convention == "modified":
+        forms = kinematic_forms(ident)
+        if fmt == "csv":
+            return table_csv(forms.modified)
+        return table_markdown(forms.modified, comparison=modified_comparison(ident)) + "\n"
     if fmt == "csv":
         return table_csv(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
@@ -175,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
         ident = identify(
             recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
         )
-    text = render(ident, args.format)
+    text = render(ident, args.format, dh_convention=dh_convention_of(args), also=args.also)
     if args.output:
         args.output.write_text(text)
     else:

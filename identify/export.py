@@ -11,6 +11,10 @@ This module owns every text form a :class:`~identify.dh.DHTable` is written in:
   by :mod:`identify.robots` (so ``dhscope identify ... --nominal exported.yaml``
   works), and a Robotics Toolbox for Python snippet.
 
+Every format takes a standard :class:`~identify.dh.DHTable` or Craig's modified
+:class:`~identify.modified.ModifiedTable` (columns a_{i-1}, alpha_{i-1}, d_i,
+theta_i, and a last row ``F``, the fixed flange row), and says which it is.
+
 Pure functions of the table: no viser, no files. Text a user supplied (names,
 captions) is escaped for the format it goes into; :func:`escape_markdown` is also
 what the viewer uses for file and URDF names, because viser does not sanitise
@@ -29,7 +33,15 @@ import numpy as np
 import yaml
 
 from dhscope.identify.dh import DHTable
+from dhscope.identify.forms import ModifiedComparison
+from dhscope.identify.modified import ModifiedTable, modified_matrices
 from dhscope.identify.pipeline import NominalComparison
+
+AnyTable = DHTable | ModifiedTable
+"""A DH table in either convention."""
+
+FLANGE_LABEL = "F"
+"""Row label (and type) of a modified table's fixed flange row."""
 
 MM_PER_M = 1000.0
 """Millimetres in a metre (tables for people are in mm)."""
@@ -134,19 +146,37 @@ def _matrix(m: np.ndarray) -> list[list[float]]:
     return [[_si(v) for v in row] for row in np.asarray(m, dtype=float)]
 
 
+def _labelled_rows(table: AnyTable) -> list[tuple[str, str, np.ndarray]]:
+    """(label, type, a/alpha/d/theta) per row; a modified table's flange row comes last."""
+    rows = [
+        (str(i), jt, r.as_array())
+        for i, (r, jt) in enumerate(zip(table.rows, table.joint_types, strict=True), 1)
+    ]
+    if isinstance(table, ModifiedTable):
+        rows.append((FLANGE_LABEL, FLANGE_LABEL, table.flange.as_array()))
+    return rows
+
+
+def convention_of(table: AnyTable) -> str:
+    """``standard`` or ``modified``."""
+    return "modified" if isinstance(table, ModifiedTable) else "standard"
+
+
 # --------------------------------------------------------------------------- Markdown
 
 
 def table_markdown(
-    table: DHTable,
+    table: AnyTable,
     *,
-    comparison: NominalComparison | None = None,
+    comparison: NominalComparison | ModifiedComparison | None = None,
     highlight: int | None = None,
     warnings_by_row: Mapping[int, str] | None = None,
 ) -> str:
     """The table as a GitHub-flavoured Markdown table (mm, degrees), one row per joint.
 
-    Columns: ``i``, ``type``, ``a (mm)``, ``alpha (deg)``, ``d (mm)``, ``theta (deg)``;
+    Columns: ``i``, ``type``, ``a (mm)``, ``alpha (deg)``, ``d (mm)``, ``theta (deg)``
+    (modified: ``a_{i-1} (mm)``, ``alpha_{i-1} (deg)``, ``d_i``, ``theta_i``, and the
+    flange row ``F`` last, its differences with it);
     with a comparison, the signed differences from the nominal (``Δa (mm)``...) follow,
     and a line after the table gives the forward-kinematics deviation. With warnings,
     a last column marks the rows that have one (:data:`WARNING_MARKER`) and the
@@ -166,14 +196,19 @@ def table_markdown(
             table with another joint count.
     """
     n = table.n
+    labelled = _labelled_rows(table)
     warned = dict(warnings_by_row or {})
     for row in (*warned, *([highlight] if highlight is not None else [])):
         if not 1 <= row <= n:
             raise ValueError(f"row {row} is outside 1..{n}")
-    if comparison is not None and comparison.difference.shape != (n, 4):
-        raise ValueError(f"comparison has {len(comparison.difference)} rows, the table {n}")
+    if comparison is not None and comparison.difference.shape != (len(labelled), 4):
+        raise ValueError(
+            f"comparison has {len(comparison.difference)} rows, the table {len(labelled)}"
+        )
 
     header = ["i", "type", "a (mm)", "alpha (deg)", "d (mm)", "theta (deg)"]
+    if isinstance(table, ModifiedTable):
+        header[2:] = ["a_{i-1} (mm)", "alpha_{i-1} (deg)", "d_i (mm)", "theta_i (deg)"]
     align = ["---:", ":---:", "---:", "---:", "---:", "---:"]
     if comparison is not None:
         header += ["Δa (mm)", "Δalpha (deg)", "Δd (mm)", "Δtheta (deg)"]
@@ -183,8 +218,8 @@ def table_markdown(
         align.append(":---:")
 
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
-    for i, (row, joint_type) in enumerate(zip(table.rows, table.joint_types, strict=True), 1):
-        cells = [str(i), joint_type, *(_fixed(v) for v in _human_row(*row.as_array()))]
+    for i, (label, joint_type, values) in enumerate(labelled, 1):
+        cells = [label, joint_type, *(_fixed(v) for v in _human_row(*values))]
         if comparison is not None:
             diff = _human_row(*comparison.difference[i - 1])
             cells += [_fixed(v, signed=True) for v in diff]
@@ -216,19 +251,23 @@ def table_markdown(
 CSV_COLUMNS = ("i", "type", "a_mm", "alpha_deg", "d_mm", "theta_deg")
 """CSV header: the units are in the column names."""
 
+MODIFIED_CSV_COLUMNS = ("i", "type", "a_prev_mm", "alpha_prev_deg", "d_mm", "theta_deg")
+"""CSV header of a modified table: a_{i-1} and alpha_{i-1} say which row they come from."""
 
-def table_csv(table: DHTable) -> str:
+
+def table_csv(table: AnyTable) -> str:
     """The table as CSV, one row per joint, lengths in mm and angles in degrees.
 
     Values are written at full ``repr`` precision of the converted numbers (tools
     read this, so nothing is rounded). The base transform is not a row: use
-    :func:`table_yaml` to carry it.
+    :func:`table_yaml` to carry it. A modified table has :data:`MODIFIED_CSV_COLUMNS`
+    and its flange row last (``i`` and ``type`` both ``F``).
     """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
-    for i, (row, joint_type) in enumerate(zip(table.rows, table.joint_types, strict=True), 1):
-        writer.writerow([i, joint_type, *(repr(v) for v in _human_row(*row.as_array()))])
+    writer.writerow(MODIFIED_CSV_COLUMNS if isinstance(table, ModifiedTable) else CSV_COLUMNS)
+    for label, joint_type, values in _labelled_rows(table):
+        writer.writerow([label, joint_type, *(repr(v) for v in _human_row(*values))])
     return buffer.getvalue()
 
 
@@ -240,7 +279,7 @@ def _latex_number(value: float) -> str:
     return f"${_fixed(value)}$"
 
 
-def table_latex(table: DHTable, *, caption: str = "") -> str:
+def table_latex(table: AnyTable, *, caption: str = "") -> str:
     r"""The table as a LaTeX ``table`` with a ``booktabs`` tabular (mm, degrees).
 
     Needs ``\usepackage{booktabs}`` in the document's preamble.
@@ -252,8 +291,10 @@ def table_latex(table: DHTable, *, caption: str = "") -> str:
     Returns:
         LaTeX source, ending with a newline.
     """
+    modified = isinstance(table, ModifiedTable)
+    what = "Modified (Craig) DH" if modified else "Standard DH"
     lines = [
-        "% Standard DH parameters, exported by dhscope. Needs \\usepackage{booktabs}.",
+        f"% {what} parameters, exported by dhscope. Needs \\usepackage{{booktabs}}.",
         "\\begin{table}[htbp]",
         "  \\centering",
     ]
@@ -262,11 +303,14 @@ def table_latex(table: DHTable, *, caption: str = "") -> str:
     lines += [
         "  \\begin{tabular}{rcrrrr}",
         "    \\toprule",
-        "    $i$ & type & $a_i$ (mm) & $\\alpha_i$ (deg) & $d_i$ (mm) & $\\theta_i$ (deg) \\\\",
+        "    $i$ & type & $a_i$ (mm) & $\\alpha_i$ (deg) & $d_i$ (mm) & $\\theta_i$ (deg) \\\\"
+        if not modified
+        else "    $i$ & type & $a_{i-1}$ (mm) & $\\alpha_{i-1}$ (deg) & $d_i$ (mm) & "
+        "$\\theta_i$ (deg) \\\\",
         "    \\midrule",
     ]
-    for i, (row, joint_type) in enumerate(zip(table.rows, table.joint_types, strict=True), 1):
-        cells = [str(i), joint_type, *(_latex_number(v) for v in _human_row(*row.as_array()))]
+    for label, joint_type, values in _labelled_rows(table):
+        cells = [label, joint_type, *(_latex_number(v) for v in _human_row(*values))]
         lines.append("    " + " & ".join(cells) + " \\\\")
     lines += ["    \\bottomrule", "  \\end{tabular}", "\\end{table}"]
     return "\n".join(lines) + "\n"
@@ -283,7 +327,7 @@ class _NoAliasDumper(yaml.SafeDumper):
 
 
 def table_yaml(
-    table: DHTable, *, name: str = "identified", description: str = "Identified by dhscope."
+    table: AnyTable, *, name: str = "identified", description: str = "Identified by dhscope."
 ) -> str:
     """The table as a robot YAML in SI, readable back as a nominal (``--nominal FILE``).
 
@@ -291,21 +335,25 @@ def table_yaml(
     ``units: {length: m, angle: rad}``, ``joint_types``, ``dh`` (rows
     ``[a, alpha, d, theta]``) and ``base`` (4x4, world pose of frame 0). Numbers are
     written at full ``repr`` precision, so reading the file back gives the table
-    bit for bit.
+    bit for bit. A modified table is written with ``convention: modified`` and its
+    flange row as row n+1, as :mod:`identify.robots` reads it.
 
     Args:
         table: The DH table.
         name: Robot name (any text: YAML quotes it as needed).
         description: One line describing where the table comes from.
     """
-    doc = {
+    modified = isinstance(table, ModifiedTable)
+    doc: dict[str, object] = {
         "name": str(name),
         "description": str(description),
         "units": dict(YAML_UNITS),
         "joint_types": table.joint_types,
-        "dh": [[_si(v) for v in row.as_array()] for row in table.rows],
-        "base": _matrix(table.base),
     }
+    if modified:
+        doc["convention"] = "modified"
+    doc["dh"] = [[_si(v) for v in values] for _, _, values in _labelled_rows(table)]
+    doc["base"] = _matrix(table.base)
     body = yaml.dump(
         doc,
         Dumper=_NoAliasDumper,
@@ -315,8 +363,16 @@ def table_yaml(
         width=1000,
     )
     header = (
-        "# Standard DH table exported by dhscope (SI: m, rad).\n"
-        "# dh rows: [a, alpha, d, theta]; base: world pose of frame 0.\n"
+        (
+            "# Modified (Craig) DH table exported by dhscope (SI: m, rad).\n"
+            "# dh rows: [a_{i-1}, alpha_{i-1}, d_i, theta_i], the last one the fixed flange;"
+            " base: world pose of frame 0.\n"
+        )
+        if modified
+        else (
+            "# Standard DH table exported by dhscope (SI: m, rad).\n"
+            "# dh rows: [a, alpha, d, theta]; base: world pose of frame 0.\n"
+        )
     )
     return header + body
 
@@ -324,24 +380,41 @@ def table_yaml(
 # --------------------------------------------------------------------------- RTB
 
 
+def _rtb_limits(qlim: Sequence[tuple[float, float]] | None, i: int) -> str:
+    if qlim is None:
+        return ""
+    lo, hi = _si(qlim[i][0]), _si(qlim[i][1])
+    return f", qlim=[{lo!r}, {hi!r}]" if math.isfinite(lo) and math.isfinite(hi) else ""
+
+
+def _rtb_se3(matrix: np.ndarray, keyword: str) -> list[str]:
+    rows = ",\n".join(
+        "            [" + ", ".join(repr(v) for v in r) + "]" for r in _matrix(matrix)
+    )
+    return [f"    {keyword}=SE3(", "        np.array([", rows + ",", "        ]),"]
+
+
 def rtb_snippet(
-    table: DHTable,
+    table: AnyTable,
     *,
     name: str = "identified",
     qlim: Sequence[tuple[float, float]] | None = None,
 ) -> str:
     """Python source building the table as a Robotics Toolbox for Python ``DHRobot``.
 
-    ``rtb.RevoluteDH(d, a, alpha, offset)`` for revolute joints and
-    ``rtb.PrismaticDH(theta, a, alpha, offset)`` for prismatic ones, with
-    ``base=SE3(...)``. RTB adds ``offset`` to the joint variable q (its theta for a
-    revolute joint, its d for a prismatic one), which is exactly our table's theta
-    (R) or d (P): the same q gives the same pose as
-    :func:`identify.kinematics.end_pose`. SI units, ``repr`` precision; the name is
-    written as a Python string literal, so no name can inject code.
+    Standard tables: ``rtb.RevoluteDH(d, a, alpha, offset)`` for revolute joints and
+    ``rtb.PrismaticDH(theta, a, alpha, offset)`` for prismatic ones. Modified tables:
+    ``rtb.RevoluteMDH`` / ``rtb.PrismaticMDH`` with the same keywords (RTB's MDH link
+    is Rx(alpha) Tx(a) Rz(theta) Tz(d), Craig's), and the flange row as the robot's
+    ``tool``. Both with ``base=SE3(...)``. RTB adds ``offset`` to the joint variable
+    q (its theta for a revolute joint, its d for a prismatic one), which is exactly
+    our table's theta (R) or d (P): the same q gives the same pose as
+    :func:`identify.kinematics.end_pose` (and ``identify.modified.modified_end_pose``).
+    SI units, ``repr`` precision; the name is written as a Python string literal, so
+    no name can inject code.
 
     Args:
-        table: The DH table.
+        table: The DH table, standard or modified.
         name: ``DHRobot`` name.
         qlim: Per joint (min, max) limits (rad for R, m for P), when known (the
             identification does not measure them). A joint whose limits are not
@@ -352,27 +425,36 @@ def rtb_snippet(
     """
     if qlim is not None and len(qlim) != table.n:
         raise ValueError(f"{len(qlim)} joint limits for {table.n} joints")
+    modified = isinstance(table, ModifiedTable)
+    suffix = "MDH" if modified else "DH"
 
     links = []
     for i, (row, joint_type) in enumerate(zip(table.rows, table.joint_types, strict=True)):
-        limits = ""
-        if qlim is not None:
-            lo, hi = _si(qlim[i][0]), _si(qlim[i][1])
-            if math.isfinite(lo) and math.isfinite(hi):
-                limits = f", qlim=[{lo!r}, {hi!r}]"
+        limits = _rtb_limits(qlim, i)
         if joint_type == "R":
             args = f"d={_si(row.d)!r}, a={_si(row.a)!r}, alpha={_si(row.alpha)!r}"
-            links.append(f"        rtb.RevoluteDH({args}, offset={_si(row.theta)!r}{limits}),")
+            links.append(
+                f"        rtb.Revolute{suffix}({args}, offset={_si(row.theta)!r}{limits}),"
+            )
         else:
             args = f"theta={_si(row.theta)!r}, a={_si(row.a)!r}, alpha={_si(row.alpha)!r}"
-            links.append(f"        rtb.PrismaticDH({args}, offset={_si(row.d)!r}{limits}),")
-    base_rows = ",\n".join(
-        "            [" + ", ".join(repr(v) for v in r) + "]" for r in _matrix(table.base)
+            links.append(f"        rtb.Prismatic{suffix}({args}, offset={_si(row.d)!r}{limits}),")
+    check = ["        check=False,", "    ),"]
+    tool: list[str] = []
+    if isinstance(table, ModifiedTable):
+        tool = _rtb_se3(modified_matrices(*table.flange.as_array()), "tool") + check
+    header = (
+        [
+            "# Modified (Craig) DH model exported by dhscope, for the Robotics Toolbox for",
+            "# Python: links Rx(alpha) Tx(a) Rz(theta) Tz(d); the flange row is the tool.",
+        ]
+        if modified
+        else ["# Standard DH model exported by dhscope, for the Robotics Toolbox for Python."]
     )
     lines = [
-        "# Standard DH model exported by dhscope, for the Robotics Toolbox for Python.",
+        *header,
         "# SI units (m, rad). offset is added to the joint variable q: theta for",
-        "# RevoluteDH, d for PrismaticDH; q = 0 is the robot's own zero. The base is",
+        f"# Revolute{suffix}, d for Prismatic{suffix}; q = 0 is the robot's own zero. The base is",
         "# orthonormal to rounding: check=False keeps SE3 from refusing a 1e-16 error.",
         "import numpy as np",
         "import roboticstoolbox as rtb",
@@ -383,12 +465,9 @@ def rtb_snippet(
         *links,
         "    ],",
         f"    name={str(name)!r},",
-        "    base=SE3(",
-        "        np.array([",
-        base_rows + ",",
-        "        ]),",
-        "        check=False,",
-        "    ),",
+        *_rtb_se3(table.base, "base"),
+        *check,
+        *tool,
         ")",
     ]
     return "\n".join(lines) + "\n"
@@ -396,10 +475,14 @@ def rtb_snippet(
 
 __all__ = [
     "CSV_COLUMNS",
+    "FLANGE_LABEL",
     "HUMAN_DECIMALS",
     "MM_PER_M",
+    "MODIFIED_CSV_COLUMNS",
     "WARNING_MARKER",
     "YAML_UNITS",
+    "AnyTable",
+    "convention_of",
     "escape_latex",
     "escape_markdown",
     "rtb_snippet",

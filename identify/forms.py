@@ -52,6 +52,12 @@ class ModifiedComparison:
     """The nominal, in modified DH."""
     difference: np.ndarray
     """(n+1, 4) identified - nominal, flange row last (m, rad; angles wrapped)."""
+    fk_rms: float
+    """RMS distance of the last frame's origin over random configurations (m)."""
+    fk_max: float
+    """Largest such distance (m)."""
+    samples: int
+    """Configurations compared."""
 
 
 def hayati_pairs(ident: Identification) -> tuple[int, ...]:
@@ -94,10 +100,10 @@ def modified_comparison(ident: Identification) -> ModifiedComparison | None:
     """
     if ident.comparison is None:
         return None
-    nominal = standard_to_modified(ident.comparison.nominal)
-    return ModifiedComparison(
-        nominal, modified_difference(standard_to_modified(ident.table), nominal)
-    )
+    comp = ident.comparison
+    nominal = standard_to_modified(comp.nominal)
+    difference = modified_difference(standard_to_modified(ident.table), nominal)
+    return ModifiedComparison(nominal, difference, comp.fk_rms, comp.fk_max, comp.samples)
 
 
 def describe_convention(convention: DHConvention) -> str:

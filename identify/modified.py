@@ -228,6 +228,25 @@ def modified_to_standard(table: ModifiedTable) -> DHTable:
     return DHTable(tuple(rows), table.joint_types, base)
 
 
+def dh_table_in(
+    convention: DHConvention, rows: np.ndarray, joint_types: str, base: np.ndarray | None = None
+) -> DHTable:
+    """The standard table of rows written in ``convention`` (a robot file's ``dh``).
+
+    Args:
+        convention: How ``rows`` are written.
+        rows: (n, 4) a, alpha, d, theta; modified tables may have row n+1, the flange.
+        joint_types: R/P per joint.
+        base: World pose of frame 0.
+
+    Raises:
+        ValueError: a flange that no standard table holds (:func:`modified_to_standard`).
+    """
+    if convention == "modified":
+        return modified_to_standard(ModifiedTable.from_array(rows, joint_types, base))
+    return DHTable.from_array(rows, joint_types, base)
+
+
 def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.ndarray:
     """(n+1, 4) table - reference, flange row last, angles wrapped (m, rad)."""
     diff = table.with_flange() - reference.with_flange()
@@ -243,6 +262,7 @@ __all__ = [
     "DHConvention",
     "ModifiedRow",
     "ModifiedTable",
+    "dh_table_in",
     "modified_difference",
     "modified_end_pose",
     "modified_frame_poses",

@@ -7,11 +7,23 @@ text report is for people: millimetres and degrees.
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Collection
+from typing import Any, Literal, get_args
 
 import numpy as np
 
+from dhscope.identify.dh import DHRow, DHTable
+from dhscope.identify.forms import kinematic_forms, modified_comparison
+from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
 from dhscope.identify.pipeline import Identification
+from dhscope.identify.poe import PoeModel
+
+Section = Literal["standard", "modified", "hayati", "poe"]
+"""Extra text-report sections (``--also``): a DH table in the other convention,
+Hayati's rows, the product of exponentials."""
+
+SECTIONS: tuple[Section, ...] = get_args(Section)
 
 DOCUMENT_UNITS = {"length": "m", "angle": "rad"}
 
@@ -25,14 +37,66 @@ def _mat(m: np.ndarray) -> list[list[float]]:
     return [[float(v) for v in row] for row in np.asarray(m)]
 
 
-def to_document(ident: Identification) -> dict[str, Any]:
-    """The identification as plain data (SI units), for JSON and YAML."""
+def _row(r: DHRow | ModifiedRow) -> dict[str, float]:
+    return {"a": float(r.a), "alpha": float(r.alpha), "d": float(r.d), "theta": float(r.theta)}
+
+
+def _dh_rows(table: DHTable | ModifiedTable) -> list[dict[str, float]]:
+    return [_row(r) for r in table.rows]
+
+
+def hayati_document(chain: HayatiChain) -> dict[str, Any]:
+    """Hayati's rows (near-parallel pairs) among standard rows, as plain data."""
+    rows: list[dict[str, Any]] = []
+    for r in chain.rows:
+        if isinstance(r, HayatiRow):
+            rows.append({"kind": "hayati", **{k: float(getattr(r, k)) for k in HAYATI_KEYS}})
+        else:
+            rows.append({"kind": "dh", **_row(r)})
+    return {
+        "transform": "Rz(theta + q) Tx(a) Rx(alpha) Ry(beta) (Hayati); "
+        "Rz(theta + q) Tz(d) Tx(a) Rx(alpha) (dh rows)",
+        "pairs": [int(i) for i in chain.hayati_rows],
+        "base": _mat(chain.base),
+        "rows": rows,
+    }
+
+
+HAYATI_KEYS = ("theta", "a", "alpha", "beta")
+
+
+def poe_document(model: PoeModel) -> dict[str, Any]:
+    """Screw axes (world frame, q = 0) and M, as plain data."""
+    return {
+        "formula": "T(q) = exp([S1] q1) ... exp([Sn] qn) M",
+        "frame": "world",
+        "screws": [
+            {"omega": [float(v) for v in s[:3]], "v": [float(v) for v in s[3:]]}
+            for s in model.screws
+        ],
+        "M": _mat(model.home),
+    }
+
+
+def to_document(
+    ident: Identification, *, dh_convention: DHConvention = "standard"
+) -> dict[str, Any]:
+    """The identification as plain data (SI units), for JSON and YAML.
+
+    Args:
+        ident: The identification.
+        dh_convention: How ``dh`` (and the nominal block) is written; a modified
+            table adds its ``flange`` row. ``hayati`` and ``poe`` are always there.
+    """
     table = ident.table
+    forms = kinematic_forms(ident)
+    written: DHTable | ModifiedTable = forms.modified if dh_convention == "modified" else table
     doc: dict[str, Any] = {
         "units": dict(DOCUMENT_UNITS),
         "joint_types": table.joint_types,
         "base": _mat(table.base),
-        "dh": [{"a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in table.rows],
+        "dh_convention": dh_convention,
+        "dh": _dh_rows(written),
         "frames": [_mat(f.pose) for f in ident.frames],
         "home": [float(v) for v in ident.home],
         "joints": [],
@@ -41,6 +105,10 @@ def to_document(ident: Identification) -> dict[str, Any]:
         "warnings": list(ident.warnings),
         "notes": list(ident.notes),
     }
+    if isinstance(written, ModifiedTable):
+        doc["flange"] = _row(written.flange)
+    doc["hayati"] = hayati_document(forms.hayati)
+    doc["poe"] = poe_document(forms.poe)
     for j, axis in enumerate(ident.axes):
         entry: dict[str, Any] = {
             "type": axis.joint_type,
@@ -78,18 +146,21 @@ def to_document(ident: Identification) -> dict[str, Any]:
         )
     if ident.comparison is not None:
         comp = ident.comparison
+        mod = modified_comparison(ident) if dh_convention == "modified" else None
+        nominal_rows = _dh_rows(mod.nominal if mod is not None else comp.nominal)
+        difference = mod.difference if mod is not None else comp.difference
         doc["nominal"] = {
-            "dh": [
-                {"a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in comp.nominal.rows
-            ],
+            "dh": nominal_rows,
             "difference": [
                 dict(zip(("a", "alpha", "d", "theta"), map(float, row), strict=True))
-                for row in comp.difference
+                for row in difference
             ],
             "fk_rms": comp.fk_rms,
             "fk_max": comp.fk_max,
             "fk_samples": comp.samples,
         }
+        if mod is not None:
+            doc["nominal"]["flange"] = _row(mod.nominal.flange)
     return doc
 
 
@@ -98,7 +169,7 @@ def _shown(value: float) -> float:
     return round(value, 4) + 0.0
 
 
-def _row_text(i: int, jt: str, vals: np.ndarray) -> str:
+def _row_text(i: int | str, jt: str, vals: np.ndarray) -> str:
     a, alpha, d, theta = vals
     return (
         f"{i:>3} {jt:>2} {_shown(a * 1e3):>12.4f} {_shown(math.degrees(alpha)):>11.4f} "
@@ -106,32 +177,145 @@ def _row_text(i: int, jt: str, vals: np.ndarray) -> str:
     )
 
 
-def format_text(ident: Identification) -> str:
-    """A report for people: DH table (mm, deg), relations, fit quality, warnings."""
-    table = ident.table
-    conv = ident.conventions
-    lines = [f"Standard DH ({table.joint_types}), conventions: {conv.preset}", ""]
-    lines.append("  i  T       a (mm)  alpha (deg)       d (mm)  theta (deg)")
+TEXT_HEADER = "  i  T       a (mm)  alpha (deg)       d (mm)  theta (deg)"
+MODIFIED_HEADER = "  i  T   a_i-1 (mm) alpha_i-1 (deg)   d_i (mm)  theta_i (deg)"
+MODIFIED_DIFF_HEADER = "  i  T      da (mm) dalpha (deg)      dd (mm) dtheta (deg)"
+
+
+def _table_lines(table: DHTable | ModifiedTable) -> list[str]:
+    """The rows (mm, deg) under their header; a modified table ends with its flange row F."""
+    modified = isinstance(table, ModifiedTable)
+    lines = [MODIFIED_HEADER if modified else TEXT_HEADER]
     for i, (jt, row) in enumerate(zip(table.joint_types, table.as_array(), strict=True), start=1):
         lines.append(_row_text(i, jt, row))
+    if isinstance(table, ModifiedTable):
+        lines.append(_row_text("F", "", table.flange.as_array()))
+    return lines
+
+
+def _modified_lines(ident: Identification) -> list[str]:
+    modified = kinematic_forms(ident).modified
+    lines = [
+        f"Modified DH, Craig ({modified.joint_types}): row i = (a_i-1, alpha_i-1, d_i, theta_i), "
+        "A_i = Rx(alpha_i-1) Tx(a_i-1) Rz(theta_i) Tz(d_i); F = the fixed flange row",
+        "",
+        *_table_lines(modified),
+    ]
+    mod = modified_comparison(ident)
+    if mod is not None:
+        lines += ["", "difference to nominal (modified DH):", MODIFIED_DIFF_HEADER]
+        for i, row in enumerate(mod.difference, start=1):
+            if i <= modified.n:
+                lines.append(_row_text(i, modified.joint_types[i - 1], row))
+            else:
+                lines.append(_row_text("F", "", row))
+    return lines
+
+
+def _standard_lines(ident: Identification) -> list[str]:
+    table = ident.table
+    lines = [f"Standard DH ({table.joint_types}), conventions: {ident.conventions.preset}", ""]
+    return lines + _table_lines(table)
+
+
+def _hayati_lines(ident: Identification) -> list[str]:
+    chain = kinematic_forms(ident).hayati
+    pairs = ", ".join(f"{i}-{i + 1}" for i in chain.hayati_rows) or "none"
+    lines = [
+        "Hayati rows for near-parallel pairs (" + pairs + "): "
+        "A_i = Rz(theta_i) Tx(a_i) Rx(alpha_i) Ry(beta_i), no d; other rows standard DH",
+        "",
+        "  i  kind    theta (deg)       a (mm)  alpha (deg)   beta (deg)       d (mm)",
+    ]
+    for i, row in enumerate(chain.rows, start=1):
+        if isinstance(row, HayatiRow):
+            lines.append(
+                f"{i:>3}  hayati {_shown(math.degrees(row.theta)):>11.4f} "
+                f"{_shown(row.a * 1e3):>12.4f} {_shown(math.degrees(row.alpha)):>12.4f} "
+                f"{_shown(math.degrees(row.beta)):>12.4f} {'-':>12}"
+            )
+        else:
+            lines.append(
+                f"{i:>3}  dh     {_shown(math.degrees(row.theta)):>11.4f} "
+                f"{_shown(row.a * 1e3):>12.4f} {_shown(math.degrees(row.alpha)):>12.4f} "
+                f"{'-':>12} {_shown(row.d * 1e3):>12.4f}"
+            )
+    return lines
+
+
+def _poe_lines(ident: Identification) -> list[str]:
+    model = kinematic_forms(ident).poe
+    lines = [
+        "Product of exponentials: T(q) = exp([S1] q1) ... exp([Sn] qn) M, "
+        "screws S = (omega, v) in the world frame at q = 0 (v in mm)",
+        "",
+        "  i  T    omega_x    omega_y    omega_z     v_x (mm)     v_y (mm)     v_z (mm)",
+    ]
+    for i, (jt, screw) in enumerate(zip(model.joint_types, model.screws, strict=True), start=1):
+        w, v = screw[:3], screw[3:] * 1e3
+        lines.append(
+            f"{i:>3}  {jt} "
+            + " ".join(f"{_shown(x):>10.6f}" for x in w)
+            + " "
+            + " ".join(f"{_shown(x):>12.4f}" for x in v)
+        )
+    lines += ["", "M (the last frame at q = 0; translation in mm):"]
+    for row in model.home[:3]:
+        lines.append(
+            "  "
+            + " ".join(f"{_shown(x):>10.6f}" for x in row[:3])
+            + f" {_shown(row[3] * 1e3):>12.4f}"
+        )
+    return lines
+
+
+def format_text(
+    ident: Identification,
+    *,
+    dh_convention: DHConvention = "standard",
+    also: Collection[Section] = (),
+) -> str:
+    """A report for people: DH table (mm, deg), relations, fit quality, warnings.
+
+    Args:
+        ident: The identification.
+        dh_convention: The convention of the main table (and of the nominal differences).
+        also: Extra sections, in :data:`SECTIONS` order, after the main table.
+    """
+    table = ident.table
+    if dh_convention == "modified":
+        lines = _modified_lines(ident)
+        lines[0] += f", conventions: {ident.conventions.preset}"
+    else:
+        lines = _standard_lines(ident)
     if not np.allclose(table.base, np.eye(4)):
         lines += ["", "base (frame 0 in the world, m):"]
         lines += ["  " + " ".join(f"{v:>10.6f}" for v in row) for row in table.base]
     if ident.comparison is not None:
         comp = ident.comparison
-        lines += [
-            "",
-            "difference to nominal:",
-            "  i  T      da (mm) dalpha (deg)      dd (mm) dtheta (deg)",
-        ]
-        for i, (jt, row) in enumerate(
-            zip(table.joint_types, comp.difference, strict=True), start=1
-        ):
-            lines.append(_row_text(i, jt, row))
+        if dh_convention == "standard":
+            lines += [
+                "",
+                "difference to nominal:",
+                "  i  T      da (mm) dalpha (deg)      dd (mm) dtheta (deg)",
+            ]
+            for i, (jt, row) in enumerate(
+                zip(table.joint_types, comp.difference, strict=True), start=1
+            ):
+                lines.append(_row_text(i, jt, row))
         lines.append(
             f"forward kinematics vs nominal over {comp.samples} random configurations: "
             f"RMS {comp.fk_rms * 1e3:.3f} mm, max {comp.fk_max * 1e3:.3f} mm"
         )
+    extra = {
+        "standard": _standard_lines,
+        "modified": _modified_lines,
+        "hayati": _hayati_lines,
+        "poe": _poe_lines,
+    }
+    for section in SECTIONS:
+        if section in also and section != dh_convention:
+            lines += ["", *extra[section](ident)]
     lines += ["", "axis pairs:"]
     for step in ident.frames[1:-1]:
         rel = step.relation
@@ -162,4 +346,12 @@ def format_text(ident: Identification) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["DOCUMENT_UNITS", "format_text", "to_document"]
+__all__ = [
+    "DOCUMENT_UNITS",
+    "SECTIONS",
+    "Section",
+    "format_text",
+    "hayati_document",
+    "poe_document",
+    "to_document",
+]

@@ -15,8 +15,10 @@ YAML schema (``yaml.safe_load``; unknown keys are an error, to catch typos)::
                                    #   length m|mm, angle deg|rad (default m, rad);
                                    #   bundled files use m + deg for readability
     joint_types: RRRRRR            # R (revolute) or P (prismatic), one per joint
+    convention: standard           # optional: standard (default) or modified (Craig)
     dh:                            # standard DH rows i = 1..n: [a, alpha, d, theta]
-      - [0, -90, 0.1519, 0]
+      - [0, -90, 0.1519, 0]        #   modified: [a_{i-1}, alpha_{i-1}, d_i, theta_i], and
+                                   #   optionally row n+1, the fixed flange (Franka's table)
     base: [[1,0,0,0], [0,1,0,0], [0,0,1,0], [0,0,0,1]]   # optional: pose of frame 0
     joints:                        # optional, one per joint, every key optional
       - {name: j1, lower: -360, upper: 360, home: 0, start: -90, end: 90}
@@ -49,6 +51,7 @@ import yaml
 
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
+from dhscope.identify.modified import DH_CONVENTIONS, DHConvention, dh_table_in
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 ROBOTS_DIR: Path = Path(__file__).resolve().parents[1] / "assets" / "robots"
@@ -101,6 +104,7 @@ _TOP_KEYS = (
     "units",
     "joint_types",
     "dh",
+    "convention",
     "base",
     "joints",
     "tracked_offsets",
@@ -156,6 +160,9 @@ class RobotModel:
     """Where each number comes from."""
     path: Path | None = field(default=None, compare=False)
     """The YAML file this was read from."""
+    dh_convention: DHConvention = "standard"
+    """How the file wrote ``dh``; ``dh`` itself is always the standard table (exactly
+    converted, ``identify.modified``), and a modified nominal is compared in modified DH."""
 
     @property
     def n(self) -> int:
@@ -340,9 +347,12 @@ class _Parser:
         default_name = path.stem if path is not None else "robot"
         name = self.text(doc, "name", default_name).strip() or default_name
         joint_types = self.joint_types(doc.get("joint_types"))
-        table = DHTable.from_array(
-            self.dh(doc.get("dh"), len(joint_types)), joint_types, self.base(doc.get("base"))
-        )
+        convention = self.convention(doc.get("convention"))
+        rows = self.dh(doc.get("dh"), len(joint_types), flange=convention == "modified")
+        try:
+            table = dh_table_in(convention, rows, joint_types, self.base(doc.get("base")))
+        except ValueError as exc:
+            raise self.fail(str(exc), "dh") from None
         joints = self.joints(doc.get("joints"), joint_types)
         return RobotModel(
             name=name,
@@ -358,7 +368,17 @@ class _Parser:
             urdf=self.urdf(doc.get("urdf")),
             sources=self.text(doc, "sources", "").strip(),
             path=path,
+            dh_convention=convention,
         )
+
+    def convention(self, value: Any) -> DHConvention:
+        if value is None:
+            return "standard"
+        if value not in DH_CONVENTIONS:
+            raise self.fail(
+                f"convention must be {' or '.join(DH_CONVENTIONS)}, not {value!r}", "convention"
+            )
+        return value
 
     def units(self, units: Any) -> None:
         if units is None:
@@ -397,16 +417,17 @@ class _Parser:
             raise self.fail(f"{len(jt)} joints: at most {MAX_JOINTS}", "joint_types")
         return jt
 
-    def dh(self, rows: Any, n: int) -> np.ndarray:
+    def dh(self, rows: Any, n: int, *, flange: bool = False) -> np.ndarray:
         if rows is None:
             raise self.fail("missing dh: one [a, alpha, d, theta] row per joint")
         if not isinstance(rows, list):
             raise self.fail(
                 f"dh must be a list of [a, alpha, d, theta] rows, not {_kind(rows)}", "dh"
             )
-        if len(rows) != n:
-            raise self.fail(f"dh has {len(rows)} rows for {n} joint types", "dh")
-        out = np.empty((n, 4))
+        if len(rows) != n and not (flange and len(rows) == n + 1):
+            extra = " (or one more: the flange)" if flange else ""
+            raise self.fail(f"dh has {len(rows)} rows for {n} joint types{extra}", "dh")
+        out = np.empty((len(rows), 4))
         for i, row in enumerate(rows):
             if not isinstance(row, list) or len(row) != 4:
                 count = len(row) if isinstance(row, list) else _kind(row)
