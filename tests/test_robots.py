@@ -141,7 +141,8 @@ def si(values: list[float], types: str, offset_deg: float = 0.0) -> np.ndarray:
 
 
 def test_bundled_names_and_aliases() -> None:
-    assert bundled_robot_names() == sorted(NOMINAL)
+    # The paper's six, and Franka's Panda (in modified DH: tests/test_forms.py).
+    assert bundled_robot_names() == sorted([*NOMINAL, "panda"])
     for alias, name in {
         "ABB": "irb140",
         "kuka": "iiwa7",

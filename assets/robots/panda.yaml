@@ -13,14 +13,14 @@ dh:  # modified DH [a_{i-1}, alpha_{i-1}, d_i, theta_i]; row 8 is Franka's fixed
   - [0, 90, 0, 0]
   - [0.088, 90, 0, 0]
   - [0, 0, 0.107, 0]
-joints:  # names as in the URDF; home = Franka's "ready" pose; sweeps +-30 deg around it
-  - {name: panda_joint1, lower: -166.0031, upper: 166.0031, home: 0, start: -30, end: 30}
-  - {name: panda_joint2, lower: -101.0010, upper: 101.0010, home: -45, start: -75, end: -15}
-  - {name: panda_joint3, lower: -166.0031, upper: 166.0031, home: 0, start: -30, end: 30}
-  - {name: panda_joint4, lower: -176.0012, upper: -3.9992, home: -135, start: -165, end: -105}
-  - {name: panda_joint5, lower: -166.0031, upper: 166.0031, home: 0, start: -30, end: 30}
-  - {name: panda_joint6, lower: -1.0027, upper: 215.0024, home: 90, start: 60, end: 120}
-  - {name: panda_joint7, lower: -166.0031, upper: 166.0031, home: 45, start: 15, end: 75}
+joints:  # names as in the URDF; home = Franka's "ready" pose; start/end: the default sweep
+  - {name: panda_joint1, lower: -166.0031, upper: 166.0031, home: 0}
+  - {name: panda_joint2, lower: -101.0010, upper: 101.0010, home: -45}
+  - {name: panda_joint3, lower: -166.0031, upper: 166.0031, home: 0}
+  - {name: panda_joint4, lower: -176.0012, upper: -3.9992, home: -135}
+  - {name: panda_joint5, lower: -166.0031, upper: 166.0031, home: 0}
+  - {name: panda_joint6, lower: -1.0027, upper: 215.0024, home: 90}
+  - {name: panda_joint7, lower: -166.0031, upper: 166.0031, home: 45}
 urdf: urdf/panda/panda.urdf
 sources: |
   dh: Franka's documentation, "Robot and interface specifications", section
@@ -38,8 +38,9 @@ sources: |
   home: the "ready" pose of Franka's examples and franka_ros (0, -pi/4, 0, -3pi/4, 0,
     pi/2, pi/4): inside every limit, away from singularities (joint 4 must stay
     negative, joint 6 positive).
-  start, end: not published (there is no recording of a Panda in the paper): +-30 deg
-    around home, a third of the smallest range around it, as the paper recommends.
+  start, end: none published (the paper recorded no Panda): the robot-file default, a
+    third of each joint's range around home, clipped to the limits (identify/robots.py;
+    the paper found a third of the range enough).
   tracked_point: none given: simulations track the default point 0.1 m off the last
     axis in the flange frame (identify/simulate.py).
   urdf: Franka's franka_description Panda as redistributed by example-robot-data 6.0.0,
