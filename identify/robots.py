@@ -51,7 +51,12 @@ import yaml
 
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.modified import DH_CONVENTIONS, DHConvention, dh_table_in
+from dhscope.identify.modified import (
+    DH_CONVENTIONS,
+    DHConvention,
+    dh_table_in,
+    standard_to_modified,
+)
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 ROBOTS_DIR: Path = Path(__file__).resolve().parents[1] / "assets" / "robots"
@@ -573,11 +578,14 @@ def robot_to_yaml(robot: RobotModel, *, angle: AngleUnit = "deg") -> str:
     def joint_value(v: float, jt: str) -> float:
         return float(v * scale) if jt == "R" else float(v)
 
+    if robot.dh_convention == "modified":
+        arr = standard_to_modified(robot.dh).with_flange()  # as the file wrote it
     doc: dict[str, Any] = {
         "name": robot.name,
         "description": robot.description,
         "units": {"length": "m", "angle": angle},
         "joint_types": robot.joint_types,
+        **({"convention": "modified"} if robot.dh_convention == "modified" else {}),
         "dh": [[float(r[0]), float(r[1] * scale), float(r[2]), float(r[3] * scale)] for r in arr],
     }
     if not np.allclose(robot.dh.base, np.eye(4)):

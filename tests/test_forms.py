@@ -46,7 +46,7 @@ from dhscope.identify.modified import (
 )
 from dhscope.identify.pipeline import Identification, identify_axes
 from dhscope.identify.poe import poe_end_pose
-from dhscope.identify.robots import bundled_robot_names, load_robot, parse_robot
+from dhscope.identify.robots import bundled_robot_names, load_robot, parse_robot, robot_to_yaml
 from dhscope.identify.urdf import load_chain, model_identification
 from tests.conftest import REPO
 from tests.synthetic import COBRA_LIKE, PUMA560, SCARA, STANFORD, UR3, pose
@@ -312,6 +312,12 @@ def test_bundled_panda_is_frankas_published_table() -> None:
     robot = load_robot("panda")
     assert robot.dh_convention == "modified"
     assert np.abs(standard_to_modified(robot.dh).with_flange() - franka_table()).max() < EXACT
+    # Written back as a robot file, it stays in Franka's convention and numbers.
+    text = robot_to_yaml(robot)
+    assert "convention: modified" in text
+    back = parse_robot(text, "panda-again.yaml")
+    assert back.dh_convention == "modified"
+    assert np.abs(standard_to_modified(back.dh).with_flange() - franka_table()).max() < EXACT
     assert robot.urdf is not None and robot.urdf.is_file()
     licence = robot.urdf.parent / "LICENSE"
     assert "Apache License" in licence.read_text() and "Franka" in licence.read_text()
@@ -492,3 +498,28 @@ def test_rtb_code_in_both_conventions_runs_on_the_real_toolbox(name: str) -> Non
         expected = end_pose(forms.standard, q)
         assert np.abs(np.asarray(standard.fkine(q).A) - expected).max() < SAME_FK  # type: ignore[attr-defined]
         assert np.abs(np.asarray(modified.fkine(q).A) - expected).max() < SAME_FK  # type: ignore[attr-defined]
+
+
+# --------------------------------------------------------------------------- viewer
+
+
+def test_viewer_tables_switch_writes_the_modified_table_and_frames() -> None:
+    from dhscope.app.viewer.tables import dh_markdown, modified_frames, nominal_difference_markdown
+
+    truth = DHTable(UR3.rows, UR3.joint_types, pose(0.1, -0.2, 0.3, (0.05, -0.02, 0.1)))
+    ident = ur3_identification(nominal=truth)
+    standard = dh_markdown(ident, "standard", highlight=2, warnings_by_row={2: "parallel"})
+    modified = dh_markdown(ident, "modified", highlight=2, warnings_by_row={2: "parallel"})
+    assert "frame i on axis i+1" in standard and "| a (mm) |" in standard
+    assert "frame i on axis i" in modified and "a_{i-1} (mm)" in modified
+    rows = [line for line in modified.splitlines() if line.startswith("| ")][2:]
+    assert [r.split("|")[1].strip().strip("*") for r in rows] == [*map(str, range(1, 7)), "F"]
+    assert "**2**" in modified and "row 2: parallel" in modified
+    assert "Δa (mm)" in nominal_difference_markdown(ident, "modified")
+    # The modified frames: frame i on axis i (the identified axes), the last = standard n.
+    frames = modified_frames(ident)
+    for i, axis in enumerate(ident.axes, start=1):
+        assert np.abs(np.cross(frames[i][:3, 2], axis.direction)).max() < EXACT
+        off = frames[i][:3, 3] - axis.point
+        assert np.linalg.norm(np.cross(off, axis.direction)) < 1e-9
+    assert np.abs(frames[-1] - ident.frames[-1].pose).max() < 1e-9

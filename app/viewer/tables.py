@@ -13,8 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from dhscope.identify.dh import DHTable
-from dhscope.identify.export import escape_markdown
+from dhscope.identify.export import escape_markdown, table_markdown
+from dhscope.identify.forms import describe_convention, kinematic_forms, modified_comparison
 from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.modified import DHConvention, modified_frame_poses
 from dhscope.identify.pipeline import Identification, NominalComparison
 
 MM_PER_M = 1e3
@@ -173,6 +175,44 @@ def difference_markdown(comparison: NominalComparison) -> str:
     return "\n".join(lines)
 
 
+def dh_markdown(
+    ident: Identification,
+    convention: DHConvention,
+    *,
+    highlight: int | None = None,
+    warnings_by_row: dict[int, str] | None = None,
+) -> str:
+    """The Tables tab's DH table in either convention (the Standard / Modified switch).
+
+    A parallel pair's warning stays on row i in both: standard row i and modified
+    row i hold the same free d_i. The modified table ends with its flange row F.
+    """
+    table = kinematic_forms(ident).modified if convention == "modified" else ident.table
+    # A code span: the formula's underscores and brackets are not Markdown (our own text).
+    heading = f"`{describe_convention(convention)}`\n\n"
+    return heading + table_markdown(table, highlight=highlight, warnings_by_row=warnings_by_row)
+
+
+def nominal_difference_markdown(ident: Identification, convention: DHConvention) -> str:
+    """Identified minus nominal in either convention (modified: with the flange row)."""
+    if ident.comparison is None:
+        return ""
+    if convention == "standard":
+        return difference_markdown(ident.comparison)
+    comp = modified_comparison(ident)
+    assert comp is not None
+    table = kinematic_forms(ident).modified
+    return table_markdown(table, comparison=comp)
+
+
+def modified_frames(ident: Identification, q: np.ndarray | None = None) -> np.ndarray:
+    """World poses of the modified frames 0..n and the last (flange) frame at ``q``
+    (default: the recording pose), for drawing them beside the standard ones:
+    modified frame i sits on axis i where standard frame i sits on axis i+1."""
+    forms = kinematic_forms(ident)
+    return modified_frame_poses(forms.modified, ident.home if q is None else q)
+
+
 def warnings_markdown(ident: Identification, extra: Sequence[str] = ()) -> str:
     """Warnings and notes of the identification, as a list (escaped: notes name files)."""
     items = [f"- ⚠ {escape_markdown(w)}" for w in ident.warnings]
@@ -185,9 +225,12 @@ __all__ = [
     "MAX_CHANGED_CELLS",
     "change_summary",
     "changed_cells",
+    "dh_markdown",
     "difference_markdown",
     "fit_quality_markdown",
     "fk_difference",
+    "modified_frames",
+    "nominal_difference_markdown",
     "relations_markdown",
     "shown_values",
     "warnings_markdown",
