@@ -123,11 +123,10 @@ def hayati_joint_transforms(chain: HayatiChain, q: np.ndarray) -> np.ndarray:
         revolute = jt == "R"
         if isinstance(row, HayatiRow):
             mat = hayati_matrices(row.theta + (qi if revolute else 0.0), row.a, row.alpha, row.beta)
+            out[..., i, :, :] = np.broadcast_to(mat, out[..., i, :, :].shape)
             if not revolute:
                 # Tz(q) first: the joint slides along z_{i-1}, as d would.
-                mat = mat.copy()
-                mat[..., 2, 3] += qi
-            out[..., i, :, :] = np.broadcast_to(mat, out[..., i, :, :].shape)
+                out[..., i, 2, 3] += qi
         else:
             theta = row.theta + (qi if revolute else 0.0)
             d = row.d + (0.0 if revolute else qi)

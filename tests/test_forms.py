@@ -34,7 +34,13 @@ from dhscope.identify.export import (
 )
 from dhscope.identify.fits import JointAxis
 from dhscope.identify.forms import kinematic_forms, modified_comparison
-from dhscope.identify.hayati import HayatiRow, hayati_end_pose, hayati_matrices, hayati_row_between
+from dhscope.identify.hayati import (
+    HayatiChain,
+    HayatiRow,
+    hayati_end_pose,
+    hayati_matrices,
+    hayati_row_between,
+)
 from dhscope.identify.kinematics import end_pose, frame_poses
 from dhscope.identify.modified import (
     ModifiedTable,
@@ -168,6 +174,37 @@ def test_transforms_are_the_written_products() -> None:
         assert np.abs(modified_matrices(a, alpha, d, theta) - craig).max() < EXACT
         hayati = rot("z", theta) @ trans("x", a) @ rot("x", alpha) @ rot("y", beta)
         assert np.abs(hayati_matrices(theta, a, alpha, beta) - hayati).max() < EXACT
+
+
+def test_hayati_chain_fk_is_the_written_product_for_both_joint_types() -> None:
+    rng = np.random.default_rng(2)
+    rows = (
+        HayatiRow(*rng.uniform(-1, 1, 4)),
+        DHTable.from_array([rng.uniform(-1, 1, 4)], "R").rows[0],
+        HayatiRow(*rng.uniform(-1, 1, 4)),
+    )
+    base = pose(0.1, 0.2, 0.3, (0.4, 0.5, 0.6))
+    chain = HayatiChain(rows, "RRP", base)
+    q = rng.uniform(-1, 1, (5, 3))
+    for qi, got in zip(q, hayati_end_pose(chain, q), strict=True):
+        h1, dh2, h3 = rows
+        expected = (
+            base
+            @ rot("z", h1.theta + qi[0])
+            @ trans("x", h1.a)
+            @ rot("x", h1.alpha)
+            @ rot("y", h1.beta)
+            @ rot("z", dh2.theta + qi[1])
+            @ trans("z", dh2.d)
+            @ trans("x", dh2.a)
+            @ rot("x", dh2.alpha)
+            @ trans("z", qi[2])
+            @ rot("z", h3.theta)
+            @ trans("x", h3.a)
+            @ rot("x", h3.alpha)
+            @ rot("y", h3.beta)
+        )
+        assert np.abs(got - expected).max() < EXACT
 
 
 def test_poe_is_the_matrix_exponential_of_its_twists() -> None:
