@@ -247,6 +247,49 @@ def dh_table_in(
     return DHTable.from_array(rows, joint_types, base)
 
 
+CraigMotion = Literal["alpha", "a", "theta", "d"]
+"""The elementary motions of a modified row, in Craig's order (the order they apply)."""
+
+CRAIG_MOTIONS: tuple[CraigMotion, ...] = ("alpha", "a", "theta", "d")
+"""Motion k is played for phase in [k, k+1] (the standard stepper plays theta, d, a, alpha)."""
+
+
+def modified_motion_pose(
+    table: ModifiedTable, q: np.ndarray, step: int, phase: float
+) -> np.ndarray:
+    """(4, 4) pose of frame ``step - 1`` carried part way to frame ``step`` at ``q``.
+
+    Frame step-1 times Rx(s0 alpha) Tx(s1 a) Rz(s2 (theta + q)) Tz(s3 d), with s_k =
+    clip(phase - k, 0, 1): at phase 4 it is frame ``step`` of
+    :func:`modified_frame_poses`; step n+1 is the flange row. For a stepper showing
+    Craig's frames beside the standard ones.
+
+    Raises:
+        ValueError: ``step`` outside 1..n+1.
+    """
+    if not 1 <= step <= table.n + 1:
+        raise ValueError(f"step {step} outside 1..{table.n + 1}")
+    q = np.asarray(q, dtype=float)
+    frames = modified_frame_poses(table, q)
+    a, alpha, d, theta = (float(v) for v in table.with_flange()[step - 1])
+    if step <= table.n:
+        if table.joint_types[step - 1] == "R":
+            theta += float(q[step - 1])
+        else:
+            d += float(q[step - 1])
+    s = [min(max(phase - k, 0.0), 1.0) for k in range(4)]
+    pieces = modified_matrices(
+        [0.0, s[1] * a, 0.0, 0.0],
+        [s[0] * alpha, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, s[3] * d],
+        [0.0, 0.0, s[2] * theta, 0.0],
+    )  # Rx(alpha), Tx(a), Rz(theta), Tz(d)
+    out = frames[step - 1].copy()
+    for piece in pieces:
+        out = out @ piece
+    return out
+
+
 def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.ndarray:
     """(n+1, 4) table - reference, flange row last, angles wrapped (m, rad)."""
     diff = table.with_flange() - reference.with_flange()
@@ -256,9 +299,11 @@ def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.nd
 
 
 __all__ = [
+    "CRAIG_MOTIONS",
     "DH_CONVENTIONS",
     "ZERO_ROW",
     "ZERO_TWIST",
+    "CraigMotion",
     "DHConvention",
     "ModifiedRow",
     "ModifiedTable",
@@ -268,6 +313,7 @@ __all__ = [
     "modified_frame_poses",
     "modified_joint_transforms",
     "modified_matrices",
+    "modified_motion_pose",
     "modified_to_standard",
     "standard_to_modified",
 ]

@@ -47,6 +47,7 @@ from dhscope.identify.modified import (
     modified_end_pose,
     modified_frame_poses,
     modified_matrices,
+    modified_motion_pose,
     modified_to_standard,
     standard_to_modified,
 )
@@ -243,6 +244,25 @@ def test_modified_frames_are_on_their_own_axes() -> None:
         off = mod_frames[i][:3, 3] - p_axis
         assert np.linalg.norm(off - (off @ z_axis) * z_axis) < EXACT
     assert np.abs(mod_frames[-1] - std_frames[-1]).max() < EXACT
+
+
+def test_craig_motions_carry_each_modified_frame_onto_the_next() -> None:
+    table = standard_to_modified(
+        DHTable(STANFORD.rows, STANFORD.joint_types, pose(0.1, 0.2, 0.3, (0.0, 0.1, 0.2)))
+    )
+    q = np.array([0.3, -0.2, 0.05, 0.4, -0.3, 0.2])
+    frames = modified_frame_poses(table, q)
+    for step in range(1, table.n + 2):
+        start = modified_motion_pose(table, q, step, 0.0)
+        assert np.abs(start - frames[step - 1]).max() < EXACT
+        assert np.abs(modified_motion_pose(table, q, step, 4.0) - frames[step]).max() < EXACT
+        # After alpha and a (phase 2) the origin is on axis `step` (x_{i-1} reached it).
+        row = table.with_flange()[step - 1]
+        halfway = modified_motion_pose(table, q, step, 2.0)
+        expected = frames[step - 1] @ rot("x", row[1]) @ trans("x", row[0])
+        assert np.abs(halfway - expected).max() < EXACT
+    with pytest.raises(ValueError, match="outside"):
+        modified_motion_pose(table, q, table.n + 2, 1.0)
 
 
 # --------------------------------------------------------------------------- same FK
