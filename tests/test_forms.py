@@ -435,7 +435,7 @@ dh:
 """
     with pytest.raises(InputError, match=r"flange row .* no standard DH form"):
         parse_robot(text, "arm.yaml")
-    with pytest.raises(InputError, match=r"convention must be standard or modified"):
+    with pytest.raises(InputError, match=r"convention must be one of standard, modified"):
         parse_robot("joint_types: R\nconvention: craig\ndh: [[0, 0, 0, 0]]\n", "arm.yaml")
     with pytest.raises(InputError, match=r"dh has 3 rows for 1 joint types \(or one more"):
         rows = "[[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]"

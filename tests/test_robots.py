@@ -18,6 +18,7 @@ import pytest
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.kinematics import end_pose
+from dhscope.identify.modified import ModifiedTable, modified_end_pose
 from dhscope.identify.robots import (
     MAX_ROBOT_BYTES,
     bundled_robot_names,
@@ -364,6 +365,18 @@ BAD = {
         "inside the robot",
     ),
     "binary": (b"\xff\xfe\x00garbage", "UTF-8"),
+    # Issue 11: Python's int() raises ValueError beyond 4300 digits (was a traceback).
+    "huge int": (b"joint_types: R\ndh: [[0, 0, " + b"9" * 5000 + b", 0]]\n", "5000 digits"),
+    "convention": (
+        b"joint_types: R\ndh: [[0, 0, 0, 0]]\nconvention: craig\n",
+        "convention must be one of standard, modified, not 'craig'",
+    ),
+    "joint key": (
+        b"joint_types: R\ndh: [[0, 0, 0, 0]]\njoints: [{nmae: j1}]\n",
+        "joint 1: unknown key 'nmae'",
+    ),
+    "urdf empty": (b"joint_types: R\ndh: [[0, 0, 0, 0]]\nurdf: '  '\n", "urdf must be a relative"),
+    "row value": (b"joint_types: RR\ndh: [[0, 0, 0, 0], [0, 0, 0, '1']]\n", "dh row 2: theta"),
     # Billion laughs: aliases are shared by safe_load, and the row checks stop at the first list.
     "alias bomb": (
         b"a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
@@ -385,6 +398,29 @@ def test_malformed_robot_files_are_one_line_errors(case: str, tmp_path: Path) ->
     assert time.perf_counter() - started < 1.0
     text = str(info.value)
     assert message in text and "\n" not in text and str(path) in text
+
+
+def test_dh_convention_is_carried() -> None:
+    """Issue 9: ``convention: modified`` is read and kept; standard is the default."""
+    text = b"joint_types: RR\ndh: [[0.1, 90, 0, 0], [0.2, 0, 0, 0]]\nunits: {angle: deg}\n"
+    assert parse_robot(text, "std.yaml").dh_convention == "standard"
+    modified = parse_robot(text + b"convention: modified\n", "mod.yaml")
+    assert modified.dh_convention == "modified"
+    # dh is the standard table of the same chain (row 1's a_0, alpha_0 went into the base).
+    written = ModifiedTable.from_array([[0.1, math.pi / 2, 0, 0], [0.2, 0, 0, 0]], "RR")
+    q = np.random.default_rng(0).uniform(-3, 3, (10, 2))
+    assert np.abs(end_pose(modified.dh, q) - modified_end_pose(written, q)).max() < EXACT
+    back = parse_robot(robot_to_yaml(modified), "back.yaml")
+    assert back.dh_convention == "modified"
+    assert np.abs(end_pose(back.dh, q) - modified_end_pose(written, q)).max() < EXACT
+    assert load_robot("ur3").dh_convention == "standard"
+
+
+def test_error_lines_point_at_the_field(tmp_path: Path) -> None:
+    path = tmp_path / "lines.yaml"
+    path.write_bytes(b"joint_types: R\ndh: [[0, 0, 0, 0]]\njoints:\n  - name: a\n    home: x\n")
+    with pytest.raises(InputError, match=r"line 5: joint 1: home must be a number"):
+        load_robot(path)
 
 
 def test_huge_robot_file_is_refused(tmp_path: Path) -> None:
