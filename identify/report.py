@@ -1,7 +1,8 @@
 """Reports of an identification: the JSON document other tools read, and the text table.
 
 The JSON/YAML document is in SI units (declared in its ``units`` block); the
-text report is for people: millimetres and degrees.
+text report is for people: millimetres and degrees. Both can write the table in
+either DH convention and add the other forms of the same axes (``identify.forms``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ Hayati's rows, the product of exponentials."""
 SECTIONS: tuple[Section, ...] = get_args(Section)
 
 DOCUMENT_UNITS = {"length": "m", "angle": "rad"}
+
+HAYATI_KEYS = ("theta", "a", "alpha", "beta")
+"""A Hayati row's parameters in the JSON document, in the order they apply."""
 
 
 def _num(value: float) -> float | None:
@@ -60,9 +64,6 @@ def hayati_document(chain: HayatiChain) -> dict[str, Any]:
         "base": _mat(chain.base),
         "rows": rows,
     }
-
-
-HAYATI_KEYS = ("theta", "a", "alpha", "beta")
 
 
 def poe_document(model: PoeModel) -> dict[str, Any]:

@@ -357,6 +357,24 @@ def test_real_urdfs_every_form_moves_the_tracked_point_alike(rel) -> None:
     assert_forms_track(ident, lambda qq: (chain.end_pose(qq) @ ph)[..., :3], home, q)
 
 
+@pytest.mark.shared
+@pytest.mark.parametrize("preset", ["paper", "recommended"])
+def test_measured_axes_every_form_is_the_identified_table(faria_data: Path, preset) -> None:
+    """On the paper's UR3 recording (noisy axes, the paper's snapped x and identity base
+    under its preset) the other forms are written from the table: they are its robot."""
+    from dhscope.identify.pipeline import identify
+    from dhscope.identify.readers import read_recording
+
+    recording = read_recording([str(faria_data / "UR3")])
+    home = np.radians([0, 0, -90, 0, 90, 0])
+    ident = identify(recording, "R" * 6, resolve_conventions(preset), home=home)  # type: ignore[arg-type]
+    assert kinematic_forms(ident).hayati.hayati_rows  # UR3's parallel 2-3-4
+    q = random_q("R" * 6, np.random.default_rng(10))
+    reference = end_pose(ident.table, q)
+    for name, fk in form_poses(ident).items():
+        assert np.abs(fk(q) - reference).max() < SAME_FK, name
+
+
 # --------------------------------------------------------------------------- Franka
 
 
