@@ -23,15 +23,14 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
+from dhscope.identify.conventions import DH_CONVENTIONS, TABLE_FORMS, DHConvention, TableForm
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import table_csv, table_markdown
-from dhscope.identify.forms import kinematic_forms, modified_comparison
-from dhscope.identify.modified import DH_CONVENTIONS, DHConvention
 from dhscope.identify.pipeline import Identification, identify
 from dhscope.identify.readers import read_recording
 from dhscope.identify.recording import Recording
-from dhscope.identify.report import SECTIONS, Section, format_text, to_document
+from dhscope.identify.report import format_text, to_document
 from dhscope.identify.robots import RobotModel, load_robot
 from dhscope.identify.urdf import load_chain, model_identification
 
@@ -98,17 +97,17 @@ def add_form_arguments(p: argparse.ArgumentParser) -> None:
         type=parse_sections,
         default=(),
         metavar="LIST",
-        help=f"text report: also these sections, comma-separated ({', '.join(SECTIONS)})",
+        help=f"text report: also these sections, comma-separated ({', '.join(TABLE_FORMS)})",
     )
 
 
-def parse_sections(text: str) -> tuple[Section, ...]:
+def parse_sections(text: str) -> tuple[TableForm, ...]:
     """``modified,poe`` -> the sections; an unknown name is a one-line error."""
     names = [t.strip().lower() for t in text.split(",") if t.strip()]
-    bad = [t for t in names if t not in SECTIONS]
+    bad = [t for t in names if t not in TABLE_FORMS]
     if bad:
         raise argparse.ArgumentTypeError(
-            f"unknown section {bad[0]!r} (choose from {', '.join(SECTIONS)})"
+            f"unknown section {bad[0]!r} (choose from {', '.join(TABLE_FORMS)})"
         )
     return tuple(names)  # type: ignore[return-value]
 
@@ -171,9 +170,11 @@ def render(
     fmt: OutputFormat,
     *,
     dh_convention: DHConvention = "standard",
-    also: tuple[Section, ...] = (),
+    also: tuple[TableForm, ...] = (),
 ) -> str:
     """The identification in the chosen format, its table in ``dh_convention``."""
+    from dhscope.identify.forms import kinematic_forms, modified_comparison
+
     if fmt == "text":
         return format_text(ident, dh_convention=dh_convention, also=also)
     if fmt == "json":

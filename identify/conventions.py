@@ -65,6 +65,22 @@ paper; minus any ``--tracked-offset``). ``through-next``: through the next
 joint's axis point, so that it meets (or coincides with) the next axis, as a
 designer would draw it (SCARA, Stanford arm)."""
 
+DHConvention = Literal["standard", "modified"]
+"""How a DH table is written (not a choice of the identification: the same frames
+either way). ``standard``: Denavit-Hartenberg's rows (a_i, alpha_i, d_i, theta_i),
+A_i = Rz Tz Tx Rx, frame i on axis i+1. ``modified``: Craig's rows (a_{i-1},
+alpha_{i-1}, d_i, theta_i), A_i = Rx Tx Rz Tz, frame i on axis i (identify.modified)."""
+
+DH_CONVENTIONS: tuple[DHConvention, ...] = get_args(DHConvention)
+"""The DH conventions, in menu order."""
+
+TableForm = Literal["standard", "modified", "hayati", "poe"]
+"""A way of writing the identified axes (``--also``): either DH table, Hayati's rows
+for near-parallel pairs, the product of exponentials (identify.forms)."""
+
+TABLE_FORMS: tuple[TableForm, ...] = get_args(TableForm)
+"""The forms, in report order."""
+
 PAPER_RAW_TOLERANCE = 1e-3
 """The paper's classification tolerance, on both dual-number parts (unitless real
 part; dual part in the recording's length unit, metres here)."""
@@ -207,21 +223,25 @@ def choices(name: str) -> tuple[str, ...]:
 
 
 __all__ = [
+    "DH_CONVENTIONS",
     "PAPER",
     "PAPER_RAW_TOLERANCE",
     "PRESETS",
     "RECOMMENDED",
     "RECOMMENDED_ANGLE_TOLERANCE",
     "RECOMMENDED_DISTANCE_TOLERANCE",
+    "TABLE_FORMS",
     "BaseFrame",
     "CircleFit",
     "Conventions",
+    "DHConvention",
     "DirectionRule",
     "IntersectionRule",
     "ParallelOrigin",
     "Preset",
     "PrismaticAxis",
     "SignRule",
+    "TableForm",
     "ToleranceMode",
     "choices",
     "resolve_conventions",

@@ -30,19 +30,12 @@ axis n, d_n = 0) and as Franka writes it (d_7 = 0, flange d = 0.107 m).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, get_args
+from typing import Literal
 
 import numpy as np
 
+from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
 from dhscope.identify.dh import DHRow, DHTable, wrap_angle
-
-DHConvention = Literal["standard", "modified"]
-"""How a DH table is written. ``standard``: Denavit-Hartenberg's own rows (a_i,
-alpha_i, d_i, theta_i), A_i = Rz Tz Tx Rx, frame i on axis i+1. ``modified``:
-Craig's rows (a_{i-1}, alpha_{i-1}, d_i, theta_i), A_i = Rx Tx Rz Tz, frame i on axis i."""
-
-DH_CONVENTIONS: tuple[DHConvention, ...] = get_args(DHConvention)
-"""The conventions, in menu order."""
 
 ZERO_TWIST = 1e-12
 """|alpha_n| under this (rad) is a last frame parallel to the previous one: its

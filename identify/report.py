@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 
+from dhscope.identify.conventions import TABLE_FORMS, TableForm
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.forms import kinematic_forms, modified_comparison
 from dhscope.identify.hayati import HayatiChain, HayatiRow
@@ -20,11 +21,11 @@ from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
 from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
 
-Section = Literal["standard", "modified", "hayati", "poe"]
+Section = TableForm
 """Extra text-report sections (``--also``): a DH table in the other convention,
 Hayati's rows, the product of exponentials."""
 
-SECTIONS: tuple[Section, ...] = get_args(Section)
+SECTIONS: tuple[Section, ...] = TABLE_FORMS
 
 DOCUMENT_UNITS = {"length": "m", "angle": "rad"}
 
