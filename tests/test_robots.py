@@ -18,6 +18,7 @@ import pytest
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.kinematics import end_pose
+from dhscope.identify.modified import ModifiedTable, modified_end_pose
 from dhscope.identify.robots import (
     MAX_ROBOT_BYTES,
     bundled_robot_names,
@@ -141,7 +142,8 @@ def si(values: list[float], types: str, offset_deg: float = 0.0) -> np.ndarray:
 
 
 def test_bundled_names_and_aliases() -> None:
-    assert bundled_robot_names() == sorted(NOMINAL)
+    # The paper's six, and Franka's Panda (in modified DH: tests/test_forms.py).
+    assert bundled_robot_names() == sorted([*NOMINAL, "panda"])
     for alias, name in {
         "ABB": "irb140",
         "kuka": "iiwa7",
@@ -404,9 +406,13 @@ def test_dh_convention_is_carried() -> None:
     assert parse_robot(text, "std.yaml").dh_convention == "standard"
     modified = parse_robot(text + b"convention: modified\n", "mod.yaml")
     assert modified.dh_convention == "modified"
-    assert modified.dh.rows[0].alpha == pytest.approx(math.pi / 2)
+    # dh is the standard table of the same chain (row 1's a_0, alpha_0 went into the base).
+    written = ModifiedTable.from_array([[0.1, math.pi / 2, 0, 0], [0.2, 0, 0, 0]], "RR")
+    q = np.random.default_rng(0).uniform(-3, 3, (10, 2))
+    assert np.abs(end_pose(modified.dh, q) - modified_end_pose(written, q)).max() < EXACT
     back = parse_robot(robot_to_yaml(modified), "back.yaml")
     assert back.dh_convention == "modified"
+    assert np.abs(end_pose(back.dh, q) - modified_end_pose(written, q)).max() < EXACT
     assert load_robot("ur3").dh_convention == "standard"
 
 
