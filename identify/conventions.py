@@ -6,8 +6,9 @@ everywhere. Conventions change the DH *table* (which of several equivalent
 parameter sets is written down), never the robot: every combination gives the
 same forward kinematics for the same measured axes (tests check it), with two
 exceptions of the paper's code, kept for Table II: the ``identity`` base assumes
-the first axis is the base z axis, and ``copy_previous_x`` snaps x onto the previous
-x when within 2.56 deg (the pipeline warns when it snaps more than 0.01 deg).
+the first axis is the base z axis (the pipeline warns when it is not), and
+``copy_previous_x`` snaps x onto the previous x when within 2.56 deg (warned above
+0.01 deg) and nearly identical axes onto one line (warned with what it costs).
 """
 
 from __future__ import annotations
@@ -65,6 +66,22 @@ paper; minus any ``--tracked-offset``). ``through-next``: through the next
 joint's axis point, so that it meets (or coincides with) the next axis, as a
 designer would draw it (SCARA, Stanford arm)."""
 
+DHConvention = Literal["standard", "modified"]
+"""How a DH table is written (not a choice of the identification: the same frames
+either way). ``standard``: Denavit-Hartenberg's rows (a_i, alpha_i, d_i, theta_i),
+A_i = Rz Tz Tx Rx, frame i on axis i+1. ``modified``: Craig's rows (a_{i-1},
+alpha_{i-1}, d_i, theta_i), A_i = Rx Tx Rz Tz, frame i on axis i (identify.modified)."""
+
+DH_CONVENTIONS: tuple[DHConvention, ...] = get_args(DHConvention)
+"""The DH conventions, in menu order."""
+
+TableForm = Literal["standard", "modified", "hayati", "poe"]
+"""A way of writing the identified axes (``--also``): either DH table, Hayati's rows
+for near-parallel pairs, the product of exponentials (identify.forms)."""
+
+TABLE_FORMS: tuple[TableForm, ...] = get_args(TableForm)
+"""The forms, in report order."""
+
 PAPER_RAW_TOLERANCE = 1e-3
 """The paper's classification tolerance, on both dual-number parts (unitless real
 part; dual part in the recording's length unit, metres here)."""
@@ -109,7 +126,9 @@ class Conventions:
     """Where prismatic axes sit (their position is not measurable)."""
     copy_previous_x: bool = False
     """Paper: when the new x is within tolerance of the previous x, use the
-    previous x itself (theta exactly 0) instead of the computed one."""
+    previous x itself (theta exactly 0) instead of the computed one; and a pair
+    classified identical is snapped onto one line even when its measured axes are
+    slightly apart (otherwise they are followed; see ``frames.IdenticalRule``)."""
     orthonormal_frames: bool = True
     """Make every x exactly normal to its z and keep identical-pair origins on the
     axis. The paper's code does neither, so its frames are a hair off orthonormal."""
@@ -207,21 +226,25 @@ def choices(name: str) -> tuple[str, ...]:
 
 
 __all__ = [
+    "DH_CONVENTIONS",
     "PAPER",
     "PAPER_RAW_TOLERANCE",
     "PRESETS",
     "RECOMMENDED",
     "RECOMMENDED_ANGLE_TOLERANCE",
     "RECOMMENDED_DISTANCE_TOLERANCE",
+    "TABLE_FORMS",
     "BaseFrame",
     "CircleFit",
     "Conventions",
+    "DHConvention",
     "DirectionRule",
     "IntersectionRule",
     "ParallelOrigin",
     "Preset",
     "PrismaticAxis",
     "SignRule",
+    "TableForm",
     "ToleranceMode",
     "choices",
     "resolve_conventions",

@@ -11,6 +11,7 @@ agreeing.
 from __future__ import annotations
 
 import random
+import re
 import time
 from collections.abc import Iterator
 
@@ -76,7 +77,8 @@ def test_the_last_choice_of_a_burst_wins(app: ViewerApp) -> None:
             computed = session.controller.computed
             for name, value in last.items():
                 assert widgets[name].value == value, f"burst {burst}: {name} dropdown disagrees"
-            shown = session.panels.tables.dh_table.content
+            # The cells a change moved are marked for a moment: the numbers are the table.
+            shown = re.sub(r"</?mark>", "", session.panels.tables.dh_table.content)
             assert shown == table_markdown(
                 computed.ident.table, warnings_by_row=computed.warnings_by_row or None
             ), f"burst {burst}: the table is not the last choice's"

@@ -31,7 +31,7 @@ from dhscope.identify.readers import (
 )
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
-from dhscope.identify.simulate import simulate
+from dhscope.identify.simulate import INTERACTIVE_MAX_SAMPLES, simulate
 from dhscope.identify.urdf import UrdfChain, load_chain
 
 DEFAULT_MAX_UPLOAD_BYTES = 50 * 2**20
@@ -84,6 +84,9 @@ class LoadedSource:
     """Joint names (URDF names where known, for the model's sliders)."""
     limits: tuple[tuple[float, float], ...]
     """(lower, upper) per joint (rad, m) for the sliders."""
+    home_given: bool = True
+    """The initial positions came from somewhere (typed, recording, robot, URDF);
+    False: they default to zero, which the identification warns about."""
     fits_cache: dict[tuple[str, ...], tuple[AxisFit, ...]] = field(default_factory=dict)
     """Fits of this recording by ``Conventions.fit_key()``: a convention change refits
     only when the fit key changes."""
@@ -141,7 +144,14 @@ def _recording(
     if model is None:
         raise InputError("nothing to identify: pick a robot, open a URDF or upload recordings")
     sim = inputs.simulation
-    rec = simulate(model, samples=sim.samples, noise=sim.noise, seed=sim.seed, ranges=sim.ranges)
+    rec = simulate(
+        model,
+        samples=sim.samples,
+        noise=sim.noise,
+        seed=sim.seed,
+        ranges=sim.ranges,
+        max_samples=INTERACTIVE_MAX_SAMPLES,
+    )
     return rec, True
 
 
@@ -276,8 +286,9 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
     joint_types = _joint_types(inputs, rec, robot, chain)
     home = _home(inputs, rec, robot, chain, len(joint_types))
+    home_given = _home_given(inputs, rec, robot, chain, len(joint_types))
     warnings: list[str] = []
-    if not simulated and not _home_given(inputs, rec, robot, chain, len(joint_types)):
+    if not simulated and not home_given:
         warnings.append(HOME_MISSING)
     if inputs.tracked_offsets is not None:
         offsets = {j: np.array(off, dtype=float) for j, off in inputs.tracked_offsets}
@@ -341,6 +352,7 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         joint_names=tuple(names),
         limits=_limits(robot, chain, joint_types),
         warnings=tuple(warnings),
+        home_given=home_given,
     )
 
 

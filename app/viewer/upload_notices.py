@@ -12,6 +12,7 @@ Python) have no notice; the controller notifies those as before.
 
 from __future__ import annotations
 
+import asyncio
 import threading
 from typing import Any
 
@@ -35,6 +36,7 @@ class UploadNotices:
         self._watched: set[str] = set()
         self._latest: dict[str, str] = {}
         self._notices: dict[str, viser.NotificationHandle] = {}
+        self._names: dict[str, str] = {}
         client._websock_connection.register_handler(
             _messages.FileTransferStartUpload, self._on_start
         )
@@ -44,12 +46,19 @@ class UploadNotices:
         self._watched.add(handle._impl.uuid)
 
     def _on_start(self, client_id: int, message: _messages.FileTransferStartUpload) -> None:
-        uuid = message.source_component_uuid
-        if uuid not in self._watched:
+        if message.source_component_uuid not in self._watched:
             return
+        # After every handler of this message (viser's, the upload cap's): only then is
+        # it known whether the transfer was recorded or refused at its start.
+        asyncio.get_running_loop().call_soon(self._started, message)
+
+    def _started(self, message: _messages.FileTransferStartUpload) -> None:
+        uuid = message.source_component_uuid
         transfer = message.transfer_uuid
         connection = self._client._websock_connection
         connection.queue_message(_messages.RemoveNotificationMessage(f"upload-{transfer}"))
+        if transfer not in self._states():
+            return  # refused at its start (the upload cap): that refusal is the notice
         size = message.size_bytes
         shown = f"{size / 2**20:.1f} MB" if size >= 2**20 else f"{size / 2**10:.1f} KB"
         # Notification text is plain text in viser (no markdown): the name as given.
@@ -59,9 +68,31 @@ class UploadNotices:
             loading=True,
             with_close_button=False,
         )
+        if notice is None:  # a stand-in client (tests) keeps no handle
+            return
         with self._lock:
             self._latest[uuid] = transfer
             self._notices[transfer] = notice
+            self._names[transfer] = message.filename
+
+    def _states(self) -> dict[str, Any]:
+        """viser's transfers under way for this tab (by transfer uuid)."""
+        return getattr(self._client.gui, "_current_file_upload_states", {})
+
+    def refuse_dropped(self, title: str, body: str) -> None:
+        """A transfer dropped while its parts arrived (the upload cap): its notice says
+        so; any other refusal is a notification of its own."""
+        states = self._states()
+        with self._lock:
+            dropped = [
+                t
+                for t, name in self._names.items()
+                if t in self._notices and t not in states and body.startswith(name[:20])
+            ]
+        if dropped:
+            self.finish(dropped[-1], title, body, ok=False)
+        else:
+            self._client.add_notification(title, body, color="red")
 
     def transfer_of(self, handle: Any) -> str:
         """The transfer of the upload just finished on ``handle`` ("" if none)."""
@@ -72,6 +103,7 @@ class UploadNotices:
         """Turn an upload's notice into its outcome; False when it has none."""
         with self._lock:
             notice = self._notices.pop(transfer, None) if transfer else None
+            self._names.pop(transfer, None)
         if notice is None:
             return False
         notice.title = title
@@ -86,6 +118,7 @@ class UploadNotices:
         """Remove an upload's notice (its outcome is notified otherwise)."""
         with self._lock:
             notice = self._notices.pop(transfer, None) if transfer else None
+            self._names.pop(transfer, None)
         if notice is not None:
             notice.remove()
 

@@ -14,6 +14,7 @@ Three pictures, each of the demo as a newcomer opens it (1400x900):
 
 from __future__ import annotations
 
+import re
 import sys
 import tempfile
 import time
@@ -117,7 +118,9 @@ def main() -> int:
                     ],
                 )
                 assert wait_for(lambda k=k: len(session.state.staged.files) == k)
-            page.get_by_text("Identify as iiwa7, sawyer or none (RRRRRRR)?").wait_for()
+            page.get_by_text(
+                re.compile(r"Identify as iiwa7, .*sawyer or none \(RRRRRRR\)\?")
+            ).wait_for()
             time.sleep(1.0)
             page.screenshot(path=str(DOCS / "viewer-upload.png"))
             page.close()

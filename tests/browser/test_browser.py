@@ -281,7 +281,7 @@ def test_a_newcomer_uploads_the_kuka_files_into_the_demo(
             (faria_data / "KUKA" / f"j{k}.csv").read_bytes(),
         )
         assert wait_for(lambda k=k: len(session.state.staged.files) == k), f"j{k}.csv not received"
-    page.get_by_text("Identify as iiwa7, sawyer or none (RRRRRRR)?").wait_for()
+    page.get_by_text(re.compile(r"Identify as iiwa7, .*sawyer or none \(RRRRRRR\)\?")).wait_for()
     assert session.controller.computed.loaded.robot.name == "ur3"  # nothing applied yet
     assert "uploaded successfully" not in page.inner_text("body")
     shot(page, "10_kuka_uploaded_asks_which_robot")
