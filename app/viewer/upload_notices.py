@@ -12,7 +12,6 @@ Python) have no notice; the controller notifies those as before.
 
 from __future__ import annotations
 
-import asyncio
 import threading
 from typing import Any
 
@@ -37,23 +36,25 @@ class UploadNotices:
         self._latest: dict[str, str] = {}
         self._notices: dict[str, viser.NotificationHandle] = {}
         self._names: dict[str, str] = {}
-        client._websock_connection.register_handler(
-            _messages.FileTransferStartUpload, self._on_start
+        # Right after viser's own start handler (which the upload cap wraps in place):
+        # when this one runs, the transfer is recorded, or refused at its start.
+        connection: Any = client._websock_connection
+        handlers = connection._incoming_handlers.setdefault(_messages.FileTransferStartUpload, [])
+        gui = client.gui
+        at = next(
+            (k + 1 for k, h in enumerate(handlers) if getattr(h, "__self__", None) is gui),
+            len(handlers),
         )
+        handlers.insert(at, self._on_start)
 
     def watch(self, handle: Any) -> None:
         """Replace viser's notification for uploads through this button."""
         self._watched.add(handle._impl.uuid)
 
     def _on_start(self, client_id: int, message: _messages.FileTransferStartUpload) -> None:
-        if message.source_component_uuid not in self._watched:
-            return
-        # After every handler of this message (viser's, the upload cap's): only then is
-        # it known whether the transfer was recorded or refused at its start.
-        asyncio.get_running_loop().call_soon(self._started, message)
-
-    def _started(self, message: _messages.FileTransferStartUpload) -> None:
         uuid = message.source_component_uuid
+        if uuid not in self._watched:
+            return
         transfer = message.transfer_uuid
         connection = self._client._websock_connection
         connection.queue_message(_messages.RemoveNotificationMessage(f"upload-{transfer}"))
