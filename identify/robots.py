@@ -17,7 +17,8 @@ keys are an error, to catch typos)::
                                    #   bundled files use m + deg for readability
     joint_types: RRRRRR            # R (revolute) or P (prismatic), one per joint
     dh:                            # DH rows i = 1..n: [a, alpha, d, theta]
-      - [0, -90, 0.1519, 0]
+      - [0, -90, 0.1519, 0]        #   modified: [a_{i-1}, alpha_{i-1}, d_i, theta_i], and
+                                   #   optionally row n+1, the fixed flange (Franka's table)
     convention: standard           # optional: standard (default) or modified DH rows
     base: [[1,0,0,0], [0,1,0,0], [0,0,1,0], [0,0,0,1]]   # optional: pose of frame 0
     joints:                        # optional, one per joint, every key optional
@@ -53,6 +54,7 @@ from msgspec import Meta
 
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
+from dhscope.identify.modified import DHConvention, dh_table_in, standard_to_modified
 from dhscope.identify.schema import (
     MAX_ABS_ANGLE,
     MAX_ABS_LENGTH,
@@ -101,8 +103,6 @@ about a third of the range gives parameters as good as the full range)."""
 
 LengthUnit = Literal["m", "mm"]
 AngleUnit = Literal["deg", "rad"]
-DHConvention = Literal["standard", "modified"]
-"""How the nominal table's rows are meant: standard (Denavit-Hartenberg) or modified (Craig)."""
 _LENGTH_SCALE: dict[str, float] = {"m": 1.0, "mm": 1e-3}
 _ANGLE_SCALE: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0}
 _NAME_RE = re.compile(r"[A-Za-z0-9_.-]+")
@@ -217,8 +217,9 @@ class RobotModel:
     path: Path | None = field(default=None, compare=False)
     """The YAML file this was read from."""
     dh_convention: DHConvention = "standard"
-    """How :attr:`dh`'s rows are meant: ``standard`` DH or ``modified`` (Craig) DH
-    (the file's ``convention``)."""
+    """How the file wrote its rows (its ``convention``): ``standard`` or ``modified``
+    (Craig) DH. :attr:`dh` is always the standard table of the same chain (converted
+    exactly by ``identify.modified``), and a modified nominal is compared in modified DH."""
 
     @property
     def n(self) -> int:
@@ -347,8 +348,10 @@ class _Builder:
     def robot(self, folder: Path | None, path: Path | None) -> RobotModel:
         spec = self.spec
         n = len(spec.joint_types)
-        if len(spec.dh) != n:
-            raise self.fail(f"has {len(spec.dh)} rows for {n} joint types", "dh")
+        flange = spec.convention == "modified"  # may add row n+1, the fixed flange
+        if len(spec.dh) != n and not (flange and len(spec.dh) == n + 1):
+            extra = " (or one more: the flange)" if flange else ""
+            raise self.fail(f"has {len(spec.dh)} rows for {n} joint types{extra}", "dh")
         rows = np.array(
             [
                 [
@@ -357,7 +360,11 @@ class _Builder:
                 ]
                 for i, row in enumerate(spec.dh)
             ]
-        ).reshape(n, 4)
+        ).reshape(-1, 4)
+        try:
+            table = dh_table_in(spec.convention, rows, str(spec.joint_types), self.base())
+        except ValueError as exc:
+            raise self.fail(f": {exc}", "dh") from None
         default_name = path.stem if path is not None else "robot"
         offsets = {}
         for joint, vec in (spec.tracked_offsets or {}).items():
@@ -367,7 +374,7 @@ class _Builder:
         return RobotModel(
             name=(spec.name or "").strip() or default_name,
             description=" ".join((spec.description or "").split()),
-            dh=DHTable.from_array(rows, str(spec.joint_types), self.base()),
+            dh=table,
             joints=self.joints(),
             tracked_offsets=offsets,
             tracked_point=None
@@ -501,6 +508,8 @@ def robot_to_yaml(robot: RobotModel, *, angle: AngleUnit = "deg") -> str:
     """The robot as a robot YAML document (lengths in m), e.g. to save an identified table."""
     scale = 180.0 / math.pi if angle == "deg" else 1.0
     arr = robot.dh.as_array()
+    if robot.dh_convention == "modified":
+        arr = standard_to_modified(robot.dh).with_flange()  # as the file wrote it
 
     def joint_value(v: float, jt: str) -> float:
         return float(v * scale) if jt == "R" else float(v)

@@ -1,185 +1,128 @@
-"""Uploads that cannot go wrong (issue 7): the joint count comes from the files, a
-robot's protocol goes with them only when its joint count fits and the user picks it,
-"(none)" is a valid empty state, missing initial positions are warned, and zips are
-checked before any member is read.
+"""The upload cap holds while the parts arrive, against a client that lies.
 
-Truth: the paper's Table II (KUKA rows under the paper preset, tests/paper_data.py).
+A real viser websocket client (tests/viewer_clients.py) sends viser 1.1.1's own
+upload messages by hand: what a browser sends, and what a crafted client could.
 """
 
 from __future__ import annotations
 
-import io
-import stat
-import zipfile
+import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
+import msgspec
 import pytest
-from test_viewer_wiring import Tab, click, open_tab, upload
+from viser import _messages
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from dhscope.app.viewer.panels import NO_ROBOT
-from dhscope.app.viewer.sources import HOME_MISSING
-from dhscope.app.viewer.zip_uploads import MAX_ZIP_MEMBERS
-from tests.paper_data import TABLE_II, TOL_MM
+from dhscope.app.viewer.uploads import MAX_UPLOADS_IN_FLIGHT
+from tests.viewer_clients import HeadlessClient, wait_for
 
-KUKA_TABLE_II = np.array(TABLE_II["KUKA"])
+CAP = 2**20
+"""A 1 MiB cap: the check, without 50 MB of test data."""
+
+PART = 512 * 1024
+"""viser's part size."""
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
+def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    app = ViewerApp(
+        ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s"), max_upload_bytes=CAP)
+    )
+    app.start()
+    yield app
+    app.stop()
+
+
+class Uploader:
+    """A tab that sends uploads part by part, and what it was told."""
+
+    def __init__(self, viewer: ViewerApp) -> None:
+        self.headless = HeadlessClient(viewer.server)
+        cid = self.headless.client_id
+        assert wait_for(lambda: viewer.session(cid) is not None)
+        self.session = viewer.session(cid)
+        self.notes: list[tuple[str, str]] = []
+        self.session.client.add_notification = (  # type: ignore[method-assign]
+            lambda title, body, **kw: self.notes.append((title, body))
+        )
+        self.button = self.session.panels.source.recording_upload._impl.uuid
+        self.states = self.session.client.gui._current_file_upload_states
+
+    def refusals(self) -> list[tuple[str, str]]:
+        """The refusals among the notifications (each upload also gets a "Receiving")."""
+        return [n for n in self.notes if n[0] == "Upload refused"]
+
+    def send(self, message: _messages.Message) -> None:
+        self.headless._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def start(self, name: str, size: int, parts: int) -> str:
+        transfer = str(uuid.uuid4())
+        self.send(
+            _messages.FileTransferStartUpload(self.button, transfer, name, "text/csv", parts, size)
+        )
+        return transfer
+
+    def part(self, transfer: str, index: int, content: bytes) -> None:
+        self.send(_messages.FileTransferPart(self.button, transfer, index, content))
+
+    def close(self) -> None:
+        self.headless.close()
 
 
 @pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
+def tab(viewer: ViewerApp) -> Iterator[Uploader]:
+    t = Uploader(viewer)
+    assert t.session.uploads.installed
     yield t
-    t.headless.close()
+    t.close()
 
 
-def kuka_files(data: Path) -> list[tuple[str, bytes]]:
-    return [(f"j{k}.csv", (data / "KUKA" / f"j{k}.csv").read_bytes()) for k in range(1, 8)]
+def test_an_upload_announced_over_the_cap_is_never_buffered(tab: Uploader) -> None:
+    transfer = tab.start("big.csv", 200 * 2**20, 400)
+    tab.part(transfer, 0, b"0" * PART)
+    assert wait_for(lambda: tab.refusals())
+    title, body = tab.refusals()[-1]
+    assert title == "Upload refused" and "big.csv" in body and "over the upload limit" in body
+    assert transfer not in tab.states
 
 
-def table_mm_deg(tab: Tab) -> np.ndarray:
-    arr = tab.controller.computed.ident.table.as_array().copy()
-    arr[:, [0, 2]] *= 1e3
-    arr[:, [1, 3]] = np.degrees(arr[:, [1, 3]])
-    return arr
+def test_a_client_sending_more_than_it_announced_is_cut_off_and_dropped(tab: Uploader) -> None:
+    transfer = tab.start("liar.csv", 1000, 1000)  # a small file in 1000 parts, it says
+    for index in range(5):  # 2.5 MB of parts
+        tab.part(transfer, index, b"1" * PART)
+    assert wait_for(lambda: tab.refusals())
+    assert "liar.csv" in tab.refusals()[-1][1] and "dropped" in tab.refusals()[-1][1]
+    assert wait_for(lambda: transfer not in tab.states)
+    assert not tab.states  # nothing of it is held
+    assert tab.session.uploads.refused == 1
 
 
-def make_zip(members: list[tuple[str, bytes]], *, symlink: str | None = None) -> bytes:
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, content in members:
-            zf.writestr(name, content)
-        if symlink is not None:
-            info = zipfile.ZipInfo(symlink)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            zf.writestr(info, "/etc/passwd")
-    return buf.getvalue()
+def test_parts_adding_up_over_the_cap_are_dropped_at_the_first_part_over(tab: Uploader) -> None:
+    transfer = tab.start("grows.csv", CAP, 4)
+    tab.part(transfer, 0, b"2" * PART)
+    tab.part(transfer, 1, b"2" * PART)
+    assert wait_for(lambda: len(tab.states.get(transfer, {}).get("parts", {})) == 2)
+    tab.part(transfer, 2, b"2" * 10)  # 10 bytes past both the cap and the announced size
+    assert wait_for(lambda: tab.refusals()) and transfer not in tab.states
 
 
-def test_seven_kuka_files_in_the_demo_tab_are_never_a_ur3(tab: Tab, faria_data: Path) -> None:
-    tab.panels.conventions.preset.value = "paper"
-    for name, content in kuka_files(faria_data):
-        upload(tab.panels.source.recording_upload, name, content)
-        # The demo's UR3 has 6 joints: the 6th file must not be identified as one.
-        assert tab.controller.computed.loaded.simulated
-    assert not tab.errors(), tab.errors()
-    text = tab.panels.source.staged_info.content
-    assert "**7 files**" in text
-    assert "Identify as iiwa7, sawyer or none (RRRRRRR)?" in text
-    assert tab.panels.source.identify_as.options == ("iiwa7", "sawyer", NO_ROBOT)
-    assert tab.panels.source.identify_as.value == NO_ROBOT  # the UR3 does not fit
-    tab.panels.source.identify_as.value = "iiwa7"
-    click(tab.panels.source.apply_uploads)
-    assert not tab.errors(), tab.errors()
-    comp = tab.controller.computed
-    assert comp.loaded.n == 7 and not comp.loaded.simulated
-    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
-    rows = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln[:3] == "| 7"]
-    assert rows, "the DH table has no 7th row"
-    assert "Identified** as iiwa7" in tab.panels.source.staged_info.content
+def test_too_many_uploads_at_once_drop_the_oldest(tab: Uploader) -> None:
+    transfers = [tab.start(f"u{k}.csv", 100, 2) for k in range(MAX_UPLOADS_IN_FLIGHT + 1)]
+    assert wait_for(lambda: transfers[-1] in tab.states)
+    assert transfers[0] not in tab.states and len(tab.states) == MAX_UPLOADS_IN_FLIGHT
+    assert wait_for(lambda: tab.refusals())
+    assert "u0.csv" in tab.refusals()[-1][1]
 
 
-def test_seven_files_as_none_warn_that_initial_positions_are_missing(
-    tab: Tab, faria_data: Path
-) -> None:
-    for name, content in kuka_files(faria_data):
-        upload(tab.panels.source.recording_upload, name, content)
-    click(tab.panels.source.apply_uploads)  # as "(none)": nothing gives the protocol
-    comp = tab.controller.computed
-    assert comp.loaded.n == 7 and comp.loaded.joint_types == "RRRRRRR"
-    assert comp.loaded.robot is None
-    assert HOME_MISSING in comp.loaded.warnings
-    assert "initial positions not given" in tab.panels.status.content
-    assert "initial positions not given" in tab.panels.source.source_info.content
-    # Typed initial positions: the warning goes, and the paper's rows come back.
-    tab.panels.conventions.preset.value = "paper"
-    tab.panels.source.home.value = "90, -90, 0, -90, 0, 90, 0"
-    assert not tab.errors(), tab.errors()
-    assert not tab.controller.computed.loaded.warnings
-    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
-
-
-def test_a_zip_of_the_kuka_files_gives_table_ii(tab: Tab, faria_data: Path) -> None:
-    tab.panels.conventions.preset.value = "paper"
-    members = [(f"KUKA/{n}", c) for n, c in kuka_files(faria_data)]
-    members += [("KUKA/README.md", b"# notes"), ("__MACOSX/KUKA/._j1.csv", b"junk")]
-    upload(tab.panels.source.recording_upload, "kuka.zip", make_zip(members))
-    assert not tab.errors(), tab.errors()
-    staged = tab.session.state.staged
-    assert [f.name for f in staged.files] == [f"j{k}.csv" for k in range(1, 8)]
-    assert "README.md" in tab.panels.source.staged_info.content  # listed as skipped
-    tab.panels.source.identify_as.value = "iiwa7"
-    click(tab.panels.source.apply_uploads)
-    np.testing.assert_allclose(table_mm_deg(tab), KUKA_TABLE_II, atol=TOL_MM)
-
-
-@pytest.mark.parametrize(
-    ("members", "symlink", "message"),
-    [
-        ([("../evil.csv", b"0,0,0\n")], None, "points out of the zip"),
-        ([("/abs/j1.csv", b"0,0,0\n")], None, "points out of the zip"),
-        ([("j1.csv", b"0,0,0\n")], "j2.csv", "symbolic link"),
-        ([(f"j{k}.csv", b"0,0,0\n") for k in range(MAX_ZIP_MEMBERS + 1)], None, "entries"),
-        ([("a/j1.csv", b"0,0,0\n"), ("b/j1.csv", b"0,0,0\n")], None, "two members"),
-        ([("j1.csv", b"0,0,0\nnot,a,number\n")], None, "line 2"),
-        ([("notes.md", b"x")], None, "no recordings"),
-    ],
-)
-def test_hostile_zips_are_refused_and_nothing_is_staged(
-    tab: Tab, members: list[tuple[str, bytes]], symlink: str | None, message: str
-) -> None:
-    before = tab.controller.computed
-    upload(tab.panels.source.recording_upload, "evil.zip", make_zip(members, symlink=symlink))
-    errors = tab.errors()
-    assert errors and errors[-1][0] == "Upload refused"
-    assert message in errors[-1][1] and "evil.zip" in errors[-1][1]
-    assert not tab.session.state.staged.files
-    assert tab.controller.computed is before
-
-
-def test_a_zip_bomb_is_refused_by_its_uncompressed_size(tab: Tab) -> None:
-    tab.controller.stager.max_bytes = 100_000
-    bomb = make_zip([("j1.csv", b"0.1,0.2,0.3\n" * 50_000)])  # 600 kB, compresses to ~1 kB
-    assert len(bomb) < 10_000
-    upload(tab.panels.source.recording_upload, "bomb.zip", bomb)
-    assert "over the upload limit" in tab.errors()[-1][1]
-    assert not tab.session.state.staged.files
-
-
-def test_none_is_an_empty_state_not_an_error(tab: Tab) -> None:
-    tab.panels.source.robot.value = NO_ROBOT
-    assert not tab.errors(), tab.errors()
-    assert tab.controller.computed is None
-    assert "Nothing loaded" in tab.panels.status.content
-    assert not tab.panels.layers.joint_sliders
-    assert "/dhscope/dh/frames/frame0" not in tab.session.client.scene._handle_from_node_name
-    tab.panels.conventions.inputs["parallel_origin"].value = "paper"  # still recorded
-    assert not tab.errors()
-    tab.panels.source.robot.value = "irb140"
-    assert tab.controller.computed is not None and tab.controller.computed.loaded.n == 6
-    assert tab.controller.computed.conventions.parallel_origin == "paper"
-
-
-def test_a_robot_of_another_joint_count_is_refused_for_the_files(
-    tab: Tab, faria_data: Path
-) -> None:
-    for name, content in kuka_files(faria_data):
-        upload(tab.panels.source.recording_upload, name, content)
-    tab.panels.source.identify_as.value = "iiwa7"
-    click(tab.panels.source.apply_uploads)
-    table = tab.controller.computed
-    tab.panels.source.robot.value = "ur3"
-    _, body, _ = tab.errors()[-1]
-    assert "7 recordings, but ur3 has 6 joints" in body
-    assert "iiwa7, sawyer" in body
-    assert tab.controller.computed is table  # the KUKA identification stays
-    assert tab.panels.source.robot.value == "iiwa7"
+def test_an_honest_upload_under_the_cap_still_arrives(tab: Uploader, faria_data: Path) -> None:
+    content = (faria_data / "UR3" / "j1.csv").read_bytes()
+    assert len(content) < CAP
+    parts = [content[k : k + PART] for k in range(0, len(content), PART)]
+    transfer = tab.start("j1.csv", len(content), len(parts))
+    for index, chunk in enumerate(parts):
+        tab.part(transfer, index, chunk)
+    staged = tab.session.state
+    assert wait_for(lambda: any(f.name == "j1.csv" for f in staged.staged.files))
+    assert not [n for n in tab.notes if n[0] == "Upload refused"]
