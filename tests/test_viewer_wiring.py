@@ -499,7 +499,8 @@ def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.Monkey
     assert tab.session.state.view.playing
     assert wait_for(lambda: not tab.session.state.view.playing, timeout=10)
     assert tab.session.state.view.step == 6
-    assert tab.panels.step.play.label == "Play"
+    # The player's last tick ends playing, then its update redraws the button.
+    assert wait_for(lambda: tab.panels.step.play.label == "Play", timeout=5)
 
 
 # ----------------------------------------------------------------------------- export, sessions
