@@ -13,6 +13,7 @@ import pytest
 import viser
 import viser.transforms as vtf
 
+from dhscope.app.viewer.camera import CameraView, frame_points
 from dhscope.app.viewer.stepper import (
     GHOST_MIN_DISTANCE,
     MOTION_SECONDS,
@@ -283,3 +284,85 @@ def test_step_text_explains_the_pair(ident) -> None:
     assert f"frame {n}, the last" in step_text(ident, n)
     with pytest.raises(ValueError):
         step_text(ident, n + 1)
+
+
+@pytest.mark.shared
+def test_paper_ur3_skew_pair_at_a_kilometre_stays_framed(server, faria_data) -> None:
+    # The paper's UR3 recording with a 0.01 deg angle tolerance: pair 2-3 is skew and
+    # frame 2 lands on the strict common normal, about a kilometre away.
+    from dhscope.identify.pipeline import identify
+    from dhscope.identify.readers import read_recording
+    from dhscope.identify.robots import load_robot
+    from tests.paper_data import PROTOCOL
+
+    types, home_deg, _ = PROTOCOL["UR3"]
+    recording = read_recording([faria_data / "UR3"])
+    conv = resolve_conventions("recommended", has_nominal=True, angle_tolerance=np.radians(0.01))
+    robot = load_robot("ur3")
+    ident = identify(recording, types, conv, home=np.radians(home_deg), nominal=robot.dh)
+    assert ident.frames[2].relation.kind == "skew"
+    far = float(np.linalg.norm(ident.frames[2].origin - ident.frames[1].origin))
+    assert far > 500.0  # hundreds of metres to kilometres: the 1.19 km
+    stepper = FrameStepper(server.scene, "/t_far")
+    view = CameraView(position=np.array([1.2, -1.8, 1.0]), look_at=np.zeros(3))
+    for step in range(step_count(ident)):
+        view = frame_points(stepper.focus_points(ident, step), view)
+        stepper.show(ident, step, 0.0, view)
+        focus = stepper.focus_points(ident, step)
+        assert np.ptp(focus, axis=0).max() < 3.0, step  # framed on the robot, not on a km
+        assert all(view.in_view(focus)), step
+        for p in stepper.labels.placed:
+            assert p.rect[2] <= view.visible_width and p.rect[3] <= view.height, p
+    stepper.show(ident, 2, 0.0, frame_points(stepper.focus_points(ident, 2), view))
+    texts = stepper.label_texts.values()
+    assert any("away this way" in t and ("km" in t or " m " in t) for t in texts), texts
+    stepper.remove()
+
+
+def test_label_follows_phase_and_remove_cleans_up(server, ident) -> None:
+    root = "/t_label"
+    stepper = FrameStepper(server.scene, root)
+    stepper.show(ident, 2, 0.5)
+    assert stepper.label_texts["moving"].startswith("θ2 (1 of 4)")
+    stepper.show(ident, 2, 2.5)
+    a2 = recording_row(ident, 2).a * 1e3
+    assert stepper.label_texts["moving"] == f"a2 (3 of 4): {a2 / 2:.1f} of {a2:.1f} mm"
+    static = dict(stepper.handles)
+    stepper.show(ident, 2, 1.0)  # same step: static nodes kept
+    assert all(stepper.handles[k] is h for k, h in static.items())
+    stepper.show(ident, 3, 1.0)  # another step: rebuilt
+    assert stepper.handles["target"] is not static["target"]
+    with pytest.raises(ValueError):
+        stepper.show(ident, step_count(ident), 0.0)
+    stepper.remove()
+    left = [n for n in server.scene._handle_from_node_name if n.startswith(root)]
+    assert left == []
+    stepper.show(ident, 1, 4.0)  # usable again
+    np.testing.assert_allclose(stepper.moving_pose, ident.frames[1].pose, atol=POSE_TOL)
+    stepper.remove()
+
+
+@pytest.mark.parametrize("table", [UR3, SCARA], ids=["ur3", "scara"])
+def test_labels_never_overlap_and_the_step_is_framed(server, table) -> None:
+    ident = chain_ident(table)
+    stepper = FrameStepper(server.scene, f"/t_labels_{table.joint_types}")
+    view = CameraView(position=np.array([1.2, -1.8, 1.0]), look_at=np.zeros(3))
+    for step in range(step_count(ident)):
+        view = frame_points(stepper.focus_points(ident, step), view)
+        for phase in (0.0, 0.5, 1.5, 2.5, 3.5, PHASE_MAX):
+            stepper.show(ident, step, phase, view)
+            placed = stepper.labels.placed
+            texts = [p.text for p in placed]
+            assert len(texts) == len(set(texts)), texts  # one label per object
+            rects = [p.rect for p in placed]
+            for k, a in enumerate(rects):
+                assert a[0] >= 0 and a[2] <= view.visible_width, (step, phase, texts[k])
+                assert a[1] >= 0 and a[3] <= view.height, (step, phase, texts[k])
+                for b in rects[k + 1 :]:
+                    assert min(a[2], b[2]) <= max(a[0], b[0]) or min(a[3], b[3]) <= max(
+                        a[1], b[1]
+                    ), (step, phase, texts)
+            if step == 0:
+                assert sum(t.count("frame 0") for t in texts) == 1, texts
+        assert all(view.in_view(stepper.focus_points(ident, step)))
+    stepper.remove()

@@ -1038,7 +1038,7 @@ class FrameStepper:
                     thickness_units="screen",
                 ),
             )
-        if step > 0:
+        if step > 0 and self._near(ident, ident.frames[step - 1].origin):
             prev = ident.frames[step - 1]
             self._label("previous", f"frame {step - 1}", prev.origin, 3)
         fs = ident.frames[step]
@@ -1185,9 +1185,12 @@ class FrameStepper:
         )
         self._label("far", f"frame {step} is {fmt_length(dist)} away this way", tip, 1)
 
-    @staticmethod
-    def _far_start(ident: Identification, step: int) -> np.ndarray:
-        return ident.frames[step - 1].origin if step > 0 else ident.axes[0].point
+    def _far_start(self, ident: Identification, step: int) -> np.ndarray:
+        """Where the pointer to a far frame i starts: frame i-1, or when that is far
+        too (the pair before was the skew one), axis i's fitted point."""
+        if step > 0 and self._near(ident, ident.frames[step - 1].origin):
+            return ident.frames[step - 1].origin
+        return ident.axes[max(step, 1) - 1].point
 
     def _far_tip(self, ident: Identification, step: int, size: float) -> np.ndarray:
         """Tip of the arrow towards a far frame i: :data:`FAR_POINTER` of the step's size."""
