@@ -497,7 +497,8 @@ def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.Monkey
     tab.panels.step.step.value = 5
     click(tab.panels.step.play)
     assert tab.session.state.view.playing
-    assert wait_for(lambda: not tab.session.state.view.playing, timeout=10)
+    # Generous: under load (8 helpers on 2 cores) each tick's redraw takes longer.
+    assert wait_for(lambda: not tab.session.state.view.playing, timeout=40)
     assert tab.session.state.view.step == 6
     assert tab.panels.step.play.label == "Play"
 
