@@ -36,6 +36,7 @@ class UploadNotices:
         self._latest: dict[str, str] = {}
         self._notices: dict[str, viser.NotificationHandle] = {}
         self._names: dict[str, str] = {}
+        self._last_ok: viser.NotificationHandle | None = None
         # Right after viser's own start handler (which the upload cap wraps in place):
         # when this one runs, the transfer is recorded, or refused at its start.
         connection: Any = client._websock_connection
@@ -107,6 +108,12 @@ class UploadNotices:
             self._names.pop(transfer, None)
         if notice is None:
             return False
+        with self._lock:
+            # One "received" at a time: seven files one per click are one growing
+            # story ("staged: 7 files"), not seven notifications.
+            previous, self._last_ok = self._last_ok, notice if ok else self._last_ok
+        if ok and previous is not None and not previous._impl.removed:
+            previous.remove()
         notice.title = title
         notice.body = body
         notice.loading = False
