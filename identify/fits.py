@@ -16,7 +16,7 @@ linear in the number of samples and cheap at a million points.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -48,6 +48,41 @@ GEOMETRIC_FIT_MAX_POINTS = 20_000
 """The geometric circle fit refines on at most this many evenly strided points:
 the orthogonal-distance optimum does not move measurably beyond it, and it keeps
 a million-sample recording interactive."""
+
+SWEEP_HYSTERESIS = 6.0
+"""A one-way sweep ends when the motion turns back by more than this many times the
+fit's noise (in angle about the axis, or distance along the line): noise alone turns
+back by that much about once in 10^8 samples, a real reversal by far more."""
+
+SWEEP_MIN_TURN = 0.01
+"""...and by more than this fraction of the whole span, so that sub-noise wiggles of
+an exact recording do not cut a sweep into pieces."""
+
+SIMILAR_SWEEPS = 0.8
+"""Two one-way sweeps going opposite ways whose lengths are within this ratio leave the
+joint's positive direction to chance: warn (a joint log settles it)."""
+
+ROBUST_SAMPLES = 4000
+"""The robust (outlier-trimming) fit iterates on at most this many evenly strided
+samples; the final inlier test then runs on all of them."""
+
+ROBUST_ITERATIONS = 30
+"""Most trim-and-refit rounds; the inlier set is usually stable after 3-6."""
+
+OUTLIER_SIGMAS = 5.0
+"""A sample farther than this many noise scales from the fitted circle or line is an
+outlier. The scale is the median distance / 1.1774 (the Rayleigh median: the distance
+of isotropic 2D Gaussian noise, radial x out-of-plane); beyond 5 scales a genuine
+sample falls with probability exp(-12.5) = 4e-6."""
+
+RAYLEIGH_MEDIAN = math.sqrt(2.0 * math.log(2.0))
+"""Median of a Rayleigh variable over its scale (1.1774)."""
+
+OUTLIER_FLOOR = 1e-3
+"""...and farther than this (m): a sample within 1 mm of the curve is never set aside.
+Real recordings have systematic residuals that are not Gaussian (the paper's Sawyer:
+up to 0.6 mm on a 0.05 mm RMS), while tracker outliers (reflections, swapped markers)
+land 5-50 mm off; exact recordings are fitted exactly as before."""
 
 
 @dataclass(frozen=True)
@@ -85,7 +120,17 @@ class AxisFit:
     """R: second over third singular value, how well the plane is determined
     (inf for exact points; the paper's recordings: 240 and up). P: NaN."""
     points: np.ndarray
-    """(N, 3) the points fitted (m), after any tracked-point offset."""
+    """(N, 3) the points fitted (m), after any tracked-point offset (outliers removed)."""
+    outliers: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    """(K, 3) samples set aside as outliers by the robust fit (m); empty when none."""
+    notes: tuple[str, ...] = ()
+    """What the fit decided that a user should know (outliers, direction evidence),
+    each without the joint number (the pipeline prefixes it)."""
+    warnings: tuple[str, ...] = ()
+    """Things to look at (opposite sweeps of similar length), without the joint number."""
+    direction_source: str = "sweep"
+    """What fixed the axis sign: ``sweep`` (longest monotonic sweep, or the paper's
+    rule), ``joint-log`` (joint values), ``orientation`` (the axis, from rotations)."""
 
 
 def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
@@ -171,19 +216,232 @@ def _circle_geometric(
     return result.x[:2], float(abs(result.x[2]))
 
 
-def fit_line(points: np.ndarray, source: str = "") -> AxisFit:
+@dataclass(frozen=True)
+class Sweep:
+    """The one-way stretches of a joint's motion (angle or distance against time)."""
+
+    sign: int
+    """+1 or -1: the direction of the longest one-way stretch."""
+    length: float
+    """Its length (rad or m)."""
+    opposite: float
+    """The longest stretch going the other way (0 when none)."""
+    count: int
+    """Number of one-way stretches (1 for a plain sweep, 3 for home-start-end-home)."""
+
+    def notes(self, unit: str, scale) -> list[str]:  # scale: Callable[[float], float]
+        """A note when the motion turned back (the sign came from the longest stretch)."""
+        if self.count <= 1:
+            return []
+        return [
+            f"the motion turned back ({self.count} one-way sweeps): positive direction from "
+            f"the longest, {scale(self.length):.1f} {unit}"
+        ]
+
+    @property
+    def ambiguous(self) -> bool:
+        """Opposite stretches of similar length: the sign is a guess."""
+        return self.opposite >= SIMILAR_SWEEPS * self.length > 0
+
+
+def longest_sweep(values: np.ndarray, hysteresis: float = 0.0) -> Sweep:
+    """Split a motion into one-way stretches and find the longest.
+
+    A stretch ends where the value turns back by more than the larger of
+    ``hysteresis`` and :data:`SWEEP_MIN_TURN` of the whole span (a zigzag filter,
+    so noise does not cut stretches; still periods add nothing to any stretch).
+
+    Args:
+        values: (N,) the joint's motion in recording order: unwrapped angle about
+            the axis (rad) or position along the line (m).
+        hysteresis: Smallest reversal taken as a real turn (same unit).
+    """
+    v = np.asarray(values, dtype=float).tolist()
+    if len(v) < 2:
+        return Sweep(1, 0.0, 0.0, 0)
+    h = max(float(hysteresis), SWEEP_MIN_TURN * (max(v) - min(v)))
+    runs: list[float] = []
+    start = ext = v[0]
+    lo = hi = v[0]
+    d = 0
+    for x in v[1:]:
+        if d == 0:
+            lo, hi = min(lo, x), max(hi, x)
+            if x - lo > h:
+                d, start, ext = 1, lo, x
+            elif hi - x > h:
+                d, start, ext = -1, hi, x
+        elif d > 0:
+            if x > ext:
+                ext = x
+            elif ext - x > h:
+                runs.append(ext - start)
+                d, start, ext = -1, ext, x
+        elif x < ext:
+            ext = x
+        elif x - ext > h:
+            runs.append(ext - start)
+            d, start, ext = 1, ext, x
+    if d != 0:
+        runs.append(ext - start)
+    if not runs:
+        net = v[-1] - v[0]
+        return Sweep(1 if net >= 0 else -1, abs(net), 0.0, 0)
+    best = max(runs, key=abs)
+    sign = 1 if best >= 0 else -1
+    opposite = max((abs(r) for r in runs if r * sign < 0), default=0.0)
+    return Sweep(sign, abs(best), opposite, len(runs))
+
+
+def _circle_model(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Centre, normal and radius of a plain least-squares circle (no checks), or None."""
+    centroid = points.mean(axis=0)
+    centred = points - centroid
+    try:
+        _, vecs = np.linalg.eigh(centred.T @ centred)
+        normal = vecs[:, 0]
+        bu, bv = _plane_basis(normal)
+        u, v = centred @ bu, centred @ bv
+        centre_uv, radius = _circle_algebraic([u - u.mean()], [v - v.mean()])
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    centre_uv = centre_uv + np.array([u.mean(), v.mean()])
+    centre = centroid + centre_uv[0] * bu + centre_uv[1] * bv
+    if not (np.isfinite(centre).all() and math.isfinite(radius)):
+        return None
+    return centre, normal, radius
+
+
+def _circle_distances(points: np.ndarray, model: tuple[np.ndarray, np.ndarray, float]):
+    centre, normal, radius = model
+    d = points - centre
+    h = d @ normal
+    radial = np.sqrt(np.maximum(np.einsum("ij,ij->i", d, d) - h * h, 0.0)) - radius
+    return np.hypot(radial, h)
+
+
+def _line_model(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    centroid = points.mean(axis=0)
+    centred = points - centroid
+    try:
+        _, vecs = np.linalg.eigh(centred.T @ centred)
+    except np.linalg.LinAlgError:
+        return None
+    return centroid, vecs[:, 2]
+
+
+def _line_distances(points: np.ndarray, model: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    centroid, direction = model
+    d = points - centroid
+    along = d @ direction
+    return np.sqrt(np.maximum(np.einsum("ij,ij->i", d, d) - along * along, 0.0))
+
+
+def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarray, float] | None:
+    """Which samples lie on one circle (R) or line (P): a trimmed least-squares fit.
+
+    Fit, measure every sample's distance to the curve, estimate the noise scale
+    from the median distance (robust to up to half the samples being bad), keep
+    the samples within :data:`OUTLIER_SIGMAS` scales (never closer than
+    :data:`OUTLIER_FLOOR`), refit, until the kept set stops changing. Runs on at
+    most :data:`ROBUST_SAMPLES` strided samples, then tests all of them.
+
+    Returns:
+        (mask of inliers, threshold in m), or None when no sample is an outlier
+        (or the geometry is too degenerate to say: the plain fit then reports it).
+    """
+    n = len(points)
+    if n < 4:
+        return None
+    sub = points[:: max(1, n // ROBUST_SAMPLES)]
+    fit_model = _line_model if joint_type == "P" else _circle_model
+    distances = _line_distances if joint_type == "P" else _circle_distances
+    keep = np.ones(len(sub), dtype=bool)
+    model = None
+    threshold = OUTLIER_FLOOR
+    for _ in range(ROBUST_ITERATIONS):
+        if keep.sum() < 3:
+            return None
+        model = fit_model(sub[keep])
+        if model is None:
+            return None
+        dist = distances(sub, model)  # type: ignore[arg-type]
+        scale = float(np.median(dist[keep])) / RAYLEIGH_MEDIAN
+        threshold = max(OUTLIER_SIGMAS * scale, OUTLIER_FLOOR)
+        new = dist <= threshold
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    assert model is not None
+    mask = distances(points, model) <= threshold  # type: ignore[arg-type]
+    # Stationary runs at the start and end (the robot had not moved yet, or had
+    # stopped) are kept whatever their distance: the paper's results use them.
+    for run in (_still_run(points, threshold), -_still_run(points[::-1], threshold)):
+        if run > 0:
+            mask[:run] = True
+        elif run < 0:
+            mask[run:] = True
+    if mask.all():
+        return None
+    return mask, threshold
+
+
+def _ambiguous(sweep: Sweep, unit: str, scale) -> str:
+    return (
+        f"sweeps of similar length go opposite ways ({scale(sweep.length):.1f} and "
+        f"{scale(sweep.opposite):.1f} {unit}): the positive direction (the longer one) is "
+        "uncertain; give a joint log (--joint-log) to settle it"
+    )
+
+
+def _still_run(points: np.ndarray, radius: float) -> int:
+    """How many samples at the start stay within ``radius`` of the first (0 if only it)."""
+    step = 256
+    for start in range(0, len(points), step):
+        far = np.linalg.norm(points[start : start + step] - points[0], axis=1) > radius
+        if far.any():
+            run = start + int(far.argmax())
+            return run if run > 1 else 0
+    return len(points)
+
+
+def _outlier_note(outliers: np.ndarray, total: int, distance: np.ndarray, threshold: float) -> str:
+    return (
+        f"{len(outliers)} of {total} samples set aside as outliers "
+        f"({distance.min() * 1e3:.1f}-{distance.max() * 1e3:.1f} mm off, median "
+        f"{np.median(distance) * 1e3:.1f} mm; threshold {threshold * 1e3:.2f} mm)"
+    )
+
+
+def fit_line(
+    points: np.ndarray, source: str = "", direction_rule: DirectionRule = "robust"
+) -> AxisFit:
     """Fit a prismatic joint's line (paper eq. 1-8).
 
-    The direction is oriented along the motion (first to last sample), which is
-    what the paper's requirement "motion in the positive direction" gives.
+    The direction is oriented along the motion, which is what the paper's
+    requirement "motion in the positive direction" gives: ``paper``: first to last
+    sample; ``robust``: along the longest one-way stretch (a take that goes out and
+    back ends where it began).
     """
     centroid, scatter = _scatter(points)
     sigma, vecs = _principal(scatter, len(points))
     if sigma[0] < MIN_SPREAD:
         raise GeometryError("all points are the same point: the joint did not move", source)
     direction = vecs[0]
-    if direction @ (points[-1] - points[0]) < 0:
-        direction = -direction
+    notes: list[str] = []
+    warnings: list[str] = []
+    if direction_rule == "paper":
+        if direction @ (points[-1] - points[0]) < 0:
+            direction = -direction
+    else:
+        stride = max(1, len(points) // ANGLE_SAMPLES)
+        along = (points[::stride] - centroid) @ direction
+        sweep = longest_sweep(along, SWEEP_HYSTERESIS * float(np.hypot(sigma[1], sigma[2])))
+        if sweep.sign < 0:
+            direction = -direction
+        notes.extend(sweep.notes("mm", lambda v: v * 1e3))
+        if sweep.ambiguous:
+            warnings.append(_ambiguous(sweep, "mm", lambda v: v * 1e3))
     lo, hi = np.inf, -np.inf
     for block in _chunks(points, centroid):
         along = direction @ block
@@ -199,6 +457,8 @@ def fit_line(points: np.ndarray, source: str = "") -> AxisFit:
         method="line",
         flatness=float("nan"),
         points=points,
+        notes=tuple(notes),
+        warnings=tuple(warnings),
     )
 
 
@@ -267,25 +527,36 @@ def fit_circle(
         offset += len(uc)
     kept.append(np.array([np.arctan2(v[-1][-1] - centre_uv[1], u[-1][-1] - centre_uv[0])]))
     angles = np.unwrap(np.concatenate(kept))
-    swept = angles[-1] - angles[0]
+    rms_radial = float(np.sqrt(radial_sq / len(points)))
+    notes: list[str] = []
+    warnings: list[str] = []
     if direction_rule == "paper":
         cross = np.cross(points[-1] - centroid, points[0] - centroid)
         flip = normal @ cross < 0
     else:
-        flip = swept < 0
+        # Out-and-back takes end where they began: the net angle says nothing, the
+        # longest one-way sweep does (angles grow right-handed about ``normal``).
+        noise_angle = rms_radial / radius if radius > 0 else 0.0
+        sweep = longest_sweep(angles, SWEEP_HYSTERESIS * noise_angle)
+        flip = sweep.sign < 0
+        notes.extend(sweep.notes("deg", math.degrees))
+        if sweep.ambiguous:
+            warnings.append(_ambiguous(sweep, "deg", math.degrees))
     if flip:
         normal = -normal
 
     return AxisFit(
         axis=JointAxis("R", centre, normal),
         radius=radius,
-        rms_radial=float(np.sqrt(radial_sq / len(points))),
+        rms_radial=rms_radial,
         rms_plane=float(np.sqrt(plane_sq / len(points))),
         span=float(angles.max() - angles.min()),
         samples=len(points),
         method=method,
         flatness=flatness,
         points=points,
+        notes=tuple(notes),
+        warnings=tuple(warnings),
     )
 
 
@@ -295,11 +566,112 @@ def fit_joint(
     method: CircleFit = "algebraic",
     direction_rule: DirectionRule = "robust",
     source: str = "",
+    *,
+    robust: bool = True,
+    joint_values: np.ndarray | None = None,
+    orientations: np.ndarray | None = None,
 ) -> AxisFit:
-    """Fit one joint's recording by its type (R: circle, P: line)."""
+    """Fit one joint's recording by its type (R: circle, P: line).
+
+    Args:
+        points: (N, 3) samples (m), in recording order.
+        joint_type: R or P.
+        method, direction_rule: As :func:`fit_circle`.
+        source: Name for error messages.
+        robust: Set aside outliers first (:func:`robust_inliers`); a recording
+            without any fits exactly as without this.
+        joint_values: (N,) the joint's own values per sample (a joint log): the
+            axis is signed so that they increase positively about / along it.
+        orientations: (N, 4) end-effector quaternions (x, y, z, w), base frame:
+            a revolute axis's direction then comes from the relative rotations
+            (:mod:`identify.orientation`), independent of the radius.
+
+    Raises:
+        GeometryError: when what remains after the outliers cannot be fitted.
+    """
+    found = robust_inliers(points, joint_type) if robust else None
+    kept = points
+    if found is not None:
+        mask = found[0]
+        kept = points[mask]
+        if len(kept) < 3:
+            raise GeometryError(
+                f"only {len(kept)} of {len(points)} samples lie on one "
+                f"{'line' if joint_type == 'P' else 'circle'}: nothing left to fit",
+                source,
+            )
+        joint_values = None if joint_values is None else np.asarray(joint_values)[mask]
+        orientations = None if orientations is None else np.asarray(orientations)[mask]
     if joint_type == "P":
-        return fit_line(points, source)
-    return fit_circle(points, method, direction_rule, source)
+        fit = fit_line(kept, source, direction_rule)
+    else:
+        fit = fit_circle(kept, method, direction_rule, source)
+        if orientations is not None:
+            from dhscope.identify.orientation import axis_from_orientations
+
+            fit = axis_from_orientations(fit, orientations)
+    if joint_values is not None:
+        fit = sign_by_joint_values(fit, joint_values)
+    if found is not None:
+        outliers = points[~found[0]]
+        distance = _axis_distances(outliers, fit)
+        note = _outlier_note(outliers, len(points), distance, found[1])
+        fit = replace(fit, outliers=outliers, warnings=(note, *fit.warnings))
+    return fit
+
+
+def _axis_distances(points: np.ndarray, fit: AxisFit) -> np.ndarray:
+    axis = fit.axis
+    if axis.joint_type == "P":
+        return _line_distances(points, (axis.point, axis.direction))
+    return _circle_distances(points, (axis.point, axis.direction, fit.radius))
+
+
+def joint_coordinate(fit: AxisFit, points: np.ndarray) -> np.ndarray:
+    """Each sample's coordinate about the fitted axis: unwrapped angle (R, rad,
+    right-handed about the direction) or position along it (P, m)."""
+    axis = fit.axis
+    d = np.asarray(points, dtype=float) - axis.point
+    if axis.joint_type == "P":
+        return d @ axis.direction
+    bu, bv = _plane_basis(axis.direction)
+    return np.unwrap(np.arctan2(d @ bv, d @ bu))
+
+
+def sign_by_joint_values(fit: AxisFit, joint_values: np.ndarray) -> AxisFit:
+    """Sign the axis so that the joint's own values grow positively about / along it.
+
+    The sign of the correlation between the joint values and the coordinate about
+    the axis decides; it holds for any motion (out and back, several sweeps).
+    """
+    q = np.asarray(joint_values, dtype=float)
+    along = joint_coordinate(fit, fit.points)
+    if len(q) != len(along) or len(q) < 2:
+        return fit
+    corr = float((q - q.mean()) @ (along - along.mean()))
+    if corr == 0.0:
+        return fit
+    axis = fit.axis
+    if corr < 0:
+        axis = JointAxis(axis.joint_type, axis.point, -axis.direction)
+    warnings = tuple(w for w in fit.warnings if "opposite ways" not in w)
+    return replace(
+        fit,
+        axis=axis,
+        direction_source="joint-log",
+        notes=(*fit.notes, "positive direction from the joint log"),
+        warnings=warnings,
+    )
+
+
+def fit_messages(fits) -> tuple[list[str], list[str]]:  # fits: Sequence[AxisFit] | None
+    """Per-joint notes and warnings of the fits, prefixed with the joint number."""
+    notes: list[str] = []
+    warnings: list[str] = []
+    for j, fit in enumerate(fits or (), start=1):
+        notes.extend(f"joint {j}: {n}" for n in fit.notes)
+        warnings.extend(f"joint {j}: {w}" for w in fit.warnings)
+    return notes, warnings
 
 
 __all__ = [
@@ -308,9 +680,19 @@ __all__ = [
     "GEOMETRIC_FIT_MAX_POINTS",
     "MIN_FLATNESS",
     "MIN_SPREAD",
+    "OUTLIER_FLOOR",
+    "OUTLIER_SIGMAS",
+    "SIMILAR_SWEEPS",
+    "SWEEP_HYSTERESIS",
     "AxisFit",
     "JointAxis",
+    "Sweep",
     "fit_circle",
     "fit_joint",
     "fit_line",
+    "fit_messages",
+    "joint_coordinate",
+    "longest_sweep",
+    "robust_inliers",
+    "sign_by_joint_values",
 ]

@@ -18,7 +18,7 @@ import numpy as np
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_joint
+from dhscope.identify.fits import AxisFit, JointAxis, fit_joint, fit_messages
 from dhscope.identify.frames import FrameStep, build_frames
 from dhscope.identify.kinematics import fk_deviation
 from dhscope.identify.lines import LineRelation
@@ -136,7 +136,17 @@ def fit_axes(
 
     def fit(job: tuple[np.ndarray, str, JointRecording]) -> AxisFit:
         p, jt, jr = job
-        return fit_joint(p, jt, conv.circle_fit, conv.direction_rule, jr.source)  # type: ignore[arg-type]
+        return fit_joint(
+            p,
+            jt,  # type: ignore[arg-type]
+            conv.circle_fit,
+            conv.direction_rule,
+            jr.source,
+            # The paper's rules reproduce its code, which fits every sample.
+            robust=conv.direction_rule == "robust",
+            joint_values=jr.joint_values,
+            orientations=jr.orientations,
+        )
 
     if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:
         return tuple(map(fit, jobs))
@@ -260,9 +270,9 @@ def identify_axes(
         table=table,
         conventions=conv,
         home=home_arr,
-        warnings=tuple(_warnings(fits, frames)),
+        warnings=(*fit_messages(fits)[1], *_warnings(fits, frames)),
         comparison=comparison,
-        notes=tuple(notes),
+        notes=(*notes, *fit_messages(fits)[0]),
     )
 
 

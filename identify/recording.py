@@ -26,6 +26,13 @@ class JointRecording:
     """File path or upload name the points came from (for messages)."""
     name: str = ""
     """Joint name, when known (``recording.yaml``, a URDF); else ``j1``, ``j2``..."""
+    times: np.ndarray | None = None
+    """(N,) sample times (s), when the file has them (tracker exports, takes)."""
+    orientations: np.ndarray | None = None
+    """(N, 4) end-effector quaternions (x, y, z, w) in the base frame, when the file
+    holds a rigid body's orientation; used for revolute axis directions."""
+    joint_values: np.ndarray | None = None
+    """(N,) this joint's own value per sample (rad, m), from a joint log."""
 
 
 @dataclass(frozen=True)
