@@ -46,6 +46,7 @@ import pyarrow.csv as pacsv
 import yaml
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.formats import is_tracker_file, read_tracker_recording
 from dhscope.identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
@@ -727,6 +728,7 @@ def read_recording(
     *,
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
 ) -> Recording:
     """Read a recording given as the CLI's SOURCE... arguments.
 
@@ -737,6 +739,7 @@ def read_recording(
         units: Unit of the point files (``auto`` decides; a ``units`` key in the yaml is
             used when this is ``auto``).
         max_bytes: Largest accepted point file, in bytes.
+        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body.
 
     Returns:
         The recording, points in metres.
@@ -768,6 +771,12 @@ def read_recording(
             raise RecordingError("a folder must be the only source given", str(source))
         if path.suffix.lower() in _YAML_SUFFIXES:
             raise RecordingError("a recording.yaml must be the only source given", str(source))
+    if any(is_tracker_file(s) for s in sources):  # Motive, Vicon, QTM, TRC, C3D, binary
+        return read_tracker_recording(
+            sources, units=units, marker=marker, max_bytes=max_bytes, decide=decide_units
+        )
+    if marker is not None:
+        raise RecordingError("--marker applies to tracker files (Motive, Vicon, ...)", "--marker")
     return _read_files([str(s) for s in sources], units, max_bytes, notes)
 
 

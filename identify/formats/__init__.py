@@ -1,0 +1,130 @@
+"""Tracker files in: OptiTrack Motive, Vicon Nexus, Qualisys QTM, TRC, C3D, Parquet,
+Feather and .npy, read by content (:mod:`.sniff`) into a :class:`Take`, then one
+marker or rigid body chosen, in metres, gaps dropped (:mod:`.take`).
+
+:func:`read_tracker_recording` is the one entry point the readers call: one
+recording per file (a single file may be a whole continuous take, which
+:mod:`identify.segment` splits into joints).
+"""
+
+from __future__ import annotations
+
+import stat
+from collections.abc import Sequence
+from pathlib import Path
+
+from dhscope.identify.errors import RecordingError
+from dhscope.identify.formats.binary import read_arrow_table, read_npy
+from dhscope.identify.formats.c3d import read_c3d
+from dhscope.identify.formats.motive import read_motive
+from dhscope.identify.formats.qtm import read_qtm
+from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS, Format, sniff, sniff_bytes
+from dhscope.identify.formats.take import Selected, Take, select
+from dhscope.identify.formats.trc import read_trc
+from dhscope.identify.formats.vicon import read_vicon
+from dhscope.identify.recording import JointRecording, Recording
+
+
+def parse_take(data: bytes, source: str, fmt: Format) -> Take:
+    """Parse a tracker file's bytes in the given format."""
+    if fmt == "motive":
+        return read_motive(data, source)
+    if fmt == "vicon":
+        return read_vicon(data, source)
+    if fmt == "qtm":
+        return read_qtm(data, source)
+    if fmt == "trc":
+        return read_trc(data, source)
+    if fmt == "c3d":
+        return read_c3d(data, source)
+    if fmt == "npy":
+        return read_npy(data, source)
+    return read_arrow_table(data, source, fmt)
+
+
+def read_take(path: str | Path, *, max_bytes: int) -> Take:
+    """Read a tracker file (any format :func:`sniff` knows).
+
+    Raises:
+        RecordingError: not a tracker file, too large, or malformed.
+    """
+    source = str(path)
+    path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
+    if not stat.S_ISREG(info.st_mode):
+        raise RecordingError("not a regular file", source)
+    if info.st_size > max_bytes:
+        raise RecordingError(
+            f"{info.st_size} bytes: larger than the {max_bytes} byte limit", source
+        )
+    fmt = sniff(path)
+    if fmt is None:
+        raise RecordingError("not a tracker file this program reads", source)
+    return parse_take(path.read_bytes(), source, fmt)
+
+
+def is_tracker_file(path: str | Path) -> bool:
+    """Whether a path is a tracker file (by content, or a tracker-only extension)."""
+    p = Path(path)
+    if p.suffix.lower() in TRACKER_EXTENSIONS:
+        return True
+    return p.is_file() and sniff(p) is not None
+
+
+def read_tracker_recording(
+    sources: Sequence[str | Path],
+    *,
+    units: str = "auto",
+    marker: str | None = None,
+    max_bytes: int,
+    decide=None,
+) -> Recording:
+    """One recording per tracker file (joint order = file order), in metres.
+
+    Args:
+        sources: Tracker files.
+        units: ``auto`` (each file's declared unit, else the magnitudes) or ``m`` /
+            ``mm`` overriding them.
+        marker: ``--marker``: the marker or rigid body tracked.
+        max_bytes: Largest file accepted.
+        decide: The readers' unit decision, for files that declare none.
+    """
+    joints, notes, units_seen = [], [], []
+    for i, source in enumerate(sources, start=1):
+        take = read_take(source, max_bytes=max_bytes)
+        chosen: Selected = select(take, marker=marker, units=units, decide=decide)
+        units_seen.append(chosen.unit)
+        notes.extend(chosen.notes)
+        joints.append(
+            JointRecording(
+                points=chosen.points,
+                source=str(source),
+                name=f"j{i}",
+                times=chosen.times,
+                orientations=chosen.orientations,
+            )
+        )
+    unit = "mm" if units_seen and all(u == "mm" for u in units_seen) else "m"
+    return Recording(
+        joints=tuple(joints),
+        unit=unit,  # type: ignore[arg-type]
+        unit_note="",  # said per file in the notes
+        notes=tuple(notes),
+    )
+
+
+__all__ = [
+    "Format",
+    "Selected",
+    "Take",
+    "is_tracker_file",
+    "parse_take",
+    "read_take",
+    "read_tracker_recording",
+    "select",
+    "sniff",
+    "sniff_bytes",
+]

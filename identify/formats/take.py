@@ -1,0 +1,252 @@
+"""What a tracker file holds once read: times, markers and rigid bodies, declared units.
+
+Every format reader (:mod:`identify.formats`) returns a :class:`Take`; this module
+owns what happens next, the same for every format: choosing the tracked marker or
+rigid body (``--marker``; static markers on the base ignored with a note; several
+moving ones refused with their names), dropping gap samples (blank or NaN cells)
+and counting them, and the length unit (the file's own header, ``--units``
+overriding it, the magnitudes when the file declares none).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from dhscope.identify.errors import RecordingError
+
+UpAxis = Literal["X", "Y", "Z"]
+"""The vertical axis of a tracker's world frame (the identification needs none: the
+base frame comes from axis 1; it is reported so the numbers can be read)."""
+
+METRES_PER_UNIT: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+"""Length units tracker files declare, in metres."""
+
+_UNIT_WORDS: dict[str, str] = {
+    "m": "m",
+    "meter": "m",
+    "meters": "m",
+    "metre": "m",
+    "metres": "m",
+    "cm": "cm",
+    "centimeter": "cm",
+    "centimeters": "cm",
+    "centimetre": "cm",
+    "centimetres": "cm",
+    "mm": "mm",
+    "millimeter": "mm",
+    "millimeters": "mm",
+    "millimetre": "mm",
+    "millimetres": "mm",
+}
+
+STATIC_SPAN = 5e-3
+"""A marker whose positions span less than this (m, largest axis) did not move with
+the arm: it is on the base or the floor, and ignored (with a note)."""
+
+MIN_VALID_SAMPLES = 3
+"""A marker needs this many samples without gaps to trace anything."""
+
+
+def unit_from_word(word: str, source: str, where: str) -> str:
+    """The unit (m, cm, mm) a header names, e.g. ``Millimeters``; refused if unknown."""
+    key = word.strip().strip('"').lower()
+    if key not in _UNIT_WORDS:
+        raise RecordingError(f"unknown length unit {word.strip()!r} in {where}", source)
+    return _UNIT_WORDS[key]
+
+
+@dataclass(frozen=True)
+class Take:
+    """A tracker file's content in the file's own unit, gaps as NaN."""
+
+    source: str
+    """File path (for messages)."""
+    format: str
+    """Which format it was read as (``motive``, ``vicon``, ``qtm``, ``trc``, ``c3d``,
+    ``parquet``, ``feather``, ``npy``)."""
+    markers: dict[str, np.ndarray]
+    """Name -> (N, 3) positions, file unit, NaN where the marker was not seen."""
+    times: np.ndarray | None = None
+    """(N,) sample times (s), from the file or its rate; None when it has neither."""
+    rotations: dict[str, np.ndarray] = field(default_factory=dict)
+    """Rigid-body name -> (N, 4) orientation quaternions (x, y, z, w)."""
+    rigid_bodies: tuple[str, ...] = ()
+    """Names in ``markers`` that are rigid bodies (their pose's position)."""
+    unit: str | None = None
+    """The declared length unit (m, cm, mm), None when the file declares none."""
+    unit_where: str = ""
+    """Where the unit was declared, for the report (e.g. ``Length Units``)."""
+    up_axis: UpAxis | None = None
+    """The world frame's vertical axis, when known."""
+    up_where: str = ""
+    """How it is known (``header``, ``the format's default``)."""
+    rate: float | None = None
+    """Sample rate (Hz), when declared."""
+
+
+@dataclass(frozen=True)
+class Selected:
+    """The tracked marker or rigid body of a take, in metres, gaps dropped."""
+
+    name: str
+    """The marker or rigid body."""
+    points: np.ndarray
+    """(N, 3) positions (m)."""
+    times: np.ndarray | None
+    """(N,) times (s) of those samples."""
+    orientations: np.ndarray | None
+    """(N, 4) quaternions (x, y, z, w) of a rigid body, else None."""
+    unit: str
+    """The file's unit (m, cm, mm)."""
+    notes: tuple[str, ...]
+    """What was decided: unit, up axis, marker, static markers, gaps."""
+
+
+def _span(points: np.ndarray) -> float:
+    valid = points[np.isfinite(points).all(axis=1)]
+    if len(valid) == 0:
+        return 0.0
+    return float(np.ptp(valid, axis=0).max())
+
+
+def select(
+    take: Take,
+    *,
+    marker: str | None = None,
+    units: str = "auto",
+    decide: object = None,
+) -> Selected:
+    """Choose the tracked marker, convert it to metres and drop its gaps.
+
+    Args:
+        take: What the file holds.
+        marker: ``--marker``: the marker or rigid body to use (exact name, or the
+            part after ``Subject:``); None chooses the one that moves.
+        units: ``auto`` (the file's declared unit, else the magnitudes), ``m`` or
+            ``mm`` (override the file).
+        decide: ``readers.decide_units``-like callable for files without a unit.
+
+    Raises:
+        RecordingError: unknown marker, several moving markers, nothing moving,
+            too few samples without gaps.
+    """
+    names = list(take.markers)
+    if not names:
+        raise RecordingError(f"no markers or rigid bodies in this {take.format} file", take.source)
+    scale_guess = METRES_PER_UNIT.get(take.unit or "m", 1.0)
+    notes: list[str] = []
+    if marker is not None:
+        chosen = _match(marker, names, take)
+    else:
+        moving = [n for n in names if _span(take.markers[n]) * scale_guess >= STATIC_SPAN]
+        static = [n for n in names if n not in moving]
+        bodies = [n for n in moving if n in take.rigid_bodies]
+        if len(bodies) == 1:
+            chosen = bodies[0]
+            others = [n for n in moving if n != chosen]
+            if others:
+                notes.append(
+                    f"rigid body {chosen} used; its and other moving markers ignored: "
+                    + ", ".join(others)
+                )
+        elif len(moving) == 1:
+            chosen = moving[0]
+        elif not moving:
+            raise RecordingError(
+                f"no marker moved by {STATIC_SPAN * 1e3:g} mm or more: " + ", ".join(names),
+                take.source,
+            )
+        else:
+            raise RecordingError(
+                f"{len(moving)} moving markers ({', '.join(moving)}): choose one with --marker",
+                take.source,
+            )
+        if static:
+            notes.append(
+                f"static markers ignored (moved < {STATIC_SPAN * 1e3:g} mm): " + ", ".join(static)
+            )
+    points = np.asarray(take.markers[chosen], dtype=float)
+    quats = take.rotations.get(chosen)
+    valid = np.isfinite(points).all(axis=1)
+    if quats is not None:
+        valid &= np.isfinite(quats).all(axis=1) & (np.abs(quats).sum(axis=1) > 0)
+    gaps = int((~valid).sum())
+    if valid.sum() < MIN_VALID_SAMPLES:
+        raise RecordingError(
+            f"marker {chosen}: only {int(valid.sum())} of {len(points)} samples without gaps",
+            take.source,
+        )
+    unit, unit_note = _unit(take, units, points[valid], decide)
+    metres = points[valid] * METRES_PER_UNIT[unit]
+    times = None if take.times is None else np.asarray(take.times, dtype=float)[valid]
+    notes.insert(0, unit_note)
+    kind = "rigid body" if chosen in take.rigid_bodies else "marker"
+    notes.insert(1, f"{take.format} file, {kind} {chosen}")
+    if take.up_axis:
+        notes.append(f"up axis {take.up_axis} ({take.up_where}); the base frame comes from axis 1")
+    if gaps:
+        notes.append(f"{gaps} of {len(points)} samples with gaps (not seen) dropped")
+    if quats is not None:
+        notes.append("orientation present: revolute axis directions from it")
+    return Selected(
+        name=chosen,
+        points=np.ascontiguousarray(metres),
+        times=times,
+        orientations=None if quats is None else np.asarray(quats, dtype=float)[valid],
+        unit=unit,
+        notes=tuple(f"{_short(take.source)}: {n}" for n in notes),
+    )
+
+
+def _short(source: str) -> str:
+    return source.replace("\\", "/").rsplit("/", 1)[-1]
+
+
+def _match(marker: str, names: list[str], take: Take) -> str:
+    if marker in names:
+        return marker
+    tails = [n for n in names if n.rsplit(":", 1)[-1] == marker]
+    if len(tails) == 1:
+        return tails[0]
+    raise RecordingError(
+        f"no marker or rigid body {marker!r}; the file has: " + ", ".join(names), take.source
+    )
+
+
+def _unit(take: Take, units: str, points: np.ndarray, decide) -> tuple[str, str]:
+    if units not in ("auto", "m", "mm"):
+        raise RecordingError(f"units must be auto, m or mm, not {units!r}", "--units")
+    if units != "auto":
+        note = f"units: {units} (given)"
+        if take.unit and take.unit != units:
+            note += f"; overrides {take.unit} declared in {take.unit_where}"
+        return units, note
+    if take.unit:
+        return take.unit, f"units: {take.unit} (from {take.unit_where})"
+    if decide is None:
+        return "m", "units: m (the file declares none)"
+    unit, note = decide([points], "auto")  # type: ignore[operator]
+    return unit, note + " (the file declares none)"
+
+
+def times_from_rate(count: int, rate: float | None) -> np.ndarray | None:
+    """Sample times from a declared rate, when positive and finite."""
+    if rate is None or not math.isfinite(rate) or rate <= 0:
+        return None
+    return np.arange(count, dtype=float) / rate
+
+
+__all__ = [
+    "METRES_PER_UNIT",
+    "STATIC_SPAN",
+    "Selected",
+    "Take",
+    "UpAxis",
+    "select",
+    "times_from_rate",
+    "unit_from_word",
+]

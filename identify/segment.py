@@ -1,0 +1,483 @@
+"""One continuous take into one sweep per joint.
+
+Engineers record one long take in which they jog each joint in turn, out and back
+(home -> start -> end -> home), with pauses. This module finds, in the tracked
+point's motion alone:
+
+1. the still periods and the moving segments: the speed of the median-filtered
+   positions (single-sample spikes do not move it) against a threshold between the
+   still level and the moving level of the take;
+2. which consecutive segments belong to one joint: their union lies on one circle
+   (R) or one line (P) within the take's noise (measured in its still periods);
+3. the n sweeps, in joint order, each from the start of its first segment to the
+   end of its last, and refuses (naming what it found) when there are not n.
+
+With a joint log (:func:`read_joint_log`: time-stamped joint values, e.g. a UR RTDE
+or ROS ``joint_states`` CSV) the sweeps come from the log instead: the joint whose
+value moves is the joint, and each sample's joint value is attached (it then signs
+the axis, :func:`identify.fits.sign_by_joint_values`).
+
+:func:`split_take` returns a :class:`TakeSplit` with the speed series and the
+segments, which is what a timeline of the take draws (:func:`take_timeline`).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import median_filter
+
+from dhscope.identify.errors import RecordingError
+from dhscope.identify.fits import (
+    RAYLEIGH_MEDIAN,
+    _circle_distances,
+    _circle_model,
+    _line_distances,
+    _line_model,
+    robust_inliers,
+)
+from dhscope.identify.recording import JointRecording, Recording
+
+SPIKE_FILTER = 5
+"""Samples in the running median taken of the positions before the speed: removes
+spikes up to 2 samples long (a marker swapped for a moment)."""
+
+SPEED_WINDOW_S = 0.05
+"""Half-width (s) of the central difference behind the speed: averages tracker noise
+down without blurring the starts and stops of a jog (which take ~0.2 s)."""
+
+MOVING_FRACTION = 0.05
+"""Moving = speed above the still level plus this fraction of (moving - still level)..."""
+
+STILL_FACTOR = 4.0
+"""...or above this many times the still level, whichever is lower: a wrist joint
+sweeping a point 5 mm off its axis moves at 1/50 of the shoulder's speed, still far
+above the noise (the still level is the noise's speed). The slow ends of each move
+fall below and are added back by :data:`EDGE_FACTOR`."""
+
+EDGE_FACTOR = 2.0
+"""Segments are widened while the speed stays above this many times the still level."""
+
+MIN_MOVE_S = 0.15
+"""Moving runs shorter than this (s) are noise or a bump, not a jog."""
+
+MIN_STILL_S = 0.1
+"""Still runs shorter than this (s) inside a motion are a reversal, not a pause."""
+
+SAME_CURVE_SIGMAS = 6.0
+"""Consecutive segments are one joint when the median distance of their union to one
+circle (or line) is under this many noise scales..."""
+
+SAME_CURVE_FLOOR = 3e-4
+"""...or under this (m): two joints' arcs through the same home point are centimetres
+apart a few degrees out, while one joint's out and back legs lie on one circle."""
+
+STILL_LEVEL_PERCENTILE = 10.0
+"""Percentile of the speed taken as the still level (takes pause between joints)."""
+
+MOVING_LEVEL_PERCENTILE = 95.0
+"""Percentile of the speed taken as the moving level."""
+
+MAX_NOISE_SAMPLES = 50_000
+"""Still samples used for the noise scale (strided)."""
+
+MAXWELL_MEDIAN = 1.5382
+"""Median of the length of an isotropic 3D Gaussian over its per-axis sigma."""
+
+LOG_MOVING_FRACTION = 0.02
+"""Joint log: a joint moves where its speed exceeds this fraction of its peak."""
+
+ROS_NANOSECONDS = 1e6
+"""Joint-log time steps larger than this are nanoseconds (ROS stamps), not seconds."""
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One moving stretch of the take, with the joint it was given to."""
+
+    start: int
+    """First sample index."""
+    end: int
+    """One past the last sample index."""
+    t_start: float
+    """Time of the first sample (s)."""
+    t_end: float
+    """Time of the last sample (s)."""
+    joint: int
+    """Joint (1-based) the segment belongs to; 0 before grouping."""
+
+
+@dataclass(frozen=True)
+class TakeSplit:
+    """The take split into joints, and what the split saw (for reports and a timeline)."""
+
+    times: np.ndarray
+    """(N,) sample times (s)."""
+    speed: np.ndarray
+    """(N,) speed of the tracked point (m/s), spike-filtered and smoothed."""
+    threshold: float
+    """Speed above which a sample is moving (m/s)."""
+    noise: float
+    """Per-axis noise scale measured in the still periods (m)."""
+    segments: tuple[Segment, ...]
+    """Moving segments, in time order, each with its joint."""
+    sweeps: tuple[Segment, ...]
+    """Per joint (in joint order): from its first segment's start to its last's end."""
+    source: str = "split by motion"
+    """``split by motion`` or ``joint log FILE``."""
+
+    def notes(self) -> list[str]:
+        """One line per sweep: where it starts and ends."""
+        spans = ", ".join(
+            f"j{s.joint} {s.t_start:.2f}-{s.t_end:.2f} s ({s.end - s.start} samples)"
+            for s in self.sweeps
+        )
+        return [
+            f"take {self.source}: {len(self.segments)} moving segments, "
+            f"{len(self.sweeps)} sweeps: {spans}"
+        ]
+
+
+def _times(times: np.ndarray | None, count: int) -> tuple[np.ndarray, bool]:
+    if times is None or len(times) != count or not np.isfinite(times).all():
+        return np.arange(count, dtype=float), False
+    t = np.asarray(times, dtype=float)
+    if (np.diff(t) <= 0).any():
+        return np.arange(count, dtype=float), False
+    return t, True
+
+
+def speed_series(points: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Speed (m/s) of the spike-filtered positions, by central differences over
+    :data:`SPEED_WINDOW_S` either side."""
+    filtered = median_filter(points, size=(SPIKE_FILTER, 1), mode="nearest")
+    dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
+    w = max(1, round(SPEED_WINDOW_S / dt)) if dt > 0 else 1
+    n = len(points)
+    lo = np.clip(np.arange(n) - w, 0, n - 1)
+    hi = np.clip(np.arange(n) + w, 0, n - 1)
+    span = np.maximum(times[hi] - times[lo], 1e-12)
+    return np.linalg.norm(filtered[hi] - filtered[lo], axis=1) / span
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of the runs of True."""
+    padded = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return [(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
+
+
+def moving_segments(
+    points: np.ndarray, times: np.ndarray
+) -> tuple[list[tuple[int, int]], np.ndarray, float, float]:
+    """Moving runs (start, end), the speed, the threshold and the noise scale."""
+    speed = speed_series(points, times)
+    still_level = float(np.percentile(speed, STILL_LEVEL_PERCENTILE))
+    moving_level = float(np.percentile(speed, MOVING_LEVEL_PERCENTILE))
+    threshold = min(
+        still_level + MOVING_FRACTION * (moving_level - still_level), STILL_FACTOR * still_level
+    )
+    moving = speed > threshold
+    # Close short pauses (reversals), then drop short moves (bumps).
+    for a, b in _runs(~moving):
+        if a > 0 and b < len(moving) and times[b - 1] - times[a] < MIN_STILL_S:
+            moving[a:b] = True
+    runs = [(a, b) for a, b in _runs(moving) if times[b - 1] - times[a] >= MIN_MOVE_S]
+    edge = min(EDGE_FACTOR * still_level, threshold)
+    widened = []
+    for a, b in runs:
+        while a > 0 and speed[a - 1] > edge:
+            a -= 1
+        while b < len(speed) and speed[b] > edge:
+            b += 1
+        widened.append((a, b))
+    merged: list[tuple[int, int]] = []
+    for a, b in widened:
+        if merged and a <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(b, merged[-1][1]))
+        else:
+            merged.append((a, b))
+    still = np.ones(len(points), dtype=bool)
+    for a, b in merged:
+        still[a:b] = False
+    return merged, speed, threshold, _still_noise(points, still)
+
+
+def _still_noise(points: np.ndarray, still: np.ndarray) -> float:
+    """Per-axis noise scale from the spread of each still run about its median."""
+    dev = []
+    for a, b in _runs(still):
+        if b - a >= 5:
+            block = points[a:b]
+            dev.append(np.linalg.norm(block - np.median(block, axis=0), axis=1))
+    if not dev:
+        return 0.0
+    all_dev = np.concatenate(dev)[:: max(1, sum(map(len, dev)) // MAX_NOISE_SAMPLES)]
+    return float(np.median(all_dev)) / MAXWELL_MEDIAN
+
+
+def _same_curve(
+    group: np.ndarray, segment: np.ndarray, joint_type: str, tolerance: float
+) -> bool:
+    """Whether a segment continues a group's curve: one robust fit of both, and the
+    median distance of each part to it within ``tolerance`` (each part on its own:
+    a short leg of the next joint must not pass as the group's outliers)."""
+    union = np.concatenate([group, segment])
+    sub = union[:: max(1, len(union) // 4000)]
+    if len(sub) < 4:
+        return True
+    found = robust_inliers(sub, joint_type)  # type: ignore[arg-type]
+    fitted = sub if found is None else sub[found[0]]
+    model = _line_model(fitted) if joint_type == "P" else _circle_model(fitted)
+    if model is None:
+        return False
+    distances = _line_distances if joint_type == "P" else _circle_distances
+    for part in (group, segment):
+        part = part[:: max(1, len(part) // 2000)]
+        if float(np.median(distances(part, model))) > tolerance:  # type: ignore[arg-type]
+            return False
+    return True
+
+
+def split_take(
+    points: np.ndarray,
+    times: np.ndarray | None,
+    joint_types: str,
+    *,
+    source: str = "take",
+) -> TakeSplit:
+    """Split a continuous take into one sweep per joint, by its motion alone.
+
+    Args:
+        points: (N, 3) tracked point (m), in time order.
+        times: (N,) times (s), or None (the sample index is used, said in seconds).
+        joint_types: R/P per joint: the number of sweeps expected and each one's curve.
+        source: The file, for messages.
+
+    Raises:
+        RecordingError: the take does not split into ``len(joint_types)`` sweeps.
+    """
+    points = np.asarray(points, dtype=float)
+    t, _ = _times(times, len(points))
+    n = len(joint_types)
+    runs, speed, threshold, noise = moving_segments(points, t)
+    if not runs:
+        raise RecordingError("the take has no moving segment: did the robot move?", source)
+    tolerance = max(SAME_CURVE_SIGMAS * RAYLEIGH_MEDIAN * noise, SAME_CURVE_FLOOR)
+    groups: list[list[tuple[int, int]]] = []
+    for run in runs:
+        if groups and len(groups) <= n:
+            joint_type = joint_types[len(groups) - 1]
+            group = np.concatenate([points[a:b] for a, b in groups[-1]])
+            if _same_curve(group, points[run[0] : run[1]], joint_type, tolerance):
+                groups[-1].append(run)
+                continue
+        groups.append([run])
+    segments = tuple(
+        Segment(a, b, float(t[a]), float(t[b - 1]), j)
+        for j, group in enumerate(groups, start=1)
+        for a, b in group
+    )
+    if len(groups) != n:
+        found = "; ".join(
+            f"{t[g[0][0]]:.2f}-{t[g[-1][1] - 1]:.2f} s"
+            + (f" ({len(g)} segments)" if len(g) > 1 else "")
+            for g in groups
+        )
+        raise RecordingError(
+            f"the take splits into {len(groups)} sweeps, not the {n} joints expected "
+            f"({found}); give a joint log (--joint-log) or one file per joint",
+            source,
+        )
+    sweeps = tuple(
+        Segment(g[0][0], g[-1][1], float(t[g[0][0]]), float(t[g[-1][1] - 1]), j)
+        for j, g in enumerate(groups, start=1)
+    )
+    return TakeSplit(t, speed, threshold, noise, segments, sweeps)
+
+
+@dataclass(frozen=True)
+class JointLog:
+    """Time-stamped joint values (a robot controller's log)."""
+
+    times: np.ndarray
+    """(M,) times (s)."""
+    values: np.ndarray
+    """(M, n) joint values (rad, m), joint order."""
+    source: str
+    """The file."""
+
+
+_TIME_NAMES = ("time", "timestamp", "t", "%time", "field.header.stamp", "stamp", "time_s")
+
+
+def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
+    """Read a joint log CSV: a header row, a time column, one column per joint.
+
+    Joint columns, in order of preference: UR RTDE's ``actual_q_0..``, ROS's
+    ``field.position0..`` / ``position_0..``, else every other numeric column
+    (there must then be exactly ``n_joints``). Times in nanoseconds (ROS stamps)
+    are converted to seconds.
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordingError(f"cannot read the joint log: {exc}", source) from None
+    first = text.split("\n", 1)[0]
+    delimiter = "\t" if "\t" in first else ("," if "," in first else " ")
+    header = [h.strip().strip('"') for h in first.split(delimiter if delimiter != " " else None)]
+    try:
+        table = np.loadtxt(
+            io.StringIO(text),
+            delimiter=None if delimiter == " " else delimiter,
+            skiprows=1,
+            ndmin=2,
+        )
+    except ValueError as exc:
+        raise RecordingError(f"joint log is not a numeric table ({exc})", source) from None
+    if table.shape[1] != len(header):
+        raise RecordingError(
+            f"joint log rows have {table.shape[1]} columns, the header {len(header)}", source
+        )
+    lower = [h.lower() for h in header]
+    time_col = next((i for i, h in enumerate(lower) if h in _TIME_NAMES), 0)
+    joint_cols = [i for i, h in enumerate(lower) if h.startswith("actual_q_")]
+    if not joint_cols:
+        joint_cols = [i for i, h in enumerate(lower) if "position" in h]
+    if not joint_cols:
+        joint_cols = [i for i in range(len(header)) if i != time_col]
+    if len(joint_cols) != n_joints:
+        raise RecordingError(
+            f"joint log has {len(joint_cols)} joint columns "
+            f"({', '.join(header[i] for i in joint_cols)}), the robot {n_joints} joints",
+            source,
+        )
+    times = table[:, time_col].astype(float)
+    if len(times) > 1 and float(np.median(np.diff(times))) > ROS_NANOSECONDS:
+        times = times * 1e-9
+    if len(times) < 2 or (np.diff(times) <= 0).any():
+        raise RecordingError("joint log times must increase", source)
+    return JointLog(times - times[0], table[:, joint_cols], source)
+
+
+def split_by_joint_log(
+    points: np.ndarray, times: np.ndarray | None, joint_types: str, log: JointLog, source: str
+) -> tuple[TakeSplit, np.ndarray]:
+    """Split a take by a joint log: each joint's sweep is where its value moves.
+
+    The log's clock is aligned to the take's by the first motion in each (tracker
+    and controller clocks are rarely shared).
+
+    Returns:
+        The split and the (N, n) joint values at the take's samples.
+    """
+    points = np.asarray(points, dtype=float)
+    t, has_times = _times(times, len(points))
+    if not has_times:
+        raise RecordingError("a joint log needs the take's sample times", source)
+    n = len(joint_types)
+    if log.values.shape[1] != n:
+        raise RecordingError(
+            f"joint log has {log.values.shape[1]} joints, expected {n}", log.source
+        )
+    runs, speed, threshold, noise = moving_segments(points, t)
+    q_speed = np.abs(np.gradient(log.values, log.times, axis=0))
+    peak = q_speed.max(axis=0)
+    if (peak <= 0).any():
+        still = [str(j + 1) for j in np.flatnonzero(peak <= 0)]
+        raise RecordingError(f"joint log: joint(s) {', '.join(still)} never move", log.source)
+    moving_log = q_speed > LOG_MOVING_FRACTION * peak
+    first_log = float(log.times[np.flatnonzero(moving_log.any(axis=1))[0]])
+    offset = (float(t[runs[0][0]]) if runs else float(t[0])) - first_log
+    log_t = log.times + offset
+    q = np.column_stack([np.interp(t, log_t, log.values[:, j]) for j in range(n)])
+    sweeps = []
+    for j in range(n):
+        moving = moving_log[:, j]
+        t0, t1 = log_t[np.flatnonzero(moving)[[0, -1]]]
+        a, b = int(np.searchsorted(t, t0)), int(np.searchsorted(t, t1, side="right"))
+        if b - a < 3:
+            raise RecordingError(
+                f"joint {j + 1} moves at {t0:.2f}-{t1:.2f} s in the log, outside the take",
+                log.source,
+            )
+        sweeps.append(Segment(a, b, float(t[a]), float(t[b - 1]), j + 1))
+    split = TakeSplit(
+        t, speed, threshold, noise, tuple(sweeps), tuple(sweeps), f"joint log {log.source}"
+    )
+    return split, q
+
+
+def split_recording(
+    recording: Recording, joint_types: str, joint_log: str | Path | None = None
+) -> tuple[Recording, TakeSplit]:
+    """A one-file take -> one recording per joint (orientation and joint values kept)."""
+    if recording.n_joints != 1:
+        raise RecordingError(
+            f"a continuous take is one file; {recording.n_joints} were given", "sources"
+        )
+    take = recording.joints[0]
+    if joint_log is not None:
+        log = read_joint_log(joint_log, len(joint_types))
+        split, q = split_by_joint_log(take.points, take.times, joint_types, log, take.source)
+    else:
+        split, q = split_take(take.points, take.times, joint_types, source=take.source), None
+    joints = []
+    for sweep in split.sweeps:
+        sl = slice(sweep.start, sweep.end)
+        joints.append(
+            JointRecording(
+                points=take.points[sl],
+                source=f"{take.source} [{sweep.t_start:.2f}-{sweep.t_end:.2f} s]",
+                name=f"j{sweep.joint}",
+                times=split.times[sl],
+                orientations=None if take.orientations is None else take.orientations[sl],
+                joint_values=None if q is None else q[sl, sweep.joint - 1],
+            )
+        )
+    notes = (*recording.notes, *split.notes())
+    return replace(recording, joints=tuple(joints), notes=notes), split
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """What a timeline of the take draws: speed against time, segments by joint."""
+
+    times: np.ndarray
+    """(N,) s."""
+    speed: np.ndarray
+    """(N,) m/s."""
+    threshold: float
+    """The moving threshold (m/s), a horizontal line."""
+    segments: tuple[tuple[float, float, int], ...]
+    """(t_start, t_end, joint) per moving segment: the coloured spans (editable
+    boundaries: pass edited sweeps back as ``JointRecording`` slices)."""
+
+
+def take_timeline(split: TakeSplit) -> Timeline:
+    """The timeline of a split take, for the viewer (which draws it)."""
+    return Timeline(
+        split.times,
+        split.speed,
+        split.threshold,
+        tuple((s.t_start, s.t_end, s.joint) for s in split.segments),
+    )
+
+
+__all__ = [
+    "JointLog",
+    "Segment",
+    "TakeSplit",
+    "Timeline",
+    "moving_segments",
+    "read_joint_log",
+    "speed_series",
+    "split_by_joint_log",
+    "split_recording",
+    "split_take",
+    "take_timeline",
+]
