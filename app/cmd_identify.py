@@ -31,6 +31,7 @@ from dhscope.identify.readers import read_recording
 from dhscope.identify.recording import Recording
 from dhscope.identify.report import format_text, to_document
 from dhscope.identify.robots import RobotModel, load_robot
+from dhscope.identify.segment import is_take, split_recording
 from dhscope.identify.urdf import load_chain, model_identification
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
@@ -70,6 +71,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="J:x,y,z",
         help="subtract x,y,z (m, base frame) from joint J's points; repeatable",
     )
+    tracker = p.add_argument_group("tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy)")
+    tracker.add_argument(
+        "--marker", metavar="NAME", help="the marker or rigid body tracked (several move)"
+    )
+    tracker.add_argument(
+        "--joint-log",
+        metavar="FILE",
+        type=Path,
+        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by",
+    )
     p.add_argument("--base-link", help="URDF source: first link of the chain")
     p.add_argument("--end-link", help="URDF source: last link of the chain")
     p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
@@ -84,7 +95,7 @@ def _load_robot(name: str) -> RobotModel:
 
 def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
     """Read the recording and settle joint types, home, nominal and offsets."""
-    recording = read_recording(args.sources, units=args.units)
+    recording = read_recording(args.sources, units=args.units, marker=args.marker)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
 
@@ -97,6 +108,8 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
         joint_types, origin = robot.joint_types, f"--robot {args.robot}"
     else:
         joint_types, origin = "R" * recording.n_joints, "--joint-types"
+    if args.joint_log is not None or is_take(recording, joint_types):
+        recording, _ = split_recording(recording, joint_types, args.joint_log)
     if len(joint_types) != recording.n_joints:
         raise InputError(
             f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
@@ -149,6 +162,8 @@ def model_dh(args: argparse.Namespace) -> Identification:
             ("--joint-types", args.joint_types),
             ("--tracked-offset", args.tracked_offset),
             ("--units", args.units != "auto"),
+            ("--marker", args.marker),
+            ("--joint-log", args.joint_log),
         )
         if given
     ]

@@ -219,9 +219,7 @@ def _still_noise(points: np.ndarray, still: np.ndarray) -> float:
     return float(np.median(all_dev)) / MAXWELL_MEDIAN
 
 
-def _same_curve(
-    group: np.ndarray, segment: np.ndarray, joint_type: str, tolerance: float
-) -> bool:
+def _same_curve(group: np.ndarray, segment: np.ndarray, joint_type: str, tolerance: float) -> bool:
     """Whether a segment continues a group's curve: one robust fit of both, and the
     median distance of each part to it within ``tolerance`` (each part on its own:
     a short leg of the next joint must not pass as the group's outliers)."""
@@ -412,6 +410,14 @@ def split_by_joint_log(
     return split, q
 
 
+def is_take(recording: Recording, joint_types: str, joint_log: object = None) -> bool:
+    """Whether a recording is one continuous take to split: one file with sample
+    times (a tracker export) and several joints expected, or a joint log given."""
+    if recording.n_joints != 1 or recording.joints[0].times is None:
+        return False
+    return len(joint_types) > 1 or joint_log is not None
+
+
 def split_recording(
     recording: Recording, joint_types: str, joint_log: str | Path | None = None
 ) -> tuple[Recording, TakeSplit]:
@@ -473,6 +479,7 @@ __all__ = [
     "Segment",
     "TakeSplit",
     "Timeline",
+    "is_take",
     "moving_segments",
     "read_joint_log",
     "speed_series",

@@ -1,0 +1,183 @@
+"""Tracker formats: each written file gives the same table as the plain CSV of its points.
+
+Truth: a simulated UR3 (the paper's protocol, 0.05 mm noise) written per joint as plain
+``t,x,y,z`` CSV and as each tracker format, with a static base marker, gaps (blank /
+NaN / QTM zeros) and the system's own units; the tables must agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dhscope.app.cli import main
+from dhscope.identify.conventions import RECOMMENDED
+from dhscope.identify.errors import RecordingError
+from dhscope.identify.formats import read_take, sniff
+from dhscope.identify.pipeline import identify
+from dhscope.identify.readers import read_recording
+from dhscope.identify.robots import load_robot
+from dhscope.identify.simulate import simulate
+from tests import tracker_files as tf
+
+GAP_EVERY = 37
+"""Every 37th sample is a gap (occluded) in the tracker files."""
+
+BASE = np.array([0.4, -0.3, 0.0])
+"""A static marker on the base (m)."""
+
+TEXT_TOL = 1e-9
+"""Text exports hold 6 decimals of mm (1 nm): the tables agree to ~1e-9 m / rad."""
+
+C3D_TOL = 2e-5
+"""C3D stores float32: 6e-5 mm at 500 mm, moving the table by up to ~1e-5 (m, rad)."""
+
+
+@pytest.fixture(scope="module")
+def ur3():
+    robot = load_robot("ur3")
+    rec = simulate(robot, samples=300, noise=5e-5, seed=4)
+    return robot, rec
+
+
+def _ident(robot, rec):
+    return identify(rec, robot.joint_types, RECOMMENDED, home=np.asarray(robot.home))
+
+
+def _with_gaps(points: np.ndarray) -> np.ndarray:
+    out = points.copy()
+    out[GAP_EVERY // 2 :: GAP_EVERY] = np.nan
+    return out
+
+
+def _plain(tmp_path, rec):
+    """The plain CSV of exactly the points the tracker files keep (gaps dropped)."""
+    paths = []
+    for j, jr in enumerate(rec.joints, start=1):
+        keep = np.isfinite(_with_gaps(jr.points)).all(axis=1)
+        t = np.arange(len(jr.points)) * 0.01
+        path = tmp_path / f"plain{j}.csv"
+        rows = np.column_stack([t, jr.points * 1000.0])[keep]
+        np.savetxt(path, rows, delimiter=",", fmt="%.6f", header="t,x,y,z", comments="")
+        paths.append(path)
+    return read_recording(paths, units="mm")
+
+
+WRITERS = {
+    "motive": lambda p, t, pts: tf.write_motive(p, t, {"Robot:tip": pts, "Base:1": _base(t)}),
+    "vicon": lambda p, t, pts: tf.write_vicon(p, {"tip": pts, "base": _base(t)}),
+    "qtm": lambda p, t, pts: tf.write_qtm(p, t, {"tip": pts, "base": _base(t)}),
+    "trc": lambda p, t, pts: tf.write_trc(p, t, {"tip": pts, "base": _base(t)}),
+    "c3d": lambda p, t, pts: tf.write_c3d(p, {"tip": pts, "base": _base(t)}),
+}
+SUFFIX = {"motive": ".csv", "vicon": ".csv", "qtm": ".tsv", "trc": ".trc", "c3d": ".c3d"}
+
+
+def _base(t: np.ndarray) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    return BASE + rng.normal(0, 5e-5, (len(t), 3))
+
+
+@pytest.mark.parametrize("fmt", list(WRITERS))
+def test_each_format_gives_the_plain_csv_table(tmp_path, ur3, fmt):
+    robot, rec = ur3
+    paths = []
+    for j, jr in enumerate(rec.joints, start=1):
+        t = np.arange(len(jr.points)) * 0.01
+        path = tmp_path / f"j{j}{SUFFIX[fmt]}"
+        WRITERS[fmt](path, t, _with_gaps(jr.points))
+        paths.append(path)
+    assert sniff(paths[0]) == fmt
+    tracked = read_recording(paths)
+    plain = _plain(tmp_path, rec)
+    for a, b in zip(tracked.joints, plain.joints, strict=True):
+        assert a.points.shape == b.points.shape
+    got, want = _ident(robot, tracked), _ident(robot, plain)
+    tol = C3D_TOL if fmt == "c3d" else TEXT_TOL
+    np.testing.assert_allclose(got.table.as_array(), want.table.as_array(), atol=tol)
+    notes = " ".join(tracked.notes)
+    gaps = len(range(GAP_EVERY // 2, len(rec.joints[0].points), GAP_EVERY))
+    assert f"{gaps} of {len(rec.joints[0].points)} samples with gaps" in notes
+    assert "static markers ignored" in notes and "units: mm (from" in notes
+
+
+@pytest.mark.parametrize("kind", ["parquet", "feather", "npy"])
+def test_binary_formats_give_the_plain_csv_table(tmp_path, ur3, kind):
+    robot, rec = ur3
+    paths = []
+    for j, jr in enumerate(rec.joints, start=1):
+        t = np.arange(len(jr.points)) * 0.01
+        pts = _with_gaps(jr.points)
+        if kind == "npy":
+            path = tmp_path / f"j{j}.npy"
+            tf.write_npy(path, t, pts)
+        else:
+            path = tmp_path / f"j{j}.{kind}"
+            tf.write_parquet(path, t, pts, unit="mm", feather=kind == "feather")
+        paths.append(path)
+    tracked = read_recording(paths)
+    got, want = _ident(robot, tracked), _ident(robot, _plain(tmp_path, rec))
+    np.testing.assert_allclose(got.table.as_array(), want.table.as_array(), atol=TEXT_TOL)
+
+
+def _two_moving(tmp_path, ur3):
+    _, rec = ur3
+    pts = rec.joints[0].points
+    t = np.arange(len(pts)) * 0.01
+    path = tmp_path / "two.csv"
+    tf.write_motive(path, t, {"Robot:tip": pts, "Robot:elbow": pts * 0.5, "Base:1": _base(t)})
+    return path
+
+
+def test_several_moving_markers_are_refused_with_their_names(tmp_path, ur3):
+    path = _two_moving(tmp_path, ur3)
+    with pytest.raises(RecordingError, match=r"2 moving markers \(Robot:tip, Robot:elbow\)"):
+        read_recording([path])
+    rec = read_recording([path], marker="elbow")  # the part after Subject: is enough
+    np.testing.assert_allclose(rec.joints[0].points, ur3[1].joints[0].points * 0.5, atol=1e-9)
+    with pytest.raises(RecordingError, match="no marker or rigid body 'knee'"):
+        read_recording([path], marker="knee")
+
+
+def test_units_override_the_header(tmp_path, ur3):
+    _, rec = ur3
+    pts = rec.joints[0].points
+    path = tmp_path / "cm.trc"
+    tf.write_trc(path, np.arange(len(pts)) * 0.01, {"tip": pts}, unit="cm")
+    cm = read_recording([path])
+    np.testing.assert_allclose(cm.joints[0].points, pts, atol=1e-7)  # 6 decimals of cm
+    assert "units: cm (from the header's Units)" in cm.notes[0]
+    forced = read_recording([path], units="mm")  # the header is wrong: values are mm
+    np.testing.assert_allclose(forced.joints[0].points, pts / 10.0, atol=1e-8)
+    assert "overrides cm" in forced.notes[0]
+
+
+def test_motive_rigid_body_carries_orientation(tmp_path, ur3):
+    _, rec = ur3
+    pts = rec.joints[5].points
+    t = np.arange(len(pts)) * 0.01
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(pts), 1))
+    path = tmp_path / "rb.csv"
+    tf.write_motive(path, t, {"Robot:m1": pts + 0.01}, rigid={"Tool": np.hstack([pts, quat])})
+    take = read_take(path, max_bytes=1 << 26)
+    assert take.rigid_bodies == ("Tool",) and "Tool" in take.rotations
+    rec1 = read_recording([path])
+    assert rec1.joints[0].orientations is not None
+    assert any("rigid body Tool used" in n for n in rec1.notes)
+
+
+def test_mismatched_extension_and_malformed_files_are_one_line_errors(tmp_path, capsys):
+    bad = tmp_path / "take.c3d"
+    bad.write_text("1,2,3\n4,5,6\n7,8,9\n")
+    assert main(["identify", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "take.c3d: named .c3d but its content is not a c3d file" in err
+    assert len(err.strip().splitlines()) == 1
+    trunc = tmp_path / "t.csv"
+    trunc.write_text("Format Version,1.23,Length Units,Millimeters\n\n,Type,Marker\n")
+    assert main(["identify", str(trunc)]) == 2
+    assert "Motive CSV without" in capsys.readouterr().err
+    npy = tmp_path / "obj.npy"
+    np.save(npy, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    assert main(["identify", str(npy)]) == 2
+    assert "obj.npy" in capsys.readouterr().err
