@@ -267,8 +267,9 @@ def split_take(
     tolerance = max(SAME_CURVE_SIGMAS * RAYLEIGH_MEDIAN * noise, SAME_CURVE_FLOOR)
     groups: list[list[tuple[int, int]]] = []
     for run in runs:
-        if groups and len(groups) <= n:
-            joint_type = joint_types[len(groups) - 1]
+        if groups:
+            # Beyond n groups the split has failed; keep grouping so the message counts sweeps.
+            joint_type = joint_types[min(len(groups), n) - 1]
             group = np.concatenate([points[a:b] for a, b in groups[-1]])
             if _same_curve(group, points[run[0] : run[1]], joint_type, tolerance):
                 groups[-1].append(run)

@@ -120,11 +120,14 @@ def simulate_take(
         if out_and_back:
             still(home, PAUSE_SECONDS)
             t0 = t_now
-            q = move(j, home, home[j], start, LEG_SECONDS * abs(start - home[j]) / sweep + 0.3)
-            still(q, DWELL_SECONDS)
+            q = home
+            if abs(start - home[j]) > 0:  # a protocol may start (or end) at home
+                q = move(j, home, home[j], start, LEG_SECONDS * abs(start - home[j]) / sweep + 0.3)
+                still(q, DWELL_SECONDS)
             q = move(j, home, start, end, LEG_SECONDS)
-            still(q, DWELL_SECONDS)
-            move(j, home, end, home[j], LEG_SECONDS * abs(end - home[j]) / sweep + 0.3)
+            if abs(end - home[j]) > 0:
+                still(q, DWELL_SECONDS)
+                move(j, home, end, home[j], LEG_SECONDS * abs(end - home[j]) / sweep + 0.3)
         else:
             base = home.copy()
             base[j] = start

@@ -1,0 +1,226 @@
+"""One continuous take: split into sweeps, signed by the longest sweep, robust to spikes.
+
+Truth: simulated takes (``identify/take_sim.py``) of bundled robots, whose true sweep
+times, joint values and nominal DH are known; and the paper's per-joint protocol
+(``identify/simulate.py``) for the spike test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dhscope.app.cli import main
+from dhscope.identify.conventions import PAPER, RECOMMENDED
+from dhscope.identify.errors import GeometryError, RecordingError
+from dhscope.identify.fits import fit_joint, joint_coordinate, longest_sweep
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.pipeline import identify
+from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.robots import load_robot
+from dhscope.identify.segment import split_recording, take_timeline
+from dhscope.identify.simulate import simulate
+from dhscope.identify.take_sim import simulate_take
+from tests import tracker_files as tf
+
+NOISE = 5e-5
+"""Tracker noise per coordinate (m): 0.05 mm, a good optical system."""
+
+SPLIT_TOL_S = 0.15
+"""Sweep boundaries found within this (s) of the true start and end of the motion:
+the slowest 1-2 % of each cosine profile is under the noise."""
+
+FK_WITHIN_NOISE = 3e-4
+"""Forward kinematics against the nominal: the paper's protocol with this noise gives
+~0.08 mm; a correct split of the take must stay well under 0.3 mm (a flipped axis is
+hundreds of mm off)."""
+
+
+def _asymmetric(robot) -> list[tuple[float, float]]:
+    """home - 40 -> home + 80 (deg, or -40 / +80 mm): out and back, one long sweep."""
+    out = []
+    for j in robot.joints:
+        step = math.radians(40.0) if j.type == "R" else 0.04
+        out.append((j.home - step, j.home + 2 * step))
+    return out
+
+
+def _take_recording(take, orientations: bool = False) -> Recording:
+    joint = JointRecording(
+        take.points,
+        "take",
+        times=take.times,
+        orientations=take.quaternions if orientations else None,
+    )
+    return Recording(joints=(joint,))
+
+
+@pytest.mark.parametrize("name", ["ur3", "cobra650", "iiwa7"])
+def test_a_take_splits_and_identifies_within_noise(name):
+    robot = load_robot(name)
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=2)
+    rec, split = split_recording(_take_recording(take), robot.joint_types)
+    assert len(split.sweeps) == robot.dh.n
+    for sweep, (t0, t1) in zip(split.sweeps, take.spans, strict=True):
+        assert abs(sweep.t_start - t0) < SPLIT_TOL_S and abs(sweep.t_end - t1) < SPLIT_TOL_S
+    ident = identify(
+        rec, robot.joint_types, RECOMMENDED, home=np.asarray(robot.home), nominal=robot.dh
+    )
+    assert ident.comparison is not None and ident.comparison.fk_max < FK_WITHIN_NOISE
+    truth = frame_poses(robot.dh, np.asarray(robot.home))
+    for j, fit in enumerate(ident.fits or ()):
+        # Out and back: the net motion is nothing, so the old net-angle rule had no sign.
+        net = joint_coordinate(fit, fit.points)
+        assert abs(net[-1] - net[0]) < 0.05 * np.ptp(net)
+        assert fit.axis.direction @ truth[j, :3, 2] > 0.999, f"joint {j + 1} flipped"
+        assert any("one-way sweeps" in n for n in fit.notes)
+    assert any(n.startswith("take split by motion") for n in ident.notes)
+
+
+def test_the_timeline_gives_times_speed_and_segments_by_joint():
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=3)
+    _, split = split_recording(_take_recording(take), robot.joint_types)
+    line = take_timeline(split)
+    assert line.times.shape == line.speed.shape == take.times.shape
+    joints = [j for _, _, j in line.segments]
+    assert joints == sorted(joints) and set(joints) == set(range(1, 7))
+    # Out and back with dwells: three moving segments per joint.
+    assert len(line.segments) == 3 * 6
+    still = take.moving_joint == 0
+    assert np.median(line.speed[still]) < line.threshold < np.median(line.speed[~still])
+
+
+def test_a_take_that_does_not_split_into_n_is_refused():
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=2)
+    with pytest.raises(RecordingError, match=r"splits into 6 sweeps, not the 5 joints expected"):
+        split_recording(_take_recording(take), "RRRRR")
+
+
+def test_similar_opposite_sweeps_warn_and_a_joint_log_settles_them(tmp_path):
+    # The UR3's own protocol starts joint 2 at home, so its take is home -> start -> home:
+    # two equal sweeps, opposite ways.
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, seed=5)
+    home = np.asarray(robot.home)
+    rec, _ = split_recording(_take_recording(take), robot.joint_types)
+    ident = identify(rec, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    assert any("opposite ways" in w for w in ident.warnings)
+    log = tmp_path / "rtde.csv"
+    header = "timestamp," + ",".join(f"actual_q_{j}" for j in range(6))
+    rows = np.column_stack([take.times + 1234.5, take.q])  # the controller's own clock
+    np.savetxt(log, rows, delimiter=",", header=header, comments="", fmt="%.6f")
+    rec, split = split_recording(_take_recording(take), robot.joint_types, log)
+    assert split.source.startswith("joint log")
+    for sweep, (t0, t1) in zip(split.sweeps, take.spans, strict=True):
+        assert abs(sweep.t_start - t0) < SPLIT_TOL_S and abs(sweep.t_end - t1) < SPLIT_TOL_S
+    ident = identify(rec, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    assert not any("opposite ways" in w for w in ident.warnings)
+    assert all(f.direction_source == "joint-log" for f in ident.fits or ())
+    assert ident.comparison is not None and ident.comparison.fk_max < FK_WITHIN_NOISE
+
+
+def test_cli_identifies_a_motive_take(tmp_path, capsys):
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=6)
+    base = np.array([0.3, 0.2, 0.0]) + np.zeros_like(take.points)
+    path = tmp_path / "Take 2026-12-15 01.00.00 AM.csv"
+    tf.write_motive(path, take.times, {"Arm:tip": take.points, "Base:m1": base})
+    assert main(["identify", str(path), "--robot", "ur3", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    notes = " ".join(doc["notes"])
+    assert "6 sweeps: j1" in notes and "units: mm (from the header's Length Units)" in notes
+    assert "static markers ignored" in notes and "up axis Y" in notes
+    assert main(["identify", str(path), "--joint-types", "RRRRR"]) == 2
+    assert "splits into 6 sweeps, not the 5" in capsys.readouterr().err
+
+
+def _spiky(points: np.ndarray, rng: np.random.Generator, fraction: float = 0.02) -> np.ndarray:
+    out = points.copy()
+    count = round(fraction * len(points))
+    picked = rng.choice(len(points), size=count, replace=False)
+    direction = rng.normal(size=(count, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    out[picked] += direction * rng.uniform(0.005, 0.05, size=(count, 1))
+    return out
+
+
+def test_two_percent_spikes_move_the_result_less_than_its_uncertainty():
+    robot = load_robot("ur3")
+    home, types = np.asarray(robot.home), robot.joint_types
+    tables, spiky_diff = [], []
+    q = np.random.default_rng(9).uniform(-math.pi, math.pi, (200, 6))
+    from dhscope.identify.kinematics import fk_deviation
+
+    for seed in range(6):
+        rec = simulate(robot, samples=400, noise=NOISE, seed=seed)
+        clean = identify(rec, types, RECOMMENDED, home=home).table
+        rng = np.random.default_rng(100 + seed)
+        joints = tuple(
+            JointRecording(_spiky(jr.points, rng), jr.source, jr.name) for jr in rec.joints
+        )
+        spiky = identify(Recording(joints=joints), types, RECOMMENDED, home=home)
+        assert all("set aside as outliers" in w for w in spiky.warnings[:6])
+        tables.append(clean)
+        spiky_diff.append(fk_deviation(spiky.table, clean, q).max())
+    # Uncertainty: how far tables of equally good recordings (other noise draws) differ.
+    spread = [fk_deviation(a, tables[0], q).max() for a in tables[1:]]
+    assert max(spiky_diff) < np.median(spread), (spiky_diff, spread)
+    # Without the robust fit (the paper's rules fit every sample) the spikes wreck it.
+    rec = simulate(robot, samples=400, noise=NOISE, seed=0)
+    rng = np.random.default_rng(100)
+    joints = tuple(JointRecording(_spiky(jr.points, rng), jr.source, jr.name) for jr in rec.joints)
+    try:
+        plain = identify(Recording(joints=joints), types, PAPER, home=home)
+        assert fk_deviation(plain.table, tables[0], q).max() > 10 * max(spiky_diff)
+    except GeometryError as exc:
+        assert "arc too short for its noise" in str(exc)
+
+
+def test_outliers_are_refused_only_when_nothing_is_left():
+    rng = np.random.default_rng(0)
+    junk = rng.normal(size=(200, 3))
+    with pytest.raises(GeometryError):
+        fit_joint(junk, "R", source="junk.csv")
+
+
+def test_longest_sweep_reads_out_and_back_motions():
+    t = np.linspace(0, 1, 400)
+    out_back = np.concatenate(
+        [np.linspace(0, -0.5, 100), np.linspace(-0.5, 1.2, 200), np.linspace(1.2, 0, 100)]
+    )
+    sweep = longest_sweep(out_back + np.random.default_rng(0).normal(0, 1e-3, 400), 6e-3)
+    assert sweep.sign == 1 and sweep.count == 3 and not sweep.ambiguous
+    assert sweep.length == pytest.approx(1.7, abs=0.02)
+    there_back = np.concatenate([np.linspace(0, 1, 200), np.linspace(1, 0, 200)])
+    assert longest_sweep(there_back).ambiguous
+    assert longest_sweep(-t).sign == -1 and longest_sweep(-t).count == 1
+
+
+def test_orientation_makes_the_small_radius_axis_better():
+    # The KUKA's seventh joint sweeps a point 5 mm off its axis.
+    robot = load_robot("iiwa7")
+    z7 = frame_poses(robot.dh, np.asarray(robot.home))[6, :3, 2]
+    errors_points, errors_orient = [], []
+    for seed in range(3):
+        take = simulate_take(
+            robot,
+            noise=NOISE,
+            rotation_noise=math.radians(0.05),
+            sweeps=_asymmetric(robot),
+            seed=seed,
+        )
+        rec, _ = split_recording(_take_recording(take, orientations=True), robot.joint_types)
+        j7 = rec.joints[6]
+        plain = fit_joint(j7.points, "R")
+        oriented = fit_joint(j7.points, "R", orientations=j7.orientations)
+        assert plain.radius == pytest.approx(0.005, abs=2e-4)
+        assert oriented.direction_source == "orientation"
+        errors_points.append(math.acos(min(1.0, plain.axis.direction @ z7)))
+        errors_orient.append(math.acos(min(1.0, oriented.axis.direction @ z7)))
+    rms = lambda e: float(np.sqrt(np.mean(np.square(e))))  # noqa: E731
+    assert rms(errors_orient) < rms(errors_points) / 5, (errors_orient, errors_points)
