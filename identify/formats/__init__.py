@@ -63,7 +63,15 @@ def read_take(path: str | Path, *, max_bytes: int) -> Take:
     fmt = sniff(path)
     if fmt is None:
         raise RecordingError("not a tracker file this program reads", source)
-    return parse_take(path.read_bytes(), source, fmt)
+    if fmt == "npy":
+        return read_npy(path, source)  # straight from the file: no copy through bytes
+    if fmt in ("parquet", "feather"):
+        return read_arrow_table(path, source, fmt)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
+    return parse_take(data, source, fmt)
 
 
 def is_tracker_file(path: str | Path) -> bool:

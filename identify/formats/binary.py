@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import re
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -26,10 +27,10 @@ _COLUMN_RE = re.compile(r"^(?P<name>.*?)[ _.:]?(?P<axis>qx|qy|qz|qw|x|y|z)$", re
 _TIME_NAMES = ("t", "time", "time (seconds)", "timestamp", "time_s")
 
 
-def read_npy(data: bytes, source: str) -> Take:
-    """Parse a .npy array (no pickles)."""
+def read_npy(data: bytes | Path, source: str) -> Take:
+    """Parse a .npy array (bytes, or the file itself), no pickles."""
     try:
-        array = np.load(io.BytesIO(data), allow_pickle=False)
+        array = np.load(io.BytesIO(data) if isinstance(data, bytes) else data, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise RecordingError(f"not a readable .npy array ({exc})", source) from None
     if array.dtype.kind not in "fiu" or array.ndim != 2 or array.shape[1] not in (3, 4, 8):
@@ -52,13 +53,14 @@ def read_npy(data: bytes, source: str) -> Take:
     )
 
 
-def read_arrow_table(data: bytes, source: str, kind: str) -> Take:
-    """Parse a Parquet or Feather file."""
+def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
+    """Parse a Parquet or Feather file (bytes, or the file itself: memory-mapped)."""
+    where = pa.BufferReader(data) if isinstance(data, bytes) else str(data)
     try:
         if kind == "parquet":
-            table = pq.read_table(pa.BufferReader(data))
+            table = pq.read_table(where, memory_map=not isinstance(data, bytes))
         else:
-            table = feather.read_table(pa.BufferReader(data))
+            table = feather.read_table(where, memory_map=not isinstance(data, bytes))
     except (pa.ArrowException, OSError) as exc:
         raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
     groups: dict[str, dict[str, str]] = {}

@@ -106,11 +106,26 @@ class Selected:
     """What was decided: unit, up axis, marker, static markers, gaps."""
 
 
+def _columns(points: np.ndarray) -> np.ndarray:
+    """(3, N) contiguous copy: numpy reduces long contiguous rows ~10x faster than
+    (N, 3) rows (a million-sample take would spend a second here otherwise)."""
+    return np.ascontiguousarray(np.asarray(points, dtype=float).T)
+
+
 def _span(points: np.ndarray) -> float:
-    valid = points[np.isfinite(points).all(axis=1)]
-    if len(valid) == 0:
+    cols = _columns(points)
+    if not np.isfinite(cols).any():
         return 0.0
-    return float(np.ptp(valid, axis=0).max())
+    with np.errstate(invalid="ignore"):
+        return float((np.nanmax(cols, axis=1) - np.nanmin(cols, axis=1)).max())
+
+
+def _finite_rows(points: np.ndarray) -> np.ndarray:
+    cols = _columns(points)
+    out = np.isfinite(cols[0])
+    for k in range(1, cols.shape[0]):
+        out &= np.isfinite(cols[k])
+    return out
 
 
 def select(
@@ -171,18 +186,22 @@ def select(
             )
     points = np.asarray(take.markers[chosen], dtype=float)
     quats = take.rotations.get(chosen)
-    valid = np.isfinite(points).all(axis=1)
+    valid = _finite_rows(points)
     if quats is not None:
-        valid &= np.isfinite(quats).all(axis=1) & (np.abs(quats).sum(axis=1) > 0)
-    gaps = int((~valid).sum())
-    if valid.sum() < MIN_VALID_SAMPLES:
+        valid &= _finite_rows(quats) & (np.abs(_columns(quats)).sum(axis=0) > 0)
+    gaps = len(valid) - int(np.count_nonzero(valid))
+    if len(valid) - gaps < MIN_VALID_SAMPLES:
         raise RecordingError(
-            f"marker {chosen}: only {int(valid.sum())} of {len(points)} samples without gaps",
+            f"marker {chosen}: only {len(valid) - gaps} of {len(points)} samples without gaps",
             take.source,
         )
-    unit, unit_note = _unit(take, units, points[valid], decide)
-    metres = points[valid] * METRES_PER_UNIT[unit]
-    times = None if take.times is None else np.asarray(take.times, dtype=float)[valid]
+    kept = points[valid] if gaps else points
+    unit, unit_note = _unit(take, units, kept, decide)
+    # A view when nothing changes (the fits read it chunk by chunk, transposed anyway).
+    metres = kept * METRES_PER_UNIT[unit] if METRES_PER_UNIT[unit] != 1.0 else kept
+    times = None if take.times is None else np.asarray(take.times, dtype=float)
+    if times is not None and gaps:
+        times = times[valid]
     notes.insert(0, unit_note)
     kind = "rigid body" if chosen in take.rigid_bodies else "marker"
     notes.insert(1, f"{take.format} file, {kind} {chosen}")
@@ -194,7 +213,7 @@ def select(
         notes.append("orientation present: revolute axis directions from it")
     return Selected(
         name=chosen,
-        points=np.ascontiguousarray(metres),
+        points=metres,
         times=times,
         orientations=None if quats is None else np.asarray(quats, dtype=float)[valid],
         unit=unit,
