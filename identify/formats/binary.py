@@ -77,7 +77,8 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
         if not all(a in cols for a in "xyz"):
             continue
         label = name or "points"
-        markers[label] = np.column_stack([_floats(table, cols[a], source) for a in "xyz"])
+        # (3, N) contiguous, viewed as (N, 3): every later pass runs on long rows.
+        markers[label] = np.vstack([_floats(table, cols[a], source) for a in "xyz"]).T
         if all(q in cols for q in ("qx", "qy", "qz", "qw")):
             rotations[label] = np.column_stack(
                 [_floats(table, cols[q], source) for q in ("qx", "qy", "qz", "qw")]
@@ -102,11 +103,15 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
 
 
 def _floats(table: pa.Table, column: str, source: str) -> np.ndarray:
-    try:
-        values = table.column(column).cast(pa.float64())
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
-        raise RecordingError(f"column {column!r} is not numeric", source) from None
-    return values.to_numpy(zero_copy_only=False)
+    values = table.column(column)
+    if values.type != pa.float64():
+        try:
+            values = values.cast(pa.float64())
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+            raise RecordingError(f"column {column!r} is not numeric", source) from None
+    if values.num_chunks == 1 and values.null_count == 0:
+        return values.chunk(0).to_numpy(zero_copy_only=True)  # no copy
+    return values.to_numpy(zero_copy_only=False)  # nulls (gaps) become NaN
 
 
 __all__ = ["read_arrow_table", "read_npy"]

@@ -112,16 +112,16 @@ def _columns(points: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(points, dtype=float).T)
 
 
-def _span(points: np.ndarray) -> float:
-    cols = _columns(points)
+def _span(cols: np.ndarray) -> float:
+    """Largest per-axis extent of (3, N) columns, gaps ignored."""
     if not np.isfinite(cols).any():
         return 0.0
     with np.errstate(invalid="ignore"):
         return float((np.nanmax(cols, axis=1) - np.nanmin(cols, axis=1)).max())
 
 
-def _finite_rows(points: np.ndarray) -> np.ndarray:
-    cols = _columns(points)
+def _finite_rows(cols: np.ndarray) -> np.ndarray:
+    """Samples of (k, N) columns without a gap in any of them."""
     out = np.isfinite(cols[0])
     for k in range(1, cols.shape[0]):
         out &= np.isfinite(cols[k])
@@ -157,7 +157,7 @@ def select(
     if marker is not None:
         chosen = _match(marker, names, take)
     else:
-        moving = [n for n in names if _span(take.markers[n]) * scale_guess >= STATIC_SPAN]
+        moving = [n for n in names if _span(_columns(take.markers[n])) * scale_guess >= STATIC_SPAN]
         static = [n for n in names if n not in moving]
         bodies = [n for n in moving if n in take.rigid_bodies]
         if len(bodies) == 1:
@@ -186,9 +186,10 @@ def select(
             )
     points = np.asarray(take.markers[chosen], dtype=float)
     quats = take.rotations.get(chosen)
-    valid = _finite_rows(points)
+    valid = _finite_rows(_columns(points))
     if quats is not None:
-        valid &= _finite_rows(quats) & (np.abs(_columns(quats)).sum(axis=0) > 0)
+        qcols = _columns(quats)
+        valid &= _finite_rows(qcols) & (np.abs(qcols).sum(axis=0) > 0)
     gaps = len(valid) - int(np.count_nonzero(valid))
     if len(valid) - gaps < MIN_VALID_SAMPLES:
         raise RecordingError(
