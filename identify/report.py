@@ -58,6 +58,8 @@ def to_document(ident: Identification) -> dict[str, Any]:
                 travel=None if revolute else _num(fit.span),
                 samples=fit.samples,
                 method=fit.method,
+                outliers=len(fit.outliers),
+                direction_source=fit.direction_source,
             )
         doc["joints"].append(entry)
     for step in ident.frames[1:-1]:

@@ -135,6 +135,7 @@ def test_cli_identifies_a_motive_take(tmp_path, capsys):
     notes = " ".join(doc["notes"])
     assert "6 sweeps: j1" in notes and "units: mm (from the header's Length Units)" in notes
     assert "static markers ignored" in notes and "up axis Y" in notes
+    assert all(j["direction_source"] == "sweep" and j["outliers"] == 0 for j in doc["joints"])
     assert main(["identify", str(path), "--joint-types", "RRRRR"]) == 2
     assert "splits into 6 sweeps, not the 5" in capsys.readouterr().err
 
