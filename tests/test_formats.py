@@ -7,6 +7,8 @@ NaN / QTM zeros) and the system's own units; the tables must agree.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -181,3 +183,42 @@ def test_mismatched_extension_and_malformed_files_are_one_line_errors(tmp_path, 
     np.save(npy, np.array([{"a": 1}], dtype=object), allow_pickle=True)
     assert main(["identify", str(npy)]) == 2
     assert "obj.npy" in capsys.readouterr().err
+
+
+REAL_MOTIVE = Path(__file__).parent / "data" / "motive" / "V4_yaw45roll90_excerpt.csv"
+"""A real Motive 1.24 export (a thrown glider, MIT licence: tests/data/motive/LICENSE)."""
+
+
+def test_a_real_motive_export_is_read():
+    take = read_take(REAL_MOTIVE, max_bytes=1 << 20)
+    assert take.format == "Motive 1.24" and take.unit == "m" and take.rate == 120.0
+    assert take.rigid_bodies == ("V4Glider",) and len(take.markers) == 6
+    assert take.rotations == {}  # Rotation Type XYZ (Euler): not used
+    rec = read_recording([REAL_MOTIVE])
+    pts = rec.joints[0].points
+    assert pts.shape == (21, 3)
+    np.testing.assert_allclose(pts[0], [-1.720502, 1.284071, 0.546926])  # the file's row 0
+    np.testing.assert_allclose(rec.joints[0].times[-1], 0.166667)
+    assert any("rigid body V4Glider used" in n for n in rec.notes)
+
+
+def test_format_variants(tmp_path):
+    pts = np.array([[0.1, 0.2, 0.3], [0.11, 0.2, 0.3], [0.12, 0.21, 0.3], [0.13, 0.22, 0.31]])
+    # QTM before 2.x: no Frame/Time column row, rows of x y z only; 0,0,0 is a gap.
+    old = tmp_path / "old.tsv"
+    rows = "\n".join("\t".join(f"{v * 1000:.3f}" for v in p) for p in pts)
+    old.write_text(
+        "NO_OF_FRAMES\t5\nNO_OF_CAMERAS\t4\nNO_OF_MARKERS\t1\nFREQUENCY\t50\nNO_OF_ANALOG\t0\n"
+        "ANALOG_FREQUENCY\t0\nDESCRIPTION\t--\nTIME_STAMP\t2010-01-01, 10:00:00\n"
+        "DATA_INCLUDED\t3D\nMARKER_NAMES\ttip\n" + rows + "\n0.000\t0.000\t0.000\n"
+    )
+    rec = read_recording([old])
+    np.testing.assert_allclose(rec.joints[0].points, pts, atol=1e-9)
+    np.testing.assert_allclose(rec.joints[0].times, [0, 0.02, 0.04, 0.06])
+    assert any("1 of 5 samples with gaps" in n for n in rec.notes)
+    # Vicon: Trajectories followed by another block after a blank line.
+    vicon = tmp_path / "v.csv"
+    tf.write_vicon(vicon, {"tip": pts})
+    with vicon.open("a") as handle:
+        handle.write("\r\nModel Outputs\r\n100\r\n,,Robot:Angle,,\r\nFrame,Sub Frame,X,Y,Z\r\n")
+    np.testing.assert_allclose(read_recording([vicon]).joints[0].points, pts, atol=1e-9)
