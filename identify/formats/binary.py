@@ -17,8 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.feather as feather
-import pyarrow.parquet as pq
 
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.formats.take import Take, unit_from_word
@@ -55,6 +53,9 @@ def read_npy(data: bytes | Path, source: str) -> Take:
 
 def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
     """Parse a Parquet or Feather file (bytes, or the file itself: memory-mapped)."""
+    import pyarrow.feather as feather  # imported here: most runs read no binary file
+    import pyarrow.parquet as pq
+
     where = pa.BufferReader(data) if isinstance(data, bytes) else str(data)
     try:
         if kind == "parquet":
