@@ -433,6 +433,11 @@ def split_recording(
         split, q = split_by_joint_log(take.points, take.times, joint_types, log, take.source)
     else:
         split, q = split_take(take.points, take.times, joint_types, source=take.source), None
+    return _cut(recording, split, q), split
+
+
+def _cut(recording: Recording, split: TakeSplit, q: np.ndarray | None) -> Recording:
+    take = recording.joints[0]
     joints = []
     for sweep in split.sweeps:
         sl = slice(sweep.start, sweep.end)
@@ -447,7 +452,34 @@ def split_recording(
             )
         )
     notes = (*recording.notes, *split.notes())
-    return replace(recording, joints=tuple(joints), notes=notes), split
+    return replace(recording, joints=tuple(joints), notes=notes)
+
+
+def split_at(
+    recording: Recording, split: TakeSplit, spans: list[tuple[float, float]]
+) -> tuple[Recording, TakeSplit]:
+    """Re-cut a take at edited sweep boundaries (a timeline's dragged handles).
+
+    Args:
+        recording: The one-file take (as read).
+        split: Its split (for the times and speed).
+        spans: Per joint, (t_start, t_end) in seconds.
+
+    Raises:
+        RecordingError: a span outside the take or holding fewer than 3 samples.
+    """
+    take = recording.joints[0]
+    t = split.times
+    sweeps = []
+    for j, (t0, t1) in enumerate(spans, start=1):
+        a, b = int(np.searchsorted(t, t0)), int(np.searchsorted(t, t1, side="right"))
+        if b - a < 3:
+            raise RecordingError(
+                f"joint {j}: {t0:.2f}-{t1:.2f} s holds under 3 samples", take.source
+            )
+        sweeps.append(Segment(a, b, float(t[a]), float(t[b - 1]), j))
+    edited = replace(split, sweeps=tuple(sweeps), source=f"{split.source}, edited")
+    return _cut(recording, edited, None), edited
 
 
 @dataclass(frozen=True)
@@ -484,6 +516,7 @@ __all__ = [
     "moving_segments",
     "read_joint_log",
     "speed_series",
+    "split_at",
     "split_by_joint_log",
     "split_recording",
     "split_take",

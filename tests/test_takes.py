@@ -21,7 +21,7 @@ from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import identify
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import load_robot
-from dhscope.identify.segment import split_recording, take_timeline
+from dhscope.identify.segment import split_at, split_recording, take_timeline
 from dhscope.identify.simulate import simulate
 from dhscope.identify.take_sim import simulate_take
 from tests import tracker_files as tf
@@ -225,3 +225,17 @@ def test_orientation_makes_the_small_radius_axis_better():
         errors_orient.append(math.acos(min(1.0, oriented.axis.direction @ z7)))
     rms = lambda e: float(np.sqrt(np.mean(np.square(e))))  # noqa: E731
     assert rms(errors_orient) < rms(errors_points) / 5, (errors_orient, errors_points)
+
+
+def test_edited_boundaries_recut_the_take():
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=3)
+    rec0 = _take_recording(take)
+    _, split = split_recording(rec0, robot.joint_types)
+    spans = [(s.t_start + 0.5, s.t_end - 0.5) for s in split.sweeps]
+    rec, edited = split_at(rec0, split, spans)
+    for joint, (t0, t1) in zip(rec.joints, spans, strict=True):
+        assert joint.times[0] >= t0 and joint.times[-1] <= t1
+    assert edited.source.endswith("edited")
+    with pytest.raises(RecordingError, match="joint 1"):
+        split_at(rec0, split, [(100.0, 100.001)] + spans[1:])
