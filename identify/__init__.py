@@ -4,6 +4,8 @@ Pure numpy/scipy; the viewer (``app``) builds on it, never the reverse.
 
 Modules, in the order the data flows:
   recording / readers   files and uploads to points per joint (metres)
+  formats / segment     tracker exports (Motive, Vicon, QTM, TRC, C3D, binary); one take
+                        split into one sweep per joint
   fits                  points to joint axes (circle or line fits, paper II)
   lines                 Plücker lines, dual-number classification of axis pairs
   conventions           every free choice, defined once (presets paper, recommended)
@@ -35,6 +37,7 @@ from dhscope.identify.pipeline import (
     identify_axes,
 )
 from dhscope.identify.recording import JointMeta, JointRecording, Recording
+from dhscope.identify.segment import TakeSplit, Timeline, split_recording, split_take, take_timeline
 
 __all__ = [
     "PAPER",
@@ -57,6 +60,8 @@ __all__ = [
     "PluckerLine",
     "Recording",
     "RecordingError",
+    "TakeSplit",
+    "Timeline",
     "UrdfError",
     "build_frames",
     "end_pose",
@@ -69,4 +74,7 @@ __all__ = [
     "identify_axes",
     "relate",
     "resolve_conventions",
+    "split_recording",
+    "split_take",
+    "take_timeline",
 ]
