@@ -373,7 +373,7 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
             break
         keep = new
     assert model is not None
-    mask = distances(points, model) <= threshold  # type: ignore[arg-type]
+    mask = _all_distances(points, joint_type, model) <= threshold
     # Stationary runs at the start and end (the robot had not moved yet, or had
     # stopped) are kept whatever their distance: the paper's results use them.
     for run in (_still_run(points, threshold), -_still_run(points[::-1], threshold)):
@@ -392,6 +392,25 @@ def _ambiguous(sweep: Sweep, unit: str, scale) -> str:
         f"{scale(sweep.opposite):.1f} {unit}): the positive direction (the longer one) is "
         "uncertain; give a joint log (--joint-log) to settle it"
     )
+
+
+def _all_distances(points: np.ndarray, joint_type: JointType, model) -> np.ndarray:
+    """Every sample's distance to the model, chunk by chunk on contiguous (3, m) rows
+    (a million samples: ~5x faster than on (N, 3) rows)."""
+    out = np.empty(len(points))
+    origin = np.asarray(model[0], dtype=float)
+    axis = np.asarray(model[1], dtype=float)
+    start = 0
+    for block in _chunks(points, origin):
+        h = axis @ block
+        r2 = np.einsum("ij,ij->j", block, block)
+        if joint_type == "P":
+            d = np.sqrt(np.maximum(r2 - h * h, 0.0))
+        else:
+            d = np.hypot(np.sqrt(np.maximum(r2 - h * h, 0.0)) - model[2], h)
+        out[start : start + len(h)] = d
+        start += len(h)
+    return out
 
 
 def _still_run(points: np.ndarray, radius: float) -> int:
