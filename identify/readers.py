@@ -46,7 +46,12 @@ import pyarrow.csv as pacsv
 import yaml
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats import is_tracker_file, read_tracker_recording
+from dhscope.identify.formats import (
+    is_tracker_file,
+    read_tracker_recording,
+    recording_from_tracker_uploads,
+    tracker_uploads,
+)
 from dhscope.identify.recording import JointMeta, JointRecording, JointType, LengthUnit, Recording
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
@@ -807,6 +812,13 @@ def recording_from_uploads(
     if not files:
         raise RecordingError("no files uploaded", "upload")
     names = [_upload_name(name) for name, _ in files]
+    if tracker_uploads(files):  # Motive, Vicon, QTM, TRC, C3D, binary
+        return recording_from_tracker_uploads(
+            [(n, c) for n, (_, c) in zip(names, files, strict=True)],
+            units=units,
+            max_bytes=max_bytes,
+            decide=decide_units,
+        )
     contents: dict[str, bytes] = {}
     for name, (_, content) in zip(names, files, strict=True):
         if name in contents:

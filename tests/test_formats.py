@@ -17,7 +17,7 @@ from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.formats import read_take, sniff
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
+from dhscope.identify.readers import read_recording, recording_from_uploads
 from dhscope.identify.robots import load_robot
 from dhscope.identify.simulate import simulate
 from tests import tracker_files as tf
@@ -222,3 +222,19 @@ def test_format_variants(tmp_path):
     with vicon.open("a") as handle:
         handle.write("\r\nModel Outputs\r\n100\r\n,,Robot:Angle,,\r\nFrame,Sub Frame,X,Y,Z\r\n")
     np.testing.assert_allclose(read_recording([vicon]).joints[0].points, pts, atol=1e-9)
+
+
+def test_uploaded_tracker_files_are_read_like_files(tmp_path, ur3):
+    _, rec = ur3
+    uploads = []
+    for j, jr in reversed(list(enumerate(rec.joints, start=1))):  # any upload order
+        path = tmp_path / f"j{j}.trc"
+        tf.write_trc(path, np.arange(len(jr.points)) * 0.01, {"tip": jr.points})
+        uploads.append((f"C:\\\\takes\\\\j{j}.trc", path.read_bytes()))
+    got = recording_from_uploads(uploads)
+    for a, b in zip(got.joints, rec.joints, strict=True):
+        np.testing.assert_allclose(a.points, b.points, atol=1e-9)
+    take = tmp_path / "take.c3d"
+    tf.write_c3d(take, {"tip": rec.joints[0].points})
+    one = recording_from_uploads([("take.c3d", take.read_bytes())])
+    assert one.n_joints == 1 and one.joints[0].times is not None

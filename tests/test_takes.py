@@ -239,3 +239,15 @@ def test_edited_boundaries_recut_the_take():
     assert edited.source.endswith("edited")
     with pytest.raises(RecordingError, match="joint 1"):
         split_at(rec0, split, [(100.0, 100.001)] + spans[1:])
+
+
+def test_per_joint_files_that_go_out_and_back(tmp_path, capsys):
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, sweeps=_asymmetric(robot), seed=7)
+    rec, _ = split_recording(_take_recording(take), robot.joint_types)
+    for j, joint in enumerate(rec.joints, start=1):
+        rows = np.column_stack([joint.times, joint.points])
+        np.savetxt(tmp_path / f"j{j}.csv", rows, delimiter=",", fmt="%.9f")
+    assert main(["identify", str(tmp_path), "--robot", "ur3", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["nominal"]["fk_max"] < FK_WITHIN_NOISE, doc["nominal"]

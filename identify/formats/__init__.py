@@ -9,6 +9,7 @@ recording per file (a single file may be a whole continuous take, which
 
 from __future__ import annotations
 
+import re
 import stat
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,11 +19,19 @@ from dhscope.identify.formats.binary import read_arrow_table, read_npy
 from dhscope.identify.formats.c3d import read_c3d
 from dhscope.identify.formats.motive import read_motive
 from dhscope.identify.formats.qtm import read_qtm
-from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS, Format, sniff, sniff_bytes
+from dhscope.identify.formats.sniff import (
+    SNIFF_BYTES,
+    TRACKER_EXTENSIONS,
+    Format,
+    sniff,
+    sniff_bytes,
+)
 from dhscope.identify.formats.take import Selected, Take, select
 from dhscope.identify.formats.trc import read_trc
 from dhscope.identify.formats.vicon import read_vicon
 from dhscope.identify.recording import JointRecording, Recording
+
+_JOINT_NUMBER = re.compile(r"(?:dh_j|joint|j)([0-9]+)\.[A-Za-z0-9]+$", re.IGNORECASE)
 
 
 def parse_take(data: bytes, source: str, fmt: Format) -> Take:
@@ -100,9 +109,55 @@ def read_tracker_recording(
         max_bytes: Largest file accepted.
         decide: The readers' unit decision, for files that declare none.
     """
+    takes = [read_take(source, max_bytes=max_bytes) for source in sources]
+    return recording_from_takes(takes, units=units, marker=marker, decide=decide)
+
+
+def tracker_uploads(files: Sequence[tuple[str, bytes]]) -> list[tuple[str, Format]]:
+    """The uploads that are tracker files, with their format (content first)."""
+    out = []
+    for name, content in files:
+        fmt = sniff_bytes(content[:SNIFF_BYTES], name)
+        if fmt is not None:
+            out.append((name, fmt))
+    return out
+
+
+def recording_from_tracker_uploads(
+    files: Sequence[tuple[str, bytes]],
+    *,
+    units: str = "auto",
+    marker: str | None = None,
+    max_bytes: int,
+    decide=None,
+) -> Recording:
+    """One recording per uploaded tracker file (see :func:`read_tracker_recording`),
+    in joint order when every name numbers its joint (``j1.c3d``, ``joint0.trc``...),
+    else in upload order."""
+    found = [_JOINT_NUMBER.search(name) for name, _ in files]
+    if all(found):
+        number = {id(f): int(m[1]) for f, m in zip(files, found, strict=True) if m}
+        files = sorted(files, key=lambda f: number[id(f)])
+    takes = []
+    for name, content in files:
+        if len(content) > max_bytes:
+            raise RecordingError(
+                f"{len(content)} bytes: larger than the {max_bytes} byte limit", name
+            )
+        fmt = sniff_bytes(content[:SNIFF_BYTES], name)
+        if fmt is None:
+            raise RecordingError("not a tracker file this program reads", name)
+        takes.append(parse_take(bytes(content), name, fmt))
+    return recording_from_takes(takes, units=units, marker=marker, decide=decide)
+
+
+def recording_from_takes(
+    takes: Sequence[Take], *, units: str = "auto", marker: str | None = None, decide=None
+) -> Recording:
+    """One recording per take: the tracked marker of each, in metres, gaps dropped."""
     joints, notes, units_seen = [], [], []
-    for i, source in enumerate(sources, start=1):
-        take = read_take(source, max_bytes=max_bytes)
+    for i, take in enumerate(takes, start=1):
+        source = take.source
         chosen: Selected = select(take, marker=marker, units=units, decide=decide)
         units_seen.append(chosen.unit)
         notes.extend(chosen.notes)
@@ -132,7 +187,10 @@ __all__ = [
     "parse_take",
     "read_take",
     "read_tracker_recording",
+    "recording_from_takes",
+    "recording_from_tracker_uploads",
     "select",
     "sniff",
     "sniff_bytes",
+    "tracker_uploads",
 ]
