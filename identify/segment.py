@@ -329,21 +329,8 @@ def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
     first = text.split("\n", 1)[0]
     delimiter = "\t" if "\t" in first else ("," if "," in first else " ")
     header = [h.strip().strip('"') for h in first.split(delimiter if delimiter != " " else None)]
-    try:
-        table = np.loadtxt(
-            io.StringIO(text),
-            delimiter=None if delimiter == " " else delimiter,
-            skiprows=1,
-            ndmin=2,
-        )
-    except ValueError as exc:
-        raise RecordingError(f"joint log is not a numeric table ({exc})", source) from None
-    if table.shape[1] != len(header):
-        raise RecordingError(
-            f"joint log rows have {table.shape[1]} columns, the header {len(header)}", source
-        )
     lower = [h.lower() for h in header]
-    time_col = next((i for i, h in enumerate(lower) if h in _TIME_NAMES), 0)
+    time_col = next((lower.index(n) for n in _TIME_NAMES if n in lower), 0)
     joint_cols = [i for i, h in enumerate(lower) if h.startswith("actual_q_")]
     if not joint_cols:
         joint_cols = [i for i, h in enumerate(lower) if "position" in h]
@@ -355,6 +342,18 @@ def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
             f"({', '.join(header[i] for i in joint_cols)}), the robot {n_joints} joints",
             source,
         )
+    try:
+        # Only the columns used: a ROS log also holds frame ids and joint names.
+        table = np.loadtxt(
+            io.StringIO(text),
+            delimiter=None if delimiter == " " else delimiter,
+            skiprows=1,
+            ndmin=2,
+            usecols=[time_col, *joint_cols],
+        )
+    except (ValueError, IndexError) as exc:
+        raise RecordingError(f"joint log is not a numeric table ({exc})", source) from None
+    time_col, joint_cols = 0, list(range(1, n_joints + 1))
     times = table[:, time_col].astype(float)
     if len(times) > 1 and float(np.median(np.diff(times))) > ROS_NANOSECONDS:
         times = times * 1e-9

@@ -21,7 +21,7 @@ from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import identify
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import load_robot
-from dhscope.identify.segment import split_at, split_recording, take_timeline
+from dhscope.identify.segment import read_joint_log, split_at, split_recording, take_timeline
 from dhscope.identify.simulate import simulate
 from dhscope.identify.take_sim import simulate_take
 from tests import tracker_files as tf
@@ -251,3 +251,22 @@ def test_per_joint_files_that_go_out_and_back(tmp_path, capsys):
     assert main(["identify", str(tmp_path), "--robot", "ur3", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["nominal"]["fk_max"] < FK_WITHIN_NOISE, doc["nominal"]
+
+
+def test_a_ros_joint_states_log_is_read(tmp_path):
+    times = np.linspace(0.0, 2.0, 21)
+    q = np.column_stack([np.sin(times), np.cos(times)])
+    log = tmp_path / "joint_states.csv"
+    lines = [
+        "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.name0,"
+        "field.name1,field.position0,field.position1,field.velocity0,field.velocity1"
+    ]
+    for k, (t, (a, b)) in enumerate(zip(times, q, strict=True)):
+        ns = int(1_700_000_000e9 + t * 1e9)
+        lines.append(f"{ns},{k},{ns},base,j1,j2,{a:.9f},{b:.9f},0.0,0.0")
+    log.write_text("\n".join(lines) + "\n")
+    got = read_joint_log(log, 2)
+    np.testing.assert_allclose(got.times, times, atol=1e-6)
+    np.testing.assert_allclose(got.values, q, atol=1e-9)
+    with pytest.raises(RecordingError, match="2 joint columns"):
+        read_joint_log(log, 3)
