@@ -16,6 +16,7 @@ linear in the number of samples and cheap at a million points.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -229,7 +230,7 @@ class Sweep:
     count: int
     """Number of one-way stretches (1 for a plain sweep, 3 for home-start-end-home)."""
 
-    def notes(self, unit: str, scale) -> list[str]:  # scale: Callable[[float], float]
+    def notes(self, unit: str, scale: Callable[[float], float]) -> list[str]:
         """A note when the motion turned back (the sign came from the longest stretch)."""
         if self.count <= 1:
             return []
@@ -386,7 +387,7 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
     return mask, threshold
 
 
-def _ambiguous(sweep: Sweep, unit: str, scale) -> str:
+def _ambiguous(sweep: Sweep, unit: str, scale: Callable[[float], float]) -> str:
     return (
         f"sweeps of similar length go opposite ways ({scale(sweep.length):.1f} and "
         f"{scale(sweep.opposite):.1f} {unit}): the positive direction (the longer one) is "
@@ -394,7 +395,7 @@ def _ambiguous(sweep: Sweep, unit: str, scale) -> str:
     )
 
 
-def _all_distances(points: np.ndarray, joint_type: JointType, model) -> np.ndarray:
+def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> np.ndarray:
     """Every sample's distance to the model, chunk by chunk on contiguous (3, m) rows
     (a million samples: ~5x faster than on (N, 3) rows)."""
     out = np.empty(len(points))
@@ -683,7 +684,7 @@ def sign_by_joint_values(fit: AxisFit, joint_values: np.ndarray) -> AxisFit:
     )
 
 
-def fit_messages(fits) -> tuple[list[str], list[str]]:  # fits: Sequence[AxisFit] | None
+def fit_messages(fits: Sequence[AxisFit] | None) -> tuple[list[str], list[str]]:
     """Per-joint notes and warnings of the fits, prefixed with the joint number."""
     notes: list[str] = []
     warnings: list[str] = []

@@ -26,7 +26,7 @@ from dhscope.identify.formats.sniff import (
     sniff,
     sniff_bytes,
 )
-from dhscope.identify.formats.take import Selected, Take, select
+from dhscope.identify.formats.take import Selected, Take, UnitDecision, select
 from dhscope.identify.formats.trc import read_trc
 from dhscope.identify.formats.vicon import read_vicon
 from dhscope.identify.recording import JointRecording, Recording
@@ -97,7 +97,7 @@ def read_tracker_recording(
     units: str = "auto",
     marker: str | None = None,
     max_bytes: int,
-    decide=None,
+    decide: UnitDecision | None = None,
 ) -> Recording:
     """One recording per tracker file (joint order = file order), in metres.
 
@@ -129,7 +129,7 @@ def recording_from_tracker_uploads(
     units: str = "auto",
     marker: str | None = None,
     max_bytes: int,
-    decide=None,
+    decide: UnitDecision | None = None,
 ) -> Recording:
     """One recording per uploaded tracker file (see :func:`read_tracker_recording`),
     in joint order when every name numbers its joint (``j1.c3d``, ``joint0.trc``...),
@@ -152,7 +152,11 @@ def recording_from_tracker_uploads(
 
 
 def recording_from_takes(
-    takes: Sequence[Take], *, units: str = "auto", marker: str | None = None, decide=None
+    takes: Sequence[Take],
+    *,
+    units: str = "auto",
+    marker: str | None = None,
+    decide: UnitDecision | None = None,
 ) -> Recording:
     """One recording per take: the tracked marker of each, in metres, gaps dropped."""
     joints, notes, units_seen = [], [], []

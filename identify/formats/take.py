@@ -11,6 +11,7 @@ overriding it, the magnitudes when the file declares none).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -42,6 +43,9 @@ _UNIT_WORDS: dict[str, str] = {
     "millimetre": "mm",
     "millimetres": "mm",
 }
+
+UnitDecision = Callable[[Sequence[np.ndarray], str], tuple[str, str]]
+"""How a unit is decided from the magnitudes (``readers.decide_units``)."""
 
 STATIC_SPAN = 5e-3
 """A marker whose positions span less than this (m, largest axis) did not move with
@@ -133,7 +137,7 @@ def select(
     *,
     marker: str | None = None,
     units: str = "auto",
-    decide: object = None,
+    decide: UnitDecision | None = None,
 ) -> Selected:
     """Choose the tracked marker, convert it to metres and drop its gaps.
 
@@ -237,7 +241,9 @@ def _match(marker: str, names: list[str], take: Take) -> str:
     )
 
 
-def _unit(take: Take, units: str, points: np.ndarray, decide) -> tuple[str, str]:
+def _unit(
+    take: Take, units: str, points: np.ndarray, decide: UnitDecision | None
+) -> tuple[str, str]:
     if units not in ("auto", "m", "mm"):
         raise RecordingError(f"units must be auto, m or mm, not {units!r}", "--units")
     if units != "auto":
@@ -249,7 +255,7 @@ def _unit(take: Take, units: str, points: np.ndarray, decide) -> tuple[str, str]
         return take.unit, f"units: {take.unit} (from {take.unit_where})"
     if decide is None:
         return "m", "units: m (the file declares none)"
-    unit, note = decide([points], "auto")  # type: ignore[operator]
+    unit, note = decide([points], "auto")
     return unit, note + " (the file declares none)"
 
 
@@ -265,6 +271,7 @@ __all__ = [
     "STATIC_SPAN",
     "Selected",
     "Take",
+    "UnitDecision",
     "UpAxis",
     "select",
     "times_from_rate",
