@@ -33,6 +33,14 @@ MIN_ROTATION = math.radians(1.0)
 """Relative rotations (RMS over the pairs) under this do not fix an axis: the point
 fit's direction is kept and the reason noted."""
 
+MAX_AXIS_SPREAD = 0.1
+"""Relative rotations whose vector parts spread off one axis by more than this (square
+root of the second over the first eigenvalue) are not one joint turning: not used."""
+
+MAX_AXIS_DISAGREEMENT = math.radians(5.0)
+"""An orientation axis more than this off the circle's plane normal does not belong to
+the tracked motion (a body not fixed to the end link): not used, with a warning."""
+
 MIN_UNIT_QUATERNION = 0.5
 """Quaternions shorter than this are not rotations (zeros from an occluded body)."""
 
@@ -57,11 +65,12 @@ def _relative_vectors(q: np.ndarray, lag: int) -> tuple[np.ndarray, np.ndarray]:
     return vec, w
 
 
-def rotation_axis(quaternions: np.ndarray) -> tuple[np.ndarray, float]:
+def rotation_axis(quaternions: np.ndarray) -> tuple[np.ndarray, float, float]:
     """The common rotation axis of a sequence of orientations (unsigned).
 
     Returns:
-        The unit axis and the RMS relative rotation of the pairs used (rad).
+        The unit axis, the RMS relative rotation of the pairs used (rad), and the
+        spread off that axis (0 for rotations about one axis, ~0.7 for random ones).
     """
     q = _normalised(quaternions)
     n = len(q)
@@ -74,11 +83,12 @@ def rotation_axis(quaternions: np.ndarray) -> tuple[np.ndarray, float]:
         vectors.append(vec)
         angles.append(2.0 * np.arctan2(np.linalg.norm(vec, axis=1), np.abs(w)))
     if not vectors:
-        return np.array([0.0, 0.0, 1.0]), 0.0
+        return np.array([0.0, 0.0, 1.0]), 0.0, 0.0
     stacked = np.concatenate(vectors)
-    _, vecs = np.linalg.eigh(stacked.T @ stacked)
+    vals, vecs = np.linalg.eigh(stacked.T @ stacked)
     rms = float(np.sqrt(np.mean(np.concatenate(angles) ** 2)))
-    return vecs[:, 2], rms
+    spread = float(np.sqrt(max(vals[1], 0.0) / vals[2])) if vals[2] > 0 else 0.0
+    return vecs[:, 2], rms, spread
 
 
 def rotation_angles(quaternions: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -101,13 +111,31 @@ def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
     """
     if fit.axis.joint_type != "R" or len(quaternions) != len(fit.points):
         return fit
-    axis, rms = rotation_axis(quaternions)
+    axis, rms, spread = rotation_axis(quaternions)
+    if spread > MAX_AXIS_SPREAD:
+        return replace(
+            fit,
+            notes=(
+                *fit.notes,
+                f"orientation not used: the rotations do not share one axis (spread {spread:.2f})",
+            ),
+        )
     if rms < MIN_ROTATION:
         return replace(
             fit,
             notes=(
                 *fit.notes,
                 f"orientation not used: the end effector turned only {math.degrees(rms):.2f} deg",
+            ),
+        )
+    off = math.acos(min(1.0, abs(float(axis @ fit.axis.direction))))
+    if off > MAX_AXIS_DISAGREEMENT:
+        return replace(
+            fit,
+            warnings=(
+                *fit.warnings,
+                f"orientation not used: its axis is {math.degrees(off):.1f} deg off the circle's "
+                "plane normal (is the rigid body fixed to the end link?)",
             ),
         )
     sweep = longest_sweep(rotation_angles(quaternions, axis))
@@ -134,4 +162,11 @@ def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
     )
 
 
-__all__ = ["MIN_ROTATION", "axis_from_orientations", "rotation_angles", "rotation_axis"]
+__all__ = [
+    "MAX_AXIS_DISAGREEMENT",
+    "MAX_AXIS_SPREAD",
+    "MIN_ROTATION",
+    "axis_from_orientations",
+    "rotation_angles",
+    "rotation_axis",
+]

@@ -142,10 +142,10 @@ def fit_axes(
             conv.circle_fit,
             conv.direction_rule,
             jr.source,
-            # The paper's rules reproduce its code, which fits every sample.
+            # The paper's rules reproduce its code: every sample, positions only.
             robust=conv.direction_rule == "robust",
             joint_values=jr.joint_values,
-            orientations=jr.orientations,
+            orientations=jr.orientations if conv.direction_rule == "robust" else None,
         )
 
     if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:

@@ -50,6 +50,7 @@ from dhscope.identify.formats import (
     read_tracker_recording,
     recording_from_tracker_uploads,
     tracker_uploads,
+    with_pose_orientations,
 )
 from dhscope.identify.recording import JointRecording, LengthUnit, Recording
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
@@ -853,7 +854,8 @@ def _read_files(
     if len(sources) > MAX_JOINTS:
         raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
     arrays = _read_all(sources, max_bytes)
-    return _assemble(arrays, sources, units, notes)
+    # 8-column pose files also carry the end effector's rotation: keep it.
+    return with_pose_orientations(_assemble(arrays, sources, units, notes))
 
 
 def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from dhscope.identify.errors import GeometryError, RecordingError
 from dhscope.identify.fits import fit_joint, joint_coordinate, longest_sweep
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import identify
+from dhscope.identify.readers import read_recording
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import load_robot
 from dhscope.identify.segment import read_joint_log, split_at, split_recording, take_timeline
@@ -270,3 +272,43 @@ def test_a_ros_joint_states_log_is_read(tmp_path):
     np.testing.assert_allclose(got.values, q, atol=1e-9)
     with pytest.raises(RecordingError, match="2 joint columns"):
         read_joint_log(log, 3)
+
+
+@pytest.mark.shared
+def test_the_real_sawyers_pose_logs_use_orientation(faria_data):
+    # SAWYER1's jointK.log files are flange poses (t,x,y,z,qx,qy,qz,qw) read from the robot.
+    robot = load_robot("sawyer")
+    files = [faria_data / "SAWYER1" / f"joint{k}.log" for k in range(7)]
+    rec = read_recording(files)
+    assert all(j.orientations is not None for j in rec.joints)
+    home = np.asarray(robot.home)
+    with_rot = identify(rec, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    plain = Recording(joints=tuple(replace(j, orientations=None) for j in rec.joints))
+    without = identify(plain, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    assert all(f.direction_source == "orientation" for f in with_rot.fits or ())
+    # Closer to the datasheet's twists (0.33 deg -> 0.12 deg off at worst).
+    worst = lambda i: float(np.abs(i.comparison.difference[:, 1]).max())  # noqa: E731
+    assert worst(with_rot) < 0.5 * worst(without)
+    # The paper's rules keep to positions, as its code did.
+    paper = identify(rec, robot.joint_types, PAPER, home=home)
+    assert all(f.direction_source == "sweep" for f in paper.fits or ())
+
+
+def test_orientation_that_is_not_one_rotation_is_not_used(tmp_path):
+    robot = load_robot("ur3")
+    rec = simulate(robot, samples=200, noise=NOISE, seed=1)
+    pts = rec.joints[0].points
+    rng = np.random.default_rng(0)
+    random_q = rng.normal(size=(len(pts), 4))
+    random_q /= np.linalg.norm(random_q, axis=1, keepdims=True)
+    fit = fit_joint(pts, "R", orientations=random_q)
+    assert fit.direction_source == "sweep" and "do not share one axis" in fit.notes[-1]
+    still = np.tile([0.0, 0.0, 0.0, 1.0], (len(pts), 1))
+    fit = fit_joint(pts, "R", orientations=still)
+    assert fit.direction_source == "sweep" and "turned only" in fit.notes[-1]
+    path = tmp_path / "j1.csv"
+    rows = np.column_stack([np.arange(len(pts)) * 0.01, pts, random_q * 3.0])  # not unit
+    np.savetxt(path, rows, delimiter=",", fmt="%.9f", header="t,x,y,z,qx,qy,qz,qw", comments="")
+    read = read_recording([path])
+    assert read.joints[0].orientations is None
+    assert any("not unit quaternions" in n for n in read.notes)

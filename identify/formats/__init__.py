@@ -18,6 +18,7 @@ from dhscope.identify.errors import RecordingError
 from dhscope.identify.formats.binary import read_arrow_table, read_npy
 from dhscope.identify.formats.c3d import read_c3d
 from dhscope.identify.formats.motive import read_motive
+from dhscope.identify.formats.poses import with_pose_orientations
 from dhscope.identify.formats.qtm import read_qtm
 from dhscope.identify.formats.sniff import (
     SNIFF_BYTES,
@@ -197,4 +198,5 @@ __all__ = [
     "sniff",
     "sniff_bytes",
     "tracker_uploads",
+    "with_pose_orientations",
 ]
