@@ -3,15 +3,23 @@
 Every subcommand module has ``add_parser(subparsers)`` (which sets ``run``) and
 ``run(args) -> int``. Bad input (:class:`identify.errors.InputError`) is printed
 as ``dhscope: <source>: <problem>`` with exit status 2 and no traceback.
+
+Start-up is kept small: building the parser imports the subcommand modules, whose
+top level holds only argument definitions (no numpy, scipy, pyarrow or viser), so
+``dhscope --help`` and argument errors answer in ~50 ms; ``run`` imports what the
+chosen path needs. ``tests/test_cli.py`` checks that ``--help`` imports no numpy.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
+from dhscope import __version__
 from dhscope.identify.errors import InputError
 
 SUBCOMMANDS = ("dhscope.app.cmd_identify", "dhscope.app.cmd_simulate", "dhscope.app.cmd_serve")
@@ -20,15 +28,86 @@ SUBCOMMANDS = ("dhscope.app.cmd_identify", "dhscope.app.cmd_simulate", "dhscope.
 EXIT_BAD_INPUT = 2
 """Exit status for bad input (the same as argparse's for bad options)."""
 
+_NEGATIVE_VALUE = re.compile(r"-\.?\d")
+"""A token that starts like a negative number (``-23,31,...``, ``-.5``). No option of
+dhscope starts with a digit, so after an option that takes a value it is the value."""
+
+_ARGUMENT_ERROR = re.compile(r"argument (?:\S+/)?(\S+): (must .*)", re.DOTALL)
+"""argparse's ``argument -o/--out: must ...``, said as ``--out must ...``."""
+
+
+class DhscopeParser(argparse.ArgumentParser):
+    """argparse, with two habits of people typing numbers.
+
+    - ``--home -23,31,0`` is taken as ``--home=-23,31,0``: argparse would read the
+      value as an unknown option ("expected one argument").
+    - A value refused by :func:`app.options.number` is reported as
+      ``--angle-tol must be positive, got -5 deg``, the flag first.
+    - An argument error is one line (as bad input is), pointing to ``--help`` instead of
+      repeating the usage.
+    """
+
+    def parse_known_args(  # type: ignore[override]
+        self,
+        args: Sequence[str] | None = None,
+        namespace: argparse.Namespace | None = None,
+    ) -> tuple[argparse.Namespace, list[str]]:
+        argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(join_negative_values(argv, self), namespace)
+
+    def error(self, message: str) -> NoReturn:
+        match = _ARGUMENT_ERROR.fullmatch(message)
+        if match:
+            message = f"{match[1]} {match[2]}"
+        message = " ".join(message.split())  # one line, whatever argparse composed
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Option strings that take exactly one value, in the parser and its subcommands."""
+    out: set[str] = set()
+    for action in parser._actions:  # argparse has no public walk of its actions
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                out |= value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            out.update(action.option_strings)
+    return out
+
+
+def join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``["--home", "-23,31"]`` -> ``["--home=-23,31"]`` for options taking a value."""
+    takes_value = value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        if token == "--":  # everything after it is positional already
+            out += argv[i:]
+            break
+        following = argv[i + 1] if i + 1 < len(argv) else ""
+        if token in takes_value and _NEGATIVE_VALUE.match(following):
+            out.append(f"{token}={following}")
+            i += 2
+        else:
+            out.append(token)
+            i += 1
+    return out
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand that is installed."""
-    parser = argparse.ArgumentParser(
+    parser = DhscopeParser(
         prog="dhscope",
         description="Identify standard Denavit-Hartenberg parameters from joint recordings, "
         "and inspect the identification in a 3D web viewer.",
     )
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.add_argument(
+        "--version", action="version", version=f"dhscope {__version__}", help="print the version"
+    )
+    subparsers = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", help="one of:"
+    )
     for name in SUBCOMMANDS:
         importlib.import_module(name).add_parser(subparsers)
     return parser
@@ -37,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
     parser = build_parser()
+    if not (sys.argv[1:] if argv is None else argv):
+        parser.print_help(sys.stderr)  # a bare `dhscope`: what it can do
+        return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)

@@ -3,18 +3,20 @@
 Prints the DH table (text, JSON, YAML, CSV or Markdown). Everything it needs
 besides the points comes from options, from a ``recording.yaml`` or from a
 bundled robot (``--robot``); options win over both.
+
+The module's top level is imported to build the parser (``dhscope --help``): keep it
+free of numpy, scipy, pyarrow and yaml (``tests/test_cli.py`` checks it); ``run`` and
+its helpers import what the chosen path needs. Options are added group by group
+(:data:`ARGUMENT_GROUPS`): a feature adds its flags to a group, or a group of its own.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Literal
-
-import numpy as np
-import yaml
+from typing import TYPE_CHECKING, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
@@ -23,67 +25,131 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import table_csv, table_markdown
-from dhscope.identify.pipeline import Identification, identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording import Recording
-from dhscope.identify.report import format_text, to_document
-from dhscope.identify.robots import RobotModel, load_robot
-from dhscope.identify.urdf import load_chain, model_identification
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from dhscope.identify.dh import DHTable
+    from dhscope.identify.pipeline import Identification
+    from dhscope.identify.recording import Recording
+    from dhscope.identify.robots import RobotModel
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
+
+FORMAT_HELP = (
+    "text: the report for people (mm, deg; default); json, yaml: the whole identification "
+    "for tools (SI units, a units block); csv, markdown: the DH table alone"
+)
+
+
+def add_source_arguments(p: argparse.ArgumentParser) -> None:
+    """SOURCE and how to read it."""
+    p.add_argument(
+        "sources",
+        nargs="+",
+        metavar="SOURCE",
+        help="a folder of recordings (j1.csv..jN.csv), a recording.yaml, point files in "
+        "joint order, or one .urdf file (its exact model DH table)",
+    )
+    group = p.add_argument_group("reading the source")
+    group.add_argument(
+        "--units",
+        choices=["auto", "m", "mm"],
+        default="auto",
+        help="length unit of the files (auto decides from the magnitudes and says so)",
+    )
+    group.add_argument(
+        "--base-link",
+        metavar="LINK",
+        help="URDF source: first link of the chain (default: the root)",
+    )
+    group.add_argument(
+        "--end-link",
+        metavar="LINK",
+        help="URDF source: last link of the chain (default: the arm's tool end)",
+    )
+
+
+def add_robot_arguments(p: argparse.ArgumentParser) -> None:
+    """What the recording does not say: joint types, the recording pose, offsets, nominal."""
+    group = p.add_argument_group("the robot and its recording pose")
+    group.add_argument(
+        "--robot",
+        metavar="NAME",
+        help="bundled robot: joint types, initial positions, tracked offsets and nominal from it",
+    )
+    group.add_argument(
+        "--nominal",
+        metavar="NAME|FILE",
+        help="nominal DH (bundled robot or robot YAML): differences and kinematics deviation",
+    )
+    group.add_argument(
+        "--joint-types",
+        metavar="RRPR",
+        help="R/P per joint (default: recording.yaml or --robot, else all R)",
+    )
+    group.add_argument(
+        "--home",
+        metavar="Q1,Q2,...",
+        help="initial joint positions: degrees (R), metres (P), e.g. -23,31,-90,0,90,0",
+    )
+    group.add_argument(
+        "--tracked-offset",
+        action="append",
+        metavar="J:x,y,z",
+        help="subtract x,y,z (m, base frame) from joint J's points, e.g. 3:-0.1,0,0; repeatable",
+    )
+
+
+def add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """What is printed, and where."""
+    group = p.add_argument_group("output")
+    group.add_argument(
+        "--format",
+        choices=["text", "json", "yaml", "csv", "markdown"],
+        default="text",
+        help=FORMAT_HELP,
+    )
+    group.add_argument(
+        "-o", "--output", type=Path, metavar="FILE", help="write to FILE instead of stdout"
+    )
+
+
+ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
+    add_source_arguments,
+    add_robot_arguments,
+    add_output_arguments,
+    add_convention_arguments,
+]
+"""The option groups of ``identify``, in help order."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the subcommand."""
     p = subparsers.add_parser(
         "identify",
-        help="identify DH parameters from recordings",
-        description="Identify standard DH parameters from one recording per joint.",
+        help="identify DH parameters from recordings (or a URDF's model DH)",
+        description="Identify standard DH parameters from one recording per joint, "
+        "or print the exact DH table of a URDF chain.",
     )
-    p.add_argument(
-        "sources",
-        nargs="+",
-        metavar="SOURCE",
-        help="a folder of recordings, a recording.yaml, or files in joint order",
-    )
-    p.add_argument(
-        "--robot",
-        help="bundled robot: joint types, initial positions, tracked offsets and nominal from it",
-    )
-    p.add_argument("--nominal", metavar="NAME|FILE", help="nominal DH: bundled robot or YAML file")
-    p.add_argument("--joint-types", help="R/P per joint, e.g. RRPR (default all R)")
-    p.add_argument(
-        "--home", help="initial joint positions: degrees (R), metres (P), e.g. 0,0,-90,0,90,0"
-    )
-    p.add_argument(
-        "--units",
-        choices=["auto", "m", "mm"],
-        default="auto",
-        help="length unit of the files (auto decides and says so)",
-    )
-    p.add_argument(
-        "--tracked-offset",
-        action="append",
-        metavar="J:x,y,z",
-        help="subtract x,y,z (m, base frame) from joint J's points; repeatable",
-    )
-    p.add_argument("--base-link", help="URDF source: first link of the chain")
-    p.add_argument("--end-link", help="URDF source: last link of the chain")
-    p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
-    p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
-    add_convention_arguments(p)
+    for add_group in ARGUMENT_GROUPS:
+        add_group(p)
     p.set_defaults(run=run)
 
 
 def _load_robot(name: str) -> RobotModel:
+    from dhscope.identify.robots import load_robot
+
     return load_robot(name)
 
 
 def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
     """Read the recording and settle joint types, home, nominal and offsets."""
+    import numpy as np
+
+    from dhscope.identify.readers import read_recording
+
     recording = read_recording(args.sources, units=args.units)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
@@ -126,11 +192,21 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
 def render(ident: Identification, fmt: OutputFormat) -> str:
     """The identification in the chosen format."""
     if fmt == "text":
+        from dhscope.identify.report import format_text
+
         return format_text(ident)
-    if fmt == "json":
-        return json.dumps(to_document(ident), indent=2) + "\n"
-    if fmt == "yaml":
+    if fmt in ("json", "yaml"):
+        from dhscope.identify.report import to_document
+
+        if fmt == "json":
+            import json
+
+            return json.dumps(to_document(ident), indent=2) + "\n"
+        import yaml
+
         return yaml.safe_dump(to_document(ident), sort_keys=False)
+    from dhscope.identify.export import table_csv, table_markdown
+
     if fmt == "csv":
         return table_csv(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
@@ -143,6 +219,8 @@ def is_urdf(sources: list[str]) -> bool:
 
 def model_dh(args: argparse.Namespace) -> Identification:
     """The exact DH table of a URDF chain, through the same line geometry."""
+    from dhscope.identify.urdf import load_chain, model_identification
+
     ignored = [
         flag
         for flag, given in (
@@ -170,6 +248,8 @@ def run(args: argparse.Namespace) -> int:
     if is_urdf(args.sources):
         ident = model_dh(args)
     else:
+        from dhscope.identify.pipeline import identify
+
         recording, joint_types, home, nominal, offsets = prepare(args)
         conv = conventions_from_args(args, has_nominal=nominal is not None)
         ident = identify(

@@ -12,7 +12,7 @@ import argparse
 import threading
 from pathlib import Path
 
-from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
+from dhscope.app.options import number
 
 DEFAULT_MAX_UPLOAD_MB = 50
 """Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
@@ -31,17 +31,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="SOURCE",
         help="bundled robot, URDF, recordings folder/file or session (default: UR3 demo)",
     )
-    p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any free port)")
+    p.add_argument(
+        "--host",
+        metavar="ADDRESS",
+        default="127.0.0.1",
+        help="interface to listen on (default 127.0.0.1)",
+    )
+    p.add_argument(
+        "--port",
+        metavar="N",
+        type=number(integer=True, minimum=0, maximum=65535),
+        default=8080,
+        help="port (default 8080; 0: any free port)",
+    )
     p.add_argument(
         "--sessions-dir",
+        metavar="DIR",
         type=Path,
-        default=SESSIONS_DIR_DEFAULT,
+        default=None,
         help="folder of saved sessions (default ./sessions)",
     )
     p.add_argument(
         "--max-upload-mb",
-        type=float,
+        metavar="MB",
+        type=number("MB", positive=True),
         default=DEFAULT_MAX_UPLOAD_MB,
         help=f"largest accepted upload in MB (default {DEFAULT_MAX_UPLOAD_MB})",
     )
@@ -62,6 +75,7 @@ def run(
         ready: Set once the server listens (tests).
         stop: Serve until this is set (tests); default: until Ctrl-C.
     """
+    from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
     from dhscope.app.viewer.app import ServeConfig, ViewerApp
     from dhscope.identify.errors import InputError
 
@@ -73,7 +87,7 @@ def run(
         source=args.source,
         host=args.host,
         port=args.port,
-        sessions_dir=args.sessions_dir,
+        sessions_dir=args.sessions_dir or SESSIONS_DIR_DEFAULT,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         verbose=args.verbose,
     )

@@ -4,6 +4,8 @@ SOURCE is a bundled robot (``dhscope simulate ur3 out/``), a URDF file or a robo
 YAML file. OUTDIR receives ``j1.csv .. jN.csv`` (``t,x,y,z``) and a
 ``recording.yaml`` that ``dhscope identify OUTDIR`` reads on its own. Noise and
 jitter are typed in mm and degrees here and converted to SI at this edge.
+
+The top level is imported to build the parser (``dhscope --help``): no numpy here.
 """
 
 from __future__ import annotations
@@ -11,14 +13,20 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
+from dhscope.app.options import number
 from dhscope.identify.errors import InputError
-from dhscope.identify.simulate import DEFAULT_SAMPLES
+
+if TYPE_CHECKING:
+    import numpy as np
 
 MM = 1e-3
 """Metres per millimetre."""
+
+SHOWN_DEFAULT_SAMPLES = 200
+"""The default of ``--samples`` as the help shows it: ``identify.simulate.DEFAULT_SAMPLES``
+(importing it would import numpy for ``--help``; a test checks the two agree)."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -34,36 +42,46 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("outdir", metavar="OUTDIR", type=Path, help="folder to write the recording to")
     p.add_argument(
         "--samples",
-        type=int,
-        default=DEFAULT_SAMPLES,
-        help=f"samples per joint (default {DEFAULT_SAMPLES})",
+        metavar="N",
+        type=number(integer=True, positive=True),
+        default=None,
+        help=f"samples per joint (default {SHOWN_DEFAULT_SAMPLES})",
     )
     p.add_argument(
         "--noise-mm",
-        type=float,
+        metavar="MM",
+        type=number("mm", minimum=0.0),
         default=0.0,
         help="standard deviation of isotropic Gaussian noise on the points, per coordinate (mm)",
     )
     p.add_argument(
         "--jitter-deg",
-        type=float,
+        metavar="DEG",
+        type=number("deg", minimum=0.0),
         default=0.0,
         help="standard deviation of revolute joint-value noise on every sample (degrees)",
     )
     p.add_argument(
         "--jitter-mm",
-        type=float,
+        metavar="MM",
+        type=number("mm", minimum=0.0),
         default=0.0,
         help="standard deviation of prismatic joint-value noise on every sample (mm)",
     )
     p.add_argument(
         "--outliers",
-        type=float,
+        type=number(minimum=0.0, maximum=1.0),
         default=0.0,
         metavar="FRACTION",
         help="fraction of samples moved 10-50 mm by a gross error (default 0)",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--seed",
+        metavar="N",
+        type=number(integer=True, minimum=0),
+        default=0,
+        help="random seed (default 0)",
+    )
     p.add_argument(
         "--tracked-point",
         metavar="x,y,z",
@@ -79,16 +97,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--robot",
+        metavar="NAME|FILE",
         help="bundled robot (or robot YAML) whose protocol (initial, start, end) to run on SOURCE",
     )
-    p.add_argument("--base-link", help="URDF source: base link of the chain (default: the root)")
     p.add_argument(
-        "--end-link", help="URDF source: end link of the chain (default: the tool point)"
+        "--base-link",
+        metavar="LINK",
+        help="URDF source: base link of the chain (default: the root)",
+    )
+    p.add_argument(
+        "--end-link",
+        metavar="LINK",
+        help="URDF source: end link of the chain (default: the tool point)",
     )
     p.set_defaults(run=run)
 
 
 def _tracked_point(text: str | None) -> np.ndarray | None:
+    import numpy as np
+
     if text is None:
         return None
     try:
@@ -114,13 +141,18 @@ def _identify_hint(outdir: Path, offsets: dict[int, np.ndarray], nominal: str | 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; bad input raises InputError (the CLI prints one line, exit 2)."""
     from dhscope.identify.robots import RobotModel, load_robot
-    from dhscope.identify.simulate import resolve_source, simulate, write_recording
+    from dhscope.identify.simulate import (
+        DEFAULT_SAMPLES,
+        resolve_source,
+        simulate,
+        write_recording,
+    )
 
     source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
     protocol = load_robot(args.robot).joints if args.robot else None
     recording = simulate(
         source,
-        samples=args.samples,
+        samples=DEFAULT_SAMPLES if args.samples is None else args.samples,
         noise=args.noise_mm * MM,
         jitter=(math.radians(args.jitter_deg), args.jitter_mm * MM),
         outlier_fraction=args.outliers,

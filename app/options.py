@@ -1,19 +1,74 @@
 """Command-line options shared by subcommands: conventions, joints, units.
 
 Values typed by people are in degrees and millimetres; they are converted to SI
-here, at the edge, and nowhere else.
+here, at the edge, and nowhere else. Numbers typed as options are checked by
+:func:`number` while arguments are parsed, so that the error names the flag and
+speaks the user's unit (``--angle-tol must be positive, got -5 deg``).
+
+This module is imported to build the parser (``dhscope --help``), so it imports no
+numpy at module level (``tests/test_cli.py`` checks it).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-from typing import Literal
-
-import numpy as np
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Literal
 
 from dhscope.identify.conventions import Conventions, Preset, choices, resolve_conventions
 from dhscope.identify.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+def number(
+    unit: str = "",
+    *,
+    positive: bool = False,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    integer: bool = False,
+) -> Callable[[str], float]:
+    """An argparse ``type=`` for a number typed in ``unit``, checked as it is parsed.
+
+    Errors are said in the user's terms: the text they typed and the unit of the flag
+    (:class:`app.cli.DhscopeParser` puts the flag's name in front).
+
+    Args:
+        unit: The unit the flag is typed in (``deg``, ``mm``, ``MB``; "" for none).
+        positive: Refuse zero and negative values.
+        minimum: Smallest value accepted (inclusive).
+        maximum: Largest value accepted (inclusive).
+        integer: Whole numbers only (returns an int).
+    """
+    shown = f" {unit}" if unit else ""
+
+    def parse(text: str) -> float:
+        try:
+            value: float = int(text) if integer else float(text)
+        except ValueError:
+            kind = "a whole number" if integer else "a number"
+            raise argparse.ArgumentTypeError(
+                f"must be {kind}{(' in ' + unit) if unit else ''}, got {text!r}"
+            ) from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text}{shown}")
+        if positive and not value > 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}{shown}")
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(
+                f"must be at least {minimum:g}{shown}, got {text}{shown}"
+            )
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(
+                f"must be at most {maximum:g}{shown}, got {text}{shown}"
+            )
+        return value
+
+    parse.__name__ = f"number in {unit}" if unit else "number"  # argparse's fallback message
+    return parse
 
 
 def add_convention_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,17 +107,21 @@ def add_convention_arguments(parser: argparse.ArgumentParser) -> None:
         help="raw: the paper's 1e-3 on dual numbers; metric: angle + distance",
     )
     group.add_argument(
-        "--raw-tol", type=float, dest="raw_tolerance", help="raw mode tolerance (default 1e-3)"
+        "--raw-tol",
+        type=number(positive=True),
+        dest="raw_tolerance",
+        metavar="TOL",
+        help="raw mode tolerance on the dual numbers (default 1e-3)",
     )
     group.add_argument(
         "--angle-tol",
-        type=float,
+        type=number("deg", positive=True, maximum=90.0),
         metavar="DEG",
         help="metric mode: axes within this angle are parallel (degrees)",
     )
     group.add_argument(
         "--distance-tol",
-        type=float,
+        type=number("mm", positive=True),
         metavar="MM",
         help="metric mode: axes closer than this meet (millimetres)",
     )
@@ -134,6 +193,8 @@ def parse_home(
         raise InputError(
             f"{len(values)} values for {len(joint_types)} joints ({joint_types})", option
         )
+    import numpy as np
+
     scale = _PER_METRE[length]
     return np.array(
         [
@@ -147,6 +208,8 @@ def parse_tracked_offsets(
     items: list[str] | None, *, option: str = "--tracked-offset", length: TypedLength = "m"
 ) -> dict[int, np.ndarray]:
     """Tracked offsets as typed, ``J:x,y,z`` each (base frame, ``length``), to SI."""
+    import numpy as np
+
     out: dict[int, np.ndarray] = {}
     for item in items or []:
         joint, sep, vec = item.partition(":")

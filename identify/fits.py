@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from dhscope.identify.conventions import CircleFit, DirectionRule
 from dhscope.identify.errors import GeometryError
@@ -161,6 +160,9 @@ def _circle_geometric(
     u: np.ndarray, v: np.ndarray, centre0: np.ndarray, radius0: float
 ) -> tuple[np.ndarray, float]:
     """Orthogonal-distance circle fit in the plane, started from the algebraic one."""
+    # Imported here: scipy.optimize costs 0.35 s to import, and only this fit needs it.
+    from scipy.optimize import least_squares
+
     stride = max(1, len(u) // GEOMETRIC_FIT_MAX_POINTS)
     su, sv = u[::stride], v[::stride]
 

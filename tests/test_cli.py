@@ -142,7 +142,7 @@ def test_revolute_joint_on_a_line_is_refused(tmp_path):
         (["--joint-types", "RX"], "--joint-types"),
         (["--tracked-offset", "9:0,0,0"], "--tracked-offset"),
         (["--nominal", "no-such-robot"], "no-such-robot"),
-        (["--angle-tol", "-1"], "angle_tolerance"),
+        (["--angle-tol", "-1"], "--angle-tol must be positive, got -1 deg"),
     ],
 )
 def test_bad_options_are_one_line(tmp_path, args, needle):
@@ -233,10 +233,201 @@ def test_nonsense_numbers_are_refused(tmp_path):
     out = dhscope(
         "identify", str(tmp_path / "j1.csv"), "--tolerance-mode", "raw", "--raw-tol", "inf"
     )
-    assert out.returncode == 2 and "raw_tolerance" in out.stderr
+    assert out.returncode == 2 and "--raw-tol must be a finite number, got inf" in out.stderr
 
 
 def test_simulate_refuses_a_tracked_point_on_the_last_axis(tmp_path):
     out = dhscope("simulate", "ur3", str(tmp_path), "--tracked-point", "0,0,0")
     assert out.returncode == 2 and "--tracked-point" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+# ---------------------------------------------------------------- start-up and habits
+
+HEAVY_MODULES = ("numpy", "scipy", "pyarrow", "yaml", "viser", "trimesh")
+"""What ``--help`` and argument errors must not import (numpy alone is ~0.1 s,
+scipy.optimize 0.5 s): the parser is built from numpy-free modules."""
+
+_IMPORTS_AFTER = """
+import sys
+from dhscope.app.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print("imported:" + ",".join(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)
+"""
+
+
+def heavy_imports(*args: str) -> tuple[list[str], subprocess.CompletedProcess[str]]:
+    """Run the CLI in a fresh interpreter; which heavy modules did it import?"""
+    out = subprocess.run(
+        [sys.executable, "-c", _IMPORTS_AFTER.format(heavy=HEAVY_MODULES), *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("imported:"), out.stderr
+    return [m for m in last.removeprefix("imported:").split(",") if m], out
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--help"],
+        ["--version"],
+        ["identify", "--help"],
+        ["simulate", "--help"],
+        ["serve", "--help"],
+        ["identify"],  # SOURCE missing
+        ["identify", "x", "--angle-tol", "-5"],
+        ["identify", "x", "--format", "pdf"],
+        ["serve", "--max-upload-mb", "inf"],
+        ["simulate", "ur3", "out", "--samples", "many"],
+    ],
+)
+def test_help_and_argument_errors_import_no_numpy(args):
+    heavy, out = heavy_imports(*args)
+    assert heavy == [], f"{args} imported {heavy}"
+    assert "Traceback" not in out.stderr
+
+
+_MODULES_AFTER = """
+import sys
+from dhscope.app.cli import main
+rc = main(sys.argv[1:])
+print("rc:", rc, *(m for m in ("pyarrow", "scipy", "yourdfpy", "viser") if m in sys.modules))
+"""
+
+
+def modules_after(*args: str) -> str:
+    """Run the CLI in a fresh interpreter: its status and which optional readers it imported."""
+    out = subprocess.run(
+        [sys.executable, "-c", _MODULES_AFTER, *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
+    return out.stdout.strip().splitlines()[-1]
+
+
+def test_identify_imports_what_the_chosen_path_needs(tmp_path):
+    """A recording needs no URDF reader (yourdfpy, trimesh, scipy), and the default
+    algebraic circle fit no scipy.optimize; a URDF needs no CSV reader (pyarrow)."""
+    _two_arcs(tmp_path)
+    assert modules_after("identify", str(tmp_path), "--format", "csv") == "rc: 0 pyarrow"
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(
+        '<robot name="arm"><link name="a"/><link name="b"/><link name="c"/>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/>'
+        '<origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit lower="-1" upper="1"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="b"/><child link="c"/>'
+        '<origin xyz="0.4 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1"/></joint>'
+        "</robot>"
+    )
+    assert "pyarrow" not in modules_after("identify", str(urdf), "--format", "csv")
+
+
+def test_version():
+    from dhscope import __version__
+
+    out = dhscope("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"dhscope {__version__}"
+
+
+def _all_parsers():
+    import argparse
+
+    from dhscope.app.cli import build_parser
+
+    parser = build_parser()
+    yield "dhscope", parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            yield from action.choices.items()
+
+
+def test_every_option_has_help_text():
+    for name, parser in _all_parsers():
+        for action in parser._actions:
+            assert action.help, f"{name}: {action.option_strings or action.dest} has no help"
+    identify_help = dhscope("identify", "--help").stdout
+    assert ".urdf" in identify_help
+    fmt = next(
+        a for a in dict(_all_parsers())["identify"]._actions if "--format" in a.option_strings
+    )
+    assert all(choice in fmt.help for choice in fmt.choices)
+
+
+def test_simulate_help_shows_the_simulators_default_samples():
+    from dhscope.app.cmd_simulate import SHOWN_DEFAULT_SAMPLES
+    from dhscope.identify.simulate import DEFAULT_SAMPLES
+
+    assert SHOWN_DEFAULT_SAMPLES == DEFAULT_SAMPLES
+
+
+def _two_arcs(folder: Path) -> None:
+    for j in (1, 2):
+        t = np.linspace(0, 1.5, 60)
+        write_csv(folder / f"j{j}.csv", np.column_stack([np.cos(t), np.sin(t), j * 0.1 + 0 * t]))
+
+
+def test_a_leading_minus_is_a_value_not_an_option(tmp_path):
+    """``--home -23,31`` and ``--tracked-offset 2:-0.1,0,0``: the same as with ``=``."""
+    _two_arcs(tmp_path)
+    spaced = dhscope(
+        "identify", str(tmp_path), "--home", "-23,31", "--tracked-offset", "2:-0.1,0,0",
+        "--format", "json",
+    )  # fmt: skip
+    assert spaced.returncode == 0, spaced.stderr
+    joined = dhscope(
+        "identify", str(tmp_path), "--home=-23,31", "--tracked-offset=2:-0.1,0,0",
+        "--format", "json",
+    )  # fmt: skip
+    assert joined.returncode == 0, joined.stderr
+    doc, ref = json.loads(spaced.stdout), json.loads(joined.stdout)
+    assert doc["dh"] == ref["dh"]
+    plain = json.loads(dhscope("identify", str(tmp_path), "--format", "json").stdout)
+    # -23 deg at joint 1 is compensated in theta1; the offset moves joint 2's axis.
+    assert math.degrees(doc["dh"][0]["theta"] - plain["dh"][0]["theta"]) == pytest.approx(
+        23.0, abs=1e-6
+    )
+    assert doc["joints"][1]["point"] != plain["joints"][1]["point"]
+
+
+def test_join_negative_values_only_after_options_taking_a_value():
+    from dhscope.app.cli import build_parser, join_negative_values
+
+    parser = build_parser()
+    argv = ["identify", "d", "--home", "-23,31", "--format", "json", "--", "--home", "-1"]
+    assert join_negative_values(argv, parser) == [
+        "identify", "d", "--home=-23,31", "--format", "json", "--", "--home", "-1",
+    ]  # fmt: skip
+    # A value that is an option stays an option: --home's missing value is reported.
+    assert join_negative_values(["--home", "--units"], parser) == ["--home", "--units"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["identify", "d", "--angle-tol", "-5"], "--angle-tol must be positive, got -5 deg"),
+        (["identify", "d", "--angle-tol", "120"], "--angle-tol must be at most 90 deg, got 120"),
+        (["identify", "d", "--distance-tol", "0"], "--distance-tol must be positive, got 0 mm"),
+        (["identify", "d", "--distance-tol", "x"], "--distance-tol must be a number in mm"),
+        (["serve", "--max-upload-mb", "inf"], "--max-upload-mb must be a finite number, got inf"),
+        (["serve", "--max-upload-mb", "-1"], "--max-upload-mb must be positive, got -1 MB"),
+        (["serve", "--port", "70000"], "--port must be at most 65535, got 70000"),
+        (["simulate", "ur3", "o", "--noise-mm", "-1"], "--noise-mm must be at least 0 mm"),
+        (["simulate", "ur3", "o", "--samples", "1.5"], "--samples must be a whole number"),
+        (["simulate", "ur3", "o", "--outliers", "2"], "--outliers must be at most 1, got 2"),
+    ],
+)
+def test_argument_errors_name_the_flag_in_the_users_unit(args, message):
+    out = dhscope(*args, timeout=BAD_INPUT_SECONDS)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert message in lines[0]
