@@ -4,8 +4,10 @@ The checkout's root is this package (see ``pyproject.toml``): ``identify/`` inst
 :mod:`dhscope.identify` (the library, numpy/scipy only), ``app/`` as :mod:`dhscope.app`
 (the command line and the viser viewer), ``assets/`` and ``sessions/`` as data.
 
-The names below are the public API. They are imported on first use, so that
-``import dhscope`` (and ``dhscope --help``) costs nothing until something is asked for.
+The names below are the public API; :func:`identify_recording` is the one call from
+recordings to an :class:`Identification` (README, "Python API"). They are imported on
+first use, so that ``import dhscope`` (and ``dhscope --help``) costs nothing until
+something is asked for.
 """
 
 from __future__ import annotations
@@ -26,6 +28,10 @@ _EXPORTS: dict[str, str] = {
     "Identification": "dhscope.identify.pipeline",
     "identify": "dhscope.identify.pipeline",
     "identify_axes": "dhscope.identify.pipeline",
+    "identify_recording": "dhscope.identify.api",
+    "format_text": "dhscope.identify.report",
+    "to_document": "dhscope.identify.report",
+    "simulate": "dhscope.identify.simulate",
     "read_recording": "dhscope.identify.readers",
     "Recording": "dhscope.identify.recording",
     "load_robot": "dhscope.identify.robots",
@@ -46,16 +52,21 @@ __all__ = [
     "Recording",
     "__version__",
     "end_pose",
+    "format_text",
     "frame_poses",
     "identify",
     "identify_axes",
+    "identify_recording",
     "load_chain",
     "load_robot",
     "read_recording",
     "resolve_conventions",
+    "simulate",
+    "to_document",
 ]
 
 if TYPE_CHECKING:
+    from dhscope.identify.api import identify_recording
     from dhscope.identify.conventions import PAPER, RECOMMENDED, Conventions, resolve_conventions
     from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import InputError
@@ -63,7 +74,9 @@ if TYPE_CHECKING:
     from dhscope.identify.pipeline import Identification, identify, identify_axes
     from dhscope.identify.readers import read_recording
     from dhscope.identify.recording import Recording
+    from dhscope.identify.report import format_text, to_document
     from dhscope.identify.robots import load_robot
+    from dhscope.identify.simulate import simulate
     from dhscope.identify.urdf import load_chain
 
 

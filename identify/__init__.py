@@ -11,6 +11,7 @@ Modules, in the order the data flows:
   dh                    frames to the DH table (eq. 28-31), home compensation
   kinematics            forward kinematics of a DH table
   pipeline              all of the above, end to end, plus warnings and nominal comparison
+  api                   identify_recording: one call from files (or a Recording) to that
   robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
 
 Names are imported on first use (PEP 562): ``import dhscope.identify.errors`` (the CLI's
@@ -52,6 +53,7 @@ _EXPORTS: dict[str, str] = {
     "fit_axes": "pipeline",
     "identify": "pipeline",
     "identify_axes": "pipeline",
+    "identify_recording": "api",
     "JointMeta": "recording",
     "JointRecording": "recording",
     "Recording": "recording",
@@ -59,6 +61,7 @@ _EXPORTS: dict[str, str] = {
 """Public name -> the submodule of :mod:`dhscope.identify` that defines it."""
 
 if TYPE_CHECKING:
+    from dhscope.identify.api import identify_recording
     from dhscope.identify.conventions import (
         PAPER,
         PRESETS,
@@ -128,6 +131,7 @@ __all__ = [
     "frame_poses",
     "identify",
     "identify_axes",
+    "identify_recording",
     "relate",
     "resolve_conventions",
 ]
