@@ -49,7 +49,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         type=Path,
         default=None,
-        help="folder of saved sessions (default ./sessions)",
+        help="folder of saved sessions (default: $XDG_DATA_HOME/dhscope/sessions, "
+        "else ~/.local/share/dhscope/sessions)",
+    )
+    p.add_argument(
+        "--list-sessions",
+        action="store_true",
+        help="print the example sessions and the saved ones, then exit",
     )
     p.add_argument(
         "--max-upload-mb",
@@ -60,6 +66,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
     p.set_defaults(run=run)
+
+
+def _session_or_source(source: str | None, sessions_dir: Path) -> str | None:
+    """SOURCE as given, or the session it names when it is no file, folder or robot
+    (``ur3-paper``, ``examples/ur3-paper.yaml``, ``sessions/ur3-paper.yaml`` from any
+    folder: the example sessions are package data)."""
+    from dhscope.app.session_dirs import find_session
+    from dhscope.identify.robots import bundled_robot_names
+
+    if source is None or Path(source).exists() or source in bundled_robot_names():
+        return source
+    found = find_session(source, sessions_dir)
+    return source if found is None else str(found)
 
 
 def run(
@@ -75,7 +94,14 @@ def run(
         ready: Set once the server listens (tests).
         stop: Serve until this is set (tests); default: until Ctrl-C.
     """
-    from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
+    from dhscope.app import session_dirs
+
+    sessions_dir = args.sessions_dir or session_dirs.user_sessions_dir()
+    if args.list_sessions:
+        print(session_dirs.format_listing(sessions_dir), end="")
+        return 0
+    source = _session_or_source(args.source, sessions_dir)
+
     from dhscope.app.viewer.app import ServeConfig, ViewerApp
     from dhscope.identify.errors import InputError
 
@@ -84,10 +110,10 @@ def run(
     if not args.max_upload_mb > 0:
         raise InputError(f"must be positive, got {args.max_upload_mb}", "--max-upload-mb")
     config = ServeConfig(
-        source=args.source,
+        source=source,
         host=args.host,
         port=args.port,
-        sessions_dir=args.sessions_dir or SESSIONS_DIR_DEFAULT,
+        sessions_dir=sessions_dir,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         verbose=args.verbose,
     )

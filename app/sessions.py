@@ -47,6 +47,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 import yaml
 
+from dhscope.app.session_dirs import user_sessions_dir
 from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices, resolve_conventions
 from dhscope.identify.errors import InputError
 from dhscope.identify.readers import MAX_JOINTS, MIN_DISTINCT_POINTS, UnitsOption
@@ -56,8 +57,9 @@ SESSION_FORMAT = 1
 """Version of the file format, written as ``dhscope_session: 1``; a file of another
 version is refused with a message rather than misread."""
 
-SESSIONS_DIR_DEFAULT = Path("sessions")
-"""Where a session saved under a bare name goes (relative to the working directory)."""
+SESSIONS_DIR_DEFAULT = user_sessions_dir()
+"""Where a session saved under a bare name goes: the per-user data folder
+(:mod:`app.session_dirs`; ``dhscope serve --sessions-dir`` changes it)."""
 
 MAX_SESSION_BYTES = 8 * 2**20
 """Largest session file (8 MiB), refused before it is read and never written. Embedded

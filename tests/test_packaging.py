@@ -7,6 +7,7 @@ the issue's rule: site-packages gets ``dhscope/`` and its dist-info, nothing els
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -18,12 +19,18 @@ from tests.conftest import REPO
 INSTALLED_FOLDERS = ("app", "identify", "assets", "sessions")
 """The checkout's folders that install as ``dhscope.<folder>``."""
 
+NOT_COPIED = (".git", "build", "dist", "*.egg-info", "__pycache__", ".*cache", "test-artifacts")
+"""What the wheel is not built from (VCS data, earlier builds, caches)."""
+
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> zipfile.ZipFile:
     out = tmp_path_factory.mktemp("wheel")
+    # Built from a copy: setuptools writes build/ and *.egg-info beside the sources.
+    source = out / "src"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(*NOT_COPIED))
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(REPO), "-w", str(out)],
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(source), "-w", str(out)],
         capture_output=True,
         text=True,
         timeout=300,

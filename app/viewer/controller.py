@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dhscope.app import session_dirs
 from dhscope.app.sessions import Session, embed_recording, load_session, save_session
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import SceneLayers
@@ -316,11 +317,8 @@ class Controller:
             player.join(timeout=1.0)
 
     def session_names(self) -> list[str]:
-        """Session files in the sessions folder."""
-        folder = self._sessions_dir
-        if not folder.is_dir():
-            return []
-        return sorted(p.name for p in folder.iterdir() if p.suffix in (".yaml", ".yml"))
+        """Session files: the saved ones, then the shipped examples."""
+        return session_dirs.session_labels(self._sessions_dir)  # saved, then examples/
 
     # ------------------------------------------------------------------ one update
 
@@ -796,7 +794,8 @@ class Controller:
             else:
                 if request.name not in self.session_names():
                     raise InputError("no such session in the sessions folder", request.name)
-                session = load_session(self._sessions_dir / request.name)
+                path = session_dirs.session_path(request.name, self._sessions_dir)
+                session = load_session(path)  # type: ignore[arg-type]  # a listed name
             inputs, choice = inputs_from_session(session)
         except InputError as exc:
             self.report_error("Session not loaded", exc)
