@@ -360,17 +360,23 @@ def _fast_table(
 def _arrow_table(
     raw: memoryview, skip_lines: int, separator: str, n_columns: int
 ) -> np.ndarray | None:
-    """Parse with Apache Arrow's CSV reader: multi-threaded C++, ~4x numpy's loadtxt.
+    """Parse with Apache Arrow's CSV reader: C++, ~4x numpy's loadtxt, without the GIL.
 
     Used for single-character separators (Arrow has no "runs of spaces" mode).
     Anything unusual (a text column, an empty field, a ragged row) returns None,
     and the numpy and careful paths decide, so both give the same answers.
+
+    Arrow's own threads are not used (``use_threads=False``): its CPU thread pool torn
+    down at interpreter exit aborted 1-3 % of ``dhscope identify`` runs when three ran
+    at once ("terminate called without an active exception", exit 134; 2 of 150 runs,
+    then 0 of 600 without it). The files of a recording are parsed side by side on
+    :func:`_read_all`'s own pool instead, which keeps both cores busy.
     """
     try:
         table = pacsv.read_csv(
             pa.py_buffer(raw),
             read_options=pacsv.ReadOptions(
-                skip_rows=skip_lines, autogenerate_column_names=True, use_threads=True
+                skip_rows=skip_lines, autogenerate_column_names=True, use_threads=False
             ),
             parse_options=pacsv.ParseOptions(delimiter=separator, quote_char=False),
             # Every column as a double: Arrow's own inference would take 0x10 as an integer.
@@ -842,9 +848,9 @@ def _read_files(
 def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
     """Read point files, several at once when they are large.
 
-    Arrow parses without the GIL, so while one file is parsed the next one is read
-    and decoded. Errors are those of the first bad file in joint order, as in a
-    sequential read.
+    Arrow parses without the GIL, so the files are parsed side by side on this pool
+    (dhscope's own: Arrow's is not used, see :func:`_arrow_table`). Errors are those
+    of the first bad file in joint order, as in a sequential read.
     """
     sizes = [_size_or_zero(s) for s in sources]
     if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:

@@ -1,13 +1,27 @@
-"""Benchmark: parse and identify 7 joints x 1k, 10k, 100k and 1M samples.
+"""Benchmark: where ``dhscope identify`` spends its time, and how it compares to the floor.
 
-Goals (issue #2): 7 x 1M samples read and identified in under 2 s on this
-machine; identification alone linear in samples and under 50 ms at 7 x 100k.
-Run: ``python tests/benchmarks/bench_identify.py`` (prints figures, asserts nothing).
+Prints three tables (asserts nothing):
+
+1. Start-up: ``dhscope --help``, ``dhscope identify --help`` and an argument error,
+   against a bare ``python -c pass`` (median wall-clock time of 7 runs each).
+2. Throughput against the floor (issue 12): ``dhscope identify`` on 7 joints x 200k
+   samples (t,x,y,z text, ~50 MB), as a whole process, against a bare process reading
+   the same files with pyarrow's CSV reader (``import pyarrow.csv; read_csv(...)`` each
+   file, default settings). Median of 5 interleaved runs; goal: ratio <= 1.25.
+3. Stages, in a fresh process per size (so that imports are real): import, parse, fit,
+   frames (frames + table + warnings, fits reused), refinement (slot: not yet
+   implemented), report (the JSON document), for 7 joints x 1k .. 1M samples.
+
+Run: ``python tests/benchmarks/bench_identify.py [--quick]`` (``--quick``: sizes up to
+100k, 3 runs). The machine is shared: figures vary by ~20 % from run to run.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -15,17 +29,18 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.pipeline import fit_axes, identify
-from dhscope.identify.readers import read_recording
-from tests.synthetic import sweep, tracked_point_local
+from dhscope.identify.dh import DHTable  # noqa: E402
+from tests.synthetic import sweep, tracked_point_local  # noqa: E402
 
 SIZES = (1_000, 10_000, 100_000, 1_000_000)
-REPEATS = 3
-"""Best of this many runs is reported (the machine has other work)."""
+THROUGHPUT_SAMPLES = 200_000
+"""Samples per joint of the throughput comparison (the issue's 7 x 200k)."""
+
+STARTUP_RUNS = 7
+THROUGHPUT_RUNS = 5
 
 KUKA = DHTable.from_array(
     [
@@ -39,55 +54,120 @@ KUKA = DHTable.from_array(
     ],
     "RRRRRRR",
 )
+HOME = np.radians([90, -90, 0, -90, 0, 90, 0])
+
+DHSCOPE = [sys.executable, "-m", "dhscope"]
+"""The CLI as a fresh process (the console script runs the same ``main``)."""
+
+BARE_ARROW = """
+import sys
+import pyarrow.csv as csv
+for path in sys.argv[1:]:
+    csv.read_csv(path)
+"""
+"""The floor: a bare process reading the files with pyarrow's CSV reader."""
+
+STAGES = """
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.pipeline import fit_axes, identify
+from dhscope.identify.readers import read_recording
+from dhscope.identify.report import to_document
+t1 = time.perf_counter()
+rec = read_recording([sys.argv[1]])
+t2 = time.perf_counter()
+conv = resolve_conventions()
+fits = fit_axes(rec, rec.n_joints * "R", conv)
+t3 = time.perf_counter()
+home = np.array([m.home for m in rec.meta]) if rec.meta else None
+ident = identify(rec, rec.n_joints * "R", conv, home=home, fits=fits)
+t4 = time.perf_counter()
+# Refinement slot (helper `refine`): time the refinement of `ident` here, as
+# t_refine = time.perf_counter() after it; until then it is reported as not run.
+t5 = t4
+text = json.dumps(to_document(ident))
+t6 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "parse": t2 - t1, "fit": t3 - t2, "frames": t4 - t3,
+                  "refine": None if t5 == t4 else t5 - t4, "report": t6 - t5}))
+"""
+"""One identification, stage by stage, in a fresh process (imports included)."""
 
 
-def best(fn, repeats: int = REPEATS) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+def wall(cmd: list[str], **kw) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False, **kw)
+    return time.perf_counter() - t0
+
+
+def write_recording(folder: Path, samples: int) -> float:
+    """7 joints x ``samples`` as j1.csv..j7.csv (t,x,y,z, 6 decimals); returns MB."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rec = sweep(KUKA, HOME, tracked_point_local(KUKA, HOME), samples=samples, noise=5e-5)
+    t = np.arange(samples) * 1e-3
+    for j, jr in enumerate(rec.joints, start=1):
+        np.savetxt(folder / f"j{j}.csv", np.column_stack([t, jr.points]), fmt="%.6f", delimiter=",")
+    return sum(f.stat().st_size for f in folder.iterdir()) / 1e6
+
+
+def startup(runs: int) -> None:
+    print("Start-up (median of", runs, "runs, wall clock)")
+    cases = {
+        "python -c pass (floor)": [sys.executable, "-c", "pass"],
+        "dhscope --help": [*DHSCOPE, "--help"],
+        "dhscope identify --help": [*DHSCOPE, "identify", "--help"],
+        "dhscope identify x --angle-tol -5": [*DHSCOPE, "identify", "x", "--angle-tol", "-5"],
+    }
+    for label, cmd in cases.items():
+        ms = statistics.median(wall(cmd) for _ in range(runs)) * 1e3
+        print(f"  {label:<36} {ms:6.0f} ms")
+
+
+def throughput(tmp: Path, runs: int) -> None:
+    folder = tmp / "throughput"
+    mb = write_recording(folder, THROUGHPUT_SAMPLES)
+    files = sorted(str(p) for p in folder.glob("j*.csv"))
+    bare, ours = [], []
+    for _ in range(runs):  # interleaved: both see the same machine load
+        bare.append(wall([sys.executable, "-c", BARE_ARROW, *files]))
+        ours.append(wall([*DHSCOPE, "identify", str(folder), "--format", "json"]))
+    b, o = statistics.median(bare), statistics.median(ours)
+    print(f"\nThroughput: 7 joints x {THROUGHPUT_SAMPLES:,} samples ({mb:.0f} MB of text)")
+    print(f"  bare pyarrow read_csv, whole process   {b:6.3f} s")
+    print(f"  dhscope identify, whole process        {o:6.3f} s")
+    print(f"  ratio                                  {o / b:6.2f}  (goal <= 1.25)")
+
+
+def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
+    print("\nStages of one identification, fresh process per size (s)")
+    names = ("import", "parse", "fit", "frames", "refine", "report")
+    print(f"  {'samples/joint':>13} " + " ".join(f"{n:>8}" for n in names) + f" {'MB':>7}")
+    for n in sizes:
+        folder = tmp / str(n)
+        mb = write_recording(folder, n)
+        out = subprocess.run(
+            [sys.executable, "-c", STAGES, str(folder)],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=REPO,
+        )
+        t = json.loads(out.stdout)
+        cells = " ".join(f"{'-':>8}" if t[k] is None else f"{t[k]:8.3f}" for k in names)
+        print(f"  {n:>13,} {cells} {mb:7.1f}")
+    print(
+        "  (import: numpy, pyarrow and the library; frames: frames, table and warnings with the"
+        " fits reused;\n   refine: not yet implemented; report: the JSON document)"
+    )
 
 
 def main() -> None:
-    home = np.radians([90, -90, 0, -90, 0, 90, 0])
-    point = tracked_point_local(KUKA, home)
-    conv = resolve_conventions()
-    print(
-        f"{'samples/joint':>14} {'parse (s)':>10} {'identify (ms)':>14} "
-        f"{'reuse fits (ms)':>16} {'total (s)':>10} {'MB':>7}"
-    )
+    quick = "--quick" in sys.argv
     with tempfile.TemporaryDirectory() as tmp:
-        for n in SIZES:
-            rec = sweep(KUKA, home, point, samples=n, noise=5e-5)
-            folder = Path(tmp) / str(n)
-            folder.mkdir()
-            t = np.arange(n) * 1e-3
-            for j, jr in enumerate(rec.joints, start=1):
-                np.savetxt(
-                    folder / f"j{j}.csv", np.column_stack([t, jr.points]), fmt="%.6f", delimiter=","
-                )
-            size_mb = sum(f.stat().st_size for f in folder.iterdir()) / 1e6
-            loaded = read_recording([folder])
-            parse = best(lambda folder=folder: read_recording([folder]), 1 if n >= 1e6 else REPEATS)
-            ident_t = best(
-                lambda loaded=loaded: identify(loaded, KUKA.joint_types, conv, home=home)
-            )
-            fits = fit_axes(loaded, KUKA.joint_types, conv)
-            frames_t = best(
-                lambda loaded=loaded, fits=fits: identify(
-                    loaded, KUKA.joint_types, conv, home=home, fits=fits
-                )
-            )
-            print(
-                f"{n:>14,} {parse:>10.3f} {ident_t * 1e3:>14.2f} {frames_t * 1e3:>16.2f} "
-                f"{parse + ident_t:>10.3f} {size_mb:>7.1f}"
-            )
-    print(
-        "(identify = fits + frames + table; the last column but one is parse + identify;"
-        " 'reuse fits': frames and table only, fits reused — a convention change)"
-    )
+        startup(3 if quick else STARTUP_RUNS)
+        throughput(Path(tmp), 3 if quick else THROUGHPUT_RUNS)
+        stages(Path(tmp), SIZES[:3] if quick else SIZES)
 
 
 if __name__ == "__main__":
