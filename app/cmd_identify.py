@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Literal
 from dhscope.app.options import (
     add_convention_arguments,
     conventions_from_args,
+    number,
     parse_home,
     parse_joint_types,
     parse_tracked_offsets,
@@ -116,10 +117,29 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_batch_arguments(p: argparse.ArgumentParser) -> None:
+    """Many recordings at once (a fleet, a test campaign): see :mod:`app.batch`."""
+    group = p.add_argument_group("many recordings at once")
+    group.add_argument(
+        "--batch",
+        action="store_true",
+        help="each SOURCE is a recording of its own: one JSON document per line, a failure "
+        'as {"source": ..., "error": ...}; exit status: the number of failures (at most 125)',
+    )
+    group.add_argument(
+        "--jobs",
+        type=number(integer=True, minimum=1),
+        default=1,
+        metavar="N",
+        help="--batch: identify on N processes (default 1)",
+    )
+
+
 ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
     add_source_arguments,
     add_robot_arguments,
     add_output_arguments,
+    add_batch_arguments,
     add_convention_arguments,
 ]
 """The option groups of ``identify``, in help order."""
@@ -243,18 +263,26 @@ def model_dh(args: argparse.Namespace) -> Identification:
     return model_identification(chain, conv, home=home, nominal=nominal)
 
 
+def identify_args(args: argparse.Namespace) -> Identification:
+    """The identification the options ask for (a URDF's model DH, or a recording's)."""
+    if is_urdf(args.sources):
+        return model_dh(args)
+    from dhscope.identify.pipeline import identify
+
+    recording, joint_types, home, nominal, offsets = prepare(args)
+    conv = conventions_from_args(args, has_nominal=nominal is not None)
+    return identify(
+        recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; InputError propagates to the CLI's one-line handler."""
-    if is_urdf(args.sources):
-        ident = model_dh(args)
-    else:
-        from dhscope.identify.pipeline import identify
+    if args.batch:
+        from dhscope.app.batch import run_batch
 
-        recording, joint_types, home, nominal, offsets = prepare(args)
-        conv = conventions_from_args(args, has_nominal=nominal is not None)
-        ident = identify(
-            recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
-        )
+        return run_batch(args)
+    ident = identify_args(args)
     text = render(ident, args.format)
     if args.output:
         args.output.write_text(text)

@@ -431,3 +431,91 @@ def test_argument_errors_name_the_flag_in_the_users_unit(args, message):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
     assert message in lines[0]
+
+
+# ---------------------------------------------------------------- batch
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Three simulated recordings (their robots are the truth) and one broken one."""
+    from dhscope.identify.robots import load_robot
+    from dhscope.identify.simulate import simulate, write_recording
+
+    root = tmp_path_factory.mktemp("fleet")
+    out = {}
+    for name in ("ur3", "cobra650", "irb140"):
+        write_recording(simulate(load_robot(name), samples=80), root / name)
+        out[name] = root / name
+    broken = root / "broken"
+    broken.mkdir()
+    (broken / "j1.csv").write_text("0.1,0.2,0.3\n0.1,abc,0.3\n0.2,0.2,0.2\n")
+    out["broken"] = broken
+    return out
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_batch_one_json_line_per_source_failures_counted(fleet, jobs):
+    sources = [fleet["ur3"], fleet["broken"], fleet["cobra650"], fleet["irb140"]]
+    missing = fleet["ur3"].parent / "missing"
+    out = dhscope("identify", "--batch", "--jobs", jobs, *map(str, sources), str(missing))
+    assert out.returncode == 2, out.stderr  # two failures: the broken and the missing one
+    lines = [json.loads(line) for line in out.stdout.splitlines()]
+    assert [d["source"] for d in lines] == [*map(str, sources), str(missing)]
+    assert set(lines[1]) == {"source", "error"} and "line 2" in lines[1]["error"]
+    assert "does not exist" in lines[4]["error"]
+    from dhscope.identify.robots import load_robot
+
+    for doc, robot in zip(
+        [lines[0], lines[2], lines[3]], ["ur3", "cobra650", "irb140"], strict=True
+    ):
+        assert doc["joint_types"] == load_robot(robot).joint_types
+        single = dhscope("identify", str(fleet[robot]), "--format", "json")
+        assert {k: v for k, v in doc.items() if k != "source"} == json.loads(single.stdout)
+
+
+def test_batch_exit_status_is_capped_and_other_formats_refused(tmp_path):
+    from dhscope.app.batch import MAX_EXIT_STATUS
+
+    missing = [str(tmp_path / f"m{i}") for i in range(MAX_EXIT_STATUS + 3)]
+    out = dhscope("identify", "--batch", *missing)
+    assert out.returncode == MAX_EXIT_STATUS == 125
+    assert len(out.stdout.splitlines()) == len(missing)
+    refused = dhscope("identify", "--batch", str(tmp_path), "--format", "csv")
+    assert refused.returncode == 2 and "--batch writes JSON lines" in refused.stderr
+
+
+def test_batch_output_file_and_options_apply_to_every_source(fleet, tmp_path):
+    target = tmp_path / "fleet.jsonl"
+    out = dhscope(
+        "identify", "--batch", str(fleet["ur3"]), str(fleet["irb140"]),
+        "--preset", "paper", "-o", str(target),
+    )  # fmt: skip
+    assert out.returncode == 0 and out.stdout == ""
+    docs = [json.loads(line) for line in target.read_text().splitlines()]
+    assert [d["conventions"]["tolerance_mode"] for d in docs] == ["raw", "raw"]
+
+
+# ---------------------------------------------------------------- many at once
+
+
+PARALLEL_RUNS = 30
+"""identify runs in the abort test (issue 11: 1-3 % aborted when three ran at once)."""
+
+PARALLEL_AT_ONCE = 3
+
+
+@pytest.mark.slow
+def test_identify_many_times_in_parallel_never_aborts(fleet):
+    """No "terminate called without an active exception" (exit 134) at exit: the CSV
+    reader starts none of pyarrow's threads."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def one(_: int) -> subprocess.CompletedProcess[str]:
+        return dhscope("identify", str(fleet["ur3"]), "--format", "json")
+
+    with ThreadPoolExecutor(PARALLEL_AT_ONCE) as pool:
+        runs = list(pool.map(one, range(PARALLEL_RUNS)))
+    failed = [(r.returncode, r.stderr[-200:]) for r in runs if r.returncode != 0]
+    assert not failed, failed
+    assert len({r.stdout for r in runs}) == 1
