@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -31,6 +32,12 @@ EXIT_BAD_INPUT = 2
 _NEGATIVE_VALUE = re.compile(r"-\.?\d")
 """A token that starts like a negative number (``-23,31,...``, ``-.5``). No option of
 dhscope starts with a digit, so after an option that takes a value it is the value."""
+
+BLAS_THREADS_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Set to 1 for the command's process (unless the user set them) before numpy loads:
+dhscope's linear algebra is 3x3 eigenproblems and (3 x 32k) products, too small for
+BLAS threads, whose spinning cost 0.5-2 s of CPU per 7 x 200k identification under
+load (0.05 s with one thread) and competes with the readers' and fits' own threads."""
 
 _ARGUMENT_ERROR = re.compile(r"argument (?:\S+/)?(\S+): (must .*)", re.DOTALL)
 """argparse's ``argument -o/--out: must ...``, said as ``--out must ...``."""
@@ -115,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
+    for variable in BLAS_THREADS_VARIABLES:
+        os.environ.setdefault(variable, "1")
     parser = build_parser()
     if not (sys.argv[1:] if argv is None else argv):
         parser.print_help(sys.stderr)  # a bare `dhscope`: what it can do

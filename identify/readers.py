@@ -106,6 +106,10 @@ answer is usually within the first rows, so large arrays are rarely scanned whol
 NOTE_REPEATS_FROM: int = 2
 """Leading identical samples are noted from this many on (the robot had not moved yet)."""
 
+HEAD_BYTES: int = 65536
+"""Bytes decoded to find a header and the separator before Arrow parses the rest (the
+first data line must end within them, else the text path decides)."""
+
 SHOWN_TOKEN_CHARS: int = 40
 """Longest offending value quoted in full in an error message."""
 
@@ -150,6 +154,10 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
         RecordingError: For any input that is not a usable recording (see module doc).
     """
     _check_size(len(data), max_bytes, source)
+    if not isinstance(data, str):
+        fast = _arrow_points(data, source)
+        if fast is not None:
+            return fast
     raw: memoryview | None = None
     if isinstance(data, str):
         text = data
@@ -209,6 +217,44 @@ def leading_repeats(points: np.ndarray) -> int:
     first = points[0]
     index = _first_index(points, lambda block: (block != first).any(axis=1))
     return len(points) if index is None else index
+
+
+def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
+    """The common case at the speed of the parse alone: Arrow on the raw bytes, with only
+    the file's head decoded (to find a header and the separator). None when anything
+    is unusual; :func:`_parse_text` then reads the whole text and names any problem.
+
+    Equivalent to the text path whenever Arrow reads every field as a finite number:
+    such content is ASCII, without NUL, and its line ends are ones Arrow and the text
+    path count alike. Decoding 50 MB and scanning it for CR costs ~25 % of the parse.
+    """
+    view = memoryview(data)[len(_UTF8_BOM) if data.startswith(_UTF8_BOM) else 0 :]
+    head_bytes = bytes(view[:HEAD_BYTES])
+    cut = max(head_bytes.rfind(b"\n"), head_bytes.rfind(b"\r"))
+    if cut < 0 and len(view) > HEAD_BYTES:
+        return None  # no line end in the head: a huge first line (a flat list, garbage)
+    try:
+        head = head_bytes[: cut + 1 if len(view) > HEAD_BYTES else None].decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    has_cr = "\r" in head
+    first = _next_content_line(head, 0, 1, has_cr)
+    if first is None:
+        return None
+    start, end, line_no = first
+    if _is_header(head[start:end]):
+        first = _next_content_line(head, end, line_no, has_cr)
+        if first is None:
+            return None
+        start, end, line_no = first
+    separator = _separator(head[start:end])
+    n_columns = len(_fields(head[start:end], separator))
+    if separator is None or n_columns not in COLUMNS_TO_XYZ:
+        return None
+    table = _arrow_table(view, line_no - 1, separator, n_columns)
+    if table is None:
+        return None
+    return _points_from_table(table, source, line_no)
 
 
 def _decode(data: bytes, source: str) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -329,6 +330,22 @@ def test_identify_imports_what_the_chosen_path_needs(tmp_path):
         "</robot>"
     )
     assert "pyarrow" not in modules_after("identify", str(urdf), "--format", "csv")
+
+
+def test_the_command_runs_blas_on_one_thread(tmp_path):
+    """BLAS threads spin for nothing on 3x3 problems (0.5-2 s of CPU per 7 x 200k
+    identification under load): the command sets them to 1 unless the user chose."""
+    _two_arcs(tmp_path)
+    script = (
+        "import os, sys\nfrom dhscope.app.cli import main\n"
+        "main(sys.argv[1:])\nprint(os.environ['OPENBLAS_NUM_THREADS'])"
+    )
+    args = [sys.executable, "-c", script, "identify", str(tmp_path), "--format", "csv"]
+    out = subprocess.run(args, capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert out.stdout.strip().splitlines()[-1] == "1", out.stderr
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "2"}
+    out = subprocess.run(args, capture_output=True, text=True, cwd=REPO, timeout=60, env=env)
+    assert out.stdout.strip().splitlines()[-1] == "2", out.stderr
 
 
 def test_version():

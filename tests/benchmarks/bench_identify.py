@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -32,6 +33,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from dhscope.app.cli import BLAS_THREADS_VARIABLES  # noqa: E402
 from dhscope.identify.dh import DHTable  # noqa: E402
 from tests.synthetic import sweep, tracked_point_local  # noqa: E402
 
@@ -152,6 +154,7 @@ def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
             text=True,
             check=True,
             cwd=REPO,
+            env={**os.environ, **dict.fromkeys(BLAS_THREADS_VARIABLES, "1")},  # as the CLI
         )
         t = json.loads(out.stdout)
         cells = " ".join(f"{'-':>8}" if t[k] is None else f"{t[k]:8.3f}" for k in names)
