@@ -16,6 +16,7 @@ from pathlib import Path
 import viser
 
 from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.controller import Controller
 from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.sources import (
@@ -164,7 +165,7 @@ class ViewerApp:
         """Load the startup source (fails before listening if it is bad), then serve."""
         self._inputs, self._conventions = resolve_source(self.config.source)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
-        self._shared = (loaded,)
+        self._shared = (demo_cache.share(loaded),)  # tabs share what they compute of it
         server = viser.ViserServer(
             host=self.config.host,
             port=self.config.port,

@@ -33,6 +33,7 @@ import viser
 
 from dhscope.app import session_dirs
 from dhscope.app.sessions import Session, embed_recording, load_session, save_session
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import SceneLayers
 from dhscope.app.viewer.panels import (
@@ -73,7 +74,6 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.diagnostics import (
     NEAR_PARALLEL_DIAGNOSE,
     PairDiagnosis,
-    diagnose,
     diagnosis_markdown,
     fmt_deg,
 )
@@ -370,7 +370,7 @@ class Controller:
     def _diagnose(self, computed: Computed, view: ViewState) -> None:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
         try:
-            diags = diagnose(computed.ident)
+            diags = demo_cache.diagnose(computed.ident)
             text = diagnosis_markdown(diags)
         except Exception as exc:  # a bug there must not cost the tab its identification
             self.report_error("Internal error", exc)
@@ -512,7 +512,7 @@ class Controller:
             if cached is not None and cached.loaded is previous.loaded:
                 return cached
         try:
-            return self.compute(inputs, choice, previous)
+            return demo_cache.shared_compute(self.compute, inputs, choice, previous)
         except InputError as exc:
             changed_inputs = previous is None or previous.loaded.inputs is not inputs
             self.report_error("Not loaded" if changed_inputs else "Conventions not applied", exc)

@@ -16,6 +16,7 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.state import UploadedBytes
 from dhscope.identify.errors import InputError
 from dhscope.identify.urdf import load_urdf
@@ -71,7 +72,7 @@ class UrdfModelLayer:
             if isinstance(source, UploadedBytes):
                 model = load_urdf(source.content, name=source.name or "upload")
             else:
-                model = load_urdf(source)
+                model = demo_cache.urdf_model(source)  # loaded once, posed per tab
         except InputError as exc:
             self.notes = (f"URDF model not drawn: {exc}",)
             return

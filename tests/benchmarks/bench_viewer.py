@@ -16,6 +16,12 @@ the callback and the controller's update synchronously. For each change it print
 * **complete**: until the parallel-axis diagnosis, computed just after the redraw,
   is flushed too.
 
+First, **new tabs** of the demo (``dhscope serve``, no SOURCE): server-side time from a
+tab's connection to its first identification drawn (its session built: panels, scene,
+tables, the URDF model), for the first tab and for the tabs after it, which take the
+demo's identification, diagnosis and URDF meshes from ``app/viewer/demo_cache.py``
+(the issue's target: under 1 s). ``--cold-tabs`` measures without that cache.
+
 Cases: the recording alone, and with the bundled UR3 selected (a nominal table: the
 comparison and the ``nominal`` rules add work). Each change is measured cold (the
 identification under those conventions was never computed: the fits are reused, the
@@ -92,10 +98,72 @@ def _measure(session: ClientSession, tab: HeadlessClient, changes: int, cold: bo
     print(f"  redraw under {TARGET_MS:.0f} ms: {share:.0%} of {len(redraw)} changes")
 
 
+WARM_UP_S = 3.0
+"""Seconds between the server's start and the first tab of the warm case (a person
+opens the printed URL after a few seconds; the URDF meshes load meanwhile)."""
+
+
+def new_tabs(count: int, *, cached: bool) -> None:
+    """Server-side seconds from a tab's connection to its session drawn, per tab."""
+    from dhscope.app.viewer import app as app_module
+    from dhscope.app.viewer import demo_cache
+
+    seconds: list[float] = []
+    original = app_module.ClientSession.__init__
+
+    def timed(self, *args, **kwargs) -> None:
+        start = time.perf_counter()
+        original(self, *args, **kwargs)
+        seconds.append(time.perf_counter() - start)
+
+    demo_cache.clear()
+    app_module.ClientSession.__init__ = timed  # type: ignore[method-assign]
+    real_compute, real_model = demo_cache.shared_compute, demo_cache.urdf_model
+    if not cached:  # every tab computes and loads for itself, as before the cache
+        demo_cache.shared_compute = lambda compute, *a: compute(*a)  # type: ignore[assignment]
+        demo_cache.urdf_model = demo_cache.load_urdf  # type: ignore[assignment]
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            app = ViewerApp(ServeConfig(port=0, sessions_dir=Path(tmp)))
+            app.start()
+            time.sleep(WARM_UP_S)
+            try:
+                for _ in range(count):
+                    tab = HeadlessClient(app.server)
+                    wait_for(
+                        lambda t=tab: (
+                            (s := app.session(t.client_id)) is not None
+                            and s.controller.computed is not None
+                            and s.controller.computed.diagnoses is not None
+                        ),
+                        timeout=60,
+                    )
+                    tab.close()
+            finally:
+                app.stop()
+    finally:
+        app_module.ClientSession.__init__ = original  # type: ignore[method-assign]
+        demo_cache.shared_compute, demo_cache.urdf_model = real_compute, real_model
+    ms = [v * 1e3 for v in seconds]
+    what = "shared cache" if cached else "no cache (each tab alone)"
+    print(f"New tabs of the demo, {what}, {WARM_UP_S:.0f} s after start:")
+    print(f"  first tab  {ms[0]:7.0f} ms")
+    rest = ms[1:]
+    print(
+        f"  next {len(rest)} tabs: median {statistics.median(rest):7.0f} ms, "
+        f"max {max(rest):7.0f} ms   (target: under 1000 ms)"
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=40, help="changes per case")
+    parser.add_argument("--tabs", type=int, default=8, help="new tabs opened (demo)")
+    parser.add_argument("--cold-tabs", action="store_true", help="also without the cache")
     args = parser.parse_args()
+    new_tabs(args.tabs, cached=True)
+    if args.cold_tabs:
+        new_tabs(args.tabs, cached=False)
     if not UR3.is_dir():
         print(f"needs {UR3} (the paper's recordings, in ../shared/ beside the repo)")
         return 2
