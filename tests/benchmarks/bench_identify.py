@@ -8,12 +8,15 @@ Prints three tables (asserts nothing):
    samples (t,x,y,z text, ~50 MB), as a whole process, against a bare process reading
    the same files with pyarrow's CSV reader (``import pyarrow.csv; read_csv(...)`` each
    file, default settings). Median of 5 interleaved runs; goal: ratio <= 1.25.
-3. Stages, in a fresh process per size (so that imports are real): import, parse, fit,
+3. Batch (a fleet): ``dhscope identify --batch`` on :data:`FLEET` simulated UR3
+   recordings (6 joints x :data:`FLEET_SAMPLES` samples, noise 0.05 mm), with
+   ``--jobs 1`` and ``--jobs 2``: seconds per robot, whole command included.
+4. Stages, in a fresh process per size (so that imports are real): import, parse, fit,
    frames (frames + table + warnings, fits reused), refinement (slot: not yet
    implemented), report (the JSON document), for 7 joints x 1k .. 1M samples.
 
 Run: ``python tests/benchmarks/bench_identify.py [--quick]`` (``--quick``: sizes up to
-100k, 3 runs). The machine is shared: figures vary by ~20 % from run to run.
+100k, 3 runs, a quarter of the fleet). The machine is shared: figures vary by ~20 % from run to run.
 """
 
 from __future__ import annotations
@@ -40,6 +43,12 @@ from tests.synthetic import sweep, tracked_point_local  # noqa: E402
 SIZES = (1_000, 10_000, 100_000, 1_000_000)
 THROUGHPUT_SAMPLES = 200_000
 """Samples per joint of the throughput comparison (the issue's 7 x 200k)."""
+
+FLEET = 200
+"""Recordings in the batch benchmark."""
+
+FLEET_SAMPLES = 500
+"""Samples per joint of each fleet recording (the paper's recordings have 240-370)."""
 
 STARTUP_RUNS = 7
 THROUGHPUT_RUNS = 5
@@ -141,6 +150,30 @@ def throughput(tmp: Path, runs: int) -> None:
     print(f"  ratio                                  {o / b:6.2f}  (goal <= 1.25)")
 
 
+def batch(tmp: Path, fleet: int) -> None:
+    from dhscope.identify.robots import load_robot
+    from dhscope.identify.simulate import simulate, write_recording
+
+    ur3 = load_robot("ur3")
+    folders = []
+    for k in range(fleet):
+        folder = tmp / "fleet" / f"robot{k:04d}"
+        write_recording(simulate(ur3, samples=FLEET_SAMPLES, noise=5e-5, seed=k), folder)
+        folders.append(str(folder))
+    print(f"\nBatch: {fleet} UR3 recordings (6 joints x {FLEET_SAMPLES} samples)")
+    for jobs in (1, 2):
+        cmd = [*DHSCOPE, "identify", "--batch", "--jobs", str(jobs), *folders]
+        t0 = time.perf_counter()
+        out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        seconds = time.perf_counter() - t0
+        lines = out.stdout.count("\n")
+        print(
+            f"  --jobs {jobs}: {seconds:6.2f} s, {seconds / fleet * 1e3:5.1f} ms per robot"
+            f"  ({lines} lines, exit {out.returncode};"
+            f" {3600 / (seconds / fleet):,.0f} robots an hour)"
+        )
+
+
 def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
     print("\nStages of one identification, fresh process per size (s)")
     names = ("import", "parse", "fit", "frames", "refine", "report")
@@ -170,6 +203,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         startup(3 if quick else STARTUP_RUNS)
         throughput(Path(tmp), 3 if quick else THROUGHPUT_RUNS)
+        batch(Path(tmp), FLEET // 4 if quick else FLEET)
         stages(Path(tmp), SIZES[:3] if quick else SIZES)
 
 
