@@ -19,7 +19,16 @@ from tests.conftest import REPO
 INSTALLED_FOLDERS = ("app", "identify", "assets", "sessions")
 """The checkout's folders that install as ``dhscope.<folder>``."""
 
-NOT_COPIED = (".git", "build", "dist", "*.egg-info", "__pycache__", ".*cache", "test-artifacts")
+NOT_COPIED = (
+    ".git",
+    ".venv",
+    "build",
+    "dist",
+    "*.egg-info",
+    "__pycache__",
+    ".*cache",
+    "test-artifacts",
+)
 """What the wheel is not built from (VCS data, earlier builds, caches)."""
 
 
@@ -75,3 +84,15 @@ def test_wheel_holds_every_module_and_the_example_sessions(wheel: zipfile.ZipFil
     assert not [n for n in names if n.startswith(("dhscope/tests/", "tests/"))]
     sessions = [n for n in names if n.startswith("dhscope/sessions/") and n.endswith(".yaml")]
     assert len(sessions) == len(list((REPO / "sessions").glob("*.yaml"))) > 0
+
+
+def test_readme_test_command_is_what_ci_runs() -> None:
+    """The README's second set-up command and .ci/run's test line are the same line."""
+    readme = (REPO / "README.md").read_text()
+    section = readme[readme.index("## Set-up") : readme.index("## Identify on the command line")]
+    blocks = [b.strip() for b in section.split("```bash\n")[1:]]
+    commands = [b.split("```")[0].strip() for b in blocks]
+    assert len(commands) == 2
+    assert commands[0].startswith("python3 -m venv .venv && . .venv/bin/activate && pip install .")
+    ci = (REPO / ".ci" / "run").read_text().splitlines()
+    assert commands[1] in ci
