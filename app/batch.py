@@ -35,13 +35,14 @@ CHUNK_SOURCES = 4
 def batch_line(args: argparse.Namespace, source: str) -> tuple[bool, str]:
     """One source's JSON line (no newline), and whether it succeeded. Never raises:
     one bad recording must not stop a fleet."""
-    from dhscope.app.cmd_identify import identify_args
+    from dhscope.app.cmd_identify import dh_convention_of, identify_args
     from dhscope.identify.report import to_document
 
     one = copy.copy(args)
     one.sources = [source]
     try:
-        doc = {"source": source, **to_document(identify_args(one))}
+        ident = identify_args(one)
+        doc = {"source": source, **to_document(ident, dh_convention=dh_convention_of(one))}
         return True, json.dumps(doc, allow_nan=False)
     except InputError as exc:
         return False, json.dumps({"source": source, "error": str(exc)})

@@ -26,6 +26,7 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
+from dhscope.identify.conventions import DH_CONVENTIONS, TABLE_FORMS, DHConvention, TableForm
 from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:
@@ -135,16 +136,6 @@ def add_batch_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
-    add_source_arguments,
-    add_robot_arguments,
-    add_output_arguments,
-    add_batch_arguments,
-    add_convention_arguments,
-]
-"""The option groups of ``identify``, in help order."""
-
-
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the subcommand."""
     p = subparsers.add_parser(
@@ -158,14 +149,67 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def add_form_arguments(p: argparse.ArgumentParser) -> None:
+    """How the table is written: --dh and --also (their own group)."""
+    group = p.add_argument_group(
+        "table forms", "the same identified axes written in other conventions"
+    )
+    group.add_argument(
+        "--dh",
+        choices=list(DH_CONVENTIONS),
+        default=None,
+        help="DH convention of the table, the nominal differences and csv/markdown output: "
+        "standard, or modified (Craig) (default: the nominal's, else standard)",
+    )
+    group.add_argument(
+        "--also",
+        type=parse_sections,
+        default=(),
+        metavar="LIST",
+        help=f"text report: also these sections, comma-separated ({', '.join(TABLE_FORMS)})",
+    )
+
+
+def parse_sections(text: str) -> tuple[TableForm, ...]:
+    """``modified,poe`` -> the sections; an unknown name is a one-line error."""
+    names = [t.strip().lower() for t in text.split(",") if t.strip()]
+    bad = [t for t in names if t not in TABLE_FORMS]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown section {bad[0]!r} (choose from {', '.join(TABLE_FORMS)})"
+        )
+    return tuple(names)  # type: ignore[return-value]
+
+
+ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
+    add_source_arguments,
+    add_robot_arguments,
+    add_output_arguments,
+    add_batch_arguments,
+    add_convention_arguments,
+    add_form_arguments,
+]
+"""The option groups of ``identify``, in help order."""
+
+
+def dh_convention_of(args: argparse.Namespace) -> DHConvention:
+    """--dh, else the convention the nominal (or robot) file writes, else standard."""
+    if getattr(args, "dh", None):
+        return args.dh
+    source = args.nominal or args.robot
+    return _load_robot(source).dh_convention if source else "standard"
+
+
 def _load_robot(name: str) -> RobotModel:
     from dhscope.identify.robots import load_robot
 
     return load_robot(name)
 
 
-def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
-    """Read the recording and settle joint types, home, nominal and offsets."""
+def prepare(
+    args: argparse.Namespace,
+) -> tuple[Recording, str, np.ndarray | None, DHTable | None, dict]:
+    """Read the recording and settle joint types, home (None: not given), nominal, offsets."""
     import numpy as np
 
     from dhscope.identify.readers import read_recording
@@ -201,7 +245,7 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     elif robot is not None:
         home = np.asarray(robot.home, dtype=float)
     else:
-        home = np.zeros(len(joint_types))
+        home = None  # the identification takes 0 and warns
 
     offsets = parse_tracked_offsets(args.tracked_offset)
     if not offsets:
@@ -209,24 +253,38 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     return recording, joint_types, home, nominal, offsets
 
 
-def render(ident: Identification, fmt: OutputFormat) -> str:
-    """The identification in the chosen format."""
+def render(
+    ident: Identification,
+    fmt: OutputFormat,
+    *,
+    dh_convention: DHConvention = "standard",
+    also: tuple[TableForm, ...] = (),
+) -> str:
+    """The identification in the chosen format, its table in ``dh_convention``."""
+    from dhscope.identify.forms import kinematic_forms, modified_comparison
+
     if fmt == "text":
         from dhscope.identify.report import format_text
 
-        return format_text(ident)
+        return format_text(ident, dh_convention=dh_convention, also=also)
     if fmt in ("json", "yaml"):
         from dhscope.identify.report import to_document
 
+        doc = to_document(ident, dh_convention=dh_convention)
         if fmt == "json":
             import json
 
-            return json.dumps(to_document(ident), indent=2) + "\n"
+            return json.dumps(doc, indent=2) + "\n"
         import yaml
 
-        return yaml.safe_dump(to_document(ident), sort_keys=False)
+        return yaml.safe_dump(doc, sort_keys=False)
     from dhscope.identify.export import table_csv, table_markdown
 
+    if dh_convention == "modified":
+        forms = kinematic_forms(ident)
+        if fmt == "csv":
+            return table_csv(forms.modified)
+        return table_markdown(forms.modified, comparison=modified_comparison(ident)) + "\n"
     if fmt == "csv":
         return table_csv(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
@@ -283,7 +341,7 @@ def run(args: argparse.Namespace) -> int:
 
         return run_batch(args)
     ident = identify_args(args)
-    text = render(ident, args.format)
+    text = render(ident, args.format, dh_convention=dh_convention_of(args), also=args.also)
     if args.output:
         args.output.write_text(text)
     else:

@@ -13,6 +13,9 @@ Modules, in the order the data flows:
   pipeline              all of the above, end to end, plus warnings and nominal comparison
   api                   identify_recording: one call from files (or a Recording) to that
   robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
+  paths                 files named inside a folder must stay inside it (symlinks resolved)
+  modified / hayati / poe / forms     the same frames written as Craig's modified DH,
+                        Hayati's rows (near-parallel pairs) and the product of exponentials
 
 Names are imported on first use (PEP 562): ``import dhscope.identify.errors`` (the CLI's
 start, ``dhscope --help``) must not pay for numpy and scipy.optimize (0.5 s).
@@ -24,6 +27,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
+    "identify_recording": "api",
     "PAPER": "conventions",
     "PRESETS": "conventions",
     "RECOMMENDED": "conventions",
@@ -40,20 +44,33 @@ _EXPORTS: dict[str, str] = {
     "fit_circle": "fits",
     "fit_joint": "fits",
     "fit_line": "fits",
+    "KinematicForms": "forms",
+    "kinematic_forms": "forms",
     "FrameStep": "frames",
     "build_frames": "frames",
+    "HayatiChain": "hayati",
+    "HayatiRow": "hayati",
+    "hayati_end_pose": "hayati",
     "end_pose": "kinematics",
     "frame_poses": "kinematics",
     "LineKind": "lines",
     "LineRelation": "lines",
     "PluckerLine": "lines",
     "relate": "lines",
+    "DHConvention": "modified",
+    "ModifiedRow": "modified",
+    "ModifiedTable": "modified",
+    "modified_end_pose": "modified",
+    "modified_to_standard": "modified",
+    "standard_to_modified": "modified",
     "Identification": "pipeline",
     "NominalComparison": "pipeline",
     "fit_axes": "pipeline",
     "identify": "pipeline",
     "identify_axes": "pipeline",
-    "identify_recording": "api",
+    "PoeModel": "poe",
+    "poe_end_pose": "poe",
+    "poe_from_table": "poe",
     "JointMeta": "recording",
     "JointRecording": "recording",
     "Recording": "recording",
@@ -72,9 +89,19 @@ if TYPE_CHECKING:
     from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import GeometryError, InputError, RecordingError, UrdfError
     from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
+    from dhscope.identify.forms import KinematicForms, kinematic_forms
     from dhscope.identify.frames import FrameStep, build_frames
+    from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
     from dhscope.identify.kinematics import end_pose, frame_poses
     from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
+    from dhscope.identify.modified import (
+        DHConvention,
+        ModifiedRow,
+        ModifiedTable,
+        modified_end_pose,
+        modified_to_standard,
+        standard_to_modified,
+    )
     from dhscope.identify.pipeline import (
         Identification,
         NominalComparison,
@@ -82,6 +109,7 @@ if TYPE_CHECKING:
         identify,
         identify_axes,
     )
+    from dhscope.identify.poe import PoeModel, poe_end_pose, poe_from_table
     from dhscope.identify.recording import JointMeta, JointRecording, Recording
 
 
@@ -106,19 +134,26 @@ __all__ = [
     "RECOMMENDED",
     "AxisFit",
     "Conventions",
+    "DHConvention",
     "DHRow",
     "DHTable",
     "FrameStep",
     "GeometryError",
+    "HayatiChain",
+    "HayatiRow",
     "Identification",
     "InputError",
     "JointAxis",
     "JointMeta",
     "JointRecording",
+    "KinematicForms",
     "LineKind",
     "LineRelation",
+    "ModifiedRow",
+    "ModifiedTable",
     "NominalComparison",
     "PluckerLine",
+    "PoeModel",
     "Recording",
     "RecordingError",
     "UrdfError",
@@ -129,9 +164,16 @@ __all__ = [
     "fit_joint",
     "fit_line",
     "frame_poses",
+    "hayati_end_pose",
     "identify",
     "identify_axes",
     "identify_recording",
+    "kinematic_forms",
+    "modified_end_pose",
+    "modified_to_standard",
+    "poe_end_pose",
+    "poe_from_table",
     "relate",
     "resolve_conventions",
+    "standard_to_modified",
 ]
