@@ -44,7 +44,8 @@ def identify_recording(
         joint_types: ``R``/``P`` per joint (default: the recording's, the robot's, all R).
         robot: A bundled robot name or robot YAML: joint types, initial positions,
             tracked offsets and the nominal table where not given here.
-        home: Joint values during the recording (rad for R, m for P).
+        home: Joint values during the recording (rad for R, m for P); default: the
+            recording's, the robot's, else zeros (with a warning).
         conventions: A preset name (``"recommended"``, ``"paper"``), resolved with the
             nominal in mind as the CLI does, or :class:`Conventions` used as they are.
         nominal: The nominal table to follow and compare with (a :class:`DHTable`, or a
@@ -88,7 +89,7 @@ def identify_recording(
         )
 
     if home is not None:
-        pose = np.asarray(home, dtype=float)
+        pose: np.ndarray | None = np.asarray(home, dtype=float)
         if pose.shape != (len(types),):
             raise InputError(f"{pose.size} values for {len(types)} joints", "home")
     elif recording.meta:
@@ -96,7 +97,7 @@ def identify_recording(
     elif model is not None:
         pose = np.asarray(model.home, dtype=float)
     else:
-        pose = np.zeros(len(types))
+        pose = None  # the identification takes zeros and warns, as the CLI does
 
     if tracked_offsets is not None:
         offsets = {int(j): np.asarray(v, dtype=float) for j, v in tracked_offsets.items()}

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import dhscope
-from dhscope import InputError, identify_recording, load_robot, simulate
+from dhscope import InputError, Recording, identify_recording, load_robot, simulate
 from dhscope.identify.simulate import write_recording
 from tests.conftest import REPO
 
@@ -66,6 +66,10 @@ def test_identify_recording_options_and_errors():
     posed = identify_recording(recording, "RRRRRR", home=home, conventions="paper")
     delta = paper.table.rows[1].theta - posed.table.rows[1].theta
     assert math.remainder(delta - home[1], 2 * math.pi) == pytest.approx(0, abs=1e-6)
+    points_only = Recording(recording.joints, unit="m")  # no recording.yaml, no robot
+    bare = identify_recording(points_only)  # no pose given anywhere: zeros, and said
+    assert any("initial joint positions not given" in w for w in bare.warnings)
+    assert not any("not given" in w for w in paper.warnings)
     with pytest.raises(InputError, match="joint types"):
         identify_recording(recording, "RRR")
     with pytest.raises(InputError, match="home"):
