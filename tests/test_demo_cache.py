@@ -108,3 +108,21 @@ def test_a_changed_urdf_file_is_loaded_again(tmp_path: Path) -> None:
     assert demo_cache.urdf_model(copy).urdf.scene is before.urdf.scene
     copy.write_text(source.read_text().replace("<robot ", "<robot  ", 1))  # another size
     assert demo_cache.urdf_model(copy).urdf.scene is not before.urdf.scene
+
+
+def test_the_shared_results_are_bounded() -> None:
+    """Servers started one after another in a process (tests) do not accumulate."""
+
+    class Source:  # what share() reads of a LoadedSource
+        def __init__(self) -> None:
+            self.inputs = Inputs(robot="ur3")
+            self.urdf_display = None
+
+    sources = [Source() for _ in range(demo_cache.SHARED_SOURCES + 3)]
+    for source in sources:
+        demo_cache.share(source, warm=False)  # type: ignore[arg-type]
+        demo_cache.shared_compute(lambda i, c, p: object(), source.inputs, None, None)  # type: ignore[arg-type]
+    assert len(demo_cache._results) <= demo_cache.SHARED_SOURCES
+    last = sources[-1]
+    again = demo_cache.shared_compute(lambda i, c, p: object(), last.inputs, None, None)  # type: ignore[arg-type]
+    assert again is demo_cache.shared_compute(lambda i, c, p: 1, last.inputs, None, None)  # type: ignore[arg-type]

@@ -38,6 +38,9 @@ from dhscope.identify.urdf import UrdfModel, load_urdf
 
 log = logging.getLogger(__name__)
 
+SHARED_SOURCES = 4
+"""Shared sources whose identifications are kept (a server has one; tests start many)."""
+
 CHOICES_PER_SOURCE = 32
 """Convention choices kept per shared source (tabs comparing rules revisit a few)."""
 
@@ -49,10 +52,10 @@ C = TypeVar("C")
 _lock = threading.RLock()
 _shared: weakref.WeakValueDictionary[int, LoadedSource] = weakref.WeakValueDictionary()
 """id(inputs) -> the shared source loaded from them."""
-_results: weakref.WeakKeyDictionary[LoadedSource, OrderedDict[ConventionChoice, Any]] = (
-    weakref.WeakKeyDictionary()
-)
-"""Shared source -> its identifications by convention choice (most recent last)."""
+_results: OrderedDict[int, tuple[LoadedSource, OrderedDict[ConventionChoice, Any]]] = OrderedDict()
+"""id(shared source) -> (the source, its identifications by convention choice), most
+recent last. Bounded (:data:`SHARED_SOURCES`) rather than weak: each identification
+holds its source, so a weak key would never be released."""
 _diagnoses: dict[int, tuple[weakref.ref[Identification], object]] = {}
 """id(identification) -> (the identification, weakly; its diagnosis)."""
 
@@ -102,7 +105,14 @@ def shared_compute(
     if loaded is None:
         return compute(inputs, choice, previous)
     with _lock:  # one tab computes, the others wait and take its result
-        by_choice = _results.setdefault(loaded, OrderedDict())
+        entry = _results.get(id(loaded))
+        if entry is None or entry[0] is not loaded:
+            entry = (loaded, OrderedDict())
+            _results[id(loaded)] = entry
+            while len(_results) > SHARED_SOURCES:
+                _results.popitem(last=False)
+        _results.move_to_end(id(loaded))
+        by_choice = entry[1]
         hit = by_choice.get(choice)
         if hit is None:
             hit = compute(inputs, choice, previous)
