@@ -29,7 +29,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "source",
         nargs="?",
         metavar="SOURCE",
-        help="bundled robot, URDF, recordings folder/file or session (default: UR3 demo)",
+        help="bundled robot, URDF, recordings folder/file, or session: a file, or the name of "
+        "an example or saved session (see --list-sessions); default: the UR3 demo",
     )
     p.add_argument(
         "--host",
