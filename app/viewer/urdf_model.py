@@ -1,7 +1,8 @@
 """The robot's URDF model in the scene (the ``urdf`` layer), posed by the joint sliders.
 
 A thin owner of one :class:`viser.extras.ViserUrdf` per tab: the yourdfpy model it
-poses is mutated by ``update_cfg``, so it is never shared between tabs. The URDF is
+poses is mutated by ``update_cfg``, so each tab poses its own
+:class:`~app.viewer.demo_cache.TabPose` of a file's one loaded model. The URDF is
 loaded through :func:`identify.urdf.load_urdf` (hardened parser, meshes looked up
 safely) and drawn translucent, so the identified chain inside it stays visible.
 """
