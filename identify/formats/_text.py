@@ -62,7 +62,9 @@ def numeric_columns(
     try:
         table = pacsv.read_csv(
             io.BytesIO(block),
-            read_options=pacsv.ReadOptions(autogenerate_column_names=True),
+            # Not Arrow's own threads: its pool torn down at exit aborted some runs
+            # (see identify.readers); files are read side by side by the caller instead.
+            read_options=pacsv.ReadOptions(autogenerate_column_names=True, use_threads=False),
             parse_options=pacsv.ParseOptions(delimiter=delimiter, ignore_empty_lines=True),
             convert_options=pacsv.ConvertOptions(
                 include_columns=[f"f{c}" for c in columns],

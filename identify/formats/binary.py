@@ -58,10 +58,13 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
 
     where = pa.BufferReader(data) if isinstance(data, bytes) else str(data)
     try:
+        # use_threads=False: as the CSV readers, no Arrow thread pool (it aborted
+        # some runs at exit); one file is decoded on one core.
+        mapped = not isinstance(data, bytes)
         if kind == "parquet":
-            table = pq.read_table(where, memory_map=not isinstance(data, bytes))
+            table = pq.read_table(where, memory_map=mapped, use_threads=False)
         else:
-            table = feather.read_table(where, memory_map=not isinstance(data, bytes))
+            table = feather.read_table(where, memory_map=mapped, use_threads=False)
     except (pa.ArrowException, OSError) as exc:
         raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
     groups: dict[str, dict[str, str]] = {}
