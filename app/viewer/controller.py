@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
@@ -75,7 +76,6 @@ from dhscope.app.viewer.tabs.step import PHASE_MAX
 from dhscope.app.viewer.tabs.tables import TablesText
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
-from dhscope.identify.diagnostics import diagnose
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown, table_markdown
 from dhscope.identify.pipeline import Identification, apply_tracked_offsets
@@ -380,7 +380,7 @@ class Controller:
     def _diagnose(self, computed: Computed, view: ViewState) -> None:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
         try:
-            diags = diagnose(computed.ident)
+            diags = demo_cache.diagnose(computed.ident)
             text = summary_markdown(diags)
             cards = tuple(pair_cards(diags, computed.ident))
         except Exception as exc:  # a bug there must not cost the tab its identification
@@ -438,7 +438,7 @@ class Controller:
         if cached is not None:
             return cached
         try:
-            return self.compute(inputs, choice, previous)
+            return demo_cache.shared_compute(self.compute, inputs, choice, previous)
         except InputError as exc:
             changed_inputs = previous is None or previous.loaded.inputs is not inputs
             self.report_error("Not loaded" if changed_inputs else "Conventions not applied", exc)

@@ -1,7 +1,8 @@
 """The robot's URDF model in the scene (the ``urdf`` layer), posed by the joint sliders.
 
 A thin owner of one :class:`viser.extras.ViserUrdf` per tab: the yourdfpy model it
-poses is mutated by ``update_cfg``, so it is never shared between tabs. The URDF is
+poses is mutated by ``update_cfg``, so each tab poses its own
+:class:`~app.viewer.demo_cache.TabPose` of a file's one loaded model. The URDF is
 loaded through :func:`identify.urdf.load_urdf` (hardened parser, meshes looked up
 safely) and drawn translucent, so the identified chain inside it stays visible.
 """
@@ -16,6 +17,7 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.state import UploadedBytes
 from dhscope.identify.errors import InputError
 from dhscope.identify.urdf import load_urdf
@@ -71,7 +73,7 @@ class UrdfModelLayer:
             if isinstance(source, UploadedBytes):
                 model = load_urdf(source.content, name=source.name or "upload")
             else:
-                model = load_urdf(source)
+                model = demo_cache.urdf_model(source)  # loaded once, posed per tab
         except InputError as exc:
             self.notes = (f"URDF model not drawn: {exc}",)
             return
