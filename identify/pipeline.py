@@ -18,7 +18,7 @@ import numpy as np
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_joint
+from dhscope.identify.fits import AxisFit, JointAxis, fit_joint, fit_messages
 from dhscope.identify.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
@@ -172,7 +172,17 @@ def fit_axes(
 
     def fit(job: tuple[np.ndarray, str, JointRecording]) -> AxisFit:
         p, jt, jr = job
-        return fit_joint(p, jt, conv.circle_fit, conv.direction_rule, jr.source)  # type: ignore[arg-type]
+        return fit_joint(
+            p,
+            jt,  # type: ignore[arg-type]
+            conv.circle_fit,
+            conv.direction_rule,
+            jr.source,
+            # The paper's rules reproduce its code: every sample, positions only.
+            robust=conv.direction_rule == "robust",
+            joint_values=jr.joint_values,
+            orientations=jr.orientations if conv.direction_rule == "robust" else None,
+        )
 
     if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:
         return tuple(map(fit, jobs))
@@ -433,6 +443,7 @@ def identify_axes(
         home=home_arr,
         warnings=tuple(
             [
+                *fit_messages(fits)[1],
                 *_warnings(fits, frames, conv, axes),
                 *_base_warnings(axes, conv),
                 *_identical_warnings(axes, conv, frames, table, home_arr, nominal),
@@ -441,7 +452,7 @@ def identify_axes(
             ]
         ),
         comparison=comparison,
-        notes=tuple(notes),
+        notes=(*notes, *fit_messages(fits)[0]),
     )
 
 

@@ -128,6 +128,8 @@ def to_document(
                 travel=None if revolute else _num(fit.span),
                 samples=fit.samples,
                 method=fit.method,
+                outliers=len(fit.outliers),
+                direction_source=fit.direction_source,
             )
         doc["joints"].append(entry)
     for step in ident.frames[1:-1]:

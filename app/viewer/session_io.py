@@ -8,6 +8,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from dhscope.app import session_dirs
 from dhscope.app.sessions import Session, embed_recording, load_session, save_session
 from dhscope.app.viewer.compute import Computed
 from dhscope.app.viewer.sources import inputs_from_session
@@ -41,11 +42,8 @@ class SessionFiles:
         """Largest accepted upload (bytes)."""
 
     def names(self) -> list[str]:
-        """Session files in the sessions folder."""
-        folder = self.sessions_dir
-        if not folder.is_dir():
-            return []
-        return sorted(p.name for p in folder.iterdir() if p.suffix in (".yaml", ".yml"))
+        """Session files: the saved ones, then the shipped examples."""
+        return session_dirs.session_labels(self.sessions_dir)
 
     def load(self, request: SessionLoad) -> tuple[Inputs, ConventionChoice]:
         """The inputs and conventions of a saved or uploaded session.
@@ -61,7 +59,8 @@ class SessionFiles:
         else:
             if request.name not in self.names():
                 raise InputError("no such session in the sessions folder", request.name)
-            session = load_session(self.sessions_dir / request.name)
+            path = session_dirs.session_path(request.name, self.sessions_dir)
+            session = load_session(path)  # type: ignore[arg-type]  # a listed name
         return inputs_from_session(session)
 
     def session_of(self, computed: Computed, name: str, *, embed_files: bool = False) -> Session:
