@@ -65,6 +65,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_MAX_UPLOAD_MB,
         help=f"largest accepted upload in MB (default {DEFAULT_MAX_UPLOAD_MB})",
     )
+    p.add_argument(
+        "--robot",
+        metavar="NAME",
+        default=None,
+        help="bundled robot whose protocol goes with the recordings in SOURCE (one tracker "
+        "take with --robot is split into the robot's joints, as by `dhscope identify`)",
+    )
     p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
     p.set_defaults(run=run)
 
@@ -117,6 +124,7 @@ def run(
         sessions_dir=sessions_dir,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         verbose=args.verbose,
+        robot=args.robot,
     )
     viewer = ViewerApp(config)
     viewer.start()

@@ -14,7 +14,7 @@ import gc
 import logging
 import sys
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import viser
@@ -93,6 +93,9 @@ class ServeConfig:
     """Largest accepted upload."""
     verbose: bool = False
     """Let viser print its own connection messages."""
+    robot: str | None = None
+    """Bundled robot whose protocol goes with recordings given as ``source`` (``serve
+    take.csv --robot ur3``: a continuous take is split into its joints)."""
 
 
 class ClientSession:
@@ -207,6 +210,8 @@ class ViewerApp:
     def start(self) -> viser.ViserServer:
         """Load the startup source (fails before listening if it is bad), then serve."""
         self._inputs, self._conventions = resolve_source(self.config.source)
+        if self.config.robot is not None:
+            self._inputs = replace(self._inputs, robot=self.config.robot)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
         self._shared = (demo_cache.share(loaded),)  # tabs share what they compute of it
         server = viser.ViserServer(

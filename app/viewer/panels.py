@@ -30,6 +30,7 @@ from dhscope.app.viewer.tabs import (
 from dhscope.app.viewer.tabs.base import set_content
 from dhscope.app.viewer.tabs.session import EXPORTS
 from dhscope.app.viewer.tabs.source import NO_ROBOT
+from dhscope.app.viewer.tabs.take import TakeTab
 from dhscope.app.viewer.typed import (
     format_home,
     format_offsets,
@@ -73,6 +74,8 @@ class Panels:
             self.tables = TablesTab(gui, self.wiring)
         with self.tab_group.add_tab("Diagnostics", viser.Icon.ALERT_TRIANGLE):
             self.diagnostics = DiagnosticsTab(gui, self.wiring)
+        with self.tab_group.add_tab("Take", viser.Icon.TIMELINE):
+            self.take = TakeTab(gui, self.wiring)
         with self.tab_group.add_tab("Step", viser.Icon.STAIRS):
             self.step = StepTab(gui, self.wiring)
         with self.tab_group.add_tab("View", viser.Icon.EYE):

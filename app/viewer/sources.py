@@ -17,9 +17,11 @@ import numpy as np
 
 from dhscope.app.sessions import Session, load_session
 from dhscope.app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
+from dhscope.app.viewer.take_source import split_loaded
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.fits import AxisFit
+from dhscope.identify.formats import tracker_uploads
 from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
@@ -31,6 +33,7 @@ from dhscope.identify.readers import (
 )
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
+from dhscope.identify.segment import TakeSplit
 from dhscope.identify.simulate import INTERACTIVE_MAX_SAMPLES, simulate
 from dhscope.identify.urdf import UrdfChain, load_chain
 
@@ -93,6 +96,9 @@ class LoadedSource:
     warnings: tuple[str, ...] = ()
     """What the user must know about the inputs (plain text), e.g. initial positions
     assumed zero because nothing gave them."""
+    take: TakeSplit | None = None
+    """The split of a continuous take (one tracker file cut into one sweep per joint,
+    :func:`~app.viewer.take_source.split_loaded`), for the Take tab's timeline."""
 
     @property
     def n(self) -> int:
@@ -157,8 +163,9 @@ def _recording(
 
 def _uploads_in_order(files: list[tuple[str, bytes]], inputs: Inputs, max_bytes: int) -> Recording:
     """The uploads as one recording, one joint per file in the order given."""
-    if any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files):
-        # A recording.yaml among the uploads says itself which file is which joint.
+    if any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files) or tracker_uploads(files):
+        # A recording.yaml among the uploads says itself which file is which joint; a
+        # tracker export keeps its times (a continuous take is split by them).
         return recording_from_uploads(files, units=inputs.units, max_bytes=max_bytes)
     if len(files) > MAX_JOINTS:
         raise InputError(f"{len(files)} files: at most {MAX_JOINTS} joints", "recordings")
@@ -284,6 +291,7 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     robot = load_robot(inputs.robot) if inputs.robot else None
     chain = _load_chain(inputs, robot, max_bytes)
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
+    rec, take = split_loaded(rec, inputs, robot, chain)
     joint_types = _joint_types(inputs, rec, robot, chain)
     home = _home(inputs, rec, robot, chain, len(joint_types))
     home_given = _home_given(inputs, rec, robot, chain, len(joint_types))
@@ -353,6 +361,7 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         limits=_limits(robot, chain, joint_types),
         warnings=tuple(warnings),
         home_given=home_given,
+        take=take,
     )
 
 

@@ -20,6 +20,7 @@ from dhscope.app.viewer.state import Requests, SessionState, StagedRecordings, U
 from dhscope.app.viewer.zip_uploads import is_zip, read_zip
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown
+from dhscope.identify.formats import tracker_uploads
 from dhscope.identify.readers import MAX_JOINTS, parse_points
 from dhscope.identify.robots import bundled_robot_names, load_robot
 
@@ -45,6 +46,20 @@ def robots_with_joints(n: int) -> tuple[str, ...]:
     return tuple(name for name in bundled_robot_names() if load_robot(name).dh.n == n)
 
 
+def is_take_upload(files: Sequence[UploadedBytes]) -> bool:
+    """One tracker export (Motive, Vicon, QTM, TRC, C3D, binary): possibly a continuous
+    take, which a robot of any joint count splits (:mod:`app.viewer.take_source`)."""
+    return len(files) == 1 and bool(tracker_uploads([(files[0].name, files[0].content)]))
+
+
+def robots_for(files: Sequence[UploadedBytes]) -> tuple[str, ...]:
+    """Robots whose protocol may go with the staged files: those with one joint per
+    file, or every bundled robot for one tracker take (it is split into their joints)."""
+    if is_take_upload(files):
+        return tuple(bundled_robot_names())
+    return robots_with_joints(len(files))
+
+
 def staged_question(staged: StagedRecordings) -> str:
     """What the panel asks about the staged files: ``7 files: iiwa7, sawyer or none
     (RRRRRRR)?`` (markdown, escaped)."""
@@ -55,7 +70,7 @@ def staged_question(staged: StagedRecordings) -> str:
     head = f"**{n} file{'s' if n != 1 else ''}**: {names}."
     if n > MAX_JOINTS:
         return f"{head}\n\n⚠ At most {MAX_JOINTS} joints: clear and upload fewer."
-    robots = [*robots_with_joints(n), f"none ({'R' * n})"]
+    robots = [*robots_for(staged.files), f"none ({'R' * n})"]
     options = ", ".join(robots[:-1]) + (" or " if len(robots) > 1 else "") + robots[-1]
     return f"{head} Identify as {options}?"
 
@@ -123,7 +138,7 @@ class UploadStager:
     def _default_robot(self, staged: StagedRecordings, robot: str | None) -> None:
         """Keep the user's pick if it fits the file count; else the loaded robot if it
         fits; else none (call under the lock)."""
-        fits = robots_with_joints(len(staged.files)) if staged.files else ()
+        fits = robots_for(staged.files) if staged.files else ()
         if staged.identify_as in fits:
             return
         staged.identify_as = robot if robot in fits else None
@@ -174,6 +189,8 @@ class UploadStager:
             )
         if upload.name.lower().endswith((".yaml", ".yml")):
             return  # a recording.yaml: checked with the files it names
+        if tracker_uploads([(upload.name, upload.content)]):
+            return  # a tracker export: read (and a take split) when identified
         parse_points(upload.content, where, max_bytes=self.max_bytes)
 
     @staticmethod
@@ -196,4 +213,11 @@ class UploadStager:
         return [by_name[name] for name in order]
 
 
-__all__ = ["UploadOutcome", "UploadStager", "robots_with_joints", "staged_question"]
+__all__ = [
+    "UploadOutcome",
+    "UploadStager",
+    "is_take_upload",
+    "robots_for",
+    "robots_with_joints",
+    "staged_question",
+]

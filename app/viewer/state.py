@@ -79,6 +79,9 @@ class Inputs:
     robot's own offsets, when its measured recordings are used."""
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     """Settings of simulated recordings."""
+    take_spans: tuple[tuple[float, float], ...] | None = None
+    """Per joint (t_start, t_end) in s of a continuous take's sweeps, as edited on the
+    Take tab's timeline; None: the take is split by its motion."""
 
     @property
     def has_recordings(self) -> bool:
@@ -107,6 +110,7 @@ class Inputs:
             joint_types=None,
             home=None,
             tracked_offsets=None,
+            take_spans=None,
         )
 
     def with_urdf(self, upload: UploadedBytes) -> Inputs:
@@ -124,6 +128,7 @@ class Inputs:
             joint_types=None,
             home=None,
             tracked_offsets=None,
+            take_spans=None,
         )
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from dhscope.app.viewer.staging import robots_with_joints, staged_question
+from dhscope.app.viewer.staging import robots_for, staged_question
 from dhscope.app.viewer.state import Inputs, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import (
@@ -284,7 +284,7 @@ class SourceTab:
             text += "\n\nSkipped (not recordings): " + ", ".join(
                 f"`{name[:60]}`" for name in staged.ignored
             )
-        options = (*robots_with_joints(n), NO_ROBOT) if n else (NO_ROBOT,)
+        options = (*robots_for(staged.files), NO_ROBOT) if n else (NO_ROBOT,)
         with self._w.syncing():
             set_content(self.staged_info, text)
             if tuple(self.identify_as.options) != options:
