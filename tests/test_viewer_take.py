@@ -166,9 +166,9 @@ def test_timeline_series_colours_each_sweep_only(take_file) -> None:
     data = timeline_series(split)
     assert len(data) == 3 + 6 and all(len(d) == len(data[0]) for d in data)
     for sweep, series in zip(split.sweeps, data[3:], strict=True):
-        shown = np.isfinite(series)
         inside = (data[0] >= sweep.t_start) & (data[0] <= sweep.t_end)
-        assert np.array_equal(shown, inside)
+        np.testing.assert_array_equal(series[inside], data[1][inside])
+        assert not series[~inside].any()  # only its sweep is coloured
 
 
 def test_serve_names_a_take_and_a_robot(take_file, tmp_path: Path) -> None:

@@ -42,13 +42,26 @@ SPEED_COLOR = "#b0b0b0"
 """The speed outside every sweep (still periods, the joint-less bumps)."""
 
 
+FILL_ALPHA = 0.35
+"""Opacity of a sweep's area: the speed line stays visible through it."""
+
+HEADROOM = 1.08
+"""The speed axis runs to this much over the fastest sample (the peak is not clipped)."""
+
+
 def _hex(rgb: tuple[int, int, int]) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
+def _rgba(rgb: tuple[int, int, int], alpha: float) -> str:
+    return f"rgba({rgb[0]}, {rgb[1]}, {rgb[2]}, {alpha})"
+
+
 def timeline_series(split: TakeSplit) -> tuple[np.ndarray, ...]:
     """The chart's data: times (s), the speed (mm/s), the threshold (mm/s) and, per
-    joint, the speed inside its sweep (NaN elsewhere: a gap in the line)."""
+    joint, the speed inside its sweep and 0 elsewhere (filled: the sweep is an area in
+    the joint's colour). Not NaN outside: uPlot takes only null for a gap, and a NaN
+    spoils its axis range."""
     stride = max(1, len(split.times) // MAX_PLOT_POINTS)
     index = np.arange(0, len(split.times), stride)
     speed = split.speed[index] * 1e3  # mm/s: people read tracker speeds in mm/s
@@ -56,7 +69,7 @@ def timeline_series(split: TakeSplit) -> tuple[np.ndarray, ...]:
     data.append(np.full(len(index), split.threshold * 1e3))
     for sweep in split.sweeps:
         inside = (index >= sweep.start) & (index < sweep.end)
-        data.append(np.where(inside, speed, np.nan))
+        data.append(np.where(inside, speed, 0.0))
     return tuple(data)
 
 
@@ -137,13 +150,19 @@ class TakeTab:
 
     def _draw_chart(self, split: TakeSplit) -> None:
         data = timeline_series(split)
+        top = float(HEADROOM * max(np.max(data[1]), np.max(data[2]), 1e-3))
         series: list[uplot.Series] = [
             uplot.Series(label="time (s)"),
             uplot.Series(label="speed (mm/s)", stroke=SPEED_COLOR, width=1),
             uplot.Series(label="threshold", stroke=THRESHOLD_COLOR, width=1, dash=[6, 4]),
         ]
         series += [
-            uplot.Series(label=f"j{s.joint}", stroke=_hex(joint_color(s.joint)), width=2)
+            uplot.Series(
+                label=f"j{s.joint}",
+                stroke=_hex(joint_color(s.joint)),
+                fill=_rgba(joint_color(s.joint), FILL_ALPHA),
+                width=2,
+            )
             for s in split.sweeps
         ]
         if self.chart is not None:
@@ -152,7 +171,10 @@ class TakeTab:
             self.chart = self._gui.add_uplot(
                 data,
                 tuple(series),
-                scales={"x": uplot.Scale(time=False)},
+                scales={
+                    "x": uplot.Scale(time=False),
+                    "y": uplot.Scale(auto=False, range=(0.0, top)),
+                },
                 axes=(
                     uplot.Axis(label="time (s)"),
                     uplot.Axis(label="speed (mm/s)"),
