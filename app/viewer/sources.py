@@ -53,6 +53,9 @@ MM_TO_M = 1e-3
 URDF_SUFFIXES = (".urdf", ".xml")
 """File suffixes taken for a URDF on the command line."""
 
+TAKE_SPAN = re.compile(r" \[[0-9.]+-[0-9.]+ s\]$")
+"""The span :func:`identify.segment.split_recording` appends to each sweep's source."""
+
 SESSION_SUFFIXES = (".yaml", ".yml")
 """File suffixes of sessions (a ``recording.yaml`` is told apart by its content)."""
 
@@ -273,7 +276,12 @@ def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str
             f"seed {sim.seed}, {sim.ranges} ranges)"
         )
     else:
-        names = ", ".join(escape_markdown(Path(j.source).name) for j in rec.joints)
+        # A take's sweeps are "take.csv [1.77-6.23 s]": name the file once (the Take tab
+        # lists the sweeps).
+        files = dict.fromkeys(TAKE_SPAN.sub("", Path(j.source).name) for j in rec.joints)
+        names = ", ".join(escape_markdown(name) for name in files)
+        if len(files) == 1 and rec.n_joints > 1:
+            names += f" (one take, {rec.n_joints} sweeps: Take tab)"
         how = f"measured: {names}"
     return f"{what}, {rec.n_joints} joints, {how}"
 

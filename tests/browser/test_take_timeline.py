@@ -74,6 +74,7 @@ def test_the_timeline_draws_and_a_typed_boundary_recuts(
     open_tab(page, "Take")
     page.wait_for_selector(".uplot canvas")
     assert page.get_by_text("6 sweeps", exact=False).count()
+    assert page.get_by_text("take.csv (one take, 6 sweeps: Take tab)", exact=False).count()
     before = session.controller.computed
     start = before.loaded.take.sweeps[0]
     lo = session.panels.take.bounds[0][0]
@@ -95,4 +96,7 @@ def test_the_timeline_draws_and_a_typed_boundary_recuts(
     ARTIFACTS.mkdir(exist_ok=True)
     page.wait_for_timeout(500)  # the chart's last frame
     page.screenshot(path=str(ARTIFACTS / "take-timeline.png"))
+    box.scroll_into_view_if_needed()  # the boundary inputs, below the chart
+    page.wait_for_timeout(300)
+    page.screenshot(path=str(ARTIFACTS / "take-boundaries.png"))
     page.close()
