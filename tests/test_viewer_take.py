@@ -190,3 +190,26 @@ def test_serve_names_a_take_and_a_robot(take_file, tmp_path: Path) -> None:
         t.headless.close()
     finally:
         viewer.stop()
+
+
+SESSION_TABLE = 1e-6
+"""A saved take embeds each sweep's points as text (m, rad): the reloaded table agrees to
+the digits written."""
+
+
+def test_a_saved_edited_take_reloads_the_same_table(app: ViewerApp, tab: Tab, take_file) -> None:
+    path, _ = take_file
+    _upload_take(tab, path)
+    start = tab.controller.computed.loaded.take.sweeps[0]
+    tab.panels.take.bounds[0][0].value = round(start.t_start + EDIT_S, 2)
+    edited = _table(tab)
+    tab.panels.session.session_name.value = "edited take"
+    click(tab.panels.session.save_session)
+    assert (app.config.sessions_dir / "edited take.yaml").is_file(), tab.notes
+    tab.panels.source.robot.value = "irb140"  # something else loaded in between
+    tab.panels.session.session_choice.value = "edited take.yaml"
+    click(tab.panels.session.load_session)
+    assert not tab.errors(), tab.errors()
+    loaded = tab.controller.computed.loaded
+    assert loaded.recording.n_joints == 6 and not loaded.simulated
+    np.testing.assert_allclose(_table(tab), edited, atol=SESSION_TABLE)
