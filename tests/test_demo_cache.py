@@ -50,7 +50,7 @@ def test_new_tabs_share_the_demos_identification_and_diagnosis(demo: ViewerApp) 
         assert a.ident is b.ident
         assert a.diagnoses is b.diagnoses
         # A convention change in one tab is that tab's alone.
-        first.panels.convention_inputs["parallel_origin"].value = "paper"
+        first.panels.conventions.inputs["parallel_origin"].value = "paper"
         assert wait_for(lambda: first.controller.computed.choice.overrides)
         assert second.controller.computed.choice.overrides == ()
         assert abs(second.controller.computed.ident.table.rows[1].d) < 1e-3
