@@ -142,10 +142,10 @@ def test_serve_a_session_by_its_checkout_path_from_another_folder(
         )
         session = viewer.session(headless.client_id)
         assert session.state.conventions.preset == "paper"
-        options = session.panels.session_choice.options
+        options = session.panels.session.session_choice.options
         assert set(options) == {f"examples/{name}" for name in SHIPPED}
-        session.panels.session_choice.value = "examples/cobra650.yaml"
-        session.panels.load_session.value = True  # a click
+        session.panels.session.session_choice.value = "examples/cobra650.yaml"
+        session.panels.session.load_session.value = True  # a click
         assert wait_for(lambda: session.controller.computed.loaded.joint_types == "RRPR"), (
             "the example session did not load"
         )
