@@ -25,12 +25,12 @@ from dhscope.app.viewer.tabs import (
     StepTab,
     TablesTab,
     TablesText,
+    TakeTab,
     Wiring,
 )
 from dhscope.app.viewer.tabs.base import set_content
 from dhscope.app.viewer.tabs.session import EXPORTS
 from dhscope.app.viewer.tabs.source import NO_ROBOT
-from dhscope.app.viewer.tabs.take import TakeTab
 from dhscope.app.viewer.typed import (
     format_home,
     format_offsets,

@@ -9,6 +9,7 @@ from dhscope.app.viewer.tabs.session import SessionTab
 from dhscope.app.viewer.tabs.source import SourceTab
 from dhscope.app.viewer.tabs.step import StepTab
 from dhscope.app.viewer.tabs.tables import TablesTab, TablesText
+from dhscope.app.viewer.tabs.take import TakeTab
 
 __all__ = [
     "ConventionsTab",
@@ -21,5 +22,6 @@ __all__ = [
     "StepTab",
     "TablesTab",
     "TablesText",
+    "TakeTab",
     "Wiring",
 ]
