@@ -9,9 +9,11 @@ recording per file (a single file may be a whole continuous take, which
 
 from __future__ import annotations
 
+import os
 import re
 import stat
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from dhscope.identify.errors import RecordingError
@@ -110,8 +112,34 @@ def read_tracker_recording(
         max_bytes: Largest file accepted.
         decide: The readers' unit decision, for files that declare none.
     """
-    takes = [read_take(source, max_bytes=max_bytes) for source in sources]
+    takes = _read_takes(sources, max_bytes)
     return recording_from_takes(takes, units=units, marker=marker, decide=decide)
+
+
+def _read_takes(sources: Sequence[str | Path], max_bytes: int) -> list[Take]:
+    """Read the files side by side when they are large, as the text readers do.
+
+    Arrow decodes Parquet and Feather without the GIL, so one file per core (on
+    this pool, not Arrow's: see :mod:`.binary`); the Python-parsed formats merely
+    take turns. Errors are those of the first bad file in joint order, as in a
+    sequential read.
+    """
+    # The text readers' threshold, one definition (readers imports this package).
+    from dhscope.identify.readers import PARALLEL_READ_BYTES
+
+    sizes = [_size_or_zero(s) for s in sources]
+    if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
+        return [read_take(s, max_bytes=max_bytes) for s in sources]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        futures = [pool.submit(read_take, s, max_bytes=max_bytes) for s in sources]
+        return [f.result() for f in futures]
+
+
+def _size_or_zero(source: str | Path) -> int:
+    try:
+        return os.stat(source).st_size
+    except (OSError, ValueError):
+        return 0  # the read reports it
 
 
 def tracker_uploads(files: Sequence[tuple[str, bytes]]) -> list[tuple[str, Format]]:

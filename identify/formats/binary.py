@@ -28,7 +28,10 @@ _TIME_NAMES = ("t", "time", "time (seconds)", "timestamp", "time_s")
 def read_npy(data: bytes | Path, source: str) -> Take:
     """Parse a .npy array (bytes, or the file itself), no pickles."""
     try:
-        array = np.load(io.BytesIO(data) if isinstance(data, bytes) else data, allow_pickle=False)
+        if isinstance(data, bytes):
+            array = np.load(io.BytesIO(data), allow_pickle=False)
+        else:  # mapped: the one copy below reads the file's pages directly
+            array = np.load(data, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise RecordingError(f"not a readable .npy array ({exc})", source) from None
     if array.dtype.kind not in "fiu" or array.ndim != 2 or array.shape[1] not in (3, 4, 8):
@@ -37,10 +40,10 @@ def read_npy(data: bytes | Path, source: str) -> Take:
             f"{array.shape}",
             source,
         )
-    array = array.astype(float, copy=False)
-    xyz = array[:, 0:3] if array.shape[1] == 3 else array[:, 1:4]
-    times = None if array.shape[1] == 3 else array[:, 0]
-    rotations = {"points": array[:, 4:8]} if array.shape[1] == 8 else {}
+    columns = _transposed(array)
+    xyz = columns[0:3].T if array.shape[1] == 3 else columns[1:4].T
+    times = None if array.shape[1] == 3 else columns[0]
+    rotations = {"points": columns[4:8].T} if array.shape[1] == 8 else {}
     return Take(
         source=source,
         format="npy",
@@ -51,54 +54,71 @@ def read_npy(data: bytes | Path, source: str) -> Take:
     )
 
 
-def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
-    """Parse a Parquet or Feather file (bytes, or the file itself: memory-mapped)."""
-    import pyarrow.feather as feather  # imported here: most runs read no binary file
-    import pyarrow.parquet as pq
+NPY_BLOCK_ROWS = 16384
+"""Rows transposed at a time: a block's 4 columns (512 KiB) stay in cache while its
+rows are written, ~1.6x faster than numpy's whole-array transposing copy."""
 
+
+def _transposed(array: np.ndarray) -> np.ndarray:
+    """(k, N) contiguous float64 rows of an (N, k) array, in one blocked copy.
+
+    The file's (N, 4) layout would stride every later pass over 32 bytes a sample,
+    and selecting the marker (span, gaps) would copy it twice more.
+    """
+    out = np.empty((array.shape[1], array.shape[0]))
+    for start in range(0, array.shape[0], NPY_BLOCK_ROWS):
+        out[:, start : start + NPY_BLOCK_ROWS] = array[start : start + NPY_BLOCK_ROWS].T
+    return out
+
+
+def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
+    """Parse a Parquet or Feather file (bytes, or the file itself: memory-mapped).
+
+    Only the columns used (time, positions, quaternions) are decoded: the schema is
+    read first, so a wide export (many markers, residual and status columns) costs
+    what its tracked marker costs. Arrow's own thread pools are not used (see
+    :func:`_read_columns`); the files of a recording are read side by side on the
+    readers' pool instead (:func:`identify.formats.read_tracker_recording`).
+    """
     where = pa.BufferReader(data) if isinstance(data, bytes) else str(data)
-    try:
-        # use_threads=False: as the CSV readers, no Arrow thread pool (it aborted
-        # some runs at exit); one file is decoded on one core.
-        mapped = not isinstance(data, bytes)
-        if kind == "parquet":
-            table = pq.read_table(where, memory_map=mapped, use_threads=False)
-        else:
-            table = feather.read_table(where, memory_map=mapped, use_threads=False)
-    except (pa.ArrowException, OSError) as exc:
-        raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
+    schema = _schema(where, source, kind, mapped=not isinstance(data, bytes))
     groups: dict[str, dict[str, str]] = {}
     time_column = None
-    for column in table.column_names:
+    for column in schema.names:
         if column.strip().lower() in _TIME_NAMES:
             time_column = column
             continue
         match = _COLUMN_RE.match(column.strip())
         if match:
             groups.setdefault(match["name"], {})[match["axis"].lower()] = column
-    markers, rotations = {}, {}
-    for name, cols in groups.items():
-        if not all(a in cols for a in "xyz"):
-            continue
-        label = name or "points"
-        # (3, N) contiguous, viewed as (N, 3): every later pass runs on long rows.
-        markers[label] = np.vstack([_floats(table, cols[a], source) for a in "xyz"]).T
-        if all(q in cols for q in ("qx", "qy", "qz", "qw")):
-            rotations[label] = np.column_stack(
-                [_floats(table, cols[q], source) for q in ("qx", "qy", "qz", "qw")]
-            )
-    if not markers:
+    wanted = {n: cols for n, cols in groups.items() if all(a in cols for a in "xyz")}
+    if not wanted:
         raise RecordingError(
-            f"{kind} file without x, y, z columns (has: {', '.join(table.column_names[:12])})",
+            f"{kind} file without x, y, z columns (has: {', '.join(schema.names[:12])})",
             source,
         )
-    meta = table.schema.metadata or {}
+    used = [time_column] if time_column is not None else []
+    for cols in wanted.values():
+        used += [cols[a] for a in ("x", "y", "z", "qx", "qy", "qz", "qw") if a in cols]
+    if isinstance(where, pa.BufferReader):
+        where.seek(0)  # the schema read moved it
+    table = _read_columns(where, source, kind, used, mapped=not isinstance(data, bytes))
+    markers, rotations = {}, {}
+    for name, cols in wanted.items():
+        label = name or "points"
+        # (3, N) contiguous, viewed as (N, 3): every later pass runs on long rows.
+        markers[label] = _stacked(table, [cols[a] for a in "xyz"], source).T
+        if all(q in cols for q in ("qx", "qy", "qz", "qw")):
+            rotations[label] = _stacked(
+                table, [cols[q] for q in ("qx", "qy", "qz", "qw")], source
+            ).T
+    meta = schema.metadata or {}
     unit = meta.get(b"units") or meta.get(b"length_unit")
     return Take(
         source=source,
         format=kind,
         markers=markers,
-        times=None if time_column is None else _floats(table, time_column, source),
+        times=None if time_column is None else _stacked(table, [time_column], source)[0],
         rotations=rotations,
         rigid_bodies=tuple(rotations),
         unit=unit_from_word(unit.decode(), source, "metadata 'units'") if unit else None,
@@ -106,16 +126,71 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
     )
 
 
-def _floats(table: pa.Table, column: str, source: str) -> np.ndarray:
-    values = table.column(column)
-    if values.type != pa.float64():
-        try:
-            values = values.cast(pa.float64())
-        except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
-            raise RecordingError(f"column {column!r} is not numeric", source) from None
-    if values.num_chunks == 1 and values.null_count == 0:
-        return values.chunk(0).to_numpy(zero_copy_only=True)  # no copy
-    return values.to_numpy(zero_copy_only=False)  # nulls (gaps) become NaN
+def _schema(where: pa.BufferReader | str, source: str, kind: str, *, mapped: bool) -> pa.Schema:
+    """The file's schema (column names and metadata), without decoding any column."""
+    import pyarrow.parquet as pq  # imported here: most runs read no binary file
+
+    try:
+        if kind == "parquet":
+            return pq.read_schema(where, memory_map=mapped)
+        try:  # Feather v2 is an Arrow IPC file: its footer holds the schema
+            if isinstance(where, str):
+                with pa.memory_map(where) as mapped_file:
+                    return pa.ipc.open_file(mapped_file).schema
+            return pa.ipc.open_file(where).schema
+        except pa.ArrowInvalid:  # Feather v1 (no IPC footer): read it whole
+            if isinstance(where, pa.BufferReader):
+                where.seek(0)
+            return _read_columns(where, source, kind, None, mapped=mapped).schema
+    except (pa.ArrowException, OSError) as exc:
+        raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
+
+
+def _read_columns(
+    where: pa.BufferReader | str,
+    source: str,
+    kind: str,
+    columns: list[str] | None,
+    *,
+    mapped: bool,
+) -> pa.Table:
+    """Decode the given columns on this thread.
+
+    ``use_threads=False``: as the CSV readers, no Arrow CPU thread pool (torn down at
+    interpreter exit it aborted some runs). ``pre_buffer=False``: pre-buffering
+    issues its reads on Arrow's I/O thread pool; on a memory-mapped file it saves
+    nothing (the pages are already addressable), and it was no faster on bytes.
+    """
+    import pyarrow.feather as feather
+    import pyarrow.parquet as pq
+
+    try:
+        if kind == "parquet":
+            return pq.read_table(
+                where, columns=columns, memory_map=mapped, use_threads=False, pre_buffer=False
+            )
+        return feather.read_table(where, columns=columns, memory_map=mapped, use_threads=False)
+    except (pa.ArrowException, OSError) as exc:
+        raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
+
+
+def _stacked(table: pa.Table, columns: list[str], source: str) -> np.ndarray:
+    """(k, N) float64 rows of the given columns, one copy straight from Arrow's
+    buffers (whatever the row groups or record batches); nulls (gaps) become NaN."""
+    out = np.empty((len(columns), table.num_rows))
+    for row, column in zip(out, columns, strict=True):
+        values = table.column(column)
+        if values.type != pa.float64():
+            try:
+                values = values.cast(pa.float64())
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+                raise RecordingError(f"column {column!r} is not numeric", source) from None
+        start = 0
+        for chunk in values.chunks:
+            # A view of Arrow's buffer when the chunk has no nulls, else NaN-filled.
+            row[start : start + len(chunk)] = chunk.to_numpy(zero_copy_only=False)
+            start += len(chunk)
+    return out
 
 
 __all__ = ["read_arrow_table", "read_npy"]

@@ -118,6 +118,11 @@ def _columns(points: np.ndarray) -> np.ndarray:
 
 def _span(cols: np.ndarray) -> float:
     """Largest per-axis extent of (3, N) columns, gaps ignored."""
+    # Plain min/max first (one SIMD pass each, no temporaries): a NaN propagates,
+    # so a finite answer means no gap; only takes with gaps pay the NaN-aware pass.
+    span = float((cols.max(axis=1) - cols.min(axis=1)).max()) if cols.size else 0.0
+    if math.isfinite(span):
+        return span
     if not np.isfinite(cols).any():
         return 0.0
     with np.errstate(invalid="ignore"):
