@@ -118,7 +118,7 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
         source=source,
         format=kind,
         markers=markers,
-        times=None if time_column is None else _stacked(table, [time_column], source)[0],
+        times=None if time_column is None else _column(table, time_column, source),
         rotations=rotations,
         rigid_bodies=tuple(rotations),
         unit=unit_from_word(unit.decode(), source, "metadata 'units'") if unit else None,
@@ -172,6 +172,15 @@ def _read_columns(
         return feather.read_table(where, columns=columns, memory_map=mapped, use_threads=False)
     except (pa.ArrowException, OSError) as exc:
         raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
+
+
+def _column(table: pa.Table, column: str, source: str) -> np.ndarray:
+    """One float64 column: a view of Arrow's buffer when it is one chunk without
+    nulls (no copy, no fresh pages to fault in), else a NaN-filled copy."""
+    values = table.column(column)
+    if values.type == pa.float64() and values.num_chunks == 1 and values.null_count == 0:
+        return values.chunk(0).to_numpy(zero_copy_only=True)
+    return _stacked(table, [column], source)[0]
 
 
 def _stacked(table: pa.Table, columns: list[str], source: str) -> np.ndarray:

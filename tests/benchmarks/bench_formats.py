@@ -1,19 +1,33 @@
-"""Binary recordings against text: Parquet and .npy vs CSV, 7 joints x 1M samples.
+"""Binary recordings against text: Parquet, Feather and .npy vs CSV, 7 joints x 1M samples.
 
 Run from the repository root (prints, asserts nothing)::
 
     python tests/benchmarks/bench_formats.py               # 7 x 1M samples
     python tests/benchmarks/bench_formats.py --rows 100000 # quick
 
-Writes 7 files per format (``t,x,y,z`` in metres: CSV ``%.6f`` as the paper's
-simulator, Parquet with float64 columns, .npy float64), then prints the best of a
-few runs of :func:`~identify.readers.read_recording` on each set, and the same for
-one Motive CSV take of 7M samples split into nothing (the reader alone).
+The same points in every format: ``t,x,y,z`` in metres, a 0.4 m arc with 0.05 mm
+tracker noise on every coordinate (a noiseless arc with a constant ``z`` compresses
+to almost nothing and would flatter the compressed formats). Written as exporters
+write them: CSV ``%.6f`` (micrometres, as the paper's simulator); Parquet with
+pyarrow's defaults, which are also ``pandas.DataFrame.to_parquet``'s (snappy,
+dictionary encoding tried then plain, 1Mi-row groups), and uncompressed; Feather
+with its defaults (lz4) and uncompressed; ``.npy`` float64.
+
+Prints, best of a few runs, wall-clock and ratio against CSV:
+
+- ``recording``: :func:`~identify.readers.read_recording` on the 7 files, which
+  reads large files side by side on the readers' pool (text and binary alike);
+- ``one file``: the same on one file (one thread: what the format costs);
+- ``decode``: the bare library call on that file (``pyarrow`` read of all columns,
+  one thread; ``np.load``), the floor dhscope's reading sits on, and its ratio
+  against dhscope's CSV read of the same file: the most any reader of that format
+  could reach on one thread.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -23,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.feather as feather
 import pyarrow.parquet as pq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
@@ -33,13 +48,18 @@ JOINTS = 7
 """Files per set (a 7-joint arm)."""
 
 REPEATS = 3
-"""Runs per timing; the best is printed."""
+"""Runs per timing; the best is printed (the machine is shared: the best run is the
+one least disturbed)."""
+
+NOISE_M = 5e-5
+"""Tracker noise (m, 1 sigma) on each coordinate: a good optical tracker's."""
 
 
-def _table(rows: int, joint: int) -> np.ndarray:
+def _table(rows: int, joint: int, rng: np.random.Generator) -> np.ndarray:
     angle = np.linspace(-1.5, 1.5, rows) + joint
     t = np.arange(rows) * 0.005
-    return np.column_stack([t, 0.4 * np.cos(angle), 0.4 * np.sin(angle), np.full(rows, 0.3)])
+    xyz = np.column_stack([0.4 * np.cos(angle), 0.4 * np.sin(angle), np.full(rows, 0.3)])
+    return np.column_stack([t, xyz + rng.normal(0.0, NOISE_M, xyz.shape)])
 
 
 def _best(run: Callable[[], object]) -> float:
@@ -51,34 +71,65 @@ def _best(run: Callable[[], object]) -> float:
     return best
 
 
+def _write(folder: Path, rows: int) -> dict[str, list[Path]]:
+    """Every set: name -> the 7 files."""
+    sets: dict[str, list[Path]] = {
+        k: [] for k in ("csv", "parquet", "parquet-none", "feather", "feather-none", "npy")
+    }
+    rng = np.random.default_rng(7)
+    for j in range(JOINTS):
+        table = _table(rows, j, rng)
+        arrow = pa.table({k: table[:, i] for i, k in enumerate("txyz")}, metadata={"units": "m"})
+        stem = folder / f"j{j + 1}"
+        np.savetxt(f"{stem}.csv", table, fmt="%.6f", delimiter=",")
+        pq.write_table(arrow, f"{stem}.parquet")  # pyarrow's (and pandas') defaults
+        pq.write_table(arrow, f"{stem}-none.parquet", compression="none")
+        feather.write_feather(arrow, f"{stem}.feather")  # lz4
+        feather.write_feather(arrow, f"{stem}-none.feather", compression="uncompressed")
+        np.save(f"{stem}.npy", table)
+        for name in sets:
+            kind, _, none = name.partition("-")
+            sets[name].append(Path(f"{stem}{'-none' if none else ''}.{kind}"))
+    return sets
+
+
+def _decode(path: Path) -> object:
+    """The bare library read of a whole file on one thread (the floor)."""
+    if path.suffix == ".parquet":
+        return pq.read_table(path, memory_map=True, use_threads=False, pre_buffer=False)
+    if path.suffix == ".feather":
+        return feather.read_table(path, memory_map=True, use_threads=False)
+    return np.load(path)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=1_000_000, help="samples per joint")
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="dhscope-bench-formats-"))
     try:
-        sets: dict[str, list[Path]] = {"csv": [], "parquet": [], "npy": []}
-        for j in range(JOINTS):
-            table = _table(args.rows, j)
-            csv = folder / f"j{j + 1}.csv"
-            np.savetxt(csv, table, fmt="%.6f", delimiter=",")
-            sets["csv"].append(csv)
-            parquet = folder / f"j{j + 1}.parquet"
-            columns = {k: table[:, i] for i, k in enumerate("txyz")}
-            pq.write_table(pa.table(columns, metadata={"units": "m"}), parquet)
-            sets["parquet"].append(parquet)
-            npy = folder / f"j{j + 1}.npy"
-            np.save(npy, table)
-            sets["npy"].append(npy)
-        print(f"{JOINTS} joints x {args.rows:,} samples, read_recording, best of {REPEATS}")
-        base = None
+        sets = _write(folder, args.rows)
+        print(
+            f"{JOINTS} joints x {args.rows:,} samples t,x,y,z, best of {REPEATS}, "
+            f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}"
+        )
+        print(
+            f"  {'format':13s} {'MiB':>7s}   {'recording':>9s} {'vs CSV':>6s}   "
+            f"{'one file':>8s} {'vs CSV':>6s}   {'decode':>9s} {'vs CSV':>6s}"
+        )
+        base_all = base_one = None
         for name, paths in sets.items():
             size = sum(p.stat().st_size for p in paths) / 2**20
-            seconds = _best(lambda paths=paths: read_recording(paths, units="m"))
-            base = base or seconds
+            every = _best(lambda paths=paths: read_recording(paths, units="m"))
+            one = _best(lambda path=paths[0]: read_recording([path], units="m"))
+            base_all, base_one = base_all or every, base_one or one
+            floor = ""
+            if name != "csv":
+                bare = _best(lambda p=paths[0]: _decode(p))
+                floor = f"{bare:7.3f} s {base_one / max(bare, 1e-6):5.1f}x"
             print(
-                f"  {name:8s} {size:8.1f} MiB  {seconds:7.3f} s  "
-                f"({base / seconds:5.1f}x faster than CSV)"
+                f"  {name:13s} {size:7.1f}   {every:7.3f} s {base_all / every:5.1f}x   "
+                f"{one:6.3f} s {base_one / one:5.1f}x   {floor}"
             )
     finally:
         shutil.rmtree(folder, ignore_errors=True)
