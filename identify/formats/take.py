@@ -116,13 +116,19 @@ def _columns(points: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(points, dtype=float).T)
 
 
-def _span(cols: np.ndarray) -> float:
-    """Largest per-axis extent of (3, N) columns, gaps ignored."""
-    # Plain min/max first (one SIMD pass each, no temporaries): a NaN propagates,
-    # so a finite answer means no gap; only takes with gaps pay the NaN-aware pass.
-    span = float((cols.max(axis=1) - cols.min(axis=1)).max()) if cols.size else 0.0
+def _plain_span(cols: np.ndarray) -> float:
+    """Largest per-axis extent of (3, N) columns by plain min/max (one SIMD pass each,
+    no temporaries). A NaN or infinity propagates, so a finite answer also proves
+    every sample finite: no gap to look for."""
+    return float((cols.max(axis=1) - cols.min(axis=1)).max()) if cols.size else 0.0
+
+
+def _span(cols: np.ndarray, plain: float | None = None) -> float:
+    """Largest per-axis extent of (3, N) columns, gaps ignored (``plain``: the
+    :func:`_plain_span` already computed)."""
+    span = _plain_span(cols) if plain is None else plain
     if math.isfinite(span):
-        return span
+        return span  # only takes with gaps pay the NaN-aware pass below
     if not np.isfinite(cols).any():
         return 0.0
     with np.errstate(invalid="ignore"):
@@ -163,10 +169,16 @@ def select(
         raise RecordingError(f"no markers or rigid bodies in this {take.format} file", take.source)
     scale_guess = METRES_PER_UNIT.get(take.unit or "m", 1.0)
     notes: list[str] = []
+    plain: dict[str, float] = {}
     if marker is not None:
         chosen = _match(marker, names, take)
     else:
-        moving = [n for n in names if _span(_columns(take.markers[n])) * scale_guess >= STATIC_SPAN]
+        moving = []
+        for n in names:
+            cols = _columns(take.markers[n])
+            plain[n] = _plain_span(cols)
+            if _span(cols, plain[n]) * scale_guess >= STATIC_SPAN:
+                moving.append(n)
         static = [n for n in names if n not in moving]
         bodies = [n for n in moving if n in take.rigid_bodies]
         if len(bodies) == 1:
@@ -195,7 +207,10 @@ def select(
             )
     points = np.asarray(take.markers[chosen], dtype=float)
     quats = take.rotations.get(chosen)
-    valid = _finite_rows(_columns(points))
+    if math.isfinite(plain.get(chosen, math.nan)):
+        valid = np.ones(len(points), dtype=bool)  # its span proved it has no gap
+    else:
+        valid = _finite_rows(_columns(points))
     if quats is not None:
         qcols = _columns(quats)
         valid &= _finite_rows(qcols) & (np.abs(qcols).sum(axis=0) > 0)
