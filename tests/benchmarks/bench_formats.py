@@ -13,15 +13,16 @@ pyarrow's defaults, which are also ``pandas.DataFrame.to_parquet``'s (snappy,
 dictionary encoding tried then plain, 1Mi-row groups), and uncompressed; Feather
 with its defaults (lz4) and uncompressed; ``.npy`` float64.
 
-Prints, best of a few runs, wall-clock and ratio against CSV:
+Prints, best of a few runs, wall-clock and CPU time (all threads; less disturbed by
+other work on a shared machine than wall-clock), each with its ratio against CSV:
 
 - ``recording``: :func:`~identify.readers.read_recording` on the 7 files, which
   reads large files side by side on the readers' pool (text and binary alike);
 - ``one file``: the same on one file (one thread: what the format costs);
 - ``decode``: the bare library call on that file (``pyarrow`` read of all columns,
-  one thread; ``np.load``), the floor dhscope's reading sits on, and its ratio
-  against dhscope's CSV read of the same file: the most any reader of that format
-  could reach on one thread.
+  one thread; ``np.load``), the floor dhscope's reading sits on (CPU), and its ratio
+  against dhscope's CSV read of the same file (CPU): the most any reader of that
+  format could reach on one thread.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from dhscope.identify.readers import read_recording
 JOINTS = 7
 """Files per set (a 7-joint arm)."""
 
-REPEATS = 3
+REPEATS = 5
 """Runs per timing; the best is printed (the machine is shared: the best run is the
 one least disturbed)."""
 
@@ -62,13 +63,15 @@ def _table(rows: int, joint: int, rng: np.random.Generator) -> np.ndarray:
     return np.column_stack([t, xyz + rng.normal(0.0, NOISE_M, xyz.shape)])
 
 
-def _best(run: Callable[[], object]) -> float:
-    best = float("inf")
+def _best(run: Callable[[], object]) -> tuple[float, float]:
+    """Best wall-clock and best CPU time (all threads) of a few runs, s."""
+    wall = cpu = float("inf")
     for _ in range(REPEATS):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         run()
-        best = min(best, time.perf_counter() - start)
-    return best
+        wall = min(wall, time.perf_counter() - start)
+        cpu = min(cpu, time.process_time() - start_cpu)
+    return wall, cpu
 
 
 def _write(folder: Path, rows: int) -> dict[str, list[Path]]:
@@ -114,22 +117,24 @@ def main() -> None:
             f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}"
         )
         print(
-            f"  {'format':13s} {'MiB':>7s}   {'recording':>9s} {'vs CSV':>6s}   "
-            f"{'one file':>8s} {'vs CSV':>6s}   {'decode':>9s} {'vs CSV':>6s}"
+            f"  {'format':13s} {'MiB':>6s} | {'recording':>9s} {'vs CSV':>6s} {'CPU':>7s} "
+            f"{'vs CSV':>6s} | {'one file':>8s} {'vs CSV':>6s} {'CPU':>7s} {'vs CSV':>6s} | "
+            f"{'decode CPU':>10s} {'vs CSV':>6s}"
         )
-        base_all = base_one = None
+        base: tuple[float, float, float, float] | None = None
         for name, paths in sets.items():
             size = sum(p.stat().st_size for p in paths) / 2**20
             every = _best(lambda paths=paths: read_recording(paths, units="m"))
             one = _best(lambda path=paths[0]: read_recording([path], units="m"))
-            base_all, base_one = base_all or every, base_one or one
+            base = base or (*every, *one)
             floor = ""
             if name != "csv":
-                bare = _best(lambda p=paths[0]: _decode(p))
-                floor = f"{bare:7.3f} s {base_one / max(bare, 1e-6):5.1f}x"
+                bare = _best(lambda p=paths[0]: _decode(p))[1]
+                floor = f"{bare:8.3f} s {base[3] / max(bare, 1e-4):5.1f}x"
             print(
-                f"  {name:13s} {size:7.1f}   {every:7.3f} s {base_all / every:5.1f}x   "
-                f"{one:6.3f} s {base_one / one:5.1f}x   {floor}"
+                f"  {name:13s} {size:6.1f} | {every[0]:7.3f} s {base[0] / every[0]:5.1f}x "
+                f"{every[1]:5.3f} s {base[1] / every[1]:5.1f}x | {one[0]:6.3f} s "
+                f"{base[2] / one[0]:5.1f}x {one[1]:5.3f} s {base[3] / one[1]:5.1f}x | {floor}"
             )
     finally:
         shutil.rmtree(folder, ignore_errors=True)
