@@ -1,0 +1,705 @@
+"""Maximum-likelihood refinement of the whole chain from every sample at once (issue 8).
+
+The geometric identification fits each joint on its own; here one model explains
+every sample of every sweep: sample k of joint j's recording is
+``base . A_1(h_1) .. A_j(q_k) .. A_n(h_n) . t`` plus isotropic Gaussian noise, with
+``h`` the recording pose, ``t`` the tracked point in frame n and ``q_k`` the unknown
+value of the moving joint. Least squares on the 3D residuals is then the
+maximum-likelihood estimate of the DH rows, the base and ``t``.
+
+Variable projection: ``q_k`` has a closed-form optimum given the chain. Write the
+sample as ``F_j . Rz(psi) . v_j`` (revolute: ``F_j`` the pose of frame j-1, ``v_j``
+the tracked point seen from it, ``psi = theta_j + q_k``) or ``F_j . (v_j + s e_z)``
+(prismatic). With ``y = F_j^-1 . sample``, the optimal ``psi`` turns ``v_j`` onto
+``y``'s azimuth and leaves two residuals: radial ``|y_xy| - |v_xy|`` and axial
+``y_z - v_z``; a prismatic joint's optimal ``s`` leaves ``y_xy - v_xy``. So each sample
+gives 2 residuals in 3 coordinates, and at the optimum the RMS over coordinates is
+``sigma * sqrt(2/3)``. The Jacobians are analytic: per sample with respect to the
+local pose twist of ``F_j`` and to ``v_j`` (9 numbers), and per joint from those to
+the parameters (products of 4x4 transforms with one generator inserted). The
+normal equations are summed per joint through a handful of per-sample features,
+so a million samples per joint cost a few passes of vector arithmetic.
+
+Gauge (what the geometry leaves free is held where the conventions put it):
+frame 0's position on axis 1 and its rotation about it; a parallel pair's alpha
+(exactly 0 or 180 deg) and d; an identical pair's a, alpha, d, theta; frame n's
+a, alpha, theta against frame n-1 and the tracked point's component along the last
+axis (its d is free). Whatever else the data leave undetermined (a prismatic axis's
+position) is found from the normal matrix's null space and held too. The
+``identity`` base is held whole (it is the convention's assumption).
+
+Hayati: rows of pairs taken as parallel get ``Ry(beta)`` after ``Rx(alpha)`` (the
+row transform of :mod:`identify.hayati` when present); the DH fit holds beta = 0
+and alpha; the Hayati fit frees both, d still held.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from dhscope.identify.dh import DHRow, DHTable, wrap_angle
+from dhscope.identify.errors import GeometryError
+
+RobustLoss = Literal["linear", "soft_l1", "huber"]
+"""Loss on each sample's residual norm, as scipy's ``least_squares`` defines them:
+``linear`` (least squares), ``soft_l1`` 2((1+z)^0.5 - 1), ``huber`` z or 2 z^0.5 - 1,
+with z = (|r| / scale)^2."""
+
+ROBUST_SCALE_SIGMAS = 3.0
+"""The robust losses' scale, in noise standard deviations: a Gaussian sample's
+2-dof residual exceeds 3 sigma with probability exp(-4.5) = 1.1 %, so inliers keep
+(almost) full weight and only real outliers are down-weighted."""
+
+MAD_TO_SIGMA = 1.4826
+"""Median absolute deviation to standard deviation for Gaussian noise."""
+
+MAX_ITERATIONS = 60
+"""Levenberg-Marquardt iterations before giving up (a good start needs 3-6)."""
+
+STEP_TOLERANCE = 1e-10
+"""Converged when no parameter moves more than this (m or rad): a tenth of a
+nanometre, far below any tracker's noise."""
+
+COST_TOLERANCE = 1e-14
+"""... or when the cost falls by less than this fraction of itself."""
+
+INITIAL_DAMPING = 1e-8
+"""Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
+nearly Gauss-Newton, as the geometric identification is already close."""
+
+NULL_TOLERANCE = 1e-10
+"""Eigenvalues of the scaled normal matrix below this fraction of the largest are
+structural null directions (a parameter the data cannot see), held; a near-parallel
+pair's d gives ~1e-5 at 0.5 deg, far above."""
+
+PARALLEL_WORKERS_SAMPLES = 400_000
+"""Above this many samples the joints' passes run on a thread pool (numpy releases
+the GIL in them); below it, threads cost more than they save."""
+
+TWIST = ("tx", "ty", "tz", "rx", "ry", "rz")
+ROW = ("a", "alpha", "d", "theta", "beta")
+N_ROW = len(ROW)
+
+# Generators of se(3): translation x, y, z and rotation about x, y, z.
+_GEN = np.zeros((6, 4, 4))
+_GEN[0, 0, 3] = _GEN[1, 1, 3] = _GEN[2, 2, 3] = 1.0
+_GEN[3, 2, 1], _GEN[3, 1, 2] = 1.0, -1.0
+_GEN[4, 0, 2], _GEN[4, 2, 0] = 1.0, -1.0
+_GEN[5, 1, 0], _GEN[5, 0, 1] = 1.0, -1.0
+# Row factor k (Rz(theta), Tz(d), Tx(a), Rx(alpha), Ry(beta)): its generator, its parameter.
+_ROW_FACTORS = ((5, 3), (2, 2), (0, 0), (3, 1), (4, 4))
+
+
+def _rot(axis: int, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    m = np.eye(4)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m[i, i] = m[j, j] = c
+    m[i, j], m[j, i] = -s, s
+    return m
+
+
+def _trans(axis: int, dist: float) -> np.ndarray:
+    m = np.eye(4)
+    m[axis, 3] = dist
+    return m
+
+
+def row_factors(row: np.ndarray) -> list[np.ndarray]:
+    """Rz(theta) Tz(d) Tx(a) Rx(alpha) Ry(beta) of a row ``[a, alpha, d, theta, beta]``."""
+    a, alpha, d, theta, beta = row
+    return [_rot(2, theta), _trans(2, d), _trans(0, a), _rot(0, alpha), _rot(1, beta)]
+
+
+def _rigid_inv(m: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = m[:3, :3].T
+    out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
+    return out
+
+
+def _vee(m: np.ndarray) -> np.ndarray:
+    return np.array([m[0, 3], m[1, 3], m[2, 3], m[2, 1], m[0, 2], m[1, 0]])
+
+
+def se3_exp(xi: np.ndarray) -> np.ndarray:
+    """exp of a twist (tx, ty, tz, rx, ry, rz) as a 4x4 pose."""
+    u, w = np.asarray(xi[:3], float), np.asarray(xi[3:], float)
+    th = float(np.linalg.norm(w))
+    k = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    if th < 1e-12:
+        r, v = np.eye(3) + k, np.eye(3) + 0.5 * k
+    else:
+        a, b = math.sin(th) / th, (1 - math.cos(th)) / th**2
+        r = np.eye(3) + a * k + b * k @ k
+        v = np.eye(3) + b * k + (th - math.sin(th)) / th**3 * k @ k
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = r, v @ u
+    return out
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """The model's parameters: the chain at the recording pose."""
+
+    rows: np.ndarray
+    """(n, 5) a, alpha, d, theta, beta at the recording pose (theta or d include home)."""
+    base: np.ndarray
+    """(4, 4) world pose of frame 0."""
+    point: np.ndarray
+    """(3,) tracked point in frame n (m)."""
+    own_points: dict[int, np.ndarray] = field(default_factory=dict)
+    """Per joint (0-based) whose points had a tracked offset: its own point in frame n."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each parameter sits in the parameter vector, and which are held."""
+
+    n: int
+    own: tuple[int, ...]
+    """Joints (0-based) with their own tracked point."""
+    held: np.ndarray
+    """(P,) bool: held at its value (gauge, convention, undetermined)."""
+
+    @property
+    def size(self) -> int:
+        return 6 + N_ROW * self.n + 3 + 3 * len(self.own)
+
+    def row(self, i: int, name: str) -> int:
+        return 6 + N_ROW * i + ROW.index(name)
+
+    @property
+    def point(self) -> int:
+        return 6 + N_ROW * self.n
+
+    def own_point(self, j: int) -> int:
+        return self.point + 3 + 3 * self.own.index(j)
+
+    def names(self) -> list[str]:
+        out = [f"base.{t}" for t in TWIST]
+        out += [f"{p}{i + 1}" for i in range(self.n) for p in ROW]
+        out += [f"point.{c}" for c in "xyz"]
+        out += [f"point{j + 1}.{c}" for j in self.own for c in "xyz"]
+        return out
+
+    @property
+    def free(self) -> np.ndarray:
+        return ~self.held
+
+
+def apply_step(state: ChainState, layout: Layout, step: np.ndarray) -> ChainState:
+    """The state moved by a full parameter step (base by a right twist)."""
+    rows = state.rows + step[6 : 6 + N_ROW * layout.n].reshape(-1, N_ROW)
+    base = state.base @ se3_exp(step[:6])
+    point = state.point + step[layout.point : layout.point + 3]
+    own = {j: state.own_points[j] + step[layout.own_point(j) : layout.own_point(j) + 3] for j in layout.own}
+    return ChainState(rows, base, point, own)
+
+
+# --- the chain as factors, and its derivatives ------------------------------------------
+
+
+def _factors(state: ChainState, layout: Layout) -> tuple[list[np.ndarray], list[list[tuple[int, int]]]]:
+    """The 4x4 factors base, twist, 5 per row; and per factor its (parameter, generator)."""
+    mats = [state.base, np.eye(4)]
+    gens: list[list[tuple[int, int]]] = [[], [(m, m) for m in range(6)]]
+    for i, row in enumerate(state.rows):
+        for f, (g, p) in zip(row_factors(row), _ROW_FACTORS, strict=True):
+            mats.append(f)
+            gens.append([(layout.row(i, ROW[p]), g)])
+    return mats, gens
+
+
+def _split(i: int, joint_type: str) -> int:
+    """Index of the factor the moving joint's value eliminates (Rz(theta) or Tz(d))."""
+    return 2 + N_ROW * i + (0 if joint_type == "R" else 1)
+
+
+@dataclass(frozen=True)
+class JointTerms:
+    """What joint j's residuals need of the chain: pose F, local point v, derivatives."""
+
+    pose: np.ndarray
+    """(4, 4) F_j."""
+    local: np.ndarray
+    """(3,) v_j."""
+    jac: np.ndarray
+    """(9, P): d(twist of F_j (6), v_j (3)) / d parameters."""
+
+
+def joint_terms(state: ChainState, layout: Layout, j: int, joint_type: str) -> JointTerms:
+    """F_j, v_j and their analytic derivatives with respect to every parameter."""
+    mats, gens = _factors(state, layout)
+    s = _split(j, joint_type)
+    prefix = [mats[0]]
+    for m in mats[1:]:
+        prefix.append(prefix[-1] @ m)
+    point = state.own_points.get(j, state.point)
+    suffix = [np.append(point, 1.0)]  # suffix[k] = prod(mats[K-k:]) . t
+    for m in reversed(mats):
+        suffix.append(m @ suffix[-1])
+    suffix.reverse()  # suffix[k] = prod(mats[k:]) . t
+    pose = prefix[s - 1]
+    pose_inv = _rigid_inv(pose)
+    split_inv = _rigid_inv(prefix[s])
+    jac = np.zeros((9, layout.size))
+    for k in range(len(mats)):
+        if k < s:
+            x = pose_inv @ prefix[k]
+            x_inv = _rigid_inv(x)
+            for p, g in gens[k]:
+                jac[:6, p] = _vee(x @ _GEN[g] @ x_inv)
+        elif k > s:
+            left = split_inv @ prefix[k]
+            for p, g in gens[k]:
+                jac[6:, p] = (left @ (_GEN[g] @ suffix[k + 1]))[:3]
+    rot = (split_inv @ prefix[-1])[:3, :3]
+    col = layout.own_point(j) if j in layout.own else layout.point
+    jac[6:, col : col + 3] = rot
+    local = suffix[s + 1][:3].copy()
+    return JointTerms(pose, local, jac)
+
+
+# --- residuals and normal equations -------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The data: points per joint (m, base frame) and the joint types."""
+
+    points: tuple[np.ndarray, ...]
+    joint_types: str
+
+    @property
+    def samples(self) -> int:
+        return sum(len(p) for p in self.points)
+
+
+def joint_residuals(terms: JointTerms, points: np.ndarray, joint_type: str) -> np.ndarray:
+    """(N, 2) residuals of one joint's samples once each joint value is optimal."""
+    f = terms.pose
+    y = (points - f[:3, 3]) @ f[:3, :3]
+    v = terms.local
+    if joint_type == "R":
+        return np.column_stack([np.hypot(y[:, 0], y[:, 1]) - math.hypot(v[0], v[1]), y[:, 2] - v[2]])
+    return y[:, :2] - v[:2]
+
+
+def joint_values(terms: JointTerms, points: np.ndarray, joint_type: str) -> np.ndarray:
+    """The eliminated joint value of every sample: psi - theta (R) or s - d (P), at the
+    recording pose's frame convention (the row's own theta or d added back by the caller)."""
+    f = terms.pose
+    y = (points - f[:3, 3]) @ f[:3, :3]
+    v = terms.local
+    if joint_type == "R":
+        return np.arctan2(y[:, 1], y[:, 0]) - math.atan2(v[1], v[0])
+    return y[:, 2] - v[2]
+
+
+def robust_weights(sq: np.ndarray, loss: RobustLoss, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample IRLS weight rho'(z) and cost scale^2 rho(z), z = |r|^2 / scale^2."""
+    if loss == "linear":
+        return np.ones_like(sq), sq
+    z = sq / scale**2
+    if loss == "soft_l1":
+        t = np.sqrt(1.0 + z)
+        return 1.0 / t, scale**2 * 2.0 * (t - 1.0)
+    t = np.sqrt(np.maximum(z, 1.0))
+    return np.where(z <= 1.0, 1.0, 1.0 / t), scale**2 * np.where(z <= 1.0, z, 2.0 * t - 1.0)
+
+
+def _local_normal(
+    terms: JointTerms, points: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
+) -> tuple[np.ndarray, np.ndarray, float, float, int]:
+    """Sum over one joint's samples of w G^T G (9x9) and w G^T r (9), with G = dr/d(twist, v).
+
+    G's rows are linear in a few per-sample features (c, s, z, x, y, 1), so the sums
+    are taken over the features (N x 5 and N x 3) and mapped by constant matrices.
+    Returns the sums, the robust cost, the plain squared sum and the number of
+    down-weighted samples.
+    """
+    f = terms.pose
+    y = (points - f[:3, 3]) @ f[:3, :3]
+    v = terms.local
+    n = len(y)
+    if joint_type == "R":
+        rr = np.hypot(y[:, 0], y[:, 1])
+        rr = np.where(rr > 0, rr, 1e-300)
+        c, s = y[:, 0] / rr, y[:, 1] / rr
+        rho = math.hypot(v[0], v[1])
+        if rho <= 0:
+            raise GeometryError("the tracked point lies on a revolute axis: refinement undefined")
+        r1, r2 = rr - rho, y[:, 2] - v[2]
+        # r1 row: [-c, -s, 0, s z, -c z, 0, -vx/rho, -vy/rho, 0]
+        f1 = np.column_stack([c, s, s * y[:, 2], c * y[:, 2], np.ones(n)])
+        e1 = np.zeros((5, 9))
+        e1[0, 0], e1[1, 1], e1[2, 3], e1[3, 4] = -1, -1, 1, -1
+        e1[4, 6], e1[4, 7] = -v[0] / rho, -v[1] / rho
+        # r2 row: [0, 0, -1, -y, x, 0, 0, 0, -1]
+        f2 = np.column_stack([np.ones(n), y[:, 1], y[:, 0]])
+        e2 = np.zeros((3, 9))
+        e2[0, 2], e2[0, 8], e2[1, 3], e2[2, 4] = -1, -1, -1, 1
+    else:
+        r1, r2 = y[:, 0] - v[0], y[:, 1] - v[1]
+        # r1 row: [-1, 0, 0, 0, -z, y, -1, 0, 0]; r2 row: [0, -1, 0, z, 0, -x, 0, -1, 0]
+        f1 = np.column_stack([np.ones(n), y[:, 2], y[:, 1]])
+        e1 = np.zeros((3, 9))
+        e1[0, 0], e1[0, 6], e1[1, 4], e1[2, 5] = -1, -1, -1, 1
+        f2 = np.column_stack([np.ones(n), y[:, 2], y[:, 0]])
+        e2 = np.zeros((3, 9))
+        e2[0, 1], e2[0, 7], e2[1, 3], e2[2, 5] = -1, -1, 1, -1
+    sq = r1 * r1 + r2 * r2
+    w, cost = robust_weights(sq, loss, scale)
+    fw1, fw2 = f1 * w[:, None], f2 * w[:, None]
+    h = e1.T @ (fw1.T @ f1) @ e1 + e2.T @ (fw2.T @ f2) @ e2
+    g = e1.T @ (fw1.T @ r1) + e2.T @ (fw2.T @ r2)
+    down = int(np.count_nonzero(sq > scale**2)) if loss != "linear" else 0
+    return h, g, float(cost.sum()), float(sq.sum()), down
+
+
+@dataclass(frozen=True)
+class Normal:
+    """The normal equations at a state, and the costs."""
+
+    h: np.ndarray
+    """(P, P) J^T W J."""
+    g: np.ndarray
+    """(P,) J^T W r."""
+    cost: float
+    """Robust cost (the squared sum for ``linear``)."""
+    ssr: float
+    """Plain sum of squared residuals (m^2)."""
+    ssr_joint: tuple[float, ...]
+    """Per joint."""
+    downweighted: int
+    """Samples whose residual exceeds the robust scale."""
+
+
+def normal_equations(
+    state: ChainState, layout: Layout, problem: Problem, loss: RobustLoss = "linear", scale: float = 1.0
+) -> Normal:
+    """J^T W J and J^T W r of every sample's residuals, summed joint by joint."""
+    def one(j: int) -> tuple[np.ndarray, np.ndarray, float, float, int]:
+        jt = problem.joint_types[j]
+        terms = joint_terms(state, layout, j, jt)
+        h9, g9, cost, ssr, down = _local_normal(terms, problem.points[j], jt, loss, scale)
+        return terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, cost, ssr, down
+
+    idx = range(len(problem.points))
+    if problem.samples > PARALLEL_WORKERS_SAMPLES:
+        with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
+            parts = list(pool.map(one, idx))
+    else:
+        parts = [one(j) for j in idx]
+    return Normal(
+        h=sum(p[0] for p in parts),  # type: ignore[arg-type]
+        g=sum(p[1] for p in parts),  # type: ignore[arg-type]
+        cost=sum(p[2] for p in parts),
+        ssr=sum(p[3] for p in parts),
+        ssr_joint=tuple(p[3] for p in parts),
+        downweighted=sum(p[4] for p in parts),
+    )
+
+
+def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.ndarray]:
+    """(N_j, 2) residuals per joint (m): radial, axial (R) or the two normal to the axis (P)."""
+    return [
+        joint_residuals(joint_terms(state, layout, j, jt), pts, jt)
+        for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True))
+    ]
+
+
+# --- gauge ----------------------------------------------------------------------------------
+
+
+RelationKind = Literal["intersecting", "identical", "parallel", "skew"]
+
+
+def gauge_layout(
+    n: int,
+    kinds: Sequence[str],
+    *,
+    own: Sequence[int] = (),
+    base_held: bool = False,
+    last_alpha: float = 0.0,
+    hayati: Sequence[int] = (),
+) -> Layout:
+    """The parameters held by the conventions' gauge (see the module docstring).
+
+    Args:
+        n: Joints.
+        kinds: Relation of pairs (1, 2) .. (n-1, n): row i's kind is ``kinds[i-1]``.
+        own: Joints (0-based) with their own tracked point.
+        base_held: Hold frame 0 whole (the ``identity`` base).
+        last_alpha: Row n's alpha: the tracked point's component held is the one
+            along the last axis in frame n (z, or y when frame n is tilted past 45 deg).
+        hayati: Rows (0-based) whose alpha and beta are freed (Hayati's model).
+    """
+    lay = Layout(n, tuple(own), np.zeros(6 + N_ROW * n + 3 + 3 * len(own), bool))
+    held = lay.held
+    held[[2, 5]] = True
+    if base_held:
+        held[:6] = True
+    for i in range(n):
+        held[lay.row(i, "beta")] = i not in hayati
+    for i, kind in enumerate(kinds):
+        if kind == "parallel":
+            held[lay.row(i, "d")] = True
+            held[lay.row(i, "alpha")] = i not in hayati
+        elif kind == "identical":
+            for name in ("a", "alpha", "d", "theta"):
+                held[lay.row(i, name)] = True
+    last = n - 1
+    for name in ("a", "alpha", "theta"):
+        held[lay.row(last, name)] = True
+    held[lay.point + (2 if abs(math.cos(last_alpha)) >= math.sqrt(0.5) else 1)] = True
+    return lay
+
+
+def hold_null_directions(layout: Layout, h: np.ndarray) -> tuple[Layout, list[str]]:
+    """Hold parameters along the scaled normal matrix's structural null directions.
+
+    Each null direction holds the free parameter with the largest share in it,
+    until none is left (a prismatic axis's position, a point the sweeps cannot see).
+    """
+    held = layout.held.copy()
+    names = layout.names()
+    added: list[str] = []
+    for _ in range(layout.size):
+        free = np.flatnonzero(~held)
+        hs, _ = _scaled(h, free)
+        vals, vecs = np.linalg.eigh(hs)
+        small = vals < NULL_TOLERANCE * max(vals[-1], 1e-300)
+        if not small.any():
+            break
+        vec = vecs[:, np.argmin(vals)]
+        pick = free[int(np.argmax(np.abs(vec)))]
+        held[pick] = True
+        added.append(names[pick])
+    return replace(layout, held=held), added
+
+
+def _scaled(h: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    sub = h[np.ix_(free, free)]
+    d = np.sqrt(np.maximum(np.diag(sub), 1e-300))
+    return sub / d[:, None] / d[None, :], d
+
+
+# --- the solver -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A converged (or stopped) refinement."""
+
+    state: ChainState
+    layout: Layout
+    normal: Normal
+    """The normal equations at the solution (for the covariance)."""
+    initial_ssr: float
+    """Sum of squared residuals at the start (m^2)."""
+    iterations: int
+    converged: bool
+    loss: RobustLoss
+    scale: float
+    """The robust loss's scale (m); the noise estimate it came from x ROBUST_SCALE_SIGMAS."""
+    samples: int
+    extra_held: tuple[str, ...]
+    """Parameters held because the data leave them undetermined (null directions)."""
+
+
+def robust_scale(state: ChainState, layout: Layout, problem: Problem) -> float:
+    """Robust noise estimate (MAD of the residual components) x ROBUST_SCALE_SIGMAS."""
+    r = np.concatenate([x.ravel() for x in residuals(state, layout, problem)])
+    sigma = MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
+    return ROBUST_SCALE_SIGMAS * max(sigma, 1e-12)
+
+
+def solve(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    loss: RobustLoss = "linear",
+    scale: float | None = None,
+) -> Solution:
+    """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``."""
+    if loss != "linear" and scale is None:
+        scale = robust_scale(state, layout, problem)
+    sc = 1.0 if scale is None else scale
+    cur = normal_equations(state, layout, problem, loss, sc)
+    initial_ssr = cur.ssr
+    layout, extra = hold_null_directions(layout, cur.h)
+    free = np.flatnonzero(layout.free)
+    lam = INITIAL_DAMPING
+    converged = False
+    it = 0
+    for it in range(1, MAX_ITERATIONS + 1):
+        hs, d = _scaled(cur.h, free)
+        gs = cur.g[free] / d
+        try:
+            step_s = np.linalg.solve(hs + lam * np.eye(len(free)), -gs)
+        except np.linalg.LinAlgError:
+            lam *= 10
+            continue
+        step = np.zeros(layout.size)
+        step[free] = step_s / d
+        trial_state = apply_step(state, layout, step)
+        trial = normal_equations(trial_state, layout, problem, loss, sc)
+        if trial.cost <= cur.cost:
+            drop = cur.cost - trial.cost
+            state, cur = trial_state, trial
+            lam = max(lam / 10, 1e-12)
+            if np.abs(step).max() < STEP_TOLERANCE or drop <= COST_TOLERANCE * cur.cost:
+                converged = True
+                break
+        else:
+            lam *= 10
+            if lam > 1e8:
+                converged = np.abs(step).max() < 1e3 * STEP_TOLERANCE
+                break
+    return Solution(
+        state=state,
+        layout=layout,
+        normal=cur,
+        initial_ssr=initial_ssr,
+        iterations=it,
+        converged=converged,
+        loss=loss,
+        scale=sc if loss != "linear" else 0.0,
+        samples=problem.samples,
+        extra_held=tuple(extra),
+    )
+
+
+# --- from and to the identification's terms ----------------------------------------------
+
+
+def state_from_table(
+    table: DHTable, home: np.ndarray, point: np.ndarray, own: Sequence[int] = ()
+) -> ChainState:
+    """The model's state from a DH table (robot joint values) and the recording pose."""
+    rows = np.zeros((table.n, N_ROW))
+    rows[:, :4] = table.as_array()
+    for i, jt in enumerate(table.joint_types):
+        rows[i, 3 if jt == "R" else 2] += home[i]
+    return ChainState(rows, table.base.copy(), np.asarray(point, float), {j: np.asarray(point, float).copy() for j in own})
+
+
+def table_from_state(state: ChainState, joint_types: str, home: np.ndarray) -> DHTable:
+    """The DH table (robot joint values) of a state; beta is dropped (see :func:`hayati_rows`)."""
+    rows = []
+    for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
+        a, alpha, d, theta = r[:4]
+        if jt == "R":
+            theta = theta - home[i]
+        else:
+            d = d - home[i]
+        rows.append(DHRow(float(a), float(wrap_angle(alpha)), float(d), float(wrap_angle(theta))))
+    return DHTable(tuple(rows), joint_types, state.base.copy())
+
+
+def hayati_rows(state: ChainState, joint_types: str, home: np.ndarray) -> np.ndarray:
+    """(n, 5) a, alpha, d, theta, beta in the robot's joint values."""
+    rows = state.rows.copy()
+    for i, jt in enumerate(joint_types):
+        rows[i, 3 if jt == "R" else 2] -= home[i]
+    rows[:, [1, 3, 4]] = wrap_angle(rows[:, [1, 3, 4]])
+    return rows
+
+
+def point_world(state: ChainState, q_pose: np.ndarray, joint_types: str) -> np.ndarray:
+    """The tracked point in the world at joint displacements ``q_pose`` (m, n) from the
+    recording pose (R: added to theta, P: to d)."""
+    q_pose = np.atleast_2d(q_pose)
+    out = np.empty((len(q_pose), 3))
+    for k, dq in enumerate(q_pose):
+        m = state.base.copy()
+        for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
+            row = r.copy()
+            row[3 if jt == "R" else 2] += dq[i]
+            for f in row_factors(row):
+                m = m @ f
+        out[k] = (m @ np.append(state.point, 1.0))[:3]
+    return out
+
+
+def point_jacobian(state: ChainState, layout: Layout, q_pose: np.ndarray, joint_types: str) -> tuple[np.ndarray, np.ndarray]:
+    """Tracked point (M, 3) and its Jacobian (M, 3, P) at displacements from the recording pose.
+
+    Vectorised over configurations: prefix products of the factors and suffix
+    products applied to the point, one generator inserted per parameter.
+    """
+    q_pose = np.atleast_2d(np.asarray(q_pose, float))
+    m = len(q_pose)
+    factors: list[np.ndarray] = [np.broadcast_to(state.base, (m, 4, 4)), np.broadcast_to(np.eye(4), (m, 4, 4))]
+    gens: list[list[tuple[int, int]]] = [[], [(k, k) for k in range(6)]]
+    for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
+        a, alpha, d, theta, beta = r
+        th = theta + (q_pose[:, i] if jt == "R" else 0.0)
+        dd = d + (q_pose[:, i] if jt == "P" else 0.0)
+        rz = np.zeros((m, 4, 4))
+        c, s = np.cos(th), np.sin(th)
+        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
+        rz[:, 2, 2] = rz[:, 3, 3] = 1.0
+        tz = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
+        tz[:, 2, 3] = dd
+        rest = [_trans(0, a), _rot(0, alpha), _rot(1, beta)]
+        for f, (g, p) in zip([rz, tz, *[np.broadcast_to(x, (m, 4, 4)) for x in rest]], _ROW_FACTORS, strict=True):
+            factors.append(f)
+            gens.append([(layout.row(i, ROW[p]), g)])
+    prefix = [factors[0]]
+    for f in factors[1:]:
+        prefix.append(prefix[-1] @ f)
+    suffix = [np.broadcast_to(np.append(state.point, 1.0), (m, 4))]
+    for f in reversed(factors):
+        suffix.append(np.einsum("mij,mj->mi", f, suffix[-1]))
+    suffix.reverse()
+    jac = np.zeros((m, 3, layout.size))
+    for k in range(len(factors)):
+        for p, g in gens[k]:
+            jac[:, :, p] = np.einsum("mij,mj->mi", prefix[k], suffix[k + 1] @ _GEN[g].T)[:, :3]
+    jac[:, :, layout.point : layout.point + 3] = prefix[-1][:, :3, :3]
+    point = suffix[0][:, :3]
+    return point, jac
+
+
+__all__ = [
+    "COST_TOLERANCE",
+    "INITIAL_DAMPING",
+    "MAX_ITERATIONS",
+    "NULL_TOLERANCE",
+    "ROBUST_SCALE_SIGMAS",
+    "STEP_TOLERANCE",
+    "ChainState",
+    "JointTerms",
+    "Layout",
+    "Normal",
+    "Problem",
+    "RobustLoss",
+    "Solution",
+    "apply_step",
+    "gauge_layout",
+    "hayati_rows",
+    "hold_null_directions",
+    "joint_residuals",
+    "joint_terms",
+    "joint_values",
+    "normal_equations",
+    "point_jacobian",
+    "point_world",
+    "residuals",
+    "robust_scale",
+    "robust_weights",
+    "se3_exp",
+    "solve",
+    "state_from_table",
+    "table_from_state",
+]
