@@ -65,6 +65,12 @@ paper; minus any ``--tracked-offset``). ``through-next``: through the next
 joint's axis point, so that it meets (or coincides with) the next axis, as a
 designer would draw it (SCARA, Stanford arm)."""
 
+RobustLoss = Literal["linear", "soft_l1", "huber"]
+"""Loss of the refinement on each sample's residual norm |r|, as scipy's
+``least_squares`` defines them with z = (|r| / scale)^2: ``linear`` (least squares,
+the maximum-likelihood estimate for Gaussian noise), ``soft_l1`` 2((1 + z)^0.5 - 1),
+``huber`` z up to 1, then 2 z^0.5 - 1; the scale comes from the noise estimate."""
+
 PAPER_RAW_TOLERANCE = 1e-3
 """The paper's classification tolerance, on both dual-number parts (unitless real
 part; dual part in the recording's length unit, metres here)."""
@@ -113,6 +119,14 @@ class Conventions:
     orthonormal_frames: bool = True
     """Make every x exactly normal to its z and keep identical-pair origins on the
     axis. The paper's code does neither, so its frames are a hair off orthonormal."""
+    refine: bool = True
+    """After the geometric identification, refine the whole chain (DH rows, base,
+    tracked point) on every sample at once, keeping this table's structure and gauge
+    (``identify.refinement``). Like ``circle_fit`` it is a choice of estimator, so it
+    lives here with the other choices: presets set it (the paper's has none), the
+    CLI, viewer and sessions all read this one field."""
+    robust_loss: RobustLoss = "linear"
+    """The refinement's loss on each sample's residual."""
 
     def describe(self) -> dict[str, object]:
         """Plain dict for reports (angles in degrees, lengths in mm, labelled)."""
@@ -139,6 +153,7 @@ PAPER = Conventions(
     prismatic_axis="measured",
     copy_previous_x=True,
     orthonormal_frames=False,
+    refine=False,
 )
 """The paper's public code, exactly (reproduces Table II)."""
 
@@ -181,6 +196,8 @@ def resolve_conventions(
         allowed = choices(key)
         if allowed and value not in allowed:
             raise ValueError(f"{key} must be one of {', '.join(allowed)}, not {value!r}")
+        if isinstance(getattr(conv, key), bool) and not isinstance(value, bool):
+            raise ValueError(f"{key} must be true or false, not {value!r}")
         if key.endswith("tolerance") and not (
             isinstance(value, float | int) and math.isfinite(value) and value > 0
         ):
@@ -202,6 +219,7 @@ def choices(name: str) -> tuple[str, ...]:
         "intersection": IntersectionRule,
         "base_frame": BaseFrame,
         "prismatic_axis": PrismaticAxis,
+        "robust_loss": RobustLoss,
     }.get(name)
     return get_args(literal) if literal is not None else ()
 
@@ -221,6 +239,7 @@ __all__ = [
     "ParallelOrigin",
     "Preset",
     "PrismaticAxis",
+    "RobustLoss",
     "SignRule",
     "ToleranceMode",
     "choices",

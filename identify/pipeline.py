@@ -11,18 +11,19 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
-from dhscope.identify.errors import InputError
+from dhscope.identify.errors import GeometryError, InputError
 from dhscope.identify.fits import AxisFit, JointAxis, fit_joint
 from dhscope.identify.frames import FrameStep, build_frames
-from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.kinematics import fk_deviation, frame_poses
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.refinement import Refinement, refine_chain
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples
@@ -97,6 +98,9 @@ class Identification:
     """Against the nominal, when one was given."""
     notes: tuple[str, ...] = field(default_factory=tuple)
     """What the readers decided (units...)."""
+    refinement: Refinement | None = None
+    """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
+    ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:
@@ -291,8 +295,44 @@ def identify(
     if fits is None:
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
-    return identify_axes(
+    ident = identify_axes(
         [f.axis for f in fits], conv, home=home, nominal=nominal, fits=fits, notes=notes
+    )
+    return refine_identification(ident, tracked_offsets) if conv.refine else ident
+
+
+def refine_identification(
+    ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
+) -> Identification:
+    """The identification with its table and frames refined on every sample (issue 8).
+
+    A refinement that is undefined (a tracked point on a revolute axis) leaves the
+    geometric identification as it is, with a warning saying why.
+    """
+    if ident.fits is None:
+        return ident
+    conv = ident.conventions
+    try:
+        ref = refine_chain(
+            ident.table,
+            ident.frames,
+            ident.fits,
+            ident.home,
+            base_held=conv.base_frame == "identity",
+            tracked_offsets=tracked_offsets,
+            loss=conv.robust_loss,
+        )
+    except (GeometryError, np.linalg.LinAlgError) as exc:
+        return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
+    poses = frame_poses(ref.table, ident.home)
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+    return replace(
+        ident,
+        table=ref.table,
+        frames=tuple(replace(f, pose=p) for f, p in zip(ident.frames, poses, strict=True)),
+        comparison=compare_with_nominal(ref.table, nominal) if nominal is not None else None,
+        refinement=ref,
+        warnings=(*ident.warnings, *ref.warnings),
     )
 
 
@@ -309,4 +349,5 @@ __all__ = [
     "identify",
     "identify_axes",
     "place_prismatic_axes",
+    "refine_identification",
 ]

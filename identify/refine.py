@@ -44,13 +44,9 @@ from typing import Literal
 
 import numpy as np
 
+from dhscope.identify.conventions import RobustLoss
 from dhscope.identify.dh import DHRow, DHTable, wrap_angle
 from dhscope.identify.errors import GeometryError
-
-RobustLoss = Literal["linear", "soft_l1", "huber"]
-"""Loss on each sample's residual norm, as scipy's ``least_squares`` defines them:
-``linear`` (least squares), ``soft_l1`` 2((1+z)^0.5 - 1), ``huber`` z or 2 z^0.5 - 1,
-with z = (|r| / scale)^2."""
 
 ROBUST_SCALE_SIGMAS = 3.0
 """The robust losses' scale, in noise standard deviations: a Gaussian sample's
@@ -318,13 +314,13 @@ def robust_weights(sq: np.ndarray, loss: RobustLoss, scale: float) -> tuple[np.n
 
 def _local_normal(
     terms: JointTerms, points: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
-) -> tuple[np.ndarray, np.ndarray, float, float, int]:
+) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
     """Sum over one joint's samples of w G^T G (9x9) and w G^T r (9), with G = dr/d(twist, v).
 
     G's rows are linear in a few per-sample features (c, s, z, x, y, 1), so the sums
     are taken over the features (N x 5 and N x 3) and mapped by constant matrices.
-    Returns the sums, the robust cost, the plain squared sum and the number of
-    down-weighted samples.
+    Returns the sums, the robust cost, the plain squared sum, the number of
+    down-weighted samples, the weighted squared sum and the sum of weights.
     """
     f = terms.pose
     y = (points - f[:3, 3]) @ f[:3, :3]
@@ -362,7 +358,7 @@ def _local_normal(
     h = e1.T @ (fw1.T @ f1) @ e1 + e2.T @ (fw2.T @ f2) @ e2
     g = e1.T @ (fw1.T @ r1) + e2.T @ (fw2.T @ r2)
     down = int(np.count_nonzero(sq > scale**2)) if loss != "linear" else 0
-    return h, g, float(cost.sum()), float(sq.sum()), down
+    return h, g, float(cost.sum()), float(sq.sum()), down, float(w @ sq), float(w.sum())
 
 
 @dataclass(frozen=True)
@@ -381,17 +377,21 @@ class Normal:
     """Per joint."""
     downweighted: int
     """Samples whose residual exceeds the robust scale."""
+    wssr: float
+    """Sum of weight x squared residual (m^2): the noise estimate under a robust loss."""
+    wsum: float
+    """Sum of the samples' weights (the samples counted, for a robust loss)."""
 
 
 def normal_equations(
     state: ChainState, layout: Layout, problem: Problem, loss: RobustLoss = "linear", scale: float = 1.0
 ) -> Normal:
     """J^T W J and J^T W r of every sample's residuals, summed joint by joint."""
-    def one(j: int) -> tuple[np.ndarray, np.ndarray, float, float, int]:
+    def one(j: int) -> tuple:
         jt = problem.joint_types[j]
         terms = joint_terms(state, layout, j, jt)
-        h9, g9, cost, ssr, down = _local_normal(terms, problem.points[j], jt, loss, scale)
-        return terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, cost, ssr, down
+        h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
+        return (terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, *rest)
 
     idx = range(len(problem.points))
     if problem.samples > PARALLEL_WORKERS_SAMPLES:
@@ -406,6 +406,8 @@ def normal_equations(
         ssr=sum(p[3] for p in parts),
         ssr_joint=tuple(p[3] for p in parts),
         downweighted=sum(p[4] for p in parts),
+        wssr=sum(p[5] for p in parts),
+        wsum=sum(p[6] for p in parts),
     )
 
 
@@ -551,13 +553,18 @@ def solve(
             continue
         step = np.zeros(layout.size)
         step[free] = step_s / d
+        if np.abs(step).max() < STEP_TOLERANCE:
+            # The (nearly Gauss-Newton) step is below any measurable size: converged.
+            # Evaluating it would only compare costs that differ by rounding.
+            converged = True
+            break
         trial_state = apply_step(state, layout, step)
         trial = normal_equations(trial_state, layout, problem, loss, sc)
         if trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
             lam = max(lam / 10, 1e-12)
-            if np.abs(step).max() < STEP_TOLERANCE or drop <= COST_TOLERANCE * cur.cost:
+            if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
                 break
         else:
@@ -615,20 +622,32 @@ def hayati_rows(state: ChainState, joint_types: str, home: np.ndarray) -> np.nda
     return rows
 
 
-def point_world(state: ChainState, q_pose: np.ndarray, joint_types: str) -> np.ndarray:
-    """The tracked point in the world at joint displacements ``q_pose`` (m, n) from the
-    recording pose (R: added to theta, P: to d)."""
-    q_pose = np.atleast_2d(q_pose)
-    out = np.empty((len(q_pose), 3))
-    for k, dq in enumerate(q_pose):
-        m = state.base.copy()
-        for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
-            row = r.copy()
-            row[3 if jt == "R" else 2] += dq[i]
-            for f in row_factors(row):
-                m = m @ f
-        out[k] = (m @ np.append(state.point, 1.0))[:3]
+def _config_factors(state: ChainState, q_pose: np.ndarray, joint_types: str) -> list[np.ndarray]:
+    """Per row its 5 factors, each (M, 4, 4), at displacements q_pose (M, n) from the recording pose."""
+    m = len(q_pose)
+    out = []
+    for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
+        a, alpha, d, theta, beta = r
+        th = theta + (q_pose[:, i] if jt == "R" else 0.0)
+        dd = d + (q_pose[:, i] if jt == "P" else 0.0)
+        rz = np.zeros((m, 4, 4))
+        c, s = np.cos(th), np.sin(th)
+        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
+        rz[:, 2, 2] = rz[:, 3, 3] = 1.0
+        tz = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
+        tz[:, 2, 3] = dd
+        out += [rz, tz] + [np.broadcast_to(x, (m, 4, 4)) for x in (_trans(0, a), _rot(0, alpha), _rot(1, beta))]
     return out
+
+
+def point_world(state: ChainState, q_pose: np.ndarray, joint_types: str) -> np.ndarray:
+    """The tracked point in the world (M, 3) at joint displacements ``q_pose`` (M, n) from
+    the recording pose (R: added to theta, P: to d)."""
+    q_pose = np.atleast_2d(np.asarray(q_pose, float))
+    v = np.broadcast_to(np.append(state.point, 1.0), (len(q_pose), 4))
+    for f in reversed(_config_factors(state, q_pose, joint_types)):
+        v = (f @ v[..., None])[..., 0]
+    return (v @ state.base.T)[:, :3]
 
 
 def point_jacobian(state: ChainState, layout: Layout, q_pose: np.ndarray, joint_types: str) -> tuple[np.ndarray, np.ndarray]:
@@ -641,31 +660,20 @@ def point_jacobian(state: ChainState, layout: Layout, q_pose: np.ndarray, joint_
     m = len(q_pose)
     factors: list[np.ndarray] = [np.broadcast_to(state.base, (m, 4, 4)), np.broadcast_to(np.eye(4), (m, 4, 4))]
     gens: list[list[tuple[int, int]]] = [[], [(k, k) for k in range(6)]]
-    for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
-        a, alpha, d, theta, beta = r
-        th = theta + (q_pose[:, i] if jt == "R" else 0.0)
-        dd = d + (q_pose[:, i] if jt == "P" else 0.0)
-        rz = np.zeros((m, 4, 4))
-        c, s = np.cos(th), np.sin(th)
-        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
-        rz[:, 2, 2] = rz[:, 3, 3] = 1.0
-        tz = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
-        tz[:, 2, 3] = dd
-        rest = [_trans(0, a), _rot(0, alpha), _rot(1, beta)]
-        for f, (g, p) in zip([rz, tz, *[np.broadcast_to(x, (m, 4, 4)) for x in rest]], _ROW_FACTORS, strict=True):
-            factors.append(f)
-            gens.append([(layout.row(i, ROW[p]), g)])
+    factors += _config_factors(state, q_pose, joint_types)
+    for i in range(len(joint_types)):
+        gens += [[(layout.row(i, ROW[p]), g)] for g, p in _ROW_FACTORS]
     prefix = [factors[0]]
     for f in factors[1:]:
         prefix.append(prefix[-1] @ f)
     suffix = [np.broadcast_to(np.append(state.point, 1.0), (m, 4))]
     for f in reversed(factors):
-        suffix.append(np.einsum("mij,mj->mi", f, suffix[-1]))
+        suffix.append((f @ suffix[-1][..., None])[..., 0])
     suffix.reverse()
     jac = np.zeros((m, 3, layout.size))
     for k in range(len(factors)):
         for p, g in gens[k]:
-            jac[:, :, p] = np.einsum("mij,mj->mi", prefix[k], suffix[k + 1] @ _GEN[g].T)[:, :3]
+            jac[:, :, p] = (prefix[k][:, :3, :] @ (suffix[k + 1] @ _GEN[g].T)[..., None])[..., 0]
     jac[:, :, layout.point : layout.point + 3] = prefix[-1][:, :3, :3]
     point = suffix[0][:, :3]
     return point, jac

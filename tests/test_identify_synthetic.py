@@ -172,6 +172,8 @@ def test_every_convention_combination_gives_the_same_robot():
             direction_rule=fit_key[1],
             orthonormal_frames=ortho,
             copy_previous_x=copy,
+            # The geometric step's invariance; the refined robot's is tests/test_refine.py's.
+            refine=False,
         )
         ident = identify(rec, truth.joint_types, conv, home=home, nominal=truth, fits=fits[fit_key])
         assert fk_error(ident.table, truth, home, q, point) < NOISE_FREE_FK, conv

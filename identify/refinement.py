@@ -1,0 +1,344 @@
+"""The refinement step of the pipeline: from the geometric identification to the ML chain.
+
+Owns what :mod:`identify.refine` (the solver) needs from an identification and what
+the reports need back: the tracked point's first estimate (the point where every
+joint's circle or line meets: the tracked point at the recording pose lies on all of
+them), the gauge from the frames' relations, the DH fit, the Hayati fit of pairs
+taken as parallel (with the test of which model the data support), the uncertainty,
+and the forward-kinematics change the refinement made.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.special import chdtrc
+
+from dhscope.identify.dh import DHRow, DHTable
+from dhscope.identify.errors import GeometryError
+from dhscope.identify.fits import AxisFit
+from dhscope.identify.frames import FrameStep
+from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.refine import (
+    ChainState,
+    Problem,
+    RobustLoss,
+    Solution,
+    gauge_layout,
+    point_world,
+    solve,
+    state_from_table,
+    table_from_state,
+)
+from dhscope.identify.uncertainty import Uncertainty, random_configurations, uncertainty
+
+HOME_POINT_PHASES = 720
+"""Phases (every 0.5 deg) of the last circle tried as the first guess of the tracked point."""
+
+HOME_POINT_CANDIDATES = 200
+"""Recorded samples per joint also tried as that first guess (evenly strided)."""
+
+HAYATI_SIGNIFICANCE = 0.01
+"""The Hayati model is supported when the drop in residual is this unlikely under the
+DH model (a chi-square test with two degrees of freedom per Hayati row)."""
+
+
+@dataclass(frozen=True)
+class HayatiRefinement:
+    """The chain refined with Hayati rows for the pairs the DH table takes as parallel."""
+
+    rows: tuple[int, ...]
+    """1-based rows written as Hayati rows."""
+    chain: HayatiChain
+    """The refined mixed chain (identify.hayati's one definition)."""
+    tracked_point: np.ndarray
+    """(3,) in its frame n (m)."""
+    std: tuple[dict[str, float], ...]
+    """Per row: standard deviations of its parameters (m, rad)."""
+    residual_rms_dh: float
+    """RMS over every coordinate of the DH fit (m)."""
+    residual_rms_hayati: float
+    """The same for the Hayati fit (m)."""
+    chi2: float
+    """(SSR_dh - SSR_hayati) / sigma^2: chi-square with ``dof`` degrees of freedom if DH holds."""
+    dof: int
+    p_value: float
+    supported: Literal["dh", "hayati"]
+    """The model the data support (``hayati`` when p < HAYATI_SIGNIFICANCE)."""
+    fk_difference_rms: float
+    """Tracked-point distance between the two refined models over random configurations (m)."""
+    fk_difference_max: float
+    converged: bool
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """What the refinement found."""
+
+    table: DHTable
+    """The refined DH table (robot joint values)."""
+    initial_table: DHTable
+    """The geometric identification's table."""
+    tracked_point: np.ndarray
+    """(3,) refined tracked point in frame n (m)."""
+    initial_tracked_point: np.ndarray
+    """Its first estimate (where the joints' loci meet), in the initial frame n."""
+    own_points: dict[int, np.ndarray]
+    """1-based joint -> its own tracked point (frame n, m), where tracked offsets were given."""
+    residual_rms: float
+    """RMS over every coordinate (x, y, z) of every sample after refinement (m)."""
+    initial_residual_rms: float
+    """The same for the geometric identification (m)."""
+    residual_rms_joint: tuple[float, ...]
+    """Per joint, after refinement (m)."""
+    samples: int
+    iterations: int
+    converged: bool
+    loss: RobustLoss
+    scale: float
+    """The robust loss's scale (m); 0 for linear."""
+    downweighted: int
+    """Samples whose residual exceeded the robust scale (0 for linear)."""
+    held: tuple[str, ...]
+    """Parameters held at the conventions' values (the gauge) or as undetermined."""
+    uncertainty: Uncertainty
+    fk_change_rms: float
+    """Tracked-point distance between the refined and initial chains over random
+    configurations (m)."""
+    fk_change_max: float
+    hayati: HayatiRefinement | None
+    solution: Solution
+    problem: Problem
+    warnings: tuple[str, ...]
+
+    def row_std(self, i: int) -> dict[str, float]:
+        """Standard deviations of row i (1-based): a, alpha, d, theta (m, rad)."""
+        return {k: self.uncertainty.std_of(f"{k}{i}") for k in ("a", "alpha", "d", "theta")}
+
+
+def _locus_residuals(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
+    out = []
+    for fit in fits:
+        c, n = fit.axis.point, fit.axis.direction
+        rel = p - c
+        axial = rel @ n
+        if fit.axis.joint_type == "R":
+            radial = np.linalg.norm(rel - np.multiply.outer(axial, n), axis=-1)
+            out += [axial, radial - fit.radius]
+        else:
+            perp = rel - np.multiply.outer(axial, n)
+            out += [perp[..., 0], perp[..., 1], perp[..., 2]]
+    return np.stack(out, axis=-1)
+
+
+def home_point(fits: Sequence[AxisFit]) -> np.ndarray:
+    """The tracked point at the recording pose: the point nearest every joint's locus.
+
+    Each joint's full circle (or line) passes through it, sampled or not. Candidates:
+    the last circle's phases and strided recorded samples; the best is polished by
+    least squares.
+    """
+    cands = [f.points[:: max(1, len(f.points) // HOME_POINT_CANDIDATES)] for f in fits]
+    last = fits[-1]
+    if last.axis.joint_type == "R":
+        n = last.axis.direction
+        u = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+        u /= np.linalg.norm(u)
+        w = np.cross(n, u)
+        ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
+        cands.append(last.axis.point + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w)))
+    cand = np.concatenate(cands)
+    cost = (_locus_residuals(cand, fits) ** 2).sum(axis=1)
+    start = cand[int(np.argmin(cost))]
+    return least_squares(lambda p: _locus_residuals(p, fits), start, method="lm").x
+
+
+def _kinds(frames: Sequence[FrameStep]) -> list[str]:
+    return [f.relation.kind if f.relation is not None else "skew" for f in frames[1:-1]]
+
+
+def _rms(ssr: float, samples: int) -> float:
+    return math.sqrt(ssr / max(3 * samples, 1))
+
+
+def _hayati_start(state: ChainState, rows: Sequence[int]) -> ChainState:
+    """The DH solution with d = 0 on the Hayati rows (identify.hayati's row has no d):
+    frame i slides along the parallel axis i+1 and row i+1's d takes up the shift."""
+    r = state.rows.copy()
+    for i in sorted(rows):
+        shift = r[i, 2]
+        r[i, 2] = 0.0
+        if i + 1 < len(r):
+            r[i + 1, 2] += shift * math.cos(r[i, 1])
+    return replace(state, rows=r)
+
+
+def _fk_difference(a: ChainState, b: ChainState, joint_types: str, home: np.ndarray) -> tuple[float, float]:
+    q = random_configurations(joint_types) - home
+    dist = np.linalg.norm(point_world(a, q, joint_types) - point_world(b, q, joint_types), axis=1)
+    return math.sqrt(float((dist**2).mean())), float(dist.max())
+
+
+def _hayati(
+    dh: Solution,
+    problem: Problem,
+    kinds: Sequence[str],
+    angles: Sequence[float],
+    home: np.ndarray,
+    base_held: bool,
+    own: Sequence[int],
+    loss: RobustLoss,
+    noise: float,
+) -> tuple[HayatiRefinement | None, list[str]]:
+    rows = [i for i, (k, ang) in enumerate(zip(kinds, angles, strict=True)) if k == "parallel" and ang > 0 and problem.joint_types[i] == "R"]
+    if not rows:
+        return None, []
+    n = len(problem.joint_types)
+    lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(dh.state.rows[-1, 1]), hayati=rows)
+    start = _hayati_start(dh.state, rows)
+    sol = solve(start, lay, problem, loss, dh.scale or None)
+    unc = uncertainty(sol, problem, home, fk=False)
+    samples = problem.samples
+    stat = max(dh.normal.ssr - sol.normal.ssr, 0.0) / max(unc.noise, 1e-300) ** 2
+    dof = 2 * len(rows)
+    p_value = float(chdtrc(dof, stat))
+    supported: Literal["dh", "hayati"] = "hayati" if p_value < HAYATI_SIGNIFICANCE else "dh"
+    fk_rms, fk_max = _fk_difference(dh.state, sol.state, problem.joint_types, home)
+    table_rows: list[HayatiRow | DHRow] = []
+    std_rows = []
+    for i, (jt, r) in enumerate(zip(problem.joint_types, sol.state.rows, strict=True)):
+        a, alpha, d, theta, beta = r
+        if jt == "R":
+            theta -= home[i]
+        else:
+            d -= home[i]
+        names = ("a", "alpha", "d", "theta", "beta") if i in rows else ("a", "alpha", "d", "theta")
+        std_rows.append({k: unc.std_of(f"{k}{i + 1}") for k in names if not (i in rows and k == "d")})
+        if i in rows:
+            table_rows.append(HayatiRow(float(theta), float(a), float(alpha), float(beta)))
+        else:
+            table_rows.append(DHRow(float(a), float(alpha), float(d), float(theta)))
+    chain = HayatiChain(tuple(table_rows), problem.joint_types, sol.state.base.copy())
+    result = HayatiRefinement(
+        rows=tuple(i + 1 for i in rows),
+        chain=chain,
+        tracked_point=sol.state.point.copy(),
+        std=tuple(std_rows),
+        residual_rms_dh=_rms(dh.normal.ssr, samples),
+        residual_rms_hayati=_rms(sol.normal.ssr, samples),
+        chi2=stat,
+        dof=dof,
+        p_value=p_value,
+        supported=supported,
+        fk_difference_rms=fk_rms,
+        fk_difference_max=fk_max,
+        converged=sol.converged,
+    )
+    warnings = []
+    if fk_rms > noise:
+        pairs = ", ".join(f"{i}-{i + 1}" for i in result.rows)
+        warnings.append(
+            f"axes {pairs} taken as parallel: Hayati's tilt moves the tracked point by "
+            f"{fk_rms * 1e3:.3f} mm RMS, more than the noise ({noise * 1e3:.3f} mm); the data "
+            f"support the {'Hayati' if supported == 'hayati' else 'DH'} model "
+            f"(chi-square {stat:.1f}, {dof} dof, p = {p_value:.2g})"
+        )
+    return result, warnings
+
+
+def refine_chain(
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    fits: Sequence[AxisFit],
+    home: np.ndarray,
+    *,
+    base_held: bool,
+    tracked_offsets: Mapping[int, np.ndarray] | None = None,
+    loss: RobustLoss = "linear",
+    hayati: bool = True,
+) -> Refinement:
+    """Refine a geometric identification on its own samples (the fits' points).
+
+    Args:
+        table: The identification's table (its gauge is kept).
+        frames: Its frames (their relations say which rows are parallel or identical).
+        fits: The joint fits; their points are the samples (after tracked offsets).
+        home: Recording pose (rad, m).
+        base_held: Frame 0 is the convention's fixed base (``identity``).
+        tracked_offsets: Joints (1-based) whose points had an offset: each gets its
+            own tracked point.
+        loss: Robust loss.
+        hayati: Also fit Hayati rows on the pairs taken as parallel.
+
+    Raises:
+        GeometryError: the refinement is undefined (a tracked point on a revolute axis).
+    """
+    jt = table.joint_types
+    n = table.n
+    problem = Problem(tuple(f.points for f in fits), jt)
+    own = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= n)
+    p_home = home_point(fits)
+    frame_n = frame_poses(table, home)[-1]
+    t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
+    kinds = _kinds(frames)
+    angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
+    state0 = state_from_table(table, home, t0, own)
+    lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]))
+    sol = solve(state0, lay, problem, loss)
+    if not np.isfinite(sol.normal.ssr):
+        raise GeometryError("refinement diverged")
+    unc = uncertainty(sol, problem, home)
+    refined = table_from_state(sol.state, jt, home)
+    warnings: list[str] = []
+    if not sol.converged:
+        warnings.append(f"refinement did not converge in {sol.iterations} iterations")
+    if sol.extra_held:
+        warnings.append("refinement: not determined by the data, held: " + ", ".join(sol.extra_held))
+    warnings += [f"refinement: {f}" for f in unc.flags]
+    hay, hay_warn = (None, [])
+    if hayati:
+        hay, hay_warn = _hayati(sol, problem, kinds, angles, home, base_held, own, loss, unc.noise)
+    warnings += hay_warn
+    fk_rms, fk_max = _fk_difference(sol.state, state0, jt, home)
+    names = sol.layout.names()
+    return Refinement(
+        table=refined,
+        initial_table=table,
+        tracked_point=sol.state.point.copy(),
+        initial_tracked_point=t0,
+        own_points={j + 1: sol.state.own_points[j].copy() for j in own},
+        residual_rms=_rms(sol.normal.ssr, problem.samples),
+        initial_residual_rms=_rms(sol.initial_ssr, problem.samples),
+        residual_rms_joint=tuple(
+            _rms(s, len(p)) for s, p in zip(sol.normal.ssr_joint, problem.points, strict=True)
+        ),
+        samples=problem.samples,
+        iterations=sol.iterations,
+        converged=sol.converged,
+        loss=loss,
+        scale=sol.scale,
+        downweighted=sol.normal.downweighted,
+        held=tuple(nm for nm, h in zip(names, sol.layout.held, strict=True) if h),
+        uncertainty=unc,
+        fk_change_rms=fk_rms,
+        fk_change_max=fk_max,
+        hayati=hay,
+        solution=sol,
+        problem=problem,
+        warnings=tuple(warnings),
+    )
+
+
+__all__ = [
+    "HAYATI_SIGNIFICANCE",
+    "HayatiRefinement",
+    "Refinement",
+    "home_point",
+    "refine_chain",
+]
