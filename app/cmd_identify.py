@@ -23,6 +23,7 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
+from dhscope.identify.conventions import choices
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import table_csv, table_markdown
@@ -75,7 +76,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
     p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
     add_convention_arguments(p)
+    add_refinement_arguments(p)
     p.set_defaults(run=run)
+
+
+def add_refinement_arguments(parser: argparse.ArgumentParser) -> None:
+    """--refine/--no-refine and --robust (defaults from --preset: paper has no refinement)."""
+    group = parser.add_argument_group("refinement (maximum likelihood on every sample)")
+    group.add_argument(
+        "--refine",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="refine the whole chain on every sample after the geometric identification "
+        "(default: on; off under --preset paper)",
+    )
+    group.add_argument(
+        "--robust",
+        choices=choices("robust_loss"),
+        help="loss on each sample's residual (scale: 3 x the noise estimate; default linear)",
+    )
 
 
 def _load_robot(name: str) -> RobotModel:

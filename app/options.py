@@ -101,6 +101,9 @@ def conventions_from_args(args: argparse.Namespace, *, has_nominal: bool) -> Con
             intersection=args.intersection,
             base_frame=args.base_frame,
             prismatic_axis=args.prismatic_axis,
+            # Refinement flags exist on the subcommands that refine (cmd_identify).
+            refine=getattr(args, "refine", None),
+            robust_loss=getattr(args, "robust", None),
         )
     except ValueError as exc:
         raise InputError(str(exc), "conventions") from None

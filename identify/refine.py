@@ -433,6 +433,7 @@ def gauge_layout(
     base_held: bool = False,
     last_alpha: float = 0.0,
     hayati: Sequence[int] = (),
+    tilted: Sequence[int] = (),
 ) -> Layout:
     """The parameters held by the conventions' gauge (see the module docstring).
 
@@ -444,6 +445,8 @@ def gauge_layout(
         last_alpha: Row n's alpha: the tracked point's component held is the one
             along the last axis in frame n (z, or y when frame n is tilted past 45 deg).
         hayati: Rows (0-based) whose alpha and beta are freed (Hayati's model).
+        tilted: Parallel rows (0-based) whose alpha is freed (d still held): pairs
+            whose tilt the data prove (the Hayati test), in the DH table.
     """
     lay = Layout(n, tuple(own), np.zeros(6 + N_ROW * n + 3 + 3 * len(own), bool))
     held = lay.held
@@ -455,7 +458,7 @@ def gauge_layout(
     for i, kind in enumerate(kinds):
         if kind == "parallel":
             held[lay.row(i, "d")] = True
-            held[lay.row(i, "alpha")] = i not in hayati
+            held[lay.row(i, "alpha")] = i not in hayati and i not in tilted
         elif kind == "identical":
             for name in ("a", "alpha", "d", "theta"):
                 held[lay.row(i, name)] = True

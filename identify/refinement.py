@@ -163,6 +163,19 @@ def _kinds(frames: Sequence[FrameStep]) -> list[str]:
     return [f.relation.kind if f.relation is not None else "skew" for f in frames[1:-1]]
 
 
+def _exactly_parallel(state: ChainState, kinds: Sequence[str]) -> ChainState:
+    """Rows of pairs taken as parallel get alpha exactly 0 or 180 deg (identical pairs
+    also a = 0): the DH approximation the convention made, held during the fit; what
+    it costs is the Hayati fit's to say. The frames may carry the measured tilt."""
+    rows = state.rows.copy()
+    for i, kind in enumerate(kinds):
+        if kind in ("parallel", "identical"):
+            rows[i, 1] = math.pi * round(rows[i, 1] / math.pi)
+        if kind == "identical":
+            rows[i, 0] = 0.0
+    return replace(state, rows=rows)
+
+
 def _rms(ssr: float, samples: int) -> float:
     return math.sqrt(ssr / max(3 * samples, 1))
 
@@ -288,7 +301,7 @@ def refine_chain(
     t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
     kinds = _kinds(frames)
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
-    state0 = state_from_table(table, home, t0, own)
+    state0 = _exactly_parallel(state_from_table(table, home, t0, own), kinds)
     lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]))
     sol = solve(state0, lay, problem, loss)
     if not np.isfinite(sol.normal.ssr):
@@ -305,6 +318,27 @@ def refine_chain(
     if hayati:
         hay, hay_warn = _hayati(sol, problem, kinds, angles, home, base_held, own, loss, unc.noise)
     warnings += hay_warn
+    if hay is not None and hay.supported == "hayati":
+        # The data refute exact parallelism: alpha = 0 would cost more than the noise.
+        # Free alpha on those rows (d stays the convention's), as the geometric table
+        # does with the measured tilt; the table then depends on the parallel-origin rule
+        # (by d's shift x the tilt), and Hayati's model is the one to use.
+        tilted = [i - 1 for i in hay.rows]
+        start_rows = sol.state.rows.copy()
+        geometric = state_from_table(table, home, t0, own).rows
+        start_rows[tilted, 1] = geometric[tilted, 1]
+        lay_t = gauge_layout(
+            n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]), tilted=tilted
+        )
+        sol = solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
+        unc = uncertainty(sol, problem, home)
+        refined = table_from_state(sol.state, jt, home)
+        warnings.append(
+            "refinement: alpha of row(s) "
+            + ", ".join(str(i) for i in hay.rows)
+            + " refined (not 0: the data show the tilt); d stays the convention's, so this "
+            "table depends on the parallel-origin rule: prefer the Hayati model"
+        )
     fk_rms, fk_max = _fk_difference(sol.state, state0, jt, home)
     names = sol.layout.names()
     return Refinement(

@@ -11,7 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import Identification
+from dhscope.identify.refinement import Refinement, home_point
 
 DOCUMENT_UNITS = {"length": "m", "angle": "rad"}
 
@@ -76,6 +78,11 @@ def to_document(ident: Identification) -> dict[str, Any]:
                 "rule": step.rule,
             }
         )
+    point = tracked_point(ident)
+    if point is not None:
+        doc["tracked_point"] = [float(v) for v in point]
+    if ident.refinement is not None:
+        _refinement_document(doc, ident.refinement)
     if ident.comparison is not None:
         comp = ident.comparison
         doc["nominal"] = {
@@ -93,6 +100,76 @@ def to_document(ident: Identification) -> dict[str, Any]:
     return doc
 
 
+def tracked_point(ident: Identification) -> np.ndarray | None:
+    """The tracked point in frame n (m): refined, else where the joints' loci meet."""
+    if ident.refinement is not None:
+        return ident.refinement.tracked_point
+    if not ident.fits:
+        return None
+    frame_n = frame_poses(ident.table, ident.home)[-1]
+    return (np.linalg.inv(frame_n) @ np.append(home_point(ident.fits), 1.0))[:3]
+
+
+def _refinement_document(doc: dict[str, Any], ref: Refinement) -> None:
+    """The issue-8 additions: dh[i].std, refinement, predicted_fk_error, correlation."""
+    unc = ref.uncertainty
+    for i, row in enumerate(doc["dh"], start=1):
+        row["std"] = ref.row_std(i)
+    block: dict[str, Any] = {
+        "residual_rms": ref.residual_rms,
+        "initial_residual_rms": ref.initial_residual_rms,
+        "residual_rms_joint": list(ref.residual_rms_joint),
+        "noise": unc.noise,
+        "noise_joint": list(unc.noise_joint),
+        "samples": ref.samples,
+        "iterations": ref.iterations,
+        "converged": ref.converged,
+        "loss": ref.loss,
+        "scale": ref.scale,
+        "downweighted": ref.downweighted,
+        "held": list(ref.held),
+        "flags": list(unc.flags),
+        "fk_change": {"rms": ref.fk_change_rms, "max": ref.fk_change_max},
+        "initial_dh": [
+            {"a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in ref.initial_table.rows
+        ],
+        "initial_tracked_point": [float(v) for v in ref.initial_tracked_point],
+        "base_std": {k: unc.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
+        "tracked_point_std": [unc.std_of(f"point.{c}") for c in "xyz"],
+    }
+    if ref.own_points:
+        block["tracked_points"] = {str(j): [float(v) for v in p] for j, p in ref.own_points.items()}
+    hay = ref.hayati
+    if hay is not None:
+        block["hayati"] = {
+            "rows": list(hay.rows),
+            "residual_rms_dh": hay.residual_rms_dh,
+            "residual_rms_hayati": hay.residual_rms_hayati,
+            "chi2": hay.chi2,
+            "dof": hay.dof,
+            "p_value": hay.p_value,
+            "supported": hay.supported,
+            "fk_difference": {"rms": hay.fk_difference_rms, "max": hay.fk_difference_max},
+            "converged": hay.converged,
+            "base": _mat(hay.chain.base),
+            "tracked_point": [float(v) for v in hay.tracked_point],
+            "chain": [
+                {"kind": "hayati", **{k: float(getattr(r, k)) for k in ("theta", "a", "alpha", "beta")}}
+                if i + 1 in hay.rows
+                else {"kind": "dh", **{k: float(getattr(r, k)) for k in ("a", "alpha", "d", "theta")}}
+                for i, r in enumerate(hay.chain.rows)
+            ],
+            "std": [dict(s) for s in hay.std],
+        }
+    doc["refinement"] = block
+    doc["predicted_fk_error"] = {"rms": unc.fk_rms, "p95": unc.fk_p95}
+    doc["correlation"] = {
+        "parameters": list(unc.free_names),
+        "matrix": [[float(v) for v in row] for row in unc.correlation],
+    }
+    doc["condition_number"] = unc.condition_number
+
+
 def _shown(value: float) -> float:
     """Rounded as printed, without a "-0.0000" for a value that rounds to zero."""
     return round(value, 4) + 0.0
@@ -106,14 +183,63 @@ def _row_text(i: int, jt: str, vals: np.ndarray) -> str:
     )
 
 
+def _refinement_text(ref: Refinement) -> list[str]:
+    unc = ref.uncertainty
+    out = [
+        "(± one standard deviation; 0 where the conventions hold the parameter)",
+        "",
+        f"refinement ({ref.loss}, {ref.samples} samples, {ref.iterations} iterations"
+        f"{'' if ref.converged else ', NOT converged'}): residual RMS per coordinate "
+        f"{ref.initial_residual_rms * 1e3:.4f} -> {ref.residual_rms * 1e3:.4f} mm, "
+        f"noise {unc.noise * 1e3:.4f} mm",
+        "  per joint: " + ", ".join(f"{r * 1e3:.4f}" for r in ref.residual_rms_joint) + " mm",
+        f"  tracked point moved by the refinement: RMS {ref.fk_change_rms * 1e3:.4f} mm, "
+        f"max {ref.fk_change_max * 1e3:.4f} mm over random configurations",
+        f"  predicted FK error of the tracked point: RMS {unc.fk_rms * 1e3:.4f} mm, "
+        f"95 % {unc.fk_p95 * 1e3:.4f} mm; condition number {unc.condition_number:.1f}",
+    ]
+    if ref.loss != "linear":
+        out.append(
+            f"  robust scale {ref.scale * 1e3:.4f} mm: {ref.downweighted} samples down-weighted"
+        )
+    hay = ref.hayati
+    if hay is not None:
+        out.append(
+            f"  Hayati rows {', '.join(map(str, hay.rows))}: residual RMS "
+            f"{hay.residual_rms_dh * 1e3:.5f} (DH) vs {hay.residual_rms_hayati * 1e3:.5f} mm, "
+            f"chi-square {hay.chi2:.2f} ({hay.dof} dof, p = {hay.p_value:.3g}), FK difference "
+            f"RMS {hay.fk_difference_rms * 1e3:.4f} mm: the data support {hay.supported.upper()}"
+        )
+        for i in hay.rows:
+            r = hay.chain.rows[i - 1]
+            out.append(
+                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "  # type: ignore[union-attr]
+                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"  # type: ignore[union-attr]
+            )
+    return out
+
+
 def format_text(ident: Identification) -> str:
     """A report for people: DH table (mm, deg), relations, fit quality, warnings."""
     table = ident.table
     conv = ident.conventions
+    ref = ident.refinement
     lines = [f"Standard DH ({table.joint_types}), conventions: {conv.preset}", ""]
-    lines.append("  i  T       a (mm)  alpha (deg)       d (mm)  theta (deg)")
+    header = "  i  T       a (mm)  alpha (deg)       d (mm)  theta (deg)"
+    if ref is not None:
+        header += "  ± a (mm)  ± alpha (deg)  ± d (mm)  ± theta (deg)"
+    lines.append(header)
     for i, (jt, row) in enumerate(zip(table.joint_types, table.as_array(), strict=True), start=1):
-        lines.append(_row_text(i, jt, row))
+        text = _row_text(i, jt, row)
+        if ref is not None:
+            std = ref.row_std(i)
+            text += (
+                f"  {std['a'] * 1e3:8.4f}  {math.degrees(std['alpha']):13.4f}  "
+                f"{std['d'] * 1e3:8.4f}  {math.degrees(std['theta']):13.4f}"
+            )
+        lines.append(text)
+    if ref is not None:
+        lines += _refinement_text(ref)
     if not np.allclose(table.base, np.eye(4)):
         lines += ["", "base (frame 0 in the world, m):"]
         lines += ["  " + " ".join(f"{v:>10.6f}" for v in row) for row in table.base]
@@ -162,4 +288,4 @@ def format_text(ident: Identification) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["DOCUMENT_UNITS", "format_text", "to_document"]
+__all__ = ["DOCUMENT_UNITS", "format_text", "to_document", "tracked_point"]

@@ -17,7 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dhscope.identify.refine import Layout, Normal, Problem, Solution, point_jacobian
+from dhscope.identify.refine import (
+    ROBUST_SCALE_SIGMAS,
+    Layout,
+    Normal,
+    Problem,
+    Solution,
+    point_jacobian,
+    robust_scale,
+)
 
 BARELY_LENGTH = 1e-3
 """A length whose standard deviation exceeds 1 mm is flagged: the data barely fix it
@@ -158,7 +166,10 @@ def uncertainty(
     if solution.loss == "linear":
         est = math.sqrt(normal.ssr / max(m - p, 1))
     else:
-        est = math.sqrt(normal.wssr / max(2 * normal.wsum - p, 1))
+        # Outliers would inflate the plain estimate, and weights bias a weighted one
+        # low: the residual components' median absolute deviation is robust to both.
+        raw = robust_scale(solution.state, layout, problem) / ROBUST_SCALE_SIGMAS
+        est = raw * math.sqrt(m / max(m - p, 1))
     noise_joint = tuple(
         math.sqrt(s / max(2 * len(pts), 1)) for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
     )

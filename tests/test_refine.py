@@ -1,0 +1,314 @@
+"""The maximum-likelihood refinement (issue 8) against simulated robots with noise.
+
+Truth is the simulated robot: its forward kinematics of the tracked point, its noise
+level, and (for the coverage test) its exact-data identification in the same
+conventions. Nothing here compares the refinement with itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dhscope.identify.conventions import PAPER, resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.hayati import hayati_end_pose
+from dhscope.identify.kinematics import end_pose
+from dhscope.identify.pipeline import Identification, identify
+from dhscope.identify.refine import (
+    _rigid_inv,
+    _vee,
+    apply_step,
+    gauge_layout,
+    joint_terms,
+    point_jacobian,
+    point_world,
+    se3_exp,
+    state_from_table,
+)
+from dhscope.identify.report import tracked_point
+from dhscope.identify.uncertainty import random_configurations
+from tests.synthetic import PUMA560, STANFORD, UR3, sweep, tracked_point_local
+
+NOISE = 5e-5
+"""0.05 mm per coordinate: the issue's prototype figure, a good optical tracker."""
+
+FLOOR = math.sqrt(2 / 3)
+"""Each sample has 3 coordinates and 1 fitted joint value: 2 residual degrees of
+freedom in 3 coordinates, so the residual RMS per coordinate is sigma sqrt(2/3)."""
+
+SAME_ROBOT = 1e-6
+"""0.001 mm: every convention's refined chain is the same robot (the issue's bound)."""
+
+HOME6 = np.array([0.1, -0.4, 0.6, -0.3, 0.5, 0.2])
+"""A recording pose with every joint off zero (exercises the home compensation)."""
+
+
+def skew_6r() -> DHTable:
+    """An all-skew 6R: every pair skew, no parallel or meeting axes (no gauge inside)."""
+    return DHTable.from_array(
+        [
+            [0.10, math.radians(70), 0.30, 0.2],
+            [0.25, math.radians(-50), 0.05, -0.3],
+            [0.08, math.radians(110), -0.12, 0.4],
+            [0.12, math.radians(-80), 0.20, 0.1],
+            [0.06, math.radians(60), 0.09, -0.2],
+            [0.0, 0.0, 0.10, 0.0],
+        ],
+        "RRRRRR",
+    )
+
+
+def near_parallel_6r(tilt_deg: float = 0.3) -> DHTable:
+    """PUMA-like with axes 2-3 tilted by ``tilt_deg`` (under the 0.5 deg tolerance, so
+    taken as parallel)."""
+    arr = PUMA560.as_array().copy()
+    arr[1, 1] = math.radians(tilt_deg)
+    return DHTable.from_array(arr, "RRRRRR")
+
+
+def run(
+    table: DHTable,
+    home: np.ndarray,
+    *,
+    noise: float = NOISE,
+    seed: int = 0,
+    samples: int = 200,
+    refine: bool = True,
+    **conv: object,
+) -> tuple[Identification, np.ndarray]:
+    point = tracked_point_local(table, home)
+    rec = sweep(table, home, point, noise=noise, seed=seed, samples=samples)
+    c = resolve_conventions(refine=refine, **conv)  # type: ignore[arg-type]
+    return identify(rec, table.joint_types, c, home=home), point
+
+
+def fk_rms(ident: Identification, truth: DHTable, point: np.ndarray, q: np.ndarray) -> float:
+    """RMS distance of the tracked point, each chain with its own point."""
+    t = tracked_point(ident)
+    assert t is not None
+    st = state_from_table(ident.table, np.zeros(truth.n), t)
+    got = point_world(st, q, truth.joint_types)
+    want = (end_pose(truth, q) @ np.append(point, 1.0))[:, :3]
+    return float(np.sqrt((np.linalg.norm(got - want, axis=1) ** 2).mean()))
+
+
+def test_analytic_jacobians_match_finite_differences():
+    rng = np.random.default_rng(1)
+    for table in (PUMA560, STANFORD):
+        home = rng.uniform(-0.3, 0.3, table.n)
+        st = state_from_table(table, home, np.array([0.05, 0.02, 0.03]), own=[2])
+        st = type(st)(
+            st.rows + rng.normal(0, 0.01, st.rows.shape), se3_exp(rng.normal(0, 0.1, 6)),
+            st.point, st.own_points,
+        )
+        lay = gauge_layout(table.n, ["skew"] * (table.n - 1), own=[2])
+        eps = 1e-6
+        for j, jt in enumerate(table.joint_types):
+            terms = joint_terms(st, lay, j, jt)
+            num = np.zeros_like(terms.jac)
+            for p in range(lay.size):
+                e = np.zeros(lay.size)
+                e[p] = eps
+                tp = joint_terms(apply_step(st, lay, e), lay, j, jt)
+                tm = joint_terms(apply_step(st, lay, -e), lay, j, jt)
+                num[:6, p] = _vee(_rigid_inv(terms.pose) @ (tp.pose - tm.pose)) / (2 * eps)
+                num[6:, p] = (tp.local - tm.local) / (2 * eps)
+            assert np.abs(num - terms.jac).max() < 1e-7
+        q = rng.uniform(-1, 1, (5, table.n))
+        pw, jac = point_jacobian(st, lay, q, table.joint_types)
+        num = np.zeros_like(jac)
+        for p in range(lay.point + 3):
+            e = np.zeros(lay.size)
+            e[p] = eps
+            num[:, :, p] = (
+                point_world(apply_step(st, lay, e), q, table.joint_types)
+                - point_world(apply_step(st, lay, -e), q, table.joint_types)
+            ) / (2 * eps)
+        assert np.abs(num[:, :, : lay.point + 3] - jac[:, :, : lay.point + 3]).max() < 1e-7
+
+
+def test_refinement_row_is_identify_hayati_row():
+    """The refinement's row with d = 0 is identify.hayati's one definition."""
+    from dhscope.identify.hayati import HayatiChain, HayatiRow
+
+    st = state_from_table(PUMA560, np.zeros(6), np.array([0.1, 0.0, 0.0]))
+    rows = st.rows.copy()
+    rows[1] = [0.43, 0.002, 0.0, 0.1, -0.003]
+    st = type(st)(rows, st.base, st.point)
+    chain = HayatiChain(
+        tuple(
+            HayatiRow(r[3], r[0], r[1], r[4]) if i == 1 else PUMA560.rows[i]
+            for i, r in enumerate(rows)
+        ),
+        "RRRRRR",
+    )
+    q = random_configurations("RRRRRR", 20)
+    want = (hayati_end_pose(chain, q) @ np.append(st.point, 1.0))[:, :3]
+    assert np.abs(point_world(st, q, "RRRRRR") - want).max() < 1e-12
+
+
+@pytest.mark.parametrize(
+    "name,table,home",
+    [
+        ("puma560", PUMA560, HOME6),
+        ("stanford", STANFORD, np.array([0.1, -0.4, 0.3, -0.3, 0.5, 0.2])),
+        ("skew6r", skew_6r(), HOME6),
+        ("near-parallel", near_parallel_6r(0.3), HOME6),
+        ("ur3", UR3, np.radians([0, 0, -90, 0, 90, 0])),
+    ],
+)
+def test_refined_fk_error_at_or_below_unrefined_and_residual_at_the_floor(name, table, home):
+    q = random_configurations(table.joint_types, 500, seed=7)
+    refined, point = run(table, home, seed=11)
+    unrefined, _ = run(table, home, seed=11, refine=False)
+    ref = refined.refinement
+    assert ref is not None and ref.converged
+    before, after = fk_rms(unrefined, table, point, q), fk_rms(refined, table, point, q)
+    assert after <= before * 1.02, f"{name}: refined {after * 1e3:.4f} mm, unrefined {before * 1e3:.4f}"
+    if name != "near-parallel":  # there the DH approximation sits above the floor
+        assert ref.residual_rms == pytest.approx(NOISE * FLOOR, rel=0.04)
+        assert ref.uncertainty.noise == pytest.approx(NOISE, rel=0.04)
+    assert ref.residual_rms <= ref.initial_residual_rms
+
+
+def test_near_parallel_pair_hayati_fit_is_supported_and_warned():
+    table = near_parallel_6r(0.3)
+    ident, point = run(table, HOME6, seed=3)
+    ref = ident.refinement
+    assert ref is not None and ref.hayati is not None
+    hay = ref.hayati
+    assert hay.rows == (2,)
+    assert hay.supported == "hayati"
+    assert hay.residual_rms_hayati < hay.residual_rms_dh
+    assert hay.residual_rms_hayati == pytest.approx(NOISE * FLOOR, rel=0.04)
+    assert any("Hayati" in w for w in ident.warnings)
+    # The Hayati chain is the better robot: closer to the truth than the DH one.
+    q = random_configurations("RRRRRR", 300, seed=2)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    got = (hayati_end_pose(hay.chain, q) @ np.append(hay.tracked_point, 1.0))[:, :3]
+    err_h = np.sqrt((np.linalg.norm(got - want, axis=1) ** 2).mean())
+    assert err_h < fk_rms(ident, table, point, q)
+    # Its beta carries the tilt that DH had to drop (0.3 deg about x_2 in the truth).
+    r = hay.chain.rows[1]
+    assert math.hypot(r.alpha, r.beta) == pytest.approx(math.radians(0.3), abs=math.radians(0.02))
+
+
+def test_truly_parallel_pair_keeps_the_dh_model():
+    ident, _ = run(PUMA560, HOME6, seed=5)
+    hay = ident.refinement.hayati  # type: ignore[union-attr]
+    assert hay is not None and hay.supported == "dh"
+    assert not any("Hayati" in w for w in ident.warnings)
+
+
+def test_every_sign_and_parallel_rule_gives_the_same_refined_robot_on_noisy_data():
+    truth = DHTable(UR3.rows, UR3.joint_types, np.eye(4))
+    home = np.radians([0, 0, -90, 0, 90, 0])
+    point = tracked_point_local(truth, home)
+    rec = sweep(truth, home, point, noise=NOISE, seed=2)
+    q = random_configurations(truth.joint_types, 300, seed=1)
+    points = []
+    tables = set()
+    for sign in ("paper", "continuity", "nominal"):
+        for parallel in ("paper", "previous-origin", "nominal"):
+            conv = resolve_conventions(sign_rule=sign, parallel_origin=parallel)
+            ident = identify(rec, truth.joint_types, conv, home=home, nominal=truth)
+            ref = ident.refinement
+            assert ref is not None and ref.converged
+            st = state_from_table(ident.table, np.zeros(6), ref.tracked_point)
+            points.append(point_world(st, q, truth.joint_types))
+            tables.add(tuple(np.round(ident.table.as_array().ravel(), 6)))
+    assert len(tables) > 1  # the rules do write different tables
+    spread = max(np.linalg.norm(p - points[0], axis=1).max() for p in points)
+    assert spread < SAME_ROBOT, f"{spread * 1e3:.6f} mm"
+
+
+def test_coverage_reported_std_and_predicted_fk_error_match_the_actual_errors():
+    """Many noise seeds: (estimate - truth) / reported std has RMS near 1 for the
+    parameters the gauge does not touch, and the predicted FK error is the actual one."""
+    table, home = skew_6r(), HOME6
+    exact, point = run(table, home, noise=0.0, samples=100)
+    truth_rows = exact.table.as_array()
+    q = random_configurations(table.joint_types, 200, seed=9)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    z, actual, predicted = [], [], []
+    for seed in range(40):
+        ident, _ = run(table, home, noise=1e-4, seed=100 + seed, samples=100)
+        ref = ident.refinement
+        assert ref is not None
+        rows = ident.table.as_array()
+        for i in range(2, 6):  # rows 2..5: between skew pairs, gauge-free
+            std = ref.row_std(i)
+            for k, name in enumerate(("a", "alpha", "d", "theta")):
+                diff = rows[i - 1, k] - truth_rows[i - 1, k]
+                if name in ("alpha", "theta"):
+                    diff = math.remainder(diff, 2 * math.pi)
+                z.append(diff / std[name])
+        st = state_from_table(ident.table, np.zeros(6), ref.tracked_point)
+        err = np.linalg.norm(point_world(st, q, "RRRRRR") - want, axis=1)
+        actual.append(float((err**2).mean()))
+        predicted.append(ref.uncertainty.fk_rms**2)
+    z_rms = float(np.sqrt(np.mean(np.square(z))))
+    assert 0.85 < z_rms < 1.15, z_rms
+    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
+    assert 0.8 < ratio < 1.25, ratio
+
+
+def test_robust_loss_counts_and_resists_outliers():
+    table, home = PUMA560, HOME6
+    point = tracked_point_local(table, home)
+    rec = sweep(table, home, point, noise=NOISE, seed=8)
+    rng = np.random.default_rng(8)
+    joints = []
+    outliers = 0
+    for jr in rec.joints:
+        pts = jr.points.copy()
+        pick = rng.choice(len(pts), 3, replace=False)
+        direction = rng.normal(0, 1, (3, 3))
+        pts[pick] += 3e-3 * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+        outliers += 3
+        joints.append(type(jr)(pts, jr.source, jr.name))
+    rec = type(rec)(tuple(joints))
+    q = random_configurations(table.joint_types, 300, seed=3)
+    errs = {}
+    for loss in ("linear", "soft_l1", "huber"):
+        conv = resolve_conventions(robust_loss=loss, circle_fit="geometric")
+        ident = identify(rec, table.joint_types, conv, home=home)
+        ref = ident.refinement
+        assert ref is not None
+        errs[loss] = fk_rms(ident, table, point, q)
+        if loss != "linear":
+            assert outliers <= ref.downweighted <= outliers + 0.02 * ref.samples
+            assert ref.uncertainty.noise == pytest.approx(NOISE, rel=0.1)
+    assert errs["soft_l1"] < errs["linear"] and errs["huber"] < errs["linear"]
+
+
+def test_paper_preset_does_not_refine():
+    assert PAPER.refine is False
+    ident, _ = run(UR3, np.radians([0, 0, -90, 0, 90, 0]), refine=False)
+    assert ident.refinement is None
+    table, home = UR3, np.radians([0, 0, -90, 0, 90, 0])
+    rec = sweep(table, home, tracked_point_local(table, home), noise=NOISE)
+    assert identify(rec, "RRRRRR", PAPER, home=home).refinement is None
+
+
+def test_prismatic_joint_with_its_own_tracked_point():
+    """A tracked offset on a prismatic joint (the paper's COBRA) gives that joint its own
+    point; the refined chain still reaches the noise floor."""
+    from tests.synthetic import COBRA_LIKE, RECORDING_POSES
+
+    home = RECORDING_POSES["RRPR"]
+    point = tracked_point_local(COBRA_LIKE, home)
+    rec = sweep(COBRA_LIKE, home, point, noise=NOISE, seed=6)
+    offset = np.array([0.1, 0.0, 0.0])
+    joints = list(rec.joints)
+    joints[2] = type(joints[2])(joints[2].points + offset, joints[2].source, joints[2].name)
+    rec = type(rec)(tuple(joints))
+    conv = resolve_conventions()
+    ident = identify(rec, "RRPR", conv, home=home, tracked_offsets={3: offset})
+    ref = ident.refinement
+    assert ref is not None and ref.converged
+    assert 3 in ref.own_points
+    assert ref.residual_rms == pytest.approx(NOISE * FLOOR, rel=0.06)
