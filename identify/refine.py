@@ -196,14 +196,19 @@ def apply_step(state: ChainState, layout: Layout, step: np.ndarray) -> ChainStat
     rows = state.rows + step[6 : 6 + N_ROW * layout.n].reshape(-1, N_ROW)
     base = state.base @ se3_exp(step[:6])
     point = state.point + step[layout.point : layout.point + 3]
-    own = {j: state.own_points[j] + step[layout.own_point(j) : layout.own_point(j) + 3] for j in layout.own}
+    own = {
+        j: state.own_points[j] + step[layout.own_point(j) : layout.own_point(j) + 3]
+        for j in layout.own
+    }
     return ChainState(rows, base, point, own)
 
 
 # --- the chain as factors, and its derivatives ------------------------------------------
 
 
-def _factors(state: ChainState, layout: Layout) -> tuple[list[np.ndarray], list[list[tuple[int, int]]]]:
+def _factors(
+    state: ChainState, layout: Layout
+) -> tuple[list[np.ndarray], list[list[tuple[int, int]]]]:
     """The 4x4 factors base, twist, 5 per row; and per factor its (parameter, generator)."""
     mats = [state.base, np.eye(4)]
     gens: list[list[tuple[int, int]]] = [[], [(m, m) for m in range(6)]]
@@ -285,7 +290,9 @@ def joint_residuals(terms: JointTerms, points: np.ndarray, joint_type: str) -> n
     y = (points - f[:3, 3]) @ f[:3, :3]
     v = terms.local
     if joint_type == "R":
-        return np.column_stack([np.hypot(y[:, 0], y[:, 1]) - math.hypot(v[0], v[1]), y[:, 2] - v[2]])
+        return np.column_stack(
+            [np.hypot(y[:, 0], y[:, 1]) - math.hypot(v[0], v[1]), y[:, 2] - v[2]]
+        )
     return y[:, :2] - v[:2]
 
 
@@ -384,9 +391,14 @@ class Normal:
 
 
 def normal_equations(
-    state: ChainState, layout: Layout, problem: Problem, loss: RobustLoss = "linear", scale: float = 1.0
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    loss: RobustLoss = "linear",
+    scale: float = 1.0,
 ) -> Normal:
     """J^T W J and J^T W r of every sample's residuals, summed joint by joint."""
+
     def one(j: int) -> tuple:
         jt = problem.joint_types[j]
         terms = joint_terms(state, layout, j, jt)
@@ -546,7 +558,7 @@ def solve(
     lam = INITIAL_DAMPING
     converged = False
     it = 0
-    for it in range(1, MAX_ITERATIONS + 1):
+    for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007 (it is reported)
         hs, d = _scaled(cur.h, free)
         gs = cur.g[free] / d
         try:
@@ -600,7 +612,12 @@ def state_from_table(
     rows[:, :4] = table.as_array()
     for i, jt in enumerate(table.joint_types):
         rows[i, 3 if jt == "R" else 2] += home[i]
-    return ChainState(rows, table.base.copy(), np.asarray(point, float), {j: np.asarray(point, float).copy() for j in own})
+    return ChainState(
+        rows,
+        table.base.copy(),
+        np.asarray(point, float),
+        {j: np.asarray(point, float).copy() for j in own},
+    )
 
 
 def table_from_state(state: ChainState, joint_types: str, home: np.ndarray) -> DHTable:
@@ -626,7 +643,7 @@ def hayati_rows(state: ChainState, joint_types: str, home: np.ndarray) -> np.nda
 
 
 def _config_factors(state: ChainState, q_pose: np.ndarray, joint_types: str) -> list[np.ndarray]:
-    """Per row its 5 factors, each (M, 4, 4), at displacements q_pose (M, n) from the recording pose."""
+    """Per row its 5 factors, each (M, 4, 4), at displacements q_pose (M, n) from home."""
     m = len(q_pose)
     out = []
     for i, (jt, r) in enumerate(zip(joint_types, state.rows, strict=True)):
@@ -639,7 +656,9 @@ def _config_factors(state: ChainState, q_pose: np.ndarray, joint_types: str) -> 
         rz[:, 2, 2] = rz[:, 3, 3] = 1.0
         tz = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
         tz[:, 2, 3] = dd
-        out += [rz, tz] + [np.broadcast_to(x, (m, 4, 4)) for x in (_trans(0, a), _rot(0, alpha), _rot(1, beta))]
+        out += [rz, tz] + [
+            np.broadcast_to(x, (m, 4, 4)) for x in (_trans(0, a), _rot(0, alpha), _rot(1, beta))
+        ]
     return out
 
 
@@ -653,7 +672,9 @@ def point_world(state: ChainState, q_pose: np.ndarray, joint_types: str) -> np.n
     return (v @ state.base.T)[:, :3]
 
 
-def point_jacobian(state: ChainState, layout: Layout, q_pose: np.ndarray, joint_types: str) -> tuple[np.ndarray, np.ndarray]:
+def point_jacobian(
+    state: ChainState, layout: Layout, q_pose: np.ndarray, joint_types: str
+) -> tuple[np.ndarray, np.ndarray]:
     """Tracked point (M, 3) and its Jacobian (M, 3, P) at displacements from the recording pose.
 
     Vectorised over configurations: prefix products of the factors and suffix
@@ -661,7 +682,10 @@ def point_jacobian(state: ChainState, layout: Layout, q_pose: np.ndarray, joint_
     """
     q_pose = np.atleast_2d(np.asarray(q_pose, float))
     m = len(q_pose)
-    factors: list[np.ndarray] = [np.broadcast_to(state.base, (m, 4, 4)), np.broadcast_to(np.eye(4), (m, 4, 4))]
+    factors: list[np.ndarray] = [
+        np.broadcast_to(state.base, (m, 4, 4)),
+        np.broadcast_to(np.eye(4), (m, 4, 4)),
+    ]
     gens: list[list[tuple[int, int]]] = [[], [(k, k) for k in range(6)]]
     factors += _config_factors(state, q_pose, joint_types)
     for i in range(len(joint_types)):

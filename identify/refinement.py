@@ -152,7 +152,9 @@ def home_point(fits: Sequence[AxisFit]) -> np.ndarray:
         u /= np.linalg.norm(u)
         w = np.cross(n, u)
         ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
-        cands.append(last.axis.point + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w)))
+        cands.append(
+            last.axis.point + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
+        )
     cand = np.concatenate(cands)
     cost = (_locus_residuals(cand, fits) ** 2).sum(axis=1)
     start = cand[int(np.argmin(cost))]
@@ -192,7 +194,9 @@ def _hayati_start(state: ChainState, rows: Sequence[int]) -> ChainState:
     return replace(state, rows=r)
 
 
-def _fk_difference(a: ChainState, b: ChainState, joint_types: str, home: np.ndarray) -> tuple[float, float]:
+def _fk_difference(
+    a: ChainState, b: ChainState, joint_types: str, home: np.ndarray
+) -> tuple[float, float]:
     q = random_configurations(joint_types) - home
     dist = np.linalg.norm(point_world(a, q, joint_types) - point_world(b, q, joint_types), axis=1)
     return math.sqrt(float((dist**2).mean())), float(dist.max())
@@ -209,11 +213,17 @@ def _hayati(
     loss: RobustLoss,
     noise: float,
 ) -> tuple[HayatiRefinement | None, list[str]]:
-    rows = [i for i, (k, ang) in enumerate(zip(kinds, angles, strict=True)) if k == "parallel" and ang > 0 and problem.joint_types[i] == "R"]
+    rows = [
+        i
+        for i, (k, ang) in enumerate(zip(kinds, angles, strict=True))
+        if k == "parallel" and ang > 0 and problem.joint_types[i] == "R"
+    ]
     if not rows:
         return None, []
     n = len(problem.joint_types)
-    lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(dh.state.rows[-1, 1]), hayati=rows)
+    lay = gauge_layout(
+        n, kinds, own=own, base_held=base_held, last_alpha=float(dh.state.rows[-1, 1]), hayati=rows
+    )
     start = _hayati_start(dh.state, rows)
     sol = solve(start, lay, problem, loss, dh.scale or None)
     unc = uncertainty(sol, problem, home, fk=False)
@@ -232,7 +242,9 @@ def _hayati(
         else:
             d -= home[i]
         names = ("a", "alpha", "d", "theta", "beta") if i in rows else ("a", "alpha", "d", "theta")
-        std_rows.append({k: unc.std_of(f"{k}{i + 1}") for k in names if not (i in rows and k == "d")})
+        std_rows.append(
+            {k: unc.std_of(f"{k}{i + 1}") for k in names if not (i in rows and k == "d")}
+        )
         if i in rows:
             table_rows.append(HayatiRow(float(theta), float(a), float(alpha), float(beta)))
         else:
@@ -312,7 +324,9 @@ def refine_chain(
     if not sol.converged:
         warnings.append(f"refinement did not converge in {sol.iterations} iterations")
     if sol.extra_held:
-        warnings.append("refinement: not determined by the data, held: " + ", ".join(sol.extra_held))
+        warnings.append(
+            "refinement: not determined by the data, held: " + ", ".join(sol.extra_held)
+        )
     warnings += [f"refinement: {f}" for f in unc.flags]
     hay, hay_warn = (None, [])
     if hayati:
@@ -328,7 +342,12 @@ def refine_chain(
         geometric = state_from_table(table, home, t0, own).rows
         start_rows[tilted, 1] = geometric[tilted, 1]
         lay_t = gauge_layout(
-            n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]), tilted=tilted
+            n,
+            kinds,
+            own=own,
+            base_held=base_held,
+            last_alpha=float(state0.rows[-1, 1]),
+            tilted=tilted,
         )
         sol = solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
         unc = uncertainty(sol, problem, home)

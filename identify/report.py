@@ -154,9 +154,15 @@ def _refinement_document(doc: dict[str, Any], ref: Refinement) -> None:
             "base": _mat(hay.chain.base),
             "tracked_point": [float(v) for v in hay.tracked_point],
             "chain": [
-                {"kind": "hayati", **{k: float(getattr(r, k)) for k in ("theta", "a", "alpha", "beta")}}
+                {
+                    "kind": "hayati",
+                    **{k: float(getattr(r, k)) for k in ("theta", "a", "alpha", "beta")},
+                }
                 if i + 1 in hay.rows
-                else {"kind": "dh", **{k: float(getattr(r, k)) for k in ("a", "alpha", "d", "theta")}}
+                else {
+                    "kind": "dh",
+                    **{k: float(getattr(r, k)) for k in ("a", "alpha", "d", "theta")},
+                }
                 for i, r in enumerate(hay.chain.rows)
             ],
             "std": [dict(s) for s in hay.std],

@@ -87,7 +87,9 @@ class Uncertainty:
         return float(self.std[self.names.index(name)])
 
 
-def random_configurations(joint_types: str, count: int = FK_CONFIGURATIONS, seed: int = FK_SEED) -> np.ndarray:
+def random_configurations(
+    joint_types: str, count: int = FK_CONFIGURATIONS, seed: int = FK_SEED
+) -> np.ndarray:
     """(count, n) joint values: revolute uniform in +-pi, prismatic in +-PRISMATIC_RANGE."""
     rng = np.random.default_rng(seed)
     lo = np.array([-math.pi if t == "R" else -PRISMATIC_RANGE for t in joint_types])
@@ -106,7 +108,12 @@ def covariance_of(normal: Normal, layout: Layout, sigma: float) -> np.ndarray:
 
 
 def predicted_fk_error(
-    solution_state, layout: Layout, cov: np.ndarray, joint_types: str, home: np.ndarray, q: np.ndarray
+    solution_state,
+    layout: Layout,
+    cov: np.ndarray,
+    joint_types: str,
+    home: np.ndarray,
+    q: np.ndarray,
 ) -> tuple[float, float]:
     """RMS and 95th percentile (m) of the tracked point's error over configurations q."""
     free = np.flatnonzero(layout.free)
@@ -135,7 +142,9 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
     fn = [n for n, f in zip(names, free, strict=True) if f]
     iu = np.argwhere(np.triu(np.abs(corr) > STRONG_CORRELATION, 1))
     for a, b in iu:
-        out.append(f"{fn[a]} and {fn[b]} correlated {corr[a, b]:+.4f}: the data barely tell them apart")
+        out.append(
+            f"{fn[a]} and {fn[b]} correlated {corr[a, b]:+.4f}: the data barely tell them apart"
+        )
     return out
 
 
@@ -171,7 +180,8 @@ def uncertainty(
         raw = robust_scale(solution.state, layout, problem) / ROBUST_SCALE_SIGMAS
         est = raw * math.sqrt(m / max(m - p, 1))
     noise_joint = tuple(
-        math.sqrt(s / max(2 * len(pts), 1)) for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
+        math.sqrt(s / max(2 * len(pts), 1))
+        for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
     )
     sig = est if sigma is None else sigma
     cov = covariance_of(normal, layout, sig)

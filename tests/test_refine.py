@@ -101,8 +101,10 @@ def test_analytic_jacobians_match_finite_differences():
         home = rng.uniform(-0.3, 0.3, table.n)
         st = state_from_table(table, home, np.array([0.05, 0.02, 0.03]), own=[2])
         st = type(st)(
-            st.rows + rng.normal(0, 0.01, st.rows.shape), se3_exp(rng.normal(0, 0.1, 6)),
-            st.point, st.own_points,
+            st.rows + rng.normal(0, 0.01, st.rows.shape),
+            se3_exp(rng.normal(0, 0.1, 6)),
+            st.point,
+            st.own_points,
         )
         lay = gauge_layout(table.n, ["skew"] * (table.n - 1), own=[2])
         eps = 1e-6
@@ -118,7 +120,7 @@ def test_analytic_jacobians_match_finite_differences():
                 num[6:, p] = (tp.local - tm.local) / (2 * eps)
             assert np.abs(num - terms.jac).max() < 1e-7
         q = rng.uniform(-1, 1, (5, table.n))
-        pw, jac = point_jacobian(st, lay, q, table.joint_types)
+        _, jac = point_jacobian(st, lay, q, table.joint_types)
         num = np.zeros_like(jac)
         for p in range(lay.point + 3):
             e = np.zeros(lay.size)
@@ -167,7 +169,9 @@ def test_refined_fk_error_at_or_below_unrefined_and_residual_at_the_floor(name, 
     ref = refined.refinement
     assert ref is not None and ref.converged
     before, after = fk_rms(unrefined, table, point, q), fk_rms(refined, table, point, q)
-    assert after <= before * 1.02, f"{name}: refined {after * 1e3:.4f} mm, unrefined {before * 1e3:.4f}"
+    assert after <= before * 1.02, (
+        f"{name}: refined {after * 1e3:.4f} mm, unrefined {before * 1e3:.4f}"
+    )
     if name != "near-parallel":  # there the DH approximation sits above the floor
         assert ref.residual_rms == pytest.approx(NOISE * FLOOR, rel=0.04)
         assert ref.uncertainty.noise == pytest.approx(NOISE, rel=0.04)
