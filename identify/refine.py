@@ -75,6 +75,17 @@ NULL_TOLERANCE = 1e-10
 structural null directions (a parameter the data cannot see), held; a near-parallel
 pair's d gives ~1e-5 at 0.5 deg, far above."""
 
+SUBSAMPLE_PER_JOINT = 20_000
+"""Recordings longer than this per joint are first refined on evenly strided samples
+(this many per joint, already ~1/sqrt(20k) of the noise on each parameter), then the
+iterations continue on every sample until converged there: the result is the full
+data's optimum (the benchmark prints how far the strided one was, in std), at the
+cost of 2-3 passes over all samples instead of 4-6."""
+
+CHUNK = 16_384
+"""Samples per chunk of a pass: the ~20 temporaries of a chunk (2.5 MiB) stay in cache,
+where full-length ones would stream through memory at every step."""
+
 PARALLEL_WORKERS_SAMPLES = 400_000
 """Above this many samples the joints' passes run on a thread pool (numpy releases
 the GIL in them); below it, threads cost more than they save."""
@@ -277,11 +288,26 @@ class Problem:
     """The data: points per joint (m, base frame) and the joint types."""
 
     points: tuple[np.ndarray, ...]
+    """(N_j, 3) per joint."""
     joint_types: str
 
     @property
     def samples(self) -> int:
         return sum(len(p) for p in self.points)
+
+    def strided(self, per_joint: int) -> Problem:
+        """Every k-th sample of each joint, at most ``per_joint`` of them (views)."""
+        return Problem(
+            tuple(p[:: max(1, -(-len(p) // per_joint))] for p in self.points), self.joint_types
+        )
+
+
+def _blocks(points: np.ndarray):  # -> Iterator[np.ndarray]
+    """The points as contiguous (3, m) blocks of CHUNK samples: numpy is slow on (N, 3)
+    rows (an inner loop of length 3) and fast on long contiguous rows, and a chunk's
+    temporaries stay in cache; transposing a chunk costs far less than a full copy."""
+    for start in range(0, len(points), CHUNK):
+        yield np.ascontiguousarray(points[start : start + CHUNK].T)
 
 
 def joint_residuals(terms: JointTerms, points: np.ndarray, joint_type: str) -> np.ndarray:
@@ -291,7 +317,7 @@ def joint_residuals(terms: JointTerms, points: np.ndarray, joint_type: str) -> n
     v = terms.local
     if joint_type == "R":
         return np.column_stack(
-            [np.hypot(y[:, 0], y[:, 1]) - math.hypot(v[0], v[1]), y[:, 2] - v[2]]
+            [np.sqrt(y[:, 0] ** 2 + y[:, 1] ** 2) - math.hypot(v[0], v[1]), y[:, 2] - v[2]]
         )
     return y[:, :2] - v[:2]
 
@@ -319,53 +345,86 @@ def robust_weights(sq: np.ndarray, loss: RobustLoss, scale: float) -> tuple[np.n
     return np.where(z <= 1.0, 1.0, 1.0 / t), scale**2 * np.where(z <= 1.0, z, 2.0 * t - 1.0)
 
 
+def _local(terms: JointTerms, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples in the joint's local frame: F_j^-1 . p, as three contiguous rows."""
+    f = terms.pose
+    d = [cols[k] - f[k, 3] for k in range(3)]
+    r = f[:3, :3]
+    return tuple(r[0, k] * d[0] + r[1, k] * d[1] + r[2, k] * d[2] for k in range(3))  # type: ignore[return-value]
+
+
 def _local_normal(
-    terms: JointTerms, points: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
+    terms: JointTerms, cols: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
+) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
+    """:func:`_chunk_normal` summed over chunks of the samples (``cols``: (N, 3) points)."""
+    h, g = np.zeros((9, 9)), np.zeros(9)
+    cost = ssr = wssr = wsum = 0.0
+    down = 0
+    for block in _blocks(cols):
+        part = _chunk_normal(terms, block, joint_type, loss, scale)
+        h += part[0]
+        g += part[1]
+        cost += part[2]
+        ssr += part[3]
+        down += part[4]
+        wssr += part[5]
+        wsum += part[6]
+    return h, g, cost, ssr, down, wssr, wsum
+
+
+def _chunk_normal(
+    terms: JointTerms, cols: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
 ) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
     """Sum over one joint's samples of w G^T G (9x9) and w G^T r (9), with G = dr/d(twist, v).
 
     G's rows are linear in a few per-sample features (c, s, z, x, y, 1), so the sums
-    are taken over the features (N x 5 and N x 3) and mapped by constant matrices.
-    Returns the sums, the robust cost, the plain squared sum, the number of
-    down-weighted samples, the weighted squared sum and the sum of weights.
+    are taken over the features (5 x N and 3 x N blocks, one matrix product each) and
+    mapped by constant matrices. Returns the sums, the robust cost, the plain squared
+    sum, the number of down-weighted samples, the weighted squared sum and the sum of
+    weights.
     """
-    f = terms.pose
-    y = (points - f[:3, 3]) @ f[:3, :3]
+    x, y, z = _local(terms, cols)
     v = terms.local
-    n = len(y)
+    n = len(x)
+    ones = np.ones(n)
     if joint_type == "R":
-        rr = np.hypot(y[:, 0], y[:, 1])
-        rr = np.where(rr > 0, rr, 1e-300)
-        c, s = y[:, 0] / rr, y[:, 1] / rr
+        rr = np.sqrt(x * x + y * y)  # np.hypot is ~7x slower
+        inv = 1.0 / np.where(rr > 0, rr, 1e-300)
+        c, s = x * inv, y * inv
         rho = math.hypot(v[0], v[1])
         if rho <= 0:
             raise GeometryError("the tracked point lies on a revolute axis: refinement undefined")
-        r1, r2 = rr - rho, y[:, 2] - v[2]
+        r1, r2 = rr - rho, z - v[2]
         # r1 row: [-c, -s, 0, s z, -c z, 0, -vx/rho, -vy/rho, 0]
-        f1 = np.column_stack([c, s, s * y[:, 2], c * y[:, 2], np.ones(n)])
+        f1 = np.stack([c, s, s * z, c * z, ones])
         e1 = np.zeros((5, 9))
         e1[0, 0], e1[1, 1], e1[2, 3], e1[3, 4] = -1, -1, 1, -1
         e1[4, 6], e1[4, 7] = -v[0] / rho, -v[1] / rho
         # r2 row: [0, 0, -1, -y, x, 0, 0, 0, -1]
-        f2 = np.column_stack([np.ones(n), y[:, 1], y[:, 0]])
+        f2 = np.stack([ones, y, x])
         e2 = np.zeros((3, 9))
         e2[0, 2], e2[0, 8], e2[1, 3], e2[2, 4] = -1, -1, -1, 1
     else:
-        r1, r2 = y[:, 0] - v[0], y[:, 1] - v[1]
+        r1, r2 = x - v[0], y - v[1]
         # r1 row: [-1, 0, 0, 0, -z, y, -1, 0, 0]; r2 row: [0, -1, 0, z, 0, -x, 0, -1, 0]
-        f1 = np.column_stack([np.ones(n), y[:, 2], y[:, 1]])
+        f1 = np.stack([ones, z, y])
         e1 = np.zeros((3, 9))
         e1[0, 0], e1[0, 6], e1[1, 4], e1[2, 5] = -1, -1, -1, 1
-        f2 = np.column_stack([np.ones(n), y[:, 2], y[:, 0]])
+        f2 = np.stack([ones, z, x])
         e2 = np.zeros((3, 9))
         e2[0, 1], e2[0, 7], e2[1, 3], e2[2, 5] = -1, -1, 1, -1
     sq = r1 * r1 + r2 * r2
-    w, cost = robust_weights(sq, loss, scale)
-    fw1, fw2 = f1 * w[:, None], f2 * w[:, None]
-    h = e1.T @ (fw1.T @ f1) @ e1 + e2.T @ (fw2.T @ f2) @ e2
-    g = e1.T @ (fw1.T @ r1) + e2.T @ (fw2.T @ r2)
-    down = int(np.count_nonzero(sq > scale**2)) if loss != "linear" else 0
-    return h, g, float(cost.sum()), float(sq.sum()), down, float(w @ sq), float(w.sum())
+    if loss == "linear":
+        fw1, fw2, wr1, wr2 = f1, f2, r1, r2
+        cost, wssr, wsum, down = float(sq.sum()), float(sq.sum()), float(n), 0
+    else:
+        w, costs = robust_weights(sq, loss, scale)
+        fw1, fw2, wr1, wr2 = f1 * w, f2 * w, r1 * w, r2 * w
+        cost, wssr, wsum = float(costs.sum()), float(w @ sq), float(w.sum())
+        down = int(np.count_nonzero(sq > scale**2))
+    h = e1.T @ (fw1 @ f1.T) @ e1 + e2.T @ (fw2 @ f2.T) @ e2
+    g = e1.T @ (f1 @ wr1) + e2.T @ (f2 @ wr2)
+    return h, g, cost, float(sq.sum()), down, wssr, wsum
 
 
 @dataclass(frozen=True)
@@ -540,20 +599,71 @@ def robust_scale(state: ChainState, layout: Layout, problem: Problem) -> float:
     return ROBUST_SCALE_SIGMAS * max(sigma, 1e-12)
 
 
+def sum_of_squares(state: ChainState, layout: Layout, problem: Problem) -> float:
+    """Plain sum of squared residuals (m^2): one light pass, no Jacobian."""
+    total = 0.0
+    for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
+        terms = joint_terms(state, layout, j, jt)
+        v = terms.local
+        for block in _blocks(pts):
+            x, y, z = _local(terms, block)
+            if jt == "R":
+                r1, r2 = np.sqrt(x * x + y * y) - math.hypot(v[0], v[1]), z - v[2]
+            else:
+                r1, r2 = x - v[0], y - v[1]
+            total += float(r1 @ r1 + r2 @ r2)
+    return total
+
+
 def solve(
     state: ChainState,
     layout: Layout,
     problem: Problem,
     loss: RobustLoss = "linear",
     scale: float | None = None,
+    *,
+    subsample: int | None = None,
 ) -> Solution:
-    """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``."""
+    """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
+
+    Long recordings are refined on strided samples first (``subsample`` per joint),
+    then on all of them, to the same convergence test (see SUBSAMPLE_PER_JOINT).
+    """
+    subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
+    if max(len(p) for p in problem.points) <= subsample:
+        return _solve(state, layout, problem, loss, scale)
+    coarse_problem = problem.strided(subsample)
+    if loss != "linear" and scale is None:
+        scale = robust_scale(state, layout, coarse_problem)
+    coarse = _solve(state, layout, coarse_problem, loss, scale)
+    initial = sum_of_squares(state, layout, problem)
+    fine = _solve(coarse.state, coarse.layout, problem, loss, scale, find_null=False)
+    return replace(
+        fine,
+        initial_ssr=initial,
+        iterations=coarse.iterations + fine.iterations,
+        extra_held=coarse.extra_held,
+        converged=coarse.converged and fine.converged,
+    )
+
+
+def _solve(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    loss: RobustLoss,
+    scale: float | None,
+    *,
+    find_null: bool = True,
+) -> Solution:
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
     sc = 1.0 if scale is None else scale
     cur = normal_equations(state, layout, problem, loss, sc)
     initial_ssr = cur.ssr
-    layout, extra = hold_null_directions(layout, cur.h)
+    extra: list[str] = []
+    if find_null:
+        layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
     lam = INITIAL_DAMPING
     converged = False
@@ -713,6 +823,7 @@ __all__ = [
     "NULL_TOLERANCE",
     "ROBUST_SCALE_SIGMAS",
     "STEP_TOLERANCE",
+    "SUBSAMPLE_PER_JOINT",
     "ChainState",
     "JointTerms",
     "Layout",
@@ -736,5 +847,6 @@ __all__ = [
     "se3_exp",
     "solve",
     "state_from_table",
+    "sum_of_squares",
     "table_from_state",
 ]
