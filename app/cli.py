@@ -14,7 +14,12 @@ from collections.abc import Sequence
 
 from dhscope.identify.errors import InputError
 
-SUBCOMMANDS = ("dhscope.app.cmd_identify", "dhscope.app.cmd_simulate", "dhscope.app.cmd_serve")
+SUBCOMMANDS = (
+    "dhscope.app.cmd_identify",
+    "dhscope.app.cmd_simulate",
+    "dhscope.app.cmd_serve",
+    "dhscope.app.cmd_plan",
+)
 """Modules providing subcommands, in help order."""
 
 EXIT_BAD_INPUT = 2

@@ -1,0 +1,156 @@
+"""Planning a recording without data: predicted uncertainty of a protocol (issue 8).
+
+How long must each joint sweep, how many samples, how good a tracker? The protocol is
+simulated without noise on the model (a bundled robot, a URDF, a robot YAML), the
+geometric identification and the refinement's problem are set up at the exact chain,
+and the covariance is ``sigma^2 (J^T J)^-1`` for the tracker's noise sigma: the
+predicted standard deviation of every parameter and the predicted forward-kinematics
+error of the tracked point (:mod:`identify.uncertainty`). Then each joint's sweep is
+lengthened in turn (by :data:`LENGTHEN`, within its limits) to say which one to
+lengthen first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from dhscope.identify.conventions import Conventions, resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.pipeline import identify
+from dhscope.identify.refinement import refine_chain
+from dhscope.identify.robots import RobotJoint, RobotModel
+from dhscope.identify.simulate import MAX_SWEEP, Ranges, SimSource, simulate
+from dhscope.identify.uncertainty import Uncertainty, uncertainty
+from dhscope.identify.urdf import UrdfChain
+
+LENGTHEN = 0.5
+"""Each sweep is tried this fraction longer (half on each side), within its limits."""
+
+MIN_GAIN = 1e-3
+"""A lengthening that changes the predicted FK RMS by less than this fraction counts
+as no gain (the sweep is at its limits, or the joint is not what limits the error)."""
+
+
+@dataclass(frozen=True)
+class SweepOption:
+    """What lengthening one joint's sweep would do."""
+
+    joint: int
+    """1-based joint."""
+    start: float
+    end: float
+    """The lengthened sweep (rad, m)."""
+    fk_rms: float
+    """Predicted FK RMS error of the tracked point with it (m)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The predicted outcome of a protocol."""
+
+    table: DHTable
+    """The model's table in the conventions (the truth the plan is about)."""
+    joints: tuple[RobotJoint, ...]
+    """The protocol: each joint's home, start and end (rad, m)."""
+    samples: int
+    noise: float
+    """Tracker noise, standard deviation per coordinate (m)."""
+    uncertainty: Uncertainty
+    options: tuple[SweepOption, ...]
+    """Per joint, the sweep lengthened by LENGTHEN."""
+    lengthen_first: int | None
+    """1-based joint whose longer sweep lowers the predicted FK error most (None: none helps)."""
+
+
+def _limits(source: SimSource) -> list[tuple[float, float]]:
+    if isinstance(source, RobotModel):
+        return [(j.lower, j.upper) for j in source.joints]
+    if isinstance(source, UrdfChain):
+        return [(j.lower, j.upper) for j in source.joints]
+    return [(j.lower, j.upper) for j in source[1]]
+
+
+def _predict(
+    source: SimSource,
+    conv: Conventions,
+    samples: int,
+    noise: float,
+    ranges: Ranges,
+    protocol: tuple[RobotJoint, ...] | None,
+) -> tuple[DHTable, tuple[RobotJoint, ...], Uncertainty]:
+    rec = simulate(source, samples=samples, ranges=ranges, protocol=protocol)
+    jt = "".join(m.type for m in rec.meta)
+    home = np.array([m.home for m in rec.meta])
+    offsets = dict(rec.tracked_offsets or {})
+    ident = identify(rec, jt, replace(conv, refine=False), home=home, tracked_offsets=offsets)
+    assert ident.fits is not None
+    ref = refine_chain(
+        ident.table,
+        ident.frames,
+        ident.fits,
+        home,
+        base_held=conv.base_frame == "identity",
+        tracked_offsets=offsets,
+        hayati=False,
+    )
+    unc = uncertainty(ref.solution, ref.problem, home, sigma=noise)
+    limits = _limits(source)
+    joints = tuple(
+        RobotJoint(m.name, m.type, lo, hi, m.home, float(m.start), float(m.end))  # type: ignore[arg-type]
+        for m, (lo, hi) in zip(rec.meta, limits, strict=True)
+    )
+    return ref.table, joints, unc
+
+
+def _lengthened(joint: RobotJoint) -> tuple[float, float]:
+    span = joint.end - joint.start
+    lo, hi = joint.lower, joint.upper
+    if joint.type == "R" and hi - lo > MAX_SWEEP:
+        mid = 0.5 * (joint.start + joint.end)
+        lo, hi = max(lo, mid - MAX_SWEEP / 2), min(hi, mid + MAX_SWEEP / 2)
+    grow = 0.5 * LENGTHEN * span
+    start = float(np.clip(joint.start - grow, min(lo, hi), max(lo, hi)))
+    end = float(np.clip(joint.end + grow, min(lo, hi), max(lo, hi)))
+    return start, end
+
+
+def plan(
+    source: SimSource,
+    *,
+    noise: float,
+    samples: int,
+    ranges: Ranges = "protocol",
+    conv: Conventions | None = None,
+) -> Plan:
+    """Predicted parameter std and FK error of the protocol, and which sweep to lengthen.
+
+    Args:
+        source: A bundled robot, a robot YAML or a URDF chain.
+        noise: Tracker noise per coordinate (m).
+        samples: Samples per joint.
+        ranges: Sweeps from the protocol or from the joint limits.
+        conv: Conventions (default recommended).
+    """
+    conv = conv or resolve_conventions()
+    table, joints, unc = _predict(source, conv, samples, noise, ranges, None)
+    options = []
+    for j, joint in enumerate(joints):
+        start, end = _lengthened(joint)
+        if math.isclose(start, joint.start) and math.isclose(end, joint.end):
+            options.append(SweepOption(j + 1, start, end, unc.fk_rms))
+            continue
+        protocol = tuple(
+            replace(other, start=start, end=end) if k == j else other
+            for k, other in enumerate(joints)
+        )
+        _, _, longer = _predict(source, conv, samples, noise, "protocol", protocol)
+        options.append(SweepOption(j + 1, start, end, longer.fk_rms))
+    best = min(options, key=lambda o: o.fk_rms)
+    first = best.joint if best.fk_rms < unc.fk_rms * (1 - MIN_GAIN) else None
+    return Plan(table, joints, samples, noise, unc, tuple(options), first)
+
+
+__all__ = ["LENGTHEN", "MIN_GAIN", "Plan", "SweepOption", "plan"]
