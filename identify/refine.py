@@ -56,8 +56,9 @@ ROBUST_SCALE_SIGMAS = 3.0
 MAD_TO_SIGMA = 1.4826
 """Median absolute deviation to standard deviation for Gaussian noise."""
 
-MAX_ITERATIONS = 60
-"""Levenberg-Marquardt iterations before giving up (a good start needs 3-6)."""
+MAX_ITERATIONS = 100
+"""Levenberg-Marquardt iterations before giving up (a good start needs 3-6; a
+singular recording pose, flagged, crawls along its flat direction)."""
 
 STEP_TOLERANCE = 1e-10
 """Converged when no parameter moves more than this (m or rad): a tenth of a

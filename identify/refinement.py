@@ -137,13 +137,14 @@ def _locus_residuals(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
     return np.stack(out, axis=-1)
 
 
-def home_point(fits: Sequence[AxisFit]) -> np.ndarray:
+def home_point(fits: Sequence[AxisFit], skip: Sequence[int] = ()) -> np.ndarray:
     """The tracked point at the recording pose: the point nearest every joint's locus.
 
     Each joint's full circle (or line) passes through it, sampled or not. Candidates:
     the last circle's phases and strided recorded samples; the best is polished by
-    least squares.
+    least squares. ``skip``: joints (0-based) that tracked another point (an offset).
     """
+    fits = [f for j, f in enumerate(fits) if j not in skip] or list(fits)
     cands = [f.points[:: max(1, len(f.points) // HOME_POINT_CANDIDATES)] for f in fits]
     last = fits[-1]
     if last.axis.joint_type == "R":
@@ -159,6 +160,18 @@ def home_point(fits: Sequence[AxisFit]) -> np.ndarray:
     cost = (_locus_residuals(cand, fits) ** 2).sum(axis=1)
     start = cand[int(np.argmin(cost))]
     return least_squares(lambda p: _locus_residuals(p, fits), start, method="lm").x
+
+
+def _nearest_on_locus(fit: AxisFit, p: np.ndarray) -> np.ndarray:
+    """The point of a joint's circle (or line) nearest ``p``."""
+    c, n = fit.axis.point, fit.axis.direction
+    rel = p - c
+    foot = c + (rel @ n) * n
+    if fit.axis.joint_type == "P":
+        return foot
+    radial = p - foot
+    norm = float(np.linalg.norm(radial))
+    return foot + (radial / norm * fit.radius if norm > 0 else 0.0)
 
 
 def _kinds(frames: Sequence[FrameStep]) -> list[str]:
@@ -308,12 +321,17 @@ def refine_chain(
     n = table.n
     problem = Problem(tuple(f.points for f in fits), jt)
     own = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= n)
-    p_home = home_point(fits)
+    p_home = home_point(fits, own)
     frame_n = frame_poses(table, home)[-1]
     t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
     kinds = _kinds(frames)
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
     state0 = _exactly_parallel(state_from_table(table, home, t0, own), kinds)
+    for j in own:
+        # A joint that tracked another point: start from the point of its own locus
+        # nearest the shared one (its offset is what the user said, not its truth).
+        own_world = _nearest_on_locus(fits[j], p_home)
+        state0.own_points[j] = (np.linalg.inv(frame_n) @ np.append(own_world, 1.0))[:3]
     lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]))
     sol = solve(state0, lay, problem, loss)
     if not np.isfinite(sol.normal.ssr):
