@@ -23,7 +23,13 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
-from dhscope.identify.conventions import choices
+from dhscope.identify.conventions import (
+    DH_CONVENTIONS,
+    TABLE_FORMS,
+    DHConvention,
+    TableForm,
+    choices,
+)
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import table_csv, table_markdown
@@ -77,6 +83,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
     add_convention_arguments(p)
     add_refinement_arguments(p)
+    add_form_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -97,12 +104,54 @@ def add_refinement_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_form_arguments(p: argparse.ArgumentParser) -> None:
+    """How the table is written: --dh and --also (their own group)."""
+    group = p.add_argument_group(
+        "table forms", "the same identified axes written in other conventions"
+    )
+    group.add_argument(
+        "--dh",
+        choices=list(DH_CONVENTIONS),
+        default=None,
+        help="DH convention of the table, the nominal differences and csv/markdown output: "
+        "standard, or modified (Craig) (default: the nominal's, else standard)",
+    )
+    group.add_argument(
+        "--also",
+        type=parse_sections,
+        default=(),
+        metavar="LIST",
+        help=f"text report: also these sections, comma-separated ({', '.join(TABLE_FORMS)})",
+    )
+
+
+def parse_sections(text: str) -> tuple[TableForm, ...]:
+    """``modified,poe`` -> the sections; an unknown name is a one-line error."""
+    names = [t.strip().lower() for t in text.split(",") if t.strip()]
+    bad = [t for t in names if t not in TABLE_FORMS]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown section {bad[0]!r} (choose from {', '.join(TABLE_FORMS)})"
+        )
+    return tuple(names)  # type: ignore[return-value]
+
+
+def dh_convention_of(args: argparse.Namespace) -> DHConvention:
+    """--dh, else the convention the nominal (or robot) file writes, else standard."""
+    if getattr(args, "dh", None):
+        return args.dh
+    source = args.nominal or args.robot
+    return _load_robot(source).dh_convention if source else "standard"
+
+
 def _load_robot(name: str) -> RobotModel:
     return load_robot(name)
 
 
-def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTable | None, dict]:
-    """Read the recording and settle joint types, home, nominal and offsets."""
+def prepare(
+    args: argparse.Namespace,
+) -> tuple[Recording, str, np.ndarray | None, DHTable | None, dict]:
+    """Read the recording and settle joint types, home (None: not given), nominal, offsets."""
     recording = read_recording(args.sources, units=args.units)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
@@ -134,7 +183,7 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     elif robot is not None:
         home = np.asarray(robot.home, dtype=float)
     else:
-        home = np.zeros(len(joint_types))
+        home = None  # the identification takes 0 and warns
 
     offsets = parse_tracked_offsets(args.tracked_offset)
     if not offsets:
@@ -142,14 +191,27 @@ def prepare(args: argparse.Namespace) -> tuple[Recording, str, np.ndarray, DHTab
     return recording, joint_types, home, nominal, offsets
 
 
-def render(ident: Identification, fmt: OutputFormat) -> str:
-    """The identification in the chosen format."""
+def render(
+    ident: Identification,
+    fmt: OutputFormat,
+    *,
+    dh_convention: DHConvention = "standard",
+    also: tuple[TableForm, ...] = (),
+) -> str:
+    """The identification in the chosen format, its table in ``dh_convention``."""
+    from dhscope.identify.forms import kinematic_forms, modified_comparison
+
     if fmt == "text":
-        return format_text(ident)
+        return format_text(ident, dh_convention=dh_convention, also=also)
     if fmt == "json":
-        return json.dumps(to_document(ident), indent=2) + "\n"
+        return json.dumps(to_document(ident, dh_convention=dh_convention), indent=2) + "\n"
     if fmt == "yaml":
-        return yaml.safe_dump(to_document(ident), sort_keys=False)
+        return yaml.safe_dump(to_document(ident, dh_convention=dh_convention), sort_keys=False)
+    if dh_convention == "modified":
+        forms = kinematic_forms(ident)
+        if fmt == "csv":
+            return table_csv(forms.modified)
+        return table_markdown(forms.modified, comparison=modified_comparison(ident)) + "\n"
     if fmt == "csv":
         return table_csv(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
@@ -194,7 +256,7 @@ def run(args: argparse.Namespace) -> int:
         ident = identify(
             recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
         )
-    text = render(ident, args.format)
+    text = render(ident, args.format, dh_convention=dh_convention_of(args), also=args.also)
     if args.output:
         args.output.write_text(text)
     else:

@@ -30,19 +30,12 @@ axis n, d_n = 0) and as Franka writes it (d_7 = 0, flange d = 0.107 m).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, get_args
+from typing import Literal
 
 import numpy as np
 
+from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
 from dhscope.identify.dh import DHRow, DHTable, wrap_angle
-
-DHConvention = Literal["standard", "modified"]
-"""How a DH table is written. ``standard``: Denavit-Hartenberg's own rows (a_i,
-alpha_i, d_i, theta_i), A_i = Rz Tz Tx Rx, frame i on axis i+1. ``modified``:
-Craig's rows (a_{i-1}, alpha_{i-1}, d_i, theta_i), A_i = Rx Tx Rz Tz, frame i on axis i."""
-
-DH_CONVENTIONS: tuple[DHConvention, ...] = get_args(DHConvention)
-"""The conventions, in menu order."""
 
 ZERO_TWIST = 1e-12
 """|alpha_n| under this (rad) is a last frame parallel to the previous one: its
@@ -228,6 +221,68 @@ def modified_to_standard(table: ModifiedTable) -> DHTable:
     return DHTable(tuple(rows), table.joint_types, base)
 
 
+def dh_table_in(
+    convention: DHConvention, rows: np.ndarray, joint_types: str, base: np.ndarray | None = None
+) -> DHTable:
+    """The standard table of rows written in ``convention`` (a robot file's ``dh``).
+
+    Args:
+        convention: How ``rows`` are written.
+        rows: (n, 4) a, alpha, d, theta; modified tables may have row n+1, the flange.
+        joint_types: R/P per joint.
+        base: World pose of frame 0.
+
+    Raises:
+        ValueError: a flange that no standard table holds (:func:`modified_to_standard`).
+    """
+    if convention == "modified":
+        return modified_to_standard(ModifiedTable.from_array(rows, joint_types, base))
+    return DHTable.from_array(rows, joint_types, base)
+
+
+CraigMotion = Literal["alpha", "a", "theta", "d"]
+"""The elementary motions of a modified row, in Craig's order (the order they apply)."""
+
+CRAIG_MOTIONS: tuple[CraigMotion, ...] = ("alpha", "a", "theta", "d")
+"""Motion k is played for phase in [k, k+1] (the standard stepper plays theta, d, a, alpha)."""
+
+
+def modified_motion_pose(
+    table: ModifiedTable, q: np.ndarray, step: int, phase: float
+) -> np.ndarray:
+    """(4, 4) pose of frame ``step - 1`` carried part way to frame ``step`` at ``q``.
+
+    Frame step-1 times Rx(s0 alpha) Tx(s1 a) Rz(s2 (theta + q)) Tz(s3 d), with s_k =
+    clip(phase - k, 0, 1): at phase 4 it is frame ``step`` of
+    :func:`modified_frame_poses`; step n+1 is the flange row. For a stepper showing
+    Craig's frames beside the standard ones.
+
+    Raises:
+        ValueError: ``step`` outside 1..n+1.
+    """
+    if not 1 <= step <= table.n + 1:
+        raise ValueError(f"step {step} outside 1..{table.n + 1}")
+    q = np.asarray(q, dtype=float)
+    frames = modified_frame_poses(table, q)
+    a, alpha, d, theta = (float(v) for v in table.with_flange()[step - 1])
+    if step <= table.n:
+        if table.joint_types[step - 1] == "R":
+            theta += float(q[step - 1])
+        else:
+            d += float(q[step - 1])
+    s = [min(max(phase - k, 0.0), 1.0) for k in range(4)]
+    pieces = modified_matrices(
+        [0.0, s[1] * a, 0.0, 0.0],
+        [s[0] * alpha, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, s[3] * d],
+        [0.0, 0.0, s[2] * theta, 0.0],
+    )  # Rx(alpha), Tx(a), Rz(theta), Tz(d)
+    out = frames[step - 1].copy()
+    for piece in pieces:
+        out = out @ piece
+    return out
+
+
 def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.ndarray:
     """(n+1, 4) table - reference, flange row last, angles wrapped (m, rad)."""
     diff = table.with_flange() - reference.with_flange()
@@ -237,17 +292,21 @@ def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.nd
 
 
 __all__ = [
+    "CRAIG_MOTIONS",
     "DH_CONVENTIONS",
     "ZERO_ROW",
     "ZERO_TWIST",
+    "CraigMotion",
     "DHConvention",
     "ModifiedRow",
     "ModifiedTable",
+    "dh_table_in",
     "modified_difference",
     "modified_end_pose",
     "modified_frame_poses",
     "modified_joint_transforms",
     "modified_matrices",
+    "modified_motion_pose",
     "modified_to_standard",
     "standard_to_modified",
 ]

@@ -696,7 +696,7 @@ def _solve(
         else:
             lam *= 10
             if lam > 1e8:
-                converged = np.abs(step).max() < 1e3 * STEP_TOLERANCE
+                converged = bool(np.abs(step).max() < 1e3 * STEP_TOLERANCE)
                 break
     return Solution(
         state=state,
