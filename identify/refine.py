@@ -22,9 +22,10 @@ so a million samples per joint cost a few passes of vector arithmetic.
 
 Gauge (what the geometry leaves free is held where the conventions put it):
 frame 0's position on axis 1 and its rotation about it; a parallel pair's alpha
-(exactly 0 or 180 deg) and d; an identical pair's a, alpha, d, theta; frame n's
-a, alpha, theta against frame n-1 and the tracked point's component along the last
-axis (its d is free). Whatever else the data leave undetermined (a prismatic axis's
+(exactly 0 or 180 deg) and d; an identical pair's a, alpha, d, theta (a nearly
+identical pair written as two lines: d, theta; and a after a prismatic joint); frame
+n's a, alpha, theta against frame n-1 and the tracked point's component along the last
+axis (its d is free); a prismatic joint's own tracked point along its axis. Whatever else the data leave undetermined (a prismatic axis's
 position) is found from the normal matrix's null space and held too. The
 ``identity`` base is held whole (it is the convention's assumption).
 
@@ -506,6 +507,7 @@ def gauge_layout(
     last_alpha: float = 0.0,
     hayati: Sequence[int] = (),
     tilted: Sequence[int] = (),
+    joint_types: str = "",
 ) -> Layout:
     """The parameters held by the conventions' gauge (see the module docstring).
 
@@ -519,6 +521,8 @@ def gauge_layout(
         hayati: Rows (0-based) whose alpha and beta are freed (Hayati's model).
         tilted: Parallel rows (0-based) whose alpha is freed (d still held): pairs
             whose tilt the data prove (the Hayati test), in the DH table.
+        joint_types: R/P per joint: a prismatic joint's axis has no measured position,
+            so a nearly identical pair after it also holds a (the placement rule's).
     """
     lay = Layout(n, tuple(own), np.zeros(6 + N_ROW * n + 3 + 3 * len(own), bool))
     held = lay.held
@@ -534,6 +538,13 @@ def gauge_layout(
         elif kind == "identical":
             for name in ("a", "alpha", "d", "theta"):
                 held[lay.row(i, name)] = True
+        elif kind == "near-identical":
+            # Two lines within the identical tolerance, written with their common
+            # normal: where it sits and points is noise; its a and alpha are not.
+            for name in ("d", "theta"):
+                held[lay.row(i, name)] = True
+            if joint_types[i : i + 1] == "P":
+                held[lay.row(i, "a")] = True
     last = n - 1
     for name in ("a", "alpha", "theta"):
         held[lay.row(last, name)] = True

@@ -22,7 +22,7 @@ from scipy.special import chdtrc
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.errors import GeometryError
 from dhscope.identify.fits import AxisFit
-from dhscope.identify.frames import FrameStep
+from dhscope.identify.frames import EXACTLY_IDENTICAL_ANGLE, MIN_NORMAL_LENGTH, FrameStep
 from dhscope.identify.hayati import HayatiChain, HayatiRow
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.refine import (
@@ -174,8 +174,28 @@ def _nearest_on_locus(fit: AxisFit, p: np.ndarray) -> np.ndarray:
     return foot + (radial / norm * fit.radius if norm > 0 else 0.0)
 
 
-def _kinds(frames: Sequence[FrameStep]) -> list[str]:
-    return [f.relation.kind if f.relation is not None else "skew" for f in frames[1:-1]]
+IDENTICAL_SLACK = 10.0
+"""A row counts as written identical (or parallel) when its alpha is within this many
+x frames.EXACTLY_IDENTICAL_ANGLE of 0 or 180 deg (rounding of the frames' algebra)."""
+
+
+def _kinds(frames: Sequence[FrameStep], table: DHTable) -> list[str]:
+    """How each pair's row was written, which is what the gauge follows: a pair
+    classified identical but nearly so is written by the frames as two lines (common
+    normal, or parallel), and then keeps its measured a and alpha: ``near-identical``
+    (its common normal's place and direction, d and theta, are rounding noise on
+    lines that close: held; a and alpha refined)."""
+    out = []
+    for f, row in zip(frames[1:-1], table.rows, strict=False):
+        kind = f.relation.kind if f.relation is not None else "skew"
+        if kind == "identical":
+            flat = abs(math.sin(row.alpha)) < IDENTICAL_SLACK * EXACTLY_IDENTICAL_ANGLE
+            if not flat:
+                kind = "near-identical"
+            elif abs(row.a) > MIN_NORMAL_LENGTH:
+                kind = "parallel"
+        out.append(kind)
+    return out
 
 
 def _exactly_parallel(state: ChainState, kinds: Sequence[str]) -> ChainState:
@@ -235,8 +255,15 @@ def _hayati(
         return None, []
     n = len(problem.joint_types)
     lay = gauge_layout(
-        n, kinds, own=own, base_held=base_held, last_alpha=float(dh.state.rows[-1, 1]), hayati=rows
+        n,
+        kinds,
+        own=own,
+        base_held=base_held,
+        last_alpha=float(dh.state.rows[-1, 1]),
+        hayati=rows,
+        joint_types=problem.joint_types,
     )
+    lay.held[lay.point :] |= dh.layout.held[lay.point :]  # the tracked points' holds
     start = _hayati_start(dh.state, rows)
     sol = solve(start, lay, problem, loss, dh.scale or None)
     unc = uncertainty(sol, problem, home, fk=False)
@@ -324,7 +351,7 @@ def refine_chain(
     p_home = home_point(fits, own)
     frame_n = frame_poses(table, home)[-1]
     t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
-    kinds = _kinds(frames)
+    kinds = _kinds(frames, table)
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
     state0 = _exactly_parallel(state_from_table(table, home, t0, own), kinds)
     for j in own:
@@ -332,7 +359,16 @@ def refine_chain(
         # nearest the shared one (its offset is what the user said, not its truth).
         own_world = _nearest_on_locus(fits[j], p_home)
         state0.own_points[j] = (np.linalg.inv(frame_n) @ np.append(own_world, 1.0))[:3]
-    lay = gauge_layout(n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]))
+    lay = gauge_layout(
+        n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]), joint_types=jt
+    )
+    poses = frame_poses(table, home)
+    for j in own:
+        if jt[j] == "P":
+            # A prismatic joint's own point slides along its axis unseen: hold the
+            # point's frame-n coordinate closest to that axis.
+            along = poses[-1][:3, :3].T @ poses[j][:3, 2]
+            lay.held[lay.own_point(j) + int(np.argmax(np.abs(along)))] = True
     sol = solve(state0, lay, problem, loss)
     if not np.isfinite(sol.normal.ssr):
         raise GeometryError("refinement diverged")
@@ -366,7 +402,9 @@ def refine_chain(
             base_held=base_held,
             last_alpha=float(state0.rows[-1, 1]),
             tilted=tilted,
+            joint_types=jt,
         )
+        lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
         sol = solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
         unc = uncertainty(sol, problem, home)
         refined = table_from_state(sol.state, jt, home)

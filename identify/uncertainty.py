@@ -129,6 +129,22 @@ def predicted_fk_error(
     return rms, p95
 
 
+def axis_direction_std(solution: Solution, joint_types: str, sigma: float) -> np.ndarray:
+    """(n,) each joint axis's direction uncertainty at the recording pose (rad): the
+    largest standard deviation of its tilt (the axis is z of frame j-1; a tilt is the
+    rotation twist's x and y in that frame), from the covariance at noise ``sigma``."""
+    from dhscope.identify.refine import joint_terms
+
+    layout = solution.layout
+    free = np.flatnonzero(layout.free)
+    cov = covariance_of(solution.normal, layout, sigma)
+    out = np.zeros(len(joint_types))
+    for j, jt in enumerate(joint_types):
+        tilt = joint_terms(solution.state, layout, j, jt).jac[3:5, free]
+        out[j] = math.sqrt(max(float(np.linalg.eigvalsh(tilt @ cov @ tilt.T)[-1]), 0.0))
+    return out
+
+
 def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray) -> list[str]:
     out = []
     for k, (name, s) in enumerate(zip(names, std, strict=True)):
@@ -222,6 +238,7 @@ __all__ = [
     "FK_CONFIGURATIONS",
     "STRONG_CORRELATION",
     "Uncertainty",
+    "axis_direction_std",
     "covariance_of",
     "predicted_fk_error",
     "random_configurations",

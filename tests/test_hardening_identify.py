@@ -177,7 +177,9 @@ def test_eq21_point_far_off_its_axis_is_warned():
     truth = DHTable.from_array(rows, "RRR", base)
     home = np.array([0.2, 0.3, 0.4])
     rec = sweep(truth, home, tracked_point_local(truth, home), samples=40)
-    ident = identify(rec, "RRR", resolve_conventions(intersection="paper"), home=home)
+    # The geometric frames are the subject (refinement would replace them by its own).
+    conv = resolve_conventions(intersection="paper", refine=False)
+    ident = identify(rec, "RRR", conv, home=home)
     (said,) = [w for w in ident.warnings if "eq. 21" in w]
     # Independent: the true axis 1 from the truth's frame 0 at home.
     z0 = frame_poses(truth, home)[0]
