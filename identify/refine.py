@@ -25,13 +25,13 @@ frame 0's position on axis 1 and its rotation about it; a parallel pair's alpha
 (exactly 0 or 180 deg) and d; an identical pair's a, alpha, d, theta (a nearly
 identical pair written as two lines: d, theta; and a after a prismatic joint); frame
 n's a, alpha, theta against frame n-1 and the tracked point's component along the last
-axis (its d is free); a prismatic joint's own tracked point along its axis. Whatever else the data leave undetermined (a prismatic axis's
-position) is found from the normal matrix's null space and held too. The
-``identity`` base is held whole (it is the convention's assumption).
+axis (its d is free); a prismatic joint's own tracked point along its axis. Whatever
+else the data leave undetermined is found from the normal matrix's null space and held
+too. The ``identity`` base is held whole (it is the convention's assumption).
 
-Hayati: rows of pairs taken as parallel get ``Ry(beta)`` after ``Rx(alpha)`` (the
-row transform of :mod:`identify.hayati` when present); the DH fit holds beta = 0
-and alpha; the Hayati fit frees both, d still held.
+Hayati: rows of pairs taken as parallel get ``Ry(beta)`` after ``Rx(alpha)``, with
+d = 0: identify.hayati's row, Rz(theta) Tx(a) Rx(alpha) Ry(beta) (tests check the two
+agree); the DH fit holds beta = 0 and alpha; the Hayati fit frees both.
 """
 
 from __future__ import annotations
