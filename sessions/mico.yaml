@@ -25,6 +25,8 @@ conventions:
   prismatic_axis: through-next
   copy_previous_x: false
   orthonormal_frames: true
+  refine: true
+  robust_loss: linear
 simulation:
   samples: 200
   noise_mm: 0.05

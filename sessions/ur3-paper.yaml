@@ -25,6 +25,8 @@ conventions:
   prismatic_axis: measured
   copy_previous_x: true
   orthonormal_frames: false
+  refine: false
+  robust_loss: linear
 simulation:
   samples: 200
   noise_mm: 0.05
