@@ -7,6 +7,7 @@ conventions. Nothing here compares the refinement with itself.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -29,6 +30,8 @@ from dhscope.identify.refine import (
     state_from_table,
 )
 from dhscope.identify.report import tracked_point
+from dhscope.identify.robots import load_robot
+from dhscope.identify.simulate import simulate
 from dhscope.identify.uncertainty import random_configurations
 from tests.synthetic import PUMA560, STANFORD, UR3, sweep, tracked_point_local
 
@@ -316,3 +319,26 @@ def test_prismatic_joint_with_its_own_tracked_point():
     assert ref is not None and ref.converged
     assert 3 in ref.own_points
     assert ref.residual_rms == pytest.approx(NOISE * FLOOR, rel=0.06)
+
+
+def test_cli_refine_flags_and_json_additions(tmp_path, capsys):
+    from dhscope.app.cli import main
+    from dhscope.identify.simulate import write_recording
+
+    rec = simulate(load_robot("ur3"), samples=60, noise=NOISE, seed=2)
+    write_recording(rec, tmp_path)
+    assert main(["identify", str(tmp_path), "--format", "json", "--robust", "huber"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    ref = doc["refinement"]
+    assert ref["loss"] == "huber" and ref["samples"] == 360 and ref["converged"] is True
+    assert ref["residual_rms"] == pytest.approx(NOISE * FLOOR, rel=0.15)
+    assert set(doc["dh"][0]["std"]) == {"a", "alpha", "d", "theta"}
+    assert doc["dh"][1]["std"]["d"] == 0.0  # a parallel pair's d is held
+    assert len(doc["tracked_point"]) == 3 and doc["predicted_fk_error"]["rms"] > 0
+    names = doc["correlation"]["parameters"]
+    assert len(doc["correlation"]["matrix"]) == len(names) and doc["condition_number"] > 1
+    assert main(["identify", str(tmp_path), "--format", "json", "--no-refine"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert "refinement" not in doc and len(doc["tracked_point"]) == 3
+    assert main(["identify", str(tmp_path), "--refine"]) == 0
+    assert "± a (mm)" in capsys.readouterr().out
