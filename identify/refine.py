@@ -249,35 +249,86 @@ class JointTerms:
     """(9, P): d(twist of F_j (6), v_j (3)) / d parameters."""
 
 
-def joint_terms(state: ChainState, layout: Layout, j: int, joint_type: str) -> JointTerms:
-    """F_j, v_j and their analytic derivatives with respect to every parameter."""
+@dataclass(frozen=True)
+class ChainCache:
+    """What every joint's terms share at one state: the factors' prefix products,
+    the suffix products applied to the tracked point, and the (factor, generator,
+    parameter) of every derivative."""
+
+    prefix: np.ndarray
+    """(K, 4, 4) prod(mats[: k + 1])."""
+    suffix: np.ndarray
+    """(K + 1, 4) prod(mats[k:]) . t (the shared tracked point)."""
+    mats: tuple[np.ndarray, ...]
+    factor: np.ndarray
+    """(E,) factor index of each derivative entry."""
+    gen: np.ndarray
+    """(E,) its generator (0-2 translations x, y, z; 3-5 rotations)."""
+    param: np.ndarray
+    """(E,) its parameter index."""
+
+
+def chain_cache(state: ChainState, layout: Layout) -> ChainCache:
+    """The shared products of a state (one pass over the factors)."""
     mats, gens = _factors(state, layout)
+    prefix = np.empty((len(mats), 4, 4))
+    prefix[0] = mats[0]
+    for k in range(1, len(mats)):
+        prefix[k] = prefix[k - 1] @ mats[k]
+    suffix = _suffix(mats, state.point)
+    entries = [(k, g, p) for k, gs in enumerate(gens) for p, g in gs]
+    factor, gen, param = (np.array(col, dtype=int) for col in zip(*entries, strict=True))
+    return ChainCache(prefix, suffix, tuple(mats), factor, gen, param)
+
+
+def _suffix(mats: Sequence[np.ndarray], point: np.ndarray) -> np.ndarray:
+    out = np.empty((len(mats) + 1, 4))
+    out[-1] = np.append(point, 1.0)
+    for k in range(len(mats) - 1, -1, -1):
+        out[k] = mats[k] @ out[k + 1]
+    return out
+
+
+def joint_terms(
+    state: ChainState,
+    layout: Layout,
+    j: int,
+    joint_type: str,
+    cache: ChainCache | None = None,
+) -> JointTerms:
+    """F_j, v_j and their analytic derivatives with respect to every parameter.
+
+    A derivative before the split is the adjoint of ``X = F_j^-1 prefix[k]`` applied
+    to the factor's generator (translation e_i: (R e_i, 0); rotation: (t x R e_i, R e_i));
+    one after it is ``prefix[s]^-1 prefix[k] . (G suffix[k+1])``. All entries at once.
+    """
+    c = chain_cache(state, layout) if cache is None else cache
     s = _split(j, joint_type)
-    prefix = [mats[0]]
-    for m in mats[1:]:
-        prefix.append(prefix[-1] @ m)
-    point = state.own_points.get(j, state.point)
-    suffix = [np.append(point, 1.0)]  # suffix[k] = prod(mats[K-k:]) . t
-    for m in reversed(mats):
-        suffix.append(m @ suffix[-1])
-    suffix.reverse()  # suffix[k] = prod(mats[k:]) . t
-    pose = prefix[s - 1]
+    suffix = c.suffix if j not in state.own_points else _suffix(c.mats, state.own_points[j])
+    pose = c.prefix[s - 1]
     pose_inv = _rigid_inv(pose)
-    split_inv = _rigid_inv(prefix[s])
+    split_inv = _rigid_inv(c.prefix[s])
     jac = np.zeros((9, layout.size))
-    for k in range(len(mats)):
-        if k < s:
-            x = pose_inv @ prefix[k]
-            x_inv = _rigid_inv(x)
-            for p, g in gens[k]:
-                jac[:6, p] = _vee(x @ _GEN[g] @ x_inv)
-        elif k > s:
-            left = split_inv @ prefix[k]
-            for p, g in gens[k]:
-                jac[6:, p] = (left @ (_GEN[g] @ suffix[k + 1]))[:3]
-    rot = (split_inv @ prefix[-1])[:3, :3]
-    col = layout.own_point(j) if j in layout.own else layout.point
-    jac[6:, col : col + 3] = rot
+    axis = c.gen % 3
+    rot = c.gen >= 3
+    before = c.factor < s
+    if before.any():
+        x = pose_inv @ c.prefix[c.factor[before]]
+        r, t = x[:, :3, :3], x[:, :3, 3]
+        col = r[np.arange(len(r)), :, axis[before]]
+        rb = rot[before][:, None]
+        jac[:3, c.param[before]] = np.where(rb, np.cross(t, col), col).T
+        jac[3:6, c.param[before]] = np.where(rb, col, 0.0).T
+    after = c.factor > s
+    if after.any():
+        left = (split_inv @ c.prefix[c.factor[after]])[:, :3, :3]
+        tail = suffix[c.factor[after] + 1, :3]
+        unit = np.eye(3)[axis[after]]
+        g = np.where(rot[after][:, None], np.cross(unit, tail), unit)
+        jac[6:, c.param[after]] = np.einsum("eij,ej->ie", left, g)
+    rot_n = (split_inv @ c.prefix[-1])[:3, :3]
+    col0 = layout.own_point(j) if j in layout.own else layout.point
+    jac[6:, col0 : col0 + 3] = rot_n
     local = suffix[s + 1][:3].copy()
     return JointTerms(pose, local, jac)
 
@@ -460,9 +511,11 @@ def normal_equations(
 ) -> Normal:
     """J^T W J and J^T W r of every sample's residuals, summed joint by joint."""
 
+    cache = chain_cache(state, layout)
+
     def one(j: int) -> tuple:
         jt = problem.joint_types[j]
-        terms = joint_terms(state, layout, j, jt)
+        terms = joint_terms(state, layout, j, jt, cache)
         h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
         return (terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, *rest)
 
