@@ -3,22 +3,25 @@
 Prints the DH table (text, JSON, YAML, CSV or Markdown). Everything it needs
 besides the points comes from options, from a ``recording.yaml`` or from a
 bundled robot (``--robot``); options win over both.
+
+The module's top level is imported to build the parser (``dhscope --help``): keep it
+free of numpy, scipy, pyarrow and yaml (``tests/test_cli.py`` checks it); ``run`` and
+its helpers import what the chosen path needs. Options are added group by group
+(:data:`ARGUMENT_GROUPS`): a feature adds its flags to a group, or a group of its own.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Literal
-
-import numpy as np
-import yaml
+from typing import TYPE_CHECKING, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
     conventions_from_args,
+    number,
     parse_home,
     parse_joint_types,
     parse_tracked_offsets,
@@ -30,78 +33,126 @@ from dhscope.identify.conventions import (
     TableForm,
     choices,
 )
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import table_csv, table_markdown
-from dhscope.identify.pipeline import Identification, identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording import Recording
-from dhscope.identify.report import format_text, to_document
-from dhscope.identify.robots import RobotModel, load_robot
-from dhscope.identify.urdf import load_chain, model_identification
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from dhscope.identify.dh import DHTable
+    from dhscope.identify.pipeline import Identification
+    from dhscope.identify.recording import Recording
+    from dhscope.identify.robots import RobotModel
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
+
+FORMAT_HELP = (
+    "text: the report for people (mm, deg; default); json, yaml: the whole identification "
+    "for tools (SI units, a units block); csv, markdown: the DH table alone"
+)
+
+
+def add_source_arguments(p: argparse.ArgumentParser) -> None:
+    """SOURCE and how to read it."""
+    p.add_argument(
+        "sources",
+        nargs="+",
+        metavar="SOURCE",
+        help="a folder of recordings (j1.csv..jN.csv), a recording.yaml, point files in "
+        "joint order, or one .urdf file (its exact model DH table)",
+    )
+    group = p.add_argument_group("reading the source")
+    group.add_argument(
+        "--units",
+        choices=["auto", "m", "mm"],
+        default="auto",
+        help="length unit of the files (auto decides from the magnitudes and says so)",
+    )
+    group.add_argument(
+        "--base-link",
+        metavar="LINK",
+        help="URDF source: first link of the chain (default: the root)",
+    )
+    group.add_argument(
+        "--end-link",
+        metavar="LINK",
+        help="URDF source: last link of the chain (default: the arm's tool end)",
+    )
+
+
+def add_robot_arguments(p: argparse.ArgumentParser) -> None:
+    """What the recording does not say: joint types, the recording pose, offsets, nominal."""
+    group = p.add_argument_group("the robot and its recording pose")
+    group.add_argument(
+        "--robot",
+        metavar="NAME",
+        help="bundled robot: joint types, initial positions, tracked offsets and nominal from it",
+    )
+    group.add_argument(
+        "--nominal",
+        metavar="NAME|FILE",
+        help="nominal DH (bundled robot or robot YAML): differences and kinematics deviation",
+    )
+    group.add_argument(
+        "--joint-types",
+        metavar="RRPR",
+        help="R/P per joint (default: recording.yaml or --robot, else all R)",
+    )
+    group.add_argument(
+        "--home",
+        metavar="Q1,Q2,...",
+        help="initial joint positions: degrees (R), metres (P), e.g. -23,31,-90,0,90,0",
+    )
+    group.add_argument(
+        "--tracked-offset",
+        action="append",
+        metavar="J:x,y,z",
+        help="subtract x,y,z (m, base frame) from joint J's points, e.g. 3:-0.1,0,0; repeatable",
+    )
+
+
+def add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """What is printed, and where."""
+    group = p.add_argument_group("output")
+    group.add_argument(
+        "--format",
+        choices=["text", "json", "yaml", "csv", "markdown"],
+        default="text",
+        help=FORMAT_HELP,
+    )
+    group.add_argument(
+        "-o", "--output", type=Path, metavar="FILE", help="write to FILE instead of stdout"
+    )
+
+
+def add_batch_arguments(p: argparse.ArgumentParser) -> None:
+    """Many recordings at once (a fleet, a test campaign): see :mod:`app.batch`."""
+    group = p.add_argument_group("many recordings at once")
+    group.add_argument(
+        "--batch",
+        action="store_true",
+        help="each SOURCE is a recording of its own: one JSON document per line, a failure "
+        'as {"source": ..., "error": ...}; exit status: the number of failures (at most 125)',
+    )
+    group.add_argument(
+        "--jobs",
+        type=number(integer=True, minimum=1),
+        default=1,
+        metavar="N",
+        help="--batch: identify on N processes (default 1)",
+    )
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the subcommand."""
     p = subparsers.add_parser(
         "identify",
-        help="identify DH parameters from recordings",
-        description="Identify standard DH parameters from one recording per joint.",
+        help="identify DH parameters from recordings (or a URDF's model DH)",
+        description="Identify standard DH parameters from one recording per joint, "
+        "or print the exact DH table of a URDF chain.",
     )
-    p.add_argument(
-        "sources",
-        nargs="+",
-        metavar="SOURCE",
-        help="a folder of recordings, a recording.yaml, or files in joint order",
-    )
-    p.add_argument(
-        "--robot",
-        help="bundled robot: joint types, initial positions, tracked offsets and nominal from it",
-    )
-    p.add_argument("--nominal", metavar="NAME|FILE", help="nominal DH: bundled robot or YAML file")
-    p.add_argument("--joint-types", help="R/P per joint, e.g. RRPR (default all R)")
-    p.add_argument(
-        "--home", help="initial joint positions: degrees (R), metres (P), e.g. 0,0,-90,0,90,0"
-    )
-    p.add_argument(
-        "--units",
-        choices=["auto", "m", "mm"],
-        default="auto",
-        help="length unit of the files (auto decides and says so)",
-    )
-    p.add_argument(
-        "--tracked-offset",
-        action="append",
-        metavar="J:x,y,z",
-        help="subtract x,y,z (m, base frame) from joint J's points; repeatable",
-    )
-    p.add_argument("--base-link", help="URDF source: first link of the chain")
-    p.add_argument("--end-link", help="URDF source: last link of the chain")
-    p.add_argument("--format", choices=["text", "json", "yaml", "csv", "markdown"], default="text")
-    p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
-    add_convention_arguments(p)
-    add_refinement_arguments(p)
-    add_form_arguments(p)
+    for add_group in ARGUMENT_GROUPS:
+        add_group(p)
     p.set_defaults(run=run)
-
-
-def add_refinement_arguments(parser: argparse.ArgumentParser) -> None:
-    """--refine/--no-refine and --robust (defaults from --preset: paper has no refinement)."""
-    group = parser.add_argument_group("refinement (maximum likelihood on every sample)")
-    group.add_argument(
-        "--refine",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="refine the whole chain on every sample after the geometric identification "
-        "(default: on; off under --preset paper)",
-    )
-    group.add_argument(
-        "--robust",
-        choices=choices("robust_loss"),
-        help="loss on each sample's residual (scale: 3 x the noise estimate; default linear)",
-    )
 
 
 def add_form_arguments(p: argparse.ArgumentParser) -> None:
@@ -136,6 +187,50 @@ def parse_sections(text: str) -> tuple[TableForm, ...]:
     return tuple(names)  # type: ignore[return-value]
 
 
+def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
+    """Tracker exports and continuous takes (:mod:`identify.formats`, :mod:`identify.segment`)."""
+    group = p.add_argument_group("tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy)")
+    group.add_argument(
+        "--marker", metavar="NAME", help="the marker or rigid body tracked (when several move)"
+    )
+    group.add_argument(
+        "--joint-log",
+        metavar="FILE",
+        type=Path,
+        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by",
+    )
+
+
+def add_refinement_arguments(p: argparse.ArgumentParser) -> None:
+    """--refine/--no-refine and --robust (defaults from --preset: paper has no refinement)."""
+    group = p.add_argument_group("refinement (maximum likelihood on every sample)")
+    group.add_argument(
+        "--refine",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="refine the whole chain on every sample after the geometric identification "
+        "(default: on; off under --preset paper)",
+    )
+    group.add_argument(
+        "--robust",
+        choices=choices("robust_loss"),
+        help="loss on each sample's residual (scale: 3 x the noise estimate; default linear)",
+    )
+
+
+ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
+    add_source_arguments,
+    add_tracker_arguments,
+    add_robot_arguments,
+    add_output_arguments,
+    add_batch_arguments,
+    add_convention_arguments,
+    add_refinement_arguments,
+    add_form_arguments,
+]
+"""The option groups of ``identify``, in help order."""
+
+
 def dh_convention_of(args: argparse.Namespace) -> DHConvention:
     """--dh, else the convention the nominal (or robot) file writes, else standard."""
     if getattr(args, "dh", None):
@@ -145,6 +240,8 @@ def dh_convention_of(args: argparse.Namespace) -> DHConvention:
 
 
 def _load_robot(name: str) -> RobotModel:
+    from dhscope.identify.robots import load_robot
+
     return load_robot(name)
 
 
@@ -152,7 +249,11 @@ def prepare(
     args: argparse.Namespace,
 ) -> tuple[Recording, str, np.ndarray | None, DHTable | None, dict]:
     """Read the recording and settle joint types, home (None: not given), nominal, offsets."""
-    recording = read_recording(args.sources, units=args.units)
+    import numpy as np
+
+    from dhscope.identify.readers import read_recording
+
+    recording = read_recording(args.sources, units=args.units, marker=args.marker)
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
 
@@ -165,6 +266,11 @@ def prepare(
         joint_types, origin = robot.joint_types, f"--robot {args.robot}"
     else:
         joint_types, origin = "R" * recording.n_joints, "--joint-types"
+    if args.joint_log is not None or (recording.n_joints == 1 and len(joint_types) > 1):
+        from dhscope.identify.segment import is_take, split_recording
+
+        if args.joint_log is not None or is_take(recording, joint_types):
+            recording, _ = split_recording(recording, joint_types, args.joint_log)
     if len(joint_types) != recording.n_joints:
         raise InputError(
             f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
@@ -202,11 +308,22 @@ def render(
     from dhscope.identify.forms import kinematic_forms, modified_comparison
 
     if fmt == "text":
+        from dhscope.identify.report import format_text
+
         return format_text(ident, dh_convention=dh_convention, also=also)
-    if fmt == "json":
-        return json.dumps(to_document(ident, dh_convention=dh_convention), indent=2) + "\n"
-    if fmt == "yaml":
-        return yaml.safe_dump(to_document(ident, dh_convention=dh_convention), sort_keys=False)
+    if fmt in ("json", "yaml"):
+        from dhscope.identify.report import to_document
+
+        doc = to_document(ident, dh_convention=dh_convention)
+        if fmt == "json":
+            import json
+
+            return json.dumps(doc, indent=2) + "\n"
+        import yaml
+
+        return yaml.safe_dump(doc, sort_keys=False)
+    from dhscope.identify.export import table_csv, table_markdown
+
     if dh_convention == "modified":
         forms = kinematic_forms(ident)
         if fmt == "csv":
@@ -224,12 +341,16 @@ def is_urdf(sources: list[str]) -> bool:
 
 def model_dh(args: argparse.Namespace) -> Identification:
     """The exact DH table of a URDF chain, through the same line geometry."""
+    from dhscope.identify.urdf import load_chain, model_identification
+
     ignored = [
         flag
         for flag, given in (
             ("--joint-types", args.joint_types),
             ("--tracked-offset", args.tracked_offset),
             ("--units", args.units != "auto"),
+            ("--marker", args.marker),
+            ("--joint-log", args.joint_log),
         )
         if given
     ]
@@ -246,16 +367,26 @@ def model_dh(args: argparse.Namespace) -> Identification:
     return model_identification(chain, conv, home=home, nominal=nominal)
 
 
+def identify_args(args: argparse.Namespace) -> Identification:
+    """The identification the options ask for (a URDF's model DH, or a recording's)."""
+    if is_urdf(args.sources):
+        return model_dh(args)
+    from dhscope.identify.pipeline import identify
+
+    recording, joint_types, home, nominal, offsets = prepare(args)
+    conv = conventions_from_args(args, has_nominal=nominal is not None)
+    return identify(
+        recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; InputError propagates to the CLI's one-line handler."""
-    if is_urdf(args.sources):
-        ident = model_dh(args)
-    else:
-        recording, joint_types, home, nominal, offsets = prepare(args)
-        conv = conventions_from_args(args, has_nominal=nominal is not None)
-        ident = identify(
-            recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
-        )
+    if args.batch:
+        from dhscope.app.batch import run_batch
+
+        return run_batch(args)
+    ident = identify_args(args)
     text = render(ident, args.format, dh_convention=dh_convention_of(args), also=args.also)
     if args.output:
         args.output.write_text(text)

@@ -12,11 +12,14 @@ import argparse
 import json
 import math
 import sys
+from typing import TYPE_CHECKING
 
+from dhscope.app.cmd_simulate import SHOWN_DEFAULT_SAMPLES
 from dhscope.app.options import add_convention_arguments, conventions_from_args
 from dhscope.identify.errors import InputError
-from dhscope.identify.plan import LENGTHEN, Plan
-from dhscope.identify.simulate import DEFAULT_SAMPLES
+
+if TYPE_CHECKING:  # the parser is built for --help without numpy: import on use
+    from dhscope.identify.plan import Plan
 
 MM = 1e-3
 """Metres per millimetre."""
@@ -44,8 +47,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--samples",
         type=int,
-        default=DEFAULT_SAMPLES,
-        help=f"samples per joint (default {DEFAULT_SAMPLES})",
+        default=SHOWN_DEFAULT_SAMPLES,
+        help=f"samples per joint (default {SHOWN_DEFAULT_SAMPLES})",
     )
     p.add_argument(
         "--ranges",
@@ -55,7 +58,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--base-link", help="URDF source: base link of the chain")
     p.add_argument("--end-link", help="URDF source: end link of the chain")
-    p.add_argument("--format", choices=["text", "json"], default="text")
+    p.add_argument(
+        "--format",
+        choices=["text", "json"],
+        default="text",
+        help="text (mm, deg) for people; json (SI) for tools",
+    )
     add_convention_arguments(p)
     p.set_defaults(run=run)
 
@@ -96,6 +104,8 @@ def _sweep(value: float, joint_type: str) -> str:
 
 
 def _text(result: Plan) -> str:
+    from dhscope.identify.plan import LENGTHEN
+
     unc = result.uncertainty
     lines = [
         f"Predicted for {result.samples} samples per joint at {result.noise * 1e3:g} mm "
@@ -137,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
     from dhscope.identify.plan import plan
     from dhscope.identify.simulate import resolve_source
 
+    if args.samples < 3:
+        raise InputError(f"must be 3 or more, not {args.samples}", "--samples")
     if not (math.isfinite(args.noise_mm) and args.noise_mm > 0):
         raise InputError(f"must be a positive number, not {args.noise_mm}", "--noise-mm")
     source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)

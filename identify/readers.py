@@ -45,6 +45,13 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.formats import (
+    is_tracker_file,
+    read_tracker_recording,
+    recording_from_tracker_uploads,
+    tracker_uploads,
+    with_pose_orientations,
+)
 from dhscope.identify.paths import confined
 from dhscope.identify.recording import JointRecording, LengthUnit, Recording
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
@@ -107,6 +114,10 @@ answer is usually within the first rows, so large arrays are rarely scanned whol
 NOTE_REPEATS_FROM: int = 2
 """Leading identical samples are noted from this many on (the robot had not moved yet)."""
 
+HEAD_BYTES: int = 65536
+"""Bytes decoded to find a header and the separator before Arrow parses the rest (the
+first data line must end within them, else the text path decides)."""
+
 SHOWN_TOKEN_CHARS: int = 40
 """Longest offending value quoted in full in an error message."""
 
@@ -151,6 +162,10 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
         RecordingError: For any input that is not a usable recording (see module doc).
     """
     _check_size(len(data), max_bytes, source)
+    if not isinstance(data, str):
+        fast = _arrow_points(data, source)
+        if fast is not None:
+            return fast
     raw: memoryview | None = None
     if isinstance(data, str):
         text = data
@@ -210,6 +225,44 @@ def leading_repeats(points: np.ndarray) -> int:
     first = points[0]
     index = _first_index(points, lambda block: (block != first).any(axis=1))
     return len(points) if index is None else index
+
+
+def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
+    """The common case at the speed of the parse alone: Arrow on the raw bytes, with only
+    the file's head decoded (to find a header and the separator). None when anything
+    is unusual; :func:`_parse_text` then reads the whole text and names any problem.
+
+    Equivalent to the text path whenever Arrow reads every field as a finite number:
+    such content is ASCII, without NUL, and its line ends are ones Arrow and the text
+    path count alike. Decoding 50 MB and scanning it for CR costs ~25 % of the parse.
+    """
+    view = memoryview(data)[len(_UTF8_BOM) if data.startswith(_UTF8_BOM) else 0 :]
+    head_bytes = bytes(view[:HEAD_BYTES])
+    cut = max(head_bytes.rfind(b"\n"), head_bytes.rfind(b"\r"))
+    if cut < 0 and len(view) > HEAD_BYTES:
+        return None  # no line end in the head: a huge first line (a flat list, garbage)
+    try:
+        head = head_bytes[: cut + 1 if len(view) > HEAD_BYTES else None].decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    has_cr = "\r" in head
+    first = _next_content_line(head, 0, 1, has_cr)
+    if first is None:
+        return None
+    start, end, line_no = first
+    if _is_header(head[start:end]):
+        first = _next_content_line(head, end, line_no, has_cr)
+        if first is None:
+            return None
+        start, end, line_no = first
+    separator = _separator(head[start:end])
+    n_columns = len(_fields(head[start:end], separator))
+    if separator is None or n_columns not in COLUMNS_TO_XYZ:
+        return None
+    table = _arrow_table(view, line_no - 1, separator, n_columns)
+    if table is None:
+        return None
+    return _points_from_table(table, source, line_no)
 
 
 def _decode(data: bytes, source: str) -> str:
@@ -357,17 +410,23 @@ def _fast_table(
 def _arrow_table(
     raw: memoryview, skip_lines: int, separator: str, n_columns: int
 ) -> np.ndarray | None:
-    """Parse with Apache Arrow's CSV reader: multi-threaded C++, ~4x numpy's loadtxt.
+    """Parse with Apache Arrow's CSV reader: C++, ~4x numpy's loadtxt, without the GIL.
 
     Used for single-character separators (Arrow has no "runs of spaces" mode).
     Anything unusual (a text column, an empty field, a ragged row) returns None,
     and the numpy and careful paths decide, so both give the same answers.
+
+    Arrow's own threads are not used (``use_threads=False``): its CPU thread pool torn
+    down at interpreter exit aborted 1-3 % of ``dhscope identify`` runs when three ran
+    at once ("terminate called without an active exception", exit 134; 2 of 150 runs,
+    then 0 of 600 without it). The files of a recording are parsed side by side on
+    :func:`_read_all`'s own pool instead, which keeps both cores busy.
     """
     try:
         table = pacsv.read_csv(
             pa.py_buffer(raw),
             read_options=pacsv.ReadOptions(
-                skip_rows=skip_lines, autogenerate_column_names=True, use_threads=True
+                skip_rows=skip_lines, autogenerate_column_names=True, use_threads=False
             ),
             parse_options=pacsv.ParseOptions(delimiter=separator, quote_char=False),
             # Every column as a double: Arrow's own inference would take 0x10 as an integer.
@@ -727,6 +786,7 @@ def read_recording(
     *,
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
 ) -> Recording:
     """Read a recording given as the CLI's SOURCE... arguments.
 
@@ -737,6 +797,7 @@ def read_recording(
         units: Unit of the point files (``auto`` decides; a ``units`` key in the yaml is
             used when this is ``auto``).
         max_bytes: Largest accepted point file, in bytes.
+        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body.
 
     Returns:
         The recording, points in metres.
@@ -769,6 +830,12 @@ def read_recording(
             raise RecordingError("a folder must be the only source given", str(source))
         if path.suffix.lower() in _YAML_SUFFIXES:
             raise RecordingError("a recording.yaml must be the only source given", str(source))
+    if any(is_tracker_file(s) for s in sources):  # Motive, Vicon, QTM, TRC, C3D, binary
+        return read_tracker_recording(
+            sources, units=units, marker=marker, max_bytes=max_bytes, decide=decide_units
+        )
+    if marker is not None:
+        raise RecordingError("--marker applies to tracker files (Motive, Vicon, ...)", "--marker")
     return _read_files([str(s) for s in sources], units, max_bytes, notes)
 
 
@@ -799,6 +866,13 @@ def recording_from_uploads(
     if not files:
         raise RecordingError("no files uploaded", "upload")
     names = [_upload_name(name) for name, _ in files]
+    if tracker_uploads(files):  # Motive, Vicon, QTM, TRC, C3D, binary
+        return recording_from_tracker_uploads(
+            [(n, c) for n, (_, c) in zip(names, files, strict=True)],
+            units=units,
+            max_bytes=max_bytes,
+            decide=decide_units,
+        )
     contents: dict[str, bytes] = {}
     for name, (_, content) in zip(names, files, strict=True):
         if name in contents:
@@ -837,15 +911,16 @@ def _read_files(
     if len(sources) > MAX_JOINTS:
         raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
     arrays = _read_all(sources, max_bytes)
-    return _assemble(arrays, sources, units, notes)
+    # 8-column pose files also carry the end effector's rotation: keep it.
+    return with_pose_orientations(_assemble(arrays, sources, units, notes))
 
 
 def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
     """Read point files, several at once when they are large.
 
-    Arrow parses without the GIL, so while one file is parsed the next one is read
-    and decoded. Errors are those of the first bad file in joint order, as in a
-    sequential read.
+    Arrow parses without the GIL, so the files are parsed side by side on this pool
+    (dhscope's own: Arrow's is not used, see :func:`_arrow_table`). Errors are those
+    of the first bad file in joint order, as in a sequential read.
     """
     sizes = [_size_or_zero(s) for s in sources]
     if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:

@@ -16,8 +16,6 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.special import chdtrc
 
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.errors import GeometryError
@@ -159,7 +157,41 @@ def home_point(fits: Sequence[AxisFit], skip: Sequence[int] = ()) -> np.ndarray:
     cand = np.concatenate(cands)
     cost = (_locus_residuals(cand, fits) ** 2).sum(axis=1)
     start = cand[int(np.argmin(cost))]
-    return least_squares(lambda p: _locus_residuals(p, fits), start, method="lm").x
+    return _polish(start, fits)
+
+
+POLISH_STEP = 1e-7
+"""Finite-difference step (m) of the 3-parameter polish of the first tracked point."""
+
+
+def _polish(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
+    """Gauss-Newton on the distances to every locus (3 unknowns: no scipy needed, which
+    keeps scipy out of a plain ``identify``'s imports)."""
+    p = np.asarray(p, float).copy()
+    for _ in range(50):
+        r = _locus_residuals(p, fits)
+        jac = np.empty((len(r), 3))
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = POLISH_STEP
+            jac[:, k] = (_locus_residuals(p + e, fits) - _locus_residuals(p - e, fits)) / (
+                2 * POLISH_STEP
+            )
+        step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        p += step
+        if np.abs(step).max() < 1e-13:
+            break
+    return p
+
+
+def chi2_sf(stat: float, dof: int) -> float:
+    """P(chi-square with an even ``dof`` > stat): exp(-x/2) sum_{i<dof/2} (x/2)^i / i!."""
+    half = 0.5 * stat
+    term, total = 1.0, 1.0
+    for i in range(1, dof // 2):
+        term *= half / i
+        total += term
+    return min(1.0, math.exp(-half) * total)
 
 
 def _nearest_on_locus(fit: AxisFit, p: np.ndarray) -> np.ndarray:
@@ -270,7 +302,7 @@ def _hayati(
     samples = problem.samples
     stat = max(dh.normal.ssr - sol.normal.ssr, 0.0) / max(unc.noise, 1e-300) ** 2
     dof = 2 * len(rows)
-    p_value = float(chdtrc(dof, stat))
+    p_value = chi2_sf(stat, dof)
     supported: Literal["dh", "hayati"] = "hayati" if p_value < HAYATI_SIGNIFICANCE else "dh"
     fk_rms, fk_max = _fk_difference(dh.state, sol.state, problem.joint_types, home)
     table_rows: list[HayatiRow | DHRow] = []
@@ -448,6 +480,7 @@ __all__ = [
     "HAYATI_SIGNIFICANCE",
     "HayatiRefinement",
     "Refinement",
+    "chi2_sf",
     "home_point",
     "refine_chain",
 ]

@@ -274,7 +274,8 @@ def test_robust_loss_counts_and_resists_outliers():
         pts = jr.points.copy()
         pick = rng.choice(len(pts), 3, replace=False)
         direction = rng.normal(0, 1, (3, 3))
-        pts[pick] += 3e-3 * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+        # 0.6 mm: 12 sigma, yet under the robust fits' 1 mm floor, so they reach the refinement.
+        pts[pick] += 0.6e-3 * direction / np.linalg.norm(direction, axis=1, keepdims=True)
         outliers += 3
         joints.append(type(jr)(pts, jr.source, jr.name))
     rec = type(rec)(tuple(joints))

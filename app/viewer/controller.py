@@ -31,7 +31,9 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from dhscope.app import session_dirs
 from dhscope.app.sessions import Session, embed_recording, load_session, save_session
+from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import SceneLayers
 from dhscope.app.viewer.panels import (
@@ -72,7 +74,6 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.diagnostics import (
     NEAR_PARALLEL_DIAGNOSE,
     PairDiagnosis,
-    diagnose,
     diagnosis_markdown,
     fmt_deg,
 )
@@ -316,11 +317,8 @@ class Controller:
             player.join(timeout=1.0)
 
     def session_names(self) -> list[str]:
-        """Session files in the sessions folder."""
-        folder = self._sessions_dir
-        if not folder.is_dir():
-            return []
-        return sorted(p.name for p in folder.iterdir() if p.suffix in (".yaml", ".yml"))
+        """Session files: the saved ones, then the shipped examples."""
+        return session_dirs.session_labels(self._sessions_dir)  # saved, then examples/
 
     # ------------------------------------------------------------------ one update
 
@@ -372,7 +370,7 @@ class Controller:
     def _diagnose(self, computed: Computed, view: ViewState) -> None:
         """The parallel-axis diagnosis of what was just drawn, sent as soon as it is ready."""
         try:
-            diags = diagnose(computed.ident)
+            diags = demo_cache.diagnose(computed.ident)
             text = diagnosis_markdown(diags)
         except Exception as exc:  # a bug there must not cost the tab its identification
             self.report_error("Internal error", exc)
@@ -514,7 +512,7 @@ class Controller:
             if cached is not None and cached.loaded is previous.loaded:
                 return cached
         try:
-            return self.compute(inputs, choice, previous)
+            return demo_cache.shared_compute(self.compute, inputs, choice, previous)
         except InputError as exc:
             changed_inputs = previous is None or previous.loaded.inputs is not inputs
             self.report_error("Not loaded" if changed_inputs else "Conventions not applied", exc)
@@ -796,7 +794,8 @@ class Controller:
             else:
                 if request.name not in self.session_names():
                     raise InputError("no such session in the sessions folder", request.name)
-                session = load_session(self._sessions_dir / request.name)
+                path = session_dirs.session_path(request.name, self._sessions_dir)
+                session = load_session(path)  # type: ignore[arg-type]  # a listed name
             inputs, choice = inputs_from_session(session)
         except InputError as exc:
             self.report_error("Session not loaded", exc)
