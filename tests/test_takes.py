@@ -282,9 +282,12 @@ def test_the_real_sawyers_pose_logs_use_orientation(faria_data):
     rec = read_recording(files)
     assert all(j.orientations is not None for j in rec.joints)
     home = np.asarray(robot.home)
-    with_rot = identify(rec, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    # The fits are the subject: the refinement fits positions only (it would bring both
+    # to the same position-only optimum).
+    conv = replace(RECOMMENDED, refine=False)
+    with_rot = identify(rec, robot.joint_types, conv, home=home, nominal=robot.dh)
     plain = Recording(joints=tuple(replace(j, orientations=None) for j in rec.joints))
-    without = identify(plain, robot.joint_types, RECOMMENDED, home=home, nominal=robot.dh)
+    without = identify(plain, robot.joint_types, conv, home=home, nominal=robot.dh)
     assert all(f.direction_source == "orientation" for f in with_rot.fits or ())
     # Closer to the datasheet's twists (0.33 deg -> 0.12 deg off at worst).
     worst = lambda i: float(np.abs(i.comparison.difference[:, 1]).max())  # noqa: E731
