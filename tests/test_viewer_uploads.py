@@ -47,8 +47,12 @@ class Uploader:
         self.session.client.add_notification = (  # type: ignore[method-assign]
             lambda title, body, **kw: self.notes.append((title, body))
         )
-        self.button = self.session.panels.recording_upload._impl.uuid
+        self.button = self.session.panels.source.recording_upload._impl.uuid
         self.states = self.session.client.gui._current_file_upload_states
+
+    def refusals(self) -> list[tuple[str, str]]:
+        """The refusals among the notifications (each upload also gets a "Receiving")."""
+        return [n for n in self.notes if n[0] == "Upload refused"]
 
     def send(self, message: _messages.Message) -> None:
         self.headless._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
@@ -78,8 +82,8 @@ def tab(viewer: ViewerApp) -> Iterator[Uploader]:
 def test_an_upload_announced_over_the_cap_is_never_buffered(tab: Uploader) -> None:
     transfer = tab.start("big.csv", 200 * 2**20, 400)
     tab.part(transfer, 0, b"0" * PART)
-    assert wait_for(lambda: tab.notes)
-    title, body = tab.notes[-1]
+    assert wait_for(lambda: tab.refusals())
+    title, body = tab.refusals()[-1]
     assert title == "Upload refused" and "big.csv" in body and "over the upload limit" in body
     assert transfer not in tab.states
 
@@ -88,8 +92,8 @@ def test_a_client_sending_more_than_it_announced_is_cut_off_and_dropped(tab: Upl
     transfer = tab.start("liar.csv", 1000, 1000)  # a small file in 1000 parts, it says
     for index in range(5):  # 2.5 MB of parts
         tab.part(transfer, index, b"1" * PART)
-    assert wait_for(lambda: tab.notes)
-    assert "liar.csv" in tab.notes[-1][1] and "dropped" in tab.notes[-1][1]
+    assert wait_for(lambda: tab.refusals())
+    assert "liar.csv" in tab.refusals()[-1][1] and "dropped" in tab.refusals()[-1][1]
     assert wait_for(lambda: transfer not in tab.states)
     assert not tab.states  # nothing of it is held
     assert tab.session.uploads.refused == 1
@@ -101,14 +105,15 @@ def test_parts_adding_up_over_the_cap_are_dropped_at_the_first_part_over(tab: Up
     tab.part(transfer, 1, b"2" * PART)
     assert wait_for(lambda: len(tab.states.get(transfer, {}).get("parts", {})) == 2)
     tab.part(transfer, 2, b"2" * 10)  # 10 bytes past both the cap and the announced size
-    assert wait_for(lambda: tab.notes) and transfer not in tab.states
+    assert wait_for(lambda: tab.refusals()) and transfer not in tab.states
 
 
 def test_too_many_uploads_at_once_drop_the_oldest(tab: Uploader) -> None:
     transfers = [tab.start(f"u{k}.csv", 100, 2) for k in range(MAX_UPLOADS_IN_FLIGHT + 1)]
     assert wait_for(lambda: transfers[-1] in tab.states)
     assert transfers[0] not in tab.states and len(tab.states) == MAX_UPLOADS_IN_FLIGHT
-    assert "u0.csv" in tab.notes[-1][1]
+    assert wait_for(lambda: tab.refusals())
+    assert "u0.csv" in tab.refusals()[-1][1]
 
 
 def test_an_honest_upload_under_the_cap_still_arrives(tab: Uploader, faria_data: Path) -> None:

@@ -30,6 +30,7 @@ from dhscope.app.viewer.sources import (
     resolve_source,
 )
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
+from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.uploads import UploadGuard
 from dhscope.identify.robots import bundled_robot_names
 
@@ -115,12 +116,15 @@ class ClientSession:
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.notices = UploadNotices(client)
+        """Notifications of uploads, in place of viser's."""
         self.controller = Controller(
             client,
             self.state,
             sessions_dir=config.sessions_dir,
             max_upload_bytes=config.max_upload_bytes,
             shared=shared,
+            notices=self.notices,
         )
         client.gui.configure_theme(
             show_share_button=False, brand_color=BRAND_COLOR, control_width=CONTROL_WIDTH
@@ -132,11 +136,18 @@ class ClientSession:
             robot_names=bundled_robot_names(),
             session_names=self.controller.session_names(),
         )
+        self.panels.wiring.transfer_of = self.notices.transfer_of
+        for button in (
+            self.panels.source.recording_upload,
+            self.panels.source.urdf_upload,
+            self.panels.session.session_upload,
+        ):
+            self.notices.watch(button)
         self.controller.attach(self.panels)
         self.uploads = UploadGuard(
             client,
             config.max_upload_bytes,
-            lambda title, body: client.add_notification(title, body, color="red"),
+            self.notices.refuse_dropped,
         )
         """The upload cap, enforced while the parts arrive."""
         self.controller.on_new_source = self._aim_camera
@@ -149,12 +160,8 @@ class ClientSession:
         if scale is None:
             return
         centre = (scale.lo + scale.hi) / 2
-        d = INITIAL_CAMERA_DISTANCE * scale.extent
-        camera = self.client.camera
-        camera.up_direction = (0.0, 0.0, 1.0)
-        # Position first: setting it moves look_at along (viser keeps the orientation).
-        camera.position = (centre[0] + 0.6 * d, centre[1] - 0.9 * d, centre[2] + 0.5 * d)
-        camera.look_at = tuple(centre)
+        # Framed left of the panel (a quarter of the canvas is under it).
+        self.controller.director.aim()
         size = GRID_EXTENTS * scale.extent
         self.client.scene.add_grid(
             "/dhscope_grid",

@@ -90,6 +90,9 @@ class LoadedSource:
     fits_cache: dict[tuple[str, ...], tuple[AxisFit, ...]] = field(default_factory=dict)
     """Fits of this recording by ``Conventions.fit_key()``: a convention change refits
     only when the fit key changes."""
+    warnings: tuple[str, ...] = ()
+    """What the user must know about the inputs (plain text), e.g. initial positions
+    assumed zero because nothing gave them."""
 
     @property
     def n(self) -> int:
@@ -202,6 +205,24 @@ def _joint_types(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain
     return types
 
 
+HOME_MISSING = (
+    "initial positions not given: 0 assumed for every joint. The table's theta (and d of "
+    "prismatic joints) is offset by the real ones: type them under Joints (deg, mm)"
+)
+"""Warning when nothing gives the joint values of the recording (a silent zero would
+shift every theta by the real initial position)."""
+
+
+def _home_given(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> bool:
+    """Something gives the initial positions (typed, recording.yaml, robot, URDF)."""
+    return (
+        inputs.home is not None
+        or bool(rec.meta)
+        or (robot is not None and len(robot.home) == n)
+        or (chain is not None and chain.n == n)
+    )
+
+
 def _home(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> np.ndarray:
     if inputs.home is not None:
         home = np.array(inputs.home, dtype=float)
@@ -265,6 +286,10 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
     joint_types = _joint_types(inputs, rec, robot, chain)
     home = _home(inputs, rec, robot, chain, len(joint_types))
+    home_given = _home_given(inputs, rec, robot, chain, len(joint_types))
+    warnings: list[str] = []
+    if not simulated and not home_given:
+        warnings.append(HOME_MISSING)
     if inputs.tracked_offsets is not None:
         offsets = {j: np.array(off, dtype=float) for j, off in inputs.tracked_offsets}
     elif simulated:
@@ -287,8 +312,17 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     else:
         nominal = robot.dh if robot is not None else None
     if nominal is not None and nominal.n != len(joint_types):
+        n = len(joint_types)
+        fits = [name for name in bundled_robot_names() if load_robot(name).dh.n == n]
+        which = (
+            f"{robot.name} has"
+            if robot is not None and inputs.nominal_robot is None
+            else ("the nominal has")
+        )
+        choose = ", ".join([*fits, "(none)"])
         raise InputError(
-            f"{len(joint_types)} recordings, but the nominal has {nominal.n} joints",
+            f"{n} recordings, but {which} {nominal.n} joints: its protocol does not apply; "
+            f"pick a robot with {n} joints or none ({choose})",
             "recordings",
         )
     if inputs.urdf_upload is not None:
@@ -317,10 +351,8 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         urdf_display=display,
         joint_names=tuple(names),
         limits=_limits(robot, chain, joint_types),
-        home_given=inputs.home is not None
-        or bool(rec.meta)
-        or (robot is not None and len(robot.home) == len(joint_types))
-        or (chain is not None and chain.n == len(joint_types)),
+        warnings=tuple(warnings),
+        home_given=home_given,
     )
 
 
@@ -383,6 +415,7 @@ def _is_session(path: Path) -> bool:
 
 __all__ = [
     "DEFAULT_MAX_UPLOAD_BYTES",
+    "HOME_MISSING",
     "LoadedSource",
     "inputs_from_session",
     "load_source",

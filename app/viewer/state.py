@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Literal
 
 from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
-from dhscope.app.viewer.layers import LAYER_NAMES, LayerName
+from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
 from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
@@ -42,6 +42,9 @@ class UploadedBytes:
     """File name as the browser gave it."""
     content: bytes
     """The file's bytes."""
+    transfer: str = field(default="", compare=False)
+    """viser's transfer id of the upload ("" when not known): the upload's notification
+    (:mod:`app.viewer.upload_notices`) is updated with what became of the file."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,11 @@ class Inputs:
     def has_recordings(self) -> bool:
         """Measured recordings are given (else the robot or URDF is simulated)."""
         return bool(self.uploads or self.embedded or self.recording_paths)
+
+    @property
+    def is_empty(self) -> bool:
+        """Nothing to identify: no robot, URDF nor recordings ("(none)" picked)."""
+        return not (self.robot or self.has_urdf or self.has_recordings)
 
     @property
     def has_urdf(self) -> bool:
@@ -153,8 +161,8 @@ class ConventionChoice:
 class ViewState:
     """What is shown, and how (no recomputation needed when only this changes)."""
 
-    layers: dict[str, bool] = field(default_factory=lambda: dict.fromkeys(LAYER_KEYS, True))
-    """Visibility per layer key."""
+    layers: dict[str, bool] = field(default_factory=preset_layers)
+    """Visibility per layer key (first view: the ``Inspect`` preset, strict normals off)."""
     q: tuple[float, ...] | None = None
     """Joint values of the drawn chains (rad, m); None: the recording pose (home)."""
     beside: bool = False
@@ -168,6 +176,12 @@ class ViewState:
     """Progress of the four elementary motions of the step, in [0, 4]."""
     playing: bool = False
     """The stepper plays on its own."""
+    speed: float = 1.0
+    """Play speed (1: each elementary motion takes 1.2 s)."""
+    normal_step: int | None = None
+    """The step whose parallel pair's normal was moved ("where the normal sits")."""
+    normal_offset: float = 0.0
+    """How far that normal was moved along the axes (m)."""
 
 
 @dataclass
@@ -178,6 +192,11 @@ class StagedRecordings:
     """Accepted files (each parsed alone), in upload order."""
     order: tuple[str, ...] = ()
     """File names in joint order (from the names; the user may edit it)."""
+    identify_as: str | None = None
+    """Bundled robot whose protocol (joint types, initial positions, nominal) goes with
+    the files once identified; None: none (joint types from the files, all R)."""
+    ignored: tuple[str, ...] = ()
+    """Members of the last zip that are not recordings (listed, not staged)."""
 
 
 @dataclass
@@ -197,7 +216,7 @@ class Requests:
     recording_uploads: list[UploadedBytes] = field(default_factory=list)
     """Recording files to check and stage."""
     apply_staged: bool = False
-    """Identify the staged recordings now (else when their count matches the joints)."""
+    """Identify the staged recordings now, as ``staged.identify_as``."""
     clear_staged: bool = False
     """Forget the staged recordings."""
     exports: list[ExportKind] = field(default_factory=list)
@@ -206,6 +225,8 @@ class Requests:
     """Save the session under this name (in the sessions folder)."""
     load: SessionLoad | None = None
     """Load this session."""
+    fit_view: bool = False
+    """Frame the whole robot (the Fit view button)."""
 
 
 @dataclass

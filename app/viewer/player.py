@@ -1,0 +1,84 @@
+"""The stepper's player: a thread that advances the step and phase while "Play" is on.
+
+It only writes :class:`~app.viewer.state.ViewState` (under the state's lock) and asks
+the controller to update, as a user moving the Motion slider would.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+from dhscope.app.viewer.state import SessionState
+from dhscope.app.viewer.stepper import MOTION_SECONDS, STEP_HOLD_SECONDS, Player
+from dhscope.identify.pipeline import Identification
+
+PLAY_INTERVAL = 1 / 30
+"""Seconds between animation frames while the stepper plays (30 fps)."""
+
+
+class StepPlayer:
+    """Plays the construction of one tab.
+
+    Args:
+        state: The tab's state.
+        step_count: The identification drawn now (None: nothing loaded); the
+            schedule of its motions (:class:`~app.viewer.stepper.Player`) skips those
+            of zero size.
+        request_update: The controller's update.
+        closed: Whether the tab is gone.
+    """
+
+    def __init__(
+        self,
+        state: SessionState,
+        step_count: Callable[[], Identification | None],
+        request_update: Callable[[], None],
+        closed: Callable[[], bool],
+    ) -> None:
+        self._state = state
+        self._count = step_count
+        self._update = request_update
+        self._closed = closed
+        self._thread: threading.Thread | None = None
+        self._player = Player()
+
+    def start(self) -> None:
+        """Play from the current step (no-op when already playing)."""
+        if self._thread is not None and self._thread.is_alive():
+            return
+        ident = self._count()
+        if ident is not None:
+            with self._state.lock:
+                step, phase = self._state.view.step, self._state.view.phase
+            if phase <= 0.0:
+                self._player.start(ident, step)
+        self._thread = threading.Thread(target=self._run, name="dhscope-stepper", daemon=True)
+        self._thread.start()
+
+    def join(self, timeout: float = 1.0) -> None:
+        """Wait for the thread to end (after ``playing`` went off or the tab closed)."""
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=timeout)
+
+    def _run(self) -> None:
+        last = time.perf_counter()
+        while True:
+            time.sleep(PLAY_INTERVAL)
+            now = time.perf_counter()
+            dt, last = now - last, now
+            ident = self._count()
+            with self._state.lock:
+                view = self._state.view
+                if self._closed() or not view.playing or ident is None:
+                    return
+                self._player.speed = view.speed
+                view.step, view.phase, view.playing = self._player.tick(
+                    ident, min(view.step, len(ident.axes)), view.phase, dt
+                )
+            self._update()
+
+
+__all__ = ["MOTION_SECONDS", "PLAY_INTERVAL", "STEP_HOLD_SECONDS", "StepPlayer"]
