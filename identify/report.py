@@ -17,9 +17,11 @@ from dhscope.identify.conventions import TABLE_FORMS, TableForm
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.forms import kinematic_forms, modified_comparison
 from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
 from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
+from dhscope.identify.refinement import Refinement, home_point
 
 Section = TableForm
 """Extra text-report sections (``--also``): a DH table in the other convention,
@@ -148,6 +150,11 @@ def to_document(
                 "rule": step.rule,
             }
         )
+    point = tracked_point(ident)
+    if point is not None:
+        doc["tracked_point"] = [float(v) for v in point]
+    if ident.refinement is not None:
+        _refinement_document(doc, ident.refinement, dh_convention)
     if ident.comparison is not None:
         comp = ident.comparison
         mod = modified_comparison(ident) if dh_convention == "modified" else None
@@ -166,6 +173,75 @@ def to_document(
         if mod is not None:
             doc["nominal"]["flange"] = _row(mod.nominal.flange)
     return doc
+
+
+def tracked_point(ident: Identification) -> np.ndarray | None:
+    """The tracked point in frame n (m): refined, else where the joints' loci meet."""
+    if ident.refinement is not None:
+        return ident.refinement.tracked_point
+    if not ident.fits:
+        return None
+    frame_n = frame_poses(ident.table, ident.home)[-1]
+    return (np.linalg.inv(frame_n) @ np.append(home_point(ident.fits), 1.0))[:3]
+
+
+def _refinement_document(
+    doc: dict[str, Any], ref: Refinement, dh_convention: DHConvention = "standard"
+) -> None:
+    """The issue-8 additions: dh[i].std, refinement, predicted_fk_error, correlation.
+
+    ``dh[i].std`` is the standard table's (a modified table's rows are other numbers).
+    """
+    unc = ref.uncertainty
+    if dh_convention == "standard":
+        for i, row in enumerate(doc["dh"], start=1):
+            row["std"] = ref.row_std(i)
+    block: dict[str, Any] = {
+        "residual_rms": ref.residual_rms,
+        "initial_residual_rms": ref.initial_residual_rms,
+        "residual_rms_joint": list(ref.residual_rms_joint),
+        "noise": unc.noise,
+        "noise_joint": list(unc.noise_joint),
+        "samples": ref.samples,
+        "iterations": ref.iterations,
+        "converged": bool(ref.converged),
+        "loss": ref.loss,
+        "scale": ref.scale,
+        "downweighted": ref.downweighted,
+        "held": list(ref.held),
+        "flags": list(unc.flags),
+        "fk_change": {"rms": ref.fk_change_rms, "max": ref.fk_change_max},
+        "initial_dh": [
+            {"a": r.a, "alpha": r.alpha, "d": r.d, "theta": r.theta} for r in ref.initial_table.rows
+        ],
+        "initial_tracked_point": [float(v) for v in ref.initial_tracked_point],
+        "base_std": {k: unc.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
+        "tracked_point_std": [unc.std_of(f"point.{c}") for c in "xyz"],
+    }
+    if ref.own_points:
+        block["tracked_points"] = {str(j): [float(v) for v in p] for j, p in ref.own_points.items()}
+    hay = ref.hayati
+    if hay is not None:
+        block["hayati"] = {
+            **hayati_document(hay.chain),
+            "residual_rms_dh": hay.residual_rms_dh,
+            "residual_rms_hayati": hay.residual_rms_hayati,
+            "chi2": hay.chi2,
+            "dof": hay.dof,
+            "p_value": hay.p_value,
+            "supported": hay.supported,
+            "fk_difference": {"rms": hay.fk_difference_rms, "max": hay.fk_difference_max},
+            "converged": bool(hay.converged),
+            "tracked_point": [float(v) for v in hay.tracked_point],
+            "std": [dict(s) for s in hay.std],
+        }
+    doc["refinement"] = block
+    doc["predicted_fk_error"] = {"rms": unc.fk_rms, "p95": unc.fk_p95}
+    doc["correlation"] = {
+        "parameters": list(unc.free_names),
+        "matrix": [[float(v) for v in row] for row in unc.correlation],
+    }
+    doc["condition_number"] = unc.condition_number
 
 
 def _shown(value: float) -> float:
@@ -219,7 +295,54 @@ def _modified_lines(ident: Identification) -> list[str]:
 def _standard_lines(ident: Identification) -> list[str]:
     table = ident.table
     lines = [f"Standard DH ({table.joint_types}), conventions: {ident.conventions.preset}", ""]
-    return lines + _table_lines(table)
+    rows = _table_lines(table)
+    ref = ident.refinement
+    if ref is None:
+        return lines + rows
+    rows[0] += "  ± a (mm)  ± alpha (deg)  ± d (mm)  ± theta (deg)"
+    for i in range(1, table.n + 1):
+        std = ref.row_std(i)
+        rows[i] += (
+            f"  {std['a'] * 1e3:8.4f}  {math.degrees(std['alpha']):13.4f}  "
+            f"{std['d'] * 1e3:8.4f}  {math.degrees(std['theta']):13.4f}"
+        )
+    return lines + rows + _refinement_text(ref)
+
+
+def _refinement_text(ref: Refinement) -> list[str]:
+    unc = ref.uncertainty
+    out = [
+        "(± one standard deviation; 0 where the conventions hold the parameter)",
+        "",
+        f"refinement ({ref.loss}, {ref.samples} samples, {ref.iterations} iterations"
+        f"{'' if ref.converged else ', NOT converged'}): residual RMS per coordinate "
+        f"{ref.initial_residual_rms * 1e3:.4f} -> {ref.residual_rms * 1e3:.4f} mm, "
+        f"noise {unc.noise * 1e3:.4f} mm",
+        "  per joint: " + ", ".join(f"{r * 1e3:.4f}" for r in ref.residual_rms_joint) + " mm",
+        f"  tracked point moved by the refinement: RMS {ref.fk_change_rms * 1e3:.4f} mm, "
+        f"max {ref.fk_change_max * 1e3:.4f} mm over random configurations",
+        f"  predicted FK error of the tracked point: RMS {unc.fk_rms * 1e3:.4f} mm, "
+        f"95 % {unc.fk_p95 * 1e3:.4f} mm; condition number {unc.condition_number:.1f}",
+    ]
+    if ref.loss != "linear":
+        out.append(
+            f"  robust scale {ref.scale * 1e3:.4f} mm: {ref.downweighted} samples down-weighted"
+        )
+    hay = ref.hayati
+    if hay is not None:
+        out.append(
+            f"  Hayati rows {', '.join(map(str, hay.rows))}: residual RMS "
+            f"{hay.residual_rms_dh * 1e3:.5f} (DH) vs {hay.residual_rms_hayati * 1e3:.5f} mm, "
+            f"chi-square {hay.chi2:.2f} ({hay.dof} dof, p = {hay.p_value:.3g}), FK difference "
+            f"RMS {hay.fk_difference_rms * 1e3:.4f} mm: the data support {hay.supported.upper()}"
+        )
+        for i in hay.rows:
+            r = hay.chain.rows[i - 1]
+            out.append(
+                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "  # type: ignore[union-attr]
+                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"  # type: ignore[union-attr]
+            )
+    return out
 
 
 def _hayati_lines(ident: Identification) -> list[str]:
@@ -358,4 +481,5 @@ __all__ = [
     "hayati_document",
     "poe_document",
     "to_document",
+    "tracked_point",
 ]
