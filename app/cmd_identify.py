@@ -26,7 +26,13 @@ from dhscope.app.options import (
     parse_joint_types,
     parse_tracked_offsets,
 )
-from dhscope.identify.conventions import DH_CONVENTIONS, TABLE_FORMS, DHConvention, TableForm
+from dhscope.identify.conventions import (
+    DH_CONVENTIONS,
+    TABLE_FORMS,
+    DHConvention,
+    TableForm,
+    choices,
+)
 from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:
@@ -195,6 +201,23 @@ def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_refinement_arguments(p: argparse.ArgumentParser) -> None:
+    """--refine/--no-refine and --robust (defaults from --preset: paper has no refinement)."""
+    group = p.add_argument_group("refinement (maximum likelihood on every sample)")
+    group.add_argument(
+        "--refine",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="refine the whole chain on every sample after the geometric identification "
+        "(default: on; off under --preset paper)",
+    )
+    group.add_argument(
+        "--robust",
+        choices=choices("robust_loss"),
+        help="loss on each sample's residual (scale: 3 x the noise estimate; default linear)",
+    )
+
+
 ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
     add_source_arguments,
     add_tracker_arguments,
@@ -202,6 +225,7 @@ ARGUMENT_GROUPS: list[Callable[[argparse.ArgumentParser], None]] = [
     add_output_arguments,
     add_batch_arguments,
     add_convention_arguments,
+    add_refinement_arguments,
     add_form_arguments,
 ]
 """The option groups of ``identify``, in help order."""

@@ -282,6 +282,7 @@ def heavy_imports(*args: str) -> tuple[list[str], subprocess.CompletedProcess[st
         ["identify", "--help"],
         ["simulate", "--help"],
         ["serve", "--help"],
+        ["plan", "--help"],
         ["identify"],  # SOURCE missing
         ["identify", "x", "--angle-tol", "-5"],
         ["identify", "x", "--format", "pdf"],
