@@ -39,6 +39,7 @@ from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
+from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
 from dhscope.app.viewer.panels import Panels
@@ -73,11 +74,12 @@ from dhscope.app.viewer.tables import (
 )
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
-from dhscope.app.viewer.tabs.tables import TablesText
+from dhscope.app.viewer.tabs.tables import TablesText, show_dh_switch
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown, table_markdown
+from dhscope.identify.export import escape_markdown
 from dhscope.identify.pipeline import Identification, apply_tracked_offsets
 
 log = logging.getLogger(__name__)
@@ -232,9 +234,11 @@ class Controller:
         """Session files in the sessions folder."""
         return self.files.names()
 
-    def export(self, kind: ExportKind, computed: Computed) -> tuple[str, bytes]:
+    def export(
+        self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
+    ) -> tuple[str, bytes]:
         """A download: file name and contents (see :meth:`SessionFiles.export`)."""
-        return self.files.export(kind, computed)
+        return self.files.export(kind, computed, convention)
 
     def _is_closed(self) -> bool:
         return self._closed
@@ -336,7 +340,7 @@ class Controller:
             self._diagnose(computed, view)
         self._score_change()
         for kind in requests.exports:
-            self._send_export(kind, computed)
+            self._send_export(kind, computed, view.dh)
         if requests.save is not None:
             self._save_session(requests.save, computed)
         if requests.fit_view:
@@ -597,13 +601,14 @@ class Controller:
             ),
             end_effector(ident, q, nominal_kind=nominal_kind).markdown(),
         )
-        dh = table_markdown(
-            ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
-        )
+        dh = dh_table_text(computed, view.dh, highlight=highlight)
         flash = self._flash
-        if flash is not None and flash[0] is ident and time.perf_counter() < flash[2]:
+        fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
+        if fresh and view.dh == "standard":  # the moved cells are standard cells
             dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
-        panels.tables.show_dh_table(dh)
+        with panels.wiring.syncing():
+            show_dh_switch(panels.tables.dh_switch, view.dh)
+        panels.tables.show_dh_table(dh, comparison_text(computed, view.dh))
         panels.step.show(
             count=step_count(ident),
             step=step,
@@ -667,9 +672,11 @@ class Controller:
         if self._panels is not None:
             self._panels.session.show_sessions(self.session_names())
 
-    def _send_export(self, kind: ExportKind, computed: Computed) -> None:
+    def _send_export(
+        self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
+    ) -> None:
         try:
-            name, data = self.files.export(kind, computed)
+            name, data = self.files.export(kind, computed, convention)
         except InputError as exc:
             self.report_error("Not exported", exc)
             return

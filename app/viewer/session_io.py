@@ -11,8 +11,10 @@ from pathlib import Path
 from dhscope.app import session_dirs
 from dhscope.app.sessions import Session, embed_recording, load_session, save_session
 from dhscope.app.viewer.compute import Computed
+from dhscope.app.viewer.dh_view import export_comparison, table_in
 from dhscope.app.viewer.sources import inputs_from_session
 from dhscope.app.viewer.state import ConventionChoice, ExportKind, Inputs, SessionLoad
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import rtb_snippet, table_csv, table_latex, table_markdown, table_yaml
 from dhscope.identify.urdf_export import dh_to_urdf
@@ -117,13 +119,16 @@ class SessionFiles:
         except OSError as exc:
             raise InputError(f"cannot write: {exc.strerror or exc}", "session") from None
 
-    def export(self, kind: ExportKind, computed: Computed) -> tuple[str, bytes]:
-        """A download: file name and contents.
+    def export(
+        self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
+    ) -> tuple[str, bytes]:
+        """A download: file name and contents, tables written in ``convention`` (the
+        URDF and the session are the same robot either way).
 
         Raises:
             InputError: The identification cannot be written in that format.
         """
-        loaded, table = computed.loaded, computed.ident.table
+        loaded, table = computed.loaded, table_in(computed, convention)
         robot = loaded.robot.name if loaded.robot else loaded.chain.name if loaded.chain else ""
         stem = safe_stem(robot or "identified")
         desc = f"Identified by dhscope from {robot or 'recordings'} ({computed.choice.preset})."
@@ -133,12 +138,12 @@ class SessionFiles:
             if kind == "csv":
                 return f"{stem}_dh.csv", table_csv(table).encode()
             if kind == "markdown":
-                text = table_markdown(table, comparison=computed.ident.comparison)
+                text = table_markdown(table, comparison=export_comparison(computed, convention))
                 return f"{stem}_dh.md", text.encode()
             if kind == "latex":
                 return f"{stem}_dh.tex", table_latex(table, caption=desc).encode()
             if kind == "urdf":
-                text = dh_to_urdf(table, name=f"{stem}_identified", limits=loaded.limits)
+                text = dh_to_urdf(computed.ident.table, name=f"{stem}_identified", limits=loaded.limits)
                 return f"{stem}_identified.urdf", text.encode()
             if kind == "rtb":
                 text = rtb_snippet(table, name=f"{stem}_identified", qlim=loaded.limits)

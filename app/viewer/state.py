@@ -15,7 +15,7 @@ from typing import Literal
 
 from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
 from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
-from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
+from dhscope.identify.conventions import Conventions, DHConvention, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
 ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"]
@@ -182,6 +182,10 @@ class ViewState:
     """The step whose parallel pair's normal was moved ("where the normal sits")."""
     normal_offset: float = 0.0
     """How far that normal was moved along the axes (m)."""
+    dh: DHConvention = "standard"
+    """How the DH table is written (the Standard / Modified switch of the Tables and
+    Step tabs): the table, the nominal comparison, the downloads and the stepper's
+    frames follow it. The identification is the same either way."""
 
 
 @dataclass

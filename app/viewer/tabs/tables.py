@@ -5,10 +5,44 @@ relations, warnings. Contents are markdown computed by the controller
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import viser
 
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
+
+DH_SWITCH_LABELS: dict[DHConvention, str] = {"standard": "Standard", "modified": "Modified"}
+"""The Standard / Modified switch's labels (Tables and Step tabs)."""
+
+
+def add_dh_switch(gui: viser.GuiApi, wiring: Wiring) -> viser.GuiInputHandle[str]:
+    """The Standard / Modified switch: records ``view.dh`` (the same field on every tab
+    that has one; :func:`show_dh_switch` keeps the others showing it). A dropdown, not
+    a button group: it shows which convention is in use."""
+    switch = gui.add_dropdown(
+        "DH convention",
+        tuple(DH_SWITCH_LABELS[c] for c in DH_CONVENTIONS),
+        initial_value=DH_SWITCH_LABELS["standard"],
+        hint="Standard DH (frame i on axis i+1) or Craig's modified DH (frame i on axis i): "
+        "the same robot, written two ways.",
+    )
+    by_label = {label: conv for conv, label in DH_SWITCH_LABELS.items()}
+
+    @wiring.wire(switch.on_update)
+    def _(event: Any) -> None:
+        convention = by_label.get(str(event.target.value))
+        if convention is not None:
+            wiring.edit(lambda s: setattr(s.view, "dh", convention))
+
+    return switch
+
+
+def show_dh_switch(switch: viser.GuiInputHandle[str], convention: DHConvention) -> None:
+    """Show ``convention`` on a switch (call inside ``Wiring.syncing()``)."""
+    label = DH_SWITCH_LABELS[convention]
+    if switch.value != label:
+        switch.value = label
 
 
 @dataclass(frozen=True)
@@ -39,6 +73,8 @@ class TablesTab:
 
     def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
         self._w = wiring
+        self.dh_switch = add_dh_switch(gui, wiring)
+        """Standard / Modified: how the table, comparison and downloads are written."""
         self.dh_table = gui.add_markdown("")
         with gui.add_folder("Comparison"):
             self.comparison_table = gui.add_markdown("")
@@ -58,9 +94,12 @@ class TablesTab:
             set_content(self.relations_table, text.relations)
             set_content(self.warnings, text.warnings)
 
-    def show_dh_table(self, dh: str) -> None:
-        """Replace the DH table alone (the stepper's highlighted row moved)."""
+    def show_dh_table(self, dh: str, comparison: str | None = None) -> None:
+        """Replace the DH table alone (the stepper's highlighted row moved), and the
+        comparison when given (the Standard / Modified switch moved)."""
         set_content(self.dh_table, dh)
+        if comparison is not None:
+            set_content(self.comparison_table, comparison or "_No nominal to compare with._")
 
 
-__all__ = ["TablesTab", "TablesText"]
+__all__ = ["DH_SWITCH_LABELS", "TablesTab", "TablesText", "add_dh_switch", "show_dh_switch"]
