@@ -38,8 +38,8 @@ import viser
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
-from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
+from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
 from dhscope.app.viewer.panels import Panels

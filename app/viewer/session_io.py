@@ -143,7 +143,9 @@ class SessionFiles:
             if kind == "latex":
                 return f"{stem}_dh.tex", table_latex(table, caption=desc).encode()
             if kind == "urdf":
-                text = dh_to_urdf(computed.ident.table, name=f"{stem}_identified", limits=loaded.limits)
+                text = dh_to_urdf(
+                    computed.ident.table, name=f"{stem}_identified", limits=loaded.limits
+                )
                 return f"{stem}_identified.urdf", text.encode()
             if kind == "rtb":
                 text = rtb_snippet(table, name=f"{stem}_identified", qlim=loaded.limits)
