@@ -7,6 +7,7 @@ back by :mod:`identify.robots` as a nominal.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,9 +17,20 @@ import yaml
 from test_viewer_wiring import Tab, click, open_tab
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
+from dhscope.app.viewer.modified_stepper import (
+    ModifiedPlayer,
+    modified_motion_sizes,
+    modified_step_count,
+)
+from dhscope.app.viewer.stepper import ZERO_MOTION
 from dhscope.identify.export import table_markdown
 from dhscope.identify.forms import describe_convention
-from dhscope.identify.modified import modified_difference, standard_to_modified
+from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.modified import (
+    modified_difference,
+    modified_frame_poses,
+    standard_to_modified,
+)
 from dhscope.identify.pipeline import compare_with_nominal
 from dhscope.identify.robots import read_robot_file
 
@@ -101,3 +113,90 @@ def test_standard_export_is_unchanged_by_default(tab: Tab) -> None:
     click(tab.panels.session.export_buttons["yaml"])
     doc = yaml.safe_load(dict(tab.downloads)["ur3_dh.yaml"])
     assert doc.get("convention", "standard") == "standard" and len(doc["dh"]) == 6
+
+
+# ----------------------------------------------------------------------------- Step tab
+
+LINE_TOL = 1e-9
+"""m: a modified frame's origin lies on its axis up to rounding (exact chain)."""
+
+
+def _rx(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def _tx(dist: float) -> np.ndarray:
+    out = np.eye(4)
+    out[0, 3] = dist
+    return out
+
+
+def _distance_to_axis(point: np.ndarray, axis) -> float:
+    rel = point - axis.point
+    return float(np.linalg.norm(rel - (rel @ axis.direction) * axis.direction))
+
+
+def test_step_tab_switch_builds_the_modified_frames_in_craigs_order(tab: Tab) -> None:
+    ident = tab.controller.computed.ident
+    n = ident.table.n
+    step_tab = tab.panels.step
+    step_tab.dh_switch.value = "Modified"
+    assert tab.panels.tables.dh_switch.value == "Modified"  # one field, both switches
+    step_tab.stepping.value = True
+    step_tab.step.value = 2
+    assert step_tab.step.max == n + 1  # frames 0..n and the flange row
+    assert "on axis 2" in step_tab.text.content
+    drawn = tab.controller.modified_stepper
+    assert drawn.handles and not tab.controller.stepper.handles  # one construction at a time
+
+    # Craig's order: after the first motion frame 1 has only twisted by alpha_1 about x1.
+    mod = standard_to_modified(ident.table)
+    frames = modified_frame_poses(mod, ident.home)
+    a1, alpha1 = ident.table.rows[0].a, ident.table.rows[0].alpha  # row 2's a_1, alpha_1
+    step_tab.phase.value = 1.0
+    np.testing.assert_allclose(drawn.moving_pose, frames[1] @ _rx(alpha1), atol=1e-12)
+    step_tab.phase.value = 2.0
+    np.testing.assert_allclose(drawn.moving_pose, frames[1] @ _rx(alpha1) @ _tx(a1), atol=1e-12)
+    step_tab.phase.value = 4.0
+    np.testing.assert_allclose(drawn.moving_pose, frames[2], atol=1e-12)
+    # Modified frame 2 is on axis 2 (the standard frame 2 is on axis 3).
+    assert _distance_to_axis(drawn.moving_pose[:3, 3], ident.axes[1]) < LINE_TOL
+    assert _distance_to_axis(ident.frames[2].origin, ident.axes[2]) < LINE_TOL
+
+    # Labels in the standard format, Craig's symbols and order.
+    step_tab.phase.value = 0.5
+    label = drawn.label_texts["moving"]  # merged with "frame 1": the origin has not moved
+    assert re.fullmatch(r"α2 \(1 of 4\): -?\d+\.\d of -?\d+\.\d deg / frame 1", label), label
+    step_tab.phase.value = 2.5
+    assert re.match(r"θ2 \(3 of 4\): ", drawn.label_texts["moving"])
+    assert "**▶ θ2" in step_tab.text.content or "**▶ turn θ2" in step_tab.text.content
+    # The flange step lands on the last frame, the standard frame n.
+    step_tab.step.value = n + 1
+    step_tab.phase.value = 4.0
+    standard_last = frame_poses(ident.table, ident.home)[n]  # the standard table's frame n
+    np.testing.assert_allclose(drawn.moving_pose, standard_last, atol=1e-9)
+    assert drawn.label_texts["moving"] == "frame F (goal)"  # landed: merged with the goal
+
+    step_tab.dh_switch.value = "Standard"
+    assert step_tab.step.max == n
+    assert tab.controller.stepper.handles and not drawn.handles
+    step_tab.phase.value = 0.5
+    assert re.match(r"θ\d \(1 of 4\): ", tab.controller.stepper.label_texts["moving"])
+
+
+def test_modified_player_plays_every_step_to_the_flange(tab: Tab) -> None:
+    ident = tab.controller.computed.ident
+    player = ModifiedPlayer()
+    player.start(ident, 0)
+    step, phase, playing, visited = 0, 0.0, True, set()
+    for _ in range(10_000):
+        step, phase, playing = player.tick(ident, step, phase, 0.25)
+        visited.add(step)
+        if not playing:
+            break
+    assert not playing and (step, phase) == (modified_step_count(ident) - 1, 4.0)
+    # Every step with a motion is played; a step is skipped only when nothing moves in it.
+    for k in range(1, modified_step_count(ident)):
+        moves = max(modified_motion_sizes(ident, k)) > ZERO_MOTION
+        assert (k in visited) or not moves

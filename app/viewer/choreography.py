@@ -99,10 +99,23 @@ class SceneDirector:
                 self._moving_until = time.monotonic() + 1.0
                 self.camera.move_to(view)
             self._stepper.show(ident, step, phase, view)
+            if not 0 < step < len(ident.axes):  # the modified construction has step n+1
+                return None
             rel = ident.frames[step].relation
-            if rel is not None and rel.kind == "parallel" and 0 < step < len(ident.axes):
+            if rel is not None and rel.kind == "parallel":
                 return self._stepper.set_normal_offset(ident, step, normal_offset or 0.0)
             return None
+
+    def use_stepper(self, stepper: FrameStepper) -> None:
+        """Drive ``stepper`` from now on (the Standard / Modified switch: either
+        construction, :mod:`app.viewer.modified_stepper`); the other one's drawing goes
+        and the next step shown is framed afresh."""
+        with self._lock:
+            if stepper is self._stepper:
+                return
+            self._stepper.remove()
+            self._stepper = stepper
+            self._framed = None
 
     def leave_step(self) -> None:
         """Teach mode off: the construction goes; the robot is framed again."""

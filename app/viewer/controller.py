@@ -42,6 +42,11 @@ from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
+from dhscope.app.viewer.modified_stepper import (
+    ModifiedStepper,
+    modified_step_blocks,
+    modified_step_count,
+)
 from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.readout import end_effector
@@ -143,6 +148,8 @@ class Controller:
         """The identification's scene layers."""
         self.stepper = FrameStepper(client.scene, f"{SCENE_ROOT}/stepper")
         """The step-by-step construction."""
+        self.modified_stepper = ModifiedStepper(client.scene, f"{SCENE_ROOT}/modified_stepper")
+        """The same construction in Craig's modified DH (the Step tab's switch)."""
         self.urdf_model = UrdfModelLayer(client, f"{SCENE_ROOT}/urdf")
         """The URDF model."""
         self.diagnosis_layer = DiagnosisLayer(client.scene, f"{SCENE_ROOT}/diagnosis")
@@ -521,10 +528,13 @@ class Controller:
         panels = self._panels
         ident, loaded = computed.ident, computed.loaded
         q = self._q(computed, view)
-        count = step_count(ident)
+        modified = view.dh == "modified"
+        count = modified_step_count(ident) if modified else step_count(ident)
         step = min(max(int(view.step), 0), count - 1)
         phase = min(max(float(view.phase), 0.0), PHASE_MAX)
         highlight = row_for_step(step) if view.stepping else None
+        if highlight is not None and highlight > ident.table.n:
+            highlight = None  # the modified flange row: no joint row to mark
         with self._client.atomic():
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
@@ -541,6 +551,7 @@ class Controller:
             if not np.array_equal(nominal.offset, offset):  # type: ignore[attr-defined]
                 nominal.offset = offset  # type: ignore[attr-defined]
             self.urdf_model.set_offset(offset)
+            self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
             if view.stepping:
                 offset = view.normal_offset if view.normal_step == step else None
                 self._shift = self.director.draw_step(ident, step, phase, offset)
@@ -609,15 +620,21 @@ class Controller:
         with panels.wiring.syncing():
             show_dh_switch(panels.tables.dh_switch, view.dh)
         panels.tables.show_dh_table(dh, comparison_text(computed, view.dh))
+        modified = view.dh == "modified"
         panels.step.show(
-            count=step_count(ident),
+            count=modified_step_count(ident) if modified else step_count(ident),
             step=step,
             phase=phase,
             stepping=view.stepping,
             playing=view.playing,
             text="",
         )
-        if view.stepping:
+        with panels.wiring.syncing():
+            show_dh_switch(panels.step.dh_switch, view.dh)
+        panels.step.show_convention(view.dh)
+        if view.stepping and modified:
+            panels.step.show_blocks(modified_step_blocks(ident, step, phase), None, step)
+        elif view.stepping:
             panels.step.show_blocks(self._step_blocks(ident, step, phase), self._shift, step)
         else:
             panels.step.show_blocks(None, None, step)

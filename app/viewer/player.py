@@ -10,6 +10,7 @@ import threading
 import time
 from collections.abc import Callable
 
+from dhscope.app.viewer.modified_stepper import ModifiedPlayer
 from dhscope.app.viewer.state import SessionState
 from dhscope.app.viewer.stepper import MOTION_SECONDS, STEP_HOLD_SECONDS, Player
 from dhscope.identify.pipeline import Identification
@@ -43,6 +44,11 @@ class StepPlayer:
         self._closed = closed
         self._thread: threading.Thread | None = None
         self._player = Player()
+        self._modified = ModifiedPlayer()
+        """Plays the modified construction (view.dh == "modified")."""
+
+    def _for(self, dh: str) -> Player:
+        return self._modified if dh == "modified" else self._player
 
     def start(self) -> None:
         """Play from the current step (no-op when already playing)."""
@@ -52,8 +58,9 @@ class StepPlayer:
         if ident is not None:
             with self._state.lock:
                 step, phase = self._state.view.step, self._state.view.phase
+                player = self._for(self._state.view.dh)
             if phase <= 0.0:
-                self._player.start(ident, step)
+                player.start(ident, step)
         self._thread = threading.Thread(target=self._run, name="dhscope-stepper", daemon=True)
         self._thread.start()
 
@@ -74,9 +81,11 @@ class StepPlayer:
                 view = self._state.view
                 if self._closed() or not view.playing or ident is None:
                     return
-                self._player.speed = view.speed
-                view.step, view.phase, view.playing = self._player.tick(
-                    ident, min(view.step, len(ident.axes)), view.phase, dt
+                player = self._for(view.dh)
+                player.speed = view.speed
+                last = player._count(ident) - 1
+                view.step, view.phase, view.playing = player.tick(
+                    ident, min(view.step, last), view.phase, dt
                 )
             self._update()
 

@@ -362,13 +362,21 @@ class Player:
 
     def start(self, ident: Identification, step: int) -> None:
         """Begin playing at ``step`` (held a moment when it has motions)."""
-        self._hold = STEP_HOLD_SECONDS if _next_motion(ident, step, 0.0) is not None else 0.0
+        self._hold = STEP_HOLD_SECONDS if self._next(ident, step, 0.0) is not None else 0.0
+
+    def _count(self, ident: Identification) -> int:
+        """Steps to play (a subclass plays another construction)."""
+        return step_count(ident)
+
+    def _next(self, ident: Identification, step: int, phase: float) -> float | None:
+        """Where the next motion of size > 0 starts (a subclass: other motions)."""
+        return _next_motion(ident, step, phase)
 
     def tick(
         self, ident: Identification, step: int, phase: float, dt: float
     ) -> tuple[int, float, bool]:
         """(step, phase, still playing) after ``dt`` seconds."""
-        count = step_count(ident)
+        count = self._count(ident)
         speed = max(self.speed, 1e-3)
         budget = dt * speed
         while True:
@@ -378,7 +386,7 @@ class Player:
                 budget -= used
                 if self._hold > 0:
                     return step, phase, True
-            start = _next_motion(ident, step, phase)
+            start = self._next(ident, step, phase)
             if start is None:  # nothing (more) moves here: on to the next step
                 if step + 1 >= count:
                     return step, PHASE_MAX, False

@@ -11,8 +11,11 @@ from typing import Any
 
 import viser
 
+from dhscope.app.viewer.modified_stepper import CRAIG_MARKS
 from dhscope.app.viewer.stepper import NormalShift, StepBlocks
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.app.viewer.tabs.tables import add_dh_switch
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.numbers import fmt_length
 
 PHASE_MAX = 4.0
@@ -23,6 +26,23 @@ PHASE_STEP = 0.05
 
 SPEEDS = (0.25, 4.0)
 """Play speed range (x): a quarter to four times the normal pace."""
+
+STANDARD_MARKS: tuple[tuple[float, str], ...] = (
+    (0.0, "θ"),
+    (1.0, "d"),
+    (2.0, "a"),
+    (3.0, "α"),
+    (4.0, "✓"),
+)
+"""The Motion slider's marks in standard DH (modified: ``CRAIG_MARKS``)."""
+
+MOTION_HINTS: dict[DHConvention, str] = {
+    "standard": "Frame i-1 onto frame i: rotate theta about z, slide d along z, "
+    "slide a along x, twist alpha about x.",
+    "modified": "Frame i-1 onto frame i (Craig): twist alpha about x, slide a along x, "
+    "rotate theta about the new z, slide d along it.",
+}
+"""The Motion slider's hint per convention."""
 
 NORMAL_STEP_MM = 1.0
 """Resolution of "where the normal sits" (mm)."""
@@ -39,6 +59,8 @@ class StepTab:
     def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
         self._w = wiring
         w = wiring
+        self.dh_switch = add_dh_switch(gui, wiring)
+        """Standard / Modified: which frames the construction builds."""
         self.stepping = gui.add_checkbox(
             "Show the construction", False, hint="Build the DH frames one at a time."
         )
@@ -52,10 +74,10 @@ class StepTab:
             max=PHASE_MAX,
             step=PHASE_STEP,
             initial_value=0.0,
-            marks=((0.0, "θ"), (1.0, "d"), (2.0, "a"), (3.0, "α"), (4.0, "✓")),
-            hint="Frame i-1 onto frame i: rotate theta about z, slide d along z, "
-            "slide a along x, twist alpha about x.",
+            marks=STANDARD_MARKS,
+            hint=MOTION_HINTS["standard"],
         )
+        self._convention: DHConvention = "standard"
         self.speed = gui.add_slider(
             "Speed",
             min=SPEEDS[0],
@@ -153,6 +175,14 @@ class StepTab:
                 self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
             if text:
                 set_content(self.text, text)
+
+    def show_convention(self, convention: DHConvention) -> None:
+        """The Motion slider's marks and hint in ``convention``'s order of motions."""
+        if convention == self._convention:
+            return
+        self._convention = convention
+        self.phase._marks = CRAIG_MARKS if convention == "modified" else STANDARD_MARKS  # type: ignore[attr-defined]
+        self.phase.hint = MOTION_HINTS[convention]
 
     def show_blocks(self, blocks: StepBlocks | None, shift: NormalShift | None, step: int) -> None:
         """The step's three blocks, its DH row, and "where the normal sits" (parallel pairs).
