@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +122,11 @@ LINE_TOL = 1e-9
 """m: a modified frame's origin lies on its axis up to rounding (exact chain)."""
 
 
+TABLE_FRAME_TOL = 2e-5
+"""m: the table's frames against the identified axes on the simulated UR3 (noise, the
+paper's rules leave frames a few um off exact DH frames: 5.8 um seen)."""
+
+
 def _rx(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
@@ -130,6 +136,12 @@ def _tx(dist: float) -> np.ndarray:
     out = np.eye(4)
     out[0, 3] = dist
     return out
+
+
+@dataclass(frozen=True)
+class Line:
+    point: np.ndarray
+    direction: np.ndarray
 
 
 def _distance_to_axis(point: np.ndarray, axis) -> float:
@@ -200,3 +212,59 @@ def test_modified_player_plays_every_step_to_the_flange(tab: Tab) -> None:
     for k in range(1, modified_step_count(ident)):
         moves = max(modified_motion_sizes(ident, k)) > ZERO_MOTION
         assert (k in visited) or not moves
+
+
+# ----------------------------------------------------------------------------- side by side
+
+
+def _disjoint(a, b) -> bool:
+    return min(a[2], b[2]) <= max(a[0], b[0]) or min(a[3], b[3]) <= max(a[1], b[1])
+
+
+def test_side_by_side_draws_both_conventions_frames_labelled_without_overlap(tab: Tab) -> None:
+    ident = tab.controller.computed.ident
+    n = ident.table.n
+    tab.panels.tables.side_by_side.value = True
+    layer = tab.controller.forms_layer
+    assert layer.has_content
+    assert not tab.controller.layers["frames"].visible  # its labels would say it twice
+    # Standard frame i on axis i+1, modified frame i on axis i: the same arm.
+    # Both from the table: its axis i+1 is z of its frame i. The table's frames sit within
+    # TABLE_FRAME_TOL of the identified axes (noisy simulated recording).
+    table_frames = frame_poses(ident.table, ident.home)
+    np.testing.assert_allclose(layer.standard_poses, table_frames, atol=1e-12)
+    for i in range(1, n):
+        assert _distance_to_axis(layer.standard_poses[i][:3, 3], ident.axes[i]) < TABLE_FRAME_TOL
+        table_axis = Line(table_frames[i - 1][:3, 3], table_frames[i - 1][:3, 2])
+        assert _distance_to_axis(layer.modified_poses[i][:3, 3], table_axis) < LINE_TOL
+        assert (
+            _distance_to_axis(layer.modified_poses[i][:3, 3], ident.axes[i - 1]) < TABLE_FRAME_TOL
+        )
+    np.testing.assert_allclose(layer.modified_poses[-1], layer.standard_poses[-1], atol=1e-9)
+    texts = {s.text for s in layer.label_specs()}
+    assert {"2 (std)", "2 (mod)", "F (mod)", f"{n} (std)"} <= texts
+
+    # One label board for axes and frames: every label placed, none overlapping.
+    board = tab.controller.director.labels
+    placed = board.placed
+    said = " / ".join(p.text for p in placed)
+    assert "2 (std)" in said and "2 (mod)" in said and "F (mod)" in said
+    rects = [p.rect for p in placed]
+    for k, a in enumerate(rects):
+        for b in rects[k + 1 :]:
+            assert _disjoint(a, b), said
+
+    # It follows the joint sliders, and goes while stepping and when switched off.
+    slider = tab.panels.layers.joint_sliders[0]
+    slider.value = slider.value + 30.0
+    q = np.array(tab.session.state.view.q)
+    mod = modified_frame_poses(standard_to_modified(ident.table), q)
+    np.testing.assert_allclose(layer.modified_poses, mod, atol=1e-12)
+    tab.panels.step.stepping.value = True
+    assert not layer.has_content
+    tab.panels.step.stepping.value = False
+    assert layer.has_content
+    tab.panels.tables.side_by_side.value = False
+    assert not layer.has_content and not layer.label_specs()
+    assert tab.controller.layers["frames"].visible
+    assert "2 (mod)" not in " / ".join(p.text for p in board.placed)

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
-from dhscope.app.viewer.labels import LabelBoard
+from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
 from dhscope.app.viewer.stepper import FrameStepper, NormalShift
 from dhscope.identify.pipeline import Identification
@@ -65,6 +66,9 @@ class SceneDirector:
         self._trailing: threading.Timer | None = None
         self.labels = LabelBoard(client.scene, "/dhscope/labels")
         """The axes' and frames' labels outside teach mode."""
+        self.extra_labels: Callable[[], list[LabelSpec]] = list
+        """More labels for that board (the side-by-side view's frames): one board, so
+        that no two labels overlap."""
         layers.set_draw_labels(False)
         client.camera.on_update(self._camera_moved)
 
@@ -166,7 +170,8 @@ class SceneDirector:
         key = tuple(np.round(points.ravel(), 6))
         with self._lock:
             if self._framed is None:
-                self.labels.set(self._layers.label_specs(), self.camera.view)
+                specs = [*self._layers.label_specs(), *self.extra_labels()]
+                self.labels.set(specs, self.camera.view)
             if key == self._robot_key:
                 return
             self._robot_key = key

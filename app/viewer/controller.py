@@ -41,6 +41,7 @@ from dhscope.app.viewer.compute import Computed, Computer
 from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
+from dhscope.app.viewer.forms_layer import FormsLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
 from dhscope.app.viewer.modified_stepper import (
     ModifiedStepper,
@@ -156,6 +157,9 @@ class Controller:
         """Strict common normals of near-parallel pairs."""
         self.director = SceneDirector(client, self.stepper, self.layers)
         """Camera and label choreography (teach-mode framing, fit view)."""
+        self.forms_layer = FormsLayer(client.scene, f"{SCENE_ROOT}/forms")
+        """The standard and modified frames side by side (Tables tab)."""
+        self.director.extra_labels = self.forms_layer.label_specs
         self._shift: NormalShift | None = None
         self._run_lock = threading.Lock()
         self._pending = False
@@ -367,6 +371,7 @@ class Controller:
             self.stepper.remove()
             self.urdf_model.remove()
             self.diagnosis_layer.remove()
+            self.forms_layer.remove()
             if panels is not None:
                 with self._state.lock:
                     staged = self._state.staged
@@ -425,6 +430,8 @@ class Controller:
         shown = dict(view.layers)
         if view.stepping:
             shown.update(dict.fromkeys(STEPPER_REPLACES, False))
+        elif view.side_by_side:
+            shown["frames"] = False  # the side-by-side view draws (and labels) them
         return shown
 
     def _draw_diagnosis(self, computed: Computed, view: ViewState) -> None:
@@ -551,6 +558,10 @@ class Controller:
             if not np.array_equal(nominal.offset, offset):  # type: ignore[attr-defined]
                 nominal.offset = offset  # type: ignore[attr-defined]
             self.urdf_model.set_offset(offset)
+            if view.side_by_side and not view.stepping:
+                self.forms_layer.update(ident, q)
+            else:
+                self.forms_layer.remove()
             self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
             if view.stepping:
                 offset = view.normal_offset if view.normal_step == step else None

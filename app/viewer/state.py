@@ -186,6 +186,9 @@ class ViewState:
     """How the DH table is written (the Standard / Modified switch of the Tables and
     Step tabs): the table, the nominal comparison, the downloads and the stepper's
     frames follow it. The identification is the same either way."""
+    side_by_side: bool = False
+    """The standard and the modified frames are drawn together (:mod:`app.viewer.forms_layer`;
+    not while stepping: the construction draws its own frames)."""
 
 
 @dataclass

@@ -75,6 +75,19 @@ class TablesTab:
         self._w = wiring
         self.dh_switch = add_dh_switch(gui, wiring)
         """Standard / Modified: how the table, comparison and downloads are written."""
+        self.side_by_side = gui.add_checkbox(
+            "Both conventions' frames",
+            False,
+            hint="Draw the standard frames (blue origins, frame i on axis i+1) and the "
+            "modified frames (orange origins, frame i on axis i) of the same arm together.",
+        )
+        """The side-by-side view of the two conventions in the scene."""
+
+        @wiring.wire(self.side_by_side.on_update)
+        def _(event: Any) -> None:
+            on = bool(event.target.value)
+            wiring.edit(lambda s: setattr(s.view, "side_by_side", on))
+
         self.dh_table = gui.add_markdown("")
         with gui.add_folder("Comparison"):
             self.comparison_table = gui.add_markdown("")
