@@ -1,0 +1,69 @@
+"""The side-by-side view of the two DH conventions in a real browser (1400x900).
+
+The Tables tab's Standard / Modified switch and "Both conventions' frames" are
+driven through the page; the labels the page draws ("2 (std)" near axis 3, "2
+(mod)" on axis 2...) must all be there and none may overlap (rectangles measured in
+the page, as in test_teach). Screenshot: ``test-artifacts/forms_side_by_side.png``.
+"""
+
+from __future__ import annotations
+
+import pytest
+from viewer_clients import wait_for
+
+from tests.browser.test_browser import choose, open_tab, shot
+from tests.browser.test_teach import (  # noqa: F401  (fixtures)
+    app,
+    browser,
+    measure,
+    open_page,
+    overlaps,
+    panel_left,
+    settle,
+)
+
+pytestmark = pytest.mark.browser
+
+UNCLUTTERED = ("Raw points", "Fitted circles / lines", "Common normals")
+"""Layers switched off for the picture: the frames are the lesson."""
+
+
+def show_side_by_side(page, session) -> None:
+    """Through the page: the frames' lesson uncluttered, the whole robot framed, the
+    table in modified DH, both conventions' frames drawn (the README's picture too)."""
+    open_tab(page, "View")
+    for label in UNCLUTTERED:
+        page.get_by_role("checkbox", name=label).uncheck()
+    assert wait_for(lambda: not session.state.view.layers["points"])
+    page.get_by_role("button", name="Fit view").click()
+    open_tab(page, "Tables")
+    choose(page, session.panels.tables.dh_switch, "Modified")
+    assert wait_for(lambda: session.state.view.dh == "modified")
+    page.get_by_text("a_{i-1} (mm)").first.wait_for()  # the modified table's header
+    page.get_by_role("checkbox", name="Both conventions' frames").check()
+    assert wait_for(lambda: session.controller.forms_layer.has_content)
+    page.mouse.move(10, 890)  # no tooltip over the panel
+
+
+def test_side_by_side_labels_are_all_there_and_never_overlap(browser, app) -> None:  # noqa: F811
+    page, session = open_page(browser, app)
+    try:
+        show_side_by_side(page, session)
+        settle(page)
+        ident = session.controller.computed.ident
+        n = ident.table.n
+        layer = session.controller.forms_layer
+        origins = [p[:3, 3] for p in (*layer.standard_poses, *layer.modified_poses)]
+        got = measure(page, session, origins)
+        texts = " / ".join(lab["text"] for lab in got["labels"])
+        for want in ("2 (std)", "2 (mod)", "F (mod)", f"{n - 1} (std)", "1 (mod)"):
+            assert want in texts, texts
+        assert overlaps(got["labels"]) == [], texts
+        left = panel_left(page)
+        x0, y0, _, y1 = got["canvas"]
+        for lab in got["labels"]:
+            r = lab["rect"]
+            assert r[0] >= x0 and r[2] <= left and r[1] >= y0 and r[3] <= y1, lab
+        shot(page, "forms_side_by_side")
+    finally:
+        page.close()
