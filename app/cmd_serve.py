@@ -13,6 +13,7 @@ import threading
 from pathlib import Path
 
 from dhscope.app.options import number
+from dhscope.identify.conventions import DH_CONVENTIONS
 
 DEFAULT_MAX_UPLOAD_MB = 50
 """Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
@@ -64,6 +65,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         type=number("MB", positive=True),
         default=DEFAULT_MAX_UPLOAD_MB,
         help=f"largest accepted upload in MB (default {DEFAULT_MAX_UPLOAD_MB})",
+    )
+    p.add_argument(
+        "--dh",
+        choices=list(DH_CONVENTIONS),
+        default="standard",
+        help="DH convention the Tables and Step tabs open in (each tab can switch; "
+        "default standard)",
     )
     p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
     p.set_defaults(run=run)
@@ -117,6 +125,7 @@ def run(
         sessions_dir=sessions_dir,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         verbose=args.verbose,
+        dh=args.dh,
     )
     viewer = ViewerApp(config)
     viewer.start()

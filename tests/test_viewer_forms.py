@@ -268,3 +268,51 @@ def test_side_by_side_draws_both_conventions_frames_labelled_without_overlap(tab
     assert not layer.has_content and not layer.label_specs()
     assert tab.controller.layers["frames"].visible
     assert "2 (mod)" not in " / ".join(p.text for p in board.placed)
+
+
+# ----------------------------------------------------------------------------- --dh
+
+
+def test_serve_dh_modified_opens_every_tab_in_modified(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    from dhscope.app import cmd_serve
+    from dhscope.app.cli import build_parser
+    from dhscope.app.viewer import app as app_module
+
+    with pytest.raises(SystemExit) as bad:
+        build_parser().parse_args(["serve", "--dh", "craig"])
+    assert bad.value.code == 2
+    args = build_parser().parse_args(
+        ["serve", "--dh", "modified", "--port", "0", "--sessions-dir", str(tmp_path)]
+    )
+    apps: list[ViewerApp] = []
+
+    class Recorder(app_module.ViewerApp):
+        def __init__(self, config: ServeConfig) -> None:
+            super().__init__(config)
+            apps.append(self)
+
+    monkeypatch.setattr(app_module, "ViewerApp", Recorder)
+    ready, stop = threading.Event(), threading.Event()
+    thread = threading.Thread(
+        target=cmd_serve.run, args=(args,), kwargs={"ready": ready, "stop": stop}, daemon=True
+    )
+    thread.start()
+    try:
+        assert ready.wait(60), "the server did not start"
+        t = open_tab(apps[0])
+        try:
+            assert t.session.state.view.dh == "modified"
+            assert t.panels.tables.dh_switch.value == "Modified"
+            assert t.panels.step.dh_switch.value == "Modified"
+            assert _rows(t.panels.tables.dh_table.content)[-1].startswith("| F ")
+            t.panels.tables.dh_switch.value = "Standard"  # still a switch
+            assert not _rows(t.panels.tables.dh_table.content)[-1].startswith("| F ")
+        finally:
+            t.headless.close()
+    finally:
+        stop.set()
+        thread.join(10)

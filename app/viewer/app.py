@@ -32,6 +32,7 @@ from dhscope.app.viewer.sources import (
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.uploads import UploadGuard
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,8 @@ class ServeConfig:
     """Largest accepted upload."""
     verbose: bool = False
     """Let viser print its own connection messages."""
+    dh: DHConvention = "standard"
+    """The DH convention every new tab opens in (``--dh``; the Standard / Modified switch)."""
 
 
 class ClientSession:
@@ -116,6 +119,7 @@ class ClientSession:
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.state.view.dh = config.dh
         self.notices = UploadNotices(client)
         """Notifications of uploads, in place of viser's."""
         self.controller = Controller(

@@ -5,11 +5,13 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
     python tests/browser/make_screenshots.py
 
-Three pictures, each of the demo as a newcomer opens it (1400x900):
+Four pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
   viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
+  viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
+                          drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ sys.path.insert(0, str(REPO / "tests"))
 from viewer_clients import wait_for  # noqa: E402
 
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp  # noqa: E402
+from tests.browser.test_forms_view import show_side_by_side  # noqa: E402
 
 DOCS = REPO / "docs"
 KUKA = REPO.parent / "shared" / "data" / "faria2019" / "KUKA"
@@ -124,10 +127,21 @@ def main() -> int:
             time.sleep(1.0)
             page.screenshot(path=str(DOCS / "viewer-upload.png"))
             page.close()
+
+            page, session = open_demo(browser, app)
+            show_side_by_side(page, session)  # the browser test's view, exactly
+            time.sleep(SETTLE_S)
+            page.screenshot(path=str(DOCS / "viewer-conventions.png"))
+            page.close()
         finally:
             browser.close()
             app.stop()
-    for name in ("viewer-teach.png", "viewer-diagnostics.png", "viewer-upload.png"):
+    for name in (
+        "viewer-teach.png",
+        "viewer-diagnostics.png",
+        "viewer-upload.png",
+        "viewer-conventions.png",
+    ):
         print(DOCS / name)
     return 0
 
