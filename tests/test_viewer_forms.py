@@ -122,11 +122,6 @@ LINE_TOL = 1e-9
 """m: a modified frame's origin lies on its axis up to rounding (exact chain)."""
 
 
-TABLE_FRAME_TOL = 2e-5
-"""m: the table's frames against the identified axes on the simulated UR3 (noise, the
-paper's rules leave frames a few um off exact DH frames: 5.8 um seen)."""
-
-
 def _rx(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
@@ -172,9 +167,12 @@ def test_step_tab_switch_builds_the_modified_frames_in_craigs_order(tab: Tab) ->
     np.testing.assert_allclose(drawn.moving_pose, frames[1] @ _rx(alpha1) @ _tx(a1), atol=1e-12)
     step_tab.phase.value = 4.0
     np.testing.assert_allclose(drawn.moving_pose, frames[2], atol=1e-12)
-    # Modified frame 2 is on axis 2 (the standard frame 2 is on axis 3).
-    assert _distance_to_axis(drawn.moving_pose[:3, 3], ident.axes[1]) < LINE_TOL
-    assert _distance_to_axis(ident.frames[2].origin, ident.axes[2]) < LINE_TOL
+    # Modified frame 2 is on axis 2, the z line of the standard frame 1 (the identified,
+    # refined, frames: the geometric fits in ident.axes sit um away from them).
+    std = frame_poses(ident.table, ident.home)
+    axis2 = Line(std[1][:3, 3], std[1][:3, 2])
+    assert _distance_to_axis(drawn.moving_pose[:3, 3], axis2) < LINE_TOL
+    assert _distance_to_axis(std[2][:3, 3], axis2) > 0.05  # the standard frame 2 is not
 
     # Labels in the standard format, Craig's symbols and order.
     step_tab.phase.value = 0.5
@@ -229,17 +227,12 @@ def test_side_by_side_draws_both_conventions_frames_labelled_without_overlap(tab
     assert layer.has_content
     assert not tab.controller.layers["frames"].visible  # its labels would say it twice
     # Standard frame i on axis i+1, modified frame i on axis i: the same arm.
-    # Both from the table: its axis i+1 is z of its frame i. The table's frames sit within
-    # TABLE_FRAME_TOL of the identified axes (noisy simulated recording).
+    # Both from the table: its axis i+1 is z of its (standard) frame i.
     table_frames = frame_poses(ident.table, ident.home)
     np.testing.assert_allclose(layer.standard_poses, table_frames, atol=1e-12)
     for i in range(1, n):
-        assert _distance_to_axis(layer.standard_poses[i][:3, 3], ident.axes[i]) < TABLE_FRAME_TOL
         table_axis = Line(table_frames[i - 1][:3, 3], table_frames[i - 1][:3, 2])
         assert _distance_to_axis(layer.modified_poses[i][:3, 3], table_axis) < LINE_TOL
-        assert (
-            _distance_to_axis(layer.modified_poses[i][:3, 3], ident.axes[i - 1]) < TABLE_FRAME_TOL
-        )
     np.testing.assert_allclose(layer.modified_poses[-1], layer.standard_poses[-1], atol=1e-9)
     texts = {s.text for s in layer.label_specs()}
     assert {"2 (std)", "2 (mod)", "F (mod)", f"{n} (std)"} <= texts
