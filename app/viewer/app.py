@@ -32,6 +32,7 @@ from dhscope.app.viewer.sources import (
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.uploads import UploadGuard
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
@@ -96,6 +97,8 @@ class ServeConfig:
     robot: str | None = None
     """Bundled robot whose protocol goes with recordings given as ``source`` (``serve
     take.csv --robot ur3``: a continuous take is split into its joints)."""
+    dh: DHConvention = "standard"
+    """The DH convention every new tab opens in (``--dh``; the Standard / Modified switch)."""
 
 
 class ClientSession:
@@ -119,6 +122,7 @@ class ClientSession:
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.state.view.dh = config.dh
         self.notices = UploadNotices(client)
         """Notifications of uploads, in place of viser's."""
         self.controller = Controller(

@@ -38,9 +38,16 @@ import viser
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.choreography import SceneDirector
 from dhscope.app.viewer.compute import Computed, Computer
+from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
+from dhscope.app.viewer.forms_layer import FormsLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
+from dhscope.app.viewer.modified_stepper import (
+    ModifiedStepper,
+    modified_step_blocks,
+    modified_step_count,
+)
 from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.readout import end_effector
@@ -73,11 +80,12 @@ from dhscope.app.viewer.tables import (
 )
 from dhscope.app.viewer.tabs import JointSliderSpec
 from dhscope.app.viewer.tabs.step import PHASE_MAX
-from dhscope.app.viewer.tabs.tables import TablesText
+from dhscope.app.viewer.tabs.tables import TablesText, show_dh_switch
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown, table_markdown
+from dhscope.identify.export import escape_markdown
 from dhscope.identify.pipeline import Identification, apply_tracked_offsets
 
 log = logging.getLogger(__name__)
@@ -141,12 +149,17 @@ class Controller:
         """The identification's scene layers."""
         self.stepper = FrameStepper(client.scene, f"{SCENE_ROOT}/stepper")
         """The step-by-step construction."""
+        self.modified_stepper = ModifiedStepper(client.scene, f"{SCENE_ROOT}/modified_stepper")
+        """The same construction in Craig's modified DH (the Step tab's switch)."""
         self.urdf_model = UrdfModelLayer(client, f"{SCENE_ROOT}/urdf")
         """The URDF model."""
         self.diagnosis_layer = DiagnosisLayer(client.scene, f"{SCENE_ROOT}/diagnosis")
         """Strict common normals of near-parallel pairs."""
         self.director = SceneDirector(client, self.stepper, self.layers)
         """Camera and label choreography (teach-mode framing, fit view)."""
+        self.forms_layer = FormsLayer(client.scene, f"{SCENE_ROOT}/forms")
+        """The standard and modified frames side by side (Tables tab)."""
+        self.director.extra_labels = self.forms_layer.label_specs
         self._shift: NormalShift | None = None
         self._run_lock = threading.Lock()
         self._pending = False
@@ -232,9 +245,11 @@ class Controller:
         """Session files in the sessions folder."""
         return self.files.names()
 
-    def export(self, kind: ExportKind, computed: Computed) -> tuple[str, bytes]:
+    def export(
+        self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
+    ) -> tuple[str, bytes]:
         """A download: file name and contents (see :meth:`SessionFiles.export`)."""
-        return self.files.export(kind, computed)
+        return self.files.export(kind, computed, convention)
 
     def _is_closed(self) -> bool:
         return self._closed
@@ -336,7 +351,7 @@ class Controller:
             self._diagnose(computed, view)
         self._score_change()
         for kind in requests.exports:
-            self._send_export(kind, computed)
+            self._send_export(kind, computed, view.dh)
         if requests.save is not None:
             self._save_session(requests.save, computed)
         if requests.fit_view:
@@ -356,6 +371,7 @@ class Controller:
             self.stepper.remove()
             self.urdf_model.remove()
             self.diagnosis_layer.remove()
+            self.forms_layer.remove()
             if panels is not None:
                 with self._state.lock:
                     staged = self._state.staged
@@ -415,6 +431,8 @@ class Controller:
         shown = dict(view.layers)
         if view.stepping:
             shown.update(dict.fromkeys(STEPPER_REPLACES, False))
+        elif view.side_by_side:
+            shown["frames"] = False  # the side-by-side view draws (and labels) them
         return shown
 
     def _draw_diagnosis(self, computed: Computed, view: ViewState) -> None:
@@ -518,10 +536,13 @@ class Controller:
         panels = self._panels
         ident, loaded = computed.ident, computed.loaded
         q = self._q(computed, view)
-        count = step_count(ident)
+        modified = view.dh == "modified"
+        count = modified_step_count(ident) if modified else step_count(ident)
         step = min(max(int(view.step), 0), count - 1)
         phase = min(max(float(view.phase), 0.0), PHASE_MAX)
         highlight = row_for_step(step) if view.stepping else None
+        if highlight is not None and highlight > ident.table.n:
+            highlight = None  # the modified flange row: no joint row to mark
         with self._client.atomic():
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
@@ -538,6 +559,11 @@ class Controller:
             if not np.array_equal(nominal.offset, offset):  # type: ignore[attr-defined]
                 nominal.offset = offset  # type: ignore[attr-defined]
             self.urdf_model.set_offset(offset)
+            if view.side_by_side and not view.stepping:
+                self.forms_layer.update(ident, q)
+            else:
+                self.forms_layer.remove()
+            self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
             if view.stepping:
                 offset = view.normal_offset if view.normal_step == step else None
                 self._shift = self.director.draw_step(ident, step, phase, offset)
@@ -599,22 +625,29 @@ class Controller:
             ),
             end_effector(ident, q, nominal_kind=nominal_kind).markdown(),
         )
-        dh = table_markdown(
-            ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
-        )
+        dh = dh_table_text(computed, view.dh, highlight=highlight)
         flash = self._flash
-        if flash is not None and flash[0] is ident and time.perf_counter() < flash[2]:
+        fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
+        if fresh and view.dh == "standard":  # the moved cells are standard cells
             dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
-        panels.tables.show_dh_table(dh)
+        with panels.wiring.syncing():
+            show_dh_switch(panels.tables.dh_switch, view.dh)
+        panels.tables.show_dh_table(dh, comparison_text(computed, view.dh))
+        modified = view.dh == "modified"
         panels.step.show(
-            count=step_count(ident),
+            count=modified_step_count(ident) if modified else step_count(ident),
             step=step,
             phase=phase,
             stepping=view.stepping,
             playing=view.playing,
             text="",
         )
-        if view.stepping:
+        with panels.wiring.syncing():
+            show_dh_switch(panels.step.dh_switch, view.dh)
+        panels.step.show_convention(view.dh)
+        if view.stepping and modified:
+            panels.step.show_blocks(modified_step_blocks(ident, step, phase), None, step)
+        elif view.stepping:
             panels.step.show_blocks(self._step_blocks(ident, step, phase), self._shift, step)
         else:
             panels.step.show_blocks(None, None, step)
@@ -669,9 +702,11 @@ class Controller:
         if self._panels is not None:
             self._panels.session.show_sessions(self.session_names())
 
-    def _send_export(self, kind: ExportKind, computed: Computed) -> None:
+    def _send_export(
+        self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
+    ) -> None:
         try:
-            name, data = self.files.export(kind, computed)
+            name, data = self.files.export(kind, computed, convention)
         except InputError as exc:
             self.report_error("Not exported", exc)
             return
