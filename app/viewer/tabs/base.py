@@ -55,6 +55,10 @@ class Wiring:
         self._recorded: dict[str, float] = {}
         """Per input (uuid): ``update_timestamp`` of the last value recorded in the state
         or shown by the program. A newer timestamp is a user's edit not yet recorded."""
+        self._known: dict[str, Any] = {}
+        """Per input (uuid): the value last recorded in the state or shown by the program.
+        Another value in the input is a user's edit not yet recorded, even before its
+        timestamp says so: viser stores an edit's value first and its timestamp after."""
 
     @contextlib.contextmanager
     def syncing(self) -> Iterator[None]:
@@ -92,6 +96,7 @@ class Wiring:
 
         if latest_wins:
             self._recorded.setdefault(handle._impl.uuid, handle.update_timestamp)
+            self._known.setdefault(handle._impl.uuid, handle.value)
         typed = latest_wins and isinstance(handle.value, str) and not hasattr(handle, "options")
 
         def decorate(fn: Callable[[Any], None]) -> Callable[[Any], None]:
@@ -99,6 +104,7 @@ class Wiring:
                 if not self.user():
                     if latest_wins:  # the program's own assignment: shown, so recorded
                         self._recorded[handle._impl.uuid] = handle.update_timestamp
+                        self._known[handle._impl.uuid] = handle.value
                     return
                 try:
                     if latest_wins:
@@ -108,6 +114,7 @@ class Wiring:
                             if stamp < self._recorded.get(uuid, 0.0):
                                 return  # a later edit of this input is recorded already
                             self._recorded[uuid] = stamp
+                            self._known[uuid] = handle.value
                             fn(event)  # reads the input's value now: the latest one
                             if self.refused.pop(uuid, None) is not None:
                                 self.on_refused()
@@ -162,10 +169,14 @@ class Wiring:
             if uuid in self.refused:
                 return  # the user's refused text stays until corrected
             seen = self._recorded.get(uuid)
-            if seen is not None and handle.update_timestamp > seen and handle.value != value:
+            edited = seen is not None and (
+                handle.update_timestamp > seen or handle.value != self._known.get(uuid)
+            )
+            if edited and handle.value != value:
                 return
             with self.syncing():
                 handle.value = value
+            self._known[uuid] = handle.value
 
     def edit(self, fn: Callable[[SessionState], None]) -> None:
         """Change the state under its lock."""
