@@ -43,12 +43,20 @@ if TYPE_CHECKING:
     from dhscope.identify.recording import Recording
     from dhscope.identify.robots import RobotModel
 
-OutputFormat = Literal["text", "json", "yaml", "csv", "markdown"]
+OutputFormat = Literal["text", "json", "yaml", "csv", "markdown", "latex"]
 
 FORMAT_HELP = (
     "text: the report for people (mm, deg; default); json, yaml: the whole identification "
-    "for tools (SI units, a units block); csv, markdown: the DH table alone"
+    "for tools (SI units, a units block); csv, markdown, latex: the DH table alone "
+    "(--table hayati: the Hayati model in yaml, csv, markdown or latex)"
 )
+
+TableChoice = Literal["dh", "hayati"]
+"""What ``--table`` exports: the DH table (in ``--dh``'s convention) or the Hayati model."""
+
+TABLE_EXPORT_FORMATS: tuple[OutputFormat, ...] = ("yaml", "csv", "markdown", "latex")
+"""The formats ``--table hayati`` writes (the text report has ``--also hayati``, the JSON
+its ``hayati`` blocks)."""
 
 
 def add_source_arguments(p: argparse.ArgumentParser) -> None:
@@ -115,7 +123,7 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
     group = p.add_argument_group("output")
     group.add_argument(
         "--format",
-        choices=["text", "json", "yaml", "csv", "markdown"],
+        choices=["text", "json", "yaml", "csv", "markdown", "latex"],
         default="text",
         help=FORMAT_HELP,
     )
@@ -173,6 +181,14 @@ def add_form_arguments(p: argparse.ArgumentParser) -> None:
         default=(),
         metavar="LIST",
         help=f"text report: also these sections, comma-separated ({', '.join(TABLE_FORMS)})",
+    )
+    group.add_argument(
+        "--table",
+        choices=["dh", "hayati"],
+        default="dh",
+        help="what --format yaml/csv/markdown/latex exports: the DH table (default; yaml: "
+        "the whole identification), or the Hayati model (near-parallel pairs as Hayati "
+        "rows; the refined one when refinement ran, else the geometric one; yaml in SI)",
     )
 
 
@@ -303,9 +319,16 @@ def render(
     *,
     dh_convention: DHConvention = "standard",
     also: tuple[TableForm, ...] = (),
+    table: TableChoice = "dh",
 ) -> str:
-    """The identification in the chosen format, its table in ``dh_convention``."""
+    """The identification in the chosen format, its table in ``dh_convention``.
+
+    ``table="hayati"`` writes the Hayati model instead (:mod:`identify.hayati_export`).
+    """
     from dhscope.identify.forms import kinematic_forms, modified_comparison
+
+    if table == "hayati":
+        return render_hayati(ident, fmt)
 
     if fmt == "text":
         from dhscope.identify.report import format_text
@@ -322,16 +345,45 @@ def render(
         import yaml
 
         return yaml.safe_dump(doc, sort_keys=False)
-    from dhscope.identify.export import table_csv, table_markdown
+    from dhscope.identify.export import table_csv, table_latex, table_markdown
 
     if dh_convention == "modified":
         forms = kinematic_forms(ident)
         if fmt == "csv":
             return table_csv(forms.modified)
+        if fmt == "latex":
+            return table_latex(forms.modified)
         return table_markdown(forms.modified, comparison=modified_comparison(ident)) + "\n"
     if fmt == "csv":
         return table_csv(ident.table)
+    if fmt == "latex":
+        return table_latex(ident.table)
     return table_markdown(ident.table, comparison=ident.comparison) + "\n"
+
+
+def render_hayati(ident: Identification, fmt: OutputFormat) -> str:
+    """The Hayati model (refined when refinement fitted one) in ``fmt``.
+
+    Raises:
+        InputError: ``fmt`` is text or json, which carry the Hayati model already.
+    """
+    from dhscope.identify import hayati_export as hx
+
+    if fmt not in TABLE_EXPORT_FORMATS:
+        raise InputError(
+            f"--table hayati writes {', '.join(TABLE_EXPORT_FORMATS)}; the {fmt} output "
+            "has the Hayati model already (text: --also hayati; json: hayati, "
+            "refinement.hayati)",
+            "--format",
+        )
+    export = hx.hayati_for_export(ident)
+    writers = {
+        "yaml": hx.hayati_yaml,
+        "csv": hx.hayati_csv,
+        "markdown": hx.hayati_markdown,
+        "latex": hx.hayati_latex,
+    }
+    return writers[fmt](export)
 
 
 def is_urdf(sources: list[str]) -> bool:
@@ -387,7 +439,13 @@ def run(args: argparse.Namespace) -> int:
 
         return run_batch(args)
     ident = identify_args(args)
-    text = render(ident, args.format, dh_convention=dh_convention_of(args), also=args.also)
+    text = render(
+        ident,
+        args.format,
+        dh_convention=dh_convention_of(args),
+        also=args.also,
+        table=getattr(args, "table", "dh"),
+    )
     if args.output:
         args.output.write_text(text)
     else:
