@@ -42,8 +42,10 @@ from dhscope.identify.pipeline import Identification
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 HayatiSource = Literal["refined", "geometric"]
-"""Which Hayati chain: refined by maximum likelihood on every sample, or written from
-the geometric identification's frames."""
+"""Which Hayati chain: ``refined``, fitted with Hayati rows by maximum likelihood on
+every sample (``refinement.hayati``); ``geometric``, written from the DH table's frames
+(``identify.forms``: the same robot as the table, refined or not, its parallel pairs'
+beta 0 where the table took them as parallel)."""
 
 HAYATI_MODEL = "hayati"
 """The ``model`` key of an exported Hayati YAML (a DH robot YAML has none)."""
@@ -60,7 +62,7 @@ MAX_HAYATI_ROWS = 64
 
 _DESCRIBE: dict[HayatiSource, str] = {
     "refined": "refined by maximum likelihood on every sample",
-    "geometric": "from the geometric identification's frames (not refined)",
+    "geometric": "written from the DH table's frames (an exact rewrite, not fitted)",
 }
 
 TRANSFORMS = (
@@ -155,7 +157,8 @@ def hayati_markdown(export: HayatiExport) -> str:
         "",
         f"Tracked point in frame {chain.n}: {_point_mm(export.tracked_point)}.",
         "",
-        escape_markdown(TRANSFORMS) + ".",
+        # Our own constant, no backticks in it: a code span shows it as written.
+        f"`{TRANSFORMS}`",
     ]
     return "\n".join(lines) + "\n"
 

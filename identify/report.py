@@ -351,6 +351,13 @@ def _hayati_lines(ident: Identification) -> list[str]:
     lines = [
         "Hayati rows for near-parallel pairs (" + pairs + "): "
         "A_i = Rz(theta_i) Tx(a_i) Rx(alpha_i) Ry(beta_i), no d; other rows standard DH",
+        "written from the DH table's frames (not fitted)"
+        + (
+            "; the refined Hayati model is in the refinement section, and is what "
+            "--table hayati exports"
+            if ident.refinement is not None and ident.refinement.hayati is not None
+            else ""
+        ),
         "",
         "  i  kind    theta (deg)       a (mm)  alpha (deg)   beta (deg)       d (mm)",
     ]

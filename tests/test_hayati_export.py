@@ -161,7 +161,7 @@ def test_people_formats_label_rows_and_leave_missing_parameters_empty():
     assert cells[2] == "hayati" and cells[3] == "431.8000" and cells[5] == "—"
     assert cells[7] == f"{math.degrees(-0.004):.4f}"
     tex = hayati_latex(export)
-    assert "$\\beta_i$ (deg)" in tex and "& -- &" in tex and "not refined" in tex
+    assert "$\\beta_i$ (deg)" in tex and "& -- &" in tex and "not fitted" in tex
 
 
 def test_bad_hayati_yaml_is_a_one_line_input_error():
