@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import GeometryError, InputError
@@ -411,6 +412,7 @@ def place_prismatic_axes(axes: Sequence[JointAxis], conv: Conventions) -> list[J
     return placed
 
 
+@single_blas_thread()
 def identify_axes(
     axes: Sequence[JointAxis],
     conv: Conventions,
@@ -497,6 +499,7 @@ def identify(
     return refine_identification(ident, tracked_offsets) if conv.refine else ident
 
 
+@single_blas_thread()
 def refine_identification(
     ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
 ) -> Identification:
