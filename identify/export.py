@@ -171,6 +171,7 @@ def table_markdown(
     comparison: NominalComparison | ModifiedComparison | None = None,
     highlight: int | None = None,
     warnings_by_row: Mapping[int, str] | None = None,
+    std: Sequence[Mapping[str, float]] | None = None,
 ) -> str:
     """The table as a GitHub-flavoured Markdown table (mm, degrees), one row per joint.
 
@@ -187,6 +188,9 @@ def table_markdown(
         comparison: The identified table against its nominal, if there is one.
         highlight: 1-based row to bold (the viewer's selected joint).
         warnings_by_row: 1-based row -> warning text (e.g. parallel-axis warnings).
+        std: Per row, the standard deviations ``{a, alpha, d, theta}`` (m, rad) of a
+            refined table: each cell then reads ``value ± std`` (mm, deg; a held
+            parameter's 0 is shown as ``± 0``, the conventions fix it).
 
     Returns:
         Markdown text, ending with a newline.
@@ -205,6 +209,8 @@ def table_markdown(
         raise ValueError(
             f"comparison has {len(comparison.difference)} rows, the table {len(labelled)}"
         )
+    if std is not None and len(std) != len(labelled):
+        raise ValueError(f"std has {len(std)} rows, the table {len(labelled)}")
 
     header = ["i", "type", "a (mm)", "alpha (deg)", "d (mm)", "theta (deg)"]
     if isinstance(table, ModifiedTable):
@@ -220,6 +226,10 @@ def table_markdown(
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
     for i, (label, joint_type, values) in enumerate(labelled, 1):
         cells = [label, joint_type, *(_fixed(v) for v in _human_row(*values))]
+        if std is not None:
+            s_row = std[i - 1]
+            sd = _human_row(s_row["a"], s_row["alpha"], s_row["d"], s_row["theta"])
+            cells[2:6] = [f"{c} ± {_fixed(e)}" for c, e in zip(cells[2:6], sd, strict=True)]
         if comparison is not None:
             diff = _human_row(*comparison.difference[i - 1])
             cells += [_fixed(v, signed=True) for v in diff]

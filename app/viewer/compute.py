@@ -19,6 +19,8 @@ from dhscope.app.viewer.state import ConventionChoice, Inputs
 from dhscope.app.viewer.tables import (
     difference_markdown,
     fit_quality_markdown,
+    refined_std,
+    refinement_markdown,
     relations_markdown,
     warnings_markdown,
 )
@@ -63,6 +65,11 @@ class Computed:
     """Time the computation took (s)."""
     cards: tuple[PairCard, ...] = ()
     """The Diagnostics tab's cards (with the diagnoses)."""
+
+    @property
+    def dh_std(self) -> list[dict[str, float]] | None:
+        """Per DH row its standard deviations (m, rad) when refined, for the ± cells."""
+        return refined_std(self.ident)
 
     @property
     def has_nominal(self) -> bool:
@@ -191,11 +198,12 @@ class Computer:
             )
         extra = [*loaded.recording.notes] if loaded.recording.notes else []
         tables = TablesText(
-            dh=table_markdown(ident.table, warnings_by_row=warned or None),
+            dh=table_markdown(ident.table, warnings_by_row=warned or None, std=refined_std(ident)),
             comparison=comparison,
             fits=fit_quality_markdown(ident, loaded.sources),
             relations=relations_markdown(ident),
             diagnosis=DIAGNOSIS_PENDING,
+            refinement=refinement_markdown(ident),
             warnings=warnings_markdown(ident, [n for n in extra if n not in ident.notes]),
         )
         return Computed(

@@ -598,7 +598,10 @@ class Controller:
             end_effector(ident, q, nominal_kind=nominal_kind).markdown(),
         )
         dh = table_markdown(
-            ident.table, highlight=highlight, warnings_by_row=computed.warnings_by_row or None
+            ident.table,
+            highlight=highlight,
+            warnings_by_row=computed.warnings_by_row or None,
+            std=computed.dh_std,
         )
         flash = self._flash
         if flash is not None and flash[0] is ident and time.perf_counter() < flash[2]:

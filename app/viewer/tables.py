@@ -339,7 +339,10 @@ def dh_markdown(
     table = kinematic_forms(ident).modified if convention == "modified" else ident.table
     # A code span: the formula's underscores and brackets are not Markdown (our own text).
     heading = f"`{describe_convention(convention)}`\n\n"
-    return heading + table_markdown(table, highlight=highlight, warnings_by_row=warnings_by_row)
+    std = refined_std(ident) if convention != "modified" else None  # modified rows: other numbers
+    return heading + table_markdown(
+        table, highlight=highlight, warnings_by_row=warnings_by_row, std=std
+    )
 
 
 def nominal_difference_markdown(ident: Identification, convention: DHConvention) -> str:
@@ -369,6 +372,43 @@ def warnings_markdown(ident: Identification, extra: Sequence[str] = ()) -> str:
     return "\n".join(items) if items else "_No warnings._"
 
 
+def refined_std(ident: Identification) -> list[dict[str, float]] | None:
+    """Per row the refined table's standard deviations (m, rad); None when not refined."""
+    ref = ident.refinement
+    if ref is None:
+        return None
+    return [ref.row_std(i) for i in range(1, ident.table.n + 1)]
+
+
+def refinement_markdown(ident: Identification) -> str:
+    """The refinement's summary for the Tables tab (mm at the edge; empty: not refined)."""
+    ref = ident.refinement
+    if ref is None:
+        return ""
+    lines = [
+        "| | |",
+        "| :--- | ---: |",
+        f"| residual RMS | {ref.residual_rms * 1e3:.4f} mm "
+        f"(geometric {ref.initial_residual_rms * 1e3:.4f} mm) |",
+        f"| samples | {ref.samples} |",
+        f"| iterations | {ref.iterations} |",
+        f"| converged | {'yes' if ref.converged else '**no**'} |",
+        f"| loss | {ref.loss} |",
+        f"| downweighted | {ref.downweighted} |",
+    ]
+    hay = ref.hayati
+    if hay is None:
+        verdict = "not computed (no pair taken as parallel)"
+    else:
+        rows = ", ".join(str(r) for r in hay.rows)
+        verdict = (
+            f"{'Hayati' if hay.supported == 'hayati' else 'DH'} supported for rows {rows} "
+            f"(chi2 {hay.chi2:.2f}, {hay.dof} dof, p = {hay.p_value:.3g})"
+        )
+    lines.append(f"| Hayati | {verdict} |")
+    return "\n".join(lines) + "\n"
+
+
 __all__ = [
     "CHANGE_SAMPLES",
     "MAX_CHANGED_CELLS",
@@ -389,6 +429,8 @@ __all__ = [
     "mark_cells",
     "modified_frames",
     "nominal_difference_markdown",
+    "refined_std",
+    "refinement_markdown",
     "relations_markdown",
     "shown_values",
     "warnings_markdown",

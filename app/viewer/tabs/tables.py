@@ -27,6 +27,8 @@ class TablesText:
     """Parallel-axis diagnostics."""
     warnings: str
     """Warnings and notes."""
+    refinement: str = ""
+    """The maximum-likelihood refinement's summary (empty: not refined)."""
 
 
 class TablesTab:
@@ -42,6 +44,8 @@ class TablesTab:
         self.dh_table = gui.add_markdown("")
         with gui.add_folder("Comparison"):
             self.comparison_table = gui.add_markdown("")
+        with gui.add_folder("Refinement", expand_by_default=False):
+            self.refinement_table = gui.add_markdown("")
         with gui.add_folder("Fit quality", expand_by_default=False):
             self.fits_table = gui.add_markdown("")
         with gui.add_folder("Pair relations"):
@@ -55,6 +59,7 @@ class TablesTab:
             set_content(self.dh_table, text.dh)
             set_content(self.comparison_table, text.comparison or "_No nominal to compare with._")
             set_content(self.fits_table, text.fits)
+            set_content(self.refinement_table, text.refinement or "_Not refined._")
             set_content(self.relations_table, text.relations)
             set_content(self.warnings, text.warnings)
 

@@ -1,0 +1,81 @@
+"""The refinement in the viewer (issue 8): ± in the DH table, the summary in the Tables tab.
+
+Through Python handles on a headless tab of the demo (UR3 simulated, 6 joints x 200
+samples, refinement on by default), as tests/test_viewer_wiring.py does.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterator
+
+import pytest
+
+from dhscope.app.viewer.app import ServeConfig, ViewerApp
+from tests.test_viewer_wiring import Tab, open_tab, plain
+
+CELL = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+)")
+"""A ``value ± std`` cell of the DH table (mm or deg)."""
+
+SHOWN = 0.5e-4
+"""Half the last printed digit (4 decimals): what the cell's rounding may hide."""
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
+    viewer.start()
+    yield viewer
+    viewer.stop()
+
+
+@pytest.fixture
+def tab(app: ViewerApp) -> Iterator[Tab]:
+    t = open_tab(app)
+    yield t
+    t.headless.close()
+
+
+def _rows(markdown: str) -> list[list[tuple[float, float]]]:
+    """The ``(value, std)`` cells of each table row that has them."""
+    return [
+        [(float(v), float(s)) for v, s in CELL.findall(line)]
+        for line in plain(markdown).splitlines()
+        if CELL.search(line)
+    ]
+
+
+def test_dh_table_shows_the_refined_std_in_mm_and_degrees(tab: Tab) -> None:
+    ident = tab.controller.computed.ident
+    ref = ident.refinement
+    assert ref is not None, "the demo refines by default"
+    rows = _rows(tab.panels.tables.dh_table.content)
+    assert len(rows) == ident.table.n and all(len(r) == 4 for r in rows)
+    for i, (row, cells) in enumerate(zip(ident.table.rows, rows, strict=True), 1):
+        std = ref.row_std(i)
+        shown = (row.a * 1e3, math.degrees(row.alpha), row.d * 1e3, math.degrees(row.theta))
+        stds = (std["a"] * 1e3, math.degrees(std["alpha"]), std["d"] * 1e3)
+        stds += (math.degrees(std["theta"]),)
+        for (value, sd), v, s in zip(cells, shown, stds, strict=True):
+            assert abs(value - v) <= SHOWN + 1e-9
+            assert abs(sd - s) <= SHOWN + 1e-9
+    # Row n's a, alpha, theta are held by the gauge: no uncertainty there.
+    assert [c[1] for c in rows[-1]][0:2] == [0.0, 0.0] and rows[-1][3][1] == 0.0
+    # The simulated tracker's noise gives a free d2 a real, positive uncertainty.
+    assert rows[0][2][1] > 0 or rows[1][0][1] > 0
+
+
+def test_refinement_summary_and_switching_it_off(tab: Tab) -> None:
+    ref = tab.controller.computed.ident.refinement
+    summary = plain(tab.panels.tables.refinement_table.content)
+    assert f"| samples | {ref.samples} |" in summary
+    assert ref.samples == sum(len(j.points) for j in tab.controller.computed.loaded.recording.joints)
+    assert f"{ref.residual_rms * 1e3:.4f} mm" in summary
+    assert f"| iterations | {ref.iterations} |" in summary
+    assert "| converged | yes |" in summary and "| downweighted |" in summary
+    assert "| Hayati |" in summary
+    tab.panels.conventions.inputs["refine"].value = False
+    assert tab.controller.computed.ident.refinement is None
+    assert "±" not in tab.panels.tables.dh_table.content
+    assert "Not refined" in tab.panels.tables.refinement_table.content
