@@ -70,7 +70,8 @@ def test_refinement_summary_and_switching_it_off(tab: Tab) -> None:
     ref = tab.controller.computed.ident.refinement
     summary = plain(tab.panels.tables.refinement_table.content)
     assert f"| samples | {ref.samples} |" in summary
-    assert ref.samples == sum(len(j.points) for j in tab.controller.computed.loaded.recording.joints)
+    joints = tab.controller.computed.loaded.recording.joints
+    assert ref.samples == sum(len(j.points) for j in joints)
     assert f"{ref.residual_rms * 1e3:.4f} mm" in summary
     assert f"| iterations | {ref.iterations} |" in summary
     assert "| converged | yes |" in summary and "| downweighted |" in summary
