@@ -13,6 +13,8 @@ from collections.abc import Iterator
 import pytest
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
+from dhscope.app.viewer.uncertainty_layer import EXAGGERATION
+from dhscope.identify.uncertainty import axis_direction_std
 from tests.test_viewer_wiring import Tab, open_tab, plain
 
 CELL = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+)")
@@ -80,3 +82,24 @@ def test_refinement_summary_and_switching_it_off(tab: Tab) -> None:
     assert tab.controller.computed.ident.refinement is None
     assert "±" not in tab.panels.tables.dh_table.content
     assert "Not refined" in tab.panels.tables.refinement_table.content
+
+
+def test_uncertainty_cones_toggle_off_by_default_and_drawn_when_on(tab: Tab) -> None:
+    box = tab.panels.layers.checkboxes["uncertainty"]
+    assert "x100" in box.label and "2σ" in box.label  # the exaggeration is stated
+    cones = tab.controller.layers["uncertainty"]
+    assert box.value is False and not cones.visible
+    box.value = True
+    assert cones.visible
+    n = tab.controller.computed.ident.table.n
+    handles = cones.handles
+    assert {f"cone{j}" for j in range(1, n + 1)} <= set(handles)
+    # Each cone's label gives its axis's 2 sigma from the refinement's covariance.
+    ref = tab.controller.computed.ident.refinement
+    types = tab.controller.computed.ident.table.joint_types
+    std = axis_direction_std(ref.solution, types, ref.uncertainty.noise)
+    label = tab.controller.layers["uncertainty"].handles["label2"]
+    assert f"±{math.degrees(2 * std[1]):.4f} deg" in label.text
+    assert f"x{EXAGGERATION:g}" in label.text
+    box.value = False
+    assert not cones.visible

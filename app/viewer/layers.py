@@ -31,7 +31,9 @@ from dhscope.identify.pipeline import Identification
 RGB = tuple[int, int, int]
 """A colour, 0-255 per channel."""
 
-LayerName = Literal["points", "fits", "axes", "normals", "frames", "stick", "nominal"]
+LayerName = Literal[
+    "points", "fits", "axes", "uncertainty", "normals", "frames", "stick", "nominal"
+]
 """The layers :class:`SceneLayers` holds (the app's own ``urdf`` layer is not one)."""
 
 LAYER_NAMES: tuple[LayerName, ...] = get_args(LayerName)
@@ -147,6 +149,7 @@ LAYER_PRESETS: dict[LayerPreset, dict[str, bool]] = {
         "points": False,
         "fits": False,
         "axes": False,
+        "uncertainty": False,
         "normals": False,
         "frames": False,
         "stick": False,
@@ -159,6 +162,7 @@ LAYER_PRESETS: dict[LayerPreset, dict[str, bool]] = {
         "points": True,
         "fits": True,
         "axes": True,
+        "uncertainty": False,  # exaggerated cones: asked for, not shown unasked
         "normals": True,
         "frames": True,
         "stick": True,
@@ -170,6 +174,7 @@ LAYER_PRESETS: dict[LayerPreset, dict[str, bool]] = {
         "points": True,
         "fits": True,
         "axes": True,
+        "uncertainty": True,
         "normals": True,
         "frames": True,
         "stick": True,
@@ -1093,10 +1098,14 @@ class SceneLayers:
         self._root = "/" + root.strip("/")
         self._root_handle = scene.add_frame(self._root, show_axes=False)
         self._scale_cache = ScaleCache()
+        # Imported here: the cones' module builds on this one's Layer.
+        from dhscope.app.viewer.uncertainty_layer import UncertaintyConesLayer
+
         kinds: dict[LayerName, type[Layer]] = {
             "points": PointsLayer,
             "fits": FitsLayer,
             "axes": AxesLayer,
+            "uncertainty": UncertaintyConesLayer,
             "normals": NormalsLayer,
             "frames": FramesLayer,
             "stick": StickRobotLayer,
@@ -1185,6 +1194,8 @@ class SceneLayers:
             if name in ("points", "fits") and not ident.fits:
                 continue
             if name == "nominal" and ident.comparison is None:
+                continue
+            if name == "uncertainty" and ident.refinement is None:
                 continue
             if name == "normals" and not any(f.feet is not None for f in ident.frames):
                 continue

@@ -4,8 +4,8 @@ Each joint axis gets a cone around it whose half-angle is its direction's 2-sigm
 (the refinement's covariance, :func:`identify.uncertainty.axis_direction_std`),
 multiplied by :data:`EXAGGERATION` so that hundredths of a degree can be seen; the
 factor is in the cone's label. Nothing is drawn for an identification without a
-refinement. Not wired into the viewer yet: ``SceneLayers`` would create it beside
-``AxesLayer`` and the View panel would toggle it (see the report of issue 8).
+refinement. ``SceneLayers`` creates it beside ``AxesLayer`` (layer ``uncertainty``);
+the View tab's checkbox toggles it, off by default, its label stating the factor.
 """
 
 from __future__ import annotations
