@@ -10,6 +10,7 @@ import math
 import re
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
@@ -103,3 +104,22 @@ def test_uncertainty_cones_toggle_off_by_default_and_drawn_when_on(tab: Tab) -> 
     assert f"x{EXAGGERATION:g}" in label.text
     box.value = False
     assert not cones.visible
+
+
+def test_residual_plot_per_joint_matches_the_refinement(tab: Tab) -> None:
+    computed = tab.controller.computed
+    ref = computed.ident.refinement
+    plots = tab.panels.tables.residuals
+    joints = computed.loaded.recording.joints
+    assert len(plots.charts) == len(joints)
+    for j, (chart, jr) in enumerate(zip(plots.charts, joints, strict=True)):
+        x, r1, r2 = chart.data
+        assert len(x) == len(jr.points) and list(x[:3]) == [0.0, 1.0, 2.0]
+        # The plotted residuals (mm) give the solver's own per-joint RMS (3 coordinates).
+        rms_m = math.sqrt((np.sum(r1**2) + np.sum(r2**2)) / (3 * len(x))) / 1e3
+        assert rms_m == pytest.approx(ref.residual_rms_joint[j], rel=1e-6)
+        assert f"{ref.residual_rms_joint[j] * 1e3:.4f} mm" in chart.title
+        assert chart.visible
+    tab.panels.conventions.inputs["refine"].value = False
+    assert not any(c.visible for c in plots.charts)
+    assert "Not refined" in plots.note.content

@@ -583,6 +583,7 @@ class Controller:
             )
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
+            panels.tables.show_residuals(computed.ident)
             panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
             panels.conventions.show_change(self.change_details)
             panels.show_status(self._status(computed))

@@ -8,7 +8,9 @@ from dataclasses import dataclass
 
 import viser
 
+from dhscope.app.viewer.residual_plots import ResidualPlots
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.identify.pipeline import Identification
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,10 @@ class TablesTab:
             self.comparison_table = gui.add_markdown("")
         with gui.add_folder("Refinement", expand_by_default=False):
             self.refinement_table = gui.add_markdown("")
+        self.residuals = ResidualPlots(
+            gui, gui.add_folder("Residuals per joint", expand_by_default=False)
+        )
+        """Residual against sample, per joint (the refinement's)."""
         with gui.add_folder("Fit quality", expand_by_default=False):
             self.fits_table = gui.add_markdown("")
         with gui.add_folder("Pair relations"):
@@ -62,6 +68,10 @@ class TablesTab:
             set_content(self.refinement_table, text.refinement or "_Not refined._")
             set_content(self.relations_table, text.relations)
             set_content(self.warnings, text.warnings)
+
+    def show_residuals(self, ident: Identification) -> None:
+        """Plot ``ident``'s refinement residuals (nothing new when it is the one shown)."""
+        self.residuals.update(ident)
 
     def show_dh_table(self, dh: str) -> None:
         """Replace the DH table alone (the stepper's highlighted row moved)."""
