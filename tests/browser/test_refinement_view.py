@@ -1,0 +1,65 @@
+"""The refinement in a real browser (headless Chromium): ± cells in the DH table, the
+residual charts per joint (uPlot) and the uncertainty cones. Screenshots go to
+``test-artifacts/refinement_tables.png`` and ``refinement_cones.png``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from viewer_clients import wait_for
+
+from dhscope.app.viewer.app import ViewerApp
+from tests.browser.test_browser import CHROMIUM, CHROMIUM_ARGS, open_tab, shot
+from tests.browser.test_teach import open_page, serve, settle
+
+pytestmark = pytest.mark.browser
+
+from playwright.sync_api import Browser, sync_playwright  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found")
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def app(tmp_path: Path) -> Iterator[ViewerApp]:
+    viewer = serve(tmp_path)
+    yield viewer
+    viewer.stop()
+
+
+def test_refinement_tables_residual_charts_and_cones(browser: Browser, app: ViewerApp) -> None:
+    page, session = open_page(browser, app)
+    n = session.controller.computed.ident.table.n
+    open_tab(page, "Tables")
+    page.get_by_text("Residuals per joint", exact=True).click()
+    # uPlot draws each chart into its own div.uplot with a canvas: one per joint.
+    assert wait_for(lambda: page.locator(".uplot canvas").count() >= n, timeout=30)
+    rows = page.evaluate(
+        "() => [...document.querySelector('table').rows].slice(1).map(r => r.innerText)"
+    )
+    assert len(rows) == n and all(r.count("±") == 4 for r in rows), rows
+    page.get_by_text("Refinement", exact=True).click()
+    assert wait_for(lambda: "downweighted" in page.inner_text("body"), timeout=20)
+    page.locator(".uplot").nth(2).scroll_into_view_if_needed()  # the charts on screen
+    shot(page, "refinement_tables")
+    open_tab(page, "View")
+    page.get_by_role("checkbox", name="Axis uncertainty (2σ cones, x100)").check()
+    cones = session.controller.layers["uncertainty"]
+    assert wait_for(lambda: cones.visible, timeout=10)
+    name = f"{cones.handles['cone1'].name}"
+    assert wait_for(
+        lambda: page.evaluate(f"() => !!window.__viserMutable.nodeRefFromName[{name!r}]"),
+        timeout=20,
+    )
+    settle(page)
+    shot(page, "refinement_cones")
