@@ -151,8 +151,8 @@ def dh_rows(page: Page) -> list[list[str]]:
 
 
 def dh_values(page: Page) -> np.ndarray:
-    """(n, 4) a, alpha, d, theta as displayed (mm, deg)."""
-    return np.array([[float(c) for c in row[2:6]] for row in dh_rows(page)])
+    """(n, 4) a, alpha, d, theta as displayed (mm, deg); a refined cell's `` ± std`` dropped."""
+    return np.array([[float(c.split(" ±")[0]) for c in row[2:6]] for row in dh_rows(page)])
 
 
 def wait_for_d2(page: Page, predicate) -> float:
