@@ -14,7 +14,7 @@ import gc
 import logging
 import sys
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import viser
@@ -32,6 +32,7 @@ from dhscope.app.viewer.sources import (
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.uploads import UploadGuard
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,11 @@ class ServeConfig:
     """Largest accepted upload."""
     verbose: bool = False
     """Let viser print its own connection messages."""
+    robot: str | None = None
+    """Bundled robot whose protocol goes with recordings given as ``source`` (``serve
+    take.csv --robot ur3``: a continuous take is split into its joints)."""
+    dh: DHConvention = "standard"
+    """The DH convention every new tab opens in (``--dh``; the Standard / Modified switch)."""
 
 
 class ClientSession:
@@ -116,6 +122,7 @@ class ClientSession:
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
+        self.state.view.dh = config.dh
         self.notices = UploadNotices(client)
         """Notifications of uploads, in place of viser's."""
         self.controller = Controller(
@@ -207,6 +214,8 @@ class ViewerApp:
     def start(self) -> viser.ViserServer:
         """Load the startup source (fails before listening if it is bad), then serve."""
         self._inputs, self._conventions = resolve_source(self.config.source)
+        if self.config.robot is not None:
+            self._inputs = replace(self._inputs, robot=self.config.robot)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
         self._shared = (demo_cache.share(loaded),)  # tabs share what they compute of it
         server = viser.ViserServer(

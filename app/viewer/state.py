@@ -15,7 +15,7 @@ from typing import Literal
 
 from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
 from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
-from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
+from dhscope.identify.conventions import Conventions, DHConvention, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
 ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"]
@@ -79,6 +79,9 @@ class Inputs:
     robot's own offsets, when its measured recordings are used."""
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     """Settings of simulated recordings."""
+    take_spans: tuple[tuple[float, float], ...] | None = None
+    """Per joint (t_start, t_end) in s of a continuous take's sweeps, as edited on the
+    Take tab's timeline; None: the take is split by its motion."""
 
     @property
     def has_recordings(self) -> bool:
@@ -107,6 +110,7 @@ class Inputs:
             joint_types=None,
             home=None,
             tracked_offsets=None,
+            take_spans=None,
         )
 
     def with_urdf(self, upload: UploadedBytes) -> Inputs:
@@ -124,6 +128,7 @@ class Inputs:
             joint_types=None,
             home=None,
             tracked_offsets=None,
+            take_spans=None,
         )
 
 
@@ -182,6 +187,13 @@ class ViewState:
     """The step whose parallel pair's normal was moved ("where the normal sits")."""
     normal_offset: float = 0.0
     """How far that normal was moved along the axes (m)."""
+    dh: DHConvention = "standard"
+    """How the DH table is written (the Standard / Modified switch of the Tables and
+    Step tabs): the table, the nominal comparison, the downloads and the stepper's
+    frames follow it. The identification is the same either way."""
+    side_by_side: bool = False
+    """The standard and the modified frames are drawn together (:mod:`app.viewer.forms_layer`;
+    not while stepping: the construction draws its own frames)."""
 
 
 @dataclass
