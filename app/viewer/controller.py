@@ -610,11 +610,8 @@ class Controller:
             )
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
-<<<<<<< HEAD
             panels.tables.show_residuals(computed.ident)
-=======
             panels.take.update(loaded.take)
->>>>>>> main
             panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
             panels.conventions.show_change(self.change_details)
             panels.show_status(self._status(computed))
@@ -629,16 +626,7 @@ class Controller:
             ),
             end_effector(ident, q, nominal_kind=nominal_kind).markdown(),
         )
-<<<<<<< HEAD
-        dh = table_markdown(
-            ident.table,
-            highlight=highlight,
-            warnings_by_row=computed.warnings_by_row or None,
-            std=computed.dh_std,
-        )
-=======
         dh = dh_table_text(computed, view.dh, highlight=highlight)
->>>>>>> main
         flash = self._flash
         fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
         if fresh and view.dh == "standard":  # the moved cells are standard cells

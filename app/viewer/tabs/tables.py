@@ -11,10 +11,8 @@ import viser
 
 from dhscope.app.viewer.residual_plots import ResidualPlots
 from dhscope.app.viewer.tabs.base import Wiring, set_content
-<<<<<<< HEAD
-from dhscope.identify.pipeline import Identification
-=======
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
+from dhscope.identify.pipeline import Identification
 
 DH_SWITCH_LABELS: dict[DHConvention, str] = {"standard": "Standard", "modified": "Modified"}
 """The Standard / Modified switch's labels (Tables and Step tabs)."""
@@ -47,7 +45,6 @@ def show_dh_switch(switch: viser.GuiInputHandle[str], convention: DHConvention) 
     label = DH_SWITCH_LABELS[convention]
     if switch.value != label:
         switch.value = label
->>>>>>> main
 
 
 @dataclass(frozen=True)
@@ -121,18 +118,13 @@ class TablesTab:
             set_content(self.relations_table, text.relations)
             set_content(self.warnings, text.warnings)
 
-<<<<<<< HEAD
     def show_residuals(self, ident: Identification) -> None:
         """Plot ``ident``'s refinement residuals (nothing new when it is the one shown)."""
         self.residuals.update(ident)
 
-    def show_dh_table(self, dh: str) -> None:
-        """Replace the DH table alone (the stepper's highlighted row moved)."""
-=======
     def show_dh_table(self, dh: str, comparison: str | None = None) -> None:
         """Replace the DH table alone (the stepper's highlighted row moved), and the
         comparison when given (the Standard / Modified switch moved)."""
->>>>>>> main
         set_content(self.dh_table, dh)
         if comparison is not None:
             set_content(self.comparison_table, comparison or "_No nominal to compare with._")
