@@ -79,10 +79,14 @@ def test_the_last_choice_of_a_burst_wins(app: ViewerApp) -> None:
                 assert widgets[name].value == value, f"burst {burst}: {name} dropdown disagrees"
             # The cells a change moved are marked for a moment: the numbers are the table.
             shown = re.sub(r"</?mark>", "", session.panels.tables.dh_table.content)
-            assert shown == table_markdown(
-                computed.ident.table,
-                warnings_by_row=computed.warnings_by_row or None,
-                std=computed.dh_std,  # refined: each cell reads value ± std
+            # (under the line that states the convention's formula)
+            assert (
+                table_markdown(
+                    computed.ident.table,
+                    warnings_by_row=computed.warnings_by_row or None,
+                    std=computed.dh_std,  # refined: each cell reads value ± std
+                )
+                in shown
             ), f"burst {burst}: the table is not the last choice's"
     finally:
         tab.close()
