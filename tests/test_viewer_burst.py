@@ -82,7 +82,9 @@ def test_the_last_choice_of_a_burst_wins(app: ViewerApp) -> None:
             # (under the line that states the convention's formula)
             assert (
                 table_markdown(
-                    computed.ident.table, warnings_by_row=computed.warnings_by_row or None
+                    computed.ident.table,
+                    warnings_by_row=computed.warnings_by_row or None,
+                    std=computed.dh_std,  # refined: each cell reads value ± std
                 )
                 in shown
             ), f"burst {burst}: the table is not the last choice's"

@@ -9,8 +9,10 @@ from typing import Any
 
 import viser
 
+from dhscope.app.viewer.residual_plots import ResidualPlots
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
+from dhscope.identify.pipeline import Identification
 
 DH_SWITCH_LABELS: dict[DHConvention, str] = {"standard": "Standard", "modified": "Modified"}
 """The Standard / Modified switch's labels (Tables and Step tabs)."""
@@ -61,6 +63,8 @@ class TablesText:
     """Parallel-axis diagnostics."""
     warnings: str
     """Warnings and notes."""
+    refinement: str = ""
+    """The maximum-likelihood refinement's summary (empty: not refined)."""
 
 
 class TablesTab:
@@ -91,6 +95,12 @@ class TablesTab:
         self.dh_table = gui.add_markdown("")
         with gui.add_folder("Comparison"):
             self.comparison_table = gui.add_markdown("")
+        with gui.add_folder("Refinement", expand_by_default=False):
+            self.refinement_table = gui.add_markdown("")
+        self.residuals = ResidualPlots(
+            gui, gui.add_folder("Residuals per joint", expand_by_default=False)
+        )
+        """Residual against sample, per joint (the refinement's)."""
         with gui.add_folder("Fit quality", expand_by_default=False):
             self.fits_table = gui.add_markdown("")
         with gui.add_folder("Pair relations"):
@@ -104,8 +114,13 @@ class TablesTab:
             set_content(self.dh_table, text.dh)
             set_content(self.comparison_table, text.comparison or "_No nominal to compare with._")
             set_content(self.fits_table, text.fits)
+            set_content(self.refinement_table, text.refinement or "_Not refined._")
             set_content(self.relations_table, text.relations)
             set_content(self.warnings, text.warnings)
+
+    def show_residuals(self, ident: Identification) -> None:
+        """Plot ``ident``'s refinement residuals (nothing new when it is the one shown)."""
+        self.residuals.update(ident)
 
     def show_dh_table(self, dh: str, comparison: str | None = None) -> None:
         """Replace the DH table alone (the stepper's highlighted row moved), and the
