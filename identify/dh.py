@@ -39,6 +39,14 @@ class DHRow:
         return np.array([self.a, self.alpha, self.d, self.theta])
 
 
+def check_rows(n_rows: int, joint_types: str) -> None:
+    """A table's rows match its joint types, one R or P each (any DH convention)."""
+    if n_rows != len(joint_types):
+        raise ValueError(f"{n_rows} DH rows for joint types {joint_types!r}")
+    if set(joint_types) - {"R", "P"}:
+        raise ValueError(f"joint types must be R or P, not {joint_types!r}")
+
+
 @dataclass(frozen=True)
 class DHTable:
     """A serial chain in standard DH, with its base transform."""
@@ -51,10 +59,7 @@ class DHTable:
     """World pose of frame 0 (4x4)."""
 
     def __post_init__(self) -> None:
-        if len(self.rows) != len(self.joint_types):
-            raise ValueError(f"{len(self.rows)} DH rows for joint types {self.joint_types!r}")
-        if set(self.joint_types) - {"R", "P"}:
-            raise ValueError(f"joint types must be R or P, not {self.joint_types!r}")
+        check_rows(len(self.rows), self.joint_types)
 
     @property
     def n(self) -> int:

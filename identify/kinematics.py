@@ -35,24 +35,40 @@ def dh_matrices(a, alpha, d, theta) -> np.ndarray:
     return out
 
 
+def with_joint_values(
+    rows: np.ndarray, joint_types: str, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A table's (n, 4) rows (a, alpha, d, theta in either DH convention) with the joint
+    values added: q to theta for a revolute joint, to d for a prismatic one.
+
+    Returns a, alpha, d, theta, the last two broadcast to q's shape (..., n).
+    """
+    q = np.asarray(q, dtype=float)
+    revolute = np.array([t == "R" for t in joint_types])
+    theta = rows[:, 3] + np.where(revolute, q, 0.0)
+    d = rows[:, 2] + np.where(revolute, 0.0, q)
+    return rows[:, 0], rows[:, 1], d, theta
+
+
+def chain_poses(base: np.ndarray, mats: np.ndarray, extra: int = 0) -> np.ndarray:
+    """World poses of frames 0..n from the base and the joints' transforms (..., n, 4, 4):
+    (..., n+1+extra, 4, 4), the last ``extra`` poses left for the caller to fill."""
+    n = mats.shape[-3]
+    out = np.empty((*mats.shape[:-3], n + 1 + extra, 4, 4))
+    out[..., 0, :, :] = base
+    for i in range(n):
+        out[..., i + 1, :, :] = out[..., i, :, :] @ mats[..., i, :, :]
+    return out
+
+
 def joint_transforms(table: DHTable, q: np.ndarray) -> np.ndarray:
     """A_i(q_i) for every joint: q (..., n) -> (..., n, 4, 4)."""
-    q = np.asarray(q, dtype=float)
-    arr = table.as_array()
-    revolute = np.array([t == "R" for t in table.joint_types])
-    theta = arr[:, 3] + np.where(revolute, q, 0.0)
-    d = arr[:, 2] + np.where(revolute, 0.0, q)
-    return dh_matrices(arr[:, 0], arr[:, 1], d, theta)
+    return dh_matrices(*with_joint_values(table.as_array(), table.joint_types, q))
 
 
 def frame_poses(table: DHTable, q: np.ndarray) -> np.ndarray:
     """World poses of frames 0..n: q (..., n) -> (..., n+1, 4, 4)."""
-    a_mats = joint_transforms(table, q)
-    out = np.empty((*a_mats.shape[:-3], table.n + 1, 4, 4))
-    out[..., 0, :, :] = table.base
-    for i in range(table.n):
-        out[..., i + 1, :, :] = out[..., i, :, :] @ a_mats[..., i, :, :]
-    return out
+    return chain_poses(table.base, joint_transforms(table, q))
 
 
 def end_pose(table: DHTable, q: np.ndarray) -> np.ndarray:

@@ -35,7 +35,8 @@ from typing import Literal
 import numpy as np
 
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
-from dhscope.identify.dh import DHRow, DHTable, wrap_angle
+from dhscope.identify.dh import DHRow, DHTable, check_rows, wrap_angle
+from dhscope.identify.kinematics import chain_poses, with_joint_values
 
 ZERO_TWIST = 1e-12
 """|alpha_n| under this (rad) is a last frame parallel to the previous one: its
@@ -78,10 +79,7 @@ class ModifiedTable:
     """Fixed row n+1 (a_n, alpha_n, d_{n+1}, theta_{n+1}): frame n to the last frame."""
 
     def __post_init__(self) -> None:
-        if len(self.rows) != len(self.joint_types):
-            raise ValueError(f"{len(self.rows)} DH rows for joint types {self.joint_types!r}")
-        if set(self.joint_types) - {"R", "P"}:
-            raise ValueError(f"joint types must be R or P, not {self.joint_types!r}")
+        check_rows(len(self.rows), self.joint_types)
 
     @property
     def n(self) -> int:
@@ -137,21 +135,12 @@ def modified_matrices(a, alpha, d, theta) -> np.ndarray:
 
 def modified_joint_transforms(table: ModifiedTable, q: np.ndarray) -> np.ndarray:
     """A_i(q_i) for every joint: q (..., n) -> (..., n, 4, 4)."""
-    q = np.asarray(q, dtype=float)
-    arr = table.as_array()
-    revolute = np.array([t == "R" for t in table.joint_types])
-    theta = arr[:, 3] + np.where(revolute, q, 0.0)
-    d = arr[:, 2] + np.where(revolute, 0.0, q)
-    return modified_matrices(arr[:, 0], arr[:, 1], d, theta)
+    return modified_matrices(*with_joint_values(table.as_array(), table.joint_types, q))
 
 
 def modified_frame_poses(table: ModifiedTable, q: np.ndarray) -> np.ndarray:
     """World poses of frames 0..n and of the last (flange) frame: (..., n+2, 4, 4)."""
-    mats = modified_joint_transforms(table, q)
-    out = np.empty((*mats.shape[:-3], table.n + 2, 4, 4))
-    out[..., 0, :, :] = table.base
-    for i in range(table.n):
-        out[..., i + 1, :, :] = out[..., i, :, :] @ mats[..., i, :, :]
+    out = chain_poses(table.base, modified_joint_transforms(table, q), extra=1)
     out[..., -1, :, :] = out[..., -2, :, :] @ modified_matrices(*table.flange.as_array())
     return out
 
