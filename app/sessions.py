@@ -56,7 +56,14 @@ import yaml
 from msgspec import Meta
 
 from dhscope.app.session_dirs import user_sessions_dir
-from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices, resolve_conventions
+from dhscope.identify.conventions import (
+    PRESETS,
+    Conventions,
+    DHConvention,
+    Preset,
+    choices,
+    resolve_conventions,
+)
 from dhscope.identify.errors import InputError
 from dhscope.identify.readers import MIN_DISTINCT_POINTS, UnitsOption
 from dhscope.identify.recording import JointRecording, Recording
@@ -254,6 +261,11 @@ class Session:
     """Session name, for display (defaults to the file's stem on load)."""
     description: str = ""
     """Free text: what the session shows."""
+    dh_convention: DHConvention = "standard"
+    """How the viewer writes the DH table (its Standard / Modified switch): the table,
+    the nominal comparison, the downloads and the stepper follow it. A choice of
+    presentation: the identification is the same either way. Sessions saved before
+    the switch was stored have no ``dh_convention`` and open as standard."""
 
     def __post_init__(self) -> None:
         # Canonical forms, so that equal sessions compare equal however they were built.
@@ -588,6 +600,9 @@ class _SessionFile(msgspec.Struct, forbid_unknown_fields=True):
     nominal_file: _FilePath | None = None
     conventions: _Conventions = msgspec.field(default_factory=_Conventions)  # type: ignore[valid-type]
     simulation: _Simulation = msgspec.field(default_factory=_Simulation)
+    # Added after format 1 was first written: absent in older files, which open as
+    # standard (the only convention there was); the format version stays 1.
+    dh_convention: DHConvention = "standard"
 
 
 def _hooks(folder: Path | None) -> dict[type, Callable[[Any], Any]]:
@@ -763,6 +778,7 @@ def _from_document(
         simulation=SimulationSettings(sim.samples, _mm_to_m(sim.noise_mm), sim.seed, sim.ranges),
         name=default_name if spec.name is None else str(spec.name),
         description=str(spec.description),
+        dh_convention=spec.dh_convention,
     )
     # Overrides: the conventions given that differ from the preset's (SI inside).
     conv = spec.conventions
@@ -974,6 +990,10 @@ def _to_document(session: Session, folder: Path, label: str) -> dict[str, Any]:
             value = _human_value(value, human[name][1], human[name][2])
         block[key] = value
     doc["conventions"] = block
+    if session.dh_convention != "standard":
+        # Only when not the default: a standard session stays the file older dhscope
+        # versions read (and the shipped examples stay in canonical form).
+        doc["dh_convention"] = session.dh_convention
 
     sim = session.simulation
     doc["simulation"] = {

@@ -60,6 +60,7 @@ def embedded_session(**changes: object) -> Session:
         "simulation": SimulationSettings(samples=321, noise=0.02 / 1000, seed=42, ranges="limits"),
         "name": "scara demo",
         "description": "Two lines:\nthe SCARA, embedded.",
+        "dh_convention": "modified",
     }
     fields.update(changes)
     return Session(**fields)  # type: ignore[arg-type]
@@ -100,6 +101,25 @@ def test_file_is_for_people(tmp_path: Path) -> None:
     assert written == names
     assert "points_m: |" in text  # points as a literal block of x y z lines
     assert "&" not in text.replace("&#", "") and "*id" not in text  # no anchors or aliases
+
+
+def test_dh_convention_is_saved_and_older_files_open_as_standard(tmp_path: Path) -> None:
+    path = save_session(embedded_session(), tmp_path / "s.yaml")
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    assert doc["dh_convention"] == "modified"
+    assert load_session(path).dh_convention == "modified"
+    # A file written before the switch was saved has no such key: standard.
+    del doc["dh_convention"]
+    older = yaml.safe_dump(doc).encode()
+    assert load_session(older, name="older.yaml").dh_convention == "standard"
+    assert embedded_session(dh_convention="standard") == load_session(older, name="older.yaml")
+    # Standard, the default, is not written: such a file is what older versions wrote.
+    standard = save_session(embedded_session(dh_convention="standard"), tmp_path / "std.yaml")
+    assert "dh_convention" not in yaml.safe_load(standard.read_text(encoding="utf-8"))
+    with pytest.raises(InputError) as excinfo:
+        load_session(_with("dh_convention", "craig"), name="bad.yaml")
+    message = one_line_error(excinfo, "bad.yaml")
+    assert "dh_convention" in message and "standard" in message and "modified" in message
 
 
 def test_round_trip_files(tmp_path: Path) -> None:
@@ -469,6 +489,8 @@ HOSTILE = {
     "joint types": _with("joint_types", "RXR"),
     "joint types type": _with("joint_types", 5),
     "units": _with("units", "km"),
+    "dh convention": _with("dh_convention", "craig"),
+    "dh convention type": _with("dh_convention", True),
     "sign rule": _with("conventions", {"sign_rule": "bogus"}),
     "preset": _with("conventions", {"preset": "custom"}),
     "tolerance": _with("conventions", {"angle_tolerance_deg": -1}),

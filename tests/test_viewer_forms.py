@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_viewer_wiring import Tab, click, open_tab
+from test_viewer_wiring import Tab, click, open_tab, upload
 
+from dhscope.app.sessions import load_session
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.modified_stepper import (
     ModifiedPlayer,
@@ -38,6 +39,11 @@ from dhscope.identify.robots import read_robot_file
 ROUND_TRIP_TOL = 1e-9
 """m and rad: the YAML holds SI values to full precision (repr floats), so a reloaded
 table differs from the identified one only by float round-off."""
+
+SHOWN_DIGIT_MM_DEG = 1e-4
+"""The DH table's last digit (4 decimals of mm and of degrees): a shown cell is the
+value rounded to it, so it is off by half of it at most (and a little float slack)."""
+SHOWN_TOL_MM_DEG = 0.5 * SHOWN_DIGIT_MM_DEG * (1 + 1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +120,59 @@ def test_standard_export_is_unchanged_by_default(tab: Tab) -> None:
     click(tab.panels.session.export_buttons["yaml"])
     doc = yaml.safe_load(dict(tab.downloads)["ur3_dh.yaml"])
     assert doc.get("convention", "standard") == "standard" and len(doc["dh"]) == 6
+
+
+def _numbers(row: str) -> list[float]:
+    """The numeric cells of a markdown table row (its first cell, the row label, dropped;
+    a refined cell's ± and what follows it dropped)."""
+    cells = [c.strip() for c in row.strip("|").split("|")][1:]
+    return [float(c.split("±")[0].replace("−", "-")) for c in cells if c and c[0] in "-−0123456789"]
+
+
+def test_saved_modified_session_reopens_modified_in_a_new_tab(app: ViewerApp, tab: Tab) -> None:
+    tab.panels.tables.dh_switch.value = "Modified"
+    tab.panels.session.session_name.value = "modified view"
+    click(tab.panels.session.save_session)
+    saved = app.config.sessions_dir / "modified view.yaml"
+    assert saved.is_file(), tab.notes
+    assert yaml.safe_load(saved.read_text(encoding="utf-8"))["dh_convention"] == "modified"
+    click(tab.panels.session.export_buttons["session"])  # the download carries it too
+    name, data = tab.downloads[-1]
+    assert name == "ur3_session.yaml" and load_session(data).dh_convention == "modified"
+
+    fresh = open_tab(app)  # a new browser tab opens in Standard, as always
+    try:
+        assert fresh.panels.tables.dh_switch.value == "Standard"
+        assert "modified view.yaml" in fresh.panels.session.session_choice.options
+        fresh.panels.session.session_choice.value = "modified view.yaml"
+        click(fresh.panels.session.load_session)
+        assert not fresh.errors(), fresh.errors()
+        assert fresh.session.state.view.dh == "modified"
+        assert fresh.panels.tables.dh_switch.value == "Modified"
+        assert fresh.panels.step.dh_switch.value == "Modified"
+        # The table shown is identify.modified's rows of the reloaded identification.
+        ident = fresh.controller.computed.ident
+        expected = standard_to_modified(ident.table).with_flange().copy()  # (n+1, 4) m, rad
+        expected[:, [0, 2]] *= 1e3
+        expected[:, [1, 3]] = np.degrees(expected[:, [1, 3]])
+        rows = _rows(fresh.panels.tables.dh_table.content)[1:]  # header dropped
+        assert len(rows) == ident.table.n + 1 and rows[-1].startswith("| F ")
+        shown = np.array([_numbers(r)[:4] for r in rows])  # mm, deg, mm, deg
+        np.testing.assert_allclose(shown, expected, rtol=0, atol=SHOWN_TOL_MM_DEG)
+        # ... and it is the saving tab's robot: the same identification, reloaded.
+        before = standard_to_modified(tab.controller.computed.ident.table).with_flange()
+        expected = standard_to_modified(ident.table).with_flange()
+        np.testing.assert_allclose(expected, before, atol=ROUND_TRIP_TOL)
+
+        # A session saved before the switch was stored (no dh_convention) opens Standard.
+        fresh.session.state.view.dh = "modified"
+        text = saved.read_text(encoding="utf-8").replace("dh_convention: modified\n", "")
+        upload(fresh.panels.session.session_upload, "older.yaml", text.encode())
+        assert not fresh.errors(), fresh.errors()
+        assert fresh.panels.tables.dh_switch.value == "Standard"
+        assert not _rows(fresh.panels.tables.dh_table.content)[-1].startswith("| F ")
+    finally:
+        fresh.headless.close()
 
 
 # ----------------------------------------------------------------------------- Step tab

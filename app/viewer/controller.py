@@ -353,7 +353,7 @@ class Controller:
         for kind in requests.exports:
             self._send_export(kind, computed, view.dh)
         if requests.save is not None:
-            self._save_session(requests.save, computed)
+            self._save_session(requests.save, computed, view.dh)
         if requests.fit_view:
             self.director.fit_view()
         if view.playing:
@@ -679,18 +679,21 @@ class Controller:
 
     def _load_session(self, request: SessionLoad) -> None:
         try:
-            inputs, choice = self.files.load(request)
+            opened = self.files.load(request)
         except InputError as exc:
             self.report_error("Session not loaded", exc)
             return
         with self._state.lock:
-            self._state.inputs, self._state.conventions = inputs, choice
+            self._state.inputs, self._state.conventions = opened.inputs, opened.conventions
+            self._state.view.dh = opened.dh  # the switch as saved (standard if not saved)
             self._state.view.q = None
             self._state.view.playing = False
 
-    def _save_session(self, name: str, computed: Computed) -> None:
+    def _save_session(
+        self, name: str, computed: Computed, convention: DHConvention = "standard"
+    ) -> None:
         try:
-            path = self.files.save(name, computed)
+            path = self.files.save(name, computed, convention)
         except InputError as exc:
             self.report_error("Session not saved", exc)
             return

@@ -6,6 +6,7 @@ No viser here: the controller notifies and sends the downloads.
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from dhscope.app import session_dirs
@@ -21,6 +22,18 @@ from dhscope.identify.urdf_export import dh_to_urdf
 
 EXPORT_STEM_CHARS = 40
 """Longest robot-name part of a downloaded file's name."""
+
+
+@dataclass(frozen=True)
+class OpenedSession:
+    """What a loaded session sets in a tab."""
+
+    inputs: Inputs
+    """What is identified."""
+    conventions: ConventionChoice
+    """How it is identified."""
+    dh: DHConvention = "standard"
+    """How the DH table is written (the Standard / Modified switch; ``view.dh``)."""
 
 
 def safe_stem(text: str) -> str:
@@ -47,8 +60,9 @@ class SessionFiles:
         """Session files: the saved ones, then the shipped examples."""
         return session_dirs.session_labels(self.sessions_dir)
 
-    def load(self, request: SessionLoad) -> tuple[Inputs, ConventionChoice]:
-        """The inputs and conventions of a saved or uploaded session.
+    def load(self, request: SessionLoad) -> OpenedSession:
+        """The inputs, conventions and DH convention of a saved or uploaded session
+        (standard for a session saved before the switch was stored).
 
         Raises:
             InputError: Not a session, over the limit, or not in the sessions folder.
@@ -63,10 +77,19 @@ class SessionFiles:
                 raise InputError("no such session in the sessions folder", request.name)
             path = session_dirs.session_path(request.name, self.sessions_dir)
             session = load_session(path)  # type: ignore[arg-type]  # a listed name
-        return inputs_from_session(session)
+        inputs, choice = inputs_from_session(session)
+        return OpenedSession(inputs, choice, session.dh_convention)
 
-    def session_of(self, computed: Computed, name: str, *, embed_files: bool = False) -> Session:
-        """The tab's inputs and conventions as a session (measured recordings embedded)."""
+    def session_of(
+        self,
+        computed: Computed,
+        name: str,
+        *,
+        embed_files: bool = False,
+        dh: DHConvention = "standard",
+    ) -> Session:
+        """The tab's inputs and conventions as a session (measured recordings embedded),
+        with the DH convention the tab shows (``dh``)."""
         inputs, loaded = computed.loaded.inputs, computed.loaded
         urdf_path, urdf_text, urdf_name = inputs.urdf_path, None, ""
         if inputs.urdf_upload is not None or (
@@ -102,19 +125,21 @@ class SessionFiles:
             overrides=computed.choice.overrides,
             simulation=inputs.simulation,
             name=name,
+            dh_convention=dh,
         )
 
     def _inside_sessions(self, path: Path) -> bool:
         return Path(path).resolve().is_relative_to(self.sessions_dir.resolve())
 
-    def save(self, name: str, computed: Computed) -> Path:
-        """Save the session in the sessions folder.
+    def save(self, name: str, computed: Computed, dh: DHConvention = "standard") -> Path:
+        """Save the session in the sessions folder, with the DH convention ``dh`` the
+        tab shows (it opens in it again).
 
         Raises:
             InputError: A refused name, or the file cannot be written.
         """
         try:
-            session = self.session_of(computed, name.strip())
+            session = self.session_of(computed, name.strip(), dh=dh)
             return save_session(session, name, sessions_dir=self.sessions_dir)
         except OSError as exc:
             raise InputError(f"cannot write: {exc.strerror or exc}", "session") from None
@@ -123,7 +148,7 @@ class SessionFiles:
         self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
     ) -> tuple[str, bytes]:
         """A download: file name and contents, tables written in ``convention`` (the
-        URDF and the session are the same robot either way).
+        URDF is the same robot either way; the session opens in ``convention``).
 
         Raises:
             InputError: The identification cannot be written in that format.
@@ -151,7 +176,7 @@ class SessionFiles:
                 text = rtb_snippet(table, name=f"{stem}_identified", qlim=loaded.limits)
                 return f"{stem}_dhrobot.py", text.encode()
             with tempfile.TemporaryDirectory() as tmp:
-                session = self.session_of(computed, stem, embed_files=True)
+                session = self.session_of(computed, stem, embed_files=True, dh=convention)
                 path = save_session(session, Path(tmp) / f"{stem}_session.yaml")
                 return path.name, path.read_bytes()
         except ValueError as exc:
@@ -160,4 +185,4 @@ class SessionFiles:
             raise InputError(str(exc), kind) from None
 
 
-__all__ = ["EXPORT_STEM_CHARS", "SessionFiles", "safe_stem"]
+__all__ = ["EXPORT_STEM_CHARS", "OpenedSession", "SessionFiles", "safe_stem"]
