@@ -21,8 +21,16 @@ from test_viewer_wiring import Tab, click, open_tab, upload
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT
 from dhscope.app.viewer.sources import HOME_MISSING
-from dhscope.app.viewer.staging import robots_with_joints
+from dhscope.app.viewer.staging import (
+    UNKNOWN,
+    robots_with_joints,
+    staged_joints,
+    staged_joints_markdown,
+    staged_question,
+)
+from dhscope.app.viewer.state import StagedRecordings, UploadedBytes
 from dhscope.app.viewer.zip_uploads import MAX_ZIP_MEMBERS
+from dhscope.identify.robots import load_robot
 from tests.paper_data import TABLE_II, TOL_MM
 
 KUKA_TABLE_II = np.array(TABLE_II["KUKA"])
@@ -187,3 +195,118 @@ def test_a_robot_of_another_joint_count_is_refused_for_the_files(
     assert "iiwa7" in body and "sawyer" in body
     assert tab.controller.computed is table  # the KUKA identification stays
     assert tab.panels.source.robot.value == "iiwa7"
+
+
+# ----------------------------------------------------------------------------- staged joints
+
+
+FIELD_RTOL = 5e-6
+"""Typed fields show 6 significant digits (``%g``): half a unit of the 6th digit."""
+
+
+def _numbers_in(text: str) -> list[float]:
+    return [float(v) for v in text.split(",")]
+
+
+def test_staged_files_show_their_joints_not_the_loaded_robots(tab: Tab, faria_data: Path) -> None:
+    source = tab.panels.source
+    demo = load_robot("ur3")
+    assert source.joint_types.value == demo.joint_types and not source.joint_types.disabled
+    for k, (name, content) in enumerate(kuka_files(faria_data), start=1):
+        upload(source.recording_upload, name, content)
+        text = source.staged_info.content
+        assert f"Not identified yet: **{k} joint" in text, text
+        # The Joints fields describe the staged files, and are not editable meanwhile.
+        assert source.joint_types.disabled and source.home.disabled and source.offsets.disabled
+        if k == demo.n:  # six files: the loaded UR3 fits and is proposed, its protocol shown
+            assert source.identify_as.value == "ur3"
+            assert "initial positions from ur3's protocol" in text
+            assert source.joint_types.value == demo.joint_types
+            np.testing.assert_allclose(
+                _numbers_in(source.home.value), np.degrees(demo.home), rtol=FIELD_RTOL, atol=1e-9
+            )
+        else:  # nothing declares their types or initial positions
+            assert source.identify_as.value == NO_ROBOT
+            assert source.joint_types.value == "R" * k
+            assert source.home.value == UNKNOWN and source.offsets.value == ""
+            assert "one revolute joint per file" in text
+        assert tab.controller.computed.loaded.robot.name == "ur3"  # still the demo, drawn
+    assert tab.controller.computed.loaded.n == demo.n
+
+    # Picking a robot: its protocol is what the files will be identified with.
+    sawyer = load_robot("sawyer")
+    source.identify_as.value = "sawyer"
+    assert "initial positions from sawyer's protocol" in source.staged_info.content
+    assert source.joint_types.value == sawyer.joint_types
+    np.testing.assert_allclose(
+        _numbers_in(source.home.value), np.degrees(sawyer.home), rtol=FIELD_RTOL, atol=1e-9
+    )
+    source.identify_as.value = NO_ROBOT
+    assert source.home.value == UNKNOWN
+
+    # Identified: the fields are the loaded recording's again, and editable.
+    source.identify_as.value = "iiwa7"
+    click(source.apply_uploads)
+    assert not tab.errors(), tab.errors()
+    loaded = tab.controller.computed.loaded
+    assert loaded.n == 7 and loaded.robot.name == "iiwa7"
+    assert "Not identified yet" not in source.staged_info.content
+    assert not source.joint_types.disabled and not source.home.disabled
+    assert source.joint_types.value == loaded.joint_types
+    np.testing.assert_allclose(
+        _numbers_in(source.home.value),
+        np.degrees(load_robot("iiwa7").home),
+        rtol=FIELD_RTOL,
+        atol=1e-9,
+    )
+    click(source.clear_uploads)  # nothing staged: still the identified files' fields
+    assert source.joint_types.value == loaded.joint_types and not source.joint_types.disabled
+
+
+def test_a_staged_recording_yaml_declares_its_joints(tab: Tab) -> None:
+    points = b"0 0 0\n0.1 0 0\n0 0.1 0\n0.1 0.1 0\n"
+    yaml_text = (
+        "joints:\n"
+        "  - {type: R, home: 0.5, file: a.csv}\n"
+        "  - {type: P, home: 0.02, file: b.csv}\n"
+        "  - {type: R, file: c.csv}\n"
+        "tracked_offsets: {2: [0.1, 0, 0]}\n"
+    )
+    source = tab.panels.source
+    for name in ("a.csv", "b.csv", "c.csv"):
+        upload(source.recording_upload, name, points)
+    upload(source.recording_upload, "recording.yaml", yaml_text.encode())
+    assert not tab.errors(), tab.errors()
+    text = source.staged_info.content
+    assert "**4 files**" in text and "**3 joints**" in text
+    assert "initial positions from the recording.yaml" in text
+    assert "or none (RPR)?" in text  # what "none" gives: the yaml's types, not R per file
+    assert source.joint_types.value == "RPR"
+    # Degrees for R, mm for P; the joint without a home is read as 0 (and noted then).
+    np.testing.assert_allclose(
+        _numbers_in(source.home.value), [np.degrees(0.5), 20.0, 0.0], rtol=FIELD_RTOL
+    )
+    assert source.offsets.value == "2: 100, 0, 0"
+
+
+def test_staged_joints_of_a_take_are_unknown_until_a_robot_or_the_split_says(
+    tmp_path: Path,
+) -> None:
+    from tests import tracker_files as tf
+
+    path = tmp_path / "take.npy"
+    times = np.arange(50) / 100.0
+    tf.write_npy(path, times, np.random.default_rng(0).normal(0, 0.1, (50, 3)))
+    take = UploadedBytes(path.name, path.read_bytes())
+    staged = StagedRecordings(files=[take], order=(take.name,))
+    alone = staged_joints(staged)
+    assert alone is not None and alone.count is None and alone.joint_types is None
+    assert UNKNOWN in staged_joints_markdown(alone) and "take" in staged_joints_markdown(alone)
+    assert "or none (—)?" in staged_question(staged)
+    staged.identify_as = "cobra650"  # split into the robot's joints, with its protocol
+    robot = load_robot("cobra650")
+    joints = staged_joints(staged)
+    assert joints is not None and joints.count == robot.n == 4
+    assert joints.joint_types == robot.joint_types == "RRPR"
+    np.testing.assert_allclose(joints.home, robot.home)
+    assert staged_joints(StagedRecordings()) is None

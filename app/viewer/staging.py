@@ -7,13 +7,20 @@ only when the user picks that robot among those with n joints ("7 files: iiwa7,
 sawyer or none (RRRRRRR)?"); never is a robot of another joint count applied. The
 stager writes only :class:`~app.viewer.state.SessionState` (under its lock): the
 controller takes it from there, like any other input change.
+
+Until they are identified, the staged files are described by what they will be
+identified as (:func:`staged_joints`: joint count, types and initial positions as the
+files or the picked robot declare them, unknown where nothing says yet), never by the
+source still loaded: the Load tab shows that, not the loaded robot's joint fields.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from dhscope.app.viewer.sources import natural_order
 from dhscope.app.viewer.state import Requests, SessionState, StagedRecordings, UploadedBytes
@@ -22,7 +29,8 @@ from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown
 from dhscope.identify.formats import tracker_uploads
 from dhscope.identify.readers import MAX_JOINTS, parse_points
-from dhscope.identify.robots import bundled_robot_names, load_robot
+from dhscope.identify.recording_yaml import parse_recording_yaml
+from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
 
 ReportError = Callable[[str, BaseException], None]
 """The controller's ``report_error(title, exc)``."""
@@ -38,6 +46,106 @@ class UploadOutcome:
     """Why it was refused (None: staged)."""
     summary: str
     """One line for the notification (plain text)."""
+
+
+UNKNOWN = "—"
+"""Shown for what the staged files do not say yet (an em dash, in fields and text)."""
+
+_YAML_SUFFIXES = (".yaml", ".yml")
+
+READ_LATER = "read when identified"
+"""Why staged joints are unknown: the files say, once read together."""
+
+TAKE_LATER = "the take is split into its joints when identified, or pick a robot"
+"""Why a staged take's joints are unknown: its motion says, or the robot picked."""
+
+
+@dataclass(frozen=True)
+class StagedJoints:
+    """What staged files will be identified as, before they are (SI)."""
+
+    files: int
+    """Staged files."""
+    count: int | None
+    """Joints (None: not known before identifying: a tracker take is split into the
+    picked robot's joints, and there is none)."""
+    joint_types: str | None
+    """R/P per joint (None: not known yet)."""
+    types_from: str
+    """Who says the joint types: a robot's name, ``recording.yaml``, or ``files``
+    (one revolute joint per file: nothing declares other types); "" when unknown."""
+    home: tuple[float, ...] | None
+    """Initial positions (rad for R, m for P) the files or the robot declare; None:
+    nothing does (identified with 0 and a warning, to be typed afterwards)."""
+    offsets: dict[int, np.ndarray] = field(default_factory=dict)
+    """Tracked-point offsets (m) the robot or the recording.yaml declare."""
+    pending: str = ""
+    """Why the joints are not known yet (``count`` None), in a few words."""
+
+
+@functools.cache
+def _robot(name: str) -> RobotModel:
+    """A bundled robot, read once (the panel asks at every redraw of the staged list)."""
+    return load_robot(name)
+
+
+def staged_joints(staged: StagedRecordings) -> StagedJoints | None:
+    """The staged files' joints as :func:`app.viewer.sources.load_source` will take them
+    (the same precedence: a recording.yaml's joints, then the picked robot's protocol,
+    then one revolute joint per file); None with nothing staged.
+
+    Nothing here raises: a file that cannot be read is left for the identification to
+    refuse, and its values show as unknown meanwhile.
+    """
+    files = staged.files
+    if not files:
+        return None
+    robot = _robot(staged.identify_as) if staged.identify_as else None
+    yamls = [f for f in files if f.name.lower().endswith(_YAML_SUFFIXES)]
+    if len(yamls) == 1:
+        try:
+            spec = parse_recording_yaml(yamls[0].content.decode("utf-8-sig"), yamls[0].name)
+        except (InputError, UnicodeDecodeError):
+            return StagedJoints(len(files), None, None, "", None, pending=READ_LATER)
+        types = "".join(m.type for m in spec.meta)
+        home = tuple(float(m.home) for m in spec.meta)
+        return StagedJoints(
+            len(files), len(types), types, "recording.yaml", home, spec.tracked_offsets
+        )
+    if yamls:  # more than one: the identification says which is wrong
+        return StagedJoints(len(files), None, None, "", None, pending=READ_LATER)
+    if is_take_upload(files):
+        if robot is None:
+            return StagedJoints(len(files), None, None, "", None, pending=TAKE_LATER)
+        n = robot.n  # the take is split into the robot's joints
+    else:
+        n = len(files)
+    if robot is not None and robot.n == n:
+        home = tuple(float(v) for v in robot.home)
+        return StagedJoints(
+            len(files), n, robot.joint_types, robot.name, home, robot.tracked_offsets
+        )
+    return StagedJoints(len(files), n, "R" * n, "files", None)
+
+
+def staged_joints_markdown(joints: StagedJoints) -> str:
+    """One line: what the staged files will be identified as (markdown, our own text)."""
+    if joints.count is None or joints.joint_types is None:
+        unknown = f"joints {UNKNOWN}, types {UNKNOWN}, initial positions {UNKNOWN}"
+        return f"Not identified yet: {unknown} ({joints.pending or READ_LATER})."
+    head = f"Not identified yet: **{joints.count} joint{'s' if joints.count != 1 else ''}**"
+    types = f"types `{joints.joint_types}`"
+    if joints.types_from == "files":
+        return (
+            f"{head}, {types} (one revolute joint per file), "
+            f"initial positions {UNKNOWN} (type them once identified)."
+        )
+    source = (
+        "the recording.yaml"
+        if joints.types_from == "recording.yaml"
+        else f"{joints.types_from}'s protocol"
+    )
+    return f"{head}, {types} and initial positions from {source}."
 
 
 @functools.cache
@@ -70,7 +178,9 @@ def staged_question(staged: StagedRecordings) -> str:
     head = f"**{n} file{'s' if n != 1 else ''}**: {names}."
     if n > MAX_JOINTS:
         return f"{head}\n\n⚠ At most {MAX_JOINTS} joints: clear and upload fewer."
-    robots = [*robots_for(staged.files), f"none ({'R' * n})"]
+    alone = staged_joints(replace(staged, identify_as=None))  # what "none" gives
+    none_types = alone.joint_types if alone is not None and alone.joint_types else UNKNOWN
+    robots = [*robots_for(staged.files), f"none ({none_types})"]
     options = ", ".join(robots[:-1]) + (" or " if len(robots) > 1 else "") + robots[-1]
     return f"{head} Identify as {options}?"
 
@@ -89,6 +199,9 @@ class UploadStager:
         self._report = report_error
         self.max_bytes = max_bytes
         """Largest accepted upload (bytes)."""
+        self._shown: tuple[tuple[int, ...], str | None] = ((), None)
+        """The staged files (ids) and robot pick last reported: the panel describes
+        the staged joints by them, so a new pick is a change to show."""
 
     def stage(self, requests: Requests) -> tuple[bool, list[UploadOutcome]]:
         """Check and stage the uploads of ``requests``; identify the staged files when
@@ -108,7 +221,9 @@ class UploadStager:
             in_use = inputs.uploads
             self._default_robot(staged, inputs.robot)
             identify_as = staged.identify_as
-        changed = bool(requests.recording_uploads or requests.clear_staged)
+        shown = (tuple(id(f) for f in files), identify_as)
+        changed = bool(requests.recording_uploads or requests.clear_staged) or shown != self._shown
+        self._shown = shown
         if not files:
             return changed, outcomes
         identified = {id(f) for f in files} == {id(f) for f in in_use}
@@ -214,10 +329,14 @@ class UploadStager:
 
 
 __all__ = [
+    "UNKNOWN",
+    "StagedJoints",
     "UploadOutcome",
     "UploadStager",
     "is_take_upload",
     "robots_for",
     "robots_with_joints",
+    "staged_joints",
+    "staged_joints_markdown",
     "staged_question",
 ]

@@ -15,7 +15,14 @@ from typing import Any
 import numpy as np
 import viser
 
-from dhscope.app.viewer.staging import robots_for, staged_question
+from dhscope.app.viewer.staging import (
+    UNKNOWN,
+    StagedJoints,
+    robots_for,
+    staged_joints,
+    staged_joints_markdown,
+    staged_question,
+)
 from dhscope.app.viewer.state import Inputs, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import (
@@ -280,10 +287,14 @@ class SourceTab:
         if in_use:
             what = staged.identify_as or f"none ({self._shown_joint_types})"
             text = text.split(" Identify as ")[0] + f" **Identified** as {what}."
+        joints = None if in_use else staged_joints(staged)
+        if joints is not None:
+            text += "\n\n" + staged_joints_markdown(joints)
         if staged.ignored:
             text += "\n\nSkipped (not recordings): " + ", ".join(
                 f"`{name[:60]}`" for name in staged.ignored
             )
+        self._show_staged_joints(joints)
         options = (*robots_for(staged.files), NO_ROBOT) if n else (NO_ROBOT,)
         with self._w.syncing():
             set_content(self.staged_info, text)
@@ -297,6 +308,25 @@ class SourceTab:
                 self.apply_uploads.label = label
             self.apply_uploads.disabled = not staged.files
             self.clear_uploads.disabled = not staged.files
+
+    def _show_staged_joints(self, joints: StagedJoints | None) -> None:
+        """Files waiting to be identified (``joints``): the Joints fields show what they
+        will be identified as, the unknown as :data:`UNKNOWN`, and are disabled (the
+        identification takes the files' or the robot's values; type yours after it).
+        None: the fields are the loaded source's (:meth:`show_inputs`), and editable."""
+        waiting = joints is not None
+        if joints is not None:
+            types = joints.joint_types
+            known = joints.count is not None
+            home = UNKNOWN if joints.home is None or not types else format_home(joints.home, types)
+            offsets = format_offsets(joints.offsets) if known else UNKNOWN
+            self._w.set(self.joint_types, types or UNKNOWN)
+            self._w.set(self.home, home)
+            self._w.set(self.offsets, offsets)
+        with self._w.syncing():
+            for handle in (self.joint_types, self.home, self.offsets):
+                if handle.disabled != waiting:
+                    handle.disabled = waiting
 
     def show_empty(self, inputs: Inputs) -> None:
         """Nothing loaded ("(none)" and no files): say what to do."""
