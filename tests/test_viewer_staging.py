@@ -212,12 +212,14 @@ def test_staged_files_show_their_joints_not_the_loaded_robots(tab: Tab, faria_da
     source = tab.panels.source
     demo = load_robot("ur3")
     assert source.joint_types.value == demo.joint_types and not source.joint_types.disabled
+    assert source.units.disabled  # a simulation has no file unit
     for k, (name, content) in enumerate(kuka_files(faria_data), start=1):
         upload(source.recording_upload, name, content)
         text = source.staged_info.content
         assert f"Not identified yet: **{k} joint" in text, text
         # The Joints fields describe the staged files, and are not editable meanwhile.
         assert source.joint_types.disabled and source.home.disabled and source.offsets.disabled
+        assert not source.units.disabled  # the files' unit, though the demo is simulated
         if k == demo.n:  # six files: the loaded UR3 fits and is proposed, its protocol shown
             assert source.identify_as.value == "ur3"
             assert "initial positions from ur3's protocol" in text

@@ -312,8 +312,9 @@ class SourceTab:
     def _show_staged_joints(self, joints: StagedJoints | None) -> None:
         """Files waiting to be identified (``joints``): the Joints fields show what they
         will be identified as, the unknown as :data:`UNKNOWN`, and are disabled (the
-        identification takes the files' or the robot's values; type yours after it).
-        None: the fields are the loaded source's (:meth:`show_inputs`), and editable."""
+        identification takes the files' or the robot's values; type yours after it);
+        File units is theirs to set. None: the fields are the loaded source's
+        (:meth:`show_inputs`), and editable."""
         waiting = joints is not None
         if joints is not None:
             types = joints.joint_types
@@ -327,6 +328,8 @@ class SourceTab:
             for handle in (self.joint_types, self.home, self.offsets):
                 if handle.disabled != waiting:
                     handle.disabled = waiting
+            if waiting and self.units.disabled:
+                self.units.disabled = False  # the staged files' unit (a simulation has none)
 
     def show_empty(self, inputs: Inputs) -> None:
         """Nothing loaded ("(none)" and no files): say what to do."""
