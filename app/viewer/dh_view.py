@@ -41,7 +41,9 @@ def comparison_text(computed: Computed, convention: DHConvention) -> str:
 
     Standard: the text computed with the identification. Modified: identified minus
     nominal with both written in modified DH (a modified nominal compares against a
-    modified table), then the nominal's modified rows.
+    modified table), then the nominal's modified rows. The differences alone, as in
+    standard (five columns: the identified rows are the DH table above), so that the
+    table fits the panel.
     """
     if convention == "standard":
         return computed.tables.comparison
@@ -51,7 +53,8 @@ def comparison_text(computed: Computed, convention: DHConvention) -> str:
         return ""
     what = "the robot's nominal" if computed.loaded.nominal is not None else "the URDF model DH"
     return (
-        f"Identified minus {what}, both in modified DH:\n\n"
+        f"Identified minus {what}, both in modified DH (row i: a_{{i-1}}, alpha_{{i-1}}, "
+        "d_i, theta_i; F: the flange row):\n\n"
         + nominal_difference_markdown(ident, "modified")
         + f"\n\n{what[0].upper()}{what[1:]} in modified DH:\n\n"
         + table_markdown(comp.nominal)

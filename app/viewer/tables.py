@@ -17,7 +17,12 @@ from dhscope.app.viewer.tabs.conventions import NUMBER_SCALES, convention_label
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.export import escape_markdown, table_markdown
-from dhscope.identify.forms import describe_convention, kinematic_forms, modified_comparison
+from dhscope.identify.forms import (
+    ModifiedComparison,
+    describe_convention,
+    kinematic_forms,
+    modified_comparison,
+)
 from dhscope.identify.kinematics import fk_deviation
 from dhscope.identify.model_fit import model_rms
 from dhscope.identify.modified import DHConvention, modified_frame_poses
@@ -305,17 +310,25 @@ def relations_markdown(ident: Identification) -> str:
     return "\n".join(lines)
 
 
-def difference_markdown(comparison: NominalComparison) -> str:
-    """Identified minus nominal per row (mm, deg), and the forward-kinematics deviation."""
+def difference_markdown(comparison: NominalComparison | ModifiedComparison) -> str:
+    """Identified minus nominal per row (mm, deg), and the forward-kinematics deviation.
+
+    Five columns in either convention, so that the table fits the panel: a modified
+    comparison's rows are labelled 1..n and F (the flange row), the columns being the
+    modified row's a_{i-1}, alpha_{i-1}, d_i, theta_i (the caller's lead-in says so).
+    """
     diff = comparison.difference.copy()
     diff[:, [0, 2]] *= MM_PER_M
     diff[:, [1, 3]] = np.degrees(diff[:, [1, 3]])
+    labels = [str(i) for i in range(1, len(diff) + 1)]
+    if isinstance(comparison, ModifiedComparison):
+        labels[-1] = "F"  # the flange row, last
     lines = [
         "| i | Δa (mm) | Δalpha (deg) | Δd (mm) | Δtheta (deg) |",
         "|---:|---:|---:|---:|---:|",
     ]
-    for i, row in enumerate(diff, start=1):
-        lines.append(f"| {i} | " + " | ".join(f"{v + 0.0:+.4f}" for v in row) + " |")
+    for label, row in zip(labels, diff, strict=True):
+        lines.append(f"| {label} | " + " | ".join(f"{v + 0.0:+.4f}" for v in row) + " |")
     lines += [
         "",
         f"Forward kinematics: RMS {comparison.fk_rms * MM_PER_M:.4f} mm, max "
@@ -353,8 +366,7 @@ def nominal_difference_markdown(ident: Identification, convention: DHConvention)
         return difference_markdown(ident.comparison)
     comp = modified_comparison(ident)
     assert comp is not None
-    table = kinematic_forms(ident).modified
-    return table_markdown(table, comparison=comp)
+    return difference_markdown(comp)
 
 
 def modified_frames(ident: Identification, q: np.ndarray | None = None) -> np.ndarray:

@@ -5,13 +5,15 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
     python tests/browser/make_screenshots.py
 
-Four pictures, each of the demo as a newcomer opens it (1400x900):
+Five pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
   viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
   viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
+  viewer-modified-comparison.png  the Tables tab in modified DH scrolled to the nominal
+                          comparison: the differences and the nominal within the panel
 """
 
 from __future__ import annotations
@@ -29,7 +31,10 @@ sys.path.insert(0, str(REPO / "tests"))
 from viewer_clients import wait_for  # noqa: E402
 
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp  # noqa: E402
-from tests.browser.test_forms_view import show_side_by_side  # noqa: E402
+from tests.browser.test_forms_view import (  # noqa: E402
+    show_modified_comparison,
+    show_side_by_side,
+)
 
 DOCS = REPO / "docs"
 KUKA = REPO.parent / "shared" / "data" / "faria2019" / "KUKA"
@@ -133,6 +138,12 @@ def main() -> int:
             time.sleep(SETTLE_S)
             page.screenshot(path=str(DOCS / "viewer-conventions.png"))
             page.close()
+
+            page, session = open_demo(browser, app)
+            show_modified_comparison(page, session)  # the browser test's view, exactly
+            time.sleep(SETTLE_S)
+            page.screenshot(path=str(DOCS / "viewer-modified-comparison.png"))
+            page.close()
         finally:
             browser.close()
             app.stop()
@@ -141,6 +152,7 @@ def main() -> int:
         "viewer-diagnostics.png",
         "viewer-upload.png",
         "viewer-conventions.png",
+        "viewer-modified-comparison.png",
     ):
         print(DOCS / name)
     return 0

@@ -67,3 +67,51 @@ def test_side_by_side_labels_are_all_there_and_never_overlap(browser, app) -> No
         shot(page, "forms_side_by_side")
     finally:
         page.close()
+
+
+FIT_SLACK_PX = 1.0
+"""Sub-pixel layout rounding: a table may end this far past its container."""
+
+TABLES_JS = """() => [...document.querySelectorAll('table')]
+  .filter((t) => t.getBoundingClientRect().width > 0)  // collapsed folders: not shown
+  .map((t) => {
+    const r = t.getBoundingClientRect();
+    const box = t.parentElement;
+    return {
+      head: t.rows[0].innerText.replace(/\\s+/g, ' ').trim(),
+      right: r.right,
+      boxRight: box.getBoundingClientRect().right,
+      boxWidth: box.clientWidth,
+      boxScroll: box.scrollWidth,
+    };
+  })"""
+"""Every table drawn in the page: its header row, where it ends, and its container's
+width, visible and scrolled (a table wider than its container scrolls sideways)."""
+
+
+def show_modified_comparison(page, session) -> None:
+    """The Tables tab in modified DH, the nominal comparison scrolled into the panel."""
+    open_tab(page, "Tables")
+    choose(page, session.panels.tables.dh_switch, "Modified")
+    assert wait_for(lambda: session.state.view.dh == "modified")
+    lead = page.get_by_text("both in modified DH").first
+    lead.wait_for()
+    lead.evaluate("(el) => el.scrollIntoView({block: 'start'})")
+    page.mouse.move(10, 890)  # no tooltip over the panel
+
+
+def test_modified_comparison_fits_the_panel(browser, app) -> None:  # noqa: F811
+    page, session = open_page(browser, app)
+    try:
+        show_modified_comparison(page, session)
+        settle(page)
+        tables = page.evaluate(TABLES_JS)
+        heads = [t["head"] for t in tables]
+        assert any(h.startswith("i Δa (mm) Δalpha (deg)") for h in heads), heads
+        assert any(h.startswith("i type a_{i-1} (mm)") for h in heads), heads
+        for t in tables:  # every table of the tab, the differences' and the nominal's too
+            assert t["boxScroll"] <= t["boxWidth"] + FIT_SLACK_PX, t
+            assert t["right"] <= t["boxRight"] + FIT_SLACK_PX, t
+        shot(page, "forms_modified_comparison")
+    finally:
+        page.close()
