@@ -27,32 +27,24 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraView
-from dhscope.app.viewer.labels import LabelBoard, LabelSpec
-from dhscope.app.viewer.layers import (
-    FAR_FRAME_FACTOR,
-    FRAME_AXES_LENGTH,
-    FRAME_AXES_RADIUS,
-    ScaleCache,
-    joint_color,
-    place,
-    rotation_wxyz,
-)
-from dhscope.app.viewer.stepper import (
-    FADED_AXES,
-    FOCUS_MARGIN,
-    MIN_FOCUS,
-    MOVING_FRACTION,
-    MOVING_MAX,
-    MOVING_MIN,
-    MOVING_ORIGIN_COLOR,
-    PHASE_MAX,
-    STEP_SHAFT,
+from dhscope.app.viewer.construction import (
     ZERO_MOTION,
+    ConstructionScene,
+    add_faded_frames,
+    add_step_axes,
+    axis_span,
+    next_motion,
+)
+from dhscope.app.viewer.labels import LabelSpec
+from dhscope.app.viewer.layers import FRAME_AXES_LENGTH, joint_color
+from dhscope.app.viewer.stepper import (
+    PHASE_MAX,
     Player,
     StepBlocks,
-    _pale_frame_segments,
     _short,
     current_motion,
+    motion_text,
+    widest_motion_text,
 )
 from dhscope.identify.modified import (
     CRAIG_MOTIONS,
@@ -159,7 +151,7 @@ def modified_motion_label(ident: Identification, step: int, phase: float) -> str
         return f"frame {frame_name(ident, step)}"
     full = modified_motion_values(ident, step)[k]
     done = min(max(phase - k, 0.0), 1.0) * full
-    return f"{CRAIG_SYMBOLS[k]}{step} ({k + 1} of 4): {_short(done, full, _STANDARD_INDEX[k])}"
+    return motion_text(CRAIG_SYMBOLS[k], step, k, _short(done, full, _STANDARD_INDEX[k]))
 
 
 def modified_motion_label_reserve(ident: Identification, step: int) -> str:
@@ -167,19 +159,11 @@ def modified_motion_label_reserve(ident: Identification, step: int) -> str:
     if step == 0:
         return "frame 0 (base)"
     full = modified_motion_values(ident, step)
-    texts = [
-        f"{CRAIG_SYMBOLS[k]}{step} ({k + 1} of 4): -{_short(full[k], -full[k], _STANDARD_INDEX[k])}"
-        for k in range(4)
-    ]
-    return max(texts, key=len)
+    return widest_motion_text(CRAIG_SYMBOLS, step, full, _STANDARD_INDEX)
 
 
 def _next_motion(ident: Identification, step: int, phase: float) -> float | None:
-    sizes = modified_motion_sizes(ident, step)
-    for k in range(int(np.floor(phase + 1e-12)), 4):
-        if sizes[k] > ZERO_MOTION:
-            return max(float(k), phase)
-    return None
+    return next_motion(modified_motion_sizes(ident, step), phase)
 
 
 class ModifiedPlayer(Player):
@@ -277,7 +261,7 @@ def modified_step_blocks(ident: Identification, step: int, phase: float = 0.0) -
 # ----------------------------------------------------------------------------- scene
 
 
-class ModifiedStepper:
+class ModifiedStepper(ConstructionScene):
     """Owns the scene nodes of the modified construction under ``root``.
 
     The same interface as :class:`~app.viewer.stepper.FrameStepper` for the director:
@@ -286,48 +270,7 @@ class ModifiedStepper:
     """
 
     def __init__(self, scene: viser.SceneApi, root: str = "/modified_stepper") -> None:
-        self._scene = scene
-        self._root_name = "/" + root.strip("/")
-        self._root: viser.FrameHandle | None = None
-        self._static: dict[str, viser.SceneNodeHandle] = {}
-        self._moving: viser.FrameHandle | None = None
-        self._shown: tuple[Identification, int] | None = None
-        self._scales = ScaleCache()
-        self._board = LabelBoard(scene, f"{self._root_name}/labels")
-        self._specs: list[LabelSpec] = []
-        self.view: CameraView | None = None
-        """The camera view labels are laid out for."""
-        self.moving_pose: np.ndarray | None = None
-        """(4, 4) pose of the animated frame as last shown."""
-
-    @property
-    def root(self) -> str:
-        """Name of the root node."""
-        return self._root_name
-
-    @property
-    def labels(self) -> LabelBoard:
-        """The step's labels."""
-        return self._board
-
-    @property
-    def handles(self) -> dict[str, viser.SceneNodeHandle]:
-        """Live handles by key (``moving`` included)."""
-        out = dict(self._static)
-        if self._moving is not None:
-            out["moving"] = self._moving
-        return out
-
-    @property
-    def label_texts(self) -> dict[str, str]:
-        """Label key -> text as drawn."""
-        return {p.keys[0]: p.text for p in self._board.placed}
-
-    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
-        return handle is not None and self._scene.get_handle_by_name(name) is handle
-
-    def _near(self, ident: Identification, point: np.ndarray) -> bool:
-        return self._scales.get(ident).contains(point, FAR_FRAME_FACTOR)
+        super().__init__(scene, root)
 
     def _axis_of(self, ident: Identification, step: int) -> int:
         """The axis the step's goal frame is on (step 0: axis 1; F: axis n)."""
@@ -346,24 +289,8 @@ class ModifiedStepper:
             pts.append(ident.axes[k - 1].point)
         near = [p for p in pts if self._near(ident, p)] or [ident.axes[k - 1].point]
         out = np.array(near, dtype=float)
-        length = self._moving_length(ident, self._size(out))
+        length = self._moving_length(ident, self._focus_size(out))
         return np.concatenate([out, out[:2] + length, out[:2] - length])
-
-    @staticmethod
-    def _size(points: np.ndarray) -> float:
-        return max(float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))), MIN_FOCUS)
-
-    def _moving_length(self, ident: Identification, size: float) -> float:
-        robot = self._scales.get(ident).size(FRAME_AXES_LENGTH)
-        return min(max(MOVING_FRACTION * size, MOVING_MIN * robot), MOVING_MAX * robot)
-
-    def _ensure_root(self) -> None:
-        if not self._alive(self._root, self._root_name):
-            self._root = self._scene.add_frame(self._root_name, show_axes=False)
-            self._static.clear()
-            self._moving = None
-            self._shown = None
-            self._board.remove()
 
     def _build(self, ident: Identification, step: int) -> None:
         for handle in self._static.values():
@@ -374,54 +301,25 @@ class ModifiedStepper:
         _, frames = modified_of(ident)
         scale = self._scales.get(ident)
         focus = self.focus_points(ident, step)[:-4]
-        size = self._size(focus)
+        size = self._focus_size(focus)
         k = self._axis_of(ident, step)
         ax = ident.axes[k - 1]
-        t = (focus - ax.point) @ ax.direction
-        margin = FOCUS_MARGIN * size
-        seg = np.array(
-            [
-                [
-                    ax.point + (t.min() - margin) * ax.direction,
-                    ax.point + (t.max() + margin) * ax.direction,
-                ]
-            ]
-        )
-        shaft = STEP_SHAFT * size
-        self._static["axis"] = sc.add_arrows(
-            f"{group}/axis",
-            points=seg,
-            colors=np.array([joint_color(k)], np.uint8),
-            shaft_radius=shaft,
-            head_radius=shaft * 3,
-            head_length=shaft * 9,
-        )
+        seg = np.array([axis_span(ax, focus, size)])
+        colors = np.array([joint_color(k)], np.uint8)
+        self._static["axis"] = add_step_axes(sc, f"{group}/axis", seg, colors, size)
         self._specs.append(LabelSpec("axis", f"axis {k} ({ax.joint_type})", seg[0, 1], 2))
         length = scale.size(FRAME_AXES_LENGTH)
         built = [f for f in frames[: max(step, 1)] if self._near(ident, f[:3, 3])]
         if built:
-            segs = np.concatenate([_pale_frame_segments(f, length) for f in built])
-            colors = np.array([FADED_AXES[c] for _ in built for c in range(3)], np.uint8)
-            self._static["built"] = sc.add_line_segments(
-                f"{group}/built",
-                points=segs,
-                colors=np.repeat(colors[:, None, :], 2, axis=1),
-                thickness=2.0,
-                thickness_units="screen",
-            )
+            self._static["built"] = add_faded_frames(sc, f"{group}/built", built, length)
         if step > 0:
             prev, goal = frames[step - 1], frames[step]
             if self._near(ident, prev[:3, 3]):
                 self._specs.append(
                     LabelSpec("previous", f"frame {frame_name(ident, step - 1)}", prev[:3, 3], 3)
                 )
-            self._static["target"] = sc.add_line_segments(
-                f"{group}/target",
-                points=_pale_frame_segments(goal, self._moving_length(ident, size)),
-                colors=np.repeat(np.array(FADED_AXES, np.uint8)[:, None, :], 2, axis=1),
-                thickness=2.0,
-                thickness_units="screen",
-            )
+            goal_length = self._moving_length(ident, size)
+            self._static["target"] = add_faded_frames(sc, f"{group}/target", [goal], goal_length)
             if self._near(ident, goal[:3, 3]):
                 self._specs.append(
                     LabelSpec("target", f"frame {frame_name(ident, step)} (goal)", goal[:3, 3], 3)
@@ -443,61 +341,22 @@ class ModifiedStepper:
             self._build(ident, step)
             self._shown = (ident, step)
         pose = modified_pose(ident, step, phase)
-        size = self._size(self.focus_points(ident, step)[:-4])
-        length = self._moving_length(ident, size)
-        name = f"{self._root_name}/moving"
-        wxyz, pos = rotation_wxyz(pose[:3, :3]), pose[:3, 3]
-        if rebuilt or not self._alive(self._moving, name):
-            if self._alive(self._moving, name):
-                self._moving.remove()  # type: ignore[union-attr]
-            self._moving = self._scene.add_frame(
-                name,
-                axes_length=length,
-                axes_radius=length * FRAME_AXES_RADIUS,
-                origin_radius=length * FRAME_AXES_RADIUS * 2.5,
-                origin_color=MOVING_ORIGIN_COLOR,
-                wxyz=wxyz,
-                position=pos,
-            )
-        else:
-            place(self._moving, pos, wxyz)  # type: ignore[arg-type]
-        self.moving_pose = pose
-        specs = [s for s in self._specs if s.key != "moving"]
-        if self._near(ident, pos):
-            specs.append(
-                LabelSpec(
-                    "moving",
-                    modified_motion_label(ident, step, phase),
-                    pos.copy(),
-                    0,
-                    modified_motion_label_reserve(ident, step),
-                )
-            )
-        self._specs = specs
-        if view is not None:
-            self.view = view
-        self._board.set(self._specs, self.view)
+        length = self._moving_length(ident, self._focus_size(self.focus_points(ident, step)[:-4]))
+        self._show_moving(
+            ident,
+            pose,
+            length,
+            rebuilt=rebuilt,
+            label=lambda: (
+                modified_motion_label(ident, step, phase),
+                modified_motion_label_reserve(ident, step),
+            ),
+            view=view,
+        )
 
     def set_normal_offset(self, ident: Identification, step: int, offset: float) -> None:
         """No movable normal in the modified construction (the standard one has it)."""
         return None
-
-    def relayout(self, view: CameraView) -> None:
-        """Lay the labels out for ``view``."""
-        self.view = view
-        if self._shown is not None:
-            self._board.set(self._specs, view)
-
-    def remove(self) -> None:
-        """Remove every node (a later ``show`` draws afresh)."""
-        if self._alive(self._root, self._root_name):
-            self._root.remove()  # type: ignore[union-attr]
-        self._root = self._moving = None
-        self._board.remove()
-        self._static.clear()
-        self._specs = []
-        self._shown = None
-        self.moving_pose = None
 
 
 __all__ = [

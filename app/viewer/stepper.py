@@ -33,6 +33,7 @@ when the normal of a parallel pair is moved along the axes).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -40,22 +41,28 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraView
-from dhscope.app.viewer.labels import LabelBoard, LabelSpec
+from dhscope.app.viewer.construction import (
+    FOCUS_MARGIN,
+    STEP_SHAFT,
+    ZERO_MOTION,
+    ConstructionScene,
+    add_faded_frames,
+    add_step_axes,
+    axis_span,
+    next_motion,
+)
+from dhscope.app.viewer.labels import LabelSpec
 from dhscope.app.viewer.layers import (
     CENTRE_RADIUS,
-    FAR_FRAME_FACTOR,
     FRAME_AXES_LENGTH,
     FRAME_AXES_RADIUS,
     LINE_THICKNESS,
     NORMAL_COLOR,
     POINT_SIZE,
     RGB,
-    ScaleCache,
     SceneScale,
     circle_points,
     joint_color,
-    place,
-    rotation_wxyz,
 )
 from dhscope.identify.conventions import choices
 from dhscope.identify.dh import DHRow, DHTable, row_between, table_from_frames
@@ -85,9 +92,6 @@ GHOST_COLOR: RGB = (255, 175, 175)
 
 GHOST_ORIGIN_COLOR: RGB = (190, 190, 255)
 """The other placement of a parallel pair's origin: pale blue."""
-
-MOVING_ORIGIN_COLOR: RGB = (220, 0, 220)
-"""Origin sphere of the animated frame: magenta, unlike every static frame."""
 
 PREVIOUS_ORIGIN_COLOR: RGB = (120, 120, 120)
 """Origin sphere of frame i-1 (where the motion starts)."""
@@ -319,9 +323,6 @@ def shift_normal(ident: Identification, step: int, offset: float) -> NormalShift
 
 # ----------------------------------------------------------------------------- play
 
-ZERO_MOTION = 1e-7
-"""A motion smaller than this (m or rad) has nothing to show: Play skips it."""
-
 MOTION_SECONDS = 1.2
 """Seconds each elementary motion takes at speed 1: slow enough for a newcomer to
 follow which parameter is moving."""
@@ -341,11 +342,7 @@ def motion_sizes(ident: Identification, step: int) -> tuple[float, float, float,
 
 def _next_motion(ident: Identification, step: int, phase: float) -> float | None:
     """The phase where the first motion of size > 0 at or after ``phase`` starts."""
-    sizes = motion_sizes(ident, step)
-    for k in range(math.floor(phase + 1e-12), 4):
-        if sizes[k] > ZERO_MOTION:
-            return max(float(k), phase)
-    return None
+    return next_motion(motion_sizes(ident, step), phase)
 
 
 class Player:
@@ -618,7 +615,25 @@ def motion_label(ident: Identification, step: int, phase: float) -> str:
     row = recording_row(ident, step)
     full = (row.theta, row.d, row.a, row.alpha)[k]
     done = motion_fractions(phase)[k] * full
-    return f"{MOTION_SYMBOLS[k]}{step} ({k + 1} of 4): {_short(done, full, k)}"
+    return motion_text(MOTION_SYMBOLS[k], step, k, _short(done, full, k))
+
+
+def motion_text(symbol: str, step: int, k: int, amount: str) -> str:
+    """A moving frame's label during motion ``k`` (0-3) of ``step``: ``θ2 (1 of 4): 12.3
+    of 45.0 deg`` (``amount``: what :func:`_short` wrote). Both constructions' labels."""
+    return f"{symbol}{step} ({k + 1} of 4): {amount}"
+
+
+def widest_motion_text(
+    symbols: Sequence[str], step: int, full: Sequence[float], kinds: Sequence[int]
+) -> str:
+    """The widest :func:`motion_text` of a step whose motions are ``full`` long (``kinds``:
+    each motion's standard index, for :func:`_short`): the label's box is sized for it."""
+    texts = [
+        motion_text(symbols[k], step, k, "-" + _short(full[k], -full[k], kinds[k]))
+        for k in range(4)
+    ]
+    return max(texts, key=len)
 
 
 def motion_label_reserve(ident: Identification, step: int) -> str:
@@ -626,12 +641,7 @@ def motion_label_reserve(ident: Identification, step: int) -> str:
     if step == 0:
         return "frame 0 (base)"
     row = recording_row(ident, step)
-    full = (row.theta, row.d, row.a, row.alpha)
-    texts = [
-        f"{MOTION_SYMBOLS[k]}{step} ({k + 1} of 4): -{_short(full[k], -full[k], k)}"
-        for k in range(4)
-    ]
-    return max(texts, key=len)
+    return widest_motion_text(MOTION_SYMBOLS, step, (row.theta, row.d, row.a, row.alpha), range(4))
 
 
 @dataclass(frozen=True)
@@ -786,9 +796,6 @@ def step_blocks(
 
 # ----------------------------------------------------------------------------- scene
 
-FADED_AXES: tuple[RGB, RGB, RGB] = ((255, 185, 185), (175, 225, 175), (180, 180, 255))
-"""x, y, z of the frames already built: pale, so the frame being built stands out."""
-
 STRIP_COLOR: RGB = (120, 160, 255)
 """The strip of equally valid common normals of a parallel pair."""
 
@@ -798,35 +805,14 @@ STRIP_OPACITY = 0.22
 SITS_COLOR: RGB = (40, 90, 230)
 """The common normal moved by "where the normal sits"."""
 
-FOCUS_MARGIN = 0.3
-"""The step's axes reach this fraction of the step's size beyond what it shows."""
-
-MOVING_FRACTION = 0.22
-"""The frame being built: axes this fraction of the step's size, to stay readable
-when the camera frames a wrist step of a few centimetres."""
-
-MOVING_MIN, MOVING_MAX = 0.6, 3.0
-"""... but between these multiples of the robot's frame size."""
-
 STEP_LINE = 0.004
 """Line thickness of the step's normal (fraction of the step's size)."""
-
-STEP_SHAFT = 0.003
-"""Axis arrow shaft radius (fraction of the step's size)."""
 
 FAR_POINTER = 0.5
 """The arrow towards a frame kilometres away is this fraction of the step's size long."""
 
-MIN_FOCUS = 0.03
-"""Smallest step size (m) the drawing is scaled to."""
 
-
-def _pale_frame_segments(pose: np.ndarray, length: float) -> np.ndarray:
-    o = pose[:3, 3]
-    return np.array([[o, o + length * pose[:3, c]] for c in range(3)])
-
-
-class FrameStepper:
+class FrameStepper(ConstructionScene):
     """Owns the scene nodes of the step-by-step construction (teach mode) under ``root``.
 
     ``show`` rebuilds the step's static nodes only when the identification or the
@@ -837,21 +823,9 @@ class FrameStepper:
     """
 
     def __init__(self, scene: viser.SceneApi, root: str = "/stepper") -> None:
-        self._scene = scene
-        self._root_name = "/" + root.strip("/")
-        self._root: viser.FrameHandle | None = None
+        super().__init__(scene, root)
         self._group: viser.FrameHandle | None = None
-        self._moving: viser.FrameHandle | None = None
-        self._static: dict[str, viser.SceneNodeHandle] = {}
-        self._shown: tuple[Identification, int] | None = None
-        self._scales = ScaleCache()
-        self._board = LabelBoard(scene, f"{self._root_name}/labels")
-        self._specs: list[LabelSpec] = []
         self._span: tuple[float, float] = (0.0, 0.0)
-        self.view: CameraView | None = None
-        """The camera view labels are laid out for (None: labels at their points)."""
-        self.moving_pose: np.ndarray | None = None
-        """(4, 4) pose of the animated frame as last shown (float64)."""
         self.normal_offset = 0.0
         """Where the normal of a parallel pair sits: offset (m) along axis i+1."""
         self.shift: NormalShift | None = None
@@ -860,44 +834,18 @@ class FrameStepper:
     # -- bookkeeping ---------------------------------------------------------------
 
     @property
-    def root(self) -> str:
-        """Name of the stepper's root node."""
-        return self._root_name
-
-    @property
-    def labels(self) -> LabelBoard:
-        """The step's labels."""
-        return self._board
-
-    @property
     def ghosts(self) -> tuple[Ghost, ...]:
         """The ghosts currently drawn."""
         names: dict[str, Ghost] = {"ghost_x": "x sign", "ghost_origin": "origin"}
         return tuple(g for key, g in names.items() if key in self._static)
 
-    @property
-    def handles(self) -> dict[str, viser.SceneNodeHandle]:
-        """Live handles by key: the step's static nodes, plus ``moving``."""
-        out = dict(self._static)
-        if self._moving is not None:
-            out["moving"] = self._moving
-        return out
-
-    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
-        return handle is not None and self._scene.get_handle_by_name(name) is handle
-
-    def _ensure_root(self) -> None:
-        if not self._alive(self._root, self._root_name):
-            self._root = self._scene.add_frame(self._root_name, show_axes=False)
-            self._group = self._moving = None
-            self._static.clear()
-            self._shown = None
-            self._board.remove()
+    def _ensure_root(self) -> bool:
+        made = super()._ensure_root()
+        if made:
+            self._group = None
+        return made
 
     # -- what the step is about ---------------------------------------------------
-
-    def _near(self, ident: Identification, point: np.ndarray) -> bool:
-        return self._scales.get(ident).contains(point, FAR_FRAME_FACTOR)
 
     def _core_points(self, ident: Identification, step: int) -> np.ndarray:
         """The step's near objects (see :meth:`focus_points`), without pointer or axes."""
@@ -937,14 +885,6 @@ class FrameStepper:
         length = self._moving_length(ident, size)
         return np.concatenate([out, out[:2] + length, out[:2] - length])
 
-    @staticmethod
-    def _focus_size(points: np.ndarray) -> float:
-        return max(float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))), MIN_FOCUS)
-
-    def _moving_length(self, ident: Identification, size: float) -> float:
-        robot = self._scales.get(ident).size(FRAME_AXES_LENGTH)
-        return min(max(MOVING_FRACTION * size, MOVING_MIN * robot), MOVING_MAX * robot)
-
     # -- drawing -------------------------------------------------------------------
 
     def _add(self, key: str, handle: viser.SceneNodeHandle) -> viser.SceneNodeHandle:
@@ -973,30 +913,9 @@ class FrameStepper:
         size = self._step_size(ident, step)
         hi = [1] if step == 0 else ([step] if step == n else [step, step + 1])
         # The step's axes, spanning what the step shows (not the whole robot).
-        margin = FOCUS_MARGIN * size
-        segs = []
-        for k in hi:
-            ax = ident.axes[k - 1]
-            t = (focus - ax.point) @ ax.direction
-            segs.append(
-                [
-                    ax.point + (t.min() - margin) * ax.direction,
-                    ax.point + (t.max() + margin) * ax.direction,
-                ]
-            )
-        segs_arr = np.array(segs)
-        shaft = STEP_SHAFT * size
-        self._add(
-            "axes_hi",
-            sc.add_arrows(
-                name("axes_hi"),
-                points=segs_arr,
-                colors=np.array([joint_color(k) for k in hi], np.uint8),
-                shaft_radius=shaft,
-                head_radius=shaft * 3,
-                head_length=shaft * 9,
-            ),
-        )
+        segs_arr = np.array([axis_span(ident.axes[k - 1], focus, size) for k in hi])
+        colors_hi = np.array([joint_color(k) for k in hi], np.uint8)
+        self._add("axes_hi", add_step_axes(sc, name("axes_hi"), segs_arr, colors_hi, size))
         for k, seg in zip(hi, segs_arr, strict=True):
             self._label(f"axis{k}", f"axis {k} ({ident.axes[k - 1].joint_type})", seg[1], 2)
 
@@ -1033,35 +952,16 @@ class FrameStepper:
         length = scale.size(FRAME_AXES_LENGTH)
         built = [f for f in ident.frames[: max(step, 1)] if self._near(ident, f.origin)]
         if built:
-            segs_b = np.concatenate([_pale_frame_segments(f.pose, length) for f in built])
-            colors = np.array([FADED_AXES[c] for _ in built for c in range(3)], np.uint8)
-            colors = np.repeat(colors[:, None, :], 2, axis=1)
-            self._add(
-                "built",
-                sc.add_line_segments(
-                    name("built"),
-                    points=segs_b,
-                    colors=colors,
-                    thickness=2.0,
-                    thickness_units="screen",
-                ),
-            )
+            poses = [f.pose for f in built]
+            self._add("built", add_faded_frames(sc, name("built"), poses, length))
         if step > 0 and self._near(ident, ident.frames[step - 1].origin):
             prev = ident.frames[step - 1]
             self._label("previous", f"frame {step - 1}", prev.origin, 3)
         fs = ident.frames[step]
         if step > 0:
             # Where the motion ends: frame i, faded (the moving frame lands on it).
-            self._add(
-                "target",
-                sc.add_line_segments(
-                    name("target"),
-                    points=_pale_frame_segments(fs.pose, self._moving_length(ident, size)),
-                    colors=np.repeat(np.array(FADED_AXES, np.uint8)[:, None, :], 2, axis=1),
-                    thickness=2.0,
-                    thickness_units="screen",
-                ),
-            )
+            goal_length = self._moving_length(ident, size)
+            self._add("target", add_faded_frames(sc, name("target"), [fs.pose], goal_length))
             if self._near(ident, fs.origin):
                 self._label("target", f"frame {step} (goal)", fs.origin, 3)
         if not self._near(ident, fs.origin):
@@ -1223,17 +1123,6 @@ class FrameStepper:
             handle.visible = abs(offset) > 0.0
         return shift
 
-    def _frame(self, name: str, pose: np.ndarray, length: float, origin: RGB) -> viser.FrameHandle:
-        return self._scene.add_frame(
-            name,
-            axes_length=length,
-            axes_radius=length * FRAME_AXES_RADIUS,
-            origin_radius=length * FRAME_AXES_RADIUS * 2.5,
-            origin_color=origin,
-            wxyz=rotation_wxyz(pose[:3, :3]),
-            position=pose[:3, 3],
-        )
-
     def show(
         self, ident: Identification, step: int, phase: float, view: CameraView | None = None
     ) -> None:
@@ -1264,43 +1153,15 @@ class FrameStepper:
             self._shown = (ident, step)
             rebuilt = True
         pose = motion_pose(ident, step, phase)
-        wxyz, pos = rotation_wxyz(pose[:3, :3]), pose[:3, 3]
-        size = self._step_size(ident, step)
-        length = self._moving_length(ident, size)
-        moving_name = f"{self._root_name}/moving"
-        if not self._alive(self._moving, moving_name) or rebuilt:
-            if self._alive(self._moving, moving_name):
-                self._moving.remove()  # type: ignore[union-attr]
-            self._moving = self._frame(moving_name, pose, length, MOVING_ORIGIN_COLOR)
-        else:
-            place(self._moving, pos, wxyz)  # type: ignore[arg-type]
-        self.moving_pose = pose
-        specs = [s for s in self._specs if s.key != "moving"]
-        if self._near(ident, pos):
-            specs.append(
-                LabelSpec(
-                    "moving",
-                    motion_label(ident, step, phase),
-                    pos.copy(),
-                    0,
-                    motion_label_reserve(ident, step),
-                )
-            )
-        self._specs = specs
-        if view is not None:
-            self.view = view
-        self._board.set(self._specs, self.view)
-
-    def relayout(self, view: CameraView) -> None:
-        """Lay the labels out for ``view`` (the camera moved)."""
-        self.view = view
-        if self._shown is not None:
-            self._board.set(self._specs, view)
-
-    @property
-    def label_texts(self) -> dict[str, str]:
-        """Label key -> text as drawn (merged labels under their first key)."""
-        return {p.keys[0]: p.text for p in self._board.placed}
+        length = self._moving_length(ident, self._step_size(ident, step))
+        self._show_moving(
+            ident,
+            pose,
+            length,
+            rebuilt=rebuilt,
+            label=lambda: (motion_label(ident, step, phase), motion_label_reserve(ident, step)),
+            view=view,
+        )
 
     def set_visible(self, visible: bool) -> None:
         """Show or hide the whole construction."""
@@ -1309,14 +1170,8 @@ class FrameStepper:
 
     def remove(self) -> None:
         """Remove every node of the stepper (a later ``show`` draws it afresh)."""
-        if self._alive(self._root, self._root_name):
-            self._root.remove()  # type: ignore[union-attr]
-        self._root = self._group = self._moving = None
-        self._board.remove()
-        self._static.clear()
-        self._specs = []
-        self._shown = None
-        self.moving_pose = None
+        super().remove()
+        self._group = None
         self.shift = None
 
 
@@ -1340,6 +1195,7 @@ __all__ = [
     "motion_label",
     "motion_pose",
     "motion_sizes",
+    "motion_text",
     "normal_range",
     "origin_ghost",
     "recording_row",
@@ -1349,4 +1205,5 @@ __all__ = [
     "step_count",
     "step_row_markdown",
     "step_text",
+    "widest_motion_text",
 ]
