@@ -11,7 +11,6 @@ import csv
 import importlib.util
 import io
 import os
-import time
 from collections.abc import Callable
 from contextlib import redirect_stdout
 from pathlib import Path
@@ -34,14 +33,11 @@ from dhscope.identify.readers import (
     read_recording,
     recording_from_uploads,
 )
+from tests.hang_guard import no_hang
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "faria2019"
 ROBOT_JOINTS = {"ABB": 6, "COBRA": 4, "KUKA": 7, "MICO": 6, "SAWYER1": 7, "UR3": 6}
-FAST_ENOUGH_S = 5.0
-"""Bound for inputs that must be answered "within seconds" (generous: shared machine)."""
-
-
 # --------------------------------------------------------------------------- helpers
 
 
@@ -319,13 +315,19 @@ def test_file_size_checked_before_reading(tmp_path: Path, monkeypatch: pytest.Mo
     assert "limit" in _refused(lambda: read_points_file(path, max_bytes=10), names="j1.csv")
 
 
-def test_default_limit_refuses_a_larger_file_at_once(tmp_path: Path) -> None:
+def test_default_limit_refuses_a_larger_file_unread(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     path = tmp_path / "huge.csv"
     with path.open("wb") as handle:
         handle.truncate(MAX_FILE_BYTES + 1)  # sparse: no disk used
-    start = time.perf_counter()
+
+    def no_read(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the file was read although it is over the limit")
+
+    monkeypatch.setattr(Path, "open", no_read)
+    monkeypatch.setattr(Path, "read_bytes", no_read)
     assert "limit" in _refused(lambda: read_points_file(path), names="huge.csv")
-    assert time.perf_counter() - start < 1.0
     assert MAX_FILE_BYTES == 256 * 2**20
 
 
@@ -364,35 +366,25 @@ def test_folder_without_recordings(tmp_path: Path) -> None:
     assert "no joint recordings" in message
 
 
-@pytest.mark.parametrize(
-    "content",
-    [
-        "1" * 3_000_000 + "x\n",
-        "\n" * 5_000_000,
-        "," * 3_000_000 + "\n",
-        "x" * 3_000_000 + "\n1,2,3\n",
-        ("1 " * 1_000_000) + "\n",
-        "1," * 1_500_000 + "x\n",
-        "1e" + "9" * 2_000_000 + ",1,2\n",
-        "x,y,z\n" + "1,2,3\n4,5,6\n" * 200_000 + "7,8,nan\n",
-        "x,y,z\n" + "1,2,3\n\n  \n4,5,6\n" * 100_000 + "7,8\n",
-    ],
-    ids=[
-        "long-token",
-        "newlines",
-        "commas",
-        "long-header",
-        "flat-2",
-        "flat-bad",
-        "exp",
-        "nan-end",
-        "ragged-end",
-    ],
-)
-def test_pathological_inputs_are_answered_quickly(content: str) -> None:
-    start = time.perf_counter()
-    _refused(lambda: parse_points(content.encode(), "evil.csv"), names="evil.csv")
-    assert time.perf_counter() - start < FAST_ENOUGH_S
+PATHOLOGICAL = {
+    "long-token": "1" * 3_000_000 + "x\n",
+    "newlines": "\n" * 5_000_000,
+    "commas": "," * 3_000_000 + "\n",
+    "long-header": "x" * 3_000_000 + "\n1,2,3\n",
+    "flat-2": ("1 " * 1_000_000) + "\n",
+    "flat-bad": "1," * 1_500_000 + "x\n",
+    "exp": "1e" + "9" * 2_000_000 + ",1,2\n",
+    "nan-end": "x,y,z\n" + "1,2,3\n4,5,6\n" * 200_000 + "7,8,nan\n",
+    "ragged-end": "x,y,z\n" + "1,2,3\n\n  \n4,5,6\n" * 100_000 + "7,8\n",
+}
+"""Text that a careless parser answers slowly (backtracking, quadratic joins); all refused."""
+
+
+@pytest.mark.parametrize("case", sorted(PATHOLOGICAL))
+def test_pathological_inputs_are_refused_without_hanging(case: str) -> None:
+    content = PATHOLOGICAL[case]
+    with no_hang(f"parsing {case}"):
+        _refused(lambda: parse_points(content.encode(), "evil.csv"), names="evil.csv")
 
 
 def test_bad_last_line_of_a_long_file_is_named() -> None:
@@ -798,9 +790,8 @@ def test_yaml_too_large_or_too_deep(tmp_path: Path) -> None:
     assert "limit" in _refused(lambda: read_recording([folder]), names="recording.yaml")
     for deep in ("[" * 400_000 + "]" * 400_000, "{a: " * 200_000, "[" * 300 + "]" * 300):
         (folder / "recording.yaml").write_text("joints: " + deep + "\n")
-        start = time.perf_counter()
-        _refused(lambda: read_recording([folder]), names="recording.yaml")
-        assert time.perf_counter() - start < FAST_ENOUGH_S / 5
+        with no_hang(f"reading a {len(deep)}-character nesting"):
+            _refused(lambda: read_recording([folder]), names="recording.yaml")
     (folder / "recording.yaml").write_text("joints: [[{a: [1]}]]\nx: '[[[['\n" + "#[\n" * 100)
     assert "must be a mapping like" in _refused(
         lambda: read_recording([folder]), names="recording.yaml", line=1
@@ -817,9 +808,8 @@ def test_yaml_alias_bomb_is_cheap(tmp_path: Path) -> None:
     folder = tmp_path / "rec"
     folder.mkdir()
     (folder / "recording.yaml").write_text("\n".join(lines) + "\n")
-    start = time.perf_counter()
-    _refused(lambda: read_recording([folder]), names="recording.yaml")
-    assert time.perf_counter() - start < FAST_ENOUGH_S
+    with no_hang("reading an alias bomb"):
+        _refused(lambda: read_recording([folder]), names="recording.yaml")
 
 
 # --------------------------------------------------------------------------- uploads

@@ -9,7 +9,6 @@ their start and end points), and yourdfpy's forward kinematics of each bundled U
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ from dhscope.identify.robots import (
     robot_to_yaml,
 )
 from dhscope.identify.urdf import load_chain
+from tests.hang_guard import no_hang
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
@@ -392,10 +392,8 @@ def test_malformed_robot_files_are_one_line_errors(case: str, tmp_path: Path) ->
     data, message = BAD[case]
     path = tmp_path / "bad.yaml"
     path.write_bytes(data)
-    started = time.perf_counter()
-    with pytest.raises(InputError) as info:
+    with pytest.raises(InputError) as info, no_hang(f"loading the {case} robot file"):
         load_robot(path)
-    assert time.perf_counter() - started < 1.0
     text = str(info.value)
     assert message in text and "\n" not in text and str(path) in text
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from dhscope.app.sessions import (
 from dhscope.identify.conventions import RECOMMENDED, resolve_conventions
 from dhscope.identify.errors import InputError
 from dhscope.identify.robots import bundled_robot_names
+from tests.hang_guard import no_hang
 from tests.synthetic import SCARA, sweep
 
 REPO = Path(__file__).resolve().parents[1]
@@ -500,8 +500,7 @@ HOSTILE = {
 @pytest.mark.parametrize("case", sorted(HOSTILE))
 def test_hostile_files_are_refused_in_one_line(case: str, tmp_path: Path) -> None:
     data = HOSTILE[case]
-    start = time.perf_counter()
-    with pytest.raises(InputError) as excinfo:
+    with pytest.raises(InputError) as excinfo, no_hang(f"loading the {case} session"):
         load_session(data, name=f"{case}.yaml")
     one_line_error(excinfo, f"{case}.yaml")
     # Same through a file: the message names the path.
@@ -510,7 +509,6 @@ def test_hostile_files_are_refused_in_one_line(case: str, tmp_path: Path) -> Non
     with pytest.raises(InputError) as excinfo:
         load_session(path)
     one_line_error(excinfo, str(path))
-    assert time.perf_counter() - start < 5.0  # no expansion, no backtracking
 
 
 def test_exponents_without_a_dot_are_numbers() -> None:

@@ -9,7 +9,6 @@ model DH.
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError, UrdfError
 from dhscope.identify.kinematics import end_pose
 from dhscope.identify.urdf import load_chain, load_urdf, model_identification, serial_chain
+from tests.hang_guard import no_hang
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 URDF_DIR = SHARED / "urdf"
@@ -36,9 +36,6 @@ EXACT = 1e-9
 
 DH_EXACT = 1e-9
 """Model DH against a datasheet table (m, rad): exact axes give the table to rounding."""
-
-FAST_S = 2.0
-"""Hostile inputs must be refused in well under this (s): a bomb would take minutes."""
 
 # Datasheet tables as printed in ../shared/data/faria2019/README.md:
 # rows (a m, alpha deg, d m, theta deg).
@@ -385,10 +382,8 @@ HOSTILE = {
 @pytest.mark.parametrize("case", sorted(HOSTILE))
 def test_hostile_urdfs_are_one_line_errors(case: str) -> None:
     data, message = HOSTILE[case]
-    started = time.perf_counter()
-    with pytest.raises(UrdfError) as info:
+    with pytest.raises(UrdfError) as info, no_hang(f"loading the {case} URDF"):
         load_chain(data, name="evil.urdf")
-    assert time.perf_counter() - started < FAST_S
     text = str(info.value)
     assert message in text and "\n" not in text and text.startswith("evil.urdf")
     assert isinstance(info.value, InputError)

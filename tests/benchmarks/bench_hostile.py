@@ -1,0 +1,82 @@
+"""Timings of the refusals of hostile input (prints, asserts nothing).
+
+The tests feed the same cases (tests/test_readers.py ``PATHOLOGICAL`` and its deep YAML
+nestings, tests/test_robots.py ``BAD``, tests/test_sessions.py
+``HOSTILE``, tests/test_urdf.py ``HOSTILE``) and assert the one-line refusal under a
+hang guard (tests/hang_guard.py); how quickly each is refused is measured here.
+Goal: every case refused in under 1 s on a quiet 2-core machine.
+
+Run from the repository root: ``python tests/benchmarks/bench_hostile.py``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from dhscope.app.sessions import load_session
+from dhscope.identify.errors import InputError
+from dhscope.identify.readers import parse_points, read_recording
+from dhscope.identify.robots import load_robot
+from dhscope.identify.urdf import load_chain
+from tests import test_readers, test_robots, test_sessions, test_urdf
+
+GOAL_S = 1.0
+"""Every refusal within this on a quiet machine."""
+
+
+def refusal_time(call: Callable[[], object]) -> float:
+    """Seconds until ``call`` raises :class:`InputError` (it must)."""
+    start = time.perf_counter()
+    try:
+        call()
+    except InputError:
+        return time.perf_counter() - start
+    raise SystemExit("a hostile case was accepted: the tests should say so too")
+
+
+def cases(folder: Path) -> dict[str, Callable[[], object]]:
+    """Each hostile case as a call that must be refused."""
+    out: dict[str, Callable[[], object]] = {}
+    for name, text in test_readers.PATHOLOGICAL.items():
+        out[f"csv {name}"] = lambda text=text: parse_points(text.encode(), "evil.csv")
+    rec = folder / "rec"
+    rec.mkdir()
+    for label, deep in (("list", "[" * 400_000 + "]" * 400_000), ("map", "{a: " * 200_000)):
+        path = folder / f"deep_{label}" / "recording.yaml"
+        path.parent.mkdir()
+        path.write_text("joints: " + deep + "\n")
+        out[f"recording.yaml nested {label}"] = lambda p=path.parent: read_recording([p])
+    for name, (data, _message) in test_robots.BAD.items():
+        path = folder / f"robot_{name}.yaml"
+        path.write_bytes(data)
+        out[f"robot {name}"] = lambda path=path: load_robot(path)
+    for name, data in test_sessions.HOSTILE.items():
+        out[f"session {name}"] = lambda data=data, name=name: load_session(data, name=name)
+    for name, (data, _message) in test_urdf.HOSTILE.items():
+        out[f"urdf {name}"] = lambda data=data: load_chain(data, name="evil.urdf")
+    return out
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        timed = {name: refusal_time(call) for name, call in cases(Path(tmp)).items()}
+    width = max(map(len, timed))
+    for name, seconds in sorted(timed.items(), key=lambda item: -item[1]):
+        print(f"{name:<{width}}  {seconds * 1e3:9.1f} ms")
+    slowest = max(timed.values())
+    print(
+        f"{len(timed)} cases; slowest {slowest * 1e3:.0f} ms "
+        f"({'within' if slowest < GOAL_S else 'OVER'} the {GOAL_S:g} s goal); "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
