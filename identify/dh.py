@@ -119,12 +119,20 @@ def table_from_frames(
     return DHTable(rows, joint_types, np.array(poses[0], dtype=float))
 
 
-def table_difference(table: DHTable, reference: DHTable) -> np.ndarray:
-    """(n, 4) table - reference, angles wrapped (m, rad)."""
-    diff = table.as_array() - reference.as_array()
+def row_difference(rows: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(k, 4) rows - reference, the angle columns wrapped to (-pi, pi] (m, rad).
+
+    Both row layouts are (length, angle, length, angle): standard (a_i, alpha_i, d_i,
+    theta_i) and modified (a_{i-1}, alpha_{i-1}, d_i, theta_i)."""
+    diff = np.asarray(rows, dtype=float) - np.asarray(reference, dtype=float)
     diff[:, 1] = wrap_angle(diff[:, 1])
     diff[:, 3] = wrap_angle(diff[:, 3])
     return diff
+
+
+def table_difference(table: DHTable, reference: DHTable) -> np.ndarray:
+    """(n, 4) table - reference, angles wrapped (m, rad)."""
+    return row_difference(table.as_array(), reference.as_array())
 
 
 __all__ = [
@@ -132,6 +140,7 @@ __all__ = [
     "DHTable",
     "joint_offset_row",
     "row_between",
+    "row_difference",
     "table_difference",
     "table_from_frames",
     "wrap_angle",

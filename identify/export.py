@@ -336,6 +336,19 @@ class _NoAliasDumper(yaml.SafeDumper):
         return True
 
 
+def dump_yaml(doc: Mapping[str, object]) -> str:
+    """The exports' YAML: keys in the given order, rows of numbers on one line each,
+    no anchors or aliases (dhscope's own reader refuses them), no line folding."""
+    return yaml.dump(
+        dict(doc),
+        Dumper=_NoAliasDumper,
+        sort_keys=False,
+        default_flow_style=None,
+        allow_unicode=True,
+        width=1000,
+    )
+
+
 def table_yaml(
     table: AnyTable, *, name: str = "identified", description: str = "Identified by dhscope."
 ) -> str:
@@ -364,14 +377,7 @@ def table_yaml(
         doc["convention"] = "modified"
     doc["dh"] = [[_si(v) for v in values] for _, _, values in _labelled_rows(table)]
     doc["base"] = _matrix(table.base)
-    body = yaml.dump(
-        doc,
-        Dumper=_NoAliasDumper,
-        sort_keys=False,
-        default_flow_style=None,
-        allow_unicode=True,
-        width=1000,
-    )
+    body = dump_yaml(doc)
     header = (
         (
             "# Modified (Craig) DH table exported by dhscope (SI: m, rad).\n"

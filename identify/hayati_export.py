@@ -26,13 +26,13 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 
 from dhscope.identify.dh import DHRow
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import (
     MM_PER_M,
     YAML_UNITS,
+    dump_yaml,
     escape_latex,
     escape_markdown,
 )
@@ -219,11 +219,6 @@ def hayati_latex(export: HayatiExport, *, caption: str = "") -> str:
 # --------------------------------------------------------------------------- YAML
 
 
-class _NoAliasDumper(yaml.SafeDumper):
-    def ignore_aliases(self, data: object) -> bool:
-        return True
-
-
 def _row_document(row: HayatiRow | DHRow) -> dict[str, Any]:
     if isinstance(row, HayatiRow):
         return {
@@ -268,14 +263,7 @@ def hayati_yaml(
     }
     if export.tracked_point is not None:
         doc["tracked_point"] = [float(v) for v in export.tracked_point]
-    body = yaml.dump(
-        doc,
-        Dumper=_NoAliasDumper,
-        sort_keys=False,
-        default_flow_style=None,
-        allow_unicode=True,
-        width=1000,
-    )
+    body = dump_yaml(doc)
     header = (
         f"# {export.describe()}, exported by dhscope (SI: m, rad).\n"
         f"# {TRANSFORMS}.\n# base: world pose of frame 0; tracked_point: in frame n.\n"

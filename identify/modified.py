@@ -35,7 +35,7 @@ from typing import Literal
 import numpy as np
 
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
-from dhscope.identify.dh import DHRow, DHTable, check_rows, wrap_angle
+from dhscope.identify.dh import DHRow, DHTable, check_rows, row_difference, wrap_angle
 from dhscope.identify.kinematics import chain_poses, with_joint_values
 
 ZERO_TWIST = 1e-12
@@ -274,10 +274,7 @@ def modified_motion_pose(
 
 def modified_difference(table: ModifiedTable, reference: ModifiedTable) -> np.ndarray:
     """(n+1, 4) table - reference, flange row last, angles wrapped (m, rad)."""
-    diff = table.with_flange() - reference.with_flange()
-    diff[:, 1] = wrap_angle(diff[:, 1])
-    diff[:, 3] = wrap_angle(diff[:, 3])
-    return diff
+    return row_difference(table.with_flange(), reference.with_flange())
 
 
 __all__ = [
