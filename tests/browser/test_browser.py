@@ -12,128 +12,36 @@ missing (``.ci/run`` installs both; never ``playwright install``: no internet).
 
 from __future__ import annotations
 
-import importlib.util
 import io
 import re
 import time
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 from viewer_clients import wait_for
 
-from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.app import ClientSession, ViewerApp
+from tests.browser.pages import choose, open_tab, shot, upload
+from tests.browser.pages import open_page as open_tab_page
 from tests.paper_data import TABLE_II, TOL_MM
 
-pytestmark = pytest.mark.browser
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser, Page
 
-REPO = Path(__file__).resolve().parents[2]
-ARTIFACTS = REPO / "test-artifacts"
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 VIEWPORT = {"width": 1280, "height": 800}
-PAGE_TIMEOUT_MS = 60_000  # software WebGL and the UR3's meshes: first paint takes seconds
+"""These tests' page size (the layout at a laptop's common width)."""
 UR3_TABLE_II = TABLE_II["UR3"]
 TABLE_II_TOL = TOL_MM  # mm and deg alike: Table II prints 4 decimals
-
-
-def _missing() -> str | None:
-    if not CHROMIUM.exists():
-        return f"{CHROMIUM} not found (apt-get install chromium; .ci/run does it)"
-    if importlib.util.find_spec("playwright") is None:
-        return "the playwright package is not installed (pip install playwright)"
-    return None
-
-
-if _missing():
-    pytest.skip(_missing(), allow_module_level=True)
-
-from playwright.sync_api import Browser, Page, sync_playwright  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
-@pytest.fixture
-def app(tmp_path: Path) -> Iterator[ViewerApp]:
-    """A fresh demo server on a free port."""
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path / "sessions"))
-    viewer.start()
-    yield viewer
-    viewer.stop()
 
 
 def open_page(
     browser: Browser, app: ViewerApp, requests: list[str] | None = None
 ) -> tuple[Page, ClientSession]:
-    """A new tab on the viewer, once connected and drawn; the WebGL notice closed.
-
-    Args:
-        requests: If given, every URL the page requests is appended to it.
-    """
-    before = set(app.sessions)
-    page = browser.new_page(viewport=VIEWPORT)
-    if requests is not None:
-        page.on("request", lambda request: requests.append(request.url))
-    page.set_default_timeout(PAGE_TIMEOUT_MS)
-    page.goto(f"{app.url}/?fixedDpr=1")
-    page.wait_for_selector("canvas")
-    assert wait_for(lambda: "Connecting..." not in page.inner_text("body"), timeout=60)
-
-    def ready() -> ClientSession | None:
-        new = set(app.sessions) - before
-        if not new:
-            return None
-        session = app.sessions[new.pop()]
-        computed = session.controller.computed
-        return session if computed is not None and computed.diagnoses is not None else None
-
-    assert wait_for(ready, timeout=60), "the tab's session was not built"
-    session = ready()
-    assert session is not None
-    notice = page.get_by_text("Software WebGL rendering detected")
-    if notice.count():
-        page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
-    return page, session
-
-
-def shot(page: Page, name: str) -> None:
-    ARTIFACTS.mkdir(exist_ok=True)
-    time.sleep(0.5)  # let the last frame render
-    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
-
-
-def open_tab(page: Page, label: str) -> None:
-    page.get_by_role("tab", name=label).click()
-
-
-def choose(page: Page, handle, option: str) -> None:
-    """Pick ``option`` in a dropdown through its menu; wait for the server to have it."""
-    page.locator(f"[id='{handle._impl.uuid}']").click()
-    page.get_by_role("option", name=option, exact=True).click()
-    assert wait_for(lambda: handle.value == option), f"{option} did not reach the server"
-
-
-def upload(page: Page, handle, name: str, content: bytes) -> None:
-    page.set_input_files(
-        f"[id='file_upload_{handle._impl.uuid}']",
-        files=[{"name": name, "mimeType": "text/csv", "buffer": content}],
-    )
+    """A new tab at these tests' size (see :func:`tests.browser.pages.open_page`)."""
+    return open_tab_page(browser, app, viewport=VIEWPORT, requests=requests)
 
 
 def dh_rows(page: Page) -> list[list[str]]:

@@ -8,21 +8,18 @@ the page, as in test_teach). Screenshot: ``test-artifacts/forms_side_by_side.png
 
 from __future__ import annotations
 
-import pytest
 from viewer_clients import wait_for
 
-from tests.browser.test_browser import choose, open_tab, shot
-from tests.browser.test_teach import (  # noqa: F401  (fixtures)
-    app,
-    browser,
+from tests.browser.pages import (
+    choose,
     measure,
     open_page,
+    open_tab,
     overlaps,
     panel_left,
     settle,
+    shot,
 )
-
-pytestmark = pytest.mark.browser
 
 UNCLUTTERED = ("Raw points", "Fitted circles / lines", "Common normals")
 """Layers switched off for the picture: the frames are the lesson."""
@@ -45,7 +42,7 @@ def show_side_by_side(page, session) -> None:
     page.mouse.move(10, 890)  # no tooltip over the panel
 
 
-def test_side_by_side_labels_are_all_there_and_never_overlap(browser, app) -> None:  # noqa: F811
+def test_side_by_side_labels_are_all_there_and_never_overlap(browser, app) -> None:
     page, session = open_page(browser, app)
     try:
         show_side_by_side(page, session)

@@ -5,36 +5,15 @@ residual charts per joint (uPlot) and the uncertainty cones. Screenshots go to
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pytest
 from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ViewerApp
-from tests.browser.test_browser import CHROMIUM, CHROMIUM_ARGS, open_tab, shot
-from tests.browser.test_teach import open_page, serve, settle
+from tests.browser.pages import open_page, open_tab, settle, shot
 
-pytestmark = pytest.mark.browser
-
-from playwright.sync_api import Browser, sync_playwright  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} not found")
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
-@pytest.fixture
-def app(tmp_path: Path) -> Iterator[ViewerApp]:
-    viewer = serve(tmp_path)
-    yield viewer
-    viewer.stop()
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser
 
 
 def test_refinement_tables_residual_charts_and_cones(browser: Browser, app: ViewerApp) -> None:

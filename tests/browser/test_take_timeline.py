@@ -10,37 +10,26 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
-from test_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, PAGE_TIMEOUT_MS, open_tab
 from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.identify.robots import load_robot
 from dhscope.identify.take_sim import simulate_take
 from tests import tracker_files as tf
+from tests.browser.pages import ARTIFACTS, open_page, open_tab
 
-pytestmark = pytest.mark.browser
-
-from playwright.sync_api import Browser, sync_playwright  # noqa: E402
-
-VIEWPORT = {"width": 1400, "height": 900}
-"""The size the issue asks the timeline to be readable at."""
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser
 
 NOISE = 5e-5
 """Tracker noise per coordinate (m), as in tests/test_takes.py."""
 
 EDIT_S = 0.8
 """Joint 1's start is moved this far (s) into its sweep."""
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture
@@ -61,16 +50,9 @@ def take_app(tmp_path: Path) -> Iterator[ViewerApp]:
 def test_the_timeline_draws_and_a_typed_boundary_recuts(
     browser: Browser, take_app: ViewerApp
 ) -> None:
-    page = browser.new_page(viewport=VIEWPORT)
-    page.set_default_timeout(PAGE_TIMEOUT_MS)
-    page.goto(f"{take_app.url}/?fixedDpr=1")
-    page.wait_for_selector("canvas")
-    assert wait_for(lambda: bool(take_app.sessions), timeout=60)
-    session = next(iter(take_app.sessions.values()))
-    assert wait_for(lambda: session.controller.computed is not None, timeout=60)
-    notice = page.get_by_text("Software WebGL rendering detected")
-    if notice.count():
-        page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
+    page, session = open_page(
+        browser, take_app, ready=lambda session: session.controller.computed is not None
+    )
     open_tab(page, "Take")
     page.wait_for_selector(".uplot canvas")
     assert page.get_by_text("6 sweeps", exact=False).count()

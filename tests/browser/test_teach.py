@@ -12,196 +12,28 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pytest
-import viser
-import viser.transforms as vtf
 from viewer_clients import wait_for
 
-from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.app import ClientSession, ViewerApp
 from dhscope.app.viewer.layers import riding_poses
-from tests.browser.test_browser import (
-    CHROMIUM,
-    CHROMIUM_ARGS,
-    PAGE_TIMEOUT_MS,
+from tests.browser.pages import (
+    VIEWPORT,
+    measure,
+    open_page,
     open_tab,
+    overlaps,
+    panel_left,
+    serve,
+    settle,
     shot,
 )
 
-pytestmark = pytest.mark.browser
-
-from playwright.sync_api import Browser, Page, sync_playwright  # noqa: E402
-
-VIEWPORT = {"width": 1400, "height": 900}
-"""The size the issue was reported at: a quarter of the canvas is under the panel."""
-
-
-RECT_JS = """
-([labels, points]) => {
-  const m = window.__viserMutable;
-  const cam = m.camera;
-  const canvas = m.canvas.getBoundingClientRect();
-  const ctx = document.createElement("canvas").getContext("2d");
-  ctx.font = '12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", ' +
-    '"Helvetica Neue", Arial, sans-serif';
-  const probe = ctx.measureText("Mg");
-  const lineH = probe.fontBoundingBoxAscent + probe.fontBoundingBoxDescent;
-  const pad = 0.2 * lineH;
-  cam.updateMatrixWorld();
-  const toPx = (v) => {
-    const p = v.clone().project(cam);
-    return [canvas.left + (p.x + 1) / 2 * canvas.width,
-            canvas.top + (1 - p.y) / 2 * canvas.height, p.z];
-  };
-  const ref = m.nodeRefFromName["/dhscope/dh"];
-  ref.updateMatrixWorld();
-  const out = [];
-  for (const [name, text, anchor, world] of labels) {
-    const v = cam.position.clone();
-    v.set(world[0], world[1], world[2]);
-    v.applyMatrix4(ref.matrixWorld);  // viser's world (z up) -> three's
-    const [x, y, z] = toPx(v);
-    if (z > 1) continue;  // behind the camera
-    const lines = text.split("\\n");
-    const w = Math.max(...lines.map((l) => ctx.measureText(l).width)) + pad;
-    const h = lineH * lines.length + pad;
-    const [ay, ax] = anchor.split("-");
-    const x0 = ax === "left" ? x : ax === "right" ? x - w : x - w / 2;
-    const y0 = ay === "top" ? y : ay === "bottom" ? y - h : y - h / 2;
-    out.push({name, text, rect: [x0, y0, x0 + w, y0 + h]});
-  }
-  // Scene points are in viser's world (z up): through the root's transform into three's.
-  const pts = points.map((p) => {
-    const v = cam.position.clone();
-    v.set(p[0], p[1], p[2]);
-    v.applyMatrix4(ref.matrixWorld);
-    return toPx(v);
-  });
-  return {labels: out, points: pts, canvas: [canvas.left, canvas.top, canvas.right,
-          canvas.bottom]};
-}
-"""
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} not found")
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
-def serve(tmp_path: Path, source: str | None = None) -> ViewerApp:
-    viewer = ViewerApp(ServeConfig(source=source, port=0, sessions_dir=tmp_path / "sessions"))
-    viewer.start()
-    return viewer
-
-
-@pytest.fixture
-def app(tmp_path: Path) -> Iterator[ViewerApp]:
-    viewer = serve(tmp_path)
-    yield viewer
-    viewer.stop()
-
-
-def open_page(browser: Browser, app: ViewerApp) -> tuple[Page, ClientSession]:
-    before = set(app.sessions)
-    page = browser.new_page(viewport=VIEWPORT)
-    page.set_default_timeout(PAGE_TIMEOUT_MS)
-    page.goto(f"{app.url}/?fixedDpr=1")
-    page.wait_for_selector("canvas")
-    assert wait_for(lambda: "Connecting..." not in page.inner_text("body"), timeout=60)
-
-    def ready() -> ClientSession | None:
-        new = set(app.sessions) - before
-        if not new:
-            return None
-        session = app.sessions[new.pop()]
-        computed = session.controller.computed
-        return session if computed is not None and computed.diagnoses is not None else None
-
-    assert wait_for(ready, timeout=60)
-    session = ready()
-    assert session is not None
-    notice = page.get_by_text("Software WebGL rendering detected")
-    if notice.count():
-        page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
-    assert wait_for(lambda: session.client.camera.image_width > 0, timeout=20)
-    return page, session
-
-
-def settle(page: Page, timeout: float = 8.0) -> None:
-    """Wait until the camera has stopped moving (our eased move, then the client's
-    own smoothing): two reads 0.25 s apart agree."""
-    read = "() => window.__viserMutable.camera.matrixWorld.elements.slice()"
-    last = page.evaluate(read)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        time.sleep(0.25)
-        now = page.evaluate(read)
-        if np.allclose(now, last, atol=1e-7):
-            return
-        last = now
-
-
-def panel_left(page: Page) -> float:
-    """x (px) where the GUI panel starts: the left edge of its tab list."""
-    box = page.get_by_role("tablist").first.bounding_box()
-    assert box is not None
-    return float(box["x"])
-
-
-def _pose(handle: viser.SceneNodeHandle) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = vtf.SO3(np.asarray(handle.wxyz)).as_matrix()
-    out[:3, 3] = handle.position
-    return out
-
-
-def label_nodes(session: ClientSession) -> list[tuple[str, str, str, list[float]]]:
-    """(name, text, anchor, world position) of every label the tab shows.
-
-    The world position and visibility come from the scene tree as sent to the page
-    (each node's pose and visibility along its parents), the projection and the text
-    size from the page itself.
-    """
-    registry = dict(session.client.scene._handle_from_node_name)
-    out = []
-    for name, handle in registry.items():
-        if not isinstance(handle, viser.LabelHandle):
-            continue
-        parts = name.strip("/").split("/")
-        pose, shown = np.eye(4), True
-        for k in range(1, len(parts) + 1):
-            node = registry.get("/" + "/".join(parts[:k]))
-            if node is None:
-                continue
-            shown = shown and bool(node.visible)
-            pose = pose @ _pose(node)
-        if shown:
-            out.append((name, handle.text, handle.anchor, pose[:3, 3].tolist()))
-    return out
-
-
-def measure(page: Page, session: ClientSession, points: np.ndarray) -> dict:
-    """Label rectangles and projected ``points`` (canvas px), once every label is mounted."""
-    labels = label_nodes(session)
-    return page.evaluate(RECT_JS, [labels, np.asarray(points).tolist()])
-
-
-def overlaps(labels: list[dict]) -> list[tuple[str, str]]:
-    bad = []
-    for i, a in enumerate(labels):
-        for b in labels[i + 1 :]:
-            ra, rb = a["rect"], b["rect"]
-            if min(ra[2], rb[2]) > max(ra[0], rb[0]) and min(ra[3], rb[3]) > max(ra[1], rb[1]):
-                bad.append((a["text"], b["text"]))
-    return bad
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser, Page
 
 
 def check_every_step(page: Page, session: ClientSession, tag: str) -> None:
