@@ -14,7 +14,6 @@ from dhscope.app.viewer.layers import LAYER_PRESETS, preset_layers
 from dhscope.app.viewer.state import LAYER_KEYS
 from dhscope.app.viewer.tabs.base import Wiring
 from dhscope.app.viewer.typed import MM_PER_M
-from dhscope.app.viewer.uncertainty_layer import EXAGGERATION
 from dhscope.identify.export import escape_markdown
 
 SLIDER_STEP_DEG = 0.5
@@ -27,7 +26,7 @@ LAYER_LABELS: dict[str, str] = {
     "points": "Raw points",
     "fits": "Fitted circles / lines",
     "axes": "Joint axes and centres",
-    "uncertainty": f"Axis uncertainty (2σ cones, x{EXAGGERATION:g})",
+    "uncertainty": "Axis uncertainty (2σ cones, exaggerated)",
     "normals": "Common normals",
     "frames": "DH frames",
     "stick": "Identified chain",
