@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from dhscope.app.viewer.uncertainty_layer import EXAGGERATION
+from dhscope.app.viewer.residual_plots import MAX_OVERSHOOT, residual_axis
+from dhscope.app.viewer.uncertainty_layer import cone_factor
 from dhscope.identify.uncertainty import axis_direction_std
 from tests.test_viewer_wiring import Tab, open_tab, plain
 
@@ -87,7 +88,7 @@ def test_refinement_summary_and_switching_it_off(tab: Tab) -> None:
 
 def test_uncertainty_cones_toggle_off_by_default_and_drawn_when_on(tab: Tab) -> None:
     box = tab.panels.layers.checkboxes["uncertainty"]
-    assert "x100" in box.label and "2σ" in box.label  # the exaggeration is stated
+    assert "2σ" in box.label and "exaggerated" in box.label
     cones = tab.controller.layers["uncertainty"]
     assert box.value is False and not cones.visible
     box.value = True
@@ -95,13 +96,14 @@ def test_uncertainty_cones_toggle_off_by_default_and_drawn_when_on(tab: Tab) -> 
     n = tab.controller.computed.ident.table.n
     handles = cones.handles
     assert {f"cone{j}" for j in range(1, n + 1)} <= set(handles)
-    # Each cone's label gives its axis's 2 sigma from the refinement's covariance.
+    # The legend states the factor and each axis's 2 sigma from the refinement's covariance.
     ref = tab.controller.computed.ident.refinement
     types = tab.controller.computed.ident.table.joint_types
     std = axis_direction_std(ref.solution, types, ref.uncertainty.noise)
-    label = tab.controller.layers["uncertainty"].handles["label2"]
-    assert f"±{math.degrees(2 * std[1]):.4f} deg" in label.text
-    assert f"x{EXAGGERATION:g}" in label.text
+    legend = handles["legend"].text
+    factor = cone_factor(std)
+    assert f"2σ × {factor:g}" in legend
+    assert f"2: {math.degrees(2 * std[1]):.2g}°" in legend
     box.value = False
     assert not cones.visible
 
@@ -120,6 +122,39 @@ def test_residual_plot_per_joint_matches_the_refinement(tab: Tab) -> None:
         assert rms_m == pytest.approx(ref.residual_rms_joint[j], rel=1e-6)
         assert f"{ref.residual_rms_joint[j] * 1e3:.4f} mm" in chart.title
         assert chart.visible
+        # The y axis: symmetric about 0, covering every plotted residual, labelled in mm.
+        lo, hi = chart.scales["y"]["range"]
+        largest = max(np.abs(r1).max(), np.abs(r2).max())
+        assert lo == -hi and largest <= hi <= MAX_OVERSHOOT * largest
+        y_axis = chart.axes[1]
+        assert "mm" in y_axis["label"] and chart.axes[0]["label"] == "sample"
+        ticks = y_axis["splits"]
+        assert ticks[0] == lo and ticks[-1] == hi and 0.0 in ticks and len(ticks) >= 5
+        assert [float(v) for v in y_axis["values"]] == pytest.approx(list(ticks))
     tab.panels.conventions.inputs["refine"].value = False
     assert not any(c.visible for c in plots.charts)
     assert "Not refined" in plots.note.content
+
+
+@pytest.mark.parametrize(
+    ("largest", "half", "step"),
+    [(0.21, 0.3, 0.1), (0.101, 0.15, 0.05), (0.0123, 0.015, 0.005), (2.7, 3.0, 1.0), (55, 60, 20)],
+)
+def test_residual_axis_just_covers_the_largest_residual(largest, half, step) -> None:
+    axis = residual_axis(largest)
+    assert axis.half_range == pytest.approx(half) and axis.step == pytest.approx(step)
+    assert largest <= axis.half_range <= MAX_OVERSHOOT * largest
+    assert axis.ticks[0] == -axis.ticks[-1] and len(axis.ticks) in (5, 7)
+    assert "0" in axis.labels and len(set(axis.labels)) == len(axis.labels)
+
+
+def test_residual_axis_overshoot_is_bounded_over_many_scales() -> None:
+    for largest in np.geomspace(1e-4, 1e3, 2001):
+        axis = residual_axis(float(largest))
+        assert largest <= axis.half_range <= MAX_OVERSHOOT * largest * (1 + 1e-9)
+        assert len(axis.ticks) <= 7
+
+
+def test_residual_axis_of_exact_data_is_a_visible_zero_line() -> None:
+    axis = residual_axis(0.0)
+    assert axis.half_range > 0 and axis.labels[len(axis.labels) // 2] == "0"

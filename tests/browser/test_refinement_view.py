@@ -12,6 +12,7 @@ import pytest
 from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ViewerApp
+from dhscope.app.viewer.residual_plots import MAX_OVERSHOOT
 from tests.browser.test_browser import CHROMIUM, CHROMIUM_ARGS, open_tab, shot
 from tests.browser.test_teach import open_page, serve, settle
 
@@ -51,9 +52,23 @@ def test_refinement_tables_residual_charts_and_cones(browser: Browser, app: View
     page.get_by_text("Refinement", exact=True).click()
     assert wait_for(lambda: "downweighted" in page.inner_text("body"), timeout=20)
     page.locator(".uplot").nth(2).scroll_into_view_if_needed()  # the charts on screen
+    # What uPlot drew: the y scale symmetric about 0 over the joint's residuals, and
+    # several ticks written in mm (its own ticks left a lone "0").
+    for chart in session.panels.tables.residuals.charts:
+        uuid = chart._impl.uuid
+        drawn = page.evaluate(
+            "(id) => { const c = window.__viserTestpoints.uplots[id].chart;"
+            " return [c.scales.y.min, c.scales.y.max, c.axes[1]._values]; }",
+            uuid,
+        )
+        lo, hi, values = drawn
+        _, r1, r2 = chart.data
+        largest = max(abs(r1).max(), abs(r2).max())
+        assert lo == -hi and largest <= hi <= MAX_OVERSHOOT * largest + 1e-12, (lo, hi, largest)
+        assert len(values) >= 5 and "0" in values, values
     shot(page, "refinement_tables")
     open_tab(page, "View")
-    page.get_by_role("checkbox", name="Axis uncertainty (2σ cones, x100)").check()
+    page.get_by_role("checkbox", name="Axis uncertainty (2σ cones, exaggerated)").check()
     cones = session.controller.layers["uncertainty"]
     assert wait_for(lambda: cones.visible, timeout=10)
     name = f"{cones.handles['cone1'].name}"
