@@ -12,6 +12,10 @@ Four pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
   viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
+
+and two of the paper's UR3 recordings (../shared/data/faria2019/UR3), refined:
+  viewer-cones.png        the View tab with the axis uncertainty cones on (2σ x factor)
+  viewer-residuals.png    the Tables tab's residual charts per joint
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from tests.browser.test_forms_view import show_side_by_side  # noqa: E402
 
 DOCS = REPO / "docs"
 KUKA = REPO.parent / "shared" / "data" / "faria2019" / "KUKA"
+UR3 = REPO.parent / "shared" / "data" / "faria2019" / "UR3"
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
 VIEWPORT = {"width": 1400, "height": 900}
@@ -72,6 +77,31 @@ def fill(page, label: str, text: str) -> None:
     box = text_box(page, label)
     box.fill(text)
     box.press("Enter")
+
+
+def refinement_shots(browser, tmp: Path) -> None:
+    """viewer-cones.png and viewer-residuals.png, of the paper's UR3 recordings."""
+    app = ViewerApp(ServeConfig(source=str(UR3), robot="ur3", port=0, sessions_dir=tmp))
+    app.start()
+    try:
+        page, session = open_demo(browser, app)
+        assert session.controller.computed.ident.refinement is not None
+        page.get_by_role("tab", name="View").click()
+        page.get_by_role("checkbox", name="Axis uncertainty (2σ cones, exaggerated)").check()
+        cones = session.controller.layers["uncertainty"]
+        assert wait_for(lambda: cones.visible and cones.spec is not None, timeout=30)
+        time.sleep(SETTLE_S)
+        page.screenshot(path=str(DOCS / "viewer-cones.png"))
+        page.get_by_role("tab", name="Tables").click()
+        page.get_by_text("Residuals per joint", exact=True).click()
+        n = session.controller.computed.ident.table.n
+        assert wait_for(lambda: page.locator(".uplot canvas").count() >= n, timeout=30)
+        page.locator(".uplot").nth(2).scroll_into_view_if_needed()
+        time.sleep(1.0)
+        page.screenshot(path=str(DOCS / "viewer-residuals.png"))
+        page.close()
+    finally:
+        app.stop()
 
 
 def main() -> int:
@@ -133,6 +163,8 @@ def main() -> int:
             time.sleep(SETTLE_S)
             page.screenshot(path=str(DOCS / "viewer-conventions.png"))
             page.close()
+
+            refinement_shots(browser, Path(tmp))
         finally:
             browser.close()
             app.stop()
@@ -141,6 +173,8 @@ def main() -> int:
         "viewer-diagnostics.png",
         "viewer-upload.png",
         "viewer-conventions.png",
+        "viewer-cones.png",
+        "viewer-residuals.png",
     ):
         print(DOCS / name)
     return 0
