@@ -123,8 +123,13 @@ def test_drawn_cones_are_2_sigma_times_the_stated_factor(server, refined):
 def test_a_chosen_factor_is_drawn_and_stated(server, refined):
     _, ident = refined
     layer = UncertaintyConesLayer(server.scene, "/test_cones_fixed")
+    layer.update(ident)
+    adaptive = layer.handles["cone1"]
+    layer.update(ident, HOME + 0.3)  # a joint slider moved: the axes did not, nothing re-sent
+    assert layer.handles["cone1"] is adaptive
     layer.factor = 20.0
     layer.update(ident)
+    assert layer.handles["cone1"] is not adaptive
     ref = ident.refinement
     std = axis_direction_std(ref.solution, "RRRRRR", ref.uncertainty.noise)
     drawn = _half_angles(np.asarray(layer.handles["cone1"].vertices, dtype=float))

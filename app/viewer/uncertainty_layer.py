@@ -173,18 +173,33 @@ class UncertaintyConesLayer(Layer):
         """Exaggeration to draw with; None: :func:`cone_factor` of each refinement."""
         self.spec: ConeSpec | None = None
         """What the last update drew (None: nothing, not refined)."""
+        self._drawn: tuple[object, object, float | None, float] | None = None
+
+    def _forget(self) -> None:
+        self._drawn = None
 
     def update(self, ident: Identification, q: np.ndarray | None = None) -> None:
         """Draw the cones of ``ident``'s refinement (or nothing)."""
         self._ensure_root()
         ref = ident.refinement
         if ref is None:
-            self.spec = None
+            self.spec = self._drawn = None
             self._prune(set())
+            return
+        scale = self._scale_for(ident)
+        # Every redraw (a joint slider too) comes here; the cones depend on the
+        # refinement, the frames and the factor only (the axes do not move with q).
+        drawn_for = (ref, ident.frames, self.factor, scale.extent)
+        drawn = self._drawn
+        if (
+            drawn is not None
+            and all(a is b for a, b in zip(drawn[:2], drawn_for[:2], strict=True))
+            and drawn[2:] == drawn_for[2:]
+            and self._get("legend") is not None
+        ):
             return
         sigma = axis_direction_std(ref.solution, ident.table.joint_types, ref.uncertainty.noise)
         spec = self.spec = cone_spec(sigma, self.factor)
-        scale = self._scale_for(ident)
         length = scale.size(CONE_LENGTH)
         outlines, colors = [], []
         for j, half in enumerate(spec.half_angles, start=1):
@@ -230,6 +245,7 @@ class UncertaintyConesLayer(Layer):
         )
         keep = {f"cone{j}" for j in range(1, len(sigma) + 1)} | {"outline", "legend"}
         self._prune(keep)
+        self._drawn = drawn_for
 
     @staticmethod
     def apex(ident: Identification, j: int) -> tuple[np.ndarray, np.ndarray]:
