@@ -13,6 +13,7 @@ lengthen first.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -106,15 +107,67 @@ def _predict(
 
 
 def _lengthened(joint: RobotJoint) -> tuple[float, float]:
-    span = joint.end - joint.start
+    return scaled_sweep(joint, 1.0 + LENGTHEN)
+
+
+def scaled_sweep(joint: RobotJoint, factor: float) -> tuple[float, float]:
+    """``joint``'s sweep scaled by ``factor`` about its middle, within its limits.
+
+    A revolute joint with more than :data:`MAX_SWEEP` between its limits is held to a
+    window of that width around the sweep's middle, as simulated sweeps are.
+
+    Args:
+        joint: The protocol's joint (start, end, lower, upper).
+        factor: Length of the new sweep over the protocol's (1: unchanged).
+
+    Returns:
+        The new (start, end) in rad or m, in the protocol's direction.
+    """
+    mid, half = 0.5 * (joint.start + joint.end), 0.5 * factor * (joint.end - joint.start)
     lo, hi = joint.lower, joint.upper
     if joint.type == "R" and hi - lo > MAX_SWEEP:
-        mid = 0.5 * (joint.start + joint.end)
         lo, hi = max(lo, mid - MAX_SWEEP / 2), min(hi, mid + MAX_SWEEP / 2)
-    grow = 0.5 * LENGTHEN * span
-    start = float(np.clip(joint.start - grow, min(lo, hi), max(lo, hi)))
-    end = float(np.clip(joint.end + grow, min(lo, hi), max(lo, hi)))
+    start = float(np.clip(mid - half, min(lo, hi), max(lo, hi)))
+    end = float(np.clip(mid + half, min(lo, hi), max(lo, hi)))
     return start, end
+
+
+def scaled_protocol(joints: Sequence[RobotJoint], factor: float) -> tuple[RobotJoint, ...]:
+    """Every joint's sweep scaled by ``factor`` (:func:`scaled_sweep`); homes unchanged."""
+    out = []
+    for joint in joints:
+        start, end = scaled_sweep(joint, factor)
+        out.append(replace(joint, start=start, end=end))
+    return tuple(out)
+
+
+def predict(
+    source: SimSource,
+    *,
+    noise: float,
+    samples: int,
+    ranges: Ranges = "protocol",
+    conv: Conventions | None = None,
+    protocol: Sequence[RobotJoint] | None = None,
+) -> tuple[tuple[RobotJoint, ...], Uncertainty]:
+    """The predicted uncertainty of one protocol, without the lengthening options.
+
+    Args:
+        source: A bundled robot, a robot YAML or a URDF chain.
+        noise: Tracker noise per coordinate (m).
+        samples: Samples per joint.
+        ranges: Sweeps from the protocol or from the joint limits (without ``protocol``).
+        conv: Conventions (default recommended).
+        protocol: Joints whose home, start and end replace the source's (e.g. from
+            :func:`scaled_protocol`).
+
+    Returns:
+        The protocol as simulated (with limits) and its uncertainty.
+    """
+    conv = conv or resolve_conventions()
+    given = None if protocol is None else tuple(protocol)
+    _, joints, unc = _predict(source, conv, samples, noise, ranges, given)
+    return joints, unc
 
 
 def plan(
@@ -153,4 +206,13 @@ def plan(
     return Plan(table, joints, samples, noise, unc, tuple(options), first)
 
 
-__all__ = ["LENGTHEN", "MIN_GAIN", "Plan", "SweepOption", "plan"]
+__all__ = [
+    "LENGTHEN",
+    "MIN_GAIN",
+    "Plan",
+    "SweepOption",
+    "plan",
+    "predict",
+    "scaled_protocol",
+    "scaled_sweep",
+]
