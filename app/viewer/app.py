@@ -182,6 +182,7 @@ class ClientSession:
     def close(self) -> None:
         """The tab is gone."""
         self.controller.close()
+        self.panels.plan.worker.close()
 
 
 class ViewerApp:

@@ -383,6 +383,7 @@ class Controller:
                 empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
                 panels.tables.show(empty)
                 panels.take.update(None)
+                panels.plan.update(None)
                 panels.diagnostics.show("_Nothing identified yet._")
                 panels.layers.set_joints(JointSliderSpec("", (), ()), ())
                 panels.layers.show_layers({}, ())
@@ -619,6 +620,7 @@ class Controller:
         elif self._drawn is not None and self._drawn[0] != tuple(q):
             panels.layers.set_joints(spec, q)
         panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
+        panels.plan.update(computed)  # cheap unless asked: its curves compute off this path
         nominal_kind = "nominal" if loaded.nominal is not None else "URDF model"
         panels.layers.show_readout(
             legend_markdown(

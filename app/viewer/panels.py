@@ -20,6 +20,7 @@ from dhscope.app.viewer.tabs import (
     JointSliderSpec,
     LayersTab,
     PanelActions,
+    PlanTab,
     SessionTab,
     SourceTab,
     StepTab,
@@ -78,6 +79,8 @@ class Panels:
             self.take = TakeTab(gui, self.wiring)
         with self.tab_group.add_tab("Step", viser.Icon.STAIRS):
             self.step = StepTab(gui, self.wiring)
+        with self.tab_group.add_tab("Plan", viser.Icon.CHART_LINE):
+            self.plan = PlanTab(gui, self.wiring)
         with self.tab_group.add_tab("View", viser.Icon.EYE):
             self.layers = LayersTab(gui, self.wiring)
         with self.tab_group.add_tab("Session", viser.Icon.DEVICE_FLOPPY):

@@ -5,6 +5,7 @@ from dhscope.app.viewer.tabs.base import PanelActions, Wiring
 from dhscope.app.viewer.tabs.conventions import ConventionsTab
 from dhscope.app.viewer.tabs.diagnostics import DiagnosticsTab
 from dhscope.app.viewer.tabs.layers import JointSliderSpec, LayersTab
+from dhscope.app.viewer.tabs.plan import PlanTab
 from dhscope.app.viewer.tabs.session import SessionTab
 from dhscope.app.viewer.tabs.source import SourceTab
 from dhscope.app.viewer.tabs.step import StepTab
@@ -17,6 +18,7 @@ __all__ = [
     "JointSliderSpec",
     "LayersTab",
     "PanelActions",
+    "PlanTab",
     "SessionTab",
     "SourceTab",
     "StepTab",
