@@ -43,8 +43,9 @@ UNIT_NOISE = 1e-3
 """Tracker noise (m) the curves are computed at: 1 mm, so that a curve's values are
 millimetres of FK error per millimetre of tracker noise."""
 
-SWEEP_POINTS = 8
-"""Points of the sweep-length curve (the protocol's 100 % is added when in range)."""
+SWEEP_POINTS = 7
+"""Points of the sweep-length curve, evenly spaced (the default axis: every 25 %; the
+protocol's 100 % is added when in range)."""
 
 SAMPLES_POINTS = 9
 """Points of the samples curve, log-spaced (the protocol's count is added)."""
@@ -61,8 +62,10 @@ direct prediction."""
 DEFAULT_NOISE_MM = 0.05
 """A good optical tracker's noise per coordinate (mm), as ``dhscope plan``'s default."""
 
-DEFAULT_SWEEP_PERCENT = (25.0, 200.0)
-"""Sweep axis: from a quarter of the protocol's sweeps to twice them (%)."""
+DEFAULT_SWEEP_PERCENT = (50.0, 200.0)
+"""Sweep axis: from half the protocol's sweeps to twice them (%). Shorter sweeps are
+worth a look too, but their error grows so fast (UR3: 9x at 25 %) that on a linear
+axis it flattens the rest of the curve."""
 
 DEFAULT_SAMPLES_RANGE = (50, 100_000)
 """Samples axis: from a few seconds of tracking to a long take (samples per joint)."""

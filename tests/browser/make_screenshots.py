@@ -5,13 +5,15 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
     python tests/browser/make_screenshots.py
 
-Four pictures, each of the demo as a newcomer opens it (1400x900):
+Five pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
   viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
   viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
+  viewer-plan.png         the Plan tab after Predict: predicted FK error against the
+                          sweep length and the samples per joint
 """
 
 from __future__ import annotations
@@ -74,6 +76,22 @@ def fill(page, label: str, text: str) -> None:
     box.press("Enter")
 
 
+def shoot_plan(browser, app: ViewerApp) -> Path:
+    """viewer-plan.png: the Plan tab of the demo UR3 after Predict, its two charts."""
+    page, session = open_demo(browser, app)
+    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("button", name="Predict").click()
+    assert wait_for(lambda: session.panels.plan.samples_chart is not None, timeout=120)
+    advice = page.get_by_text("Lengthen joint").first
+    advice.wait_for()
+    advice.scroll_into_view_if_needed()  # both charts and the advice in view
+    time.sleep(SETTLE_S)
+    path = DOCS / "viewer-plan.png"
+    page.screenshot(path=str(path))
+    page.close()
+    return path
+
+
 def main() -> int:
     from playwright.sync_api import sync_playwright
 
@@ -133,6 +151,8 @@ def main() -> int:
             time.sleep(SETTLE_S)
             page.screenshot(path=str(DOCS / "viewer-conventions.png"))
             page.close()
+
+            shoot_plan(browser, app)
         finally:
             browser.close()
             app.stop()
@@ -141,6 +161,7 @@ def main() -> int:
         "viewer-diagnostics.png",
         "viewer-upload.png",
         "viewer-conventions.png",
+        "viewer-plan.png",
     ):
         print(DOCS / name)
     return 0

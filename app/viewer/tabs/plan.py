@@ -49,13 +49,16 @@ if TYPE_CHECKING:
 NOISE_STEP_MM = 0.001
 """Step of the noise input (mm): 1 µm, finer than any tracker's noise is known."""
 
-CHART_HEIGHT_PX = 230
+CHART_HEIGHT_PX = 210
 """Height of each chart: readable axes in the side panel, both visible together."""
 
 RMS_COLOR = "#1f77b4"
 P95_COLOR = "#d62728"
 MARK_COLOR = "#222222"
 """Line colours: RMS blue, 95th percentile red (dashed), the protocol's point black."""
+
+HEADROOM = 1.08
+"""The error axis runs to this much over the largest value (the top point is not clipped)."""
 
 MARK_SIZE_PX = 11
 """Diameter of the current protocol's marker."""
@@ -260,7 +263,7 @@ class PlanTab:
         self.samples_chart = self._chart(
             self.samples_chart,
             data["samples"],
-            "samples per joint (log)",
+            "samples per joint (log scale)",
             samples_at,
             title="Against the samples per joint",
             log_x=True,
@@ -303,9 +306,14 @@ class PlanTab:
                 }
             )
             data.append(rms.copy())
-        log = {"distr": 3, "log": 10}
-        scales = {"x": {"time": False, **(log if log_x else {})}, "y": {**log}}
-        axes = ({"label": x_label}, {"label": "FK error (mm, log)"})
+        # y linear from 0: the values read off directly, and the flattening of a curve
+        # (where more sweep or more samples stop paying) shows as it is.
+        top = float(HEADROOM * max(np.max(p95), np.max(rms)))
+        scales = {
+            "x": {"time": False, **({"distr": 3, "log": 10} if log_x else {})},
+            "y": {"auto": False, "range": (0.0, top)},
+        }
+        axes = ({"label": x_label}, {"label": "FK error (mm)"})
         if chart is not None:
             chart.remove()  # series count and scales may change: rebuild
         with self._box:
