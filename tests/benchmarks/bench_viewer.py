@@ -16,7 +16,11 @@ the callback and the controller's update synchronously. For each change it print
 * **complete**: until the parallel-axis diagnosis, computed just after the redraw,
   is flushed too.
 
-First, **new tabs** of the demo (``dhscope serve``, no SOURCE): server-side time from a
+First, the **Plan tab** (issue 8): seconds to compute both curves for a few robots,
+the time Predict takes to return (the curves compute on the tab's plan worker), and
+the redraw times of convention changes made while the worker computes.
+
+Then, **new tabs** of the demo (``dhscope serve``, no SOURCE): server-side time from a
 tab's connection to its first identification drawn (its session built: panels, scene,
 tables, the URDF model), for the first tab and for the tabs after it, which take the
 demo's identification, diagnosis and URDF meshes from ``app/viewer/demo_cache.py``
@@ -155,12 +159,88 @@ def new_tabs(count: int, *, cached: bool) -> None:
     )
 
 
+PLAN_ROBOTS: tuple[str, ...] = ("ur3", "irb140", "panda")
+"""Robots whose Plan-tab curves are timed (6, 6 and 7 joints)."""
+
+
+def plan_panel(changes: int) -> None:
+    """The Plan tab: seconds per plan (both curves, default axes), and what the tab's
+    redraws cost while the worker computes one (they must not wait for it)."""
+    from dhscope.app.viewer.plan_plot import (
+        DEFAULT_SAMPLES_RANGE,
+        DEFAULT_SWEEP_PERCENT,
+        PlanAxes,
+        plan_curves,
+        plan_target,
+    )
+    from dhscope.app.viewer.sources import load_source
+    from dhscope.app.viewer.state import Inputs
+    from dhscope.identify.conventions import resolve_conventions
+
+    print("Plan tab, both curves at the default axes (samples 50..100k, sweeps 50..200 %):")
+    for robot in PLAN_ROBOTS:
+        target = plan_target(load_source(Inputs(robot=robot)), resolve_conventions())
+        for samples in (200, 2000):
+            axes = PlanAxes(samples, DEFAULT_SWEEP_PERCENT, DEFAULT_SAMPLES_RANGE)
+            start = time.perf_counter()
+            curves = plan_curves(target, axes)
+            seconds = time.perf_counter() - start
+            points = len(curves.sweep_percent) + len(curves.samples)
+            print(f"  {robot:<7} {samples:>5} samples/joint: {seconds:5.2f} s ({points} points)")
+    with tempfile.TemporaryDirectory() as tmp:
+        app = ViewerApp(ServeConfig(port=0, sessions_dir=Path(tmp)))
+        app.start()
+        tab = HeadlessClient(app.server)
+        try:
+            assert wait_for(
+                lambda: (s := app.session(tab.client_id)) and s.controller.computed, timeout=60
+            )
+            session = app.session(tab.client_id)
+            assert session is not None
+            panel, controller = session.panels.plan, session.controller
+            start = time.perf_counter()
+            panel.predict.value = True  # the click, as a browser's callback runs it
+            clicked = (time.perf_counter() - start) * 1e3
+            busy: list[float] = []
+            widget = session.panels.conventions.inputs["sign_rule"]
+            k = 0
+            while panel.worker.running is not None or panel.samples_chart is None:
+                widget.value = ("paper", "continuity")[k % 2]  # redraws while it computes
+                busy.append(controller.last_redraw_seconds * 1e3)
+                k += 1
+                if k >= changes:
+                    break
+            wait_for(lambda: panel.samples_chart is not None, timeout=120)
+            drawn = time.perf_counter() - start
+            print(f"  demo tab: Predict returns in {clicked:.1f} ms, charts drawn at {drawn:.2f} s")
+            if busy:
+                print(_stats("redraw", busy) + f"   ({len(busy)} convention changes meanwhile)")
+            idle = []
+            for k in range(len(busy)):
+                widget.value = ("paper", "continuity")[k % 2]
+                idle.append(controller.last_redraw_seconds * 1e3)
+            if idle:
+                print(_stats("redraw", idle) + "   (the same changes, the worker idle)")
+            start = time.perf_counter()
+            panel.noise.value = 0.1  # cached curves, rescaled
+            wait_for(lambda: panel.request.noise_mm == 0.1 and "0.1 mm" in panel.advice.content)
+            rescaled = (time.perf_counter() - start) * 1e3
+            print(f"  noise changed, the cached curves rescaled and redrawn: {rescaled:.1f} ms")
+        finally:
+            tab.close()
+            app.stop()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=40, help="changes per case")
     parser.add_argument("--tabs", type=int, default=8, help="new tabs opened (demo)")
     parser.add_argument("--cold-tabs", action="store_true", help="also without the cache")
+    parser.add_argument("--plan-only", action="store_true", help="only the Plan tab's figures")
     args = parser.parse_args()
+    plan_panel(args.changes)
+    if args.plan_only:
+        return 0
     new_tabs(args.tabs, cached=True)
     if args.cold_tabs:
         new_tabs(args.tabs, cached=False)
