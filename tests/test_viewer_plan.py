@@ -38,6 +38,7 @@ from dhscope.identify.errors import InputError
 from dhscope.identify.plan import plan, predict, scaled_protocol
 from dhscope.identify.robots import load_robot
 from dhscope.identify.simulate import simulate, write_recording
+from dhscope.identify.urdf import UrdfChain
 from tests.test_viewer_wiring import Tab, click, open_tab, plain, upload
 
 NOISE_MM = 0.05
@@ -137,6 +138,24 @@ def test_extrapolation_above_the_direct_limit_matches_a_direct_prediction(
     assert curves.samples_p95[-1] == pytest.approx(unc.fk_p95, rel=EXTRAPOLATION)
 
 
+def test_a_urdf_is_planned_over_its_joint_limits():
+    """A URDF has no protocol: 100 % is its limits (as ``dhscope plan x.urdf``), and a
+    longer sweep cannot be had, so the curve is flat past 100 %."""
+    urdf = load_robot("ur3").urdf
+    assert urdf is not None and urdf.is_file()
+    loaded = load_source(Inputs(robot=None, urdf_path=urdf))
+    target = plan_target(loaded, resolve_conventions())
+    assert isinstance(target.source, UrdfChain) and target.ranges == "limits"
+    curves = plan_curves(target, PlanAxes(SAMPLES, (75.0, 125.0), (50, 200)))
+    direct = plan(loaded.chain, noise=NOISE_MM * 1e-3, samples=SAMPLES, ranges="limits")
+    at = int(np.flatnonzero(curves.sweep_percent == 100.0)[0])
+    rms = chart_data(curves, NOISE_MM)["sweep"][1]
+    assert rms[at] == pytest.approx(direct.uncertainty.fk_rms * 1e3, rel=SAME)
+    assert curves.clipped_above is not None and curves.clipped_above > 100.0
+    assert rms[-1] == pytest.approx(rms[at], rel=SAME)  # at the limits already
+    assert rms[0] > rms[at]
+
+
 def test_bad_axes_are_refused_in_one_line(ur3_target):
     for axes, field in (
         (PlanAxes(2, (50.0, 200.0), (50, 1000)), "Samples per joint"),
@@ -173,7 +192,7 @@ def _predicted(tab: Tab) -> None:
     assert wait_for(
         lambda: (
             panel.samples_chart is not None
-            and panel.worker.running is None
+            and not panel.worker.busy
             and not tab.controller._run_lock.locked()
         ),
         timeout=PLAN_TIMEOUT_S,
@@ -255,3 +274,17 @@ def test_recordings_alone_get_a_line_instead_of_charts(tab: Tab, tmp_path: Path)
     assert note.startswith("⚠ Cannot plan for") and "recordings alone" in note, note
     assert not panel._box.visible and panel.sweep_chart is None
     assert panel.worker.computed == 0  # nothing was attempted
+
+
+def test_the_protocols_samples_follow_the_loaded_simulation(tab: Tab) -> None:
+    panel = tab.panels.plan
+    click(panel.predict)
+    _predicted(tab)
+    tab.panels.source.sim_samples.value = 150  # another simulation of the same robot
+    assert tab.controller.computed.loaded.inputs.simulation.samples == 150
+    assert panel.samples.value == 150 and panel.request.axes.samples == 150
+    assert panel.request.asked  # the same robot: still predicted, now for 150 samples
+    _predicted(tab)
+    assert "150 samples per joint" in plain(panel.advice.content)
+    n = panel.samples_chart.data[0]
+    assert panel.samples_chart.series[3]["points"]["filter"] == [int(np.flatnonzero(n == 150)[0])]

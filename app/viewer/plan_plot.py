@@ -411,6 +411,12 @@ class PlanWorker:
         self.computed = 0
         """Computations run (tests check that the cache and coalescing work)."""
 
+    @property
+    def busy(self) -> bool:
+        """A plan is being computed or waits to be (set as soon as one is asked for)."""
+        with self._lock:
+            return self._thread is not None
+
     @staticmethod
     def key(target: PlanTarget, axes: PlanAxes) -> Hashable:
         """The cache key of a plan (the noise is not in it: curves scale with it)."""

@@ -204,7 +204,7 @@ def plan_panel(changes: int) -> None:
             busy: list[float] = []
             widget = session.panels.conventions.inputs["sign_rule"]
             k = 0
-            while panel.worker.running is not None or panel.samples_chart is None:
+            while panel.worker.busy or panel.samples_chart is None:
                 widget.value = ("paper", "continuity")[k % 2]  # redraws while it computes
                 busy.append(controller.last_redraw_seconds * 1e3)
                 k += 1

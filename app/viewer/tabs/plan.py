@@ -85,6 +85,9 @@ class PlanRequest:
     """Predict was pressed for this source."""
     source: Hashable = None
     """The source the request is about (a new one resets samples and ``asked``)."""
+    source_samples: int = 0
+    """The loaded recording's samples per joint when last seen: when it changes (another
+    simulation), the protocol's samples follow it."""
 
 
 def _source_key(target: PlanTarget, computed: Computed) -> Hashable:
@@ -191,9 +194,11 @@ class PlanTab:
         target = plan_target(computed.loaded, computed.conventions)
         key = _source_key(target, computed)
         with self._w.state.lock:
-            if self.request.source != key:  # another source: its own samples, not asked
+            if self.request.source != key:  # another source: not asked for yet
+                self.request = replace(self.request, asked=False, source=key)
+            if self.request.source_samples != target.samples:  # its own samples
                 axes = replace(self.request.axes, samples=target.samples)
-                self.request = replace(self.request, axes=axes, asked=False, source=key)
+                self.request = replace(self.request, axes=axes, source_samples=target.samples)
             request = self.request
         self._show_inputs(request)
         if target.source is None:
