@@ -5,7 +5,7 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
     python tests/browser/make_screenshots.py
 
-Five pictures, each of the demo as a newcomer opens it (1400x900):
+Six pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
   viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
@@ -14,6 +14,8 @@ Five pictures, each of the demo as a newcomer opens it (1400x900):
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
   viewer-modified-comparison.png  the Tables tab in modified DH scrolled to the nominal
                           comparison: the differences and the nominal within the panel
+  viewer-plan.png         the Plan tab after Predict: predicted FK error against the
+                          sweep length and the samples per joint
 
 and two of the paper's UR3 recordings (../shared/data/faria2019/UR3), refined:
   viewer-cones.png        the View tab with the axis uncertainty cones on (2σ x factor)
@@ -82,6 +84,22 @@ def fill(page, label: str, text: str) -> None:
     box = text_box(page, label)
     box.fill(text)
     box.press("Enter")
+
+
+def shoot_plan(browser, app: ViewerApp) -> Path:
+    """viewer-plan.png: the Plan tab of the demo UR3 after Predict, its two charts."""
+    page, session = open_demo(browser, app)
+    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("button", name="Predict").click()
+    assert wait_for(lambda: session.panels.plan.samples_chart is not None, timeout=120)
+    advice = page.get_by_text("Lengthen joint").first
+    advice.wait_for()
+    advice.scroll_into_view_if_needed()  # both charts and the advice in view
+    time.sleep(SETTLE_S)
+    path = DOCS / "viewer-plan.png"
+    page.screenshot(path=str(path))
+    page.close()
+    return path
 
 
 def refinement_shots(browser, tmp: Path) -> None:
@@ -175,6 +193,7 @@ def main() -> int:
             page.screenshot(path=str(DOCS / "viewer-modified-comparison.png"))
             page.close()
 
+            shoot_plan(browser, app)
             refinement_shots(browser, Path(tmp))
         finally:
             browser.close()
@@ -185,6 +204,7 @@ def main() -> int:
         "viewer-upload.png",
         "viewer-conventions.png",
         "viewer-modified-comparison.png",
+        "viewer-plan.png",
         "viewer-cones.png",
         "viewer-residuals.png",
     ):
