@@ -16,7 +16,10 @@ reads and writes sessions and exports, :mod:`~app.viewer.player` plays the stepp
 each panel tab (:mod:`~app.viewer.tabs`) shows its part.
 
 Requests coalesce: while one update runs, further requests only mark it to run
-again, so a burst of slider events costs one or two updates, never a queue. Bad
+again, so a burst of slider events costs one or two updates, never a queue. An
+update whose inputs or conventions changed while it computed draws nothing and runs
+again, and the redraw holds the state's lock: what is drawn is always the latest
+choice, and no redraw puts an older one back into the panel's inputs. Bad
 input (:class:`~identify.errors.InputError`) becomes a red notification; anything
 else a notification "internal error" and a logged traceback: a callback never
 takes the server down.
@@ -334,12 +337,25 @@ class Controller:
             if computed is None:
                 return
             full = computed is not previous
-            if full:
-                self._describe_change(previous, computed)
-                self._computed = computed
-        computed = self._computed
+        else:
+            computed = previous
         assert computed is not None
-        self._draw(computed, view, full=full or self._drawn is None)
+        # Under the lock, so that no edit is recorded between this check and the end
+        # of the redraw: what is drawn, panels included, is the state's latest choice.
+        with self._state.lock:
+            stale = self._state.conventions != choice or self._state.inputs is not inputs
+            if stale:
+                self._pending = True  # changed while computing: compute the latest first
+            else:
+                view = copy.deepcopy(self._state.view)  # the latest too (no compute needed)
+                if full:
+                    self._describe_change(previous, computed)
+                    self._computed = computed
+                self._draw(computed, view, full=full or self._drawn is None)
+        if stale:
+            # Never drawn: showing it would put the older choice back into the inputs.
+            self._run_requests(requests, computed, view)  # asked for before the change
+            return
         new_source = full and (
             was_empty or (previous is not None and previous.loaded is not computed.loaded)
         )
@@ -350,14 +366,18 @@ class Controller:
         if computed.diagnoses is None:
             self._diagnose(computed, view)
         self._score_change()
+        self._run_requests(requests, computed, view)
+        if view.playing:
+            self.player.start()
+
+    def _run_requests(self, requests: Requests, computed: Computed, view: ViewState) -> None:
+        """Exports, save and fit view, of the identification of the state they were asked in."""
         for kind in requests.exports:
             self._send_export(kind, computed, view.dh)
         if requests.save is not None:
             self._save_session(requests.save, computed)
         if requests.fit_view:
             self.director.fit_view()
-        if view.playing:
-            self.player.start()
 
     def _draw_empty(self, inputs: Inputs) -> None:
         """Nothing to identify ("(none)" and no files): a valid state, not an error."""
