@@ -37,13 +37,10 @@ from typing import Any
 import numpy as np
 import pytest
 import viser._gui_api
-from viewer_clients import HeadlessClient, wait_for
+from viewer_clients import HeadlessClient, compute_afresh, human_rows, library_table, wait_for
 
-from dhscope.app.viewer import controller as controller_module
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
-from dhscope.identify.conventions import choices, resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.pipeline import identify
+from dhscope.identify.conventions import choices
 
 FIELD = "parallel_origin"
 """The dropdown raced: it moves d2 and d3 of the demo UR3 (its axes 2-3-4 are parallel),
@@ -132,10 +129,7 @@ def connect(
     )
     session = app.session(tab.client_id)
     assert session is not None
-    session.controller.computer.cached = lambda *args: None  # type: ignore[method-assign]
-    demo = getattr(controller_module, "demo_cache", None)
-    if demo is not None:  # the startup source's results are shared by tabs: not here
-        monkeypatch.setattr(demo, "shared_compute", lambda compute, *args: compute(*args))
+    compute_afresh(session, monkeypatch)
     return tab, session
 
 
@@ -149,29 +143,6 @@ def settled(session: ClientSession) -> bool:
         return False
     with session.state.lock:
         return session.state.conventions == computed.choice
-
-
-def library_table(session: ClientSession, **overrides: str) -> DHTable:
-    """The library's own identification of the tab's recording under ``overrides``."""
-    loaded = session.controller.computed.loaded  # the recording; not the viewer's result
-    has_nominal = loaded.nominal is not None or loaded.chain is not None
-    conv = resolve_conventions("recommended", has_nominal=has_nominal, **overrides)
-    ident = identify(
-        loaded.recording,
-        loaded.joint_types,
-        conv,
-        home=loaded.home if getattr(loaded, "home_given", True) else None,
-        nominal=loaded.nominal,
-        tracked_offsets=loaded.tracked_offsets,
-    )
-    return ident.table
-
-
-def human(table: DHTable) -> np.ndarray:
-    """Rows of (a mm, alpha deg, d mm, theta deg), as the viewer's table shows them."""
-    return np.array(
-        [[r.a * 1e3, np.degrees(r.alpha), r.d * 1e3, np.degrees(r.theta)] for r in table.rows]
-    )
 
 
 def shown_table(session: ClientSession) -> np.ndarray:
@@ -203,7 +174,10 @@ def assert_shows(session: ClientSession, expected: dict[str, str], what: str) ->
     widgets = session.panels.conventions.inputs
     dropdowns = {n: widgets[n].value for n in expected}
     assert dropdowns == expected, f"{what}: the dropdowns show {dropdowns}"
-    shown, truth = shown_table(session), human(library_table(session, **expected))
+    shown, truth = (
+        shown_table(session),
+        human_rows(library_table(session.controller.computed.loaded, **expected)),
+    )
     assert shown.shape == truth.shape, f"{what}: the table shown has {shown.shape} cells"
     worst = float(np.max(np.abs(shown - truth)))
     assert worst <= SHOWN_HALF_STEP, f"{what}: the table shown is {worst:.4f} off the choice's"
@@ -281,8 +255,8 @@ def test_a_choice_made_in_a_race_window_wins(
         controller = session.controller
         dropdown = session.panels.conventions.inputs[FIELD]
         uuid = dropdown._impl.uuid
-        first = human(library_table(session, **{FIELD: FIRST}))
-        last = human(library_table(session, **{FIELD: LAST}))
+        first = human_rows(library_table(session.controller.computed.loaded, **{FIELD: FIRST}))
+        last = human_rows(library_table(session.controller.computed.loaded, **{FIELD: LAST}))
         assert np.max(np.abs(first - last)) > DISTINCT_MM, "the choices give the same table"
 
         compute_gate, draw_gate = Gate(), Gate()

@@ -12,11 +12,17 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import msgspec
+import numpy as np
 import viser
 from viser import _messages
 from websockets.sync.client import connect
+
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.pipeline import identify
 
 CONNECT_TIMEOUT = 10.0
 """Seconds to wait for the server to register a client (it takes ~0.1 s)."""
@@ -85,3 +91,38 @@ def wait_for(
             return True
         time.sleep(interval)
     return bool(predicate())
+
+
+def library_table(loaded: Any, preset: str = "recommended", **overrides: Any) -> DHTable:
+    """The library's own identification of a viewer source's recording (``loaded``, a
+    ``LoadedSource``) under ``preset`` and ``overrides``: the truth a tab's table is
+    checked against, computed outside the viewer."""
+    has_nominal = loaded.nominal is not None or loaded.chain is not None
+    conv = resolve_conventions(preset, has_nominal=has_nominal, **overrides)
+    return identify(
+        loaded.recording,
+        loaded.joint_types,
+        conv,
+        home=loaded.home if getattr(loaded, "home_given", True) else None,
+        nominal=loaded.nominal,
+        tracked_offsets=loaded.tracked_offsets,
+    ).table
+
+
+def human_rows(table: DHTable) -> np.ndarray:
+    """(n, 4) a mm, alpha deg, d mm, theta deg: a DH table as the viewer shows it."""
+    return np.array(
+        [[r.a * 1e3, np.degrees(r.alpha), r.d * 1e3, np.degrees(r.theta)] for r in table.rows]
+    )
+
+
+def compute_afresh(session: Any, monkeypatch: Any) -> None:
+    """Every convention change of ``session`` (a ``ClientSession``) computed anew, with
+    no per-tab cache and no results shared between tabs: races with the compute are
+    then there to see on every change (for tests that time edits against it)."""
+    from dhscope.app.viewer import controller
+
+    session.controller.computer.cached = lambda *args: None
+    demo = getattr(controller, "demo_cache", None)
+    if demo is not None:  # the startup source's results, shared by every tab
+        monkeypatch.setattr(demo, "shared_compute", lambda compute, *args: compute(*args))
