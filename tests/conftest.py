@@ -1,4 +1,8 @@
-"""Shared test fixtures: the repo on sys.path, and where ../shared/ is."""
+"""Shared test fixtures: the repo on sys.path, where ../shared/ is, and the viewer.
+
+``app`` (the demo server, one per module) and ``tab`` (a fresh headless tab of it per
+test) serve the viewer's tests; a module that needs another server defines its own
+``app``, which then wins over this one."""
 
 from __future__ import annotations
 
@@ -8,6 +12,9 @@ from pathlib import Path
 
 import pytest
 import viser
+from viewer_clients import Tab, open_tab
+
+from dhscope.app.viewer.app import ServeConfig, ViewerApp
 
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
@@ -44,3 +51,21 @@ def server() -> Iterator[viser.ViserServer]:
         yield srv
     finally:
         srv.stop()
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
+    """The demo server (UR3 simulated), one per module; every test opens its own tab."""
+    sessions = tmp_path_factory.mktemp("sessions")
+    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=sessions))
+    viewer.start()
+    yield viewer
+    viewer.stop()
+
+
+@pytest.fixture
+def tab(app: ViewerApp) -> Iterator[Tab]:
+    """A fresh headless tab of ``app``, its first identification drawn; closed after."""
+    t = open_tab(app)
+    yield t
+    t.headless.close()

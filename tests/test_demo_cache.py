@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yourdfpy
+from viewer_clients import HeadlessClient, wait_for
 
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.state import Inputs
 from dhscope.identify.robots import load_robot
-from tests.viewer_clients import HeadlessClient, wait_for
 
 
 @pytest.fixture(scope="module")

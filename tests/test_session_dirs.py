@@ -13,6 +13,7 @@ import threading
 from pathlib import Path
 
 import pytest
+from viewer_clients import HeadlessClient, wait_for
 
 from dhscope.app.session_dirs import (
     examples_dir,
@@ -22,7 +23,6 @@ from dhscope.app.session_dirs import (
     user_sessions_dir,
 )
 from tests.conftest import REPO
-from tests.viewer_clients import HeadlessClient, wait_for
 
 SHIPPED = sorted(p.name for p in (REPO / "sessions").glob("*.yaml"))
 

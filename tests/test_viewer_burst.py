@@ -78,6 +78,8 @@ controller computes back to back while changes keep coming), else the burst race
 
 @pytest.fixture
 def app(tmp_path) -> Iterator[ViewerApp]:
+    """A server per test (not conftest's per module): the pool window fills viser's
+    callback pool and must find it idle."""
     viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path))
     viewer.start()
     yield viewer

@@ -7,31 +7,12 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator
 
-import pytest
-from test_viewer_wiring import Tab, click, open_tab
+from viewer_clients import Tab, click, plain, wait_for
 
-from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.tables import fmt_length
-from tests.test_viewer_wiring import plain
 
 ONE_FORMAT = re.compile(r"-?\d+\.\d\d (mm|m|km)\b")
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def test_one_length_format_mm_then_m_then_km() -> None:
@@ -43,8 +24,6 @@ def test_one_length_format_mm_then_m_then_km() -> None:
 
 
 def wait_diagnosed(tab: Tab) -> None:
-    from viewer_clients import wait_for
-
     assert wait_for(lambda: tab.controller.computed.diagnoses is not None)
 
 

@@ -8,14 +8,13 @@ back by :mod:`identify.robots` as a nominal.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from test_viewer_wiring import Tab, click, open_tab
+from viewer_clients import Tab, click, open_tab
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.modified_stepper import (
@@ -38,21 +37,6 @@ from dhscope.identify.robots import read_robot_file
 ROUND_TRIP_TOL = 1e-9
 """m and rad: the YAML holds SI values to full precision (repr floats), so a reloaded
 table differs from the identified one only by float round-off."""
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def _rows(markdown: str) -> list[str]:

@@ -14,10 +14,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from viewer_clients import HeadlessClient, wait_for
 
 from dhscope.app.viewer import app as app_module
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from tests.viewer_clients import HeadlessClient, wait_for
 
 TABS = 30
 """Tabs opened and closed mid-build (the issue's loop leaked 60 of 60, ~12 MB each)."""

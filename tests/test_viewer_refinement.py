@@ -8,36 +8,19 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from viewer_clients import Tab, plain
 
-from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.uncertainty_layer import EXAGGERATION
 from dhscope.identify.uncertainty import axis_direction_std
-from tests.test_viewer_wiring import Tab, open_tab, plain
 
 CELL = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+)")
 """A ``value ± std`` cell of the DH table (mm or deg)."""
 
 SHOWN = 0.5e-4
 """Half the last printed digit (4 decimals): what the cell's rounding may hide."""
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def _rows(markdown: str) -> list[list[tuple[float, float]]]:

@@ -11,14 +11,12 @@ from __future__ import annotations
 import io
 import stat
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_viewer_wiring import Tab, click, open_tab, upload
+from viewer_clients import Tab, click, upload
 
-from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT
 from dhscope.app.viewer.sources import HOME_MISSING
 from dhscope.app.viewer.staging import robots_with_joints
@@ -26,21 +24,6 @@ from dhscope.app.viewer.zip_uploads import MAX_ZIP_MEMBERS
 from tests.paper_data import TABLE_II, TOL_MM
 
 KUKA_TABLE_II = np.array(TABLE_II["KUKA"])
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("s")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def kuka_files(data: Path) -> list[tuple[str, bytes]]:

@@ -11,12 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_viewer_wiring import Tab, click, open_tab, upload
+from viewer_clients import Tab, click, open_tab, upload
 
 from dhscope.app.cli import main
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
@@ -70,21 +69,6 @@ def cli_table(take_file) -> np.ndarray:
         assert main(["identify", str(take_file[0]), "--robot", "ur3", "--format", "json"]) == 0
     doc = json.loads(out.getvalue())
     return np.array([[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["dh"]])
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def _table(tab: Tab) -> np.ndarray:

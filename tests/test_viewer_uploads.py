@@ -12,11 +12,11 @@ from pathlib import Path
 
 import msgspec
 import pytest
+from viewer_clients import HeadlessClient, wait_for
 from viser import _messages
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.uploads import MAX_UPLOADS_IN_FLIGHT
-from tests.viewer_clients import HeadlessClient, wait_for
 
 CAP = 2**20
 """A 1 MiB cap: the check, without 50 MB of test data."""

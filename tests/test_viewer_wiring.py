@@ -9,113 +9,28 @@ Uploads cannot be assigned; :func:`upload` fires the upload callbacks as viser d
 
 from __future__ import annotations
 
-import html
 import math
 import re
 import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from viewer_clients import HeadlessClient, wait_for
-from viser import GuiApi, GuiEvent
-from viser._gui_handles import UploadedFile
+from viewer_clients import Tab, click, open_tab, plain, upload, wait_for
+from viser import GuiApi
 
 from dhscope.app.sessions import load_session
 from dhscope.app.viewer import compute as compute_module
 from dhscope.app.viewer import stepper as stepper_module
-from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
+from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
 from dhscope.app.viewer.state import ConventionChoice
 from tests.paper_data import TABLE_II, TOL_MM
 
 UR3_TABLE_II = TABLE_II["UR3"]
 TABLE_II_TOL = TOL_MM  # mm and deg alike: Table II prints 4 decimals
-
-
-@dataclass
-class Tab:
-    """One headless tab: its client, session, and what it was notified of / sent."""
-
-    headless: HeadlessClient
-    session: ClientSession
-    notes: list[tuple[str, str, dict]] = field(default_factory=list)
-    downloads: list[tuple[str, bytes]] = field(default_factory=list)
-
-    @property
-    def panels(self):
-        return self.session.panels
-
-    @property
-    def controller(self):
-        return self.session.controller
-
-    @property
-    def table(self) -> np.ndarray:
-        """The identified table in mm and degrees."""
-        arr = self.controller.computed.ident.table.as_array().copy()
-        arr[:, [0, 2]] *= 1e3
-        arr[:, [1, 3]] = np.degrees(arr[:, [1, 3]])
-        return arr
-
-    def errors(self) -> list[tuple[str, str, dict]]:
-        return [n for n in self.notes if n[2].get("color") == "red"]
-
-
-def open_tab(app: ViewerApp) -> Tab:
-    """A new tab of ``app``, once its first identification is drawn."""
-    headless = HeadlessClient(app.server)
-    assert wait_for(
-        lambda: (
-            (s := app.session(headless.client_id)) is not None
-            and s.controller.computed is not None
-            and s.controller.computed.diagnoses is not None
-        )
-    ), "the tab's session was not built"
-    session = app.session(headless.client_id)
-    tab = Tab(headless, session)
-    client = session.client
-    client.add_notification = lambda title, body, **kw: tab.notes.append((title, body, kw))  # type: ignore[method-assign]
-    client.send_file_download = lambda name, data, **kw: tab.downloads.append((name, data))  # type: ignore[method-assign]
-    return tab
-
-
-def plain(markdown: str) -> str:
-    """Markdown as read on screen: escapes undone (``\\.`` -> ``.``, ``&#39;`` -> ``'``)."""
-    return html.unescape(markdown).replace("\\", "")
-
-
-def upload(handle, name: str, content: bytes) -> None:
-    """What viser does when a browser finishes an upload: set the value, fire the callbacks."""
-    handle._impl.value = UploadedFile(name=name, content=content)
-    for cb in list(handle._impl.update_cb):
-        cb(GuiEvent(client=None, client_id=None, target=handle))
-
-
-def click(button) -> None:
-    """A button press (viser: assigning a button's value fires on_click)."""
-    button.value = True
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    """The demo server (UR3 simulated), one per module; every test opens its own tab."""
-    sessions = tmp_path_factory.mktemp("sessions")
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=sessions))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 # ----------------------------------------------------------------------------- startup

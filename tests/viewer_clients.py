@@ -1,25 +1,32 @@
-"""Headless viser clients for tests and benchmarks: real ``ClientHandle``s without a browser.
+"""What the viewer's tests and benchmarks share: headless tabs and independent truth.
 
 A :class:`HeadlessClient` opens viser's websocket with the matching protocol
 version, sends the first camera message (viser registers a client only then),
 and drains whatever the server sends, so that the server's per-tab code
 (``on_client_connect``, ``client.gui``, ``client.scene``) runs exactly as for a
-browser tab.
+browser tab. :func:`open_tab` wraps one in a :class:`Tab` that records the tab's
+notifications and downloads; :func:`upload` and :func:`click` act on its handles
+as viser does for a browser. :func:`library_table` is the truth a tab's table is
+checked against, computed by the library outside the viewer.
 """
 
 from __future__ import annotations
 
+import html
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec
 import numpy as np
 import viser
-from viser import _messages
+from viser import GuiEvent, _messages
+from viser._gui_handles import UploadedFile
 from websockets.sync.client import connect
 
+from dhscope.app.viewer.app import ClientSession, ViewerApp
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.pipeline import identify
@@ -91,6 +98,70 @@ def wait_for(
             return True
         time.sleep(interval)
     return bool(predicate())
+
+
+@dataclass
+class Tab:
+    """One headless tab: its client, session, and what it was notified of / sent."""
+
+    headless: HeadlessClient
+    session: ClientSession
+    notes: list[tuple[str, str, dict]] = field(default_factory=list)
+    downloads: list[tuple[str, bytes]] = field(default_factory=list)
+
+    @property
+    def panels(self):
+        return self.session.panels
+
+    @property
+    def controller(self):
+        return self.session.controller
+
+    @property
+    def table(self) -> np.ndarray:
+        """The identified table in mm and degrees."""
+        arr = self.controller.computed.ident.table.as_array().copy()
+        arr[:, [0, 2]] *= 1e3
+        arr[:, [1, 3]] = np.degrees(arr[:, [1, 3]])
+        return arr
+
+    def errors(self) -> list[tuple[str, str, dict]]:
+        return [n for n in self.notes if n[2].get("color") == "red"]
+
+
+def open_tab(app: ViewerApp) -> Tab:
+    """A new tab of ``app``, once its first identification is drawn."""
+    headless = HeadlessClient(app.server)
+    assert wait_for(
+        lambda: (
+            (s := app.session(headless.client_id)) is not None
+            and s.controller.computed is not None
+            and s.controller.computed.diagnoses is not None
+        )
+    ), "the tab's session was not built"
+    session = app.session(headless.client_id)
+    tab = Tab(headless, session)
+    client = session.client
+    client.add_notification = lambda title, body, **kw: tab.notes.append((title, body, kw))  # type: ignore[method-assign]
+    client.send_file_download = lambda name, data, **kw: tab.downloads.append((name, data))  # type: ignore[method-assign]
+    return tab
+
+
+def plain(markdown: str) -> str:
+    """Markdown as read on screen: escapes undone (``\\.`` -> ``.``, ``&#39;`` -> ``'``)."""
+    return html.unescape(markdown).replace("\\", "")
+
+
+def upload(handle, name: str, content: bytes) -> None:
+    """What viser does when a browser finishes an upload: set the value, fire the callbacks."""
+    handle._impl.value = UploadedFile(name=name, content=content)
+    for cb in list(handle._impl.update_cb):
+        cb(GuiEvent(client=None, client_id=None, target=handle))
+
+
+def click(button) -> None:
+    """A button press (viser: assigning a button's value fires on_click)."""
+    button.value = True
 
 
 def library_table(loaded: Any, preset: str = "recommended", **overrides: Any) -> DHTable:
