@@ -26,10 +26,10 @@ import pytest
 from viewer_clients import compute_afresh, human_rows, library_table, wait_for
 
 from dhscope.identify.conventions import choices
-from tests.browser.test_browser import ARTIFACTS, dh_values, open_tab
-from tests.browser.test_teach import app, browser, open_page  # noqa: F401  (fixtures)
+from tests.browser.pages import open_page, open_tab, shot
+from tests.browser.test_browser import dh_values
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = pytest.mark.slow  # (and browser, as every test of this folder)
 
 FIELD = "parallel_origin"
 """The dropdown clicked: it moves d2 and d3 of the demo UR3, so the table tells the
@@ -80,9 +80,7 @@ SHOWN_JS = "(uuid) => document.querySelector(`[id='${uuid}']`).value"
 
 
 def test_a_clicked_burst_ends_on_the_last_choice(
-    browser: Any,  # noqa: F811
-    app: Any,  # noqa: F811
-    monkeypatch: pytest.MonkeyPatch,
+    browser: Any, app: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     page, session = open_page(browser, app)
     try:
@@ -140,8 +138,6 @@ def test_a_clicked_burst_ends_on_the_last_choice(
                 f"burst {burst}: the page's DH table is not {last}'s"
             )
         open_tab(page, "Conventions")
-        ARTIFACTS.mkdir(exist_ok=True)
-        time.sleep(0.5)  # let the last frame render
-        page.screenshot(path=str(ARTIFACTS / "burst_conventions.png"))
+        shot(page, "burst_conventions")
     finally:
         page.close()
