@@ -13,15 +13,13 @@ from __future__ import annotations
 import math
 import re
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from viewer_clients import wait_for
+from viewer_clients import Tab, click, plain, upload, wait_for
 
 from dhscope.app.viewer import plan_plot
-from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT
 from dhscope.app.viewer.plan_plot import (
     UNIT_NOISE,
@@ -39,7 +37,6 @@ from dhscope.identify.plan import plan, predict, scaled_protocol
 from dhscope.identify.robots import load_robot
 from dhscope.identify.simulate import simulate, write_recording
 from dhscope.identify.urdf import UrdfChain
-from tests.test_viewer_wiring import Tab, click, open_tab, plain, upload
 
 NOISE_MM = 0.05
 """The tracker noise of the checks (mm): not the unit noise the curves are computed at."""
@@ -168,21 +165,6 @@ def test_bad_axes_are_refused_in_one_line(ur3_target):
 
 
 # ----------------------------------------------------------------------------- viewer
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def _predicted(tab: Tab) -> None:
