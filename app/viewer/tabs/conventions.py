@@ -33,6 +33,8 @@ CONVENTION_LABELS: dict[str, str] = {
     "distance_tolerance": "Distance tol. (mm)",
     "copy_previous_x": "Copy previous x",
     "orthonormal_frames": "Orthonormal frames",
+    "refine": "Refine (all samples)",
+    "robust_loss": "Robust loss",
 }
 """Panel label per convention field (unknown fields get their name)."""
 
@@ -50,6 +52,8 @@ CONVENTION_HINTS: dict[str, str] = {
     "copy_previous_x": "Paper: an x aligned with the previous one within tolerance is copied.",
     "prismatic_axis": "Where a prismatic axis line sits: its position is not measurable.",
     "orthonormal_frames": "Frames exactly orthonormal and on their axes (the paper's are not).",
+    "refine": "Fit the whole chain to every sample at once (maximum likelihood), with ± std.",
+    "robust_loss": "linear: least squares; soft_l1 / huber down-weight outlying samples.",
 }
 """Hover hint per convention field."""
 
