@@ -8,14 +8,13 @@ back by :mod:`identify.robots` as a nominal.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from test_viewer_wiring import Tab, click, open_tab, upload
+from viewer_clients import Tab, click, open_tab, upload
 
 from dhscope.app.sessions import load_session
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
@@ -44,21 +43,6 @@ SHOWN_DIGIT_MM_DEG = 1e-4
 """The DH table's last digit (4 decimals of mm and of degrees): a shown cell is the
 value rounded to it, so it is off by half of it at most (and a little float slack)."""
 SHOWN_TOL_MM_DEG = 0.5 * SHOWN_DIGIT_MM_DEG * (1 + 1e-6)
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
-    viewer = ViewerApp(ServeConfig(port=0, sessions_dir=tmp_path_factory.mktemp("sessions")))
-    viewer.start()
-    yield viewer
-    viewer.stop()
-
-
-@pytest.fixture
-def tab(app: ViewerApp) -> Iterator[Tab]:
-    t = open_tab(app)
-    yield t
-    t.headless.close()
 
 
 def _rows(markdown: str) -> list[str]:
