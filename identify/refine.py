@@ -72,6 +72,23 @@ INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
 
+WEAK_FACTOR = 1.0
+"""A direction is a candidate for Gauss-Newton's curvature J^T J being wrong when its
+physically scaled curvature is below this many times the Cauchy-Schwarz bound on
+the term Gauss-Newton drops, |sum r d2r| <= sqrt(SSR m) / reach (m residuals, second
+derivatives of order 1/reach). The bound is loose: a candidate is measured."""
+
+GAUSS_NEWTON_TRUST = 0.1
+"""A candidate whose measured exact curvature differs from J^T J's by more than this
+fraction is weak, and the exact curvature is used along it (a well-determined but
+poorly conditioned direction, a wrist angle, keeps Gauss-Newton's: off by ~1 %)."""
+
+CURVATURE_STEP = 1e-7
+"""Step (m, angles x reach) of the forward difference of the analytic gradient that
+measures the exact curvature along a candidate direction: 0.1 micrometre, where the
+cost's third-order term is ~1e-3 of its curvature on a 0.1 mm scale of determination
+and rounding ~1e-8 of it."""
+
 NULL_TOLERANCE = 1e-10
 """Eigenvalues of the scaled normal matrix below this fraction of the largest are
 structural null directions (a parameter the data cannot see), held; a near-parallel
@@ -628,6 +645,82 @@ def hold_null_directions(layout: Layout, h: np.ndarray) -> tuple[Layout, list[st
     return replace(layout, held=held), added
 
 
+def physical_scale(layout: Layout, reach: float) -> np.ndarray:
+    """(P,) per parameter, 1 for lengths and 1 / reach for angles: dividing a
+    Jacobian's columns by it gives every parameter the unit of a displacement (m),
+    so curvatures compare across lengths and angles (Jacobi scaling cannot: it
+    makes every column unit length, a nearly invisible one too)."""
+    s = np.ones(layout.size)
+    angle = [3, 4, 5] + [
+        layout.row(i, p) for i in range(layout.n) for p in ("alpha", "theta", "beta")
+    ]
+    s[angle] = 1.0 / reach
+    return s
+
+
+def exact_curvature(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    cur: Normal,
+    loss: RobustLoss,
+    scale: float,
+    reach: float,
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """J^T W J with the exact curvature along its weak directions, and the parameter
+    leading each of them.
+
+    Gauss-Newton drops sum r d2r: harmless where J^T J is large, wrong where it is
+    nearly zero. That happens where the recording pose makes a parameter visible only
+    at second order: a SCARA stretched out with the tracked point on the arm's line
+    moves that point along every joint's circle when its phase about the last axis
+    changes, which no eliminated joint value can tell from the joint turning (a radius
+    changes by the phase squared). At the optimum J^T J then vanishes along it while
+    the cost still curves: Levenberg-Marquardt's step overshoots, is refused and
+    crawls, and the covariance J^T J^-1 is unbounded. Along those directions (see
+    WEAK_FACTOR) the exact Hessian is measured by central differences of the analytic
+    gradient and replaces Gauss-Newton's (rows and columns of the weak subspace):
+    Newton's step there, and the observed information for the covariance. Each
+    candidate costs one pass over the samples; none is made when J^T J is trusted.
+    """
+    free = np.flatnonzero(layout.free)
+    s = physical_scale(layout, reach)[free]
+    hp = cur.h[np.ix_(free, free)] * s[:, None] * s[None, :]
+    vals, vecs = np.linalg.eigh(hp)
+    bound = math.sqrt(max(cur.cost, 0.0) * 2 * problem.samples) / reach
+    cand = np.flatnonzero(vals < WEAK_FACTOR * bound)
+    if not len(cand) or bound <= 0:
+        return cur.h, ()
+    keep = []
+    for k in cand:
+        step = np.zeros(layout.size)
+        step[free] = CURVATURE_STEP * s * vecs[:, k]
+        g = normal_equations(apply_step(state, layout, step), layout, problem, loss, scale).g
+        w = s * (g - cur.g)[free] / CURVATURE_STEP
+        if abs(vecs[:, k] @ w - vals[k]) > GAUSS_NEWTON_TRUST * max(vals[k], 0.0):
+            keep.append((vecs[:, k], w))
+    if not keep:
+        return cur.h, ()
+    u = np.column_stack([v for v, _ in keep])
+    e = np.column_stack([w for _, w in keep]) - hp @ u
+    inner = u.T @ e
+    inner = 0.5 * (inner + inner.T)
+    hp = hp + u @ e.T + e @ u.T - u @ inner @ u.T
+    h = cur.h.copy()
+    h[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
+    names = layout.names()
+    return h, tuple(names[free[int(np.argmax(np.abs(u[:, k])))]] for k in range(u.shape[1]))
+
+
+def problem_reach(problem: Problem) -> float:
+    """The recording's size (m): the largest extent of a joint's samples, the length
+    by which angles become displacements (see :func:`physical_scale`)."""
+    ext = [
+        float(np.linalg.norm(np.ptp(p[:: max(1, len(p) // 1000)], axis=0))) for p in problem.points
+    ]
+    return max(max(ext, default=0.0), 1e-3)
+
+
 def _scaled(h: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     sub = h[np.ix_(free, free)]
     d = np.sqrt(np.maximum(np.diag(sub), 1e-300))
@@ -644,7 +737,11 @@ class Solution:
     state: ChainState
     layout: Layout
     normal: Normal
-    """The normal equations at the solution (for the covariance)."""
+    """The normal equations at the solution (for the covariance); along ``weak``
+    directions ``h`` holds the exact curvature (see :func:`exact_curvature`)."""
+    weak: tuple[str, ...]
+    """The parameter leading each direction that the data determine only at second
+    order at this recording pose (Gauss-Newton's curvature replaced there)."""
     initial_ssr: float
     """Sum of squared residuals at the start (m^2)."""
     iterations: int
@@ -730,11 +827,13 @@ def _solve(
     if find_null:
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
+    reach = problem_reach(problem)
+    h, weak = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     lam = INITIAL_DAMPING
     converged = False
     it = 0
     for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007 (it is reported)
-        hs, d = _scaled(cur.h, free)
+        hs, d = _scaled(h, free)
         gs = cur.g[free] / d
         try:
             step_s = np.linalg.solve(hs + lam * np.eye(len(free)), -gs)
@@ -753,6 +852,7 @@ def _solve(
         if trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
+            h, weak = exact_curvature(state, layout, problem, cur, loss, sc, reach)
             lam = max(lam / 10, 1e-12)
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
@@ -765,7 +865,8 @@ def _solve(
     return Solution(
         state=state,
         layout=layout,
-        normal=cur,
+        normal=replace(cur, h=h),
+        weak=weak,
         initial_ssr=initial_ssr,
         iterations=it,
         converged=converged,

@@ -406,6 +406,7 @@ def refine_chain(
         raise GeometryError("refinement diverged")
     unc = uncertainty(sol, problem, home)
     refined = table_from_state(sol.state, jt, home)
+    geometric_ssr = sol.initial_ssr  # a refit of tilted rows starts from the refined chain
     warnings: list[str] = []
     if not sol.converged:
         warnings.append(f"refinement did not converge in {sol.iterations} iterations")
@@ -455,7 +456,7 @@ def refine_chain(
         initial_tracked_point=t0,
         own_points={j + 1: sol.state.own_points[j].copy() for j in own},
         residual_rms=_rms(sol.normal.ssr, problem.samples),
-        initial_residual_rms=_rms(sol.initial_ssr, problem.samples),
+        initial_residual_rms=_rms(geometric_ssr, problem.samples),
         residual_rms_joint=tuple(
             _rms(s, len(p)) for s, p in zip(sol.normal.ssr_joint, problem.points, strict=True)
         ),

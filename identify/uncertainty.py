@@ -51,6 +51,10 @@ PRISMATIC_RANGE = 0.1
 """Random prismatic displacements are drawn within +-0.1 m (as the nominal comparison)."""
 
 
+ANGLE_PREFIXES = ("alpha", "theta", "beta", "base.r")
+"""Parameter names that are angles (rad); the others are lengths (m)."""
+
+
 @dataclass(frozen=True)
 class Uncertainty:
     """The refined parameters' uncertainty."""
@@ -150,7 +154,7 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
     for k, (name, s) in enumerate(zip(names, std, strict=True)):
         if not free[k]:
             continue
-        angle = name.startswith(("alpha", "theta", "beta", "base.r"))
+        angle = name.startswith(ANGLE_PREFIXES)
         if angle and s > BARELY_ANGLE:
             out.append(f"{name} barely determined: std {math.degrees(s):.3f} deg")
         elif not angle and s > BARELY_LENGTH:
@@ -160,6 +164,24 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
     for a, b in iu:
         out.append(
             f"{fn[a]} and {fn[b]} correlated {corr[a, b]:+.4f}: the data barely tell them apart"
+        )
+    return out
+
+
+def _second_order_flags(solution: Solution, std: np.ndarray, names: list[str]) -> list[str]:
+    """The directions the recording pose shows only at second order (see
+    identify.refine.exact_curvature), named by their leading parameter."""
+    out = []
+    for name in solution.weak:
+        s = float(std[names.index(name)])
+        size = (
+            f"{math.degrees(s):.3f} deg" if name.startswith(ANGLE_PREFIXES) else f"{s * 1e3:.3f} mm"
+        )
+        out.append(
+            f"{name} is seen only at second order from this recording pose (the sweeps' "
+            f"circles all run along it, as for a tracked point in line with parallel axes): "
+            f"std {size} from the cost's exact curvature, not Gaussian; the mirrored value "
+            "may fit as well. Record from a bent pose to determine it"
         )
     return out
 
@@ -226,7 +248,7 @@ def uncertainty(
         covariance=cov,
         correlation=corr,
         condition_number=cond,
-        flags=tuple(_flags(names, std, free, corr)),
+        flags=tuple(_flags(names, std, free, corr) + _second_order_flags(solution, std, names)),
         fk_rms=fk_rms,
         fk_p95=fk_p95,
     )
