@@ -712,6 +712,111 @@ def exact_curvature(
     return h, tuple(names[free[int(np.argmax(np.abs(u[:, k])))]] for k in range(u.shape[1]))
 
 
+PROFILE_STEP = 0.5
+"""Step of the profile likelihood along a candidate direction, in its local standard
+deviations: a well of the likelihood is as wide as one, so it is sampled 4-5 times."""
+
+PROFILE_CUTOFF = 16.0
+"""The profile is followed until the cost has risen by this many sigma^2 (its weight
+exp(-8) = 3e-4 is negligible in the variance)."""
+
+PROFILE_MAX_STEPS = 48
+"""Steps per side at most (24 local standard deviations); a direction still flat there
+counts as undetermined beyond them (its std a lower bound, flagged)."""
+
+
+def likelihood_curvature(
+    solution: Solution, problem: Problem, sigma: float
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The solution's curvature with each non-Gaussian candidate direction's (see
+    WEAK_FACTOR) set to give the variance of the profile likelihood along it, and the
+    parameter leading each such direction.
+
+    A direction seen at second order has a likelihood far from Gaussian: a mirrored
+    optimum (the tracked point's phase at +phi or -phi, the truth perhaps between them
+    on the barrier) makes two wells, and the local curvature knows one. The profile
+    over the direction's leading parameter (held at each step, every other parameter
+    refined) is checked at +-2 local std for the Gaussian's rise of 4 sigma^2; where it
+    differs (by GAUSS_NEWTON_TRUST), the profile is followed to PROFILE_CUTOFF on both
+    sides and its weights exp(-rise / 2 sigma^2) give that parameter's mean squared
+    distance from the estimate, which the covariance is then made to carry (the
+    curvature along the direction changed; the others kept). For a Gaussian likelihood
+    it is the local variance. Linear loss only (the robust cost has no sigma^2 of its own).
+    """
+    layout, state, h = solution.layout, solution.state, solution.normal.h
+    if solution.loss != "linear" or sigma <= 0:
+        return h, ()
+    reach = problem_reach(problem)
+    free = np.flatnonzero(layout.free)
+    s = physical_scale(layout, reach)[free]
+    hp = h[np.ix_(free, free)] * s[:, None] * s[None, :]
+    vals, vecs = np.linalg.eigh(hp)
+    ssr0 = solution.normal.ssr
+    bound = math.sqrt(max(ssr0, 0.0) * 2 * problem.samples) / reach
+    names = layout.names()
+    target = sigma**2
+    changed = []
+    inv = np.where(vals > 0, 1.0 / np.maximum(vals, 1e-300), 0.0)
+    for k in np.flatnonzero((vals < WEAK_FACTOR * bound) & (vals > 0)):
+        li = int(np.argmax(np.abs(vecs[:, k])))
+        held = layout.held.copy()
+        held[free[li]] = True
+        lay = replace(layout, held=held)
+        local = sigma * math.sqrt(float(vecs[li] ** 2 @ inv))  # physical (m)
+
+        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
+            return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
+
+        checks = {sg: rise(sg * 2 * local, state) for sg in (1.0, -1.0)}
+        if all(
+            4 / (1 + GAUSS_NEWTON_TRUST) ** 2 <= r / target <= 4 * (1 + GAUSS_NEWTON_TRUST) ** 2
+            for r, _ in checks.values()
+        ):
+            continue
+        ts, rs = [0.0], [0.0]
+        for sg in (1.0, -1.0):
+            st, dt = state, PROFILE_STEP * local
+            for i in range(1, PROFILE_MAX_STEPS + 1):
+                r, st = rise(sg * dt, st)  # each step from the previous profile point
+                ts.append(sg * i * dt)
+                rs.append(r)
+                if r > PROFILE_CUTOFF * target:
+                    break
+        order = np.argsort(ts)
+        t, r = np.asarray(ts)[order], np.asarray(rs)[order]
+        w = np.exp(-0.5 * (r - r.min()) / target)
+        var = float(np.trapezoid(w * t**2, t) / np.trapezoid(w, t))  # about the estimate
+        rest = target * float(vecs[li] ** 2 @ inv) - target * vecs[li, k] ** 2 * inv[k]
+        own = var - rest
+        if own <= 0 or vecs[li, k] ** 2 < 1e-12:
+            continue
+        lam_new = target * vecs[li, k] ** 2 / own
+        hp += (lam_new - vals[k]) * np.outer(vecs[:, k], vecs[:, k])
+        changed.append(names[free[li]])
+    if not changed:
+        return h, ()
+    out = h.copy()
+    out[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
+    return out, tuple(changed)
+
+
+def _profile_point(
+    start: ChainState,
+    layout: Layout,
+    held: Layout,
+    problem: Problem,
+    lead: int,
+    step: float,
+    ssr0: float,
+) -> tuple[float, ChainState]:
+    """The profile one step on: ``lead`` moved by ``step`` from ``start`` and held, the
+    rest refined; the rise of the squared sum over ``ssr0`` (m^2) and the state."""
+    move = np.zeros(layout.size)
+    move[lead] = step
+    sol = _solve(apply_step(start, layout, move), held, problem, "linear", None, find_null=False)
+    return sol.normal.ssr - ssr0, sol.state
+
+
 def problem_reach(problem: Problem) -> float:
     """The recording's size (m): the largest extent of a joint's samples, the length
     by which angles become displacements (see :func:`physical_scale`)."""
@@ -1004,6 +1109,7 @@ __all__ = [
     "joint_residuals",
     "joint_terms",
     "joint_values",
+    "likelihood_curvature",
     "normal_equations",
     "point_jacobian",
     "point_world",

@@ -32,6 +32,7 @@ from dhscope.identify.refine import (
     point_world,
     solve,
     state_from_table,
+    sum_of_squares,
     table_from_state,
 )
 from dhscope.identify.uncertainty import Uncertainty, random_configurations, uncertainty
@@ -406,7 +407,11 @@ def refine_chain(
         raise GeometryError("refinement diverged")
     unc = uncertainty(sol, problem, home)
     refined = table_from_state(sol.state, jt, home)
-    geometric_ssr = sol.initial_ssr  # a refit of tilted rows starts from the refined chain
+    # The geometric table as written (its measured tilts too): the solves start from
+    # it with parallel rows snapped, a refit of tilted rows from the refined chain.
+    geometric_ssr = sum_of_squares(
+        replace(state_from_table(table, home, t0, own), own_points=state0.own_points), lay, problem
+    )
     warnings: list[str] = []
     if not sol.converged:
         warnings.append(f"refinement did not converge in {sol.iterations} iterations")

@@ -13,7 +13,7 @@ noise-free simulation (:mod:`identify.plan`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,6 +23,7 @@ from dhscope.identify.refine import (
     Normal,
     Problem,
     Solution,
+    likelihood_curvature,
     point_jacobian,
     robust_scale,
 )
@@ -168,11 +169,13 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
     return out
 
 
-def _second_order_flags(solution: Solution, std: np.ndarray, names: list[str]) -> list[str]:
+def _second_order_flags(
+    solution: Solution, widened: tuple[str, ...], std: np.ndarray, names: list[str]
+) -> list[str]:
     """The directions the recording pose shows only at second order (see
-    identify.refine.exact_curvature), named by their leading parameter."""
+    identify.refine.exact_curvature and likelihood_curvature), by their leading parameter."""
     out = []
-    for name in solution.weak:
+    for name in dict.fromkeys((*solution.weak, *widened)):
         s = float(std[names.index(name)])
         size = (
             f"{math.degrees(s):.3f} deg" if name.startswith(ANGLE_PREFIXES) else f"{s * 1e3:.3f} mm"
@@ -180,8 +183,8 @@ def _second_order_flags(solution: Solution, std: np.ndarray, names: list[str]) -
         out.append(
             f"{name} is seen only at second order from this recording pose (the sweeps' "
             f"circles all run along it, as for a tracked point in line with parallel axes): "
-            f"std {size} from the cost's exact curvature, not Gaussian; the mirrored value "
-            "may fit as well. Record from a bent pose to determine it"
+            f"std {size} from where the cost rises by sigma^2, not Gaussian: the mirrored "
+            "value may fit as well. Record from a bent pose to determine it"
         )
     return out
 
@@ -222,6 +225,8 @@ def uncertainty(
         for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
     )
     sig = est if sigma is None else sigma
+    h, widened = likelihood_curvature(solution, problem, sig)
+    normal = replace(normal, h=h)
     cov = covariance_of(normal, layout, sig)
     std = np.zeros(layout.size)
     std[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -248,7 +253,9 @@ def uncertainty(
         covariance=cov,
         correlation=corr,
         condition_number=cond,
-        flags=tuple(_flags(names, std, free, corr) + _second_order_flags(solution, std, names)),
+        flags=tuple(
+            _flags(names, std, free, corr) + _second_order_flags(solution, widened, std, names)
+        ),
         fk_rms=fk_rms,
         fk_p95=fk_p95,
     )

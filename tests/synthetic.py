@@ -142,3 +142,17 @@ RECORDING_POSES = {
 }
 """Joint values at the recording pose (rad, m), by joint types: non-zero, to exercise
 the compensation of theta and d."""
+
+
+STRETCHED_SCARA_POSE = np.zeros(4)
+"""The paper's COBRA recording pose: joints 0 0 0 0, the SCARA stretched out, so that
+axes 1, 2, 4 and a tracked point along x_4 lie on one line."""
+
+
+def with_tracked_offset(rec: Recording, joint: int, offset: np.ndarray) -> Recording:
+    """The recording with joint ``joint`` (1-based) having tracked another point: its
+    samples moved by ``offset`` (m, base frame), as the paper's COBRA joint 3 was."""
+    joints = list(rec.joints)
+    jr = joints[joint - 1]
+    joints[joint - 1] = JointRecording(jr.points + offset, jr.source, jr.name)
+    return Recording(tuple(joints))

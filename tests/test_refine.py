@@ -322,6 +322,39 @@ def test_prismatic_joint_with_its_own_tracked_point():
     assert ref.residual_rms == pytest.approx(NOISE * FLOOR, rel=0.06)
 
 
+def test_stretched_scara_with_its_tracked_point_in_line_converges_with_an_honest_std():
+    """The paper's COBRA protocol on a simulated SCARA: recorded stretched out (axes 1,
+    2, 4 and the tracked point on one line), joint 3 tracking its own point. The tracked
+    point's phase about the last axis then moves it along every joint's circle, which
+    the eliminated joint values absorb: the data see it only at second order. Gauss-
+    Newton's curvature vanishes there; these seeds crawled 37-76 iterations and their
+    covariance said 20-120 mm. Now each converges, the direction is flagged, and the
+    predicted FK error is finite and at least the actual one (the likelihood's two
+    mirrored wells make it conservative rather than Gaussian)."""
+    from tests.synthetic import COBRA_LIKE, STRETCHED_SCARA_POSE, with_tracked_offset
+
+    home, point, offset = STRETCHED_SCARA_POSE, np.array([0.1, 0.0, 0.0]), np.array([0.1, 0, 0])
+    q = random_configurations("RRPR", 300, seed=4)
+    actual, predicted = [], []
+    for seed in range(2, 8):
+        rec = sweep(
+            COBRA_LIKE, home, point, noise=2e-5, seed=seed, samples=400, span=math.radians(230)
+        )
+        rec = with_tracked_offset(rec, 3, offset)
+        ident = identify(rec, "RRPR", resolve_conventions(), home=home, tracked_offsets={3: offset})
+        ref = ident.refinement
+        assert ref is not None
+        assert ref.converged and ref.iterations <= 25, ref.iterations
+        assert any("second order" in w for w in ident.warnings)
+        assert ref.residual_rms == pytest.approx(2e-5 * FLOOR, rel=0.06)
+        act, pred = fk_rms(ident, COBRA_LIKE, point, q), ref.uncertainty.fk_rms
+        assert math.isfinite(pred) and pred < 2e-3, pred
+        assert act <= pred, (seed, act, pred)
+        actual.append(act**2)
+        predicted.append(pred**2)
+    assert 0.1 < math.sqrt(np.mean(actual) / np.mean(predicted)) <= 1.0
+
+
 def test_cli_refine_flags_and_json_additions(tmp_path, capsys):
     from dhscope.app.cli import main
     from dhscope.identify.simulate import write_recording
