@@ -658,6 +658,48 @@ def physical_scale(layout: Layout, reach: float) -> np.ndarray:
     return s
 
 
+def quadratic_along(
+    state: ChainState, layout: Layout, problem: Problem, step: np.ndarray, lam: float
+) -> bool:
+    """Whether the cost rises along ``step`` (a parameter step of one physical metre
+    along an eigenvector of curvature ``lam``) as that curvature says, at +-2 of its
+    local standard deviations: 4 sigma^2 on average within GAUSS_NEWTON_TRUST.
+
+    Two light passes over strided samples (SUBSAMPLE_PER_JOINT per joint): fewer
+    samples widen the standard deviation, so a direction quadratic there is quadratic
+    over the narrower one of all samples too. A well-determined direction deviates by
+    about its std / reach (1e-4); one seen at second order by order 1.
+    """
+    sub = problem.strided(SUBSAMPLE_PER_JOINT)
+    ssr0 = sum_of_squares(state, layout, sub)
+    lam_sub = lam * sub.samples / max(problem.samples, 1)
+    sigma2 = ssr0 / max(2 * sub.samples, 1)
+    if lam_sub <= 0 or sigma2 <= 0:
+        return False
+    width = 2 * math.sqrt(sigma2 / lam_sub)
+    lo, hi = 4 / (1 + GAUSS_NEWTON_TRUST) ** 2, 4 * (1 + GAUSS_NEWTON_TRUST) ** 2
+    rise = [
+        sum_of_squares(apply_step(state, layout, sg * width * step), layout, sub) - ssr0
+        for sg in (1.0, -1.0)
+    ]
+    # Their mean: the gradient's linear term (away from the optimum) cancels.
+    return lo <= 0.5 * (rise[0] + rise[1]) / sigma2 <= hi
+
+
+def _candidates(
+    h: np.ndarray, cost: float, layout: Layout, problem: Problem, reach: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Free indices, physical scale, scaled curvature, its eigenpairs, and the
+    eigenvalue indices that are candidates (see WEAK_FACTOR)."""
+    free = np.flatnonzero(layout.free)
+    s = physical_scale(layout, reach)[free]
+    hp = h[np.ix_(free, free)] * s[:, None] * s[None, :]
+    vals, vecs = np.linalg.eigh(hp)
+    bound = math.sqrt(max(cost, 0.0) * 2 * problem.samples) / reach
+    cand = np.flatnonzero(vals < WEAK_FACTOR * bound) if bound > 0 else np.zeros(0, int)
+    return free, s, hp, vals, vecs, cand
+
+
 def exact_curvature(
     state: ChainState,
     layout: Layout,
@@ -666,9 +708,10 @@ def exact_curvature(
     loss: RobustLoss,
     scale: float,
     reach: float,
-) -> tuple[np.ndarray, tuple[str, ...]]:
-    """J^T W J with the exact curvature along its weak directions, and the parameter
-    leading each of them.
+    trusted: float = math.inf,
+) -> tuple[np.ndarray, tuple[str, ...], float]:
+    """J^T W J with the exact curvature along its weak directions, the parameter
+    leading each of them, and the smallest candidate curvature found trusted.
 
     Gauss-Newton drops sum r d2r: harmless where J^T J is large, wrong where it is
     nearly zero. That happens where the recording pose makes a parameter visible only
@@ -677,30 +720,32 @@ def exact_curvature(
     changes, which no eliminated joint value can tell from the joint turning (a radius
     changes by the phase squared). At the optimum J^T J then vanishes along it while
     the cost still curves: Levenberg-Marquardt's step overshoots, is refused and
-    crawls, and the covariance J^T J^-1 is unbounded. Along those directions (see
-    WEAK_FACTOR) the exact Hessian is measured by central differences of the analytic
-    gradient and replaces Gauss-Newton's (rows and columns of the weak subspace):
-    Newton's step there, and the observed information for the covariance. Each
-    candidate costs one pass over the samples; none is made when J^T J is trusted.
+    crawls, and the covariance J^T J^-1 is unbounded. A candidate direction (see
+    WEAK_FACTOR) whose cost is not quadratic (:func:`quadratic_along`) has its exact
+    curvature measured by a forward difference of the analytic gradient (one pass);
+    where that differs from Gauss-Newton's by more than GAUSS_NEWTON_TRUST it replaces
+    it (rows and columns of the weak subspace): Newton's step there, and the observed
+    information for the covariance. Candidates above half of ``trusted`` (a curvature
+    already found trusted in this solve) are not tested again.
     """
-    free = np.flatnonzero(layout.free)
-    s = physical_scale(layout, reach)[free]
-    hp = cur.h[np.ix_(free, free)] * s[:, None] * s[None, :]
-    vals, vecs = np.linalg.eigh(hp)
-    bound = math.sqrt(max(cur.cost, 0.0) * 2 * problem.samples) / reach
-    cand = np.flatnonzero(vals < WEAK_FACTOR * bound)
-    if not len(cand) or bound <= 0:
-        return cur.h, ()
+    free, s, hp, vals, vecs, cand = _candidates(cur.h, cur.cost, layout, problem, reach)
     keep = []
     for k in cand:
+        if vals[k] >= 0.5 * trusted:
+            continue
         step = np.zeros(layout.size)
-        step[free] = CURVATURE_STEP * s * vecs[:, k]
-        g = normal_equations(apply_step(state, layout, step), layout, problem, loss, scale).g
+        step[free] = s * vecs[:, k]
+        if quadratic_along(state, layout, problem, step, float(vals[k])):
+            trusted = min(trusted, float(vals[k]))
+            continue
+        g = normal_equations(
+            apply_step(state, layout, CURVATURE_STEP * step), layout, problem, loss, scale
+        ).g
         w = s * (g - cur.g)[free] / CURVATURE_STEP
         if abs(vecs[:, k] @ w - vals[k]) > GAUSS_NEWTON_TRUST * max(vals[k], 0.0):
             keep.append((vecs[:, k], w))
     if not keep:
-        return cur.h, ()
+        return cur.h, (), trusted
     u = np.column_stack([v for v, _ in keep])
     e = np.column_stack([w for _, w in keep]) - hp @ u
     inner = u.T @ e
@@ -709,7 +754,8 @@ def exact_curvature(
     h = cur.h.copy()
     h[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
     names = layout.names()
-    return h, tuple(names[free[int(np.argmax(np.abs(u[:, k])))]] for k in range(u.shape[1]))
+    lead = tuple(names[free[int(np.argmax(np.abs(u[:, k])))]] for k in range(u.shape[1]))
+    return h, lead, trusted
 
 
 PROFILE_STEP = 0.5
@@ -736,8 +782,8 @@ def likelihood_curvature(
     optimum (the tracked point's phase at +phi or -phi, the truth perhaps between them
     on the barrier) makes two wells, and the local curvature knows one. The profile
     over the direction's leading parameter (held at each step, every other parameter
-    refined) is checked at +-2 local std for the Gaussian's rise of 4 sigma^2; where it
-    differs (by GAUSS_NEWTON_TRUST), the profile is followed to PROFILE_CUTOFF on both
+    refined) is followed, where the cost along the direction is not quadratic
+    (:func:`quadratic_along`), to PROFILE_CUTOFF on both
     sides and its weights exp(-rise / 2 sigma^2) give that parameter's mean squared
     distance from the estimate, which the covariance is then made to carry (the
     curvature along the direction changed; the others kept). For a Gaussian likelihood
@@ -747,17 +793,17 @@ def likelihood_curvature(
     if solution.loss != "linear" or sigma <= 0:
         return h, ()
     reach = problem_reach(problem)
-    free = np.flatnonzero(layout.free)
-    s = physical_scale(layout, reach)[free]
-    hp = h[np.ix_(free, free)] * s[:, None] * s[None, :]
-    vals, vecs = np.linalg.eigh(hp)
     ssr0 = solution.normal.ssr
-    bound = math.sqrt(max(ssr0, 0.0) * 2 * problem.samples) / reach
+    free, s, hp, vals, vecs, cand = _candidates(h, ssr0, layout, problem, reach)
     names = layout.names()
     target = sigma**2
     changed = []
     inv = np.where(vals > 0, 1.0 / np.maximum(vals, 1e-300), 0.0)
-    for k in np.flatnonzero((vals < WEAK_FACTOR * bound) & (vals > 0)):
+    for k in cand:
+        step = np.zeros(layout.size)
+        step[free] = s * vecs[:, k]
+        if vals[k] <= 0 or quadratic_along(state, layout, problem, step, float(vals[k])):
+            continue
         li = int(np.argmax(np.abs(vecs[:, k])))
         held = layout.held.copy()
         held[free[li]] = True
@@ -767,12 +813,6 @@ def likelihood_curvature(
         def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
             return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
 
-        checks = {sg: rise(sg * 2 * local, state) for sg in (1.0, -1.0)}
-        if all(
-            4 / (1 + GAUSS_NEWTON_TRUST) ** 2 <= r / target <= 4 * (1 + GAUSS_NEWTON_TRUST) ** 2
-            for r, _ in checks.values()
-        ):
-            continue
         ts, rs = [0.0], [0.0]
         for sg in (1.0, -1.0):
             st, dt = state, PROFILE_STEP * local
@@ -933,7 +973,7 @@ def _solve(
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
-    h, weak = exact_curvature(state, layout, problem, cur, loss, sc, reach)
+    h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     lam = INITIAL_DAMPING
     converged = False
     it = 0
@@ -957,7 +997,9 @@ def _solve(
         if trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
-            h, weak = exact_curvature(state, layout, problem, cur, loss, sc, reach)
+            h, weak, trusted = exact_curvature(
+                state, layout, problem, cur, loss, sc, reach, trusted
+            )
             lam = max(lam / 10, 1e-12)
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
@@ -1113,6 +1155,7 @@ __all__ = [
     "normal_equations",
     "point_jacobian",
     "point_world",
+    "quadratic_along",
     "residuals",
     "robust_scale",
     "robust_weights",
