@@ -83,6 +83,11 @@ GAUSS_NEWTON_TRUST = 0.1
 fraction is weak, and the exact curvature is used along it (a well-determined but
 poorly conditioned direction, a wrist angle, keeps Gauss-Newton's: off by ~1 %)."""
 
+QUADRATIC_CHECK_PER_JOINT = 2_000
+"""Strided samples per joint on which a candidate's cost is checked for a quadratic
+rise: the curvature scales with the samples to within ~1/2000 when evenly strided,
+and three passes over 2,000 per joint are cheap next to one over a million."""
+
 CURVATURE_STEP = 1e-7
 """Step (m, angles x reach) of the forward difference of the analytic gradient that
 measures the exact curvature along a candidate direction: 0.1 micrometre, where the
@@ -665,12 +670,12 @@ def quadratic_along(
     along an eigenvector of curvature ``lam``) as that curvature says, at +-2 of its
     local standard deviations: 4 sigma^2 on average within GAUSS_NEWTON_TRUST.
 
-    Two light passes over strided samples (SUBSAMPLE_PER_JOINT per joint): fewer
-    samples widen the standard deviation, so a direction quadratic there is quadratic
-    over the narrower one of all samples too. A well-determined direction deviates by
+    Three light passes over strided samples (QUADRATIC_CHECK_PER_JOINT per joint):
+    fewer samples widen the standard deviation, so a direction quadratic there is
+    quadratic over the narrower one of all samples too. A well-determined direction deviates by
     about its std / reach (1e-4); one seen at second order by order 1.
     """
-    sub = problem.strided(SUBSAMPLE_PER_JOINT)
+    sub = problem.strided(QUADRATIC_CHECK_PER_JOINT)
     ssr0 = sum_of_squares(state, layout, sub)
     lam_sub = lam * sub.samples / max(problem.samples, 1)
     sigma2 = ssr0 / max(2 * sub.samples, 1)
