@@ -78,6 +78,19 @@ physically scaled curvature is below this many times the Cauchy-Schwarz bound on
 the term Gauss-Newton drops, |sum r d2r| <= sqrt(SSR m) / reach (m residuals, second
 derivatives of order 1/reach). The bound is loose: a candidate is measured."""
 
+NEWTON_AFTER_REFUSALS = 2
+"""Levenberg-Marquardt steps refused in a row before the solver measures the exact
+curvature along weak directions: a healthy solve (every paper robot but the COBRA)
+keeps pure Gauss-Newton, whose steps far from the optimum are the better ones; a
+solve crawling along a second-order direction refuses step after step."""
+
+NEWTON_FACTOR = 0.01
+"""The solver measures the exact curvature only along candidates this far under the
+bound: where Gauss-Newton's curvature is under 1 % of what the dropped term may be
+(the COBRA's phase: 2e-4). A nearly parallel skew pair's common-normal position
+(7e-3 .. 0.3 of it) converges by Levenberg-Marquardt as it is, and an exact curvature
+that changes from step to step far from the optimum only slows it there."""
+
 GAUSS_NEWTON_TRUST = 0.1
 """A candidate whose measured exact curvature differs from J^T J's by more than this
 fraction is weak, and the exact curvature is used along it (a well-determined but
@@ -692,16 +705,21 @@ def quadratic_along(
 
 
 def _candidates(
-    h: np.ndarray, cost: float, layout: Layout, problem: Problem, reach: float
+    h: np.ndarray,
+    cost: float,
+    layout: Layout,
+    problem: Problem,
+    reach: float,
+    factor: float = WEAK_FACTOR,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Free indices, physical scale, scaled curvature, its eigenpairs, and the
-    eigenvalue indices that are candidates (see WEAK_FACTOR)."""
+    eigenvalue indices under ``factor`` x the bound (see WEAK_FACTOR)."""
     free = np.flatnonzero(layout.free)
     s = physical_scale(layout, reach)[free]
     hp = h[np.ix_(free, free)] * s[:, None] * s[None, :]
     vals, vecs = np.linalg.eigh(hp)
     bound = math.sqrt(max(cost, 0.0) * 2 * problem.samples) / reach
-    cand = np.flatnonzero(vals < WEAK_FACTOR * bound) if bound > 0 else np.zeros(0, int)
+    cand = np.flatnonzero(vals < factor * bound) if bound > 0 else np.zeros(0, int)
     return free, s, hp, vals, vecs, cand
 
 
@@ -726,14 +744,16 @@ def exact_curvature(
     changes by the phase squared). At the optimum J^T J then vanishes along it while
     the cost still curves: Levenberg-Marquardt's step overshoots, is refused and
     crawls, and the covariance J^T J^-1 is unbounded. A candidate direction (see
-    WEAK_FACTOR) whose cost is not quadratic (:func:`quadratic_along`) has its exact
+    NEWTON_FACTOR) whose cost is not quadratic (:func:`quadratic_along`) has its exact
     curvature measured by a forward difference of the analytic gradient (one pass);
-    where that differs from Gauss-Newton's by more than GAUSS_NEWTON_TRUST it replaces
-    it (rows and columns of the weak subspace): Newton's step there, and the observed
+    where that exceeds Gauss-Newton's by more than GAUSS_NEWTON_TRUST it replaces it
+    (rows and columns of the weak subspace): Newton's step there, and the observed
     information for the covariance. Candidates above half of ``trusted`` (a curvature
     already found trusted in this solve) are not tested again.
     """
-    free, s, hp, vals, vecs, cand = _candidates(cur.h, cur.cost, layout, problem, reach)
+    free, s, hp, vals, vecs, cand = _candidates(
+        cur.h, cur.cost, layout, problem, reach, NEWTON_FACTOR
+    )
     keep = []
     for k in cand:
         if vals[k] >= 0.5 * trusted:
@@ -747,7 +767,9 @@ def exact_curvature(
             apply_step(state, layout, CURVATURE_STEP * step), layout, problem, loss, scale
         ).g
         w = s * (g - cur.g)[free] / CURVATURE_STEP
-        if abs(vecs[:, k] @ w - vals[k]) > GAUSS_NEWTON_TRUST * max(vals[k], 0.0):
+        # Only a curvature Gauss-Newton underestimates is taken: where the dropped term
+        # is negative, J^T J is the safer (positive) model of the two.
+        if vecs[:, k] @ w - vals[k] > GAUSS_NEWTON_TRUST * max(vals[k], 0.0):
             keep.append((vecs[:, k], w))
     if not keep:
         return cur.h, (), trusted
@@ -978,11 +1000,16 @@ def _solve(
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
-    h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
+    h, weak, trusted = cur.h, (), math.inf
+    newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
+    refused = 0
     lam = INITIAL_DAMPING
     converged = False
     it = 0
     for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007 (it is reported)
+        if refused >= NEWTON_AFTER_REFUSALS and not newton:
+            newton = True
+            h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
         hs, d = _scaled(h, free)
         gs = cur.g[free] / d
         try:
@@ -1002,18 +1029,25 @@ def _solve(
         if trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
-            h, weak, trusted = exact_curvature(
-                state, layout, problem, cur, loss, sc, reach, trusted
-            )
+            refused = 0
+            h = cur.h
+            if newton:
+                h, weak, trusted = exact_curvature(
+                    state, layout, problem, cur, loss, sc, reach, trusted
+                )
             lam = max(lam / 10, 1e-12)
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
                 break
         else:
+            refused += 1
             lam *= 10
             if lam > 1e8:
                 converged = bool(np.abs(step).max() < 1e3 * STEP_TOLERANCE)
                 break
+    if not newton:
+        # The covariance wants the exact curvature even where the iterations did not.
+        h, weak, _ = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     return Solution(
         state=state,
         layout=layout,
