@@ -409,8 +409,11 @@ def refine_chain(
     refined = table_from_state(sol.state, jt, home)
     # The geometric table as written (its measured tilts too): the solves start from
     # it with parallel rows snapped, a refit of tilted rows from the refined chain.
-    geometric_ssr = sum_of_squares(
-        replace(state_from_table(table, home, t0, own), own_points=state0.own_points), lay, problem
+    geometric = replace(state_from_table(table, home, t0, own), own_points=state0.own_points)
+    geometric_ssr = (
+        sol.initial_ssr  # no row was snapped: the first solve started from it
+        if np.array_equal(geometric.rows, state0.rows)
+        else sum_of_squares(geometric, lay, problem)
     )
     warnings: list[str] = []
     if not sol.converged:
