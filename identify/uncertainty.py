@@ -183,7 +183,7 @@ def _second_order_flags(
         out.append(
             f"{name} is seen only at second order from this recording pose (the sweeps' "
             f"circles all run along it, as for a tracked point in line with parallel axes): "
-            f"std {size} from where the cost rises by sigma^2, not Gaussian: the mirrored "
+            f"std {size} from the cost's exact curvature or profile, not Gaussian: the mirrored "
             "value may fit as well. Record from a bent pose to determine it"
         )
     return out
