@@ -72,6 +72,41 @@ INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
 
+WEAK_FACTOR = 1.0
+"""A direction is a candidate for Gauss-Newton's curvature J^T J being wrong when its
+physically scaled curvature is below this many times the Cauchy-Schwarz bound on
+the term Gauss-Newton drops, |sum r d2r| <= sqrt(SSR m) / reach (m residuals, second
+derivatives of order 1/reach). The bound is loose: a candidate is measured."""
+
+NEWTON_AFTER_REFUSALS = 2
+"""Levenberg-Marquardt steps refused in a row before the solver measures the exact
+curvature along weak directions: a healthy solve (every paper robot but the COBRA)
+keeps pure Gauss-Newton, whose steps far from the optimum are the better ones; a
+solve crawling along a second-order direction refuses step after step."""
+
+NEWTON_FACTOR = 0.01
+"""The solver measures the exact curvature only along candidates this far under the
+bound: where Gauss-Newton's curvature is under 1 % of what the dropped term may be
+(the COBRA's phase: 2e-4). A nearly parallel skew pair's common-normal position
+(7e-3 .. 0.3 of it) converges by Levenberg-Marquardt as it is, and an exact curvature
+that changes from step to step far from the optimum only slows it there."""
+
+GAUSS_NEWTON_TRUST = 0.1
+"""A candidate whose measured exact curvature differs from J^T J's by more than this
+fraction is weak, and the exact curvature is used along it (a well-determined but
+poorly conditioned direction, a wrist angle, keeps Gauss-Newton's: off by ~1 %)."""
+
+QUADRATIC_CHECK_PER_JOINT = 2_000
+"""Strided samples per joint on which a candidate's cost is checked for a quadratic
+rise: the curvature scales with the samples to within ~1/2000 when evenly strided,
+and three passes over 2,000 per joint are cheap next to one over a million."""
+
+CURVATURE_STEP = 1e-7
+"""Step (m, angles x reach) of the forward difference of the analytic gradient that
+measures the exact curvature along a candidate direction: 0.1 micrometre, where the
+cost's third-order term is ~1e-3 of its curvature on a 0.1 mm scale of determination
+and rounding ~1e-8 of it."""
+
 NULL_TOLERANCE = 1e-10
 """Eigenvalues of the scaled normal matrix below this fraction of the largest are
 structural null directions (a parameter the data cannot see), held; a near-parallel
@@ -628,6 +663,236 @@ def hold_null_directions(layout: Layout, h: np.ndarray) -> tuple[Layout, list[st
     return replace(layout, held=held), added
 
 
+def physical_scale(layout: Layout, reach: float) -> np.ndarray:
+    """(P,) per parameter, 1 for lengths and 1 / reach for angles: dividing a
+    Jacobian's columns by it gives every parameter the unit of a displacement (m),
+    so curvatures compare across lengths and angles (Jacobi scaling cannot: it
+    makes every column unit length, a nearly invisible one too)."""
+    s = np.ones(layout.size)
+    angle = [3, 4, 5] + [
+        layout.row(i, p) for i in range(layout.n) for p in ("alpha", "theta", "beta")
+    ]
+    s[angle] = 1.0 / reach
+    return s
+
+
+def quadratic_along(
+    state: ChainState, layout: Layout, problem: Problem, step: np.ndarray, lam: float
+) -> bool:
+    """Whether the cost rises along ``step`` (a parameter step of one physical metre
+    along an eigenvector of curvature ``lam``) as that curvature says, at +-2 of its
+    local standard deviations: 4 sigma^2 on average within GAUSS_NEWTON_TRUST.
+
+    Three light passes over strided samples (QUADRATIC_CHECK_PER_JOINT per joint):
+    fewer samples widen the standard deviation, so a direction quadratic there is
+    quadratic over the narrower one of all samples too. A well-determined direction deviates by
+    about its std / reach (1e-4); one seen at second order by order 1.
+    """
+    sub = problem.strided(QUADRATIC_CHECK_PER_JOINT)
+    ssr0 = sum_of_squares(state, layout, sub)
+    lam_sub = lam * sub.samples / max(problem.samples, 1)
+    sigma2 = ssr0 / max(2 * sub.samples, 1)
+    if lam_sub <= 0 or sigma2 <= 0:
+        return False
+    width = 2 * math.sqrt(sigma2 / lam_sub)
+    lo, hi = 4 / (1 + GAUSS_NEWTON_TRUST) ** 2, 4 * (1 + GAUSS_NEWTON_TRUST) ** 2
+    rise = [
+        sum_of_squares(apply_step(state, layout, sg * width * step), layout, sub) - ssr0
+        for sg in (1.0, -1.0)
+    ]
+    # Their mean: the gradient's linear term (away from the optimum) cancels.
+    return lo <= 0.5 * (rise[0] + rise[1]) / sigma2 <= hi
+
+
+def _candidates(
+    h: np.ndarray,
+    cost: float,
+    layout: Layout,
+    problem: Problem,
+    reach: float,
+    factor: float = WEAK_FACTOR,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Free indices, physical scale, scaled curvature, its eigenpairs, and the
+    eigenvalue indices under ``factor`` x the bound (see WEAK_FACTOR)."""
+    free = np.flatnonzero(layout.free)
+    s = physical_scale(layout, reach)[free]
+    hp = h[np.ix_(free, free)] * s[:, None] * s[None, :]
+    vals, vecs = np.linalg.eigh(hp)
+    bound = math.sqrt(max(cost, 0.0) * 2 * problem.samples) / reach
+    cand = np.flatnonzero(vals < factor * bound) if bound > 0 else np.zeros(0, int)
+    return free, s, hp, vals, vecs, cand
+
+
+def exact_curvature(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    cur: Normal,
+    loss: RobustLoss,
+    scale: float,
+    reach: float,
+    trusted: float = math.inf,
+) -> tuple[np.ndarray, tuple[str, ...], float]:
+    """J^T W J with the exact curvature along its weak directions, the parameter
+    leading each of them, and the smallest candidate curvature found trusted.
+
+    Gauss-Newton drops sum r d2r: harmless where J^T J is large, wrong where it is
+    nearly zero. That happens where the recording pose makes a parameter visible only
+    at second order: a SCARA stretched out with the tracked point on the arm's line
+    moves that point along every joint's circle when its phase about the last axis
+    changes, which no eliminated joint value can tell from the joint turning (a radius
+    changes by the phase squared). At the optimum J^T J then vanishes along it while
+    the cost still curves: Levenberg-Marquardt's step overshoots, is refused and
+    crawls, and the covariance J^T J^-1 is unbounded. A candidate direction (see
+    NEWTON_FACTOR) whose cost is not quadratic (:func:`quadratic_along`) has its exact
+    curvature measured by a forward difference of the analytic gradient (one pass);
+    where that exceeds Gauss-Newton's by more than GAUSS_NEWTON_TRUST it replaces it
+    (rows and columns of the weak subspace): Newton's step there, and the observed
+    information for the covariance. Candidates above half of ``trusted`` (a curvature
+    already found trusted in this solve) are not tested again.
+    """
+    free, s, hp, vals, vecs, cand = _candidates(
+        cur.h, cur.cost, layout, problem, reach, NEWTON_FACTOR
+    )
+    keep = []
+    for k in cand:
+        if vals[k] >= 0.5 * trusted:
+            continue
+        step = np.zeros(layout.size)
+        step[free] = s * vecs[:, k]
+        if quadratic_along(state, layout, problem, step, float(vals[k])):
+            trusted = min(trusted, float(vals[k]))
+            continue
+        g = normal_equations(
+            apply_step(state, layout, CURVATURE_STEP * step), layout, problem, loss, scale
+        ).g
+        w = s * (g - cur.g)[free] / CURVATURE_STEP
+        # Only a curvature Gauss-Newton underestimates is taken: where the dropped term
+        # is negative, J^T J is the safer (positive) model of the two.
+        if vecs[:, k] @ w - vals[k] > GAUSS_NEWTON_TRUST * max(vals[k], 0.0):
+            keep.append((vecs[:, k], w))
+    if not keep:
+        return cur.h, (), trusted
+    u = np.column_stack([v for v, _ in keep])
+    e = np.column_stack([w for _, w in keep]) - hp @ u
+    inner = u.T @ e
+    inner = 0.5 * (inner + inner.T)
+    hp = hp + u @ e.T + e @ u.T - u @ inner @ u.T
+    h = cur.h.copy()
+    h[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
+    names = layout.names()
+    lead = tuple(names[free[int(np.argmax(np.abs(u[:, k])))]] for k in range(u.shape[1]))
+    return h, lead, trusted
+
+
+PROFILE_STEP = 0.5
+"""Step of the profile likelihood along a candidate direction, in its local standard
+deviations: a well of the likelihood is as wide as one, so it is sampled 4-5 times."""
+
+PROFILE_CUTOFF = 16.0
+"""The profile is followed until the cost has risen by this many sigma^2 (its weight
+exp(-8) = 3e-4 is negligible in the variance)."""
+
+PROFILE_MAX_STEPS = 48
+"""Steps per side at most (24 local standard deviations); a direction still flat there
+counts as undetermined beyond them (its std a lower bound, flagged)."""
+
+
+def likelihood_curvature(
+    solution: Solution, problem: Problem, sigma: float
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The solution's curvature with each non-Gaussian candidate direction's (see
+    WEAK_FACTOR) set to give the variance of the profile likelihood along it, and the
+    parameter leading each such direction.
+
+    A direction seen at second order has a likelihood far from Gaussian: a mirrored
+    optimum (the tracked point's phase at +phi or -phi, the truth perhaps between them
+    on the barrier) makes two wells, and the local curvature knows one. The profile
+    over the direction's leading parameter (held at each step, every other parameter
+    refined) is followed, where the cost along the direction is not quadratic
+    (:func:`quadratic_along`), to PROFILE_CUTOFF on both
+    sides and its weights exp(-rise / 2 sigma^2) give that parameter's mean squared
+    distance from the estimate, which the covariance is then made to carry (the
+    curvature along the direction changed; the others kept). For a Gaussian likelihood
+    it is the local variance. Linear loss only (the robust cost has no sigma^2 of its own).
+    """
+    layout, state, h = solution.layout, solution.state, solution.normal.h
+    if solution.loss != "linear" or sigma <= 0:
+        return h, ()
+    reach = problem_reach(problem)
+    ssr0 = solution.normal.ssr
+    free, s, hp, vals, vecs, cand = _candidates(h, ssr0, layout, problem, reach)
+    names = layout.names()
+    target = sigma**2
+    changed = []
+    inv = np.where(vals > 0, 1.0 / np.maximum(vals, 1e-300), 0.0)
+    for k in cand:
+        step = np.zeros(layout.size)
+        step[free] = s * vecs[:, k]
+        if vals[k] <= 0 or quadratic_along(state, layout, problem, step, float(vals[k])):
+            continue
+        li = int(np.argmax(np.abs(vecs[:, k])))
+        held = layout.held.copy()
+        held[free[li]] = True
+        lay = replace(layout, held=held)
+        local = sigma * math.sqrt(float(vecs[li] ** 2 @ inv))  # physical (m)
+
+        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
+            return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
+
+        ts, rs = [0.0], [0.0]
+        for sg in (1.0, -1.0):
+            st, dt = state, PROFILE_STEP * local
+            for i in range(1, PROFILE_MAX_STEPS + 1):
+                r, st = rise(sg * dt, st)  # each step from the previous profile point
+                ts.append(sg * i * dt)
+                rs.append(r)
+                if r > PROFILE_CUTOFF * target:
+                    break
+        order = np.argsort(ts)
+        t, r = np.asarray(ts)[order], np.asarray(rs)[order]
+        w = np.exp(-0.5 * (r - r.min()) / target)
+        var = float(np.trapezoid(w * t**2, t) / np.trapezoid(w, t))  # about the estimate
+        rest = target * float(vecs[li] ** 2 @ inv) - target * vecs[li, k] ** 2 * inv[k]
+        own = var - rest
+        if own <= 0 or vecs[li, k] ** 2 < 1e-12:
+            continue
+        lam_new = target * vecs[li, k] ** 2 / own
+        hp += (lam_new - vals[k]) * np.outer(vecs[:, k], vecs[:, k])
+        changed.append(names[free[li]])
+    if not changed:
+        return h, ()
+    out = h.copy()
+    out[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
+    return out, tuple(changed)
+
+
+def _profile_point(
+    start: ChainState,
+    layout: Layout,
+    held: Layout,
+    problem: Problem,
+    lead: int,
+    step: float,
+    ssr0: float,
+) -> tuple[float, ChainState]:
+    """The profile one step on: ``lead`` moved by ``step`` from ``start`` and held, the
+    rest refined; the rise of the squared sum over ``ssr0`` (m^2) and the state."""
+    move = np.zeros(layout.size)
+    move[lead] = step
+    sol = _solve(apply_step(start, layout, move), held, problem, "linear", None, find_null=False)
+    return sol.normal.ssr - ssr0, sol.state
+
+
+def problem_reach(problem: Problem) -> float:
+    """The recording's size (m): the largest extent of a joint's samples, the length
+    by which angles become displacements (see :func:`physical_scale`)."""
+    ext = [
+        float(np.linalg.norm(np.ptp(p[:: max(1, len(p) // 1000)], axis=0))) for p in problem.points
+    ]
+    return max(max(ext, default=0.0), 1e-3)
+
+
 def _scaled(h: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     sub = h[np.ix_(free, free)]
     d = np.sqrt(np.maximum(np.diag(sub), 1e-300))
@@ -644,7 +909,11 @@ class Solution:
     state: ChainState
     layout: Layout
     normal: Normal
-    """The normal equations at the solution (for the covariance)."""
+    """The normal equations at the solution (for the covariance); along ``weak``
+    directions ``h`` holds the exact curvature (see :func:`exact_curvature`)."""
+    weak: tuple[str, ...]
+    """The parameter leading each direction that the data determine only at second
+    order at this recording pose (Gauss-Newton's curvature replaced there)."""
     initial_ssr: float
     """Sum of squared residuals at the start (m^2)."""
     iterations: int
@@ -730,11 +999,18 @@ def _solve(
     if find_null:
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
+    reach = problem_reach(problem)
+    h, weak, trusted = cur.h, (), math.inf
+    newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
+    refused = 0
     lam = INITIAL_DAMPING
     converged = False
     it = 0
     for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007 (it is reported)
-        hs, d = _scaled(cur.h, free)
+        if refused >= NEWTON_AFTER_REFUSALS and not newton:
+            newton = True
+            h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
+        hs, d = _scaled(h, free)
         gs = cur.g[free] / d
         try:
             step_s = np.linalg.solve(hs + lam * np.eye(len(free)), -gs)
@@ -753,19 +1029,30 @@ def _solve(
         if trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
+            refused = 0
+            h = cur.h
+            if newton:
+                h, weak, trusted = exact_curvature(
+                    state, layout, problem, cur, loss, sc, reach, trusted
+                )
             lam = max(lam / 10, 1e-12)
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
                 break
         else:
+            refused += 1
             lam *= 10
             if lam > 1e8:
                 converged = bool(np.abs(step).max() < 1e3 * STEP_TOLERANCE)
                 break
+    if not newton:
+        # The covariance wants the exact curvature even where the iterations did not.
+        h, weak, _ = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     return Solution(
         state=state,
         layout=layout,
-        normal=cur,
+        normal=replace(cur, h=h),
+        weak=weak,
         initial_ssr=initial_ssr,
         iterations=it,
         converged=converged,
@@ -903,9 +1190,11 @@ __all__ = [
     "joint_residuals",
     "joint_terms",
     "joint_values",
+    "likelihood_curvature",
     "normal_equations",
     "point_jacobian",
     "point_world",
+    "quadratic_along",
     "residuals",
     "robust_scale",
     "robust_weights",

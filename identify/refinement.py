@@ -32,6 +32,7 @@ from dhscope.identify.refine import (
     point_world,
     solve,
     state_from_table,
+    sum_of_squares,
     table_from_state,
 )
 from dhscope.identify.uncertainty import Uncertainty, random_configurations, uncertainty
@@ -406,6 +407,14 @@ def refine_chain(
         raise GeometryError("refinement diverged")
     unc = uncertainty(sol, problem, home)
     refined = table_from_state(sol.state, jt, home)
+    # The geometric table as written (its measured tilts too): the solves start from
+    # it with parallel rows snapped, a refit of tilted rows from the refined chain.
+    geometric = replace(state_from_table(table, home, t0, own), own_points=state0.own_points)
+    geometric_ssr = (
+        sol.initial_ssr  # no row was snapped: the first solve started from it
+        if np.array_equal(geometric.rows, state0.rows)
+        else sum_of_squares(geometric, lay, problem)
+    )
     warnings: list[str] = []
     if not sol.converged:
         warnings.append(f"refinement did not converge in {sol.iterations} iterations")
@@ -455,7 +464,7 @@ def refine_chain(
         initial_tracked_point=t0,
         own_points={j + 1: sol.state.own_points[j].copy() for j in own},
         residual_rms=_rms(sol.normal.ssr, problem.samples),
-        initial_residual_rms=_rms(sol.initial_ssr, problem.samples),
+        initial_residual_rms=_rms(geometric_ssr, problem.samples),
         residual_rms_joint=tuple(
             _rms(s, len(p)) for s, p in zip(sol.normal.ssr_joint, problem.points, strict=True)
         ),
