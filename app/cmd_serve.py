@@ -76,9 +76,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--dh",
         choices=list(DH_CONVENTIONS),
-        default="standard",
+        default=None,
         help="DH convention the Tables and Step tabs open in (each tab can switch; "
-        "default standard)",
+        "default: the one a SOURCE session was saved in, else standard)",
     )
     p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
     p.set_defaults(run=run)

@@ -352,3 +352,36 @@ def test_serve_dh_modified_opens_every_tab_in_modified(
     finally:
         stop.set()
         thread.join(10)
+
+
+@pytest.mark.parametrize(
+    ("flag", "opens"), [(None, "modified"), ("standard", "standard"), ("modified", "modified")]
+)
+def test_serving_a_saved_modified_session_opens_it_modified_unless_dh_says_otherwise(
+    app: ViewerApp, tab: Tab, tmp_path: Path, flag: str | None, opens: str
+) -> None:
+    """``dhscope serve saved.yaml``: a session saved in Modified opens every tab in
+    Modified, as loading it in a tab does; an explicit ``--dh`` wins."""
+    from dhscope.app.cli import build_parser
+
+    tab.panels.tables.dh_switch.value = "Modified"
+    click(tab.panels.session.export_buttons["session"])
+    _, data = tab.downloads[-1]
+    path = tmp_path / "saved.yaml"
+    path.write_bytes(data)
+    argv = ["serve", str(path), "--port", "0"] + (["--dh", flag] if flag else [])
+    args = build_parser().parse_args(argv)
+    viewer = ViewerApp(ServeConfig(source=str(path), port=0, sessions_dir=tmp_path, dh=args.dh))
+    viewer.start()
+    try:
+        t = open_tab(viewer)
+        try:
+            assert t.session.state.view.dh == opens
+            assert t.panels.tables.dh_switch.value == opens.capitalize()
+            assert _rows(t.panels.tables.dh_table.content)[-1].startswith("| F ") == (
+                opens == "modified"
+            )
+        finally:
+            t.headless.close()
+    finally:
+        viewer.stop()

@@ -617,9 +617,9 @@ def test_shipped_sessions_open_in_the_viewer_and_identify_their_robot(path):
     from dhscope.app.viewer.sources import load_source, resolve_source
     from dhscope.identify.pipeline import identify
 
-    inputs, choice = resolve_source(str(path))
-    loaded = load_source(inputs)
-    conv = choice.resolve(has_nominal=loaded.nominal is not None)
+    startup = resolve_source(str(path))
+    loaded = load_source(startup.inputs)
+    conv = startup.conventions.resolve(has_nominal=loaded.nominal is not None)
     ident = identify(
         loaded.recording,
         loaded.joint_types,

@@ -97,8 +97,9 @@ class ServeConfig:
     robot: str | None = None
     """Bundled robot whose protocol goes with recordings given as ``source`` (``serve
     take.csv --robot ur3``: a continuous take is split into its joints)."""
-    dh: DHConvention = "standard"
-    """The DH convention every new tab opens in (``--dh``; the Standard / Modified switch)."""
+    dh: DHConvention | None = None
+    """The DH convention every new tab opens in (``--dh``; the Standard / Modified
+    switch); None: the one a session source was saved in, else standard."""
 
 
 class ClientSession:
@@ -110,6 +111,7 @@ class ClientSession:
         inputs: The startup inputs (immutable, shared).
         conventions: The startup conventions.
         shared: Sources already loaded (read-only).
+        dh: The DH convention the tab opens in.
     """
 
     def __init__(
@@ -119,10 +121,11 @@ class ClientSession:
         inputs: Inputs,
         conventions: ConventionChoice,
         shared: tuple[LoadedSource, ...] = (),
+        dh: DHConvention = "standard",
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
-        self.state.view.dh = config.dh
+        self.state.view.dh = dh
         self.notices = UploadNotices(client)
         """Notifications of uploads, in place of viser's."""
         self.controller = Controller(
@@ -210,11 +213,14 @@ class ViewerApp:
         """Sessions closed by the connect handler because their tab had gone."""
         self._inputs: Inputs | None = None
         self._conventions = ConventionChoice()
+        self._dh: DHConvention = "standard"
         self._shared: tuple[LoadedSource, ...] = ()
 
     def start(self) -> viser.ViserServer:
         """Load the startup source (fails before listening if it is bad), then serve."""
-        self._inputs, self._conventions = resolve_source(self.config.source)
+        startup = resolve_source(self.config.source)
+        self._inputs, self._conventions = startup.inputs, startup.conventions
+        self._dh = self.config.dh or startup.dh or "standard"
         if self.config.robot is not None:
             self._inputs = replace(self._inputs, robot=self.config.robot)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
@@ -260,7 +266,7 @@ class ViewerApp:
             self._building.add(cid)
         try:
             session = ClientSession(
-                client, self.config, self._inputs, self._conventions, self._shared
+                client, self.config, self._inputs, self._conventions, self._shared, self._dh
             )
         except Exception:
             with self._lock:

@@ -18,6 +18,7 @@ import numpy as np
 from dhscope.app.sessions import Session, load_session
 from dhscope.app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
 from dhscope.app.viewer.take_source import split_loaded
+from dhscope.identify.conventions import DHConvention
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.fits import AxisFit
@@ -395,8 +396,21 @@ def inputs_from_session(session: Session) -> tuple[Inputs, ConventionChoice]:
     return inputs, ConventionChoice(preset=session.preset, overrides=session.overrides)
 
 
-def resolve_source(source: str | None) -> tuple[Inputs, ConventionChoice]:
-    """The ``dhscope serve [SOURCE]`` argument as inputs and conventions.
+@dataclass(frozen=True)
+class StartupSource:
+    """What ``dhscope serve [SOURCE]`` opens every new tab on."""
+
+    inputs: Inputs
+    """The source as viewer inputs."""
+    conventions: ConventionChoice = field(default_factory=ConventionChoice)
+    """The conventions it comes with (a session's; else the defaults)."""
+    dh: DHConvention | None = None
+    """The DH convention a session was saved in (its Standard / Modified switch); None
+    for any other source (the tabs open in ``--dh``'s, standard by default)."""
+
+
+def resolve_source(source: str | None) -> StartupSource:
+    """The ``dhscope serve [SOURCE]`` argument as inputs, conventions and DH convention.
 
     Args:
         source: A bundled robot name, a URDF, a folder or file of recordings, a saved
@@ -406,18 +420,20 @@ def resolve_source(source: str | None) -> tuple[Inputs, ConventionChoice]:
         InputError: A source that is none of these.
     """
     if source is None:
-        return Inputs(robot=DEMO_ROBOT), ConventionChoice()
+        return StartupSource(Inputs(robot=DEMO_ROBOT))
     if source in bundled_robot_names():
-        return Inputs(robot=source), ConventionChoice()
+        return StartupSource(Inputs(robot=source))
     path = Path(source)
     if not path.exists():
         names = ", ".join(bundled_robot_names())
         raise InputError(f"no such file or folder, nor a bundled robot ({names})", source)
     if path.is_file() and path.suffix.lower() in URDF_SUFFIXES:
-        return Inputs(robot=None, urdf_path=path), ConventionChoice()
+        return StartupSource(Inputs(robot=None, urdf_path=path))
     if path.is_file() and path.suffix.lower() in SESSION_SUFFIXES and _is_session(path):
-        return inputs_from_session(load_session(path))
-    return Inputs(robot=None, recording_paths=(path,)), ConventionChoice()
+        session = load_session(path)
+        inputs, conventions = inputs_from_session(session)
+        return StartupSource(inputs, conventions, session.dh_convention)
+    return StartupSource(Inputs(robot=None, recording_paths=(path,)))
 
 
 def _is_session(path: Path) -> bool:
@@ -434,6 +450,7 @@ __all__ = [
     "DEFAULT_MAX_UPLOAD_BYTES",
     "HOME_MISSING",
     "LoadedSource",
+    "StartupSource",
     "inputs_from_session",
     "load_source",
     "natural_order",
