@@ -92,7 +92,13 @@ def _document(result: Plan) -> dict:
         "condition_number": unc.condition_number,
         "flags": list(unc.flags),
         "lengthen": [
-            {"joint": o.joint, "start": o.start, "end": o.end, "fk_rms": o.fk_rms}
+            {
+                "joint": o.joint,
+                "start": o.start,
+                "end": o.end,
+                "fk_rms": o.fk_rms,
+                "lengthened": o.lengthened,
+            }
             for o in result.options
         ],
         "lengthen_first": result.lengthen_first,
@@ -127,9 +133,15 @@ def _text(result: Plan) -> str:
         f"each sweep {LENGTHEN:.0%} longer (within its limits):",
     ]
     for o, j in zip(result.options, result.joints, strict=True):
+        sweep = f"  joint {o.joint}: {_sweep(j.start, j.type)} .. {_sweep(j.end, j.type)}"
+        if not o.lengthened:
+            lines.append(
+                f"{sweep}: cannot be lengthened (its limits: {_sweep(j.lower, j.type).strip()}"
+                f" .. {_sweep(j.upper, j.type).strip()})"
+            )
+            continue
         lines.append(
-            f"  joint {o.joint}: {_sweep(j.start, j.type)} .. {_sweep(j.end, j.type)} -> "
-            f"{_sweep(o.start, j.type)} .. {_sweep(o.end, j.type)}: FK RMS "
+            f"{sweep} -> {_sweep(o.start, j.type)} .. {_sweep(o.end, j.type)}: FK RMS "
             f"{o.fk_rms * 1e3:.4f} mm"
         )
     lines.append(

@@ -7,12 +7,18 @@ and the covariance is ``sigma^2 (J^T J)^-1`` for the tracker's noise sigma: the
 predicted standard deviation of every parameter and the predicted forward-kinematics
 error of the tracked point (:mod:`identify.uncertainty`). Then each joint's sweep is
 lengthened in turn (by :data:`LENGTHEN`, within its limits) to say which one to
-lengthen first.
+lengthen first; a sweep its limits would clip to no longer one is not lengthened.
+
+A noise-free simulation has no cost of its own, so the checks for directions that the
+recording pose shows only at second order (a SCARA stretched out with its tracked point
+on the arm's line) take the cost a recording at the tracker's noise would have
+(``uncertainty(..., noise_free=True)``): their std comes from the noise-free cost's
+rise, the expected one, against sigma^2. Such a std grows as about sqrt(sigma), not as
+sigma (the cost rises as the direction's fourth power there).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -30,6 +36,10 @@ from dhscope.identify.urdf import UrdfChain
 LENGTHEN = 0.5
 """Each sweep is tried this fraction longer (half on each side), within its limits."""
 
+LENGTH_SLACK = 1e-9
+"""Relative slack (float rounding of the clip) under which a sweep within the limits
+counts as no longer than the protocol's."""
+
 MIN_GAIN = 1e-3
 """A lengthening that changes the predicted FK RMS by less than this fraction counts
 as no gain (the sweep is at its limits, or the joint is not what limits the error)."""
@@ -46,6 +56,10 @@ class SweepOption:
     """The lengthened sweep (rad, m)."""
     fk_rms: float
     """Predicted FK RMS error of the tracked point with it (m)."""
+    lengthened: bool = True
+    """False: the joint's limits leave no longer sweep (the protocol's reaches them or,
+    as the COBRA's joint 1 at +-115 deg within +-105 deg, passes them); start, end and
+    fk_rms are then the protocol's own."""
 
 
 @dataclass(frozen=True)
@@ -61,7 +75,8 @@ class Plan:
     """Tracker noise, standard deviation per coordinate (m)."""
     uncertainty: Uncertainty
     options: tuple[SweepOption, ...]
-    """Per joint, the sweep lengthened by LENGTHEN."""
+    """Per joint, the sweep lengthened by LENGTHEN (within its limits; see
+    SweepOption.lengthened where they leave none)."""
     lengthen_first: int | None
     """1-based joint whose longer sweep lowers the predicted FK error most (None: none helps)."""
 
@@ -97,7 +112,7 @@ def _predict(
         tracked_offsets=offsets,
         hayati=False,
     )
-    unc = uncertainty(ref.solution, ref.problem, home, sigma=noise)
+    unc = uncertainty(ref.solution, ref.problem, home, sigma=noise, noise_free=True)
     limits = _limits(source)
     joints = tuple(
         RobotJoint(m.name, m.type, lo, hi, m.home, float(m.start), float(m.end))  # type: ignore[arg-type]
@@ -192,8 +207,9 @@ def plan(
     options = []
     for j, joint in enumerate(joints):
         start, end = _lengthened(joint)
-        if math.isclose(start, joint.start) and math.isclose(end, joint.end):
-            options.append(SweepOption(j + 1, start, end, unc.fk_rms))
+        if abs(end - start) <= abs(joint.end - joint.start) * (1 + LENGTH_SLACK):
+            # Clipped to the limits it would be no longer (or shorter): not an option.
+            options.append(SweepOption(j + 1, joint.start, joint.end, unc.fk_rms, False))
             continue
         protocol = tuple(
             replace(other, start=start, end=end) if k == j else other
@@ -208,6 +224,7 @@ def plan(
 
 __all__ = [
     "LENGTHEN",
+    "LENGTH_SLACK",
     "MIN_GAIN",
     "Plan",
     "SweepOption",

@@ -677,7 +677,12 @@ def physical_scale(layout: Layout, reach: float) -> np.ndarray:
 
 
 def quadratic_along(
-    state: ChainState, layout: Layout, problem: Problem, step: np.ndarray, lam: float
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    step: np.ndarray,
+    lam: float,
+    sigma2: float | None = None,
 ) -> bool:
     """Whether the cost rises along ``step`` (a parameter step of one physical metre
     along an eigenvector of curvature ``lam``) as that curvature says, at +-2 of its
@@ -687,11 +692,16 @@ def quadratic_along(
     fewer samples widen the standard deviation, so a direction quadratic there is
     quadratic over the narrower one of all samples too. A well-determined direction deviates by
     about its std / reach (1e-4); one seen at second order by order 1.
+
+    ``sigma2`` is the noise variance to measure with; default the residuals' (a
+    recording). Noise-free data (a plan) have none and pass the tracker's: their rise
+    is the one a noisy recording's cost has on average.
     """
     sub = problem.strided(QUADRATIC_CHECK_PER_JOINT)
     ssr0 = sum_of_squares(state, layout, sub)
     lam_sub = lam * sub.samples / max(problem.samples, 1)
-    sigma2 = ssr0 / max(2 * sub.samples, 1)
+    if sigma2 is None:
+        sigma2 = ssr0 / max(2 * sub.samples, 1)
     if lam_sub <= 0 or sigma2 <= 0:
         return False
     width = 2 * math.sqrt(sigma2 / lam_sub)
@@ -799,7 +809,7 @@ counts as undetermined beyond them (its std a lower bound, flagged)."""
 
 
 def likelihood_curvature(
-    solution: Solution, problem: Problem, sigma: float
+    solution: Solution, problem: Problem, sigma: float, *, noise_free: bool = False
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """The solution's curvature with each non-Gaussian candidate direction's (see
     WEAK_FACTOR) set to give the variance of the profile likelihood along it, and the
@@ -815,27 +825,44 @@ def likelihood_curvature(
     distance from the estimate, which the covariance is then made to carry (the
     curvature along the direction changed; the others kept). For a Gaussian likelihood
     it is the local variance. Linear loss only (the robust cost has no sigma^2 of its own).
+
+    ``noise_free``: the data are a plan's noise-free simulation (:mod:`identify.plan`),
+    whose cost is ~0 where a recording's would be ``sigma^2`` per residual. The
+    candidates' bound and the quadratic check then take that expected cost, and the
+    profile's rise is the noise-free one: the rise a noisy recording's cost has on
+    average. Along a direction seen at second order the noise-free curvature vanishes
+    (the cost rises as the fourth power), so the profile's step is scaled from where
+    the cost along the direction has risen by ``sigma^2`` (:func:`_rise_scale`)
+    rather than from that curvature.
     """
     layout, state, h = solution.layout, solution.state, solution.normal.h
     if solution.loss != "linear" or sigma <= 0:
         return h, ()
     reach = problem_reach(problem)
     ssr0 = solution.normal.ssr
-    free, s, hp, vals, vecs, cand = _candidates(h, ssr0, layout, problem, reach)
-    names = layout.names()
     target = sigma**2
+    free_count = int(layout.free.sum())
+    expected = target * max(2 * problem.samples - free_count, 1) if noise_free else ssr0
+    free, s, hp, vals, vecs, cand = _candidates(h, expected, layout, problem, reach)
+    names = layout.names()
     changed = []
     inv = np.where(vals > 0, 1.0 / np.maximum(vals, 1e-300), 0.0)
     for k in cand:
         step = np.zeros(layout.size)
         step[free] = s * vecs[:, k]
-        if vals[k] <= 0 or quadratic_along(state, layout, problem, step, float(vals[k])):
+        if noise_free:
+            if quadratic_along(state, layout, problem, step, float(vals[k]), target):
+                continue
+        elif vals[k] <= 0 or quadratic_along(state, layout, problem, step, float(vals[k])):
             continue
         li = int(np.argmax(np.abs(vecs[:, k])))
         held = layout.held.copy()
         held[free[li]] = True
         lay = replace(layout, held=held)
         local = sigma * math.sqrt(float(vecs[li] ** 2 @ inv))  # physical (m)
+        if noise_free:
+            width = _rise_scale(state, layout, problem, step, target, reach)
+            local = min(local, width * abs(float(vecs[li, k])))
 
         def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
             return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
@@ -865,6 +892,43 @@ def likelihood_curvature(
     out = h.copy()
     out[np.ix_(free, free)] = 0.5 * (hp + hp.T) / s[:, None] / s[None, :]
     return out, tuple(changed)
+
+
+RISE_SCALE_BISECTIONS = 40
+"""Halvings of the log-interval in which :func:`_rise_scale` looks for the rise of
+sigma^2 (1 nm .. the reach: a ratio of ~1e9, found to within 2^-40 of its log)."""
+
+RISE_SCALE_MIN = 1e-9
+"""The smallest step (m) :func:`_rise_scale` considers: a nanometre, below any tracker."""
+
+
+def _rise_scale(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    step: np.ndarray,
+    target: float,
+    reach: float,
+) -> float:
+    """How far (m, along ``step`` of one physical metre) the cost rises by ``target``
+    over the state's: the width of the cost's well along a direction whose curvature
+    says nothing of it (the fourth-power rise of a direction seen at second order).
+    Bisection in log on strided samples (the rise scaled to all of them); the reach
+    when even that far does not rise so much."""
+    sub = problem.strided(QUADRATIC_CHECK_PER_JOINT)
+    ssr0 = sum_of_squares(state, layout, sub)
+    per = problem.samples / max(sub.samples, 1)
+
+    def rise(t: float) -> float:
+        return per * (sum_of_squares(apply_step(state, layout, t * step), layout, sub) - ssr0)
+
+    lo, hi = math.log(RISE_SCALE_MIN), math.log(reach)
+    if rise(reach) < target:
+        return reach
+    for _ in range(RISE_SCALE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rise(math.exp(mid)) < target else (lo, mid)
+    return math.exp(hi)
 
 
 def _profile_point(

@@ -197,6 +197,7 @@ def uncertainty(
     sigma: float | None = None,
     q: np.ndarray | None = None,
     fk: bool = True,
+    noise_free: bool = False,
 ) -> Uncertainty:
     """The uncertainty of a refinement.
 
@@ -208,6 +209,9 @@ def uncertainty(
             estimate from the residuals.
         q: Configurations for the predicted FK error (default random ones).
         fk: Predict the FK error (else its fields are NaN).
+        noise_free: The data are a plan's noise-free simulation: the checks for
+            directions seen only at second order take the cost a recording at noise
+            ``sigma`` would have (see identify.refine.likelihood_curvature).
     """
     layout, normal = solution.layout, solution.normal
     free = layout.free
@@ -225,7 +229,7 @@ def uncertainty(
         for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
     )
     sig = est if sigma is None else sigma
-    h, widened = likelihood_curvature(solution, problem, sig)
+    h, widened = likelihood_curvature(solution, problem, sig, noise_free=noise_free)
     normal = replace(normal, h=h)
     cov = covariance_of(normal, layout, sig)
     std = np.zeros(layout.size)
