@@ -10,7 +10,7 @@ import pytest
 from dhscope.app.cli import main
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.pipeline import identify
-from dhscope.identify.plan import plan
+from dhscope.identify.plan import plan, predict
 from dhscope.identify.refine import point_world, state_from_table
 from dhscope.identify.robots import load_robot
 from dhscope.identify.simulate import _model, simulate
@@ -70,3 +70,59 @@ def test_cli_plan_json(capsys):
 def test_cli_plan_bad_noise_is_one_line(capsys):
     assert main(["plan", "ur3", "--noise-mm", "0"]) == 2
     assert "--noise-mm" in capsys.readouterr().err
+
+
+STRETCHED_SEEDS = 20
+"""Noisy recordings of the stretched COBRA: its actual errors are bimodal (a seed lands
+in the true well, ~0.02 mm, or in the mirrored one, ~1-2 mm), so the RMS over seeds
+needs a score of them to settle within the factor the test allows (sets of 20 seeds:
+actual / predicted 0.62 .. 0.99)."""
+
+
+def test_stretched_scara_plan_predicts_what_its_noisy_recordings_give():
+    """cobra650's protocol is recorded stretched out (axes 1, 2, 4 and the tracked point on
+    one line): the tracked point's phase is seen only at second order. The plan simulates
+    without noise, where the cost is ~0 and Gauss-Newton's curvature along that phase
+    vanishes (the old plan said 6311 mm); it must predict the FK error that refining
+    noisy recordings of the same protocol actually has against the simulator's truth."""
+    robot = load_robot("cobra650")
+    samples = 100
+    _, unc = predict(robot, noise=NOISE, samples=samples)
+    assert any("point.y is seen only at second order" in f for f in unc.flags), unc.flags
+    assert 0 < unc.std_of("point.y") < 5e-3
+    q = random_configurations(robot.joint_types, 200, seed=5)
+    truth = _model(robot, None).points(q)
+    conv = resolve_conventions()
+    errs = []
+    for seed in range(STRETCHED_SEEDS):
+        rec = simulate(robot, samples=samples, noise=NOISE, seed=seed)
+        home = np.array([m.home for m in rec.meta])
+        offsets = dict(rec.tracked_offsets or {})
+        ident = identify(rec, robot.joint_types, conv, home=home, tracked_offsets=offsets)
+        ref = ident.refinement
+        assert ref is not None and ref.converged
+        state = state_from_table(ident.table, np.zeros(4), ref.tracked_point)
+        got = point_world(state, q, robot.joint_types)
+        errs.append(float((np.linalg.norm(got - truth, axis=1) ** 2).mean()))
+    ratio = np.sqrt(np.mean(errs)) / unc.fk_rms
+    assert 0.5 < ratio < 2.0, ratio
+
+
+def test_a_sweep_its_limits_would_shorten_is_not_offered_as_lengthened(capsys):
+    """cobra650's joint 1 sweeps +-115 deg (the paper's protocol) within limits of +-105
+    deg: clipped, the '50 % longer' sweep would be shorter than the protocol's."""
+    robot = load_robot("cobra650")
+    result = plan(robot, noise=NOISE, samples=60)
+    j1, joint1 = result.options[0], result.joints[0]
+    assert joint1.end > joint1.upper  # the premise: the protocol passes its limits
+    assert not j1.lengthened and (j1.start, j1.end) == (joint1.start, joint1.end)
+    assert j1.fk_rms == result.uncertainty.fk_rms and result.lengthen_first != 1
+    for o, joint in zip(result.options[1:], result.joints[1:], strict=True):
+        assert o.lengthened and abs(o.end - o.start) > abs(joint.end - joint.start)
+    assert main(["plan", "cobra650", "--samples", "60"]) == 0
+    text = capsys.readouterr().out
+    assert "joint 1:   -115.0 deg ..    115.0 deg: cannot be lengthened" in text
+    assert "->   -105.0 deg" not in text  # the clipped, shorter sweep is not offered
+    assert main(["plan", "cobra650", "--samples", "60", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [o["lengthened"] for o in doc["lengthen"]] == [False, True, True, True]
