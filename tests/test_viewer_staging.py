@@ -295,3 +295,20 @@ def test_staged_joints_of_a_take_are_unknown_until_a_robot_or_the_split_says(
     assert joints.joint_types == robot.joint_types == "RRPR"
     np.testing.assert_allclose(joints.home, robot.home)
     assert staged_joints(StagedRecordings()) is None
+
+
+def test_none_picked_for_six_files_in_the_ur3_demo_stays_none(tab: Tab, faria_data: Path) -> None:
+    """Six files in the UR3 demo are proposed as a UR3; a user who picks "(none)" (they
+    are another robot's) gets none, not the loaded UR3 back on Identify."""
+    source = tab.panels.source
+    for name, content in kuka_files(faria_data)[:6]:
+        upload(source.recording_upload, name, content)
+    assert source.identify_as.value == "ur3"  # the loaded robot fits six files
+    source.identify_as.value = NO_ROBOT
+    assert source.identify_as.value == NO_ROBOT
+    click(source.apply_uploads)
+    assert not tab.errors(), tab.errors()
+    loaded = tab.controller.computed.loaded
+    assert loaded.robot is None and loaded.n == 6
+    assert loaded.joint_types == "RRRRRR"  # from the files, not the UR3's protocol
+    assert source.identify_as.value == NO_ROBOT

@@ -64,7 +64,6 @@ from dhscope.app.viewer.state import (
     Requests,
     SessionLoad,
     SessionState,
-    StagedRecordings,
     ViewState,
 )
 from dhscope.app.viewer.stepper import (
@@ -395,9 +394,7 @@ class Controller:
             if panels is not None:
                 with self._state.lock:
                     staged = self._state.staged
-                    staged = StagedRecordings(
-                        list(staged.files), staged.order, staged.identify_as, staged.ignored
-                    )
+                    staged = replace(staged, files=list(staged.files))  # a snapshot
                 panels.source.show_empty(inputs)
                 panels.source.show_staged(staged)
                 empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
@@ -611,12 +608,7 @@ class Controller:
         if full:
             with self._state.lock:
                 staged = self._state.staged
-                inputs, staged = (
-                    self._state.inputs,
-                    StagedRecordings(
-                        list(staged.files), staged.order, staged.identify_as, staged.ignored
-                    ),
-                )
+                inputs, staged = self._state.inputs, replace(staged, files=list(staged.files))
             panels.source.show_inputs(
                 inputs,
                 joint_types=loaded.joint_types,

@@ -251,12 +251,13 @@ class UploadStager:
         return True, outcomes
 
     def _default_robot(self, staged: StagedRecordings, robot: str | None) -> None:
-        """Keep the user's pick if it fits the file count; else the loaded robot if it
-        fits; else none (call under the lock)."""
+        """Keep the user's pick (a robot or none) if it fits the file count; else the
+        loaded robot if it fits; else none (call under the lock)."""
         fits = robots_for(staged.files) if staged.files else ()
-        if staged.identify_as in fits:
+        if staged.identify_as in fits or (staged.picked and staged.identify_as is None):
             return
         staged.identify_as = robot if robot in fits else None
+        staged.picked = False  # the pick no longer fits: the default again
 
     def _take(self, upload: UploadedBytes) -> UploadOutcome:
         """Check one upload and stage it (a zip replaces the staged files)."""

@@ -209,6 +209,9 @@ class StagedRecordings:
     the files once identified; None: none (joint types from the files, all R)."""
     ignored: tuple[str, ...] = ()
     """Members of the last zip that are not recordings (listed, not staged)."""
+    picked: bool = False
+    """The user chose ``identify_as`` (a robot or none): it stays while it fits the
+    files, and the loaded robot is no longer offered in its place."""
 
 
 @dataclass

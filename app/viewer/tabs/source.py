@@ -23,7 +23,7 @@ from dhscope.app.viewer.staging import (
     staged_joints_markdown,
     staged_question,
 )
-from dhscope.app.viewer.state import Inputs, StagedRecordings
+from dhscope.app.viewer.state import Inputs, SessionState, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import (
     MM_PER_M,
@@ -138,7 +138,12 @@ class SourceTab:
         @w.wire(self.identify_as.on_update)
         def _(event: Any) -> None:
             name = event.target.value
-            w.edit(lambda s: setattr(s.staged, "identify_as", None if name == NO_ROBOT else name))
+
+            def pick(s: SessionState) -> None:
+                s.staged.identify_as = None if name == NO_ROBOT else name
+                s.staged.picked = True
+
+            w.edit(pick)
 
         @w.wire(self.order.on_update)
         def _(event: Any) -> None:
