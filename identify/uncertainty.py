@@ -83,6 +83,10 @@ class Uncertainty:
     """Predicted RMS error (m) of the tracked point over random configurations."""
     fk_p95: float
     """Predicted 95th percentile of that error (m)."""
+    second_order: tuple[str, ...] = ()
+    """Parameters leading a direction the recording pose shows only at second order:
+    their std is not linear in the noise (a quartic cost: it grows as sqrt(sigma)), so
+    neither is the predicted FK error."""
 
     @property
     def free_names(self) -> tuple[str, ...]:
@@ -262,6 +266,7 @@ def uncertainty(
         ),
         fk_rms=fk_rms,
         fk_p95=fk_p95,
+        second_order=tuple(dict.fromkeys((*solution.weak, *widened))),
     )
 
 

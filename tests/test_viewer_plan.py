@@ -135,6 +135,26 @@ def test_extrapolation_above_the_direct_limit_matches_a_direct_prediction(
     assert curves.samples_p95[-1] == pytest.approx(unc.fk_p95, rel=EXTRAPOLATION)
 
 
+def test_a_second_order_protocol_is_computed_at_the_trackers_noise():
+    """The COBRA stretched out shows point.y only at second order: its std grows as
+    sqrt(sigma), so the unit-noise curves cannot be scaled; those at the tracker's
+    noise are plan()'s own numbers."""
+    target = plan_target(load_source(Inputs(robot="cobra650")), resolve_conventions())
+    axes = PlanAxes(SAMPLES, (90.0, 110.0), (50, 200))
+    unit = plan_curves(target, axes)
+    assert "point.y" in unit.second_order and not unit.linear
+    with pytest.raises(ValueError, match="that noise only"):
+        chart_data(unit, NOISE_MM)
+    exact = plan_curves(target, axes, noise=NOISE_MM * 1e-3)
+    direct = plan(load_robot("cobra650"), noise=NOISE_MM * 1e-3, samples=SAMPLES)
+    x, rms, _ = chart_data(exact, NOISE_MM)["sweep"]
+    assert rms[int(np.flatnonzero(x == 100.0)[0])] == pytest.approx(
+        direct.uncertainty.fk_rms * 1e3, rel=SAME
+    )
+    # What scaling the unit-noise curve would have drawn: several times too small.
+    assert unit.protocol_rms * (NOISE_MM * 1e-3 / UNIT_NOISE) < 0.5 * exact.protocol_rms
+
+
 def test_a_urdf_is_planned_over_its_joint_limits():
     """A URDF has no protocol: 100 % is its limits (as ``dhscope plan x.urdf``), and a
     longer sweep cannot be had, so the curve is flat past 100 %."""
@@ -270,3 +290,23 @@ def test_the_protocols_samples_follow_the_loaded_simulation(tab: Tab) -> None:
     assert "150 samples per joint" in plain(panel.advice.content)
     n = panel.samples_chart.data[0]
     assert panel.samples_chart.series[3]["points"]["filter"] == [int(np.flatnonzero(n == 150)[0])]
+
+
+def test_the_tab_plans_a_second_order_protocol_at_the_trackers_noise(tab: Tab) -> None:
+    tab.panels.source.robot.value = "cobra650"
+    assert tab.controller.computed.loaded.robot.name == "cobra650"
+    panel = tab.panels.plan
+    panel.samples_axis.value = (50.0, 200.0)  # few points: the COBRA's profile is costly
+    panel.sweep_axis.value = (90.0, 110.0)
+    click(panel.predict)
+    _predicted(tab)
+    assert wait_for(lambda: panel._shown is not None and not panel._shown[0].linear)
+    curves, noise_mm = panel._shown
+    assert noise_mm == NOISE_MM and curves.noise == pytest.approx(NOISE_MM * 1e-3, rel=SAME)
+    sim = tab.controller.computed.loaded.inputs.simulation
+    direct = plan(load_robot("cobra650"), noise=NOISE_MM * 1e-3, samples=sim.samples)
+    x, rms, _, _ = panel.sweep_chart.data
+    assert rms[int(np.flatnonzero(x == 100.0)[0])] == pytest.approx(
+        direct.uncertainty.fk_rms * 1e3, rel=SAME
+    )
+    assert f"{direct.uncertainty.fk_rms * 1e3:.4f} mm" in plain(panel.advice.content)

@@ -6,7 +6,9 @@ against the sweep length, every joint's sweep scaled about its middle by a perce
 of the protocol's (within the joint limits), and once against the samples per joint,
 log-spaced. The curves are computed at :data:`UNIT_NOISE` and scaled to the tracker's
 noise when drawn (:func:`chart_data`): the covariance is ``sigma^2 H^-1`` with ``H``
-independent of the noise, so every predicted error is linear in sigma.
+independent of the noise, so every predicted error is linear in sigma. Not so where
+the protocol shows a parameter only at second order (a SCARA stretched out: its std
+grows as sqrt(sigma)): such curves are computed again at the tracker's noise.
 
 A curve takes 0.5-5 s (each point simulates, identifies and refines the protocol), so
 :class:`PlanWorker` computes on its own thread, one request at a time, the latest
@@ -42,6 +44,10 @@ MM = 1e-3
 UNIT_NOISE = 1e-3
 """Tracker noise (m) the curves are computed at: 1 mm, so that a curve's values are
 millimetres of FK error per millimetre of tracker noise."""
+
+NOISE_MATCH = 1e-9
+"""Relative slack when curves computed at one noise are asked at "the same" noise
+(the typed mm value converted to m and back)."""
 
 SWEEP_POINTS = 7
 """Points of the sweep-length curve, evenly spaced (the default axis: every 25 %; the
@@ -171,6 +177,16 @@ class PlanCurves:
     (m, rad), for what it barely determines."""
     seconds: float
     """Time the computation took (s)."""
+    noise: float = UNIT_NOISE
+    """Tracker noise (m) the curves were computed at."""
+    second_order: tuple[str, ...] = ()
+    """Parameters the protocol shows only at second order: then the curves are not
+    linear in the noise and hold at :attr:`noise` only (see :attr:`linear`)."""
+
+    @property
+    def linear(self) -> bool:
+        """The curves scale linearly to any noise (no second-order direction)."""
+        return not self.second_order
 
 
 @dataclass(frozen=True)
@@ -238,8 +254,8 @@ def _clipped_above(joints: tuple[RobotJoint, ...], percents: np.ndarray) -> floa
     return None
 
 
-def plan_curves(target: PlanTarget, axes: PlanAxes) -> PlanCurves:
-    """Predicted FK error against sweep length and samples, at :data:`UNIT_NOISE`.
+def plan_curves(target: PlanTarget, axes: PlanAxes, noise: float = UNIT_NOISE) -> PlanCurves:
+    """Predicted FK error against sweep length and samples, at ``noise`` (m).
 
     Raises:
         InputError: Axes out of range, or a model that cannot be simulated.
@@ -249,7 +265,7 @@ def plan_curves(target: PlanTarget, axes: PlanAxes) -> PlanCurves:
         raise InputError(target.reason)
     start = time.perf_counter()
     source, conv, n = target.source, target.conventions, axes.samples
-    base = plan(source, noise=UNIT_NOISE, samples=n, ranges=target.ranges, conv=conv)
+    base = plan(source, noise=noise, samples=n, ranges=target.ranges, conv=conv)
     joints, unc0 = base.joints, base.uncertainty
     percents, sweep_rms, sweep_p95 = [], [], []
     for pct in _sweep_axis(*axes.sweep_percent):
@@ -259,7 +275,7 @@ def plan_curves(target: PlanTarget, axes: PlanAxes) -> PlanCurves:
             try:
                 _, unc = predict(
                     source,
-                    noise=UNIT_NOISE,
+                    noise=noise,
                     samples=n,
                     conv=conv,
                     protocol=scaled_protocol(joints, pct / 100.0),
@@ -277,9 +293,7 @@ def plan_curves(target: PlanTarget, axes: PlanAxes) -> PlanCurves:
     for count in needed:
         if count not in at:
             try:
-                _, unc = predict(
-                    source, noise=UNIT_NOISE, samples=count, conv=conv, protocol=joints
-                )
+                _, unc = predict(source, noise=noise, samples=count, conv=conv, protocol=joints)
             except InputError:
                 continue  # too few samples to fit: no point there
             at[count] = (unc.fk_rms, unc.fk_p95)
@@ -313,17 +327,27 @@ def plan_curves(target: PlanTarget, axes: PlanAxes) -> PlanCurves:
         std_names=tuple(n for n, f in zip(unc0.names, unc0.free, strict=True) if f),
         std=unc0.std[unc0.free],
         seconds=time.perf_counter() - start,
+        noise=noise,
+        second_order=unc0.second_order,
     )
 
 
-def mm_at(noise_mm: float) -> float:
-    """Factor from a curve's metres at :data:`UNIT_NOISE` to mm at ``noise_mm``."""
-    return (noise_mm * MM / UNIT_NOISE) / MM  # linear in the noise, then m -> mm
+def mm_at(curves: PlanCurves, noise_mm: float) -> float:
+    """Factor from the curves' metres to mm at ``noise_mm`` (linear in the noise).
+
+    Raises:
+        ValueError: Curves that are not linear in the noise, asked at another noise
+            than theirs (they must be computed at it: :meth:`PlanWorker.result`).
+    """
+    at = noise_mm * MM
+    if not curves.linear and not math.isclose(at, curves.noise, rel_tol=NOISE_MATCH):
+        raise ValueError(f"curves at {curves.noise} m hold at that noise only, not {at} m")
+    return (at / curves.noise) / MM  # linear in the noise, then m -> mm
 
 
 def chart_data(curves: PlanCurves, noise_mm: float) -> dict[str, tuple[np.ndarray, ...]]:
     """Both charts' columns in mm at ``noise_mm``: x, RMS, p95 (linear in the noise)."""
-    scale = mm_at(noise_mm)
+    scale = mm_at(curves, noise_mm)
     return {
         "sweep": (curves.sweep_percent, curves.sweep_rms * scale, curves.sweep_p95 * scale),
         "samples": (curves.samples, curves.samples_rms * scale, curves.samples_p95 * scale),
@@ -336,7 +360,7 @@ def _sweep_text(value: float, joint_type: str) -> str:
 
 def advice_markdown(curves: PlanCurves, noise_mm: float) -> str:
     """The protocol's predicted error and which joint's sweep to lengthen first."""
-    scale = mm_at(noise_mm)
+    scale = mm_at(curves, noise_mm)
     rms, p95 = curves.protocol_rms * scale, curves.protocol_p95 * scale
     lines = [
         f"**Current protocol** ({curves.protocol_samples} samples per joint, "
@@ -374,7 +398,7 @@ def advice_markdown(curves: PlanCurves, noise_mm: float) -> str:
 def barely_determined(curves: PlanCurves, noise_mm: float) -> list[str]:
     """Parameters whose predicted std at ``noise_mm`` passes the uncertainty report's
     thresholds (:data:`~identify.uncertainty.BARELY_LENGTH`, ``BARELY_ANGLE``)."""
-    scale = noise_mm * MM / UNIT_NOISE  # std is linear in the noise
+    scale = mm_at(curves, noise_mm) * MM  # std is linear in the noise (or computed at it)
     out = []
     for name, std in zip(curves.std_names, curves.std * scale, strict=True):
         if name.startswith(ANGLE_PREFIXES):
@@ -397,13 +421,13 @@ class PlanWorker:
     def __init__(
         self,
         on_done: Callable[[], None],
-        compute: Callable[[PlanTarget, PlanAxes], PlanCurves] = plan_curves,
+        compute: Callable[[PlanTarget, PlanAxes, float], PlanCurves] = plan_curves,
     ) -> None:
         self._on_done = on_done
         self._compute = compute
         self._lock = threading.Lock()
         self._cache: dict[Hashable, PlanResult] = {}
-        self._wanted: tuple[Hashable, PlanTarget, PlanAxes] | None = None
+        self._wanted: tuple[Hashable, PlanTarget, PlanAxes, float] | None = None
         self._thread: threading.Thread | None = None
         self._closed = False
         self.running: Hashable | None = None
@@ -418,18 +442,25 @@ class PlanWorker:
             return self._thread is not None
 
     @staticmethod
-    def key(target: PlanTarget, axes: PlanAxes) -> Hashable:
-        """The cache key of a plan (the noise is not in it: curves scale with it)."""
-        return (target.key, target.conventions, axes)
+    def key(target: PlanTarget, axes: PlanAxes, noise: float | None = None) -> Hashable:
+        """The cache key of a plan (no noise: curves at :data:`UNIT_NOISE`, to scale)."""
+        return (target.key, target.conventions, axes, noise)
 
-    def result(self, target: PlanTarget, axes: PlanAxes) -> PlanResult | None:
-        """The plan if computed; else ask for it (replacing any queued request) and None."""
-        key = self.key(target, axes)
+    def result(
+        self, target: PlanTarget, axes: PlanAxes, noise: float | None = None
+    ) -> PlanResult | None:
+        """The plan if computed; else ask for it (replacing any queued request) and None.
+
+        Args:
+            noise: Compute at this tracker noise (m), for curves that are not linear in
+                it; None: at :data:`UNIT_NOISE`, to be scaled.
+        """
+        key = self.key(target, axes, noise)
         with self._lock:
             hit = self._cache.get(key)
             if hit is not None or self._closed:
                 return hit
-            self._wanted = (key, target, axes)
+            self._wanted = (key, target, axes, UNIT_NOISE if noise is None else noise)
             if self._thread is None:
                 self._thread = threading.Thread(target=self._run, name="plan", daemon=True)
                 self._thread.start()
@@ -449,11 +480,11 @@ class PlanWorker:
                     self._thread = None
                     self.running = None
                     return
-                key, target, axes = wanted
+                key, target, axes, noise = wanted
                 if key in self._cache:
                     continue
                 self.running = key
-            result = self._safe_compute(target, axes)
+            result = self._safe_compute(target, axes, noise)
             with self._lock:
                 self._cache.pop(key, None)
                 self._cache[key] = result
@@ -465,9 +496,9 @@ class PlanWorker:
             except Exception:  # the redraw reports its own errors; never kill the worker
                 log.exception("plan redraw failed")
 
-    def _safe_compute(self, target: PlanTarget, axes: PlanAxes) -> PlanResult:
+    def _safe_compute(self, target: PlanTarget, axes: PlanAxes, noise: float) -> PlanResult:
         try:
-            return self._compute(target, axes)
+            return self._compute(target, axes, noise)
         except InputError as exc:
             return PlanFailure(f"Cannot plan for {target.label}: {escape_markdown(str(exc))}")
         except Exception as exc:

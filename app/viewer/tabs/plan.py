@@ -30,6 +30,7 @@ from dhscope.app.viewer.plan_plot import (
     DEFAULT_NOISE_MM,
     DEFAULT_SAMPLES_RANGE,
     DEFAULT_SWEEP_PERCENT,
+    MM,
     PlanAxes,
     PlanCurves,
     PlanFailure,
@@ -41,6 +42,7 @@ from dhscope.app.viewer.plan_plot import (
 )
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.identify.errors import InputError
+from dhscope.identify.export import escape_markdown
 from dhscope.identify.simulate import MAX_NOISE
 
 if TYPE_CHECKING:
@@ -211,6 +213,19 @@ class PlanTab:
         if result is None:
             set_content(self.note, f"_Computing the prediction for {target.label}..._")
             return
+        if isinstance(result, PlanCurves) and not result.linear:
+            # Not linear in the noise: the curves at the tracker's own noise.
+            exact = self.worker.result(target, request.axes, noise=request.noise_mm * MM)
+            if exact is None:
+                set_content(
+                    self.note,
+                    f"_Computing the prediction for {target.label} at "
+                    f"{request.noise_mm:g} mm: this protocol shows "
+                    f"{escape_markdown(', '.join(result.second_order))} only at second "
+                    "order, so its error is not linear in the noise..._",
+                )
+                return
+            result = exact
         if isinstance(result, PlanFailure):
             self._show_note(f"⚠ {result.message}")
             return
