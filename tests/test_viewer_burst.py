@@ -334,3 +334,33 @@ def test_the_last_choice_of_a_burst_wins(app: ViewerApp, monkeypatch: pytest.Mon
             assert raced >= MIN_RACED, f"burst {burst}: only {raced} changes came during a compute"
     finally:
         tab.close()
+
+
+def test_a_layer_toggled_while_the_diagnosis_runs_stays_toggled(
+    app: ViewerApp, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """After a redraw the diagnosis is computed, then drawn with the layer checkboxes;
+    a checkbox the user toggles meanwhile must not be set back by that late draw."""
+    from dhscope.app.viewer import demo_cache
+
+    tab, session = connect(app, monkeypatch)
+    try:
+        box = session.panels.layers.checkboxes["points"]
+        assert box.value is True
+        gate = Gate()
+        monkeypatch.setattr(demo_cache, "diagnose", wrap(gate.hold, demo_cache.diagnose))
+        gate.arm()
+        tab.send_update(session.panels.conventions.inputs[FIELD]._impl.uuid, FIRST)
+        assert gate.entered.wait(GATE_SECONDS), "the new choice was never diagnosed"
+        writes = program_writes(box)
+        tab.send_update(box._impl.uuid, False)
+        assert wait_for(lambda: session.state.view.layers.get("points") is False)
+        gate.release()
+        assert wait_for(lambda: settled(session), timeout=30)
+        time.sleep(STRAGGLER_SECONDS)
+        assert box.value is False and session.state.view.layers["points"] is False
+        stale = [v for v in writes if v is not False]
+        assert not stale, f"the diagnosis's draw put {stale} back into the checkbox"
+        assert not session.controller.layers["points"].visible
+    finally:
+        tab.close()

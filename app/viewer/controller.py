@@ -426,7 +426,10 @@ class Controller:
         self.computer.remember(done)
         if self._computed is computed:
             self._computed = done
-        with self._client.atomic():
+        # The view as it is now, under the lock as the main redraw: the diagnosis took a
+        # while, and the snapshot taken before it would put older checkbox values back.
+        with self._state.lock, self._client.atomic():
+            view = copy.deepcopy(self._state.view)
             self._draw_diagnosis(done, view)
             if self._panels is not None:
                 self._panels.diagnostics.show(tables.diagnosis, cards)

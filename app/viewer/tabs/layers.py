@@ -127,11 +127,11 @@ class LayersTab:
         self, layers: dict[str, bool], available: Sequence[str], *, beside: bool = False
     ) -> None:
         """Layer checkboxes: values, and hidden when the layer has nothing to draw."""
-        with self._w.syncing():
-            self.beside.value = beside
-            for key, box in self.checkboxes.items():
-                box.value = layers.get(key, True)
-                box.visible = key in available
+        # Through Wiring.set: a toggle whose callback has not run yet is not undone.
+        self._w.set(self.beside, beside)
+        for key, box in self.checkboxes.items():
+            self._w.set(box, layers.get(key, True))
+            box.visible = key in available
 
     def show_readout(self, legend: str, readout: str) -> None:
         """The colour legend and the end-effector readout (pose, distance to the nominal)."""
