@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yourdfpy
-from viewer_clients import HeadlessClient, wait_for
+from viewer_clients import connect_tab, wait_for
 
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
@@ -29,21 +29,9 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ViewerApp]:
     viewer.stop()
 
 
-def _open(app: ViewerApp):
-    headless = HeadlessClient(app.server)
-    assert wait_for(
-        lambda: (
-            (s := app.session(headless.client_id)) is not None
-            and s.controller.computed is not None
-            and s.controller.computed.diagnoses is not None
-        )
-    )
-    return headless, app.session(headless.client_id)
-
-
 def test_new_tabs_share_the_demos_identification_and_diagnosis(demo: ViewerApp) -> None:
-    first_tab, first = _open(demo)
-    second_tab, second = _open(demo)
+    first_tab, first = connect_tab(demo)
+    second_tab, second = connect_tab(demo)
     try:
         a, b = first.controller.computed, second.controller.computed
         assert a.loaded is b.loaded  # the simulated recording, loaded once at start

@@ -37,7 +37,14 @@ from typing import Any
 import numpy as np
 import pytest
 import viser._gui_api
-from viewer_clients import HeadlessClient, compute_afresh, human_rows, library_table, wait_for
+from viewer_clients import (
+    HeadlessClient,
+    compute_afresh,
+    connect_tab,
+    human_rows,
+    library_table,
+    wait_for,
+)
 
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
 from dhscope.identify.conventions import choices
@@ -121,16 +128,7 @@ def connect(
     app: ViewerApp, monkeypatch: pytest.MonkeyPatch
 ) -> tuple[HeadlessClient, ClientSession]:
     """A tab whose every convention change is computed afresh (no cache of any kind)."""
-    tab = HeadlessClient(app.server)
-    assert wait_for(
-        lambda: (
-            (s := app.session(tab.client_id)) is not None
-            and s.controller.computed is not None
-            and s.controller.computed.diagnoses is not None
-        )
-    )
-    session = app.session(tab.client_id)
-    assert session is not None
+    tab, session = connect_tab(app)
     compute_afresh(session, monkeypatch)
     return tab, session
 

@@ -129,17 +129,25 @@ class Tab:
         return [n for n in self.notes if n[2].get("color") == "red"]
 
 
+def connect_tab(app: ViewerApp) -> tuple[HeadlessClient, ClientSession]:
+    """A new headless tab of ``app`` and its session, once its first identification
+    and its diagnosis are drawn."""
+    headless = HeadlessClient(app.server)
+
+    def built() -> ClientSession | None:
+        session = app.session(headless.client_id)
+        computed = None if session is None else session.controller.computed
+        return session if computed is not None and computed.diagnoses is not None else None
+
+    assert wait_for(built), "the tab's session was not built"
+    session = built()
+    assert session is not None
+    return headless, session
+
+
 def open_tab(app: ViewerApp) -> Tab:
     """A new tab of ``app``, once its first identification is drawn."""
-    headless = HeadlessClient(app.server)
-    assert wait_for(
-        lambda: (
-            (s := app.session(headless.client_id)) is not None
-            and s.controller.computed is not None
-            and s.controller.computed.diagnoses is not None
-        )
-    ), "the tab's session was not built"
-    session = app.session(headless.client_id)
+    headless, session = connect_tab(app)
     tab = Tab(headless, session)
     client = session.client
     client.add_notification = lambda title, body, **kw: tab.notes.append((title, body, kw))  # type: ignore[method-assign]
