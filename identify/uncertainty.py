@@ -174,12 +174,12 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
 
 
 def _second_order_flags(
-    solution: Solution, widened: tuple[str, ...], std: np.ndarray, names: list[str]
+    second_order: tuple[str, ...], std: np.ndarray, names: list[str]
 ) -> list[str]:
     """The directions the recording pose shows only at second order (see
     identify.refine.exact_curvature and likelihood_curvature), by their leading parameter."""
     out = []
-    for name in dict.fromkeys((*solution.weak, *widened)):
+    for name in second_order:
         s = float(std[names.index(name)])
         size = (
             f"{math.degrees(s):.3f} deg" if name.startswith(ANGLE_PREFIXES) else f"{s * 1e3:.3f} mm"
@@ -252,6 +252,8 @@ def uncertainty(
         if fk
         else (math.nan, math.nan)
     )
+    # Led by the solver's Newton directions or widened by their profile likelihood.
+    second_order = tuple(dict.fromkeys((*solution.weak, *widened)))
     return Uncertainty(
         noise=est,
         noise_joint=noise_joint,
@@ -261,12 +263,10 @@ def uncertainty(
         covariance=cov,
         correlation=corr,
         condition_number=cond,
-        flags=tuple(
-            _flags(names, std, free, corr) + _second_order_flags(solution, widened, std, names)
-        ),
+        flags=tuple(_flags(names, std, free, corr) + _second_order_flags(second_order, std, names)),
         fk_rms=fk_rms,
         fk_p95=fk_p95,
-        second_order=tuple(dict.fromkeys((*solution.weak, *widened))),
+        second_order=second_order,
     )
 
 
