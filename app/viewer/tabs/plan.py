@@ -4,14 +4,16 @@ For the robot loaded, two uPlot charts of the tracked point's predicted FK error
 and 95th percentile, mm): against the sweep length, as a percentage of the current
 protocol's sweeps (every joint's sweep scaled about its middle: a percentage reads
 the same for every joint, revolute or prismatic, where degrees would not), and
-against the samples per joint (log-log, where 1/sqrt(N) is a straight line). The
+against the samples per joint (log x axis; y linear from 0 on both, to read off). The
 current protocol's point is marked on both; below, its predicted error and which
 joint's sweep to lengthen first.
 
 Nothing is computed until **Predict** is pressed for a source (a curve takes ~1 s
 for six joints, more with many samples); after that, edits recompute on
 :class:`~app.viewer.plan_plot.PlanWorker`'s thread and the controller redraws when
-it is done. The noise only scales the curves: changing it redraws at once.
+it is done. The noise only scales the curves: changing it redraws at once, except
+where the protocol shows a parameter only at second order (its std grows as
+sqrt(noise)): those curves are computed again at the tracker's noise.
 Callbacks only record the request here (under the tab's state lock); the controller
 calls :meth:`PlanTab.update` inside ``client.atomic()``.
 """
