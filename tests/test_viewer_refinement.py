@@ -14,7 +14,7 @@ import pytest
 from viewer_clients import Tab, plain
 
 from dhscope.app.viewer.residual_plots import MAX_OVERSHOOT, residual_axis
-from dhscope.app.viewer.uncertainty_layer import cone_factor
+from dhscope.app.viewer.uncertainty_layer import MAX_HALF_ANGLE, cone_factor
 from dhscope.identify.uncertainty import axis_direction_std
 
 CELL = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+)")
@@ -89,6 +89,27 @@ def test_uncertainty_cones_toggle_off_by_default_and_drawn_when_on(tab: Tab) -> 
     assert f"2: {math.degrees(2 * std[1]):.2g}°" in legend
     box.value = False
     assert not cones.visible
+
+
+def test_the_cone_factor_typed_in_the_view_tab_is_drawn_and_stated(tab: Tab) -> None:
+    field = tab.panels.layers.cone_factor
+    assert field.visible and field.value == 0.0  # 0: from the data
+    tab.panels.layers.checkboxes["uncertainty"].value = True
+    cones = tab.controller.layers["uncertainty"]
+    ref = tab.controller.computed.ident.refinement
+    types = tab.controller.computed.ident.table.joint_types
+    std = axis_direction_std(ref.solution, types, ref.uncertainty.noise)
+    assert cones.spec.factor == cone_factor(std)
+    field.value = 300.0
+    assert cones.spec.factor == 300.0 and "2σ × 300 " in cones.handles["legend"].text
+    np.testing.assert_allclose(
+        cones.spec.half_angles, np.minimum(2 * std * 300.0, MAX_HALF_ANGLE), rtol=1e-12
+    )
+    field.value = -5.0  # refused in one line, the cones stay as they were
+    assert any("Cone factor" in note[1] or "Cone factor" in note[0] for note in tab.errors())
+    assert cones.spec.factor == 300.0
+    field.value = 0.0
+    assert cones.spec.factor == cone_factor(std)
 
 
 def test_residual_plot_per_joint_matches_the_refinement(tab: Tab) -> None:

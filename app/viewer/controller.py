@@ -567,6 +567,7 @@ class Controller:
         with self._client.atomic():
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
+            self.layers["uncertainty"].factor = view.cone_factor  # type: ignore[attr-defined]
             self.layers.update(ident, q)
             self.layers.set_visibility(self._shown_layers(view))
             self.urdf_model.update(q)

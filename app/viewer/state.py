@@ -194,6 +194,9 @@ class ViewState:
     side_by_side: bool = False
     """The standard and the modified frames are drawn together (:mod:`app.viewer.forms_layer`;
     not while stepping: the construction draws its own frames)."""
+    cone_factor: float | None = None
+    """Exaggeration of the axis uncertainty cones (half-angle = 2 sigma x this); None:
+    adaptive (:func:`app.viewer.uncertainty_layer.cone_factor`)."""
 
 
 @dataclass

@@ -14,6 +14,8 @@ from dhscope.app.viewer.layers import LAYER_PRESETS, preset_layers
 from dhscope.app.viewer.state import LAYER_KEYS
 from dhscope.app.viewer.tabs.base import Wiring
 from dhscope.app.viewer.typed import MM_PER_M
+from dhscope.app.viewer.uncertainty_layer import MAX_FACTOR as MAX_CONE_FACTOR
+from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown
 
 SLIDER_STEP_DEG = 0.5
@@ -99,11 +101,30 @@ class LayersTab:
                 hint="Draw the nominal chain and the URDF model beside the identified "
                 "chain instead of over it.",
             )
+            self.cone_factor = gui.add_number(
+                "Cone factor (0: auto)",
+                0.0,
+                min=0.0,
+                step=1.0,
+                hint="Uncertainty cones: half-angle = 2σ × this; 0: chosen from the data "
+                "(the median axis's cone a few degrees wide).",
+            )
 
         @w.wire(self.beside.on_update)
         def _(event: Any) -> None:
             on = bool(event.target.value)
             w.edit(lambda s: setattr(s.view, "beside", on))
+
+        @w.wire(self.cone_factor.on_update)
+        def _(event: Any) -> None:
+            value = float(event.target.value)
+            if not (math.isfinite(value) and 0.0 <= value <= MAX_CONE_FACTOR):
+                raise InputError(
+                    f"must be 0 (from the data) or a factor up to {MAX_CONE_FACTOR:g}, "
+                    f"not {value:g}",
+                    "Cone factor (0: auto)",
+                )
+            w.edit(lambda s: setattr(s.view, "cone_factor", value or None))
 
         self.joint_folder = gui.add_folder("Joint values")
         with self.joint_folder:
@@ -132,6 +153,7 @@ class LayersTab:
         for key, box in self.checkboxes.items():
             self._w.set(box, layers.get(key, True))
             box.visible = key in available
+        self.cone_factor.visible = "uncertainty" in available  # only with a refinement
 
     def show_readout(self, legend: str, readout: str) -> None:
         """The colour legend and the end-effector readout (pose, distance to the nominal)."""
