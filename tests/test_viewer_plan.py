@@ -309,4 +309,6 @@ def test_the_tab_plans_a_second_order_protocol_at_the_trackers_noise(tab: Tab) -
     assert rms[int(np.flatnonzero(x == 100.0)[0])] == pytest.approx(
         direct.uncertainty.fk_rms * 1e3, rel=SAME
     )
-    assert f"{direct.uncertainty.fk_rms * 1e3:.4f} mm" in plain(panel.advice.content)
+    advice = plain(panel.advice.content)
+    assert f"{direct.uncertainty.fk_rms * 1e3:.4f} mm" in advice
+    assert "point.y: seen only at second order" in advice and "bent pose" in advice

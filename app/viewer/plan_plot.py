@@ -386,6 +386,13 @@ def advice_markdown(curves: PlanCurves, noise_mm: float) -> str:
             f"Above {curves.extrapolated_above} samples per joint the error is extrapolated "
             "as 1/√N (the simulated points follow that law)."
         )
+    if curves.second_order:
+        lines.append(
+            f"⚠ {escape_markdown(', '.join(curves.second_order))}: seen only at second "
+            "order from this recording pose (the tracked point in line with parallel "
+            "axes), so the error grows as √noise, not as the noise, and is not Gaussian. "
+            "Record from a bent pose to determine it."
+        )
     barely = barely_determined(curves, noise_mm)
     if barely:
         more = f" (and {len(barely) - MAX_FLAGS} more)" if len(barely) > MAX_FLAGS else ""
