@@ -25,7 +25,7 @@ _EXPORTS: dict[str, str] = {
     "DHRow": "dhscope.identify.dh",
     "DHTable": "dhscope.identify.dh",
     "InputError": "dhscope.identify.errors",
-    "Identification": "dhscope.identify.pipeline",
+    "Identification": "dhscope.identify.identification",
     "identify": "dhscope.identify.pipeline",
     "identify_axes": "dhscope.identify.pipeline",
     "identify_recording": "dhscope.identify.api",
@@ -70,8 +70,9 @@ if TYPE_CHECKING:
     from dhscope.identify.conventions import PAPER, RECOMMENDED, Conventions, resolve_conventions
     from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import InputError
+    from dhscope.identify.identification import Identification
     from dhscope.identify.kinematics import end_pose, frame_poses
-    from dhscope.identify.pipeline import Identification, identify, identify_axes
+    from dhscope.identify.pipeline import identify, identify_axes
     from dhscope.identify.readers import read_recording
     from dhscope.identify.recording import Recording
     from dhscope.identify.report import format_text, to_document

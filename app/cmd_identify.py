@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from dhscope.identify.dh import DHTable
-    from dhscope.identify.pipeline import Identification
+    from dhscope.identify.identification import Identification
     from dhscope.identify.recording import Recording
     from dhscope.identify.robots import RobotModel
 

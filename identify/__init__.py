@@ -65,8 +65,8 @@ _EXPORTS: dict[str, str] = {
     "modified_end_pose": "modified",
     "modified_to_standard": "modified",
     "standard_to_modified": "modified",
-    "Identification": "pipeline",
-    "NominalComparison": "pipeline",
+    "Identification": "identification",
+    "NominalComparison": "identification",
     "fit_axes": "pipeline",
     "identify": "pipeline",
     "identify_axes": "pipeline",
@@ -99,6 +99,7 @@ if TYPE_CHECKING:
     from dhscope.identify.forms import KinematicForms, kinematic_forms
     from dhscope.identify.frames import FrameStep, build_frames
     from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
+    from dhscope.identify.identification import Identification, NominalComparison
     from dhscope.identify.kinematics import end_pose, frame_poses
     from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
     from dhscope.identify.modified import (
@@ -109,13 +110,7 @@ if TYPE_CHECKING:
         modified_to_standard,
         standard_to_modified,
     )
-    from dhscope.identify.pipeline import (
-        Identification,
-        NominalComparison,
-        fit_axes,
-        identify,
-        identify_axes,
-    )
+    from dhscope.identify.pipeline import fit_axes, identify, identify_axes
     from dhscope.identify.poe import PoeModel, poe_end_pose, poe_from_table
     from dhscope.identify.recording import JointMeta, JointRecording, Recording
     from dhscope.identify.segment import (

@@ -34,8 +34,8 @@ import yaml
 
 from dhscope.identify.dh import DHTable
 from dhscope.identify.forms import ModifiedComparison
+from dhscope.identify.identification import NominalComparison
 from dhscope.identify.modified import ModifiedTable, modified_matrices
-from dhscope.identify.pipeline import NominalComparison
 
 AnyTable = DHTable | ModifiedTable
 """A DH table in either convention."""

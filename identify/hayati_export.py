@@ -38,7 +38,7 @@ from dhscope.identify.export import (
 )
 from dhscope.identify.export import _fixed as fixed
 from dhscope.identify.hayati import HayatiChain, HayatiRow
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 HayatiSource = Literal["refined", "geometric"]

@@ -11,7 +11,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,10 +26,10 @@ from dhscope.identify.frames import (
     FrameStep,
     build_frames,
 )
+from dhscope.identify.identification import Identification, NominalComparison
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
-from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.refinement import Refinement, refine_chain
+from dhscope.identify.refinement import refine_chain
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples
@@ -95,54 +95,6 @@ FK_SAMPLES = 1000
 
 FK_SEED = 0
 """Seed for those configurations, so that reports are reproducible."""
-
-
-@dataclass(frozen=True)
-class NominalComparison:
-    """The identified table against a nominal one."""
-
-    nominal: DHTable
-    """The nominal table."""
-    difference: np.ndarray
-    """(n, 4) identified - nominal: a, alpha, d, theta (m, rad; angles wrapped)."""
-    fk_rms: float
-    """RMS distance of frame n's origin over random configurations (m)."""
-    fk_max: float
-    """Largest such distance (m)."""
-    samples: int
-    """Configurations compared."""
-
-
-@dataclass(frozen=True)
-class Identification:
-    """Everything the identification found, for reports and the viewer."""
-
-    axes: tuple[JointAxis, ...]
-    """Joint axes 1..n."""
-    fits: tuple[AxisFit, ...] | None
-    """The fits behind the axes (None for exact axes, e.g. from a URDF)."""
-    frames: tuple[FrameStep, ...]
-    """Frames 0..n at the recording pose, with how each was placed."""
-    table: DHTable
-    """The DH table, in the robot's joint coordinates; ``base`` = frame 0."""
-    conventions: Conventions
-    """The conventions used."""
-    home: np.ndarray
-    """Joint values at the recording pose (rad, m)."""
-    warnings: tuple[str, ...] = ()
-    """Things a user should look at."""
-    comparison: NominalComparison | None = None
-    """Against the nominal, when one was given."""
-    notes: tuple[str, ...] = field(default_factory=tuple)
-    """What the readers decided (units...)."""
-    refinement: Refinement | None = None
-    """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
-    ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
-
-    @property
-    def relations(self) -> tuple[LineRelation, ...]:
-        """Relations of pairs (1, 2) .. (n-1, n)."""
-        return tuple(f.relation for f in self.frames[1:-1] if f.relation is not None)
 
 
 def apply_tracked_offsets(

@@ -17,9 +17,9 @@ from dhscope.identify.conventions import TABLE_FORMS, TableForm
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.forms import kinematic_forms, modified_comparison
 from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
-from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
 from dhscope.identify.refinement import Refinement, home_point
 

@@ -30,7 +30,7 @@ from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
 from dhscope.app.viewer.stepper import FrameStepper, NormalShift
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 RELAYOUT_SECONDS = 0.1
 """Labels are laid out again at most this often while the user orbits (and once more

@@ -29,7 +29,7 @@ from dhscope.app.viewer.layers import (
     rotation_wxyz,
 )
 from dhscope.identify.fits import JointAxis
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 ZERO_MOTION = 1e-7
 """A motion smaller than this (m or rad) has nothing to show: Play skips it."""

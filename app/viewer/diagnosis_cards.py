@@ -18,7 +18,7 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import table_from_frames
 from dhscope.identify.diagnostics import PairDiagnosis
 from dhscope.identify.frames import build_frames
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 TOLERANCE_ABOVE = 1.05
 """"Treat as parallel" sets the tolerance this factor above the pair's own figure

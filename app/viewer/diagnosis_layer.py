@@ -15,8 +15,8 @@ import numpy as np
 import viser
 
 from dhscope.identify.diagnostics import PairDiagnosis
+from dhscope.identify.identification import Identification
 from dhscope.identify.numbers import fmt_length
-from dhscope.identify.pipeline import Identification
 
 STRICT_COLOR = (255, 140, 0)
 """Orange: unlike the frames (RGB), the joints (palette) and the normals (dark grey)."""

@@ -25,8 +25,8 @@ import viser
 from dhscope.app.viewer.labels import LabelSpec
 from dhscope.identify.dh import DHTable
 from dhscope.identify.fits import AxisFit
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import frame_poses
-from dhscope.identify.pipeline import Identification
 
 RGB = tuple[int, int, int]
 """A colour, 0-255 per channel."""

@@ -46,6 +46,7 @@ from dhscope.app.viewer.stepper import (
     motion_text,
     widest_motion_text,
 )
+from dhscope.identify.identification import Identification
 from dhscope.identify.modified import (
     CRAIG_MOTIONS,
     ModifiedTable,
@@ -54,7 +55,6 @@ from dhscope.identify.modified import (
     standard_to_modified,
 )
 from dhscope.identify.numbers import fmt_angle, fmt_length
-from dhscope.identify.pipeline import Identification
 
 CRAIG_SYMBOLS: tuple[str, ...] = ("α", "a", "θ", "d")
 """How the four motions of :data:`~identify.modified.CRAIG_MOTIONS` are written."""

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dhscope.app.viewer.modified_stepper import ModifiedPlayer
 from dhscope.app.viewer.state import SessionState
 from dhscope.app.viewer.stepper import MOTION_SECONDS, STEP_HOLD_SECONDS, Player
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 PLAY_INTERVAL = 1 / 30
 """Seconds between animation frames while the stepper plays (30 fps)."""

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import end_pose, fk_deviation
 from dhscope.identify.numbers import fmt_angle, fmt_length
-from dhscope.identify.pipeline import Identification
 
 
 @dataclass(frozen=True)

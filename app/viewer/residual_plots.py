@@ -22,7 +22,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.layers import joint_color
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 from dhscope.identify.refine import residuals
 
 MM_PER_M = 1e3

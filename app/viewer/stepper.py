@@ -68,9 +68,9 @@ from dhscope.identify.conventions import choices
 from dhscope.identify.dh import DHRow, DHTable, row_between, table_from_frames
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
 from dhscope.identify.frames import build_frames
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import dh_matrices, fk_deviation
 from dhscope.identify.numbers import fmt_angle, fmt_length
-from dhscope.identify.pipeline import Identification
 
 PHASE_MAX = 4.0
 """Phase at which all four elementary motions are done."""

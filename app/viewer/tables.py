@@ -23,11 +23,11 @@ from dhscope.identify.forms import (
     kinematic_forms,
     modified_comparison,
 )
+from dhscope.identify.identification import Identification, NominalComparison
 from dhscope.identify.kinematics import fk_deviation
 from dhscope.identify.model_fit import model_rms
 from dhscope.identify.modified import DHConvention, modified_frame_poses
 from dhscope.identify.numbers import fmt_angle, fmt_length
-from dhscope.identify.pipeline import Identification, NominalComparison
 
 MM_PER_M = 1e3
 """Millimetres in a metre: lengths are shown in mm."""

@@ -27,7 +27,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.layers import Layer, joint_color
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 from dhscope.identify.uncertainty import axis_direction_std
 
 TARGET_HALF_ANGLE = math.radians(6.0)

@@ -12,7 +12,7 @@ import viser
 from dhscope.app.viewer.residual_plots import ResidualPlots
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 DH_SWITCH_LABELS: dict[DHConvention, str] = {"standard": "Standard", "modified": "Modified"}
 """The Standard / Modified switch's labels (Tables and Step tabs)."""

@@ -1,0 +1,70 @@
+"""What an identification is: :class:`Identification` and its :class:`NominalComparison`.
+
+The result type on its own, so that the modules that only read a result (reports,
+exports, every viewer layer) name it without importing the pipeline that computes it
+(:mod:`identify.pipeline`, which re-exports both for older imports).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dhscope.identify.conventions import Conventions
+from dhscope.identify.dh import DHTable
+from dhscope.identify.fits import AxisFit, JointAxis
+from dhscope.identify.frames import FrameStep
+from dhscope.identify.lines import LineRelation
+from dhscope.identify.refinement import Refinement
+
+
+@dataclass(frozen=True)
+class NominalComparison:
+    """The identified table against a nominal one."""
+
+    nominal: DHTable
+    """The nominal table."""
+    difference: np.ndarray
+    """(n, 4) identified - nominal: a, alpha, d, theta (m, rad; angles wrapped)."""
+    fk_rms: float
+    """RMS distance of frame n's origin over random configurations (m)."""
+    fk_max: float
+    """Largest such distance (m)."""
+    samples: int
+    """Configurations compared."""
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Everything the identification found, for reports and the viewer."""
+
+    axes: tuple[JointAxis, ...]
+    """Joint axes 1..n."""
+    fits: tuple[AxisFit, ...] | None
+    """The fits behind the axes (None for exact axes, e.g. from a URDF)."""
+    frames: tuple[FrameStep, ...]
+    """Frames 0..n at the recording pose, with how each was placed."""
+    table: DHTable
+    """The DH table, in the robot's joint coordinates; ``base`` = frame 0."""
+    conventions: Conventions
+    """The conventions used."""
+    home: np.ndarray
+    """Joint values at the recording pose (rad, m)."""
+    warnings: tuple[str, ...] = ()
+    """Things a user should look at."""
+    comparison: NominalComparison | None = None
+    """Against the nominal, when one was given."""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+    """What the readers decided (units...)."""
+    refinement: Refinement | None = None
+    """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
+    ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
+
+    @property
+    def relations(self) -> tuple[LineRelation, ...]:
+        """Relations of pairs (1, 2) .. (n-1, n)."""
+        return tuple(f.relation for f in self.frames[1:-1] if f.relation is not None)
+
+
+__all__ = ["Identification", "NominalComparison"]
