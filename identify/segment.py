@@ -9,8 +9,11 @@ point's motion alone:
    still level and the moving level of the take;
 2. which consecutive segments belong to one joint: their union lies on one circle
    (R) or one line (P) within the take's noise (measured in its still periods);
-3. the n sweeps, in joint order, each from the start of its first segment to the
-   end of its last, and refuses (naming what it found) when there are not n.
+3. the n sweeps, each from the start of its first segment to the end of its last,
+   given to the joints in the take order (the joint each sweep belongs to, in time
+   order; without one, sweep k is joint k), and refuses, naming what it found and the
+   likely cause, when there are not n or a sweep's curve is not its joint's (a line
+   where a revolute joint is expected, an arc where a prismatic one is).
 
 With a joint log (:func:`read_joint_log`: time-stamped joint values, e.g. a UR RTDE
 or ROS ``joint_states`` CSV) the sweeps come from the log instead: the joint whose
@@ -24,8 +27,10 @@ segments, which is what a timeline of the take draws (:func:`take_timeline`).
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from scipy.ndimage import median_filter
@@ -93,6 +98,16 @@ LOG_MOVING_FRACTION = 0.02
 ROS_NANOSECONDS = 1e6
 """Joint-log time steps larger than this are nanoseconds (ROS stamps), not seconds."""
 
+STRAIGHT_RESIDUAL_RATIO = 1.5
+"""A sweep within the take's tolerance of a line is straight (a prismatic joint's)
+unless a circle fits it this many times closer: on a line, the circle's extra freedom
+buys ~10-20 % under noise; on an arc whose sagitta is over the noise, the line's
+residual is several times the circle's."""
+
+ORDER_HINT = "give --take-order or --joint-log, or one file per joint"
+"""What settles a take whose sweeps do not fit the joints in time order, in the
+command line's words (front doors pass their own, :mod:`identify.inputs`)."""
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -128,16 +143,34 @@ class TakeSplit:
     """Per joint (in joint order): from its first segment's start to its last's end."""
     source: str = "split by motion"
     """``split by motion`` or ``joint log FILE``."""
+    order: tuple[int, ...] = ()
+    """The joint of each sweep, in time order (empty: joint order, 1..n)."""
+    order_given: bool = False
+    """The order was given (a take order) or read (a joint log); False: sweep k was
+    taken as joint k, the time order."""
+
+    @property
+    def time_order(self) -> tuple[int, ...]:
+        """The joint of each sweep, in time order."""
+        return self.order or tuple(range(1, len(self.sweeps) + 1))
 
     def notes(self) -> list[str]:
-        """One line per sweep: where it starts and ends."""
+        """One line per sweep: where it starts and ends; and how sweeps became joints."""
         spans = ", ".join(
             f"j{s.joint} {s.t_start:.2f}-{s.t_end:.2f} s ({s.end - s.start} samples)"
             for s in self.sweeps
         )
+        order = ",".join(str(j) for j in self.time_order)
+        if self.source.startswith("joint log"):
+            how = f"joints moved in the order {order} (from the joint log)"
+        elif self.order_given:
+            how = f"sweeps taken as joints {order}, in time order (the take order given)"
+        else:
+            how = "sweeps taken in time order (sweep k taken as joint k)"
         return [
             f"take {self.source}: {len(self.segments)} moving segments, "
-            f"{len(self.sweeps)} sweeps: {spans}"
+            f"{len(self.sweeps)} sweeps: {spans}",
+            f"take {self.source}: {how}",
         ]
 
 
@@ -240,12 +273,47 @@ def _same_curve(group: np.ndarray, segment: np.ndarray, joint_type: str, toleran
     return True
 
 
+def _check_order(order: Sequence[int], n: int, source: str) -> tuple[int, ...]:
+    """The take order as joints 1..n, each once (refused otherwise)."""
+    given = tuple(int(j) for j in order)
+    if sorted(given) != list(range(1, n + 1)):
+        shown = ",".join(str(j) for j in given)
+        raise RecordingError(
+            f"take order {shown} is not the joints 1..{n} each once (the joint each sweep "
+            "belongs to, in time order)",
+            source,
+        )
+    return given
+
+
+CurveKind = Literal["line", "arc", "either"]
+"""What a sweep's points trace: a line, an arc, or too little of either to tell."""
+
+
+def _curve_kind(points: np.ndarray, tolerance: float) -> CurveKind:
+    """Whether a sweep traces a line (a prismatic joint's) or an arc (a revolute one's)."""
+    sub = points[:: max(1, len(points) // 4000)]
+    line = _line_model(sub)
+    if line is None:
+        return "either"
+    off_line = float(np.median(_line_distances(sub, line)))
+    if off_line > tolerance:
+        return "arc"
+    circle = _circle_model(sub)
+    if circle is None:
+        return "line"
+    off_circle = float(np.median(_circle_distances(sub, circle)))
+    return "line" if off_line <= STRAIGHT_RESIDUAL_RATIO * off_circle else "either"
+
+
 def split_take(
     points: np.ndarray,
     times: np.ndarray | None,
     joint_types: str,
     *,
     source: str = "take",
+    order: Sequence[int] | None = None,
+    order_hint: str = ORDER_HINT,
 ) -> TakeSplit:
     """Split a continuous take into one sweep per joint, by its motion alone.
 
@@ -254,13 +322,22 @@ def split_take(
         times: (N,) times (s), or None (the sample index is used, said in seconds).
         joint_types: R/P per joint: the number of sweeps expected and each one's curve.
         source: The file, for messages.
+        order: The joint (1-based) each sweep belongs to, in time order; None: sweep k
+            is joint k.
+        order_hint: What settles the order, said after the likely cause in a refusal.
 
     Raises:
-        RecordingError: the take does not split into ``len(joint_types)`` sweeps.
+        RecordingError: the take does not split into ``len(joint_types)`` sweeps, or a
+            sweep's curve is not its joint's (a line for a revolute joint, an arc for
+            a prismatic one).
     """
     points = np.asarray(points, dtype=float)
     t, _ = _times(times, len(points))
     n = len(joint_types)
+    joints = _check_order(order, n, source) if order is not None else tuple(range(1, n + 1))
+    # The curve each sweep must follow, in time order.
+    expected = "".join(joint_types[j - 1] for j in joints)
+    cause = f"were the joints moved in another order? {order_hint}"
     runs, speed, threshold, noise = moving_segments(points, t)
     if not runs:
         raise RecordingError("the take has no moving segment: did the robot move?", source)
@@ -269,17 +346,12 @@ def split_take(
     for run in runs:
         if groups:
             # Beyond n groups the split has failed; keep grouping so the message counts sweeps.
-            joint_type = joint_types[min(len(groups), n) - 1]
+            joint_type = expected[min(len(groups), n) - 1]
             group = np.concatenate([points[a:b] for a, b in groups[-1]])
             if _same_curve(group, points[run[0] : run[1]], joint_type, tolerance):
                 groups[-1].append(run)
                 continue
         groups.append([run])
-    segments = tuple(
-        Segment(a, b, float(t[a]), float(t[b - 1]), j)
-        for j, group in enumerate(groups, start=1)
-        for a, b in group
-    )
     if len(groups) != n:
         found = "; ".join(
             f"{t[g[0][0]]:.2f}-{t[g[-1][1] - 1]:.2f} s"
@@ -288,14 +360,38 @@ def split_take(
         )
         raise RecordingError(
             f"the take splits into {len(groups)} sweeps, not the {n} joints expected "
-            f"({found}); give a joint log (--joint-log) or one file per joint",
+            f"({found}): {cause}",
             source,
         )
-    sweeps = tuple(
-        Segment(g[0][0], g[-1][1], float(t[g[0][0]]), float(t[g[-1][1] - 1]), j)
-        for j, g in enumerate(groups, start=1)
+    for k, (runs_of_sweep, joint) in enumerate(zip(groups, joints, strict=True), start=1):
+        swept = np.concatenate([points[a:b] for a, b in runs_of_sweep])
+        curve = _curve_kind(swept, tolerance)
+        if curve != "either" and (curve == "line") != (joint_types[joint - 1] == "P"):
+            what = "a straight line" if curve == "line" else "an arc"
+            kind = "revolute" if curve == "line" else "prismatic"
+            span = f"{t[runs_of_sweep[0][0]]:.2f}-{t[runs_of_sweep[-1][1] - 1]:.2f} s"
+            raise RecordingError(
+                f"sweep {k} of the take ({span}) is {what} where joint {joint} ({kind}) "
+                f"is expected: {cause}",
+                source,
+            )
+    segments = tuple(
+        Segment(a, b, float(t[a]), float(t[b - 1]), j)
+        for j, group in zip(joints, groups, strict=True)
+        for a, b in group
     )
-    return TakeSplit(t, speed, threshold, noise, segments, sweeps)
+    sweeps = tuple(
+        sorted(
+            (
+                Segment(g[0][0], g[-1][1], float(t[g[0][0]]), float(t[g[-1][1] - 1]), j)
+                for j, g in zip(joints, groups, strict=True)
+            ),
+            key=lambda s: s.joint,
+        )
+    )
+    return TakeSplit(
+        t, speed, threshold, noise, segments, sweeps, order=joints, order_given=order is not None
+    )
 
 
 @dataclass(frozen=True)
@@ -404,8 +500,17 @@ def split_by_joint_log(
                 log.source,
             )
         sweeps.append(Segment(a, b, float(t[a]), float(t[b - 1]), j + 1))
+    in_time = tuple(s.joint for s in sorted(sweeps, key=lambda s: s.t_start))
     split = TakeSplit(
-        t, speed, threshold, noise, tuple(sweeps), tuple(sweeps), f"joint log {log.source}"
+        t,
+        speed,
+        threshold,
+        noise,
+        tuple(sweeps),
+        tuple(sweeps),
+        f"joint log {log.source}",
+        order=in_time,
+        order_given=True,
     )
     return split, q
 
@@ -419,9 +524,23 @@ def is_take(recording: Recording, joint_types: str, joint_log: object = None) ->
 
 
 def split_recording(
-    recording: Recording, joint_types: str, joint_log: str | Path | None = None
+    recording: Recording,
+    joint_types: str,
+    joint_log: str | Path | None = None,
+    *,
+    order: Sequence[int] | None = None,
+    order_hint: str = ORDER_HINT,
 ) -> tuple[Recording, TakeSplit]:
-    """A one-file take -> one recording per joint (orientation and joint values kept)."""
+    """A one-file take -> one recording per joint (orientation and joint values kept).
+
+    Args:
+        recording: One file with sample times.
+        joint_types: R/P per joint.
+        joint_log: Time-stamped joint values: the sweeps (and their signs) from it.
+        order: Without a joint log: the joint each sweep belongs to, in time order
+            (:func:`split_take`).
+        order_hint: What settles the order, for a refusal.
+    """
     if recording.n_joints != 1:
         raise RecordingError(
             f"a continuous take is one file; {recording.n_joints} were given", "sources"
@@ -431,7 +550,15 @@ def split_recording(
         log = read_joint_log(joint_log, len(joint_types))
         split, q = split_by_joint_log(take.points, take.times, joint_types, log, take.source)
     else:
-        split, q = split_take(take.points, take.times, joint_types, source=take.source), None
+        split = split_take(
+            take.points,
+            take.times,
+            joint_types,
+            source=take.source,
+            order=order,
+            order_hint=order_hint,
+        )
+        q = None
     return _cut(recording, split, q), split
 
 

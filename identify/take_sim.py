@@ -52,7 +52,8 @@ class SimulatedTake:
     moving_joint: np.ndarray
     """(N,) 1-based joint moving at each sample, 0 when still."""
     spans: tuple[tuple[float, float], ...]
-    """Per joint, true (t_start, t_end) of its motion (s)."""
+    """Per joint (in joint order, whatever order they moved in), true (t_start, t_end)
+    of its motion (s)."""
 
 
 def _leg(a: float, b: float, seconds: float, rate: float) -> np.ndarray:
@@ -72,6 +73,7 @@ def simulate_take(
     rate: float = TAKE_RATE,
     out_and_back: bool = True,
     sweeps: Sequence[tuple[float, float]] | None = None,
+    order: Sequence[int] | None = None,
     seed: int = 0,
 ) -> SimulatedTake:
     """Simulate a continuous take of a robot's protocol (its home, start, end).
@@ -88,13 +90,14 @@ def simulate_take(
         out_and_back: home -> start -> end -> home (True) or start -> end (False,
             the joint jumps to start during the pause before).
         sweeps: Per joint (start, end) replacing the robot's protocol (rad, m).
+        order: The joints (1-based) in the order they are moved; default 1..n.
         seed: Seed of every random draw.
     """
     rng = np.random.default_rng(seed)
     home = np.asarray(robot.home, dtype=float)
     pieces: list[np.ndarray] = []
     moving: list[np.ndarray] = []
-    spans = []
+    spans: dict[int, tuple[float, float]] = {}
     t_now = 0.0
 
     def still(q: np.ndarray, seconds: float) -> None:
@@ -114,7 +117,9 @@ def simulate_take(
         t_now += len(values) / rate
         return q[-1]
 
-    for j, joint in enumerate(robot.joints):
+    moved = range(len(robot.joints)) if order is None else [k - 1 for k in order]
+    for j in moved:
+        joint = robot.joints[j]
         start, end = (joint.start, joint.end) if sweeps is None else sweeps[j]
         sweep = abs(end - start)
         if out_and_back:
@@ -134,7 +139,7 @@ def simulate_take(
             still(base, PAUSE_SECONDS)
             t0 = t_now
             move(j, home, start, end, LEG_SECONDS)
-        spans.append((t0, t_now))
+        spans[j] = (t0, t_now)
     still(home if out_and_back else pieces[-1][-1], PAUSE_SECONDS)
 
     q = np.concatenate(pieces)
@@ -163,7 +168,7 @@ def simulate_take(
         quaternions=rotation.as_quat(),
         q=q,
         moving_joint=np.concatenate(moving),
-        spans=tuple(spans),
+        spans=tuple(spans[j] for j in sorted(spans)),
     )
 
 
