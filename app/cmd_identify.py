@@ -23,7 +23,7 @@ from dhscope.app.options import (
     conventions_from_args,
     number,
     parse_home,
-    parse_joint_types,
+    parse_take_order,
     parse_tracked_offsets,
 )
 from dhscope.identify.conventions import (
@@ -36,11 +36,8 @@ from dhscope.identify.conventions import (
 from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:
-    import numpy as np
-
-    from dhscope.identify.dh import DHTable
     from dhscope.identify.identification import Identification
-    from dhscope.identify.recording import Recording
+    from dhscope.identify.inputs import InputNames, SettledInputs
     from dhscope.identify.robots import RobotModel
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown", "latex"]
@@ -215,6 +212,19 @@ def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by",
     )
+    group.add_argument(
+        "--take-order",
+        type=parse_take_order,
+        metavar="J,J,...",
+        help="one continuous take: the joint each sweep belongs to, in time order, e.g. "
+        "6,5,4,3,2,1 (default: sweep k is joint k)",
+    )
+    group.add_argument(
+        "--accept-unsigned-axes",
+        action="store_true",
+        help="keep the guessed sign of axes nothing settles (out-and-back sweeps without a "
+        "joint log or nominal); the output then warns at the top",
+    )
 
 
 def add_refinement_arguments(p: argparse.ArgumentParser) -> None:
@@ -261,56 +271,42 @@ def _load_robot(name: str) -> RobotModel:
     return load_robot(name)
 
 
-def prepare(
-    args: argparse.Namespace,
-) -> tuple[Recording, str, np.ndarray | None, DHTable | None, dict]:
-    """Read the recording and settle joint types, home (None: not given), nominal, offsets."""
-    import numpy as np
+def command_line_names() -> InputNames:
+    """The options as ``dhscope identify`` spells them, for the library's refusals."""
+    from dhscope.identify.inputs import InputNames
 
+    return InputNames(
+        joint_types="--joint-types",
+        home="--home",
+        tracked_offsets="--tracked-offset",
+        take_order="--take-order",
+        joint_log="--joint-log",
+        robot="--robot",
+        nominal="--nominal",
+        accept_unsigned_axes="--accept-unsigned-axes",
+    )
+
+
+def prepare(args: argparse.Namespace) -> SettledInputs:
+    """Read the recording and settle everything else by the library's one rule
+    (:func:`identify.inputs.settle_inputs`); the options only change their spelling."""
+    from dhscope.identify.inputs import StatedInputs, settle_inputs
     from dhscope.identify.readers import read_recording
 
     recording = read_recording(args.sources, units=args.units, marker=args.marker)
-    robot = _load_robot(args.robot) if args.robot else None
-    nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
-
-    # Where the joint types come from, to name it when they do not fit the recording.
-    if args.joint_types:
-        joint_types, origin = parse_joint_types(args.joint_types), "--joint-types"
-    elif recording.meta:
-        joint_types, origin = "".join(m.type for m in recording.meta), "recording.yaml"
-    elif robot is not None:
-        joint_types, origin = robot.joint_types, f"--robot {args.robot}"
-    else:
-        joint_types, origin = "R" * recording.n_joints, "--joint-types"
-    if args.joint_log is not None or (recording.n_joints == 1 and len(joint_types) > 1):
-        from dhscope.identify.segment import is_take, split_recording
-
-        if args.joint_log is not None or is_take(recording, joint_types):
-            recording, _ = split_recording(recording, joint_types, args.joint_log)
-    if len(joint_types) != recording.n_joints:
-        raise InputError(
-            f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
-            origin,
-        )
-    if nominal is not None and nominal.joint_types != joint_types:
-        raise InputError(
-            f"the nominal has joints {nominal.joint_types}, the recording {joint_types}",
-            f"--nominal {args.nominal}" if args.nominal else f"--robot {args.robot}",
-        )
-
-    if args.home:
-        home = parse_home(args.home, joint_types)
-    elif recording.meta:
-        home = np.array([m.home for m in recording.meta])
-    elif robot is not None:
-        home = np.asarray(robot.home, dtype=float)
-    else:
-        home = None  # the identification takes 0 and warns
-
-    offsets = parse_tracked_offsets(args.tracked_offset)
-    if not offsets:
-        offsets = dict(recording.tracked_offsets or (robot.tracked_offsets if robot else {}))
-    return recording, joint_types, home, nominal, offsets
+    home = args.home
+    stated = StatedInputs(
+        joint_types=args.joint_types,
+        # Degrees (R) and metres (P): the conversion needs the settled joint types.
+        home=None if home is None else (lambda types: parse_home(home, types)),
+        tracked_offsets=parse_tracked_offsets(args.tracked_offset) or None,
+        take_order=getattr(args, "take_order", None),
+        joint_log=args.joint_log,
+        robot=args.robot,
+        nominal=args.nominal,
+        accept_unsigned_axes=getattr(args, "accept_unsigned_axes", False),
+    )
+    return settle_inputs(recording, stated, command_line_names())
 
 
 def render(
@@ -403,6 +399,8 @@ def model_dh(args: argparse.Namespace) -> Identification:
             ("--units", args.units != "auto"),
             ("--marker", args.marker),
             ("--joint-log", args.joint_log),
+            ("--take-order", getattr(args, "take_order", None)),
+            ("--accept-unsigned-axes", getattr(args, "accept_unsigned_axes", False)),
         )
         if given
     ]
@@ -423,13 +421,11 @@ def identify_args(args: argparse.Namespace) -> Identification:
     """The identification the options ask for (a URDF's model DH, or a recording's)."""
     if is_urdf(args.sources):
         return model_dh(args)
-    from dhscope.identify.pipeline import identify
+    from dhscope.identify.inputs import identify_settled
 
-    recording, joint_types, home, nominal, offsets = prepare(args)
-    conv = conventions_from_args(args, has_nominal=nominal is not None)
-    return identify(
-        recording, joint_types, conv, home=home, nominal=nominal, tracked_offsets=offsets
-    )
+    settled = prepare(args)
+    conv = conventions_from_args(args, has_nominal=settled.nominal.value is not None)
+    return identify_settled(settled, conv)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -227,8 +227,18 @@ def parse_tracked_offsets(
 
 
 def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
-    """Joint types as typed: ``RRPR`` (spaces and commas ignored)."""
-    jt = text.strip().upper().replace(" ", "").replace(",", "")
-    if not jt or set(jt) - {"R", "P"}:
-        raise InputError(f"joint types are letters R and P (e.g. RRPR), got {text!r}", option)
-    return jt
+    """Joint types as typed: ``RRPR`` (spaces and commas ignored); the library's rule."""
+    from dhscope.identify.inputs import parse_joint_types as library_rule
+
+    return library_rule(text, option)
+
+
+def parse_take_order(text: str) -> tuple[int, ...]:
+    """``--take-order 6,5,4,3,2,1``: joint numbers (1-based) separated by commas or
+    spaces; whether they are the joints each once is the library's to say."""
+    items = text.replace(",", " ").split()
+    if not items or not all(item.isdigit() for item in items):
+        raise argparse.ArgumentTypeError(
+            f"must be joint numbers separated by commas (e.g. 6,5,4,3,2,1), got {text!r}"
+        )
+    return tuple(int(item) for item in items)

@@ -1,10 +1,10 @@
 """One call from a recording to its identification: :func:`identify_recording`.
 
-The library's front door (re-exported as ``dhscope.identify_recording``). It settles
-what the command line settles from its flags, in the same order: joint types, the
-recording pose, tracked offsets and the nominal come from the arguments, else from the
-recording's ``recording.yaml``, else from the bundled robot, else the defaults (all
-revolute, zero pose, no offsets). SI units throughout (m, rad), as the library.
+The library's front door (re-exported as ``dhscope.identify_recording``). It takes what
+``dhscope identify`` takes, and settles it by the same rule (:func:`identify.inputs.settle_inputs`:
+the argument, else the recording's ``recording.yaml``, else the robot, else the default),
+so the same input gives the same table and the same refusal, in the same words with
+this function's argument names. SI units throughout (m, rad), as the library.
 """
 
 from __future__ import annotations
@@ -17,12 +17,26 @@ import numpy as np
 from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.pipeline import Identification, identify
+from dhscope.identify.identification import Identification
+from dhscope.identify.inputs import InputNames, StatedInputs, identify_settled, settle_inputs
 from dhscope.identify.readers import UnitsOption, read_recording
 from dhscope.identify.recording import Recording
 
 SourceArg = str | Path | Sequence[str | Path] | Recording
-"""A folder, a ``recording.yaml``, point files in joint order, or a :class:`Recording`."""
+"""A folder, a ``recording.yaml``, point files in joint order (or one continuous take),
+or a :class:`Recording`."""
+
+API_NAMES = InputNames(
+    joint_types="joint_types",
+    home="home",
+    tracked_offsets="tracked_offsets",
+    take_order="take_order",
+    joint_log="joint_log",
+    robot="robot",
+    nominal="nominal",
+    accept_unsigned_axes="accept_unsigned_axes=True",
+)
+"""This function's argument names, as its refusals say them."""
 
 
 def identify_recording(
@@ -35,12 +49,17 @@ def identify_recording(
     nominal: DHTable | str | Path | None = None,
     tracked_offsets: Mapping[int, Sequence[float] | np.ndarray] | None = None,
     units: UnitsOption = "auto",
+    marker: str | None = None,
+    take_order: Sequence[int] | None = None,
+    joint_log: str | Path | None = None,
+    accept_unsigned_axes: bool = False,
 ) -> Identification:
     """Identify the DH table of a recording, as ``dhscope identify`` does.
 
     Args:
         source: A folder of recordings (``j1.csv..jN.csv``), a ``recording.yaml``, point
-            files in joint order, or a :class:`Recording` already in memory.
+            files in joint order, one continuous take (a tracker file with times: it is
+            cut into one sweep per joint), or a :class:`Recording` already in memory.
         joint_types: ``R``/``P`` per joint (default: the recording's, the robot's, all R).
         robot: A bundled robot name or robot YAML: joint types, initial positions,
             tracked offsets and the nominal table where not given here.
@@ -53,6 +72,13 @@ def identify_recording(
         tracked_offsets: Per joint (1-based), the offset (m, base frame) of the tracked
             point to subtract from that joint's points.
         units: Unit of the point files: ``auto`` (decided from the magnitudes), m, mm.
+        marker: Tracker files: the marker or rigid body tracked (when several move).
+        take_order: A continuous take: the joint (1-based) each sweep belongs to, in
+            time order, e.g. ``(6, 5, 4, 3, 2, 1)``; default: sweep k is joint k.
+        joint_log: A continuous take: time-stamped joint values (UR RTDE, ROS
+            ``joint_states`` CSV) that split it and sign its axes.
+        accept_unsigned_axes: Keep the guessed sign of axes that nothing settles (an
+            out-and-back take without a joint log or nominal); the result then warns.
 
     Returns:
         The identification: ``table`` (the DH table), ``frames``, ``axes``, ``fits``,
@@ -61,57 +87,30 @@ def identify_recording(
     Raises:
         InputError: Bad input, said in one line naming the source and the problem.
     """
-    from dhscope.identify.robots import load_robot
-
     if isinstance(source, Recording):
         recording = source
     else:
         sources = [source] if isinstance(source, str | Path) else list(source)
-        recording = read_recording(sources, units=units)
-    model = load_robot(robot) if robot is not None else None
-    if isinstance(nominal, str | Path):
-        nominal = load_robot(nominal).dh
-    elif nominal is None and model is not None:
-        nominal = model.dh
-
-    if joint_types is not None:
-        types = joint_types.strip().upper()
-    elif recording.meta:
-        types = "".join(m.type for m in recording.meta)
-    elif model is not None:
-        types = model.joint_types
-    else:
-        types = "R" * recording.n_joints
-    if len(types) != recording.n_joints or set(types) - {"R", "P"}:
-        raise InputError(
-            f"joint types {types!r} do not fit {recording.n_joints} recordings (R or P each)",
-            "joint_types",
-        )
-
-    if home is not None:
-        pose: np.ndarray | None = np.asarray(home, dtype=float)
-        if pose.shape != (len(types),):
-            raise InputError(f"{pose.size} values for {len(types)} joints", "home")
-    elif recording.meta:
-        pose = np.array([m.home for m in recording.meta])
-    elif model is not None:
-        pose = np.asarray(model.home, dtype=float)
-    else:
-        pose = None  # the identification takes zeros and warns, as the CLI does
-
-    if tracked_offsets is not None:
-        offsets = {int(j): np.asarray(v, dtype=float) for j, v in tracked_offsets.items()}
-    else:
-        offsets = dict(recording.tracked_offsets or (model.tracked_offsets if model else {}))
-
+        recording = read_recording(sources, units=units, marker=marker)
+    stated = StatedInputs(
+        joint_types=joint_types,
+        home=home,
+        tracked_offsets=tracked_offsets,
+        take_order=take_order,
+        joint_log=joint_log,
+        robot=robot,
+        nominal=nominal,
+        accept_unsigned_axes=accept_unsigned_axes,
+    )
+    settled = settle_inputs(recording, stated, API_NAMES)
     if isinstance(conventions, Conventions):
         conv = conventions
     else:
         try:
-            conv = resolve_conventions(conventions, has_nominal=nominal is not None)
+            conv = resolve_conventions(conventions, has_nominal=settled.nominal.value is not None)
         except ValueError as exc:
             raise InputError(str(exc), "conventions") from None
-    return identify(recording, types, conv, home=pose, nominal=nominal, tracked_offsets=offsets)
+    return identify_settled(settled, conv)
 
 
-__all__ = ["SourceArg", "identify_recording"]
+__all__ = ["API_NAMES", "SourceArg", "identify_recording"]

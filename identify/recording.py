@@ -74,6 +74,9 @@ class Recording:
     tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
     """Joint (1-based) -> offset (m, base frame) of the tracked point from that
     joint's axis, to subtract before fitting (``recording.yaml``'s ``tracked_offsets``)."""
+    take_order: tuple[int, ...] | None = None
+    """A continuous take's joint of each sweep, in time order (``recording.yaml``'s
+    ``take_order``); None: not said."""
     notes: tuple[str, ...] = field(default_factory=tuple)
     """Things the reader noticed (repeated leading samples, kept; files ignored...)."""
 
