@@ -186,6 +186,13 @@ def parse_joint_types(text: str, option: str) -> str:
     return types
 
 
+def _robots_with(n: int) -> list[str]:
+    """Bundled robots of ``n`` joints (named when another robot's count does not fit)."""
+    from dhscope.identify.robots import bundled_robot_names
+
+    return [name for name in bundled_robot_names() if load_robot(name).n == n]
+
+
 def _robot(robot: RobotModel | str | Path | None) -> RobotModel | None:
     if robot is None or isinstance(robot, RobotModel):
         return robot
@@ -316,9 +323,10 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
     if n_types != n:
         problem = f"{n_types} joint types ({types.value}) for {n} recordings"
         if types.source == "robot" and robot is not None:
-            problem += (
-                f": {robot.name}'s protocol has one recording per joint; record every "
-                f"joint, or identify without {names.robot}"
+            problem = (
+                f"{n} recordings, but {robot.name} has {robot.n} joints ({types.value}): its "
+                f"protocol and nominal do not apply; record every joint, or pick a robot "
+                f"with {n} joints ({', '.join(_robots_with(n)) or 'none bundled'}) or none"
             )
         raise InputError(problem, types_from)
     nominal, nominal_from = _nominal(stated, robot, names)
@@ -397,20 +405,17 @@ def _settle_offsets(
     return Settled({}, "default")
 
 
-def fit_settled(
-    settled: SettledInputs, conv: Conventions
+def settle_signs(
+    settled: SettledInputs, fits: Sequence[AxisFit]
 ) -> tuple[tuple[AxisFit, ...], tuple[str, ...]]:
-    """The axis fits of a settled recording, every sign settled or refused.
+    """The fits with every axis sign settled (by the nominal or URDF) or refused.
 
     Returns:
         The fits, and the top-level warnings (guessed signs accepted).
 
     Raises:
-        InputError: A fit that fails, or signs nothing settles (and not accepted).
+        InputError: Signs nothing settles, and not accepted.
     """
-    fits = fit_axes(
-        settled.recording, settled.joint_types.value, conv, settled.tracked_offsets.value
-    )
     return settle_axis_signs(
         fits,
         settled.reference_axes(),
@@ -418,6 +423,21 @@ def fit_settled(
         names=settled.names.signs,
         sources=[j.source for j in settled.recording.joints],
     )
+
+
+def fit_settled(
+    settled: SettledInputs, conv: Conventions
+) -> tuple[tuple[AxisFit, ...], tuple[str, ...]]:
+    """The axis fits of a settled recording, every sign settled or refused
+    (:func:`settle_signs`).
+
+    Raises:
+        InputError: A fit that fails, or signs nothing settles (and not accepted).
+    """
+    fits = fit_axes(
+        settled.recording, settled.joint_types.value, conv, settled.tracked_offsets.value
+    )
+    return settle_signs(settled, fits)
 
 
 def identify_settled(
@@ -460,4 +480,5 @@ __all__ = [
     "identify_settled",
     "parse_joint_types",
     "settle_inputs",
+    "settle_signs",
 ]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dhscope.app.viewer.diagnosis_cards import PairCard
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
@@ -29,6 +29,7 @@ from dhscope.identify.conventions import Conventions
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, PairDiagnosis, fmt_deg
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import table_markdown
+from dhscope.identify.inputs import settle_signs
 from dhscope.identify.pipeline import Identification, fit_axes, identify
 from dhscope.identify.urdf import model_identification
 
@@ -167,7 +168,9 @@ class Computer:
         key = conv.fit_key()
         fits = loaded.fits_cache.get(key)
         if fits is None:
-            fits = fit_axes(loaded.recording, loaded.joint_types, conv, loaded.tracked_offsets)
+            fitted = fit_axes(loaded.recording, loaded.joint_types, conv, loaded.tracked_offsets)
+            # Signs the positions cannot settle are settled here (nominal, URDF) or refused.
+            fits = settle_signs(loaded.settled, fitted)
             loaded.fits_cache[key] = fits
         nominal, model = loaded.nominal, None
         if loaded.chain is not None and loaded.chain.n == loaded.n:
@@ -184,8 +187,10 @@ class Computer:
             home=loaded.home if loaded.home_given else None,
             nominal=nominal,
             tracked_offsets=loaded.tracked_offsets,
-            fits=fits,
+            fits=fits[0],
         )
+        if fits[1]:
+            ident = replace(ident, warnings=(*fits[1], *ident.warnings))
         warned = pair_warnings(ident)
         comparison = ""
         if ident.comparison is not None:

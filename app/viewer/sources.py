@@ -17,12 +17,13 @@ import numpy as np
 
 from dhscope.app.sessions import Session, load_session
 from dhscope.app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
-from dhscope.app.viewer.take_source import split_loaded
+from dhscope.app.viewer.take_source import recut_at_spans
 from dhscope.identify.conventions import DHConvention
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.fits import AxisFit
 from dhscope.identify.formats import tracker_uploads
+from dhscope.identify.inputs import InputNames, SettledInputs, StatedInputs, settle_inputs
 from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
@@ -91,18 +92,23 @@ class LoadedSource:
     """Joint names (URDF names where known, for the model's sliders)."""
     limits: tuple[tuple[float, float], ...]
     """(lower, upper) per joint (rad, m) for the sliders."""
+    settled: SettledInputs
+    """The library's settle of these inputs (where each value came from); what the
+    fits and the identification are made from."""
     home_given: bool = True
     """The initial positions came from somewhere (typed, recording, robot, URDF);
-    False: they default to zero, which the identification warns about."""
-    fits_cache: dict[tuple[str, ...], tuple[AxisFit, ...]] = field(default_factory=dict)
-    """Fits of this recording by ``Conventions.fit_key()``: a convention change refits
-    only when the fit key changes."""
+    False: the library's default (zeros), which the identification warns about."""
+    fits_cache: dict[tuple[str, ...], tuple[tuple[AxisFit, ...], tuple[str, ...]]] = field(
+        default_factory=dict
+    )
+    """Fits of this recording (signs settled) and their top-level warnings, by
+    ``Conventions.fit_key()``: a convention change refits only when the fit key changes."""
     warnings: tuple[str, ...] = ()
     """What the user must know about the inputs (plain text), e.g. initial positions
     assumed zero because nothing gave them."""
     take: TakeSplit | None = None
-    """The split of a continuous take (one tracker file cut into one sweep per joint,
-    :func:`~app.viewer.take_source.split_loaded`), for the Take tab's timeline."""
+    """The split of a continuous take (one tracker file cut into one sweep per joint),
+    for the Take tab's timeline."""
 
     @property
     def n(self) -> int:
@@ -198,56 +204,12 @@ def natural_order(names: Sequence[str]) -> list[str]:
     return sorted(names, key=key)
 
 
-def _joint_types(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain) -> str:
-    if inputs.joint_types:
-        types = inputs.joint_types
-    elif rec.meta:
-        types = "".join(m.type for m in rec.meta)
-    elif robot is not None and len(robot.joint_types) == rec.n_joints:
-        types = robot.joint_types
-    elif chain is not None and chain.n == rec.n_joints:
-        types = chain.joint_types
-    else:
-        types = "R" * rec.n_joints
-    if len(types) != rec.n_joints:
-        raise InputError(
-            f"{len(types)} joint types ({types}) for {rec.n_joints} recordings", "joint types"
-        )
-    return types
-
-
 HOME_MISSING = (
     "initial positions not given: 0 assumed for every joint. The table's theta (and d of "
     "prismatic joints) is offset by the real ones: type them under Joints (deg, mm)"
 )
 """Warning when nothing gives the joint values of the recording (a silent zero would
 shift every theta by the real initial position)."""
-
-
-def _home_given(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> bool:
-    """Something gives the initial positions (typed, recording.yaml, robot, URDF)."""
-    return (
-        inputs.home is not None
-        or bool(rec.meta)
-        or (robot is not None and len(robot.home) == n)
-        or (chain is not None and chain.n == n)
-    )
-
-
-def _home(inputs: Inputs, rec: Recording, robot: RobotModel | None, chain, n: int) -> np.ndarray:
-    if inputs.home is not None:
-        home = np.array(inputs.home, dtype=float)
-    elif rec.meta:
-        home = np.array([m.home for m in rec.meta], dtype=float)
-    elif robot is not None and len(robot.home) == n:
-        home = np.asarray(robot.home, dtype=float)
-    elif chain is not None and chain.n == n:
-        home = chain.home()
-    else:
-        home = np.zeros(n)
-    if home.shape != (n,):
-        raise InputError(f"{home.size} initial positions for {n} joints", "initial positions")
-    return home
 
 
 def _limits(robot: RobotModel | None, chain, joint_types: str) -> tuple[tuple[float, float], ...]:
@@ -287,8 +249,39 @@ def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str
     return f"{what}, {rec.n_joints} joints, {how}"
 
 
+VIEWER_NAMES = InputNames(
+    joint_types="joint types",
+    home="initial positions",
+    tracked_offsets="tracked offset",
+    take_order="the take order (Take tab)",
+    joint_log="a joint log",
+    robot="robot",
+    nominal="nominal",
+    accept_unsigned_axes="Accept unsigned axes (Take tab)",
+)
+"""The viewer's names of the inputs, as the library's refusals say them."""
+
+
+def _stated(inputs: Inputs, robot: RobotModel | None, chain: UrdfChain | None) -> StatedInputs:
+    """What the user said in the viewer, in the library's terms (SI already)."""
+    nominal = inputs.nominal_file if inputs.nominal_file is not None else inputs.nominal_robot
+    return StatedInputs(
+        joint_types=inputs.joint_types,
+        home=inputs.home,
+        tracked_offsets=None if inputs.tracked_offsets is None else dict(inputs.tracked_offsets),
+        take_order=inputs.take_order,
+        robot=robot,
+        nominal=nominal,
+        urdf=chain,
+        accept_unsigned_axes=inputs.accept_unsigned_axes,
+    )
+
+
 def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) -> LoadedSource:
     """Load everything ``inputs`` names, checked; nothing is drawn.
+
+    The joint types, initial positions, offsets, nominal and a take's split are the
+    library's one settle (:func:`identify.inputs.settle_inputs`), as on the command line.
 
     Args:
         inputs: What to load.
@@ -300,48 +293,14 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     robot = load_robot(inputs.robot) if inputs.robot else None
     chain = _load_chain(inputs, robot, max_bytes)
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
-    rec, take = split_loaded(rec, inputs, robot, chain)
-    joint_types = _joint_types(inputs, rec, robot, chain)
-    home = _home(inputs, rec, robot, chain, len(joint_types))
-    home_given = _home_given(inputs, rec, robot, chain, len(joint_types))
+    settled = recut_at_spans(
+        settle_inputs(rec, _stated(inputs, robot, chain), VIEWER_NAMES), inputs
+    )
+    rec, joint_types = settled.recording, settled.joint_types.value
+    home_given = settled.initial_positions.source != "default"
     warnings: list[str] = []
     if not simulated and not home_given:
         warnings.append(HOME_MISSING)
-    if inputs.tracked_offsets is not None:
-        offsets = {j: np.array(off, dtype=float) for j, off in inputs.tracked_offsets}
-    elif simulated:
-        # Prismatic joints trace a line through the tracked point, off their axis.
-        sim_offsets = getattr(rec, "tracked_offsets", {})
-        offsets = {j: np.asarray(off, dtype=float) for j, off in sim_offsets.items()}
-    elif robot is not None:
-        offsets = {j: np.asarray(off, dtype=float) for j, off in robot.tracked_offsets.items()}
-    else:
-        offsets = {}
-    for j in offsets:
-        if not 1 <= j <= len(joint_types):
-            raise InputError(
-                f"offset for joint {j}, but there are {len(joint_types)} joints", "tracked offset"
-            )
-    if inputs.nominal_file is not None:
-        nominal: DHTable | None = load_robot(inputs.nominal_file).dh
-    elif inputs.nominal_robot:
-        nominal = load_robot(inputs.nominal_robot).dh
-    else:
-        nominal = robot.dh if robot is not None else None
-    if nominal is not None and nominal.n != len(joint_types):
-        n = len(joint_types)
-        fits = [name for name in bundled_robot_names() if load_robot(name).dh.n == n]
-        which = (
-            f"{robot.name} has"
-            if robot is not None and inputs.nominal_robot is None
-            else ("the nominal has")
-        )
-        choose = ", ".join([*fits, "(none)"])
-        raise InputError(
-            f"{n} recordings, but {which} {nominal.n} joints: its protocol does not apply; "
-            f"pick a robot with {n} joints or none ({choose})",
-            "recordings",
-        )
     if inputs.urdf_upload is not None:
         display: Path | UploadedBytes | None = inputs.urdf_upload
     elif inputs.urdf_path is not None:
@@ -360,9 +319,9 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         recording=rec,
         simulated=simulated,
         joint_types=joint_types,
-        home=home,
-        tracked_offsets=offsets,
-        nominal=nominal,
+        home=settled.initial_positions.value,
+        tracked_offsets=settled.tracked_offsets.value,
+        nominal=settled.nominal.value,
         robot=robot,
         chain=chain,
         urdf_display=display,
@@ -370,7 +329,8 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
         limits=_limits(robot, chain, joint_types),
         warnings=tuple(warnings),
         home_given=home_given,
-        take=take,
+        take=settled.take,
+        settled=settled,
     )
 
 
@@ -449,6 +409,7 @@ def _is_session(path: Path) -> bool:
 __all__ = [
     "DEFAULT_MAX_UPLOAD_BYTES",
     "HOME_MISSING",
+    "VIEWER_NAMES",
     "LoadedSource",
     "StartupSource",
     "inputs_from_session",

@@ -82,6 +82,12 @@ class Inputs:
     take_spans: tuple[tuple[float, float], ...] | None = None
     """Per joint (t_start, t_end) in s of a continuous take's sweeps, as edited on the
     Take tab's timeline; None: the take is split by its motion."""
+    take_order: tuple[int, ...] | None = None
+    """A continuous take's joint of each sweep, in time order (the Take tab's field);
+    None: from the recording.yaml, else sweep k is joint k."""
+    accept_unsigned_axes: bool = False
+    """Keep the guessed sign of axes nothing settles (out-and-back sweeps without a
+    nominal); the identification then warns."""
 
     @property
     def has_recordings(self) -> bool:
@@ -129,6 +135,7 @@ class Inputs:
             home=None,
             tracked_offsets=None,
             take_spans=None,
+            take_order=None,
         )
 
 

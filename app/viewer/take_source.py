@@ -1,65 +1,43 @@
-"""A continuous take loaded in the viewer: cut into one sweep per joint, as the CLI does.
+"""A continuous take loaded in the viewer, re-cut at the boundaries edited on the Take tab.
 
-One tracker file with sample times and a robot (or URDF, or typed joint types) of n
-joints is split by its motion (:func:`identify.segment.split_recording`, the CLI's
-path), or at the boundaries edited on the Take tab's timeline
-(:attr:`~app.viewer.state.Inputs.take_spans`, :func:`identify.segment.split_at`).
-A take that does not split into n raises the library's one-line
-:class:`~identify.errors.RecordingError`: the controller notifies it and keeps what
-was loaded before.
+The take is split by the library's settle (:func:`identify.inputs.settle_inputs`, as on
+the command line: by its motion, in the take order); here only the viewer's own input,
+the boundaries typed on the Take tab's timeline
+(:attr:`~app.viewer.state.Inputs.take_spans`), re-cuts it
+(:func:`identify.segment.split_at`). A span that holds too few samples raises the
+library's one-line :class:`~identify.errors.RecordingError`: the controller notifies it
+and keeps what was loaded before.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.recording import Recording
-from dhscope.identify.robots import RobotModel
-from dhscope.identify.segment import TakeSplit, is_take, split_at, split_recording
+from dhscope.identify.inputs import SettledInputs
+from dhscope.identify.segment import split_at
 
 if TYPE_CHECKING:
     from dhscope.app.viewer.state import Inputs
-    from dhscope.identify.urdf import UrdfChain
 
 
-def expected_joint_types(
-    inputs: Inputs, robot: RobotModel | None, chain: UrdfChain | None
-) -> str | None:
-    """The joint types a take is split into: typed, else the robot's, else the URDF's."""
-    if inputs.joint_types:
-        return inputs.joint_types
-    if robot is not None:
-        return robot.joint_types
-    if chain is not None:
-        return chain.joint_types
-    return None
-
-
-def split_loaded(
-    recording: Recording,
-    inputs: Inputs,
-    robot: RobotModel | None,
-    chain: UrdfChain | None,
-) -> tuple[Recording, TakeSplit | None]:
-    """The recording cut into sweeps when it is one continuous take, else unchanged.
+def recut_at_spans(settled: SettledInputs, inputs: Inputs) -> SettledInputs:
+    """The settled take re-cut at the edited spans (unchanged without a take or edits).
 
     Raises:
-        RecordingError: The take does not split into the robot's joints, or an edited
-            span holds too few samples (one line, naming the file).
+        RecordingError: As many spans as joints are needed, each holding 3 samples.
     """
-    types = expected_joint_types(inputs, robot, chain)
-    if types is None or recording.meta or not is_take(recording, types):
-        return recording, None
-    cut, split = split_recording(recording, types)
     spans = inputs.take_spans
-    if spans is None:
-        return cut, split
-    if len(spans) != len(types):
+    if spans is None or settled.take is None or settled.take_recording is None:
+        return settled
+    take = settled.take_recording
+    if len(spans) != settled.n:
         raise RecordingError(
-            f"{len(spans)} edited sweeps for {len(types)} joints", recording.joints[0].source
+            f"{len(spans)} edited sweeps for {settled.n} joints", take.joints[0].source
         )
-    return split_at(recording, split, list(spans))
+    recording, split = split_at(take, settled.take, list(spans))
+    return replace(settled, recording=recording, take=split)
 
 
-__all__ = ["expected_joint_types", "split_loaded"]
+__all__ = ["recut_at_spans"]
