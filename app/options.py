@@ -234,11 +234,14 @@ def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
 
 
 def parse_take_order(text: str) -> tuple[int, ...]:
-    """``--take-order 6,5,4,3,2,1``: joint numbers (1-based) separated by commas or
-    spaces; whether they are the joints each once is the library's to say."""
-    items = text.replace(",", " ").split()
-    if not items or not all(item.isdigit() for item in items):
-        raise argparse.ArgumentTypeError(
-            f"must be joint numbers separated by commas (e.g. 6,5,4,3,2,1), got {text!r}"
-        )
-    return tuple(int(item) for item in items)
+    """``--take-order 6,5,4,3,2,1`` (an argparse ``type=``): the library's rule, said as
+    an argument error; whether they are the joints each once is the library's too."""
+    from dhscope.identify.inputs import parse_take_order as library_rule
+
+    try:
+        order = library_rule(text, "--take-order")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.problem) from None
+    if order is None:
+        raise argparse.ArgumentTypeError("must name the joint of each sweep, e.g. 6,5,4,3,2,1")
+    return order

@@ -186,6 +186,20 @@ def parse_joint_types(text: str, option: str) -> str:
     return types
 
 
+def parse_take_order(text: str, option: str) -> tuple[int, ...] | None:
+    """A take order as typed: joint numbers separated by commas or spaces (empty: None,
+    time order). Whether they are the joints each once is :func:`settle_inputs`' to say."""
+    items = text.replace(",", " ").split()
+    if not items:
+        return None
+    if not all(item.isdigit() for item in items):
+        raise InputError(
+            f"joint numbers separated by commas (e.g. 6,5,4,3,2,1), got {text.strip()!r}",
+            option,
+        )
+    return tuple(int(item) for item in items)
+
+
 def _robots_with(n: int) -> list[str]:
     """Bundled robots of ``n`` joints (named when another robot's count does not fit)."""
     from dhscope.identify.robots import bundled_robot_names
@@ -479,6 +493,7 @@ __all__ = [
     "fit_settled",
     "identify_settled",
     "parse_joint_types",
+    "parse_take_order",
     "settle_inputs",
     "settle_signs",
 ]

@@ -90,6 +90,7 @@ class Panels:
     def _show_refused(self) -> None:
         self.source.show_refused()
         self.conventions.show_refused()
+        self.take.show_refused()
 
     def show_status(self, text: str) -> None:
         """The line above the tabs."""

@@ -10,6 +10,11 @@ sends nothing back to Python (no cursor or selection events), so a drag in the
 chart could not reach the server. An edit records the spans in
 :attr:`~app.viewer.state.Inputs.take_spans`; the controller re-cuts the take with
 :func:`identify.segment.split_at` and re-identifies on its one recompute path.
+
+Above the timeline, always (a take refused for its order has no timeline yet): the
+take order (the joint each sweep belongs to, in time order; typed before the upload is
+applied, or after) and the acceptance of axis signs nothing settles, both the library's
+inputs (:class:`identify.inputs.StatedInputs`).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import viser.uplot as uplot
 
 from dhscope.app.viewer.layers import joint_color
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.identify.inputs import parse_take_order
 from dhscope.identify.segment import TakeSplit
 
 MAX_PLOT_POINTS = 3000
@@ -100,6 +106,24 @@ class TakeTab:
     def __init__(self, gui: viser.GuiApi, wiring: Wiring) -> None:
         self._gui = gui
         self._w = wiring
+        self.order = gui.add_text(
+            "Take order",
+            initial_value="",
+            hint="The joint each sweep belongs to, in time order, e.g. 6,5,4,3,2,1 (type it "
+            "before applying the upload, or after); empty: sweep k is joint k",
+        )
+        """The take order (joint numbers, commas between)."""
+        self.accept_unsigned = gui.add_checkbox(
+            "Accept unsigned axes",
+            initial_value=False,
+            hint="Keep the guessed sign of axes nothing settles (sweeps out and back by "
+            "equal amounts, no nominal): the table then warns that they may be reversed",
+        )
+        """Accept axis signs that neither the positions nor a nominal settle."""
+        self.refused_note = gui.add_markdown("")
+        """A typed take order that is not applied, and why."""
+        self._w.wire(self.order.on_update)(self._record_order)
+        self._w.wire(self.accept_unsigned.on_update)(self._record_accept)
         self.info = gui.add_markdown("_No continuous take loaded._")
         """What the split found, and the sweeps' table."""
         self._box = gui.add_folder("Timeline")
@@ -113,6 +137,9 @@ class TakeTab:
         """Show ``split`` (None: no take loaded). The chart is redrawn only for another
         split; the boundary inputs are always set back to the cut in use (a refused
         edit must not stay in its field)."""
+        inputs = self._w.state.inputs
+        self._w.set(self.order, ",".join(str(j) for j in inputs.take_order or ()))
+        self._w.set(self.accept_unsigned, inputs.accept_unsigned_axes)
         with self._w.syncing():
             if split is None:
                 self._shown = None
@@ -136,8 +163,23 @@ class TakeTab:
     def remove(self) -> None:
         """Remove every handle of the tab."""
         self._clear()
-        self.info.remove()
+        for handle in (self.order, self.accept_unsigned, self.refused_note, self.info):
+            handle.remove()
         self._box.remove()
+
+    def show_refused(self) -> None:
+        """Say whether the typed take order is not applied (next to the field)."""
+        with self._w.syncing():
+            labels = {self.order._impl.uuid: "Take order"}
+            set_content(self.refused_note, self._w.refused_markdown(labels))
+
+    def _record_order(self, _event: object) -> None:
+        """A typed take order: to the state (the edited boundaries belong to the old one)."""
+        order = parse_take_order(self.order.value, "take order")
+        self._w.edit_inputs(take_order=order, take_spans=None)
+
+    def _record_accept(self, _event: object) -> None:
+        self._w.edit_inputs(accept_unsigned_axes=bool(self.accept_unsigned.value))
 
     def _clear(self) -> None:
         if self.chart is not None:
@@ -154,7 +196,7 @@ class TakeTab:
         series: list[uplot.Series] = [
             uplot.Series(label="time (s)"),
             uplot.Series(label="speed (mm/s)", stroke=SPEED_COLOR, width=1),
-            uplot.Series(label="threshold", stroke=THRESHOLD_COLOR, width=1, dash=[6, 4]),
+            uplot.Series(label="threshold", stroke=THRESHOLD_COLOR, width=1, dash=(6, 4)),
         ]
         series += [
             uplot.Series(
