@@ -141,7 +141,9 @@ def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
     would cost page faults on every fit.
     """
     for start in range(0, len(points), CHUNK):
-        block = np.ascontiguousarray(points[start : start + CHUNK].T)
+        # A copy always: for column-major points (a transposed .npy) ``.T`` is already
+        # contiguous, and ascontiguousarray would hand back the caller's own memory.
+        block = np.array(points[start : start + CHUNK].T, dtype=float, order="C", copy=True)
         block -= origin[:, None]
         yield block
 
