@@ -37,6 +37,7 @@ import re
 import stat
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path, PurePosixPath
 from typing import Literal
 
@@ -884,6 +885,13 @@ def recording_from_uploads(
     if yamls:
         source = yamls[0]
         spec = _parse_yaml(contents[source], source)
+        if spec.take is not None:
+            raise RecordingError(
+                "a continuous take with its recording.yaml is read from its folder; "
+                "upload the take alone",
+                source,
+                spec.take.line,
+            )
         arrays, paths = [], []
         lowered = {n.lower(): n for n in names}
         for entry in spec.files:
@@ -991,6 +999,27 @@ def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) ->
     except OSError as exc:
         raise RecordingError(f"cannot resolve its folder: {exc.strerror or exc}", source) from None
     arrays, paths = [], []
+    if spec.take is not None:  # one continuous take: read as any take, told by the yaml
+        target = folder / spec.take.file.replace("\\", "/")
+        if not target.resolve().is_relative_to(root) or not target.is_file():
+            raise RecordingError(
+                f"take: file {spec.take.file} is not a file in the yaml's folder",
+                source,
+                spec.take.line,
+            )
+        take = read_recording(
+            [target], units=units if units != "auto" else spec.units or "auto", max_bytes=max_bytes
+        )
+        return replace(
+            take,
+            meta=tuple(spec.meta),
+            tracked_point=spec.tracked_point,
+            tracked_offsets=dict(spec.tracked_offsets),
+            end_link=spec.end_link,
+            robot=spec.robot,
+            take_order=spec.take_order,
+            notes=(*spec.notes, *take.notes),
+        )
     for entry in spec.files:
         target = folder / entry.file.replace("\\", "/")
         try:

@@ -13,6 +13,16 @@ offsets (m), the URDF's end link, the source robot and the unit of the point fil
     source: ur3
     units: m          # m, mm or auto
 
+A continuous take (one tracker file in which the joints were jogged in turn) names its
+file once, at the top, and the joints without files; ``take_order`` says which joint
+each sweep is, in time order (default: sweep k is joint k)::
+
+    take: take.c3d
+    take_order: [6, 5, 4, 3, 2, 1]
+    joints:
+      - {type: R, home: 0.0}
+      ...
+
 Unknown keys are kept as notes, not refused (simulators add their own). The files
 themselves are read by :mod:`identify.readers`; this module only checks the text.
 """
@@ -21,7 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import msgspec
 import numpy as np
@@ -40,6 +50,9 @@ from dhscope.identify.schema import (
     line_of,
 )
 from dhscope.identify.yaml_safe import load_yaml_nodes
+
+if TYPE_CHECKING:
+    import yaml
 
 
 class _Joint(msgspec.Struct):
@@ -65,6 +78,10 @@ class _RecordingFile(msgspec.Struct):
     end_link: str | None = None
     source: str | None = None
     units: Annotated[Literal["auto", "m", "mm"], Meta(extra={"help": "m or mm"})] | None = None
+    take: str | None = None
+    take_order: (
+        Annotated[list[int], Meta(extra={"help": "joint numbers, e.g. [6, 5, 4, 3, 2, 1]"})] | None
+    ) = None
 
 
 @dataclass(frozen=True)
@@ -99,6 +116,11 @@ class YamlSpec:
     """Unit of the point files, if the yaml says (``auto``: None)."""
     notes: list[str] = field(default_factory=list)
     """Unknown keys ignored, homes taken as 0."""
+    take: FileEntry | None = None
+    """The continuous take's file (``take``), when the joints were recorded in one;
+    :attr:`files` is then empty."""
+    take_order: tuple[int, ...] | None = None
+    """The joint of each sweep of the take, in time order (``take_order``)."""
 
 
 def _field_name(path: tuple[str | int, ...]) -> str:
@@ -131,9 +153,18 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
         where = ("joints", number - 1)
         label = f"joint {number} ({joint.name})" if joint.name is not None else f"joint {number}"
         file_line = line_of(root, (*where, "file"))
-        if not joint.file or not joint.file.strip():
+        if spec.take is not None:
+            if joint.file is not None:
+                raise RecordingError(
+                    f"{label}: a file of its own beside the take ({spec.take}): give one "
+                    "or the other",
+                    source,
+                    file_line,
+                )
+        elif not joint.file or not joint.file.strip():
             raise RecordingError(f"{label}: no file (the joint's point file)", source, file_line)
-        _check_relative(joint.file, label, source, file_line)
+        else:
+            _check_relative(joint.file, label, source, file_line)
         if joint.type is None:
             raise RecordingError(
                 f"{label}: type must be R (revolute) or P (prismatic), not missing",
@@ -144,12 +175,13 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
             notes.append(f"{stem}: {label} has no home; taken as 0")
         notes.extend(_unknown(raw, _Joint, f"{stem}: {label}: "))
         name = f"j{number}" if joint.name is None else str(joint.name)
+        file = joint.file or ""
         out.meta.append(
-            JointMeta(
-                name, joint.type.upper(), joint.home or 0.0, joint.start, joint.end, joint.file
-            )  # type: ignore[arg-type]
+            JointMeta(name, joint.type.upper(), joint.home or 0.0, joint.start, joint.end, file)  # type: ignore[arg-type]
         )
-        out.files.append(FileEntry(number, joint.file, file_line))
+        if spec.take is None:
+            out.files.append(FileEntry(number, file, file_line))
+    _take(spec, out, source, root)
     if spec.tracked_point is not None:
         out.tracked_point = np.array(spec.tracked_point, dtype=np.float64)
     for joint_no, vec in (spec.tracked_offsets or {}).items():
@@ -164,6 +196,34 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
     out.end_link, out.robot = spec.end_link, spec.source
     out.units = None if spec.units in (None, "auto") else spec.units  # type: ignore[assignment]
     return out
+
+
+def _take(spec: _RecordingFile, out: YamlSpec, source: str, root: yaml.Node | None) -> None:
+    """The take's file and order, checked (the order: the joints 1..n, each once)."""
+    if spec.take_order is not None and spec.take is None:
+        raise RecordingError(
+            "take_order applies to a continuous take (a take: file at the top)",
+            source,
+            line_of(root, ("take_order",)),
+        )
+    if spec.take is None:
+        return
+    line = line_of(root, ("take",))
+    if not spec.take.strip():
+        raise RecordingError("take: no file (the take's point file)", source, line)
+    _check_relative(spec.take, "take", source, line)
+    out.take = FileEntry(0, spec.take, line)
+    if spec.take_order is not None:
+        n = len(out.meta)
+        if sorted(spec.take_order) != list(range(1, n + 1)):
+            shown = ",".join(str(j) for j in spec.take_order)
+            raise RecordingError(
+                f"take_order {shown} is not the joints 1..{n} each once (the joint each "
+                "sweep belongs to, in time order)",
+                source,
+                line_of(root, ("take_order",)),
+            )
+        out.take_order = tuple(spec.take_order)
 
 
 def _unknown(doc: dict, schema: type[msgspec.Struct], prefix: str) -> list[str]:

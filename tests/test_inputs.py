@@ -308,3 +308,25 @@ def test_column_major_points_are_fitted_without_being_changed():
     robust_inliers(columns, "R")
     np.testing.assert_array_equal(columns, rows)
     assert fit_joint(columns, "R").radius == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_recording_yaml_names_a_take_and_its_order(tmp_path, capsys):
+    robot = _robot(STANFORD, STANFORD_HOME, "stanford")
+    _take_file(tmp_path / "take.npy", robot, _one_way_first(robot), order=REVERSED_ORDER)
+    joints = "\n".join(
+        f"  - {{type: {t}, home: {float(h)!r}}}"
+        for t, h in zip(STANFORD.joint_types, STANFORD_HOME, strict=True)
+    )
+    yaml = tmp_path / "recording.yaml"
+    yaml.write_text(f"take: take.npy\ntake_order: [6, 5, 4, 3, 2, 1]\njoints:\n{joints}\n")
+    doc = _cli_json(capsys, str(tmp_path))
+    table = DHTable.from_array(
+        [[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["dh"]], "RRPRRR"
+    )
+    assert _fk_off(table, STANFORD, STANFORD_HOME) < FK_WITHIN_NOISE
+    # The argument wins over the file: in time order, the take is refused naming the order.
+    refused = _cli_refusal(capsys, str(tmp_path), "--take-order", "1,2,3,4,5,6")
+    assert "were the joints moved in another order?" in refused
+    yaml.write_text(f"take: take.npy\ntake_order: [6, 5, 4, 3, 2, 2]\njoints:\n{joints}\n")
+    refused = _cli_refusal(capsys, str(tmp_path))
+    assert refused.startswith(f"{yaml}: line 2: take_order 6,5,4,3,2,2 is not the joints 1..6")
