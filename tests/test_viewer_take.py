@@ -197,3 +197,39 @@ def test_a_saved_edited_take_reloads_the_same_table(app: ViewerApp, tab: Tab, ta
     loaded = tab.controller.computed.loaded
     assert loaded.recording.n_joints == 6 and not loaded.simulated
     np.testing.assert_allclose(_table(tab), edited, atol=SESSION_TABLE)
+
+
+def test_the_take_order_typed_on_the_take_tab_gives_the_clis_table(
+    tab: Tab, tmp_path: Path, capsys
+) -> None:
+    robot = load_robot("ur3")
+    order = "6,5,4,3,2,1"
+    take = simulate_take(
+        robot, noise=NOISE, sweeps=_asymmetric(robot), order=(6, 5, 4, 3, 2, 1), seed=6
+    )
+    path = tmp_path / "Take reversed.csv"
+    tf.write_motive(path, take.times, {"Arm:tip": take.points})
+    assert (
+        main(["identify", str(path), "--robot", "ur3", "--take-order", order, "--format", "json"])
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    cli = np.array([[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["dh"]])
+    # Typed before the upload is applied (the demo is no take: the order waits for one).
+    tab.panels.take.order.value = order
+    assert not tab.errors(), tab.errors()
+    _upload_take(tab, path)
+    assert not tab.errors(), tab.errors()
+    np.testing.assert_allclose(_table(tab), cli, atol=SAME_TABLE)
+    notes = " ".join(tab.controller.computed.ident.notes)
+    assert f"sweeps taken as joints {order}" in notes
+    found = [(s.t_start, s.t_end) for s in tab.controller.computed.loaded.take.sweeps]
+    np.testing.assert_allclose(found, take.spans, atol=SPLIT_TOL_S)  # per joint, truth's
+    # Cleared: the sweeps are the joints in time order again (another table, said so).
+    tab.panels.take.order.value = ""
+    assert not tab.errors(), tab.errors()
+    assert "sweep k taken as joint k" in " ".join(tab.controller.computed.ident.notes)
+    assert not np.allclose(_table(tab), cli, atol=1e-3)
+    # Not the joints each once: refused in one line, and the order in use stays.
+    tab.panels.take.order.value = "1,2,2,4,5,6"
+    assert tab.errors() and "is not the joints 1..6 each once" in tab.errors()[-1][1]

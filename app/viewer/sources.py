@@ -262,14 +262,19 @@ VIEWER_NAMES = InputNames(
 """The viewer's names of the inputs, as the library's refusals say them."""
 
 
-def _stated(inputs: Inputs, robot: RobotModel | None, chain: UrdfChain | None) -> StatedInputs:
+def _stated(
+    inputs: Inputs, rec: Recording, robot: RobotModel | None, chain: UrdfChain | None
+) -> StatedInputs:
     """What the user said in the viewer, in the library's terms (SI already)."""
     nominal = inputs.nominal_file if inputs.nominal_file is not None else inputs.nominal_robot
+    # The Take tab's order waits for a take (it is typed before the upload is applied):
+    # with any other recording it is kept, not refused.
+    one_take = rec.n_joints == 1 and rec.joints[0].times is not None
     return StatedInputs(
         joint_types=inputs.joint_types,
         home=inputs.home,
         tracked_offsets=None if inputs.tracked_offsets is None else dict(inputs.tracked_offsets),
-        take_order=inputs.take_order,
+        take_order=inputs.take_order if one_take else None,
         robot=robot,
         nominal=nominal,
         urdf=chain,
@@ -293,9 +298,8 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     robot = load_robot(inputs.robot) if inputs.robot else None
     chain = _load_chain(inputs, robot, max_bytes)
     rec, simulated = _recording(inputs, robot, chain, max_bytes)
-    settled = recut_at_spans(
-        settle_inputs(rec, _stated(inputs, robot, chain), VIEWER_NAMES), inputs
-    )
+    settled = settle_inputs(rec, _stated(inputs, rec, robot, chain), VIEWER_NAMES)
+    settled = recut_at_spans(settled, inputs)  # the Take tab's edited boundaries
     rec, joint_types = settled.recording, settled.joint_types.value
     home_given = settled.initial_positions.source != "default"
     warnings: list[str] = []
