@@ -26,6 +26,7 @@ from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.inputs import InputNames, StatedInputs, settle_inputs
 from dhscope.identify.readers import read_recording
+from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.robots import RobotJoint, RobotModel, load_robot
 from dhscope.identify.simulate import simulate, write_recording
 from dhscope.identify.take_sim import simulate_take
@@ -175,6 +176,28 @@ def test_the_stanford_arm_jogged_6_to_1_is_refused_naming_the_order_then_right(t
     assert api == _spelled_as(cli, command_line_names(), API_NAMES)
     ident = identify_recording(path, "RRPRRR", home=STANFORD_HOME, take_order=REVERSED_ORDER)
     assert _fk_off(ident.table, STANFORD, STANFORD_HOME) < FK_WITHIN_NOISE
+
+
+def test_an_arc_where_a_prismatic_joint_is_expected_is_refused_naming_the_order():
+    # One-way sweeps (one moving segment each): the count fits, the curve does not.
+    # (take_sim's one-way mode puts each joint at its start during the pause before, a
+    # jump no real take has: only the refusal is asked of it here.)
+    robot = _robot(STANFORD, STANFORD_HOME, "stanford")
+    take = simulate_take(
+        robot,
+        noise=NOISE,
+        sweeps=_one_way_first(robot),
+        order=(1, 2, 4, 3, 5, 6),
+        out_and_back=False,
+        seed=1,
+    )
+    rec = Recording((JointRecording(take.points, "take.npy", times=take.times),))
+    with pytest.raises(InputError) as refused:
+        identify_recording(rec, "RRPRRR")
+    assert str(refused.value).startswith("take.npy: sweep 3 of the take (")
+    assert "is an arc where joint 3 (prismatic) is expected: were the joints moved in " + (
+        "another order? give take_order or joint_log"
+    ) in str(refused.value)
 
 
 def test_a_take_order_that_is_not_the_joints_is_refused_alike(tmp_path, capsys):
