@@ -229,7 +229,7 @@ def _nominal(
     return Settled(None, "default"), ""
 
 
-def _is_take(recording: Recording) -> bool:
+def is_one_take(recording: Recording) -> bool:
     """One file with sample times: a continuous take, when several joints are expected."""
     return recording.n_joints == 1 and recording.joints[0].times is not None
 
@@ -252,7 +252,7 @@ def _settle_types(
     if robot is not None:
         return Settled(robot.joint_types, "robot"), f"{names.robot} {robot.name}"
     chain = stated.urdf
-    if chain is not None and (chain.n == recording.n_joints or _is_take(recording)):
+    if chain is not None and (chain.n == recording.n_joints or is_one_take(recording)):
         return Settled(chain.joint_types, "urdf"), chain.source
     return Settled("R" * recording.n_joints, "default"), names.joint_types
 
@@ -298,7 +298,7 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
     take_order: Settled[tuple[int, ...]] | None = None
     take_recording: Recording | None = None
     n_types = len(types.value)
-    if stated.joint_log is not None or (_is_take(recording) and n_types > 1):
+    if stated.joint_log is not None or (is_one_take(recording) and n_types > 1):
         # Imported here: scipy's filters are for takes only (a plain recording needs none).
         from dhscope.identify.segment import is_take, split_recording
 
@@ -492,6 +492,7 @@ __all__ = [
     "StatedInputs",
     "fit_settled",
     "identify_settled",
+    "is_one_take",
     "parse_joint_types",
     "parse_take_order",
     "settle_inputs",

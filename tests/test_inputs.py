@@ -353,3 +353,21 @@ def test_a_recording_yaml_names_a_take_and_its_order(tmp_path, capsys):
     yaml.write_text(f"take: take.npy\ntake_order: [6, 5, 4, 3, 2, 2]\njoints:\n{joints}\n")
     refused = _cli_refusal(capsys, str(tmp_path))
     assert refused.startswith(f"{yaml}: line 2: take_order 6,5,4,3,2,2 is not the joints 1..6")
+
+
+@pytest.mark.parametrize(
+    ("cli_args", "api_kwargs"),
+    [
+        (["--home", "0,0"], {"home": [0.0, 0.0]}),
+        (["--joint-types", "RRX"], {"joint_types": "RRX"}),
+        (["--joint-types", "RRR"], {"joint_types": "RRR"}),
+        (["--tracked-offset", "9:0.1,0,0"], {"tracked_offsets": {9: [0.1, 0, 0]}}),
+        (["--take-order", "6,5,4,3,2,1"], {"take_order": (6, 5, 4, 3, 2, 1)}),
+        (["--nominal", "cobra650"], {"nominal": "cobra650"}),
+    ],
+    ids=["home count", "letters", "type count", "offset joint", "order of files", "nominal"],
+)
+def test_the_same_bad_input_is_refused_in_the_same_words(tmp_path, capsys, cli_args, api_kwargs):
+    write_recording(simulate(load_robot("ur3"), samples=40), tmp_path)
+    cli = _cli_refusal(capsys, str(tmp_path), *cli_args)
+    assert _api_refusal(tmp_path, **api_kwargs) == _spelled_as(cli, command_line_names(), API_NAMES)

@@ -23,7 +23,13 @@ from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.fits import AxisFit
 from dhscope.identify.formats import tracker_uploads
-from dhscope.identify.inputs import InputNames, SettledInputs, StatedInputs, settle_inputs
+from dhscope.identify.inputs import (
+    InputNames,
+    SettledInputs,
+    StatedInputs,
+    is_one_take,
+    settle_inputs,
+)
 from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
@@ -269,12 +275,11 @@ def _stated(
     nominal = inputs.nominal_file if inputs.nominal_file is not None else inputs.nominal_robot
     # The Take tab's order waits for a take (it is typed before the upload is applied):
     # with any other recording it is kept, not refused.
-    one_take = rec.n_joints == 1 and rec.joints[0].times is not None
     return StatedInputs(
         joint_types=inputs.joint_types,
         home=inputs.home,
         tracked_offsets=None if inputs.tracked_offsets is None else dict(inputs.tracked_offsets),
-        take_order=inputs.take_order if one_take else None,
+        take_order=inputs.take_order if is_one_take(rec) else None,
         robot=robot,
         nominal=nominal,
         urdf=chain,
