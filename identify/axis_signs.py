@@ -53,6 +53,10 @@ MAX_UNSETTLED = 10
 """Most unsettled joints tried against the nominal (2^10 sign choices, each a small
 least-squares fit; arms have at most 7 joints)."""
 
+PARALLEL_RANK_TOL = 1e-6
+"""Singular value under which the measured directions count as all parallel (unit
+vectors: 1e-6 rad apart is parallel for any tracker)."""
+
 PARALLEL_STARTS = 4
 """Starting turns (quarter turns) about the common direction when every axis is
 parallel: the directions alone then leave that turn free."""
@@ -145,32 +149,40 @@ def line_misfit(reference: Sequence[JointAxis], measured: Sequence[JointAxis]) -
         return np.concatenate([r_dir.ravel(), off.ravel() / LINE_DISTANCE_SCALE])
 
     start0 = _kabsch(ref_d, dirs)
+    # Directions in two or more directions fix the rotation (Kabsch, closed form): the
+    # misfit of a wrong sign is then plain, and 2^k choices cost microseconds each. All
+    # parallel, the turn about them is free: it is found by a small fit from four starts.
+    parallel = np.linalg.matrix_rank(dirs, tol=PARALLEL_RANK_TOL) < 2
     starts = [start0]
-    if np.linalg.matrix_rank(dirs, tol=1e-6) < 2:
+    if parallel:
         axis = dirs[0]
         starts = [
             Rotation.from_rotvec(axis * k * math.pi / 2).as_matrix() @ start0
             for k in range(PARALLEL_STARTS)
         ]
-    best = None
+    best: tuple[float, np.ndarray] | None = None
     for start in starts:
         mapped = ref_p @ start.T
         lhs = projector[revolute].sum(axis=0) if revolute.any() else np.eye(3)
         rhs = np.einsum("nij,nj->i", projector[revolute], (pts - mapped)[revolute])
         shift = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
         x0 = np.concatenate([np.zeros(3), shift])
-        found = least_squares(residuals, x0, args=(start,), method="lm")
-        if best is None or found.cost < best[0].cost:
-            best = (found, start)
+        if parallel:
+            found = least_squares(residuals, x0, args=(start,), method="lm")
+            r, cost = found.fun, float(found.cost)
+        else:
+            r = residuals(x0, start)
+            cost = 0.5 * float(r @ r)
+        if best is None or cost < best[0]:
+            best = (cost, r)
     assert best is not None
-    found, _ = best
     n = len(measured)
-    r = found.fun
+    r = best[1]
     r_dir = r[: 3 * n].reshape(n, 3)
     r_off = r[3 * n :].reshape(n, 3)[revolute] * LINE_DISTANCE_SCALE
     angle = float(np.sqrt(np.mean(np.sum(r_dir**2, axis=1))))
     distance = float(np.sqrt(np.mean(np.sum(r_off**2, axis=1)))) if len(r_off) else 0.0
-    return LineMisfit(float(found.cost), angle, distance)
+    return LineMisfit(best[0], angle, distance)
 
 
 def _flipped(fit: AxisFit, note: str) -> AxisFit:

@@ -219,7 +219,6 @@ def test_a_take_order_that_is_not_the_joints_is_refused_alike(tmp_path, capsys):
 # ------------------------------------------------------------------------- directions
 
 
-@pytest.mark.slow
 def test_out_and_back_takes_follow_a_nominal_or_a_joint_log_or_are_refused(tmp_path, capsys):
     robot = _robot(SKEW6, SKEW6_HOME, "skew6")
     path = tmp_path / "take.npy"
@@ -253,7 +252,6 @@ def test_out_and_back_takes_follow_a_nominal_or_a_joint_log_or_are_refused(tmp_p
     assert "may be reversed" in doc["warnings"][0]
 
 
-@pytest.mark.slow
 def test_the_stanford_arm_out_and_back_follows_its_nominal(tmp_path):
     robot = _robot(STANFORD, STANFORD_HOME, "stanford")
     path = tmp_path / "take.npy"

@@ -233,3 +233,34 @@ def test_the_take_order_typed_on_the_take_tab_gives_the_clis_table(
     # Not the joints each once: refused in one line, and the order in use stays.
     tab.panels.take.order.value = "1,2,2,4,5,6"
     assert tab.errors() and "is not the joints 1..6 each once" in tab.errors()[-1][1]
+
+
+def test_out_and_back_signs_the_nominal_cannot_settle_are_refused_until_accepted(
+    tab: Tab, tmp_path: Path
+) -> None:
+    robot = load_robot("ur3")
+    out_and_back = [(j.home, j.home + math.radians(60.0)) for j in robot.joints]
+    take = simulate_take(robot, noise=NOISE, sweeps=out_and_back, seed=3)
+    path = tmp_path / "Take out and back.csv"
+    tf.write_motive(path, take.times, {"Arm:tip": take.points})
+    _upload_take(tab, path)
+    assert not tab.errors(), tab.errors()  # the UR3's nominal settles every sign
+    fits = tab.controller.computed.ident.fits or ()
+    assert all(f.direction_source == "nominal" for f in fits)
+    # Initial positions typed wrong: the nominal's axes at them are another arm's shape.
+    tab.panels.source.home.value = "0, 0, 0, 90, 90, 0"
+    refusal = tab.errors()[-1][1]
+    assert "which way is positive is not in the positions" in refusal
+    assert "the nominal's axes do not fit the measured ones either way" in refusal
+    assert "or accept the guess (Accept unsigned axes (Take tab))" in refusal
+    assert tab.controller.computed.loaded.inputs.home is None  # refused: not applied
+    # Accepted first, the same initial positions give a table that says so at the top.
+    tab.panels.take.accept_unsigned.value = True
+    assert not any("which way" in w for w in tab.controller.computed.ident.warnings)
+    errors = len(tab.errors())
+    tab.panels.source.home.value = "0, 0, 0, 90, 90, 0"
+    assert len(tab.errors()) == errors, tab.errors()
+    computed = tab.controller.computed
+    assert computed.loaded.inputs.accept_unsigned_axes and computed.loaded.take is not None
+    assert "which way is positive is not in the positions" in computed.ident.warnings[0]
+    assert "may be reversed" in computed.ident.warnings[0]
