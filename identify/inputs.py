@@ -268,14 +268,9 @@ def _settle_order(
         order, source, where = tuple(recording.take_order), "recording.yaml", "recording.yaml"
     else:
         return Settled(tuple(range(1, n + 1)), "default")
-    if sorted(order) != list(range(1, n + 1)):
-        shown = ",".join(str(j) for j in order)
-        raise InputError(
-            f"take order {shown} is not the joints 1..{n} each once (the joint each sweep "
-            "belongs to, in time order)",
-            where,
-        )
-    return Settled(order, source)
+    from dhscope.identify.segment import check_take_order
+
+    return Settled(check_take_order(order, n, where), source)
 
 
 def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames) -> SettledInputs:

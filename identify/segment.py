@@ -273,8 +273,8 @@ def _same_curve(group: np.ndarray, segment: np.ndarray, joint_type: str, toleran
     return True
 
 
-def _check_order(order: Sequence[int], n: int, source: str) -> tuple[int, ...]:
-    """The take order as joints 1..n, each once (refused otherwise)."""
+def check_take_order(order: Sequence[int], n: int, source: str) -> tuple[int, ...]:
+    """The take order as joints 1..n, each once (refused otherwise, naming ``source``)."""
     given = tuple(int(j) for j in order)
     if sorted(given) != list(range(1, n + 1)):
         shown = ",".join(str(j) for j in given)
@@ -334,7 +334,7 @@ def split_take(
     points = np.asarray(points, dtype=float)
     t, _ = _times(times, len(points))
     n = len(joint_types)
-    joints = _check_order(order, n, source) if order is not None else tuple(range(1, n + 1))
+    joints = check_take_order(order, n, source) if order is not None else tuple(range(1, n + 1))
     # The curve each sweep must follow, in time order.
     expected = "".join(joint_types[j - 1] for j in joints)
     cause = f"were the joints moved in another order? {order_hint}"
@@ -638,6 +638,7 @@ __all__ = [
     "Segment",
     "TakeSplit",
     "Timeline",
+    "check_take_order",
     "is_take",
     "moving_segments",
     "read_joint_log",
