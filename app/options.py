@@ -227,8 +227,21 @@ def parse_tracked_offsets(
 
 
 def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
-    """Joint types as typed: ``RRPR`` (spaces and commas ignored)."""
-    jt = text.strip().upper().replace(" ", "").replace(",", "")
-    if not jt or set(jt) - {"R", "P"}:
-        raise InputError(f"joint types are letters R and P (e.g. RRPR), got {text!r}", option)
-    return jt
+    """Joint types as typed: ``RRPR`` (spaces and commas ignored); the library's rule."""
+    from dhscope.identify.inputs import parse_joint_types as library_rule
+
+    return library_rule(text, option)
+
+
+def parse_take_order(text: str) -> tuple[int, ...]:
+    """``--take-order 6,5,4,3,2,1`` (an argparse ``type=``): the library's rule, said as
+    an argument error; whether they are the joints each once is the library's too."""
+    from dhscope.identify.inputs import parse_take_order as library_rule
+
+    try:
+        order = library_rule(text, "--take-order")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.problem) from None
+    if order is None:
+        raise argparse.ArgumentTypeError("must name the joint of each sweep, e.g. 6,5,4,3,2,1")
+    return order
