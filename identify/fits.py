@@ -139,11 +139,13 @@ def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
     Two reasons: numpy is slow on (N, 3) rows (an inner loop of length 3) and fast
     on long contiguous rows; and chunks stay in cache, where full-size temporaries
     would cost page faults on every fit.
+
+    Each block is a fresh array (the subtraction allocates it): a block viewed from
+    ``points`` and centred in place would edit the caller's recording whenever its
+    rows happen to be laid out as ``(3, N)`` (a reader's transposed columns).
     """
     for start in range(0, len(points), CHUNK):
-        block = np.ascontiguousarray(points[start : start + CHUNK].T)
-        block -= origin[:, None]
-        yield block
+        yield np.subtract(points[start : start + CHUNK].T, origin[:, None], order="C")
 
 
 def _scatter(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -152,7 +154,7 @@ def _scatter(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Sums are taken about the first point, which keeps them small, so centring
     them afterwards loses nothing measurable (coordinates ~1 m, spreads >= 1 mm).
     """
-    shift = np.asarray(points[0], dtype=float)
+    shift = np.array(points[0], dtype=float)  # a copy: never a view of the input
     s1 = np.zeros(3)
     s2 = np.zeros((3, 3))
     for block in _chunks(points, shift):

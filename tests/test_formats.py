@@ -7,6 +7,7 @@ NaN / QTM zeros) and the system's own units; the tables must agree.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,11 +36,26 @@ C3D_TOL = 2e-5
 """C3D stores float32: 6e-5 mm at 500 mm, moving the table by up to ~1e-5 (m, rad)."""
 
 
+WORLD_SHIFT = np.array([1.2, -0.9, 0.5])
+"""The tracker's origin is this far (m) from the robot's base: every circle is far from
+the origin, as in a real cell (a reader error relative to the origin or to the first
+sample shows in the axis positions, which the tables alone would not show)."""
+
+
 @pytest.fixture(scope="module")
 def ur3():
     robot = load_robot("ur3")
     rec = simulate(robot, samples=300, noise=5e-5, seed=4)
-    return robot, rec
+    moved = tuple(replace(jr, points=jr.points + WORLD_SHIFT) for jr in rec.joints)
+    return robot, replace(rec, joints=moved)
+
+
+def _same_axes(got, want, tol: float) -> None:
+    """The axes at the same places (m) and directions, not only the same table."""
+    for a, b in zip(got.axes, want.axes, strict=True):
+        np.testing.assert_allclose(a.point, b.point, atol=tol)
+        np.testing.assert_allclose(a.direction, b.direction, atol=tol)
+    assert np.linalg.norm(got.axes[0].point) > 1.0
 
 
 def _ident(robot, rec):
@@ -97,6 +113,7 @@ def test_each_format_gives_the_plain_csv_table(tmp_path, ur3, fmt):
     got, want = _ident(robot, tracked), _ident(robot, plain)
     tol = C3D_TOL if fmt == "c3d" else TEXT_TOL
     np.testing.assert_allclose(got.table.as_array(), want.table.as_array(), atol=tol)
+    _same_axes(got, want, tol)
     notes = " ".join(tracked.notes)
     gaps = len(range(GAP_EVERY // 2, len(rec.joints[0].points), GAP_EVERY))
     assert f"{gaps} of {len(rec.joints[0].points)} samples with gaps" in notes
@@ -120,6 +137,7 @@ def test_binary_formats_give_the_plain_csv_table(tmp_path, ur3, kind):
     tracked = read_recording(paths)
     got, want = _ident(robot, tracked), _ident(robot, _plain(tmp_path, rec))
     np.testing.assert_allclose(got.table.as_array(), want.table.as_array(), atol=TEXT_TOL)
+    _same_axes(got, want, TEXT_TOL)
 
 
 def _two_moving(tmp_path, ur3):

@@ -24,6 +24,9 @@ ROWS = 5000
 GAP_EVERY = 41
 """Every 41st sample is missing (an Arrow null, as Arrow-native exporters write)."""
 
+OFF_ORIGIN = np.array([0.9, -0.6, 0.2])
+"""The arcs' centre is moved this far (m) from the tracker's origin, as in a real cell."""
+
 MAX_BYTES = 2**30
 """Read limit for these small files."""
 
@@ -32,7 +35,7 @@ def _points(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     angle = np.linspace(-1.2, 1.4, ROWS)
     arc = np.column_stack([0.4 * np.cos(angle), 0.4 * np.sin(angle), 0.3 + 0 * angle])
-    return arc + rng.normal(0.0, 5e-5, arc.shape)
+    return arc + OFF_ORIGIN + rng.normal(0.0, 5e-5, arc.shape)
 
 
 def _exported(points: np.ndarray) -> pa.Table:
@@ -134,3 +137,97 @@ def test_text_in_a_coordinate_column_is_one_line_error(tmp_path):
     pq.write_table(table, path)
     with pytest.raises(RecordingError, match=r"bad\.parquet.*column 'x' is not numeric"):
         read_arrow_table(path, str(path), "parquet")
+
+
+SAME_TOL = 1e-9
+"""The same float64 points in another container: the tables and axes agree to rounding
+(m, rad); a layout-dependent in-place edit moved them by whole samples (~0.1-1 m)."""
+
+WORLD_TURN = 0.7
+"""The tracker's world frame is turned by this (rad) about an oblique axis..."""
+
+WORLD_SHIFT = np.array([1.5, -0.8, 0.6])
+"""...and shifted by this (m): every circle is far from the origin."""
+
+
+def _world(points: np.ndarray) -> np.ndarray:
+    """Robot base coordinates -> the tracker's world frame (a rigid motion)."""
+    from scipy.spatial.transform import Rotation
+
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    return Rotation.from_rotvec(WORLD_TURN * axis).apply(points) + WORLD_SHIFT
+
+
+@pytest.mark.parametrize("gaps", [False, True])
+def test_same_points_same_table_in_every_container_off_the_origin(tmp_path, gaps):
+    """CSV, Parquet, Feather and .npy of one recording, circles ~1.8 m off the origin:
+    the same table and the same axis positions; and those axes are the base-frame
+    recording's axes moved by the same rigid motion (the geometry's own truth)."""
+    from dhscope.identify.conventions import RECOMMENDED
+    from dhscope.identify.pipeline import identify
+    from dhscope.identify.robots import load_robot
+    from dhscope.identify.simulate import simulate
+    from tests import tracker_files as tf
+
+    robot = load_robot("ur3")
+    base = simulate(robot, samples=300, noise=5e-5, seed=7)
+    home = np.asarray(robot.home)
+    paths: dict[str, list[Path]] = {k: [] for k in ("csv", "parquet", "feather", "npy")}
+    for j, jr in enumerate(base.joints, start=1):
+        points = _world(jr.points)
+        if gaps:
+            points[GAP_EVERY // 2 :: GAP_EVERY] = np.nan
+        t = np.arange(len(points)) * 0.01
+        for kind, where in paths.items():
+            path = tmp_path / f"j{j}.{kind}"
+            if kind == "csv":
+                keep = np.isfinite(points).all(axis=1)
+                rows = np.column_stack([t, points])[keep]
+                np.savetxt(path, rows, delimiter=",", fmt="%.17g", header="t,x,y,z", comments="")
+            elif kind == "npy":
+                tf.write_npy(path, t, points)
+            else:
+                tf.write_parquet(path, t, points, unit="m", feather=kind == "feather")
+            where.append(path)
+    found = {
+        kind: identify(read_recording(where, units="m"), robot.joint_types, RECOMMENDED, home=home)
+        for kind, where in paths.items()
+    }
+    truth = identify(base, robot.joint_types, RECOMMENDED, home=home)
+    csv = found["csv"]
+    # The CSV's axes are the base-frame axes, moved: the fits are equivariant.
+    if not gaps:
+        for got, want in zip(csv.axes, truth.axes, strict=True):
+            np.testing.assert_allclose(got.point, _world(want.point[None])[0], atol=SAME_TOL)
+            np.testing.assert_allclose(
+                got.direction, _world(want.direction[None])[0] - WORLD_SHIFT, atol=SAME_TOL
+            )
+    assert np.linalg.norm(csv.axes[0].point) > 1.0  # really off the origin
+    for kind in ("parquet", "feather", "npy"):
+        got = found[kind]
+        np.testing.assert_allclose(got.table.as_array(), csv.table.as_array(), atol=SAME_TOL)
+        for a, b in zip(got.axes, csv.axes, strict=True):
+            np.testing.assert_allclose(a.point, b.point, atol=SAME_TOL, err_msg=kind)
+            np.testing.assert_allclose(a.direction, b.direction, atol=SAME_TOL, err_msg=kind)
+
+
+def test_reading_never_edits_the_readers_arrays(tmp_path):
+    """What a reader returned is unchanged after the identification: the recording owns
+    fresh C-contiguous points, whatever the reader's layout."""
+    from dhscope.identify.conventions import RECOMMENDED
+    from dhscope.identify.formats.take import select
+    from dhscope.identify.pipeline import identify
+    from dhscope.identify.recording import JointRecording, Recording
+
+    path = tmp_path / "j1.npy"
+    angle = np.linspace(0.0, 2.5, 400)
+    arc = np.column_stack([0.3 + 0.2 * np.cos(angle), 0.2 + 0.2 * np.sin(angle), 0.1 + 0 * angle])
+    np.save(path, arc)
+    take = read_npy(path, str(path))
+    before = np.array(take.markers["points"])
+    chosen = select(take, units="m")
+    assert chosen.points.flags.c_contiguous and chosen.points.flags.owndata
+    rec = Recording(joints=(JointRecording(points=chosen.points, source=str(path)),))
+    result = identify(rec, "R", RECOMMENDED, home=np.zeros(1))
+    np.testing.assert_array_equal(take.markers["points"], before)
+    np.testing.assert_allclose(result.axes[0].point, [0.3, 0.2, 0.1], atol=1e-12)

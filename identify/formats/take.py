@@ -222,9 +222,12 @@ def select(
         )
     kept = points[valid] if gaps else points
     unit, unit_note = _unit(take, units, kept, decide)
-    # A view when nothing changes (the fits read it chunk by chunk, transposed anyway).
-    metres = kept * METRES_PER_UNIT[unit] if METRES_PER_UNIT[unit] != 1.0 else kept
-    times = None if take.times is None else np.asarray(take.times, dtype=float)
+    # Always a fresh C-contiguous (N, 3) array the recording owns: a reader's arrays may
+    # be views of a file's pages or (3, N) columns seen transposed, and nothing
+    # downstream may depend on that (a layout-dependent in-place edit once moved
+    # every axis of a binary recording by its first sample).
+    metres = np.multiply(kept, METRES_PER_UNIT[unit], order="C")
+    times = None if take.times is None else np.array(take.times, dtype=float)
     if times is not None and gaps:
         times = times[valid]
     notes.insert(0, unit_note)
@@ -240,7 +243,7 @@ def select(
         name=chosen,
         points=metres,
         times=times,
-        orientations=None if quats is None else np.asarray(quats, dtype=float)[valid],
+        orientations=None if quats is None else np.array(quats, dtype=float, order="C")[valid],
         unit=unit,
         notes=tuple(f"{_short(take.source)}: {n}" for n in notes),
     )
