@@ -19,6 +19,8 @@ import numpy as np
 import pyarrow as pa
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.formats.budget import check_decoded
+from dhscope.identify.formats.ipc_rows import IPC_MAGIC, IpcFooterError, declared_rows
 from dhscope.identify.formats.take import Take, unit_from_word
 
 _COLUMN_RE = re.compile(r"^(?P<name>.*?)[ _.:]?(?P<axis>qx|qy|qz|qw|x|y|z)$", re.IGNORECASE)
@@ -26,7 +28,14 @@ _TIME_NAMES = ("t", "time", "time (seconds)", "timestamp", "time_s")
 
 
 def read_npy(data: bytes | Path, source: str) -> Take:
-    """Parse a .npy array (bytes, or the file itself), no pickles."""
+    """Parse a .npy array (bytes, or the file itself), no pickles.
+
+    The header is read and checked first (a 2-D numeric array of 3, 4 or 8 columns
+    whose declared data the file really holds, within the decoding budget of
+    :mod:`.budget`): a header claiming 1e12 rows or a negative shape is refused
+    before anything is allocated.
+    """
+    _check_npy_header(data, source)
     try:
         if isinstance(data, bytes):
             array = np.load(io.BytesIO(data), allow_pickle=False)
@@ -34,12 +43,6 @@ def read_npy(data: bytes | Path, source: str) -> Take:
             array = np.load(data, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise RecordingError(f"not a readable .npy array ({exc})", source) from None
-    if array.dtype.kind not in "fiu" or array.ndim != 2 or array.shape[1] not in (3, 4, 8):
-        raise RecordingError(
-            f".npy must be a 2-D numeric array of 3, 4 or 8 columns, not {array.dtype} "
-            f"{array.shape}",
-            source,
-        )
     columns = _transposed(array)
     xyz = columns[0:3].T if array.shape[1] == 3 else columns[1:4].T
     times = None if array.shape[1] == 3 else columns[0]
@@ -52,6 +55,43 @@ def read_npy(data: bytes | Path, source: str) -> Take:
         rotations=rotations,
         rigid_bodies=("points",) if rotations else (),
     )
+
+
+def _check_npy_header(data: bytes | Path, source: str) -> None:
+    """Refuse a .npy whose header is malformed, not a 3/4/8-column numeric table, or
+    declares more data than the file holds or than its size may decode to."""
+    try:
+        with io.BytesIO(data) if isinstance(data, bytes) else open(data, "rb") as handle:
+            version = np.lib.format.read_magic(handle)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+            else:
+                shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+            data_offset = handle.tell()
+            file_bytes = handle.seek(0, io.SEEK_END)
+    except (ValueError, OSError, EOFError, SyntaxError, TypeError) as exc:
+        raise RecordingError(f"not a readable .npy array ({_one_line(exc)})", source) from None
+    if dtype.hasobject or dtype.kind not in "fiu" or len(shape) != 2 or shape[1] not in (3, 4, 8):
+        raise RecordingError(
+            f".npy must be a 2-D numeric array of 3, 4 or 8 columns, not {dtype} {shape}",
+            source,
+        )
+    rows, cols = shape
+    if rows < 0:
+        raise RecordingError(f".npy header declares a negative shape {shape}", source)
+    held = (file_bytes - data_offset) // max(dtype.itemsize * cols, 1)
+    if rows > held:
+        raise RecordingError(
+            f".npy header declares {rows} rows, the file holds {held}: truncated or damaged",
+            source,
+        )
+    check_decoded(rows * cols * 8, file_bytes, source, f"{rows} rows of {cols} columns")
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line, cut to a readable length."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 NPY_BLOCK_ROWS = 16384
@@ -100,6 +140,7 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
     used = [time_column] if time_column is not None else []
     for cols in wanted.values():
         used += [cols[a] for a in ("x", "y", "z", "qx", "qy", "qz", "qw") if a in cols]
+    _check_rows(data, source, kind, len(used))
     if isinstance(where, pa.BufferReader):
         where.seek(0)  # the schema read moved it
     table = _read_columns(where, source, kind, used, mapped=not isinstance(data, bytes))
@@ -121,9 +162,42 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
         times=None if time_column is None else _column(table, time_column, source),
         rotations=rotations,
         rigid_bodies=tuple(rotations),
-        unit=unit_from_word(unit.decode(), source, "metadata 'units'") if unit else None,
+        unit=unit_from_word(_text(unit, source), source, "metadata 'units'") if unit else None,
         unit_where="the schema metadata 'units'",
     )
+
+
+def _text(value: bytes, source: str) -> str:
+    """A metadata value as text; refused when it is not UTF-8."""
+    try:
+        return value.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RecordingError("schema metadata 'units' is not UTF-8 text", source) from None
+
+
+def _check_rows(data: bytes | Path, source: str, kind: str, columns: int) -> None:
+    """Refuse a file whose declared rows would decode past its budget (:mod:`.budget`),
+    read from the Parquet footer's row groups or the Feather footer's record batches
+    before any column is decoded. Feather v1 stores its columns uncompressed: they
+    cannot decode to more than the file holds."""
+    import pyarrow.parquet as pq
+
+    size = len(data) if isinstance(data, bytes) else data.stat().st_size
+    try:
+        if kind == "parquet":
+            where = pa.BufferReader(data) if isinstance(data, bytes) else str(data)
+            meta = pq.read_metadata(where)
+            rows = sum(meta.row_group(i).num_rows for i in range(meta.num_row_groups))
+        else:
+            with io.BytesIO(data) if isinstance(data, bytes) else open(data, "rb") as handle:
+                if handle.read(len(IPC_MAGIC)) != IPC_MAGIC:
+                    return  # Feather v1
+                rows = declared_rows(handle)
+    except IpcFooterError as exc:
+        raise RecordingError(f"not a readable {kind} file ({exc})", source) from None
+    except (pa.ArrowException, OSError) as exc:
+        raise RecordingError(f"not a readable {kind} file ({_one_line(exc)})", source) from None
+    check_decoded(rows * columns * 8, size, source, f"{rows} rows of {columns} columns")
 
 
 def _schema(where: pa.BufferReader | str, source: str, kind: str, *, mapped: bool) -> pa.Schema:
