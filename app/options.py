@@ -198,13 +198,17 @@ def parse_home(
         )
     import numpy as np
 
+    from dhscope.identify.value_bounds import check_home
+
     scale = _PER_METRE[length]
-    return np.array(
+    home = np.array(
         [
             math.radians(v) if t == "R" else v / scale
             for v, t in zip(values, joint_types, strict=True)
         ]
     )
+    check_home(home, joint_types, option, length=length)
+    return home
 
 
 def parse_tracked_offsets(
@@ -212,6 +216,8 @@ def parse_tracked_offsets(
 ) -> dict[int, np.ndarray]:
     """Tracked offsets as typed, ``J:x,y,z`` each (base frame, ``length``), to SI."""
     import numpy as np
+
+    from dhscope.identify.value_bounds import check_tracked_offset
 
     out: dict[int, np.ndarray] = {}
     for item in items or []:
@@ -223,6 +229,7 @@ def parse_tracked_offsets(
                 f"expected J:x,y,z in {length} (e.g. {example}), got {item.strip()!r}", option
             )
         out[int(joint)] = np.array(values) / _PER_METRE[length]
+        check_tracked_offset(int(joint), out[int(joint)], option, length=length)
     return out
 
 

@@ -30,6 +30,11 @@ from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import Refinement, refine_chain
+from dhscope.identify.value_bounds import (
+    check_home,
+    check_tracked_offset,
+    recording_size_warning,
+)
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples
@@ -156,6 +161,7 @@ def apply_tracked_offsets(
                 f"tracked offset for joint {j}, but the recording has {len(pts)} joints",
                 "--tracked-offset",
             )
+        check_tracked_offset(j, off, "--tracked-offset")
         pts[j - 1] = pts[j - 1] - np.asarray(off, dtype=float)
     return pts
 
@@ -484,6 +490,8 @@ def identify(
             from its points (the tracked point is not on the flange).
         fits: Fits already made with the same ``conv.fit_key()`` (skip refitting).
     """
+    if home is not None:
+        check_home(home, joint_types, "--home")
     if fits is None:
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
@@ -494,7 +502,7 @@ def identify(
         nominal=nominal,
         fits=fits,
         notes=notes,
-        extra_warnings=_offset_warnings(recording, tracked_offsets),
+        extra_warnings=_offset_warnings(recording, tracked_offsets) + _size_warnings(recording),
     )
     return refine_identification(ident, tracked_offsets) if conv.refine else ident
 
@@ -533,6 +541,12 @@ def refine_identification(
         refinement=ref,
         warnings=(*ident.warnings, *ref.warnings),
     )
+
+
+def _size_warnings(recording: Recording) -> list[str]:
+    """A recording no arm could make (a unit declared wrong): one warning."""
+    warning = recording_size_warning([jr.points for jr in recording.joints])
+    return [warning] if warning else []
 
 
 def _offset_warnings(recording: Recording, offsets: Mapping[int, np.ndarray] | None) -> list[str]:

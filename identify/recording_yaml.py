@@ -39,6 +39,7 @@ from dhscope.identify.schema import (
     kind,
     line_of,
 )
+from dhscope.identify.value_bounds import joint_value_problem, tracked_offset_problem
 from dhscope.identify.yaml_safe import load_yaml_nodes
 
 
@@ -142,6 +143,10 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
             )
         if joint.home is None:
             notes.append(f"{stem}: {label} has no home; taken as 0")
+        elif problem := joint_value_problem(joint.home, joint.type.upper(), angle="rad"):
+            raise RecordingError(
+                f"{label}: home {problem}", source, line_of(root, (*where, "home"))
+            )
         notes.extend(_unknown(raw, _Joint, f"{stem}: {label}: "))
         name = f"j{number}" if joint.name is None else str(joint.name)
         out.meta.append(
@@ -157,6 +162,12 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
             raise RecordingError(
                 f"tracked_offsets: {joint_no!r}: expected a joint 1..{len(out.meta)} "
                 "and [x, y, z] in metres",
+                source,
+                line_of(root, ("tracked_offsets",)),
+            )
+        if problem := tracked_offset_problem(vec):
+            raise RecordingError(
+                f"tracked_offsets: joint {joint_no}: {problem}",
                 source,
                 line_of(root, ("tracked_offsets",)),
             )

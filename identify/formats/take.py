@@ -221,6 +221,7 @@ def select(
             take.source,
         )
     kept = points[valid] if gaps else points
+    _check_magnitudes(kept, None if quats is None else quats[valid], chosen, take.source)
     unit, unit_note = _unit(take, units, kept, decide)
     # Always a fresh C-contiguous (N, 3) array the recording owns: a reader's arrays may
     # be views of a file's pages or (3, N) columns seen transposed, and nothing
@@ -247,6 +248,31 @@ def select(
         unit=unit,
         notes=tuple(f"{_short(take.source)}: {n}" for n in notes),
     )
+
+
+MAX_ABS_QUATERNION = 1e5
+"""Largest quaternion component accepted: exporters write unit quaternions (some
+unnormalised, none by orders of magnitude); beyond this a square overflows."""
+
+
+def _check_magnitudes(points: np.ndarray, quats: np.ndarray | None, name: str, source: str) -> None:
+    """Refuse coordinates beyond the plain files' bound (1e5 in the file's unit) and
+    absurd quaternions, before any arithmetic (a 1e308 made eigen-solvers fail)."""
+    from dhscope.identify.readers import MAX_ABS_COORDINATE  # readers imports this package
+
+    largest = float(np.abs(points).max()) if points.size else 0.0
+    if largest > MAX_ABS_COORDINATE:
+        raise RecordingError(
+            f"marker {name}: coordinate {largest:.6g} is beyond {MAX_ABS_COORDINATE:g} (in "
+            "the file's unit): not a robot recording",
+            source,
+        )
+    if quats is not None and quats.size and float(np.abs(quats).max()) > MAX_ABS_QUATERNION:
+        raise RecordingError(
+            f"rigid body {name}: quaternion component {float(np.abs(quats).max()):.6g} is "
+            f"beyond {MAX_ABS_QUATERNION:g}: not an orientation",
+            source,
+        )
 
 
 def _short(source: str) -> str:
@@ -290,6 +316,7 @@ def times_from_rate(count: int, rate: float | None) -> np.ndarray | None:
 
 
 __all__ = [
+    "MAX_ABS_QUATERNION",
     "METRES_PER_UNIT",
     "STATIC_SPAN",
     "Selected",
