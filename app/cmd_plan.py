@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 
 from dhscope.app.cmd_simulate import SHOWN_DEFAULT_SAMPLES
 from dhscope.app.options import add_convention_arguments, conventions_from_args
-from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:  # the parser is built for --help without numpy: import on use
     from dhscope.identify.plan import Plan
@@ -156,13 +155,10 @@ def _text(result: Plan) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan; bad input raises InputError (the CLI prints one line, exit 2)."""
-    from dhscope.identify.plan import plan
+    from dhscope.identify.plan import check_plan_settings, plan
     from dhscope.identify.simulate import resolve_source
 
-    if args.samples < 3:
-        raise InputError(f"must be 3 or more, not {args.samples}", "--samples")
-    if not (math.isfinite(args.noise_mm) and args.noise_mm > 0):
-        raise InputError(f"must be a positive number, not {args.noise_mm}", "--noise-mm")
+    check_plan_settings(args.samples, args.noise_mm * MM)  # before loading the source
     source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)
     conv = conventions_from_args(args, has_nominal=False)
     result = plan(

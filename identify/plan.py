@@ -26,10 +26,19 @@ import numpy as np
 
 from dhscope.identify.conventions import Conventions, resolve_conventions
 from dhscope.identify.dh import DHTable
+from dhscope.identify.errors import InputError
 from dhscope.identify.pipeline import identify
 from dhscope.identify.refinement import refine_chain
 from dhscope.identify.robots import RobotJoint, RobotModel
-from dhscope.identify.simulate import MAX_SWEEP, Ranges, SimSource, simulate
+from dhscope.identify.simulate import (
+    INTERACTIVE_MAX_SAMPLES,
+    MAX_NOISE,
+    MAX_SWEEP,
+    MIN_SAMPLES,
+    Ranges,
+    SimSource,
+    simulate,
+)
 from dhscope.identify.uncertainty import Uncertainty, uncertainty
 from dhscope.identify.urdf import UrdfChain
 
@@ -43,6 +52,35 @@ counts as no longer than the protocol's."""
 MIN_GAIN = 1e-3
 """A lengthening that changes the predicted FK RMS by less than this fraction counts
 as no gain (the sweep is at its limits, or the joint is not what limits the error)."""
+
+
+PLAN_MAX_SAMPLES = INTERACTIVE_MAX_SAMPLES
+"""Most samples per joint a plan simulates: a plan runs the identification and the
+refinement's uncertainty (1 + one per joint) times, ~12 s at this count on the UR3,
+minutes at a million. The predicted std falls as 1/sqrt(samples) beyond: a plan at
+this count says what more samples would give."""
+
+
+def check_plan_settings(samples: int, noise: float) -> None:
+    """Refuse a plan's sample count or noise outside what it can compute, in the
+    options' terms (``--samples``, ``--noise-mm``).
+
+    Raises:
+        InputError: naming the option.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int | np.integer):
+        raise InputError(f"must be a whole number, not {samples!r}", "--samples")
+    if not MIN_SAMPLES <= samples <= PLAN_MAX_SAMPLES:
+        raise InputError(
+            f"must be {MIN_SAMPLES}..{PLAN_MAX_SAMPLES:,} for a plan, not {samples:,} (the "
+            "predicted std falls as 1/sqrt(samples) beyond)",
+            "--samples",
+        )
+    if not (np.isfinite(noise) and 0 < noise <= MAX_NOISE):
+        shown = f"{noise * 1e3:g} mm" if np.isfinite(noise) else str(noise)
+        raise InputError(
+            f"must be above 0 and at most {MAX_NOISE * 1e3:g} mm, not {shown}", "--noise-mm"
+        )
 
 
 @dataclass(frozen=True)
@@ -179,6 +217,7 @@ def predict(
     Returns:
         The protocol as simulated (with limits) and its uncertainty.
     """
+    check_plan_settings(samples, noise)
     conv = conv or resolve_conventions()
     given = None if protocol is None else tuple(protocol)
     _, joints, unc = _predict(source, conv, samples, noise, ranges, given)
@@ -202,6 +241,7 @@ def plan(
         ranges: Sweeps from the protocol or from the joint limits.
         conv: Conventions (default recommended).
     """
+    check_plan_settings(samples, noise)
     conv = conv or resolve_conventions()
     table, joints, unc = _predict(source, conv, samples, noise, ranges, None)
     options = []
@@ -226,8 +266,10 @@ __all__ = [
     "LENGTHEN",
     "LENGTH_SLACK",
     "MIN_GAIN",
+    "PLAN_MAX_SAMPLES",
     "Plan",
     "SweepOption",
+    "check_plan_settings",
     "plan",
     "predict",
     "scaled_protocol",
