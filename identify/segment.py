@@ -39,7 +39,9 @@ from dhscope.identify.fits import (
     _line_model,
     robust_inliers,
 )
+from dhscope.identify.readers import MAX_FILE_BYTES
 from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.regular_files import read_regular
 
 SPIKE_FILTER = 5
 """Samples in the running median taken of the positions before the speed: removes
@@ -322,10 +324,11 @@ def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
     are converted to seconds.
     """
     source = str(path)
+    data = read_regular(path, max_bytes=MAX_FILE_BYTES, what="joint log")
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordingError(f"cannot read the joint log: {exc}", source) from None
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise RecordingError(f"the joint log is not UTF-8 text ({exc.reason})", source) from None
     first = text.split("\n", 1)[0]
     delimiter = "\t" if "\t" in first else ("," if "," in first else " ")
     header = [h.strip().strip('"') for h in first.split(delimiter if delimiter != " " else None)]
