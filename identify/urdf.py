@@ -501,9 +501,13 @@ def _check_joint_numbers(joint: Any, label: str) -> None:
                 label,
             )
     if joint.type in MOVABLE_TYPES:
-        axis = _joint_axis_vector(joint)
-        if not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < AXIS_MIN_NORM:
+        axis = _raw_axis(joint)
+        if not np.all(np.isfinite(axis)) or float(np.abs(axis).max()) < AXIS_MIN_NORM:
             raise UrdfError(f"joint {joint.name!r}: axis has no direction", label)
+        # Unit length from here on, for yourdfpy's scene graph too (it squares the
+        # components: 1e308 overflowed into a NaN axis).
+        scaled = _joint_axis_vector(joint)
+        joint.axis = scaled / np.linalg.norm(scaled)
     limit = joint.limit
     if limit is not None:
         for bound in (limit.lower, limit.upper):
@@ -520,9 +524,18 @@ def _check_joint_numbers(joint: Any, label: str) -> None:
                 )
 
 
-def _joint_axis_vector(joint: Any) -> np.ndarray:
+def _raw_axis(joint: Any) -> np.ndarray:
+    """The ``<axis xyz>`` as written (x when absent; NaN when not 3 numbers)."""
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
     return axis.reshape(-1)[:3] if axis.size >= 3 else np.full(3, np.nan)
+
+
+def _joint_axis_vector(joint: Any) -> np.ndarray:
+    """The axis scaled by its largest component (checked non-zero and finite): its
+    norm is then 1..sqrt(3), so normalising it cannot overflow (``1e308 1e308 0``
+    squared is infinite, and the table came out all NaN) or underflow."""
+    axis = _raw_axis(joint)
+    return axis / float(np.abs(axis).max())
 
 
 def _mesh_resolver(search_dirs: Sequence[Path], roots: Sequence[Path]) -> Callable[..., str]:
