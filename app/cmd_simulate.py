@@ -110,6 +110,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="LINK",
         help="URDF source: end link of the chain (default: the tool point)",
     )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a recording already in OUTDIR (default: refuse, nothing is written)",
+    )
     p.set_defaults(run=run)
 
 
@@ -161,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
         ranges=args.ranges,
         protocol=protocol,
     )
-    files = write_recording(recording, args.outdir)
+    files = write_recording(recording, args.outdir, overwrite=args.force)
 
     point = ", ".join(f"{v:.6g}" for v in recording.tracked_point)  # type: ignore[union-attr]
     print(

@@ -542,23 +542,46 @@ def _floats(values: np.ndarray | Sequence[float]) -> list[float]:
     return [float(v) for v in values]
 
 
-def write_recording(recording: Recording, outdir: str | Path) -> list[Path]:
+def write_recording(
+    recording: Recording, outdir: str | Path, *, overwrite: bool = True
+) -> list[Path]:
     """Write ``j1.csv .. jN.csv`` (``t,x,y,z``, m, s) and ``recording.yaml`` into ``outdir``.
 
     The yaml has ``source``, ``end_link``, ``tracked_point`` (m, end link frame),
     ``units: m``, ``joints: [{name, type, home, start, end, file}]`` (rad, m) and,
-    for prismatic joints, ``tracked_offsets`` (m, base frame). Existing files of
-    those names are replaced.
+    for prismatic joints, ``tracked_offsets`` (m, base frame).
+
+    Args:
+        recording: What to write.
+        outdir: The folder (created if missing).
+        overwrite: Replace existing files of those names (the library's default);
+            False refuses a folder that already holds any of them (``simulate``
+            without ``--force``: a real recording is not lost to a typo).
 
     Returns:
         The files written, joint files first.
+
+    Raises:
+        InputError: ``outdir`` is a file, or (``overwrite=False``) holds a recording.
     """
     folder = Path(outdir)
-    folder.mkdir(parents=True, exist_ok=True)
+    if folder.exists() and not folder.is_dir():
+        raise InputError("exists and is not a folder", str(outdir))
     meta = recording.meta or tuple(
         JointMeta(jr.name or f"j{i}", "R", 0.0, None, None, f"j{i}.csv")
         for i, jr in enumerate(recording.joints, 1)
     )
+    if not overwrite:
+        names = ["recording.yaml", *(m.file for m in meta)]
+        present = [n for n in names if (folder / n).exists()]
+        if present:
+            raise InputError(
+                f"already holds a recording ({', '.join(present[:3])}"
+                f"{', ...' if len(present) > 3 else ''}): choose another folder, or pass "
+                "--force to replace it",
+                str(outdir),
+            )
+    folder.mkdir(parents=True, exist_ok=True)
     written = []
     for jr, m in zip(recording.joints, meta, strict=True):
         t = np.arange(len(jr.points)) * SAMPLE_PERIOD
