@@ -9,6 +9,10 @@ whose parallel axes show the parallel-axis ambiguity of d at once. Listens on
 from __future__ import annotations
 
 import argparse
+import ipaddress
+import re
+import socket
+import sys
 import threading
 from pathlib import Path
 
@@ -17,6 +21,98 @@ from dhscope.identify.conventions import DH_CONVENTIONS
 
 DEFAULT_MAX_UPLOAD_MB = 50
 """Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
+
+RESOLVE_SECONDS = 5.0
+"""How long a ``--host`` name may take to resolve before it is refused (a name no DNS
+answers for would otherwise hold ``serve`` for minutes)."""
+
+_HOSTNAME_RE = re.compile(
+    r"^(?=.{1,253}$)[A-Za-z0-9](?:[A-Za-z0-9-]{0,61}[A-Za-z0-9])?"
+    r"(?:\.[A-Za-z0-9](?:[A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*\.?$"
+)
+"""A DNS host name (RFC 1123 labels)."""
+
+
+def check_host(host: str) -> bool:
+    """Refuse a ``--host`` this machine cannot listen on; whether it is loopback only.
+
+    An IP literal or a host name (resolved within :data:`RESOLVE_SECONDS`), which must
+    be an address of this machine: each resolved address is bound once (port 0) here,
+    so a typo is one line now rather than a server retrying ports for ever.
+
+    Raises:
+        InputError: naming ``--host``.
+    """
+    from dhscope.identify.errors import InputError
+
+    text = host.strip()
+    try:
+        addresses = [str(ipaddress.ip_address(text.strip("[]")))]
+    except ValueError:
+        if not _HOSTNAME_RE.match(text):
+            raise InputError(f"{host!r} is not an IP address or a host name", "--host") from None
+        addresses = _resolve(text)
+    problems = []
+    bound = []
+    for address in addresses:
+        family = socket.AF_INET6 if ":" in address else socket.AF_INET
+        try:
+            with socket.socket(family, socket.SOCK_STREAM) as probe:
+                probe.bind((address, 0))
+            bound.append(address)
+        except OSError as exc:
+            problems.append(f"{address}: {exc.strerror or exc}")
+    if not bound:
+        raise InputError(
+            f"cannot listen on {host} ({'; '.join(problems)}): not an address of this machine?",
+            "--host",
+        )
+    return all(ipaddress.ip_address(a).is_loopback for a in bound)
+
+
+def _resolve(name: str) -> list[str]:
+    """The addresses a host name resolves to, or InputError after RESOLVE_SECONDS."""
+    from dhscope.identify.errors import InputError
+
+    found: list[str] = []
+    failure: list[str] = []
+
+    def lookup() -> None:
+        try:
+            infos = socket.getaddrinfo(name, None, proto=socket.IPPROTO_TCP)
+            found.extend(dict.fromkeys(str(info[4][0]) for info in infos))
+        except (OSError, UnicodeError) as exc:
+            failure.append(str(exc))
+
+    worker = threading.Thread(target=lookup, daemon=True)  # getaddrinfo has no timeout
+    worker.start()
+    worker.join(RESOLVE_SECONDS)
+    if worker.is_alive():
+        raise InputError(f"{name!r} did not resolve within {RESOLVE_SECONDS:g} s", "--host")
+    if not found:
+        raise InputError(
+            f"{name!r} does not resolve ({failure[0] if failure else 'no address'})", "--host"
+        )
+    return found
+
+
+def listening_lines(host: str, port: int, *, loopback: bool, shared_sessions: bool) -> list[str]:
+    """What ``serve`` prints: where it listens, and for a network host the warning."""
+    shown = f"[{host}]" if ":" in host else host
+    lines = [f"dhscope viewer: listening on http://{shown}:{port}  (Ctrl-C to stop)"]
+    if host in ("0.0.0.0", "::"):
+        lines.append(f"  every interface of this machine; here: http://127.0.0.1:{port}")
+    if not loopback:
+        sessions = (
+            "saved sessions are shared by every browser (--shared-sessions)"
+            if shared_sessions
+            else "saving sessions is off (--shared-sessions turns it on, for every browser)"
+        )
+        lines.append(
+            f"dhscope: warning: --host {host} is reachable from the network: anyone who can "
+            f"reach it can use the viewer and upload files (no login, no encryption); {sessions}"
+        )
+    return lines
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -80,6 +176,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="DH convention the Tables and Step tabs open in (each tab can switch; "
         "default: the one a SOURCE session was saved in, else standard)",
     )
+    p.add_argument(
+        "--shared-sessions",
+        action="store_true",
+        help="with a --host other than loopback: let every browser list, open and save the "
+        "sessions folder (default there: saving is off)",
+    )
     p.add_argument("--verbose", action="store_true", help="print viser's connection messages")
     p.set_defaults(run=run)
 
@@ -125,19 +227,30 @@ def run(
         raise InputError(f"{args.port} is not a port number (0-65535)", "--port")
     if not args.max_upload_mb > 0:
         raise InputError(f"must be positive, got {args.max_upload_mb}", "--max-upload-mb")
+    loopback = check_host(args.host)
+    shared_sessions = bool(getattr(args, "shared_sessions", False))
     config = ServeConfig(
         source=source,
-        host=args.host,
+        host=args.host.strip().strip("[]"),
         port=args.port,
         sessions_dir=sessions_dir,
+        saved_sessions=loopback or shared_sessions,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
         verbose=args.verbose,
         robot=args.robot,
         dh=args.dh,
     )
     viewer = ViewerApp(config)
-    viewer.start()
-    print(f"dhscope viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+    server = viewer.start()
+    if loopback:
+        print(f"dhscope viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+    else:
+        first, *rest = listening_lines(
+            config.host, server.get_port(), loopback=False, shared_sessions=shared_sessions
+        )
+        print(first, flush=True)
+        for line in rest:
+            print(line, file=sys.stderr if "warning" in line else sys.stdout, flush=True)
     stop = stop or threading.Event()
     if ready is not None:
         ready.set()

@@ -90,6 +90,9 @@ class ServeConfig:
     """Port (0: any free one)."""
     sessions_dir: Path = field(default_factory=lambda: SESSIONS_DIR_DEFAULT)
     """Folder of saved sessions."""
+    saved_sessions: bool = True
+    """Tabs list, open and save the folder's sessions (``serve`` turns it off for a
+    host other than loopback unless ``--shared-sessions``)."""
     max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
     """Largest accepted upload."""
     verbose: bool = False
@@ -132,6 +135,7 @@ class ClientSession:
             client,
             self.state,
             sessions_dir=config.sessions_dir,
+            saved_sessions=config.saved_sessions,
             max_upload_bytes=config.max_upload_bytes,
             shared=shared,
             notices=self.notices,

@@ -118,6 +118,8 @@ class Controller:
         client: The tab.
         state: Its state (written by the panels' callbacks).
         sessions_dir: Folder of saved sessions.
+        saved_sessions: Whether the tab may list, open and save them (see
+            :class:`~app.viewer.session_io.SessionFiles`).
         max_upload_bytes: Largest accepted upload.
         loader: Loads a source (tests may count calls).
         shared: Sources already loaded (the startup source, shared read-only by tabs).
@@ -129,6 +131,7 @@ class Controller:
         state: SessionState,
         *,
         sessions_dir: Path,
+        saved_sessions: bool = True,
         max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
         loader: Callable[..., LoadedSource] = load_source,
         shared: Sequence[LoadedSource] = (),
@@ -143,7 +146,9 @@ class Controller:
         """Identifies, with the tab's caches."""
         self.stager = UploadStager(state, self.report_error, int(max_upload_bytes))
         """Checks and stages recording uploads."""
-        self.files = SessionFiles(sessions_dir, int(max_upload_bytes))
+        self.files = SessionFiles(
+            sessions_dir, int(max_upload_bytes), saved_sessions=saved_sessions
+        )
         """Sessions and exports."""
         self.player = StepPlayer(state, self._drawn_ident, self.request_update, self._is_closed)
         """Plays the stepper."""

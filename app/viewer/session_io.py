@@ -42,23 +42,40 @@ def safe_stem(text: str) -> str:
     return kept.strip("._-")[:EXPORT_STEM_CHARS] or "robot"
 
 
+SAVING_OFF = (
+    "saving is off: this viewer is served to the network (--host), where every browser "
+    "would see and overwrite every other's sessions; download the session instead, or "
+    "restart with --shared-sessions"
+)
+"""What a save says when the sessions folder is not shared (one line)."""
+
+
 class SessionFiles:
     """Sessions and exports of one tab.
 
     Args:
         sessions_dir: Folder of saved sessions.
         max_bytes: Largest accepted session upload.
+        saved_sessions: Whether the tab may list, open and save the folder's sessions
+            (off when the viewer is served to a network without ``--shared-sessions``:
+            every browser would read and overwrite every other's); the examples,
+            uploads and downloads stay.
     """
 
-    def __init__(self, sessions_dir: Path, max_bytes: int) -> None:
+    def __init__(self, sessions_dir: Path, max_bytes: int, *, saved_sessions: bool = True) -> None:
         self.sessions_dir = Path(sessions_dir)
         """Folder of saved sessions."""
         self.max_bytes = max_bytes
         """Largest accepted upload (bytes)."""
+        self.saved_sessions = saved_sessions
+        """Whether the sessions folder is listed, opened and written."""
 
     def names(self) -> list[str]:
-        """Session files: the saved ones, then the shipped examples."""
-        return session_dirs.session_labels(self.sessions_dir)
+        """Session files: the saved ones (when :attr:`saved_sessions`), then the examples."""
+        labels = session_dirs.session_labels(self.sessions_dir)
+        if self.saved_sessions:
+            return labels
+        return [n for n in labels if n.startswith(session_dirs.EXAMPLES_PREFIX)]
 
     def load(self, request: SessionLoad) -> OpenedSession:
         """The inputs, conventions and DH convention of a saved or uploaded session
@@ -138,6 +155,8 @@ class SessionFiles:
         Raises:
             InputError: A refused name, or the file cannot be written.
         """
+        if not self.saved_sessions:
+            raise InputError(SAVING_OFF, "session")
         try:
             session = self.session_of(computed, name.strip(), dh=dh)
             return save_session(session, name, sessions_dir=self.sessions_dir)
@@ -185,4 +204,4 @@ class SessionFiles:
             raise InputError(str(exc), kind) from None
 
 
-__all__ = ["EXPORT_STEM_CHARS", "OpenedSession", "SessionFiles", "safe_stem"]
+__all__ = ["EXPORT_STEM_CHARS", "SAVING_OFF", "OpenedSession", "SessionFiles", "safe_stem"]
