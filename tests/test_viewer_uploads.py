@@ -126,3 +126,55 @@ def test_an_honest_upload_under_the_cap_still_arrives(tab: Uploader, faria_data:
     staged = tab.session.state
     assert wait_for(lambda: any(f.name == "j1.csv" for f in staged.staged.files))
     assert not [n for n in tab.notes if n[0] == "Upload refused"]
+
+
+def _sent(tab: Uploader) -> list[_messages.Message]:
+    """Record every message the server queues for this tab from now on."""
+    connection = tab.session.client._websock_connection
+    sent: list[_messages.Message] = []
+    queue = connection.queue_message
+
+    def recording(message: _messages.Message) -> None:
+        sent.append(message)
+        queue(message)
+
+    connection.queue_message = recording  # type: ignore[method-assign]
+    return sent
+
+
+def _button_released(sent: list[_messages.Message], transfer: str, button: str) -> bool:
+    """viser's upload button is disabled while ``uploadedBytes < totalBytes`` of its last
+    acknowledgement (client/src/components/UploadButton.tsx): released when the server
+    acknowledges the whole transfer, after removing viser's own "uploaded" notice."""
+    acks = [
+        m
+        for m in sent
+        if isinstance(m, _messages.FileTransferPartAck) and m.transfer_uuid == transfer
+    ]
+    removed = [
+        k
+        for k, m in enumerate(sent)
+        if isinstance(m, _messages.RemoveNotificationMessage) and m.uuid == f"upload-{transfer}"
+    ]
+    if not acks or not removed:
+        return False
+    last = acks[-1]
+    return (
+        last.source_component_uuid == button
+        and last.transferred_bytes >= last.total_bytes
+        and removed[0] < sent.index(last)
+    )
+
+
+def test_a_refused_upload_releases_its_button_at_once(tab: Uploader) -> None:
+    """Over the cap at the start, and over it while the parts arrive: either way the
+    button is usable again without reloading the page, and nothing is buffered."""
+    sent = _sent(tab)
+    transfer = tab.start("big.csv", 200 * 2**20, 400)
+    assert wait_for(lambda: _button_released(sent, transfer, tab.button))
+    transfer = tab.start("grows.csv", CAP, 4)
+    for index in range(3):
+        tab.part(transfer, index, b"3" * PART)
+    assert wait_for(lambda: _button_released(sent, transfer, tab.button))
+    assert not tab.states
+    assert not any("successfully" in str(getattr(m, "body", "")) for m in sent)

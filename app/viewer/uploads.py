@@ -88,6 +88,29 @@ class UploadGuard:
         except Exception:  # the tab may be gone
             log.debug("upload refusal not sent", exc_info=True)
 
+    def _release(self, component: str | None, transfer: str, size: int) -> None:
+        """Let the browser's upload button go: it stays disabled until the server
+        acknowledges every byte, and a refused transfer is never acknowledged.
+
+        The acknowledgement of the whole size re-enables it at once; viser's own
+        "File uploaded successfully" notification, which that acknowledgement would
+        complete, is removed first (an update of a removed notification is a no-op
+        in the client), so the refusal is the only word about the file.
+        """
+        try:
+            socket = self._gui._websock_interface
+            socket.queue_message(_messages.RemoveNotificationMessage(f"upload-{transfer}"))
+            socket.queue_message(
+                _messages.FileTransferPartAck(
+                    source_component_uuid=component,
+                    transfer_uuid=transfer,
+                    transferred_bytes=max(size, 0),
+                    total_bytes=max(size, 0),
+                )
+            )
+        except Exception:  # the tab may be gone
+            log.debug("upload release not sent", exc_info=True)
+
     def _start(self, client_id: Any, message: _messages.FileTransferStartUpload) -> None:
         size, parts = int(message.size_bytes), int(message.part_count)
         states = self._gui._current_file_upload_states
@@ -96,6 +119,7 @@ class UploadGuard:
                 message.filename,
                 f"{_mb(size)} is over the upload limit of {_mb(self._max)}",
             )
+            self._release(message.source_component_uuid, message.transfer_uuid, size)
             return
         while len(states) >= MAX_UPLOADS_IN_FLIGHT:
             # A transfer the browser abandoned would block the tab: the oldest goes.
@@ -115,6 +139,11 @@ class UploadGuard:
                     state["filename"],
                     f"{_mb(total)} sent, over the upload limit of {_mb(self._max)} "
                     f"or the {_mb(int(state['total_bytes']))} announced: dropped",
+                )
+                self._release(
+                    message.source_component_uuid,
+                    message.transfer_uuid,
+                    int(state["total_bytes"]),
                 )
                 return
         self._part_orig(client_id, message)
