@@ -219,6 +219,13 @@ def run(
         print(session_dirs.format_listing(sessions_dir), end="")
         return 0
     source = _session_or_source(args.source, sessions_dir)
+    stale = session_dirs.remove_stale_saves(sessions_dir)
+    if stale:
+        print(
+            f"dhscope: removed {len(stale)} temporary file{'s' if len(stale) > 1 else ''} of "
+            f"interrupted saves from {sessions_dir}",
+            file=sys.stderr,
+        )
 
     from dhscope.app.viewer.app import ServeConfig, ViewerApp
     from dhscope.identify.errors import InputError

@@ -15,6 +15,8 @@ browser never reaches the file system unchecked. Standard library only: imported
 from __future__ import annotations
 
 import os
+import re
+import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -109,6 +111,44 @@ def find_session(text: str, sessions_dir: Path) -> Path | None:
     return None
 
 
+STALE_SAVE_SECONDS = 600.0
+"""A save's temporary file older than this (s) belongs to a save that was killed: a
+save writes and renames it within seconds (sessions are at most a few MB), so a
+younger one may be another server's save in progress, and is left alone."""
+
+_SAVE_TEMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+"""``.NAME.xxxxxxxx.tmp``: what :func:`app.sessions.save_session` writes before its
+rename (``tempfile.mkstemp`` with that prefix and suffix: 8 random characters)."""
+
+
+def remove_stale_saves(sessions_dir: Path, *, now: float | None = None) -> list[Path]:
+    """Remove the temporary files interrupted saves left in ``sessions_dir``.
+
+    Only regular files (not symlinks) named as a save's temporary file and older than
+    :data:`STALE_SAVE_SECONDS`; anything else is never touched. Best effort: a file
+    that cannot be removed stays.
+
+    Returns:
+        The files removed.
+    """
+    folder = Path(sessions_dir)
+    if not folder.is_dir():
+        return []
+    now = time.time() if now is None else now
+    removed = []
+    for entry in os.scandir(folder):
+        if not _SAVE_TEMP_RE.match(entry.name) or not entry.is_file(follow_symlinks=False):
+            continue
+        try:
+            if now - entry.stat(follow_symlinks=False).st_mtime < STALE_SAVE_SECONDS:
+                continue
+            os.unlink(entry.path)
+        except OSError:
+            continue
+        removed.append(Path(entry.path))
+    return removed
+
+
 def format_listing(sessions_dir: Path) -> str:
     """``dhscope serve --list-sessions``: the examples and the saved sessions, with paths."""
     entries = list_sessions(sessions_dir)
@@ -124,11 +164,13 @@ def format_listing(sessions_dir: Path) -> str:
 
 __all__ = [
     "EXAMPLES_PREFIX",
+    "STALE_SAVE_SECONDS",
     "SessionEntry",
     "examples_dir",
     "find_session",
     "format_listing",
     "list_sessions",
+    "remove_stale_saves",
     "session_labels",
     "session_path",
     "user_sessions_dir",
