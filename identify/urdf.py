@@ -85,6 +85,10 @@ is one level; a package root two levels up covers ``robots/x/urdf/``."""
 AXIS_MIN_NORM: float = 1e-9
 """A joint axis shorter than this (URDF ``<axis xyz="0 0 0">``) has no direction."""
 
+MAX_MESH_BYTES: int = 64 * 2**20
+"""Largest mesh file loaded (64 MiB): a robot's visual meshes are a few MB each; a
+2 GiB (sparse) STL took the server to 5.9 GB. Larger ones are left out, with a note."""
+
 TIE_DISTANCE: float = 1e-9
 """Rigid links whose origins lie within this (m) of each other along the last axis
 are equally far out: the first in the file is the end link."""
@@ -538,17 +542,26 @@ def _joint_axis_vector(joint: Any) -> np.ndarray:
     return axis / float(np.abs(axis).max())
 
 
-def _mesh_resolver(search_dirs: Sequence[Path], roots: Sequence[Path]) -> Callable[..., str]:
+def _mesh_resolver(
+    search_dirs: Sequence[Path], roots: Sequence[Path], oversize: list[str] | None = None
+) -> Callable[..., str]:
     """A yourdfpy filename handler: the existing file for a mesh name, or '' when none.
 
     Only files that (symlinks resolved) lie below one of ``roots`` are ever returned:
     a mesh named ``/etc/...``, ``file:///...`` or ``../../..`` that leads elsewhere is
-    treated as not found.
+    treated as not found. Nor is a file over :data:`MAX_MESH_BYTES` (its name is
+    added to ``oversize``): a mesh loader holds the whole mesh, several times over.
     """
     dirs = [d.resolve() for d in search_dirs]
 
     def allowed(candidate: Path) -> bool:
-        return candidate.is_file() and resolve_inside(candidate, roots) is not None
+        if not candidate.is_file() or resolve_inside(candidate, roots) is None:
+            return False
+        if candidate.stat().st_size > MAX_MESH_BYTES:
+            if oversize is not None and candidate.name not in oversize:
+                oversize.append(candidate.name)
+            return False
+        return True
 
     def resolve(fname: str) -> str:
         name = str(fname).replace("\\", "/")
@@ -626,21 +639,28 @@ def load_urdf(
     robot = _parse_robot(_safe_xml(data, label), label)
     _check_graph(robot, label)
 
+    oversize: list[str] = []
     if mesh_dir is not None:
         base = Path(mesh_dir)
-        handler = _mesh_resolver([base], [base])
+        handler = _mesh_resolver([base], [base], oversize)
     elif path is not None:
         # Looked up beside the URDF and a few parents up, but only ever taken from
         # below its own folder (its package, for <pkg>/urdf/) or a package root the
         # user named (ROS_PACKAGE_PATH).
         folder = path.resolve().parent
         dirs = [folder, *list(folder.parents)[:MESH_SEARCH_LEVELS], *package_roots()]
-        handler = _mesh_resolver(dirs, urdf_roots(path))
+        handler = _mesh_resolver(dirs, urdf_roots(path), oversize)
     else:
         handler = _mesh_resolver([], [])
 
     notes = []
     missing = _drop_missing_meshes(robot, handler)
+    if oversize:
+        notes.append(
+            f"{Path(label).name}: {len(oversize)} mesh file{'s' if len(oversize) > 1 else ''} "
+            f"over the {MAX_MESH_BYTES // 2**20} MiB limit left out (first: {oversize[0]})"
+        )
+        missing = [m for m in missing if Path(m.replace("\\", "/")).name not in oversize]
     if missing:
         why = " (an upload comes without its mesh files)" if path is None and not mesh_dir else ""
         notes.append(

@@ -221,3 +221,40 @@ def test_c3d_header_declaring_a_huge_take_is_refused(tmp_path):
         match=r"cut\.c3d: truncated C3D: .* 300 frames of 60000 points",
     ):
         read_c3d(bytes(base), "cut.c3d")
+
+
+MINIMAL_URDF = """<robot name="r">
+  <link name="base"><visual><geometry><mesh filename="meshes/{mesh}"/></geometry></visual></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="tip"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def test_a_2gib_sparse_mesh_is_left_out_with_a_note(tmp_path):
+    """The probe's sparse 2 GiB STL beside a URDF: not loaded (it took the server to
+    5.9 GB), said in the notes; a small mesh beside it still loads."""
+    from dhscope.identify.urdf import MAX_MESH_BYTES, load_urdf
+
+    (tmp_path / "meshes").mkdir()
+    big = tmp_path / "meshes" / "big.stl"
+    with big.open("wb") as handle:
+        handle.truncate(2 * 2**30)  # sparse: no disk used
+    assert big.stat().st_size > MAX_MESH_BYTES
+    path = tmp_path / "robot.urdf"
+    path.write_text(MINIMAL_URDF.format(mesh="big.stl"))
+    with no_hang("2 GiB mesh"):
+        model = load_urdf(path, load_meshes=True)
+    notes = " ".join(model.notes)
+    assert "1 mesh file over the 64 MiB limit left out (first: big.stl)" in notes
+    assert "not found" not in notes  # said once, as what it is
+    import trimesh
+
+    small = tmp_path / "meshes" / "small.stl"
+    trimesh.creation.box().export(small)
+    path.write_text(MINIMAL_URDF.format(mesh="small.stl"))
+    model = load_urdf(path, load_meshes=True)
+    assert not model.notes
