@@ -8,6 +8,8 @@ that all four give the same forward kinematics of the tracked point.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +44,9 @@ class KinematicForms:
     """Hayati rows for the near-parallel pairs, standard rows elsewhere."""
     poe: PoeModel
     """Screw axes (world frame, q = 0) and the home pose M."""
+    hayati_notes: tuple[str, ...] = ()
+    """Pairs the identification takes as near-parallel that ``hayati`` still writes as
+    standard rows, each with why (their rows in the table are not near-parallel)."""
 
 
 @dataclass(frozen=True)
@@ -64,31 +69,69 @@ def hayati_pairs(ident: Identification) -> tuple[int, ...]:
     """1-based i of the pairs (axis i, axis i+1) written as Hayati rows.
 
     Parallel pairs, and skew pairs under :data:`HAYATI_MAX_ANGLE`, of a revolute
-    joint i (a prismatic axis's line is not measured, only its direction).
+    joint i (a prismatic axis's line is not measured, only its direction), whose
+    row in the table turns z_{i-1} by under that angle too (see :func:`hayati_choice`).
     """
-    out = []
+    return hayati_choice(ident, list(frame_poses(ident.table, ident.home)))[0]
+
+
+def hayati_choice(
+    ident: Identification, poses: Sequence[np.ndarray]
+) -> tuple[tuple[int, ...], tuple[str, ...]]:
+    """The pairs written as Hayati rows, and a note per near-parallel pair that is not.
+
+    A Hayati row turns the table's z_{i-1} onto axis i+1 by a small tilt: it exists
+    where the two are nearly parallel. Frame i-1 of the table is on axis i, except
+    frame 0 under the ``identity`` base (the paper's: the base z, wherever axis 1 is):
+    an axis 1 normal to the base z makes row 1 a 90 deg twist even when axes 1 and 2
+    are parallel, and that row stays a standard row (well conditioned there), said.
+
+    Args:
+        ident: The identification.
+        poses: The table's frames 0..n at the recording pose (``frame_poses``).
+    """
+    pairs: list[int] = []
+    notes: list[str] = []
     for step in ident.frames[1:-1]:
         rel = step.relation
-        if rel is None or ident.table.joint_types[step.index - 1] != "R":
+        i = step.index
+        if rel is None or ident.table.joint_types[i - 1] != "R":
             continue
-        if rel.kind == "parallel" or (rel.kind == "skew" and rel.angle < HAYATI_MAX_ANGLE):
-            out.append(step.index)
-    return tuple(out)
+        if not (rel.kind == "parallel" or (rel.kind == "skew" and rel.angle < HAYATI_MAX_ANGLE)):
+            continue
+        cos = float(np.clip(abs(poses[i - 1][:3, 2] @ poses[i][:3, 2]), 0.0, 1.0))
+        twist = math.acos(cos)
+        if twist < HAYATI_MAX_ANGLE:
+            pairs.append(i)
+            continue
+        where = (
+            "frame 0 is the identity base (the base z, not axis 1)"
+            if i == 1
+            else f"frame {i - 1} is not on axis {i}"
+        )
+        notes.append(
+            f"pair {i}-{i + 1}: {rel.kind} axes, but {where}: row {i} twists "
+            f"{math.degrees(twist):.1f} deg, so the Hayati model keeps it a standard DH row "
+            f"(a Hayati row needs z_{i - 1} within {math.degrees(HAYATI_MAX_ANGLE):g} deg of "
+            f"axis {i + 1}; --base-frame computed puts frame 0 on axis 1)"
+        )
+    return tuple(pairs), tuple(notes)
 
 
 def kinematic_forms(ident: Identification) -> KinematicForms:
     """The identification in standard DH, modified DH, Hayati's rows and POE."""
     table = ident.table
+    # From the table's own frames at the recording pose: they are the identified
+    # frames, except where the paper's approximations (identity base, snapped x)
+    # moved the robot, and then the table is what every form must agree with.
+    poses = list(frame_poses(table, ident.home))
+    pairs, notes = hayati_choice(ident, poses)
     return KinematicForms(
         standard=table,
         modified=standard_to_modified(table),
-        # From the table's own frames at the recording pose: they are the identified
-        # frames, except where the paper's approximations (identity base, snapped x)
-        # moved the robot, and then the table is what every form must agree with.
-        hayati=hayati_chain(
-            list(frame_poses(table, ident.home)), table, hayati_pairs(ident), ident.home
-        ),
+        hayati=hayati_chain(poses, table, pairs, ident.home),
         poe=poe_from_table(table),
+        hayati_notes=notes,
     )
 
 
@@ -124,6 +167,7 @@ __all__ = [
     "KinematicForms",
     "ModifiedComparison",
     "describe_convention",
+    "hayati_choice",
     "hayati_pairs",
     "kinematic_forms",
     "modified_comparison",

@@ -112,6 +112,8 @@ def to_document(
     if isinstance(written, ModifiedTable):
         doc["flange"] = _row(written.flange)
     doc["hayati"] = hayati_document(forms.hayati)
+    if forms.hayati_notes:
+        doc["hayati"]["notes"] = list(forms.hayati_notes)
     doc["poe"] = poe_document(forms.poe)
     for j, axis in enumerate(ident.axes):
         entry: dict[str, Any] = {
@@ -346,7 +348,8 @@ def _refinement_text(ref: Refinement) -> list[str]:
 
 
 def _hayati_lines(ident: Identification) -> list[str]:
-    chain = kinematic_forms(ident).hayati
+    forms = kinematic_forms(ident)
+    chain = forms.hayati
     pairs = ", ".join(f"{i}-{i + 1}" for i in chain.hayati_rows) or "none"
     lines = [
         "Hayati rows for near-parallel pairs (" + pairs + "): "
@@ -358,6 +361,7 @@ def _hayati_lines(ident: Identification) -> list[str]:
             if ident.refinement is not None and ident.refinement.hayati is not None
             else ""
         ),
+        *forms.hayati_notes,
         "",
         "  i  kind    theta (deg)       a (mm)  alpha (deg)   beta (deg)       d (mm)",
     ]
