@@ -30,6 +30,11 @@ from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import Refinement, refine_chain
+from dhscope.identify.tracked_point import (
+    TrackedPointChoice,
+    locate_tracked_point,
+    pose_hints,
+)
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples
@@ -138,6 +143,9 @@ class Identification:
     refinement: Refinement | None = None
     """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
     ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
+    tracked_point_choice: TrackedPointChoice | None = None
+    """Where the tracked point was at the recording pose, among the points the joints'
+    loci meet at (None without fits); the refinement starts from it."""
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:
@@ -487,15 +495,19 @@ def identify(
     if fits is None:
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
+    # The joints that tracked another point (an offset) do not meet the shared point.
+    skip = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= len(fits))
+    choice = locate_tracked_point(fits, skip, pose_hints(recording, fits, home))
     ident = identify_axes(
         [f.axis for f in fits],
         conv,
         home=home,
         nominal=nominal,
         fits=fits,
-        notes=notes,
-        extra_warnings=_offset_warnings(recording, tracked_offsets),
+        notes=[*notes, *choice.notes()],
+        extra_warnings=[*choice.warnings(), *_offset_warnings(recording, tracked_offsets)],
     )
+    ident = replace(ident, tracked_point_choice=choice)
     return refine_identification(ident, tracked_offsets) if conv.refine else ident
 
 
@@ -520,6 +532,7 @@ def refine_identification(
             base_held=conv.base_frame == "identity",
             tracked_offsets=tracked_offsets,
             loss=conv.robust_loss,
+            start_point=(ident.tracked_point_choice.point if ident.tracked_point_choice else None),
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))

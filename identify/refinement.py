@@ -35,13 +35,8 @@ from dhscope.identify.refine import (
     sum_of_squares,
     table_from_state,
 )
+from dhscope.identify.tracked_point import locate_tracked_point
 from dhscope.identify.uncertainty import Uncertainty, random_configurations, uncertainty
-
-HOME_POINT_PHASES = 720
-"""Phases (every 0.5 deg) of the last circle tried as the first guess of the tracked point."""
-
-HOME_POINT_CANDIDATES = 200
-"""Recorded samples per joint also tried as that first guess (evenly strided)."""
 
 HAYATI_SIGNIFICANCE = 0.01
 """The Hayati model is supported when the drop in residual is this unlikely under the
@@ -121,68 +116,11 @@ class Refinement:
         return {k: self.uncertainty.std_of(f"{k}{i}") for k in ("a", "alpha", "d", "theta")}
 
 
-def _locus_residuals(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
-    out = []
-    for fit in fits:
-        c, n = fit.axis.point, fit.axis.direction
-        rel = p - c
-        axial = rel @ n
-        if fit.axis.joint_type == "R":
-            radial = np.linalg.norm(rel - np.multiply.outer(axial, n), axis=-1)
-            out += [axial, radial - fit.radius]
-        else:
-            perp = rel - np.multiply.outer(axial, n)
-            out += [perp[..., 0], perp[..., 1], perp[..., 2]]
-    return np.stack(out, axis=-1)
-
-
 def home_point(fits: Sequence[AxisFit], skip: Sequence[int] = ()) -> np.ndarray:
-    """The tracked point at the recording pose: the point nearest every joint's locus.
-
-    Each joint's full circle (or line) passes through it, sampled or not. Candidates:
-    the last circle's phases and strided recorded samples; the best is polished by
-    least squares. ``skip``: joints (0-based) that tracked another point (an offset).
-    """
-    fits = [f for j, f in enumerate(fits) if j not in skip] or list(fits)
-    cands = [f.points[:: max(1, len(f.points) // HOME_POINT_CANDIDATES)] for f in fits]
-    last = fits[-1]
-    if last.axis.joint_type == "R":
-        n = last.axis.direction
-        u = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
-        u /= np.linalg.norm(u)
-        w = np.cross(n, u)
-        ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
-        cands.append(
-            last.axis.point + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
-        )
-    cand = np.concatenate(cands)
-    cost = (_locus_residuals(cand, fits) ** 2).sum(axis=1)
-    start = cand[int(np.argmin(cost))]
-    return _polish(start, fits)
-
-
-POLISH_STEP = 1e-7
-"""Finite-difference step (m) of the 3-parameter polish of the first tracked point."""
-
-
-def _polish(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
-    """Gauss-Newton on the distances to every locus (3 unknowns: no scipy needed, which
-    keeps scipy out of a plain ``identify``'s imports)."""
-    p = np.asarray(p, float).copy()
-    for _ in range(50):
-        r = _locus_residuals(p, fits)
-        jac = np.empty((len(r), 3))
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = POLISH_STEP
-            jac[:, k] = (_locus_residuals(p + e, fits) - _locus_residuals(p - e, fits)) / (
-                2 * POLISH_STEP
-            )
-        step = np.linalg.lstsq(jac, -r, rcond=None)[0]
-        p += step
-        if np.abs(step).max() < 1e-13:
-            break
-    return p
+    """The tracked point at the recording pose: where every joint's locus meets, the
+    one the sweeps pass through (:func:`identify.tracked_point.locate_tracked_point`).
+    ``skip``: joints (0-based) that tracked another point (an offset)."""
+    return locate_tracked_point(fits, skip).point
 
 
 def chi2_sf(stat: float, dof: int) -> float:
@@ -360,6 +298,7 @@ def refine_chain(
     tracked_offsets: Mapping[int, np.ndarray] | None = None,
     loss: RobustLoss = "linear",
     hayati: bool = True,
+    start_point: np.ndarray | None = None,
 ) -> Refinement:
     """Refine a geometric identification on its own samples (the fits' points).
 
@@ -373,6 +312,8 @@ def refine_chain(
             own tracked point.
         loss: Robust loss.
         hayati: Also fit Hayati rows on the pairs taken as parallel.
+        start_point: The tracked point at the recording pose (base frame, m) to start
+            from, already chosen (:func:`home_point` otherwise).
 
     Raises:
         GeometryError: the refinement is undefined (a tracked point on a revolute axis).
@@ -381,7 +322,7 @@ def refine_chain(
     n = table.n
     problem = Problem(tuple(f.points for f in fits), jt)
     own = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= n)
-    p_home = home_point(fits, own)
+    p_home = home_point(fits, own) if start_point is None else np.asarray(start_point, float)
     frame_n = frame_poses(table, home)[-1]
     t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
     kinds = _kinds(frames, table)

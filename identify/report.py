@@ -155,6 +155,8 @@ def to_document(
     point = tracked_point(ident)
     if point is not None:
         doc["tracked_point"] = [float(v) for v in point]
+    if ident.tracked_point_choice is not None:
+        doc["tracked_point_choice"] = ident.tracked_point_choice.document()
     if ident.refinement is not None:
         _refinement_document(doc, ident.refinement, dh_convention)
     if ident.comparison is not None:
@@ -184,7 +186,9 @@ def tracked_point(ident: Identification) -> np.ndarray | None:
     if not ident.fits:
         return None
     frame_n = frame_poses(ident.table, ident.home)[-1]
-    return (np.linalg.inv(frame_n) @ np.append(home_point(ident.fits), 1.0))[:3]
+    choice = ident.tracked_point_choice
+    world = choice.point if choice is not None else home_point(ident.fits)
+    return (np.linalg.inv(frame_n) @ np.append(world, 1.0))[:3]
 
 
 def _refinement_document(
