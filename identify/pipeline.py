@@ -311,16 +311,26 @@ def _warnings(
     return out
 
 
-def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
-    """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
+def _identity_base_miss(axes: Sequence[JointAxis], conv: Conventions) -> tuple[float, float] | None:
+    """Under the identity base, axis 1's angle from the base z (rad) and distance from
+    the base origin (m) when either is over its warning; None otherwise."""
     if conv.base_frame != "identity":
-        return []
+        return None
     first = axes[0]
     n = first.direction / np.linalg.norm(first.direction)
     angle = math.acos(max(-1.0, min(1.0, float(n[2]))))
     distance = float(np.linalg.norm(np.cross(first.point, n)))
     if angle <= IDENTITY_BASE_ANGLE_WARN and distance <= IDENTITY_BASE_DISTANCE_WARN:
+        return None
+    return angle, distance
+
+
+def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
+    """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
+    miss = _identity_base_miss(axes, conv)
+    if miss is None:
         return []
+    angle, distance = miss
     return [
         f"frame 0 is the base frame (identity base, paper rule), but axis 1 is "
         f"{math.degrees(angle):.2f} deg from the base z and passes {distance * 1e3:.1f} mm "
@@ -523,6 +533,20 @@ def refine_identification(
     if ident.fits is None:
         return ident
     conv = ident.conventions
+    miss = _identity_base_miss(ident.axes, conv)
+    if miss is not None:
+        # The refinement holds frame 0 (the gauge): joint 1 would turn about the base z,
+        # not about its measured axis, and no chain of that shape fits the samples.
+        return replace(
+            ident,
+            warnings=(
+                *ident.warnings,
+                f"refinement skipped: the identity base holds frame 0 on the base z through "
+                f"the origin, {math.degrees(miss[0]):.2f} deg and {miss[1] * 1e3:.1f} mm from "
+                "axis 1, so no refined chain turns joint 1 about its measured axis; "
+                "--base-frame computed refines it",
+            ),
+        )
     try:
         ref = refine_chain(
             ident.table,
