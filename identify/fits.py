@@ -62,6 +62,11 @@ SIMILAR_SWEEPS = 0.8
 """Two one-way sweeps going opposite ways whose lengths are within this ratio leave the
 joint's positive direction to chance: warn (a joint log settles it)."""
 
+JOINT_LOG_AGREEMENT = 0.9
+"""A joint log whose values correlate with the samples' angle about (or position
+along) the axis by less than this (|Pearson r|) signs the axis, with a warning: a
+joint's own log and its motion agree to 0.99 and more, even with noise and jitter."""
+
 ROBUST_SAMPLES = 4000
 """The robust (outlier-trimming) fit iterates on at most this many evenly strided
 samples; the final inlier test then runs on all of them."""
@@ -397,6 +402,14 @@ def _ambiguous(sweep: Sweep, unit: str, scale: Callable[[float], float]) -> str:
     )
 
 
+def _paper_disagrees(sweep: Sweep, unit: str, scale: Callable[[float], float]) -> str:
+    return (
+        "the paper's direction rule (first and last samples) gives the opposite of the "
+        f"motion's longest one-way sweep ({scale(sweep.length):.1f} {unit}): the paper's "
+        "sign is kept; --direction-rule robust follows the motion, a joint log settles it"
+    )
+
+
 def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> np.ndarray:
     """Every sample's distance to the model, chunk by chunk on contiguous (3, m) rows
     (a million samples: ~5x faster than on (N, 3) rows)."""
@@ -452,18 +465,20 @@ def fit_line(
     direction = vecs[0]
     notes: list[str] = []
     warnings: list[str] = []
+    stride = max(1, len(points) // ANGLE_SAMPLES)
+    along = (points[::stride] - centroid) @ direction
+    sweep = longest_sweep(along, SWEEP_HYSTERESIS * float(np.hypot(sigma[1], sigma[2])))
     if direction_rule == "paper":
-        if direction @ (points[-1] - points[0]) < 0:
-            direction = -direction
+        flip = direction @ (points[-1] - points[0]) < 0
+        if flip != (sweep.sign < 0):
+            warnings.append(_paper_disagrees(sweep, "mm", lambda v: v * 1e3))
     else:
-        stride = max(1, len(points) // ANGLE_SAMPLES)
-        along = (points[::stride] - centroid) @ direction
-        sweep = longest_sweep(along, SWEEP_HYSTERESIS * float(np.hypot(sigma[1], sigma[2])))
-        if sweep.sign < 0:
-            direction = -direction
+        flip = sweep.sign < 0
         notes.extend(sweep.notes("mm", lambda v: v * 1e3))
-        if sweep.ambiguous:
-            warnings.append(_ambiguous(sweep, "mm", lambda v: v * 1e3))
+    if flip:
+        direction = -direction
+    if sweep.ambiguous:
+        warnings.append(_ambiguous(sweep, "mm", lambda v: v * 1e3))
     lo, hi = np.inf, -np.inf
     for block in _chunks(points, centroid):
         along = direction @ block
@@ -552,18 +567,20 @@ def fit_circle(
     rms_radial = float(np.sqrt(radial_sq / len(points)))
     notes: list[str] = []
     warnings: list[str] = []
+    # Out-and-back takes end where they began: the net angle says nothing, the
+    # longest one-way sweep does (angles grow right-handed about ``normal``).
+    noise_angle = rms_radial / radius if radius > 0 else 0.0
+    sweep = longest_sweep(angles, SWEEP_HYSTERESIS * noise_angle)
     if direction_rule == "paper":
         cross = np.cross(points[-1] - centroid, points[0] - centroid)
         flip = normal @ cross < 0
+        if flip != (sweep.sign < 0):
+            warnings.append(_paper_disagrees(sweep, "deg", math.degrees))
     else:
-        # Out-and-back takes end where they began: the net angle says nothing, the
-        # longest one-way sweep does (angles grow right-handed about ``normal``).
-        noise_angle = rms_radial / radius if radius > 0 else 0.0
-        sweep = longest_sweep(angles, SWEEP_HYSTERESIS * noise_angle)
         flip = sweep.sign < 0
         notes.extend(sweep.notes("deg", math.degrees))
-        if sweep.ambiguous:
-            warnings.append(_ambiguous(sweep, "deg", math.degrees))
+    if sweep.ambiguous:
+        warnings.append(_ambiguous(sweep, "deg", math.degrees))
     if flip:
         normal = -normal
 
@@ -670,18 +687,37 @@ def sign_by_joint_values(fit: AxisFit, joint_values: np.ndarray) -> AxisFit:
     along = joint_coordinate(fit, fit.points)
     if len(q) != len(along) or len(q) < 2:
         return fit
-    corr = float((q - q.mean()) @ (along - along.mean()))
-    if corr == 0.0:
-        return fit
+    dq, da = q - q.mean(), along - along.mean()
+    corr = float(dq @ da)
+    scale = float(np.linalg.norm(dq) * np.linalg.norm(da))
+    if corr == 0.0 or scale == 0.0:
+        return replace(
+            fit,
+            warnings=(
+                *fit.warnings,
+                "the joint log does not move with the samples (no correlation): its "
+                "direction was not used",
+            ),
+        )
     axis = fit.axis
     if corr < 0:
         axis = JointAxis(axis.joint_type, axis.point, -axis.direction)
+    agreement = abs(corr) / scale
     warnings = tuple(w for w in fit.warnings if "opposite ways" not in w)
+    if agreement < JOINT_LOG_AGREEMENT:
+        warnings = (
+            *warnings,
+            f"the joint log and the motion about the axis agree only weakly (correlation "
+            f"{agreement:.2f}): is it this joint's log, and in step with the samples?",
+        )
     return replace(
         fit,
         axis=axis,
         direction_source="joint-log",
-        notes=(*fit.notes, "positive direction from the joint log"),
+        notes=(
+            *fit.notes,
+            f"positive direction from the joint log (correlation {agreement:.3f})",
+        ),
         warnings=warnings,
     )
 
@@ -700,6 +736,7 @@ __all__ = [
     "ANGLE_SAMPLES",
     "COLLINEAR_RATIO",
     "GEOMETRIC_FIT_MAX_POINTS",
+    "JOINT_LOG_AGREEMENT",
     "MIN_FLATNESS",
     "MIN_SPREAD",
     "OUTLIER_FLOOR",

@@ -143,6 +143,12 @@ def _rotate_about(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1 - c)
 
 
+BASE_X_ALONG_AXIS = 0.99
+"""|cos| of the reference x with axis 1 above which frame 0's x is taken from the
+reference y instead (within 8.1 deg, x made normal to z would be ill-conditioned);
+either is a valid frame 0 (the same robot), the rule says which was taken."""
+
+
 def base_frame(
     first: JointAxis, conv: Conventions, reference: np.ndarray | None = None
 ) -> tuple[np.ndarray, str]:
@@ -158,10 +164,17 @@ def base_frame(
     z = first.direction
     line = PluckerLine.through(first.point, z)
     p = line.foot(ref[:3, 3])
-    helper = ref[:3, 0] if abs(ref[:3, 0] @ z) < 0.99 else ref[:3, 1]
+    along_x = abs(float(ref[:3, 0] @ z))
+    helper, name = (ref[:3, 0], "x") if along_x < BASE_X_ALONG_AXIS else (ref[:3, 1], "y")
     what = "the nominal base" if reference is not None else "the base frame"
+    why = (
+        ""
+        if name == "x"
+        else f" (axis 1 is {math.degrees(math.acos(min(1.0, along_x))):.1f} deg from its x)"
+    )
     return _pose(_normal_to(helper, z), z, p), (
-        f"frame 0: z on axis 1, origin at the foot of {what}'s origin, x = its x made normal to z"
+        f"frame 0: z on axis 1, origin at the foot of {what}'s origin, "
+        f"x = its {name} made normal to z{why}"
     )
 
 
@@ -413,6 +426,7 @@ def build_frames(
 
 
 __all__ = [
+    "BASE_X_ALONG_AXIS",
     "CONTINUITY_TIE",
     "EXACTLY_IDENTICAL_ANGLE",
     "MIN_NORMAL_LENGTH",
