@@ -205,23 +205,28 @@ def _locus_distances(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
 
 
 def polish(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
-    """Gauss-Newton on the distances to every locus (3 unknowns: no scipy needed, which
-    keeps scipy out of a plain ``identify``'s imports)."""
-    p = np.asarray(p, float).copy()
+    """Gauss-Newton on the distances to every locus, from each start of ``p`` ((3,) or
+    (K, 3)) at once (3 unknowns each: no scipy needed, which keeps scipy out of a plain
+    ``identify``'s imports). Minimum-norm steps: a tangent meeting (a stretched arm's
+    circles) leaves a direction undetermined, and the point stays put along it."""
+    p = np.array(p, dtype=float)
+    single = p.ndim == 1
+    p = np.atleast_2d(p)
+    eye = np.eye(3) * POLISH_STEP
     for _ in range(POLISH_ITERATIONS):
         r = locus_residuals(p, fits)
-        jac = np.empty((len(r), 3))
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = POLISH_STEP
-            jac[:, k] = (locus_residuals(p + e, fits) - locus_residuals(p - e, fits)) / (
-                2 * POLISH_STEP
-            )
-        step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        jac = np.stack(
+            [
+                (locus_residuals(p + e, fits) - locus_residuals(p - e, fits)) / (2 * POLISH_STEP)
+                for e in eye
+            ],
+            axis=-1,
+        )
+        step = -np.einsum("kij,kj->ki", np.linalg.pinv(jac), r)
         p += step
         if np.abs(step).max() < POLISH_CONVERGED:
             break
-    return p
+    return p[0] if single else p
 
 
 def _local_minima(cost: np.ndarray, circular: bool) -> np.ndarray:
@@ -337,7 +342,7 @@ def locate_tracked_point(
     chosen_fits = [fits[j] for j in used]
     noise = noise_scale(chosen_fits)
     meet = MEET_SIGMAS * noise + MEET_FLOOR
-    polished = [polish(s, chosen_fits) for s in _starts(chosen_fits)]
+    polished = list(polish(_starts(chosen_fits), chosen_fits))
     misfit = [float(_locus_distances(p, chosen_fits).max()) for p in polished]
     order = np.argsort(misfit)
     distinct: list[np.ndarray] = []
