@@ -23,11 +23,13 @@ import numpy as np
 from dhscope.identify.fits import AxisFit, joint_coordinate
 from dhscope.identify.recording import Recording
 
-Evidence = Literal["single", "sweeps", "pose", "none"]
+Evidence = Literal["single", "sweeps", "pose", "none", "first-sample"]
 """What chose the tracked point. ``single``: the loci meet at one point. ``sweeps``:
-the others lie off some joint's swept stretch. ``pose``: the sweeps could not tell,
-the recording pose could (where ``recording.yaml``'s start and home, or a joint log,
-put each joint's sample at that pose). ``none``: nothing could: the first was taken."""
+the others lie off some joint's swept stretch. ``pose``: the sweeps could not tell (or
+one locus alone was left), the recording pose could (where ``recording.yaml``'s start
+and home, or a joint log, put each joint's sample at that pose). ``none``: nothing
+could: the first was taken. ``first-sample``: one locus alone (the other joints
+tracked offset points), nothing to place the pose on it: its first sample was taken."""
 
 HOME_POINT_PHASES = 720
 """Phases (every 0.5 deg) of the last circle (or positions along the last line) tried
@@ -111,6 +113,12 @@ class TrackedPointChoice:
 
     def notes(self) -> list[str]:
         """What the choice was and by how much, when there was one to make."""
+        if self.evidence == "pose" and len(self.candidates) == 1:
+            return [
+                f"tracked point at the recording pose: only joint {self.joints[0]}'s locus "
+                "passes through it (the other joints tracked offset points); taken where "
+                "recording.yaml's start and home (or the joint log) put that pose"
+            ]
         if len(self.candidates) < 2 or not self.decided:
             return []
         others = "; ".join(
@@ -137,6 +145,13 @@ class TrackedPointChoice:
 
     def warnings(self) -> list[str]:
         """Both candidates and what would settle them, when the sweeps cannot."""
+        if self.evidence == "first-sample":
+            return [
+                f"tracked point at the recording pose: only joint {self.joints[0]}'s locus "
+                "passes through it (the other joints tracked offset points), so any of its "
+                "points fits; its first sample was taken: the sweep's start and home in "
+                "recording.yaml, or a joint log, settle it"
+            ]
         if self.decided:
             return []
         shown = " and ".join(
@@ -333,8 +348,9 @@ def locate_tracked_point(
             or None (:func:`pose_hints`): asked only when the sweeps cannot decide.
 
     The candidates are polished from :func:`_starts`, kept where they lie within
-    :data:`MEET_SIGMAS` noise scales of every locus (the best one always), merged when
-    closer than that. The one nearest every joint's swept stretch (:func:`off_sweep`,
+    :data:`MEET_SIGMAS` noise scales of every locus (the best one always), and merged
+    into their midpoint when it lies that close too (touching loci that noise made
+    cross twice). The one nearest every joint's swept stretch (:func:`off_sweep`,
     largest over the joints) is taken; :data:`SETTLE_RATIO` and :data:`SETTLE_SIGMAS`
     say whether the others are far enough for the sweeps to have decided.
     """
@@ -349,18 +365,30 @@ def locate_tracked_point(
     for k in order:
         if distinct and misfit[k] > meet:
             break
-        if all(float(np.linalg.norm(polished[k] - d)) > meet for d in distinct):
+        for i, d in enumerate(distinct):
+            middle = 0.5 * (d + polished[k])
+            if float(_locus_distances(middle, chosen_fits).max()) <= meet:
+                # Loci that touch (a stretched arm's circles) cross twice by noise, close
+                # together: one meeting, whose best estimate is between the two crossings.
+                distinct[i] = middle
+                break
+        else:
             distinct.append(polished[k])
+    lone: Evidence | None = None
     if len(chosen_fits) < 2:
-        # One locus: every point of it fits; the sweeps cannot single one out either.
-        distinct = distinct[:1]
+        # One locus: every point of it fits, and every sample lies on it: only the
+        # recording pose can place the point on it; else its first sample, said.
+        hint = hints[used[0]] if hints is not None and used[0] < len(hints) else None
+        start = chosen_fits[0].points[0] if hint is None else hint
+        distinct = [polish(start, chosen_fits)]
+        lone = "first-sample" if hint is None else "pose"
     offs = []
     for p in distinct:
         per_joint = [off_sweep(p, f) for f in chosen_fits]
         k = int(np.argmax(per_joint))
         offs.append((per_joint[k], used[k] + 1))
     ranked = sorted(range(len(distinct)), key=lambda i: offs[i][0])
-    evidence: Evidence = "single"
+    evidence: Evidence = lone or "single"
     off_pose: list[float] = []
     if len(distinct) > 1:
         evidence = "sweeps" if _settled([offs[i][0] for i in ranked], noise) else "none"
@@ -376,7 +404,7 @@ def locate_tracked_point(
         candidates=tuple(distinct[i] for i in ranked),
         off_sweep=tuple(offs[i][0] for i in ranked),
         off_joint=tuple(offs[i][1] for i in ranked),
-        decided=evidence != "none",
+        decided=evidence not in ("none", "first-sample"),
         joints=tuple(j + 1 for j in used),
         evidence=evidence,
         off_pose=tuple(off_pose[i] for i in ranked) if off_pose else (),

@@ -228,3 +228,52 @@ def test_double_pendulum_simulate_then_identify_on_the_command_line(tmp_path: Pa
     ours = (end_pose(table, q) @ local)[:, :3]
     theirs = (chain.end_pose(q) @ truth_local)[:, :3]
     assert float(np.linalg.norm(ours - theirs, axis=1).max()) < NOISY_FK
+
+
+def test_a_stretched_arm_meets_once_however_noise_splits_the_touching_circles() -> None:
+    """Recorded stretched out (q2 = 0), the two circles touch: noise makes them cross
+    twice, millimetres apart; that is one meeting, not a mirror to warn about."""
+    table, robot = planar_arm((1.0, 1.0), (0.3, 0.0), math.radians(60))
+    rec = simulate(robot, noise=NOISE, seed=8)
+    ident = identify(rec, "RR", resolve_conventions("recommended"), home=np.array([0.3, 0.0]))
+    choice = ident.tracked_point_choice
+    assert choice is not None and len(choice.candidates) == 1 and choice.decided
+    assert not [w for w in ident.warnings if w.startswith("tracked point")]
+    # Touching circles fix the point along their common tangent only to about
+    # sqrt(2 r noise) (the refinement says so: second order); the merged estimate lies
+    # between the crossings, on the true side of neither.
+    assert rec.tracked_point is not None
+    truth = (end_pose(table, np.array([0.3, 0.0])) @ np.append(rec.tracked_point, 1.0))[:3]
+    assert float(np.linalg.norm(choice.point - truth)) < math.sqrt(2 * 1.0 * NOISE)
+
+
+RP_ARM = DHTable((DHRow(0, -math.pi / 2, 0.3, 0), DHRow(0, 0, 0.4, 0)), "RP")
+"""A revolute joint about base z, then a prismatic one along the base-horizontal z_1:
+the prismatic joint's samples track a point off its axis (its tracked offset), so joint
+1's circle alone passes through the tracked point."""
+
+
+def test_one_locus_left_is_placed_by_the_recording_pose() -> None:
+    joints = (
+        RobotJoint("j1", "R", -3, 3, 0.3, -0.2, 0.8),
+        RobotJoint("j2", "P", -1, 1, 0.0, -0.1, 0.1),
+    )
+    rec = simulate(dh_robot(RP_ARM, joints=joints), noise=NOISE, seed=2)
+    assert set(rec.tracked_offsets) == {2}
+    home = np.array([0.3, 0.0])
+    conv = resolve_conventions("paper")
+    ident = identify(rec, "RP", conv, home=home, tracked_offsets=rec.tracked_offsets)
+    choice = ident.tracked_point_choice
+    assert choice is not None and choice.evidence == "pose" and choice.joints == (1,)
+    q = np.random.default_rng(0).uniform([-3, -0.1], [3, 0.1], (FK_CONFIGURATIONS, 2))
+    local = tracked_point(ident)
+    assert local is not None and rec.tracked_point is not None
+    ours = (end_pose(ident.table, q) @ np.append(local, 1.0))[:, :3]
+    theirs = (end_pose(RP_ARM, q) @ np.append(rec.tracked_point, 1.0))[:, :3]
+    assert float(np.linalg.norm(ours - theirs, axis=1).max()) < NOISY_FK
+    # The points alone cannot place it: the first sample is taken, and said.
+    plain = identify(_plain(rec), "RP", conv, home=home, tracked_offsets=rec.tracked_offsets)
+    assert plain.tracked_point_choice is not None
+    assert plain.tracked_point_choice.evidence == "first-sample"
+    (warning,) = [w for w in plain.warnings if w.startswith("tracked point")]
+    assert "only joint 1's locus" in warning and "joint log" in warning
