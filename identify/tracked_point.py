@@ -116,7 +116,7 @@ class TrackedPointChoice:
         if self.evidence == "pose" and len(self.candidates) == 1:
             return [
                 f"tracked point at the recording pose: only joint {self.joints[0]}'s locus "
-                "passes through it (the other joints tracked offset points); taken where "
+                "passes through it (the others, if any, tracked offset points); taken where "
                 "recording.yaml's start and home (or the joint log) put that pose"
             ]
         if len(self.candidates) < 2 or not self.decided:
@@ -148,7 +148,7 @@ class TrackedPointChoice:
         if self.evidence == "first-sample":
             return [
                 f"tracked point at the recording pose: only joint {self.joints[0]}'s locus "
-                "passes through it (the other joints tracked offset points), so any of its "
+                "passes through it (the others, if any, tracked offset points), so any of its "
                 "points fits; its first sample was taken: the sweep's start and home in "
                 "recording.yaml, or a joint log, settle it"
             ]
