@@ -284,10 +284,13 @@ def _starts(fits: Sequence[AxisFit]) -> np.ndarray:
         )
         scan = c + np.outer(t, n)
     cost = (locus_residuals(scan, fits) ** 2).sum(axis=1)
-    starts = [scan[_local_minima(cost, last.axis.joint_type == "R")]]
+    # Recorded samples first: where the loci leave a continuum of equally good points
+    # (one locus, coaxial circles), the choice stays on a sample, the same whatever else.
+    starts = []
     for fit in fits:
         cand = fit.points[:: max(1, len(fit.points) // HOME_POINT_CANDIDATES)]
         starts.append(cand[[int(np.argmin((locus_residuals(cand, fits) ** 2).sum(axis=1)))]])
+    starts.append(scan[_local_minima(cost, last.axis.joint_type == "R")])
     return np.concatenate(starts)
 
 
@@ -360,7 +363,8 @@ def locate_tracked_point(
     meet = MEET_SIGMAS * noise + MEET_FLOOR
     polished = list(polish(_starts(chosen_fits), chosen_fits))
     misfit = [float(_locus_distances(p, chosen_fits).max()) for p in polished]
-    order = np.argsort(misfit)
+    # By misfit, in steps of the meeting tolerance: equally good starts keep their order.
+    order = sorted(range(len(polished)), key=lambda k: math.floor(misfit[k] / meet))
     distinct: list[np.ndarray] = []
     for k in order:
         if distinct and misfit[k] > meet:
