@@ -21,7 +21,13 @@ import numpy as np
 import pytest
 
 from dhscope.app.cli import build_parser
-from dhscope.app.cmd_identify import TABLE_EXPORT_FORMATS, identify_args, render
+from dhscope.app.cmd_identify import (
+    TABLE_EXPORT_FORMATS,
+    OutputFormat,
+    TableChoice,
+    identify_args,
+    render,
+)
 from dhscope.identify.conventions import DH_CONVENTIONS, TABLE_FORMS
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.errors import InputError
@@ -32,8 +38,11 @@ from dhscope.identify.robots import RobotJoint, dh_robot
 from dhscope.identify.simulate import simulate, write_recording
 from tests.conftest import REPO
 
-FORMATS = ("text", "json", "yaml", "csv", "markdown", "latex")
+FORMATS: tuple[OutputFormat, ...] = ("text", "json", "yaml", "csv", "markdown", "latex")
 """Every ``--format``."""
+
+TABLES: tuple[TableChoice, ...] = ("dh", "hayati")
+"""Every ``--table``."""
 
 ALSO = ((), *((f,) for f in TABLE_FORMS), TABLE_FORMS)
 """``--also``: none, each form alone, all of them."""
@@ -79,9 +88,7 @@ def test_every_preset_format_and_form_writes_without_a_traceback(
             # Frame 0 held on the base z, 90 deg from axis 1: nothing to refine, said.
             assert ident.refinement is None
             assert [w for w in ident.warnings if w.startswith("refinement skipped: the identity")]
-        for fmt, dh, table, also in itertools.product(
-            FORMATS, DH_CONVENTIONS, ("dh", "hayati"), ALSO
-        ):
+        for fmt, dh, table, also in itertools.product(FORMATS, DH_CONVENTIONS, TABLES, ALSO):
             where = f"{name} --format {fmt} --dh {dh} --table {table} --also {also}"
             if table == "hayati" and fmt not in TABLE_EXPORT_FORMATS:
                 with pytest.raises(InputError, match="--table hayati writes"):

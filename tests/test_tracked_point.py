@@ -125,12 +125,13 @@ def test_short_sweeps_decide_by_the_sweeps_with_the_margin_reported() -> None:
 
 def _plain(rec: Recording, joint_values: list[np.ndarray] | None = None) -> Recording:
     """The points alone (no recording.yaml), optionally with a joint log per joint."""
+    logs: list[np.ndarray | None] = [None] * len(rec.joints)
+    if joint_values is not None:
+        logs = list(joint_values)
     return Recording(
         tuple(
-            JointRecording(
-                jr.points, jr.source, jr.name, joint_values=None if joint_values is None else q
-            )
-            for jr, q in zip(rec.joints, joint_values or [None] * len(rec.joints), strict=True)
+            JointRecording(jr.points, jr.source, jr.name, joint_values=q)
+            for jr, q in zip(rec.joints, logs, strict=True)
         )
     )
 
@@ -223,7 +224,9 @@ def test_double_pendulum_simulate_then_identify_on_the_command_line(tmp_path: Pa
         np.array(doc["base"]),
     )
     local = np.append(doc["tracked_point"], 1.0)
-    truth_local = np.append(simulate(chain, samples=3).tracked_point, 1.0)
+    truth_point = simulate(chain, samples=3).tracked_point
+    assert truth_point is not None
+    truth_local = np.append(truth_point, 1.0)
     q = np.random.default_rng(5).uniform(-math.pi, math.pi, (FK_CONFIGURATIONS, 2))
     ours = (end_pose(table, q) @ local)[:, :3]
     theirs = (chain.end_pose(q) @ truth_local)[:, :3]
