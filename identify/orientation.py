@@ -105,8 +105,8 @@ def rotation_angles(quaternions: np.ndarray, axis: np.ndarray) -> np.ndarray:
 def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
     """Replace a revolute fit's direction by the orientation axis; refit the centre.
 
-    The sign follows the longest one-way sweep of the rotation angle (as the point
-    fit's robust rule does). The point-fit direction is kept when the rotations
+    The sign is the points' (the motion's): rotations that turn the other way are a
+    quaternion convention, warned. The point-fit direction is kept when the rotations
     are too small to fix an axis (:data:`MIN_ROTATION`).
     """
     if fit.axis.joint_type != "R" or len(quaternions) != len(fit.points):
@@ -141,6 +141,18 @@ def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
     sweep = longest_sweep(rotation_angles(quaternions, axis))
     if sweep.sign < 0:
         axis = -axis
+    opposite: tuple[str, ...] = ()
+    if float(axis @ fit.axis.direction) < 0:
+        # A body fixed to the end link turns with the points: the other sense is the
+        # quaternions' convention (conjugated, or a passive rotation), not the motion.
+        # (Where the points' own sweeps went both ways alike, that is warned already.)
+        axis = -axis
+        if not any("opposite ways" in w for w in fit.warnings):
+            opposite = (
+                "the orientations turn the other way than the points about the axis "
+                "(conjugated quaternions? a passive rotation convention?): the points' "
+                "sense is kept",
+            )
     bu, bv = _plane_basis(axis)
     centroid = fit.points.mean(axis=0)
     d = fit.points - centroid
@@ -154,6 +166,7 @@ def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
         axis=JointAxis("R", centre, axis),
         radius=radius,
         direction_source="orientation",
+        warnings=(*fit.warnings, *opposite),
         notes=(
             *fit.notes,
             f"direction from the end effector's orientation ({tilt:.3f} deg from the "

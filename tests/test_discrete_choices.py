@@ -14,7 +14,13 @@ import numpy as np
 import pytest
 
 from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.fits import JOINT_LOG_AGREEMENT, JointAxis, fit_circle, sign_by_joint_values
+from dhscope.identify.fits import (
+    JOINT_LOG_AGREEMENT,
+    JointAxis,
+    fit_circle,
+    fit_joint,
+    sign_by_joint_values,
+)
 from dhscope.identify.frames import build_frames
 from dhscope.identify.pipeline import NEAR_TOLERANCE, identify_axes
 
@@ -106,3 +112,17 @@ def test_frame_0_says_when_its_x_comes_from_the_base_y() -> None:
     assert build_frames(upright, resolve_conventions())[0].rule.endswith(
         "x = its x made normal to z"
     )
+
+
+def test_orientations_turning_the_other_way_keep_the_points_sense_and_say_so() -> None:
+    pts, angle = arc_path([0, 80])
+    turning = np.column_stack(
+        [np.zeros_like(angle), np.zeros_like(angle), np.sin(angle / 2), np.cos(angle / 2)]
+    )
+    same = fit_joint(pts, "R", orientations=turning)
+    assert same.direction_source == "orientation" and same.axis.direction[2] > 0
+    assert not [w for w in same.warnings if "turn the other way" in w]
+    conjugated = turning * np.array([-1.0, -1.0, -1.0, 1.0])
+    other = fit_joint(pts, "R", orientations=conjugated)
+    assert other.direction_source == "orientation" and other.axis.direction[2] > 0
+    assert [w for w in other.warnings if "turn the other way" in w]
