@@ -17,6 +17,7 @@ from dhscope.identify.fits import AxisFit, JointAxis
 from dhscope.identify.frames import FrameStep
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.refinement import Refinement
+from dhscope.identify.tracked_point import TrackedPointChoice
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,9 @@ class Identification:
     refinement: Refinement | None = None
     """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
     ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
+    tracked_point_choice: TrackedPointChoice | None = None
+    """Where the tracked point was at the recording pose, among the points the joints'
+    loci meet at (None without fits); the refinement starts from it."""
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:

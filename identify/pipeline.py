@@ -30,6 +30,7 @@ from dhscope.identify.identification import Identification, NominalComparison
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import refine_chain
+from dhscope.identify.tracked_point import locate_tracked_point, pose_hints
 from dhscope.identify.value_bounds import (
     check_home,
     check_tracked_offset,
@@ -94,6 +95,11 @@ SNAP_PROBE = 0.1
 """Metres off frame n's origin (along its x, then its y) where the cost of
 snapping a nearly identical pair is also measured: a tilt about the last axis
 does not move points on it."""
+
+NEAR_TOLERANCE = 0.2
+"""A pair's classification decided by less than this fraction of its tolerance (its
+margin: the parallel test's angle, the meeting test's distance) is noted with the
+margin: a slightly different recording could write that row the other way."""
 
 FK_SAMPLES = 1000
 """Random configurations for the forward-kinematics comparison with the nominal."""
@@ -261,16 +267,72 @@ def _warnings(
     return out
 
 
-def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
-    """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
+def _identity_base_miss(axes: Sequence[JointAxis], conv: Conventions) -> tuple[float, float] | None:
+    """Under the identity base, axis 1's angle from the base z (rad) and distance from
+    the base origin (m) when either is over its warning; None otherwise."""
     if conv.base_frame != "identity":
-        return []
+        return None
     first = axes[0]
     n = first.direction / np.linalg.norm(first.direction)
     angle = math.acos(max(-1.0, min(1.0, float(n[2]))))
     distance = float(np.linalg.norm(np.cross(first.point, n)))
     if angle <= IDENTITY_BASE_ANGLE_WARN and distance <= IDENTITY_BASE_DISTANCE_WARN:
+        return None
+    return angle, distance
+
+
+FLIPPED_KIND: dict[str, dict[str, str]] = {
+    "parallel": {
+        "parallel": "skew",
+        "identical": "intersecting",
+        "skew": "parallel",
+        "intersecting": "identical",
+    },
+    "meeting": {
+        "parallel": "identical",
+        "identical": "parallel",
+        "skew": "intersecting",
+        "intersecting": "skew",
+    },
+}
+"""What a pair would be had one test (the parallel one, the meeting one) gone the other way."""
+
+
+def _margin_notes(frames: Sequence[FrameStep], conv: Conventions) -> list[str]:
+    """Pairs whose classification was close: which test, by how much, and the other kind."""
+    raw = conv.tolerance_mode == "raw"
+    out = []
+    for step in frames:
+        rel = step.relation
+        if rel is None:
+            continue
+        for test, margin, tolerance in (
+            ("parallel", rel.parallel_margin, conv.raw_tolerance if raw else conv.angle_tolerance),
+            ("meeting", rel.meet_margin, conv.raw_tolerance if raw else conv.distance_tolerance),
+        ):
+            if abs(margin) >= NEAR_TOLERANCE * tolerance:
+                continue
+            shown = (
+                f"{abs(margin):.3g} of the raw tolerance {tolerance:g}"
+                if raw
+                else f"{math.degrees(abs(margin)):.3f} deg of {math.degrees(tolerance):.2f} deg"
+                if test == "parallel"
+                else f"{abs(margin) * 1e3:.3f} mm of {tolerance * 1e3:.2f} mm"
+            )
+            out.append(
+                f"axes {step.index}-{step.index + 1}: {rel.kind} by a close margin (the {test} "
+                f"test by {shown}): a slightly different recording could classify them "
+                f"{FLIPPED_KIND[test][rel.kind]}, which writes row {step.index} another way"
+            )
+    return out
+
+
+def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
+    """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
+    miss = _identity_base_miss(axes, conv)
+    if miss is None:
         return []
+    angle, distance = miss
     return [
         f"frame 0 is the base frame (identity base, paper rule), but axis 1 is "
         f"{math.degrees(angle):.2f} deg from the base z and passes {distance * 1e3:.1f} mm "
@@ -416,7 +478,7 @@ def identify_axes(
             ]
         ),
         comparison=comparison,
-        notes=(*notes, *fit_messages(fits)[0]),
+        notes=(*notes, *fit_messages(fits)[0], *_margin_notes(frames, conv)),
     )
 
 
@@ -447,15 +509,23 @@ def identify(
     if fits is None:
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
+    # The joints that tracked another point (an offset) do not meet the shared point.
+    skip = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= len(fits))
+    choice = locate_tracked_point(fits, skip, pose_hints(recording, fits, home))
     ident = identify_axes(
         [f.axis for f in fits],
         conv,
         home=home,
         nominal=nominal,
         fits=fits,
-        notes=notes,
-        extra_warnings=_offset_warnings(recording, tracked_offsets) + _size_warnings(recording),
+        notes=[*notes, *choice.notes()],
+        extra_warnings=[
+            *choice.warnings(),
+            *_offset_warnings(recording, tracked_offsets),
+            *_size_warnings(recording),
+        ],
     )
+    ident = replace(ident, tracked_point_choice=choice)
     return refine_identification(ident, tracked_offsets) if conv.refine else ident
 
 
@@ -471,6 +541,20 @@ def refine_identification(
     if ident.fits is None:
         return ident
     conv = ident.conventions
+    miss = _identity_base_miss(ident.axes, conv)
+    if miss is not None:
+        # The refinement holds frame 0 (the gauge): joint 1 would turn about the base z,
+        # not about its measured axis, and no chain of that shape fits the samples.
+        return replace(
+            ident,
+            warnings=(
+                *ident.warnings,
+                f"refinement skipped: the identity base holds frame 0 on the base z through "
+                f"the origin, {math.degrees(miss[0]):.2f} deg and {miss[1] * 1e3:.1f} mm from "
+                "axis 1, so no refined chain turns joint 1 about its measured axis; "
+                "--base-frame computed refines it",
+            ),
+        )
     try:
         ref = refine_chain(
             ident.table,
@@ -480,6 +564,7 @@ def refine_identification(
             base_held=conv.base_frame == "identity",
             tracked_offsets=tracked_offsets,
             loss=conv.robust_loss,
+            start_point=(ident.tracked_point_choice.point if ident.tracked_point_choice else None),
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
