@@ -38,6 +38,7 @@ from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import fit_axes, identify
 from dhscope.identify.recording import Recording
+from dhscope.identify.regular_files import check_regular
 from dhscope.identify.robots import RobotModel, load_robot
 
 if TYPE_CHECKING:
@@ -287,6 +288,8 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
     Raises:
         InputError: Inputs that contradict each other or the recording, in one line.
     """
+    if stated.joint_log is not None:
+        check_regular(stated.joint_log, what="joint log")
     robot = _robot(stated.robot)
     types, types_from = _settle_types(recording, stated, robot, names)
     take: TakeSplit | None = None

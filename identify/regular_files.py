@@ -16,6 +16,38 @@ from pathlib import Path
 from dhscope.identify.errors import RecordingError
 
 
+def _open_regular(path: str | Path, what: str) -> tuple[int, os.stat_result]:
+    """A descriptor of ``path`` opened without blocking, and what it is: a regular file.
+
+    Raises:
+        RecordingError: missing, unreadable, a folder, a FIFO or a device.
+    """
+    source = str(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise RecordingError(f"cannot read the {what}: {exc.strerror or exc}", source) from None
+    info = os.fstat(fd)
+    if stat.S_ISREG(info.st_mode):
+        return fd, info
+    os.close(fd)
+    if stat.S_ISDIR(info.st_mode):
+        raise RecordingError(f"the {what} is a folder, not a file", source)
+    raise RecordingError(f"the {what} is not a regular file (a FIFO or device?)", source)
+
+
+def check_regular(path: str | Path, *, what: str = "file") -> None:
+    """Refuse a path that is no regular file before any other check of the inputs: a
+    FIFO named as a joint log is the refusal a user needs first, whatever else is wrong.
+
+    Raises:
+        RecordingError: As :func:`read_regular` would for the same path.
+    """
+    fd, _ = _open_regular(path, what)
+    os.close(fd)
+
+
 def read_regular(path: str | Path, *, max_bytes: int, what: str = "file") -> bytes:
     """The bytes of a regular file of at most ``max_bytes``.
 
@@ -28,17 +60,8 @@ def read_regular(path: str | Path, *, max_bytes: int, what: str = "file") -> byt
         RecordingError: missing, unreadable, not a regular file, or too large.
     """
     source = str(path)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    fd, info = _open_regular(path, what)
     try:
-        fd = os.open(path, flags)
-    except OSError as exc:
-        raise RecordingError(f"cannot read the {what}: {exc.strerror or exc}", source) from None
-    try:
-        info = os.fstat(fd)
-        if stat.S_ISDIR(info.st_mode):
-            raise RecordingError(f"the {what} is a folder, not a file", source)
-        if not stat.S_ISREG(info.st_mode):
-            raise RecordingError(f"the {what} is not a regular file (a FIFO or device?)", source)
         if info.st_size > max_bytes:
             raise RecordingError(
                 f"the {what} is {info.st_size} bytes: larger than the {max_bytes} byte limit",
@@ -55,4 +78,4 @@ def read_regular(path: str | Path, *, max_bytes: int, what: str = "file") -> byt
     return data
 
 
-__all__ = ["read_regular"]
+__all__ = ["check_regular", "read_regular"]
