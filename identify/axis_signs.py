@@ -215,9 +215,13 @@ def _misfit_words(misfit: LineMisfit) -> str:
 
 
 def signs_from_reference(
-    fits: Sequence[AxisFit], unsettled: Sequence[int], reference: Sequence[JointAxis]
+    fits: Sequence[AxisFit],
+    unsettled: Sequence[int],
+    reference: Sequence[JointAxis],
+    name: str = "the nominal",
 ) -> tuple[list[AxisFit], list[int], str]:
-    """Settle the ``unsettled`` joints' signs (0-based) by the reference axes.
+    """Settle the ``unsettled`` joints' signs (0-based) by the reference axes (``name``:
+    what they are, for the notes: ``the nominal``, ``the URDF``).
 
     Returns:
         The fits (settled ones signed, with a note giving both misfits), the joints
@@ -226,7 +230,7 @@ def signs_from_reference(
     out = list(fits)
     n = len(fits)
     if len(reference) != n or not unsettled:
-        return out, list(unsettled), "the nominal has another number of joints"
+        return out, list(unsettled), f"{name} has another number of joints"
     if len(unsettled) > MAX_UNSETTLED:
         return out, list(unsettled), f"over {MAX_UNSETTLED} joints to try"
     base = [f.axis for f in fits]
@@ -244,7 +248,7 @@ def signs_from_reference(
             out,
             list(unsettled),
             (
-                f"the nominal's axes do not fit the measured ones either way (best "
+                f"{name}'s axes do not fit the measured ones either way (best "
                 f"{_misfit_words(best)}): is it this robot, at these initial positions?"
             ),
         )
@@ -256,14 +260,12 @@ def signs_from_reference(
             left.append(j)
             continue
         note = (
-            "positive direction from the nominal's axis (the nominal fits "
+            f"positive direction from {name}'s axis ({name} fits "
             f"{_misfit_words(best)} with it, {_misfit_words(other)} with the other sign)"
         )
         out[j] = _flipped(fits[j], note) if best_signs[k] < 0 else _kept(fits[j], note)
     why = (
-        f"the nominal fits {_joint_list(left)} either way (within {SIGN_MARGIN} rad RMS)"
-        if left
-        else ""
+        f"{name} fits {_joint_list(left)} either way (within {SIGN_MARGIN} rad RMS)" if left else ""
     )
     return out, left, why
 
@@ -272,6 +274,7 @@ def settle_axis_signs(
     fits: Sequence[AxisFit],
     reference: Sequence[JointAxis] | None,
     *,
+    reference_name: str = "the nominal",
     accept: bool,
     names: SignNames,
     sources: Sequence[str],
@@ -282,6 +285,7 @@ def settle_axis_signs(
         fits: The fits, signed by their motion (and joint values, where a log gave them).
         reference: The nominal's (or URDF's) joint axes at the recording pose, in its
             own base frame; None when there is none.
+        reference_name: What the reference is, for the notes and the refusal.
         accept: Keep the guessed signs of unsettled joints (with a top-level warning).
         names: The front door's words for the options that settle a sign.
         sources: Per joint, the file its points came from (the refusal names the
@@ -299,7 +303,7 @@ def settle_axis_signs(
     out = list(fits)
     why = ""
     if reference is not None:
-        out, unsettled, why = signs_from_reference(fits, unsettled, reference)
+        out, unsettled, why = signs_from_reference(fits, unsettled, reference, reference_name)
         if not unsettled:
             return tuple(out), ()
     which = _joint_list(unsettled)

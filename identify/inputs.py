@@ -428,6 +428,7 @@ def settle_signs(
     return settle_axis_signs(
         fits,
         settled.reference_axes(),
+        reference_name="the nominal" if settled.nominal.value is not None else "the URDF",
         accept=settled.accept_unsigned_axes,
         names=settled.names.signs,
         sources=[j.source for j in settled.recording.joints],
