@@ -26,6 +26,7 @@ from dhscope.identify.formats.sniff import (
     SNIFF_BYTES,
     TRACKER_EXTENSIONS,
     Format,
+    check_extension,
     sniff,
     sniff_bytes,
 )
@@ -143,10 +144,16 @@ def _size_or_zero(source: str | Path) -> int:
 
 
 def tracker_uploads(files: Sequence[tuple[str, bytes]]) -> list[tuple[str, Format]]:
-    """The uploads that are tracker files, with their format (content first)."""
+    """The uploads that are tracker files, with their format (content first).
+
+    Raises:
+        RecordingError: an upload under a tracker-only extension whose content is
+            no tracker file (as for files: :func:`.sniff.check_extension`).
+    """
     out = []
     for name, content in files:
         fmt = sniff_bytes(content[:SNIFF_BYTES], name)
+        check_extension(fmt, name, name)
         if fmt is not None:
             out.append((name, fmt))
     return out

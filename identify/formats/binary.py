@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import re
+import tokenize
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,21 @@ def read_npy(data: bytes | Path, source: str) -> Take:
     )
 
 
+NPY_HEADER_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    TypeError,
+    KeyError,
+    OverflowError,
+    OSError,
+    EOFError,
+    SyntaxError,
+    RecursionError,
+    tokenize.TokenError,
+)
+"""What numpy's header parser raises on a damaged header (it tokenizes the header's
+Python literal: an unterminated one is a ``TokenError``, a NUL a ``SyntaxError``)."""
+
+
 def _check_npy_header(data: bytes | Path, source: str) -> None:
     """Refuse a .npy whose header is malformed, not a 3/4/8-column numeric table, or
     declares more data than the file holds or than its size may decode to."""
@@ -69,7 +85,7 @@ def _check_npy_header(data: bytes | Path, source: str) -> None:
                 shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
             data_offset = handle.tell()
             file_bytes = handle.seek(0, io.SEEK_END)
-    except (ValueError, OSError, EOFError, SyntaxError, TypeError) as exc:
+    except NPY_HEADER_ERRORS as exc:
         raise RecordingError(f"not a readable .npy array ({_one_line(exc)})", source) from None
     if dtype.hasobject or dtype.kind not in "fiu" or len(shape) != 2 or shape[1] not in (3, 4, 8):
         raise RecordingError(

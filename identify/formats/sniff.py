@@ -75,12 +75,29 @@ def sniff(path: str | Path) -> Format | None:
     except OSError:
         return None  # the reader that follows names the problem
     found = sniff_bytes(head, path.name)
-    suffix = path.suffix.lower()
-    expected = BINARY_EXTENSIONS.get(suffix)
-    if found is None and (expected or suffix in TEXT_EXTENSIONS):
-        what = expected or suffix.lstrip(".").upper()
-        raise RecordingError(f"named {suffix} but its content is not a {what} file", str(path))
+    check_extension(found, path.name, str(path))
     return found
 
 
-__all__ = ["BINARY_EXTENSIONS", "TRACKER_EXTENSIONS", "Format", "sniff", "sniff_bytes"]
+def check_extension(found: Format | None, name: str, source: str) -> None:
+    """Refuse content that is no tracker format under a tracker-only extension
+    (``.c3d``, ``.parquet``, ``.npy``, ``.trc``...), naming both: files and uploads alike.
+
+    Raises:
+        RecordingError: the extension promises a format the content does not have.
+    """
+    suffix = Path(name).suffix.lower()
+    expected = BINARY_EXTENSIONS.get(suffix)
+    if found is None and (expected or suffix in TEXT_EXTENSIONS):
+        what = expected or suffix.lstrip(".").upper()
+        raise RecordingError(f"named {suffix} but its content is not a {what} file", source)
+
+
+__all__ = [
+    "BINARY_EXTENSIONS",
+    "TRACKER_EXTENSIONS",
+    "Format",
+    "check_extension",
+    "sniff",
+    "sniff_bytes",
+]
