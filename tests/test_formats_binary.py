@@ -231,3 +231,36 @@ def test_reading_never_edits_the_readers_arrays(tmp_path):
     result = identify(rec, "R", RECOMMENDED, home=np.zeros(1))
     np.testing.assert_array_equal(take.markers["points"], before)
     np.testing.assert_allclose(result.axes[0].point, [0.3, 0.2, 0.1], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_papers_ur3_recording_in_every_container_gives_the_csv_table(tmp_path, faria_data):
+    """The probe's case: the real UR3 recording as Parquet, Feather and .npy was 1206 mm
+    off its CSV table. The same float64 points now give the same refined table."""
+    from dhscope.identify.api import identify_recording
+
+    rec = read_recording([faria_data / "UR3"])
+    tables = {}
+    for kind in ("csv", "parquet", "feather", "npy"):
+        paths = []
+        for j, jr in enumerate(rec.joints, start=1):
+            path = tmp_path / f"j{j}.{kind}"
+            p = jr.points
+            if kind == "csv":
+                np.savetxt(path, p, delimiter=",", fmt="%.17g")
+            elif kind == "npy":
+                np.save(path, p)
+            else:
+                table = pa.table(
+                    {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}, metadata={"units": "m"}
+                )
+                _ = (
+                    pq.write_table(table, path)
+                    if kind == "parquet"
+                    else feather.write_feather(table, path)
+                )
+            paths.append(path)
+        ident = identify_recording(read_recording(paths, units="m"), robot="ur3")
+        tables[kind] = ident.table.as_array()
+    for kind in ("parquet", "feather", "npy"):
+        np.testing.assert_allclose(tables[kind], tables["csv"], atol=SAME_TOL, err_msg=kind)
