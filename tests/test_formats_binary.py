@@ -233,7 +233,6 @@ def test_reading_never_edits_the_readers_arrays(tmp_path):
     np.testing.assert_allclose(result.axes[0].point, [0.3, 0.2, 0.1], atol=1e-12)
 
 
-@pytest.mark.slow
 def test_the_papers_ur3_recording_in_every_container_gives_the_csv_table(tmp_path, faria_data):
     """The probe's case: the real UR3 recording as Parquet, Feather and .npy was 1206 mm
     off its CSV table. The same float64 points now give the same refined table."""
@@ -254,11 +253,10 @@ def test_the_papers_ur3_recording_in_every_container_gives_the_csv_table(tmp_pat
                 table = pa.table(
                     {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}, metadata={"units": "m"}
                 )
-                _ = (
+                if kind == "parquet":
                     pq.write_table(table, path)
-                    if kind == "parquet"
-                    else feather.write_feather(table, path)
-                )
+                else:
+                    feather.write_feather(table, path)
             paths.append(path)
         ident = identify_recording(read_recording(paths, units="m"), robot="ur3")
         tables[kind] = ident.table.as_array()
