@@ -164,3 +164,34 @@ def test_c3d_reader_survives_damage(tmp_path):
     outcome = _fuzz(tmp_path, "c3d", C3D_CASES)
     assert outcome["refused"] > C3D_CASES // 4
     assert sum(outcome.values()) == C3D_CASES
+
+
+VIEWER_CASES = 8
+"""Damaged uploads per format sent through a viewer tab (each may identify: ~0.2 s)."""
+
+
+@pytest.mark.slow
+def test_damaged_uploads_never_end_as_an_internal_error_in_the_viewer(tmp_path, tab):
+    """The same damage, uploaded on the Load tab and identified: a red notification
+    in one line naming the file or a table, never "Internal error"; the tab's last
+    good identification stays whenever one is refused."""
+    from viewer_clients import click, upload
+
+    source = tab.panels.source
+    for fmt, (suffix, write) in WRITERS.items():
+        base = _written(tmp_path, suffix, write)
+        for seed in range(VIEWER_CASES):
+            data = _damaged(base, random.Random(f"viewer-{fmt}-{seed}"))
+            with no_hang(f"viewer {fmt} seed {seed}"):
+                upload(source.recording_upload, f"j1{suffix}", data)
+                if not source.apply_uploads.disabled:
+                    click(source.apply_uploads)
+                if not source.clear_uploads.disabled:
+                    click(source.clear_uploads)
+            internal = [n for n in tab.notes if n[0] == "Internal error"]
+            assert not internal, f"{fmt} seed {seed}: {internal}"
+            for _title, body, _ in tab.errors():
+                assert "\n" not in body, body
+    assert not [n for n in tab.notes if n[0] == "Internal error"]
+    assert tab.errors()  # the damage was seen
+    assert tab.controller.computed is not None
