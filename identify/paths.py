@@ -26,8 +26,14 @@ PACKAGE_PATH_VARIABLE = "ROS_PACKAGE_PATH"
 roots, as ROS does: URDF meshes may come from below them."""
 
 URDF_FOLDER_NAME = "urdf"
-"""A URDF inside a folder of this name sits in a ROS package (``<pkg>/urdf/x.urdf``
-beside ``<pkg>/meshes/``): the package, the folder's parent, is its root."""
+"""A URDF inside a folder of this name may sit in a ROS package (``<pkg>/urdf/x.urdf``
+beside ``<pkg>/meshes/``): see :func:`urdf_roots` for when the parent is its root."""
+
+PACKAGE_MANIFEST = "package.xml"
+"""A ROS package's manifest: a folder holding it is a package (its root)."""
+
+MESH_FOLDER_NAME = "meshes"
+"""The meshes folder beside a package's ``urdf/`` folder."""
 
 
 def resolve_inside(path: str | os.PathLike[str], roots: Sequence[Path]) -> Path | None:
@@ -87,13 +93,27 @@ def package_roots(environ: dict[str, str] | os._Environ[str] | None = None) -> l
 
 def urdf_roots(urdf: Path, extra: Sequence[Path] = ()) -> list[Path]:
     """Where a URDF file's meshes may come from: its folder (its package when the folder
-    is ``urdf/``), the user's package roots, and ``extra`` folders given explicitly."""
+    is ``urdf/``), the user's package roots, and ``extra`` folders given explicitly.
+
+    A ``urdf/`` folder's parent counts as its package only when it looks like one:
+    the whole parent when it holds a ``package.xml``, else only the ``meshes/`` folder
+    beside ``urdf/``. Any folder may be named ``urdf/`` (a session saved there): its
+    parent (a home folder) is not thereby a source of meshes.
+    """
     folder = urdf.resolve().parent
-    own = folder.parent if folder.name == URDF_FOLDER_NAME else folder
-    return [own, *package_roots(), *extra]
+    own = [folder]
+    if folder.name == URDF_FOLDER_NAME:
+        package = folder.parent
+        if (package / PACKAGE_MANIFEST).is_file():
+            own = [package]
+        elif (package / MESH_FOLDER_NAME).is_dir():
+            own = [folder, package / MESH_FOLDER_NAME]
+    return [*own, *package_roots(), *extra]
 
 
 __all__ = [
+    "MESH_FOLDER_NAME",
+    "PACKAGE_MANIFEST",
     "PACKAGE_PATH_VARIABLE",
     "URDF_FOLDER_NAME",
     "confined",

@@ -143,3 +143,33 @@ def test_a_network_tab_neither_lists_opens_nor_saves_the_sessions_folder(network
         assert sorted(p.name for p in folder.iterdir()) == ["someone-elses.yaml"]
     finally:
         headless.close()
+
+
+def test_a_session_in_a_folder_named_urdf_reads_no_meshes_from_its_parent(tmp_path, monkeypatch):
+    """A session saved in ``home/urdf/`` with a URDF beside it: a mesh named up into
+    ``home/`` is not read (``home`` is no package); a real package's meshes still are."""
+    from dhscope.app.sessions import Session, load_session, save_session
+    from dhscope.identify.urdf import load_urdf
+    from tests.test_hardening_files import STL, mesh_doc
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    home = tmp_path / "home"
+    folder = home / "urdf"
+    folder.mkdir(parents=True)
+    (home / "secret.stl").write_bytes(STL)
+    urdf = folder / "robot.urdf"
+    urdf.write_text(mesh_doc("../secret.stl", "package://home/secret.stl", "meshes/in.stl"))
+    save_session(Session(urdf_path=urdf), folder / "mine.yaml")
+    session = load_session(folder / "mine.yaml")
+    assert session.urdf_path is not None
+
+    def kept() -> list[str]:
+        model = load_urdf(session.urdf_path, load_meshes=False)
+        return [v.geometry.mesh.filename for v in model.urdf.robot.links[0].visuals]
+
+    assert kept() == []  # home/ is no package: neither of its files, nor meshes/ there
+    (home / "meshes").mkdir()
+    (home / "meshes" / "in.stl").write_bytes(STL)
+    assert kept() == ["meshes/in.stl"]  # the meshes/ beside urdf/: a package's layout
+    (home / "package.xml").write_text("<package/>")
+    assert kept() == ["../secret.stl", "package://home/secret.stl", "meshes/in.stl"]
