@@ -13,45 +13,55 @@ import os
 import stat
 from pathlib import Path
 
-from dhscope.identify.errors import RecordingError
+from dhscope.identify.errors import InputError, RecordingError
 
 
-def read_regular(path: str | Path, *, max_bytes: int, what: str = "file") -> bytes:
+def read_regular(
+    path: str | Path,
+    *,
+    max_bytes: int,
+    what: str = "file",
+    source: str | None = None,
+    error: type[InputError] = RecordingError,
+) -> bytes:
     """The bytes of a regular file of at most ``max_bytes``.
 
     Args:
         path: The file; its string form names it in messages.
         max_bytes: Largest accepted size.
         what: What the file is, for messages (``joint log``).
+        source: How messages name it (default: the path).
+        error: The error type raised (the caller's: ``UrdfError`` for a URDF).
 
     Raises:
-        RecordingError: missing, unreadable, not a regular file, or too large.
+        RecordingError: (or ``error``) missing, unreadable, not a regular file, or too
+            large.
     """
-    source = str(path)
+    source = str(path) if source is None else source
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
         fd = os.open(path, flags)
     except OSError as exc:
-        raise RecordingError(f"cannot read the {what}: {exc.strerror or exc}", source) from None
+        raise error(f"cannot read the {what}: {exc.strerror or exc}", source) from None
     try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
-            raise RecordingError(f"the {what} is a folder, not a file", source)
+            raise error(f"the {what} is a folder, not a file", source)
         if not stat.S_ISREG(info.st_mode):
-            raise RecordingError(f"the {what} is not a regular file (a FIFO or device?)", source)
+            raise error(f"the {what} is not a regular file (a FIFO or device?)", source)
         if info.st_size > max_bytes:
-            raise RecordingError(
+            raise error(
                 f"the {what} is {info.st_size} bytes: larger than the {max_bytes} byte limit",
                 source,
             )
         with os.fdopen(fd, "rb", closefd=False) as handle:
             data = handle.read(max_bytes + 1)  # +1: notice a file that grew since fstat
     except OSError as exc:
-        raise RecordingError(f"cannot read the {what}: {exc.strerror or exc}", source) from None
+        raise error(f"cannot read the {what}: {exc.strerror or exc}", source) from None
     finally:
         os.close(fd)
     if len(data) > max_bytes:
-        raise RecordingError(f"the {what} grew past the {max_bytes} byte limit", source)
+        raise error(f"the {what} grew past the {max_bytes} byte limit", source)
     return data
 
 

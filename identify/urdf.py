@@ -53,6 +53,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -318,6 +319,8 @@ def _read_source(source: Source, name: str | None) -> tuple[bytes, str, Path | N
         raise UrdfError(f"cannot read: {getattr(exc, 'strerror', None) or exc}", label) from None
     if path.is_dir():
         raise UrdfError("is a folder, not a URDF file", label)
+    if not stat.S_ISREG(info.st_mode):  # a FIFO would block the open, a device never end
+        raise UrdfError("not a regular file (a FIFO or device?)", label)
     if info.st_size > MAX_URDF_BYTES:
         raise UrdfError(f"{info.st_size:,} bytes is over the limit of {MAX_URDF_BYTES:,}", label)
     try:

@@ -212,3 +212,12 @@ def test_simulate_into_an_existing_recording_is_refused_unless_forced(capsys, tm
     assert (out / "j1.csv").read_bytes() == before  # nothing written
     assert main(["simulate", "ur3", str(out), "--samples", "30", "--force"]) == 0
     assert (out / "j1.csv").read_bytes() != before
+
+
+@pytest.mark.parametrize("command", ["identify", "plan", "simulate"])
+def test_a_fifo_named_as_a_urdf_is_refused_at_once(capsys, tmp_path, command):
+    fifo = tmp_path / "robot.urdf"
+    os.mkfifo(fifo)
+    argv = [command, str(fifo)] + ([str(tmp_path / "out")] if command == "simulate" else [])
+    err = _refused(capsys, *argv)
+    assert "robot.urdf: not a regular file" in err
