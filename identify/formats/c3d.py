@@ -221,10 +221,17 @@ def _run_worker(path: Path, out: Path, size: int, source: str) -> None:
     limit = WORKER_BASE_BYTES + 2 * decoded_budget(size)
     seconds = WORKER_SECONDS + WORKER_SECONDS_PER_MIB * size / 2**20
     # One BLAS thread: every extra thread reserves address space the cap would count.
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    env = {
+        **os.environ,
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        # The parent's import path: ezc3d is found wherever this process found it.
+        "PYTHONPATH": os.pathsep.join(p for p in sys.path if p),
+    }
     try:
         done = subprocess.run(
-            [sys.executable, "-I", str(_WORKER), str(path), str(out), str(limit)],
+            # -P: the script's folder (this package's modules) is not put on the path.
+            [sys.executable, "-P", str(_WORKER), str(path), str(out), str(limit)],
             capture_output=True,
             timeout=seconds,
             env=env,

@@ -3,9 +3,10 @@
 ezc3d is C++: a damaged parameter section can make it allocate gigabytes
 (``std::bad_alloc`` after the machine swapped), loop for ever or crash, which in the
 server would take every tab down. So :mod:`.c3d` runs it here, as
-``python -I c3d_worker.py IN OUT LIMIT``: the address space is capped at ``LIMIT``
+``python -P c3d_worker.py IN OUT LIMIT``: the address space is capped at ``LIMIT``
 bytes (an allocation past it fails in the child), and the parent kills the child
-after a time limit. The child imports nothing from dhscope (``-I``: isolated, fast).
+after a time limit. The child imports nothing from dhscope; it is given the parent's
+import path (``PYTHONPATH``), so it finds ezc3d wherever the parent did.
 
 Output: an ``.npz`` (no pickles) with ``points`` (4, markers, frames), optional
 ``residuals``, and the strings ``labels``, ``units``, ``rate``, ``y_screen``. Exit
@@ -34,8 +35,12 @@ def main(argv: list[str]) -> int:
     if hard != resource.RLIM_INFINITY:
         limit = min(limit, hard)  # a process may lower its limit, never raise it
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
-    import ezc3d
-    import numpy as np
+    try:
+        import ezc3d
+        import numpy as np
+    except ImportError as exc:
+        print(f"reading C3D needs the ezc3d package ({exc.name})", file=sys.stderr)
+        return READ_FAILED
 
     try:
         c3d = ezc3d.c3d(source)
