@@ -258,3 +258,19 @@ def test_a_2gib_sparse_mesh_is_left_out_with_a_note(tmp_path):
     path.write_text(MINIMAL_URDF.format(mesh="small.stl"))
     model = load_urdf(path, load_meshes=True)
     assert not model.notes
+
+
+def test_a_text_coordinate_column_is_refused_before_it_is_decoded(tmp_path):
+    """A dictionary-encoded 1 MB string repeated a million times: a ~1 MB Parquet whose
+    'x' column decodes to a terabyte. Refused by its type, from the schema."""
+    rows = 1_000_000
+    words = pa.DictionaryArray.from_arrays(
+        pa.array(np.zeros(rows, dtype=np.int32)), pa.array(["x" * 2**20])
+    )
+    ones = np.ones(rows)
+    path = tmp_path / "words.parquet"
+    pq.write_table(pa.table({"x": words, "y": ones, "z": ones}), path)
+    assert path.stat().st_size < 8 * 2**20
+    with no_hang("text column"), pytest.raises(RecordingError) as error:
+        read_take(path, max_bytes=MAX_BYTES)
+    assert "words.parquet: column 'x' is not numeric (string)" in str(error.value)

@@ -156,6 +156,16 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
     used = [time_column] if time_column is not None else []
     for cols in wanted.values():
         used += [cols[a] for a in ("x", "y", "z", "qx", "qy", "qz", "qw") if a in cols]
+    for column in used:  # before decoding: a text column can decode to any size
+        index = schema.get_field_index(column)
+        if index < 0:
+            raise RecordingError(f"column {column!r} appears more than once", source)
+        field_type = schema.field(index).type
+        if pa.types.is_dictionary(field_type):
+            field_type = field_type.value_type
+        numeric = pa.types.is_integer(field_type) or pa.types.is_floating(field_type)
+        if not (numeric or pa.types.is_null(field_type)):  # null: a marker never seen
+            raise RecordingError(f"column {column!r} is not numeric ({field_type})", source)
     _check_rows(data, source, kind, len(used))
     if isinstance(where, pa.BufferReader):
         where.seek(0)  # the schema read moved it
