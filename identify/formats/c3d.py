@@ -177,6 +177,9 @@ def read_c3d(data: bytes, source: str) -> Take:
         path.write_bytes(data)
         out = Path(folder) / "out.npz"
         _run_worker(path, out, len(data), source)
+        # What ezc3d read (its parameters may declare more than the header did) is
+        # held to the same budget before this process loads it.
+        check_decoded(out.stat().st_size, len(data), source, "points (as ezc3d read them)")
         with np.load(out, allow_pickle=False) as got:
             points = np.array(got["points"], dtype=float)  # (4, markers, frames)
             residuals = np.array(got["residuals"]) if "residuals" in got else None
