@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import re
+import tokenize
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,21 @@ def read_npy(data: bytes | Path, source: str) -> Take:
     )
 
 
+NPY_HEADER_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    TypeError,
+    KeyError,
+    OverflowError,
+    OSError,
+    EOFError,
+    SyntaxError,
+    RecursionError,
+    tokenize.TokenError,
+)
+"""What numpy's header parser raises on a damaged header (it tokenizes the header's
+Python literal: an unterminated one is a ``TokenError``, a NUL a ``SyntaxError``)."""
+
+
 def _check_npy_header(data: bytes | Path, source: str) -> None:
     """Refuse a .npy whose header is malformed, not a 3/4/8-column numeric table, or
     declares more data than the file holds or than its size may decode to."""
@@ -69,7 +85,7 @@ def _check_npy_header(data: bytes | Path, source: str) -> None:
                 shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
             data_offset = handle.tell()
             file_bytes = handle.seek(0, io.SEEK_END)
-    except (ValueError, OSError, EOFError, SyntaxError, TypeError) as exc:
+    except NPY_HEADER_ERRORS as exc:
         raise RecordingError(f"not a readable .npy array ({_one_line(exc)})", source) from None
     if dtype.hasobject or dtype.kind not in "fiu" or len(shape) != 2 or shape[1] not in (3, 4, 8):
         raise RecordingError(
@@ -140,6 +156,16 @@ def read_arrow_table(data: bytes | Path, source: str, kind: str) -> Take:
     used = [time_column] if time_column is not None else []
     for cols in wanted.values():
         used += [cols[a] for a in ("x", "y", "z", "qx", "qy", "qz", "qw") if a in cols]
+    for column in used:  # before decoding: a text column can decode to any size
+        index = schema.get_field_index(column)
+        if index < 0:
+            raise RecordingError(f"column {column!r} appears more than once", source)
+        field_type = schema.field(index).type
+        if pa.types.is_dictionary(field_type):
+            field_type = field_type.value_type
+        numeric = pa.types.is_integer(field_type) or pa.types.is_floating(field_type)
+        if not (numeric or pa.types.is_null(field_type)):  # null: a marker never seen
+            raise RecordingError(f"column {column!r} is not numeric ({field_type})", source)
     _check_rows(data, source, kind, len(used))
     if isinstance(where, pa.BufferReader):
         where.seek(0)  # the schema read moved it
