@@ -20,6 +20,11 @@ from dhscope.identify.conventions import Conventions
 LineKind = Literal["intersecting", "identical", "parallel", "skew"]
 """How two consecutive joint axes lie."""
 
+MIN_SKEW_SINE = 1e-6
+"""Below this sine of the angle between two lines, |dual| / sin (the common normal's
+length) is ill-conditioned: their distance is measured at the pair's point instead.
+Every pair this close is classified parallel by any tolerance (0.5 deg is 8.7e-3)."""
+
 
 @dataclass(frozen=True)
 class PluckerLine:
@@ -100,7 +105,7 @@ def relate(
     parallel_distance = float(np.linalg.norm(l2.foot(foot1) - foot1))
     # For nearly parallel lines |dual| / sin is ill-conditioned: use the parallel
     # distance there, the exact skew distance elsewhere.
-    distance = abs(dual) / sin_g if sin_g > 1e-6 else parallel_distance
+    distance = abs(dual) / sin_g if sin_g > MIN_SKEW_SINE else parallel_distance
 
     if conv.tolerance_mode == "raw":
         tol = conv.raw_tolerance
@@ -182,6 +187,7 @@ def intersection_paper(l1: PluckerLine, l2: PluckerLine, tolerance: float) -> np
 
 
 __all__ = [
+    "MIN_SKEW_SINE",
     "LineKind",
     "LineRelation",
     "PluckerLine",
