@@ -23,7 +23,7 @@ LineKind = Literal["intersecting", "identical", "parallel", "skew"]
 MIN_SKEW_SINE = 1e-6
 """Below this sine of the angle between two lines, |dual| / sin (the common normal's
 length) is ill-conditioned: their distance is measured at the pair's point instead.
-Every pair this close is classified parallel by any tolerance (0.5 deg is 8.7e-3)."""
+Both presets classify every pair this close as parallel (0.5 deg is a sine of 8.7e-3)."""
 
 
 @dataclass(frozen=True)
