@@ -20,7 +20,7 @@ from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.fits import AxisFit, joint_coordinate
+from dhscope.identify.fits import AxisFit, _plane_basis, joint_coordinate
 from dhscope.identify.recording import Recording
 
 Evidence = Literal["single", "sweeps", "pose", "none", "first-sample"]
@@ -266,10 +266,7 @@ def _starts(fits: Sequence[AxisFit]) -> np.ndarray:
     each joint's recorded sample nearest every locus."""
     last = fits[-1]
     c, n = last.axis.point, last.axis.direction
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(n, helper)
-    u /= np.linalg.norm(u)
-    w = np.cross(n, u)
+    u, w = _plane_basis(n)
     if last.axis.joint_type == "R":
         ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
         scan = c + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
