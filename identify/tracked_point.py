@@ -162,9 +162,10 @@ class TrackedPointChoice:
         return [
             f"tracked point at the recording pose: the joints' loci meet at {shown} "
             f"({apart * 1e3:.1f} mm apart) and the sweeps do not tell them apart ({offs} mm "
-            "from the farthest sweep): the first was taken, and the table's end may be its "
-            "mirror pose; sweeps that pass through the recording pose and not through the "
-            "other point (each starting there, or shorter), or a third joint, settle it"
+            "from the farthest sweep): the first was taken, so the tracked point (not the "
+            "table) may be the mirrored one; sweeps that pass through the recording pose and "
+            "not through the other point (shorter ones), a joint log or recording.yaml's start "
+            "and home, or a third joint settle it"
         ]
 
     def document(self) -> dict[str, object]:
