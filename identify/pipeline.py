@@ -558,7 +558,7 @@ def identify(
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
     # The joints that tracked another point (an offset) do not meet the shared point.
     skip = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= len(fits))
-    choice = locate_tracked_point(fits, skip, pose_hints(recording, fits, home))
+    choice = locate_tracked_point(fits, skip, lambda: pose_hints(recording, fits, home))
     ident = identify_axes(
         [f.axis for f in fits],
         conv,

@@ -14,7 +14,7 @@ the candidates apart, the first is taken and a warning names both and what settl
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -56,9 +56,10 @@ MEET_FLOOR = 1e-6
 """...or within this (m) when the recording is noise-free: points written to the
 nanometre (``simulate.POINT_DIGITS``) meet to well under it."""
 
-SWEEP_TEST_SAMPLES = 20_000
-"""Samples per joint (evenly strided, the last kept) whose extent is compared with a
-candidate: consecutive kept samples stay far below half a turn apart."""
+SWEEP_TEST_SAMPLES = 4000
+"""Samples per joint (evenly strided, the first and last kept) whose extent is compared
+with a candidate: a million-sample sweep of a full turn keeps a sample every 0.09 deg,
+and the ends themselves are kept."""
 
 SETTLE_RATIO = 3.0
 """The sweeps settle the choice when every other candidate is at least this many
@@ -337,7 +338,7 @@ def _settled(offs: Sequence[float], noise: float) -> bool:
 def locate_tracked_point(
     fits: Sequence[AxisFit],
     skip: Sequence[int] = (),
-    hints: Sequence[np.ndarray | None] | None = None,
+    hints: Callable[[], Sequence[np.ndarray | None]] | None = None,
 ) -> TrackedPointChoice:
     """The tracked point at the recording pose, chosen among the points the loci meet at.
 
@@ -345,8 +346,8 @@ def locate_tracked_point(
         fits: The joints' fits, in joint order.
         skip: Joints (0-based) that tracked another point (a tracked offset): their
             loci do not pass through this one.
-        hints: Per joint, where its sample at the recording pose was (base frame, m),
-            or None (:func:`pose_hints`): asked only when the sweeps cannot decide.
+        hints: Gives per joint where its sample at the recording pose was (base frame,
+            m), or None (:func:`pose_hints`): called only when the sweeps cannot decide.
 
     The candidates are polished from :func:`_starts`, kept where they lie within
     :data:`MEET_SIGMAS` noise scales of every locus (the best one always), and merged
@@ -380,7 +381,8 @@ def locate_tracked_point(
     if len(chosen_fits) < 2:
         # One locus: every point of it fits, and every sample lies on it: only the
         # recording pose can place the point on it; else its first sample, said.
-        hint = hints[used[0]] if hints is not None and used[0] < len(hints) else None
+        known = hints() if hints is not None else []
+        hint = known[used[0]] if used[0] < len(known) else None
         start = chosen_fits[0].points[0] if hint is None else hint
         distinct = [polish(start, chosen_fits)]
         lone = "first-sample" if hint is None else "pose"
@@ -394,10 +396,13 @@ def locate_tracked_point(
     off_pose: list[float] = []
     if len(distinct) > 1:
         evidence = "sweeps" if _settled([offs[i][0] for i in ranked], noise) else "none"
-        known = [h for j, h in enumerate(hints or ()) if h is not None and j in used]
+        known = (
+            [h for j, h in enumerate(hints()) if h is not None and j in used]
+            if evidence == "none" and hints is not None
+            else []
+        )
         if known:
             off_pose = [max(float(np.linalg.norm(p - h)) for h in known) for p in distinct]
-        if evidence == "none" and off_pose:
             by_pose = sorted(range(len(distinct)), key=lambda i: off_pose[i])
             if _settled([off_pose[i] for i in by_pose], noise):
                 ranked, evidence = by_pose, "pose"
