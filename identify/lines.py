@@ -143,6 +143,54 @@ def relate(
     )
 
 
+NEAR_TOLERANCE = 0.2
+"""A pair's classification decided by less than this fraction of its tolerance (its
+margin: the parallel test's angle, the meeting test's distance) is noted with the
+margin: a slightly different recording could write that row the other way."""
+
+FLIPPED_KIND: dict[str, dict[LineKind, LineKind]] = {
+    "parallel": {
+        "parallel": "skew",
+        "identical": "intersecting",
+        "skew": "parallel",
+        "intersecting": "identical",
+    },
+    "meeting": {
+        "parallel": "identical",
+        "identical": "parallel",
+        "skew": "intersecting",
+        "intersecting": "skew",
+    },
+}
+"""What a pair would be had one test (the parallel one, the meeting one) gone the other way."""
+
+
+def margin_notes(rel: LineRelation, conv: Conventions, index: int) -> list[str]:
+    """A note per test that classified pair (``index``, ``index`` + 1) by a close margin
+    (under :data:`NEAR_TOLERANCE` of its tolerance): which test, by how much, the other kind."""
+    raw = conv.tolerance_mode == "raw"
+    out = []
+    for test, margin, tolerance in (
+        ("parallel", rel.parallel_margin, conv.raw_tolerance if raw else conv.angle_tolerance),
+        ("meeting", rel.meet_margin, conv.raw_tolerance if raw else conv.distance_tolerance),
+    ):
+        if abs(margin) >= NEAR_TOLERANCE * tolerance:
+            continue
+        shown = (
+            f"{abs(margin):.3g} of the raw tolerance {tolerance:g}"
+            if raw
+            else f"{math.degrees(abs(margin)):.3f} deg of {math.degrees(tolerance):.2f} deg"
+            if test == "parallel"
+            else f"{abs(margin) * 1e3:.3f} mm of {tolerance * 1e3:.2f} mm"
+        )
+        out.append(
+            f"axes {index}-{index + 1}: {rel.kind} by a close margin (the {test} test by "
+            f"{shown}): a slightly different recording could classify them "
+            f"{FLIPPED_KIND[test][rel.kind]}, which writes row {index} another way"
+        )
+    return out
+
+
 def unit_common_normal(l1: PluckerLine, l2: PluckerLine) -> np.ndarray:
     """n1 x n2, normalised (undefined for parallel lines)."""
     cross = np.cross(l1.direction, l2.direction)
@@ -187,12 +235,15 @@ def intersection_paper(l1: PluckerLine, l2: PluckerLine, tolerance: float) -> np
 
 
 __all__ = [
+    "FLIPPED_KIND",
     "MIN_SKEW_SINE",
+    "NEAR_TOLERANCE",
     "LineKind",
     "LineRelation",
     "PluckerLine",
     "closest_points",
     "intersection_paper",
+    "margin_notes",
     "relate",
     "unit_common_normal",
 ]

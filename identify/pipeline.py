@@ -27,7 +27,7 @@ from dhscope.identify.frames import (
     build_frames,
 )
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
-from dhscope.identify.lines import LineRelation
+from dhscope.identify.lines import LineRelation, margin_notes
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import Refinement, refine_chain
 from dhscope.identify.tracked_point import (
@@ -94,11 +94,6 @@ SNAP_PROBE = 0.1
 """Metres off frame n's origin (along its x, then its y) where the cost of
 snapping a nearly identical pair is also measured: a tilt about the last axis
 does not move points on it."""
-
-NEAR_TOLERANCE = 0.2
-"""A pair's classification decided by less than this fraction of its tolerance (its
-margin: the parallel test's angle, the meeting test's distance) is noted with the
-margin: a slightly different recording could write that row the other way."""
 
 FK_SAMPLES = 1000
 """Random configurations for the forward-kinematics comparison with the nominal."""
@@ -330,52 +325,6 @@ def _identity_base_miss(axes: Sequence[JointAxis], conv: Conventions) -> tuple[f
     return angle, distance
 
 
-FLIPPED_KIND: dict[str, dict[str, str]] = {
-    "parallel": {
-        "parallel": "skew",
-        "identical": "intersecting",
-        "skew": "parallel",
-        "intersecting": "identical",
-    },
-    "meeting": {
-        "parallel": "identical",
-        "identical": "parallel",
-        "skew": "intersecting",
-        "intersecting": "skew",
-    },
-}
-"""What a pair would be had one test (the parallel one, the meeting one) gone the other way."""
-
-
-def _margin_notes(frames: Sequence[FrameStep], conv: Conventions) -> list[str]:
-    """Pairs whose classification was close: which test, by how much, and the other kind."""
-    raw = conv.tolerance_mode == "raw"
-    out = []
-    for step in frames:
-        rel = step.relation
-        if rel is None:
-            continue
-        for test, margin, tolerance in (
-            ("parallel", rel.parallel_margin, conv.raw_tolerance if raw else conv.angle_tolerance),
-            ("meeting", rel.meet_margin, conv.raw_tolerance if raw else conv.distance_tolerance),
-        ):
-            if abs(margin) >= NEAR_TOLERANCE * tolerance:
-                continue
-            shown = (
-                f"{abs(margin):.3g} of the raw tolerance {tolerance:g}"
-                if raw
-                else f"{math.degrees(abs(margin)):.3f} deg of {math.degrees(tolerance):.2f} deg"
-                if test == "parallel"
-                else f"{abs(margin) * 1e3:.3f} mm of {tolerance * 1e3:.2f} mm"
-            )
-            out.append(
-                f"axes {step.index}-{step.index + 1}: {rel.kind} by a close margin (the {test} "
-                f"test by {shown}): a slightly different recording could classify them "
-                f"{FLIPPED_KIND[test][rel.kind]}, which writes row {step.index} another way"
-            )
-    return out
-
-
 def _base_warnings(axes: Sequence[JointAxis], conv: Conventions) -> list[str]:
     """The identity base assumes axis 1 is the base z through the origin: say how far it is."""
     miss = _identity_base_miss(axes, conv)
@@ -527,7 +476,11 @@ def identify_axes(
             ]
         ),
         comparison=comparison,
-        notes=(*notes, *fit_messages(fits)[0], *_margin_notes(frames, conv)),
+        notes=(
+            *notes,
+            *fit_messages(fits)[0],
+            *(n for f in frames if f.relation for n in margin_notes(f.relation, conv, f.index)),
+        ),
     )
 
 

@@ -22,7 +22,8 @@ from dhscope.identify.fits import (
     sign_by_joint_values,
 )
 from dhscope.identify.frames import build_frames
-from dhscope.identify.pipeline import NEAR_TOLERANCE, identify_axes
+from dhscope.identify.lines import NEAR_TOLERANCE
+from dhscope.identify.pipeline import identify_axes
 
 RADIUS = 0.2
 """Circle radius of the arcs (m)."""
