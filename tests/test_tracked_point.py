@@ -202,12 +202,15 @@ DOUBLE_PENDULUM_URDF = """<?xml version="1.0"?>
 parallel axes along base x, normal to base z."""
 
 
-def test_double_pendulum_simulate_then_identify_on_the_command_line(tmp_path: Path) -> None:
+@pytest.mark.parametrize("noise", [0.0, NOISE], ids=["noise-free", "noise-0.05mm"])
+def test_double_pendulum_simulate_then_identify_on_the_command_line(
+    tmp_path: Path, noise: float
+) -> None:
     urdf = tmp_path / "double_pendulum.urdf"
     urdf.write_text(DOUBLE_PENDULUM_URDF)
     chain = load_chain(urdf)
     folder = tmp_path / "sim"
-    write_recording(simulate(chain, noise=NOISE, seed=4), folder)
+    write_recording(simulate(chain, noise=noise, seed=4), folder)
     out = subprocess.run(
         [sys.executable, "-m", "dhscope", "identify", str(folder), "--format", "json"],
         capture_output=True,
@@ -230,7 +233,9 @@ def test_double_pendulum_simulate_then_identify_on_the_command_line(tmp_path: Pa
     q = np.random.default_rng(5).uniform(-math.pi, math.pi, (FK_CONFIGURATIONS, 2))
     ours = (end_pose(table, q) @ local)[:, :3]
     theirs = (chain.end_pose(q) @ truth_local)[:, :3]
-    assert float(np.linalg.norm(ours - theirs, axis=1).max()) < NOISY_FK
+    assert float(np.linalg.norm(ours - theirs, axis=1).max()) < (
+        NOISY_FK if noise else NOISE_FREE_FK
+    )
 
 
 def test_a_stretched_arm_meets_once_however_noise_splits_the_touching_circles() -> None:
