@@ -198,13 +198,17 @@ def parse_home(
         )
     import numpy as np
 
+    from dhscope.identify.value_bounds import check_home
+
     scale = _PER_METRE[length]
-    return np.array(
+    home = np.array(
         [
             math.radians(v) if t == "R" else v / scale
             for v, t in zip(values, joint_types, strict=True)
         ]
     )
+    check_home(home, joint_types, option, length=length)
+    return home
 
 
 def parse_tracked_offsets(
@@ -212,6 +216,8 @@ def parse_tracked_offsets(
 ) -> dict[int, np.ndarray]:
     """Tracked offsets as typed, ``J:x,y,z`` each (base frame, ``length``), to SI."""
     import numpy as np
+
+    from dhscope.identify.value_bounds import check_tracked_offset
 
     out: dict[int, np.ndarray] = {}
     for item in items or []:
@@ -223,12 +229,26 @@ def parse_tracked_offsets(
                 f"expected J:x,y,z in {length} (e.g. {example}), got {item.strip()!r}", option
             )
         out[int(joint)] = np.array(values) / _PER_METRE[length]
+        check_tracked_offset(int(joint), out[int(joint)], option, length=length)
     return out
 
 
 def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
-    """Joint types as typed: ``RRPR`` (spaces and commas ignored)."""
-    jt = text.strip().upper().replace(" ", "").replace(",", "")
-    if not jt or set(jt) - {"R", "P"}:
-        raise InputError(f"joint types are letters R and P (e.g. RRPR), got {text!r}", option)
-    return jt
+    """Joint types as typed: ``RRPR`` (spaces and commas ignored); the library's rule."""
+    from dhscope.identify.inputs import parse_joint_types as library_rule
+
+    return library_rule(text, option)
+
+
+def parse_take_order(text: str) -> tuple[int, ...]:
+    """``--take-order 6,5,4,3,2,1`` (an argparse ``type=``): the library's rule, said as
+    an argument error; whether they are the joints each once is the library's too."""
+    from dhscope.identify.inputs import parse_take_order as library_rule
+
+    try:
+        order = library_rule(text, "--take-order")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.problem) from None
+    if order is None:
+        raise argparse.ArgumentTypeError("must name the joint of each sweep, e.g. 6,5,4,3,2,1")
+    return order

@@ -11,7 +11,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,14 +26,16 @@ from dhscope.identify.frames import (
     FrameStep,
     build_frames,
 )
+from dhscope.identify.identification import Identification, NominalComparison
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
-from dhscope.identify.lines import LineRelation, margin_notes
+from dhscope.identify.lines import margin_notes
 from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.refinement import Refinement, refine_chain
-from dhscope.identify.tracked_point import (
-    TrackedPointChoice,
-    locate_tracked_point,
-    pose_hints,
+from dhscope.identify.refinement import refine_chain
+from dhscope.identify.tracked_point import locate_tracked_point, pose_hints
+from dhscope.identify.value_bounds import (
+    check_home,
+    check_tracked_offset,
+    recording_size_warning,
 )
 
 FEW_SAMPLES = 10
@@ -102,57 +104,6 @@ FK_SEED = 0
 """Seed for those configurations, so that reports are reproducible."""
 
 
-@dataclass(frozen=True)
-class NominalComparison:
-    """The identified table against a nominal one."""
-
-    nominal: DHTable
-    """The nominal table."""
-    difference: np.ndarray
-    """(n, 4) identified - nominal: a, alpha, d, theta (m, rad; angles wrapped)."""
-    fk_rms: float
-    """RMS distance of frame n's origin over random configurations (m)."""
-    fk_max: float
-    """Largest such distance (m)."""
-    samples: int
-    """Configurations compared."""
-
-
-@dataclass(frozen=True)
-class Identification:
-    """Everything the identification found, for reports and the viewer."""
-
-    axes: tuple[JointAxis, ...]
-    """Joint axes 1..n."""
-    fits: tuple[AxisFit, ...] | None
-    """The fits behind the axes (None for exact axes, e.g. from a URDF)."""
-    frames: tuple[FrameStep, ...]
-    """Frames 0..n at the recording pose, with how each was placed."""
-    table: DHTable
-    """The DH table, in the robot's joint coordinates; ``base`` = frame 0."""
-    conventions: Conventions
-    """The conventions used."""
-    home: np.ndarray
-    """Joint values at the recording pose (rad, m)."""
-    warnings: tuple[str, ...] = ()
-    """Things a user should look at."""
-    comparison: NominalComparison | None = None
-    """Against the nominal, when one was given."""
-    notes: tuple[str, ...] = field(default_factory=tuple)
-    """What the readers decided (units...)."""
-    refinement: Refinement | None = None
-    """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
-    ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
-    tracked_point_choice: TrackedPointChoice | None = None
-    """Where the tracked point was at the recording pose, among the points the joints'
-    loci meet at (None without fits); the refinement starts from it."""
-
-    @property
-    def relations(self) -> tuple[LineRelation, ...]:
-        """Relations of pairs (1, 2) .. (n-1, n)."""
-        return tuple(f.relation for f in self.frames[1:-1] if f.relation is not None)
-
-
 def apply_tracked_offsets(
     recording: Recording, offsets: Mapping[int, np.ndarray] | None
 ) -> list[np.ndarray]:
@@ -164,6 +115,7 @@ def apply_tracked_offsets(
                 f"tracked offset for joint {j}, but the recording has {len(pts)} joints",
                 "--tracked-offset",
             )
+        check_tracked_offset(j, off, "--tracked-offset")
         pts[j - 1] = pts[j - 1] - np.asarray(off, dtype=float)
     return pts
 
@@ -506,6 +458,8 @@ def identify(
             from its points (the tracked point is not on the flange).
         fits: Fits already made with the same ``conv.fit_key()`` (skip refitting).
     """
+    if home is not None:
+        check_home(home, joint_types, "--home")
     if fits is None:
         fits = fit_axes(recording, joint_types, conv, tracked_offsets)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
@@ -519,7 +473,11 @@ def identify(
         nominal=nominal,
         fits=fits,
         notes=[*notes, *choice.notes()],
-        extra_warnings=[*choice.warnings(), *_offset_warnings(recording, tracked_offsets)],
+        extra_warnings=[
+            *choice.warnings(),
+            *_offset_warnings(recording, tracked_offsets),
+            *_size_warnings(recording),
+        ],
     )
     ident = replace(ident, tracked_point_choice=choice)
     return refine_identification(ident, tracked_offsets) if conv.refine else ident
@@ -574,6 +532,12 @@ def refine_identification(
         refinement=ref,
         warnings=(*ident.warnings, *ref.warnings),
     )
+
+
+def _size_warnings(recording: Recording) -> list[str]:
+    """A recording no arm could make (a unit declared wrong): one warning."""
+    warning = recording_size_warning([jr.points for jr in recording.joints])
+    return [warning] if warning else []
 
 
 def _offset_warnings(recording: Recording, offsets: Mapping[int, np.ndarray] | None) -> list[str]:
