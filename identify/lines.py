@@ -20,6 +20,11 @@ from dhscope.identify.conventions import Conventions
 LineKind = Literal["intersecting", "identical", "parallel", "skew"]
 """How two consecutive joint axes lie."""
 
+MIN_SKEW_SINE = 1e-6
+"""Below this sine of the angle between two lines, |dual| / sin (the common normal's
+length) is ill-conditioned: their distance is measured at the pair's point instead.
+Both presets classify every pair this close as parallel (0.5 deg is a sine of 8.7e-3)."""
+
 
 @dataclass(frozen=True)
 class PluckerLine:
@@ -100,7 +105,7 @@ def relate(
     parallel_distance = float(np.linalg.norm(l2.foot(foot1) - foot1))
     # For nearly parallel lines |dual| / sin is ill-conditioned: use the parallel
     # distance there, the exact skew distance elsewhere.
-    distance = abs(dual) / sin_g if sin_g > 1e-6 else parallel_distance
+    distance = abs(dual) / sin_g if sin_g > MIN_SKEW_SINE else parallel_distance
 
     if conv.tolerance_mode == "raw":
         tol = conv.raw_tolerance
@@ -136,6 +141,54 @@ def relate(
         meet_margin=float(meet_margin),
         reason=f"{kind}: {reason}",
     )
+
+
+NEAR_TOLERANCE = 0.2
+"""A pair's classification decided by less than this fraction of its tolerance (its
+margin: the parallel test's angle, the meeting test's distance) is noted with the
+margin: a slightly different recording could write that row the other way."""
+
+FLIPPED_KIND: dict[str, dict[LineKind, LineKind]] = {
+    "parallel": {
+        "parallel": "skew",
+        "identical": "intersecting",
+        "skew": "parallel",
+        "intersecting": "identical",
+    },
+    "meeting": {
+        "parallel": "identical",
+        "identical": "parallel",
+        "skew": "intersecting",
+        "intersecting": "skew",
+    },
+}
+"""What a pair would be had one test (the parallel one, the meeting one) gone the other way."""
+
+
+def margin_notes(rel: LineRelation, conv: Conventions, index: int) -> list[str]:
+    """A note per test that classified pair (``index``, ``index`` + 1) by a close margin
+    (under :data:`NEAR_TOLERANCE` of its tolerance): which test, by how much, the other kind."""
+    raw = conv.tolerance_mode == "raw"
+    out = []
+    for test, margin, tolerance in (
+        ("parallel", rel.parallel_margin, conv.raw_tolerance if raw else conv.angle_tolerance),
+        ("meeting", rel.meet_margin, conv.raw_tolerance if raw else conv.distance_tolerance),
+    ):
+        if abs(margin) >= NEAR_TOLERANCE * tolerance:
+            continue
+        shown = (
+            f"{abs(margin):.3g} of the raw tolerance {tolerance:g}"
+            if raw
+            else f"{math.degrees(abs(margin)):.3f} deg of {math.degrees(tolerance):.2f} deg"
+            if test == "parallel"
+            else f"{abs(margin) * 1e3:.3f} mm of {tolerance * 1e3:.2f} mm"
+        )
+        out.append(
+            f"axes {index}-{index + 1}: {rel.kind} by a close margin (the {test} test by "
+            f"{shown}): a slightly different recording could classify them "
+            f"{FLIPPED_KIND[test][rel.kind]}, which writes row {index} another way"
+        )
+    return out
 
 
 def unit_common_normal(l1: PluckerLine, l2: PluckerLine) -> np.ndarray:
@@ -182,11 +235,15 @@ def intersection_paper(l1: PluckerLine, l2: PluckerLine, tolerance: float) -> np
 
 
 __all__ = [
+    "FLIPPED_KIND",
+    "MIN_SKEW_SINE",
+    "NEAR_TOLERANCE",
     "LineKind",
     "LineRelation",
     "PluckerLine",
     "closest_points",
     "intersection_paper",
+    "margin_notes",
     "relate",
     "unit_common_normal",
 ]

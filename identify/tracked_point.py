@@ -14,13 +14,13 @@ the candidates apart, the first is taken and a warning names both and what settl
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.fits import AxisFit, joint_coordinate
+from dhscope.identify.fits import AxisFit, _plane_basis, joint_coordinate
 from dhscope.identify.recording import Recording
 
 Evidence = Literal["single", "sweeps", "pose", "none", "first-sample"]
@@ -56,9 +56,10 @@ MEET_FLOOR = 1e-6
 """...or within this (m) when the recording is noise-free: points written to the
 nanometre (``simulate.POINT_DIGITS``) meet to well under it."""
 
-SWEEP_TEST_SAMPLES = 20_000
-"""Samples per joint (evenly strided, the last kept) whose extent is compared with a
-candidate: consecutive kept samples stay far below half a turn apart."""
+SWEEP_TEST_SAMPLES = 4000
+"""Samples per joint (evenly strided, the first and last kept) whose extent is compared
+with a candidate: a million-sample sweep of a full turn keeps a sample every 0.09 deg,
+and the ends themselves are kept."""
 
 SETTLE_RATIO = 3.0
 """The sweeps settle the choice when every other candidate is at least this many
@@ -162,9 +163,10 @@ class TrackedPointChoice:
         return [
             f"tracked point at the recording pose: the joints' loci meet at {shown} "
             f"({apart * 1e3:.1f} mm apart) and the sweeps do not tell them apart ({offs} mm "
-            "from the farthest sweep): the first was taken, and the table's end may be its "
-            "mirror pose; sweeps that pass through the recording pose and not through the "
-            "other point (each starting there, or shorter), or a third joint, settle it"
+            "from the farthest sweep): the first was taken, so the tracked point (not the "
+            "table) may be the mirrored one; sweeps that pass through the recording pose and "
+            "not through the other point (shorter ones), a joint log or recording.yaml's start "
+            "and home, or a third joint settle it"
         ]
 
     def document(self) -> dict[str, object]:
@@ -266,10 +268,7 @@ def _starts(fits: Sequence[AxisFit]) -> np.ndarray:
     each joint's recorded sample nearest every locus."""
     last = fits[-1]
     c, n = last.axis.point, last.axis.direction
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(n, helper)
-    u /= np.linalg.norm(u)
-    w = np.cross(n, u)
+    u, w = _plane_basis(n)
     if last.axis.joint_type == "R":
         ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
         scan = c + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
@@ -339,7 +338,7 @@ def _settled(offs: Sequence[float], noise: float) -> bool:
 def locate_tracked_point(
     fits: Sequence[AxisFit],
     skip: Sequence[int] = (),
-    hints: Sequence[np.ndarray | None] | None = None,
+    hints: Callable[[], Sequence[np.ndarray | None]] | None = None,
 ) -> TrackedPointChoice:
     """The tracked point at the recording pose, chosen among the points the loci meet at.
 
@@ -347,8 +346,8 @@ def locate_tracked_point(
         fits: The joints' fits, in joint order.
         skip: Joints (0-based) that tracked another point (a tracked offset): their
             loci do not pass through this one.
-        hints: Per joint, where its sample at the recording pose was (base frame, m),
-            or None (:func:`pose_hints`): asked only when the sweeps cannot decide.
+        hints: Gives per joint where its sample at the recording pose was (base frame,
+            m), or None (:func:`pose_hints`): called only when the sweeps cannot decide.
 
     The candidates are polished from :func:`_starts`, kept where they lie within
     :data:`MEET_SIGMAS` noise scales of every locus (the best one always), and merged
@@ -382,7 +381,8 @@ def locate_tracked_point(
     if len(chosen_fits) < 2:
         # One locus: every point of it fits, and every sample lies on it: only the
         # recording pose can place the point on it; else its first sample, said.
-        hint = hints[used[0]] if hints is not None and used[0] < len(hints) else None
+        known = hints() if hints is not None else []
+        hint = known[used[0]] if used[0] < len(known) else None
         start = chosen_fits[0].points[0] if hint is None else hint
         distinct = [polish(start, chosen_fits)]
         lone = "first-sample" if hint is None else "pose"
@@ -396,10 +396,13 @@ def locate_tracked_point(
     off_pose: list[float] = []
     if len(distinct) > 1:
         evidence = "sweeps" if _settled([offs[i][0] for i in ranked], noise) else "none"
-        known = [h for j, h in enumerate(hints or ()) if h is not None and j in used]
+        known = (
+            [h for j, h in enumerate(hints()) if h is not None and j in used]
+            if evidence == "none" and hints is not None
+            else []
+        )
         if known:
             off_pose = [max(float(np.linalg.norm(p - h)) for h in known) for p in distinct]
-        if evidence == "none" and off_pose:
             by_pose = sorted(range(len(distinct)), key=lambda i: off_pose[i])
             if _settled([off_pose[i] for i in by_pose], noise):
                 ranked, evidence = by_pose, "pose"
