@@ -68,6 +68,14 @@ nanometre, far below any tracker's noise."""
 COST_TOLERANCE = 1e-14
 """... or when the cost falls by less than this fraction of itself."""
 
+PREDICTED_DROP_TOLERANCE = 1e-4
+"""... or (linear loss) when the next step would lower the cost by less than this many
+noise variances sigma^2 (estimated from the residuals): the likelihood cannot tell the
+two states apart. A step d of predicted drop D = d^T H d (cost sum r^2, H = J^T J)
+moves parameter i by at most sqrt(D (H^-1)_ii) = sqrt(D / sigma^2) std_i: here by at
+most 1 % of its standard deviation. On a long recording this saves the last pass over
+every sample, which the two tolerances above need only to see a rounding-level change."""
+
 INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
@@ -120,8 +128,8 @@ data's optimum (the benchmark prints how far the strided one was, in std), at th
 cost of 2-3 passes over all samples instead of 4-6."""
 
 CHUNK = 16_384
-"""Samples per chunk of a pass: the ~20 temporaries of a chunk (2.5 MiB) stay in cache,
-where full-length ones would stream through memory at every step."""
+"""Samples per chunk of a pass: a chunk's block of features (9 rows, 1.2 MiB) stays in
+cache, where full-length rows would stream through memory at every step."""
 
 PARALLEL_WORKERS_SAMPLES = 400_000
 """Above this many samples the joints' passes run on a thread pool (numpy releases
@@ -316,6 +324,25 @@ def chain_cache(state: ChainState, layout: Layout) -> ChainCache:
     return ChainCache(prefix, suffix, tuple(mats), factor, gen, param)
 
 
+def _poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> list[JointTerms]:
+    """Every joint's F_j and v_j without their derivatives (what a cost needs): the
+    factors' prefix and suffix products only, a fraction of :func:`chain_cache` and
+    :func:`joint_terms` (which the checks and profiles along a direction call by the
+    hundred on a few thousand samples, where that overhead is the cost)."""
+    mats, _ = _factors(state, layout)
+    prefix = [mats[0]]
+    for m in mats[1:]:
+        prefix.append(prefix[-1] @ m)
+    shared = _suffix(mats, state.point)
+    empty = np.zeros((9, 0))
+    out = []
+    for j, jt in enumerate(joint_types):
+        s = _split(j, jt)
+        suffix = shared if j not in state.own_points else _suffix(mats, state.own_points[j])
+        out.append(JointTerms(prefix[s - 1], suffix[s + 1][:3].copy(), empty))
+    return out
+
+
 def _suffix(mats: Sequence[np.ndarray], point: np.ndarray) -> np.ndarray:
     out = np.empty((len(mats) + 1, 4))
     out[-1] = np.append(point, 1.0)
@@ -390,14 +417,6 @@ class Problem:
         )
 
 
-def _blocks(points: np.ndarray):  # -> Iterator[np.ndarray]
-    """The points as contiguous (3, m) blocks of CHUNK samples: numpy is slow on (N, 3)
-    rows (an inner loop of length 3) and fast on long contiguous rows, and a chunk's
-    temporaries stay in cache; transposing a chunk costs far less than a full copy."""
-    for start in range(0, len(points), CHUNK):
-        yield np.ascontiguousarray(points[start : start + CHUNK].T)
-
-
 def joint_residuals(terms: JointTerms, points: np.ndarray, joint_type: str) -> np.ndarray:
     """(N, 2) residuals of one joint's samples once each joint value is optimal."""
     f = terms.pose
@@ -433,86 +452,129 @@ def robust_weights(sq: np.ndarray, loss: RobustLoss, scale: float) -> tuple[np.n
     return np.where(z <= 1.0, 1.0, 1.0 / t), scale**2 * np.where(z <= 1.0, z, 2.0 * t - 1.0)
 
 
-def _local(terms: JointTerms, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The samples in the joint's local frame: F_j^-1 . p, as three contiguous rows."""
+def _local_rows(terms: JointTerms, chunk: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """A chunk of samples ((m, 3), base frame) in the joint's local frame, F_j^-1 . p,
+    written into ``out`` ((3, m), contiguous rows): one small matrix product reads the
+    (m, 3) rows as they are (no transposed copy), and the rows it writes are what numpy
+    is fast on (on (m, 3) rows it runs an inner loop of length 3)."""
     f = terms.pose
-    d = [cols[k] - f[k, 3] for k in range(3)]
-    r = f[:3, :3]
-    return tuple(r[0, k] * d[0] + r[1, k] * d[1] + r[2, k] * d[2] for k in range(3))  # type: ignore[return-value]
+    rot_t = f[:3, :3].T
+    np.matmul(rot_t, chunk.T, out=out)
+    out -= (rot_t @ f[:3, 3])[:, None]
+    return out
 
 
-def _local_normal(
-    terms: JointTerms, cols: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
-) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
-    """:func:`_chunk_normal` summed over chunks of the samples (``cols``: (N, 3) points)."""
-    h, g = np.zeros((9, 9)), np.zeros(9)
-    cost = ssr = wssr = wsum = 0.0
-    down = 0
-    for block in _blocks(cols):
-        part = _chunk_normal(terms, block, joint_type, loss, scale)
-        h += part[0]
-        g += part[1]
-        cost += part[2]
-        ssr += part[3]
-        down += part[4]
-        wssr += part[5]
-        wsum += part[6]
-    return h, g, cost, ssr, down, wssr, wsum
+# A chunk's block (see _chunk_block): its rows, which rows are the features f1 and f2
+# (in the order of _feature_maps' e1 and e2), and which are the residuals r1 and r2.
+_R_ROWS, _R_F1, _R_F2, _R_RES = 9, [0, 1, 2, 3, 4], [4, 6, 5], (8, 7)
+"""Revolute: c, s, s z, c z, 1, x, y, r2 = z - v_z, r1 = |(x, y)| - rho."""
+_P_ROWS, _P_F1, _P_F2, _P_RES = 6, [0, 3, 2], [0, 3, 1], (4, 5)
+"""Prismatic: 1, x, y, z, r1 = x - v_x, r2 = y - v_y."""
 
 
-def _chunk_normal(
-    terms: JointTerms, cols: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
-) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
-    """Sum over one joint's samples of w G^T G (9x9) and w G^T r (9), with G = dr/d(twist, v).
-
-    G's rows are linear in a few per-sample features (c, s, z, x, y, 1), so the sums
-    are taken over the features (5 x N and 3 x N blocks, one matrix product each) and
-    mapped by constant matrices. Returns the sums, the robust cost, the plain squared
-    sum, the number of down-weighted samples, the weighted squared sum and the sum of
-    weights.
-    """
-    x, y, z = _local(terms, cols)
+def _feature_maps(terms: JointTerms, joint_type: str) -> tuple[np.ndarray, np.ndarray]:
+    """The constant matrices e1, e2 that map a sample's features f1, f2 to its rows of
+    G = dr/d(twist of F_j, v_j): dr1/d. = f1 . e1, dr2/d. = f2 . e2."""
     v = terms.local
-    n = len(x)
-    ones = np.ones(n)
     if joint_type == "R":
-        rr = np.sqrt(x * x + y * y)  # np.hypot is ~7x slower
-        inv = 1.0 / np.where(rr > 0, rr, 1e-300)
-        c, s = x * inv, y * inv
         rho = math.hypot(v[0], v[1])
         if rho <= 0:
             raise GeometryError("the tracked point lies on a revolute axis: refinement undefined")
-        r1, r2 = rr - rho, z - v[2]
-        # r1 row: [-c, -s, 0, s z, -c z, 0, -vx/rho, -vy/rho, 0]
-        f1 = np.stack([c, s, s * z, c * z, ones])
+        # f1 = (c, s, s z, c z, 1); r1 row: [-c, -s, 0, s z, -c z, 0, -vx/rho, -vy/rho, 0]
         e1 = np.zeros((5, 9))
         e1[0, 0], e1[1, 1], e1[2, 3], e1[3, 4] = -1, -1, 1, -1
         e1[4, 6], e1[4, 7] = -v[0] / rho, -v[1] / rho
-        # r2 row: [0, 0, -1, -y, x, 0, 0, 0, -1]
-        f2 = np.stack([ones, y, x])
+        # f2 = (1, y, x); r2 row: [0, 0, -1, -y, x, 0, 0, 0, -1]
         e2 = np.zeros((3, 9))
         e2[0, 2], e2[0, 8], e2[1, 3], e2[2, 4] = -1, -1, -1, 1
-    else:
-        r1, r2 = x - v[0], y - v[1]
-        # r1 row: [-1, 0, 0, 0, -z, y, -1, 0, 0]; r2 row: [0, -1, 0, z, 0, -x, 0, -1, 0]
-        f1 = np.stack([ones, z, y])
-        e1 = np.zeros((3, 9))
-        e1[0, 0], e1[0, 6], e1[1, 4], e1[2, 5] = -1, -1, -1, 1
-        f2 = np.stack([ones, z, x])
-        e2 = np.zeros((3, 9))
-        e2[0, 1], e2[0, 7], e2[1, 3], e2[2, 5] = -1, -1, 1, -1
-    sq = r1 * r1 + r2 * r2
-    if loss == "linear":
-        fw1, fw2, wr1, wr2 = f1, f2, r1, r2
-        cost, wssr, wsum, down = float(sq.sum()), float(sq.sum()), float(n), 0
-    else:
+        return e1, e2
+    # f1 = (1, z, y), f2 = (1, z, x);
+    # r1 row: [-1, 0, 0, 0, -z, y, -1, 0, 0]; r2 row: [0, -1, 0, z, 0, -x, 0, -1, 0]
+    e1 = np.zeros((3, 9))
+    e1[0, 0], e1[0, 6], e1[1, 4], e1[2, 5] = -1, -1, -1, 1
+    e2 = np.zeros((3, 9))
+    e2[0, 1], e2[0, 7], e2[1, 3], e2[2, 5] = -1, -1, 1, -1
+    return e1, e2
+
+
+def _chunk_block(terms: JointTerms, chunk: np.ndarray, joint_type: str, out: np.ndarray) -> None:
+    """A chunk's per-sample features and residuals, written as the rows of ``out``
+    ((_R_ROWS or _P_ROWS, m)): every sum the normal equations need is then an entry of
+    the block's Gram matrix. In place, into one block reused for every chunk of a pass:
+    fresh temporaries of a chunk's size would each cost an allocation and cache misses,
+    ~3x the arithmetic."""
+    v = terms.local
+    if joint_type == "R":
+        x, y, z = _local_rows(terms, chunk, out[5:8])
+        np.multiply(y, y, out=out[4])  # scratch until the row of ones
+        np.multiply(x, x, out=out[8])
+        out[8] += out[4]
+        np.sqrt(out[8], out=out[8])  # |(x, y)|
+        # 1 / |(x, y)|, a sample on the axis (x = y = 0) taking c = s = 0.
+        np.maximum(out[8], 1e-300, out=out[0])
+        np.divide(1.0, out[0], out=out[0])
+        np.multiply(y, out[0], out=out[1])  # s
+        out[0] *= x  # c
+        np.multiply(out[1], z, out=out[2])
+        np.multiply(out[0], z, out=out[3])
+        out[4] = 1.0
+        out[7] -= v[2]
+        out[8] -= math.hypot(v[0], v[1])
+        return
+    x, y, _ = _local_rows(terms, chunk, out[1:4])
+    out[0] = 1.0
+    np.subtract(x, v[0], out=out[4])
+    np.subtract(y, v[1], out=out[5])
+
+
+def _chunks(points: np.ndarray, rows: int):  # -> Iterator[tuple[np.ndarray, np.ndarray]]
+    """The points in chunks of CHUNK samples, each with a (rows, m) block to write into
+    (one for all full chunks, so a pass allocates twice)."""
+    block = np.empty((rows, min(CHUNK, len(points))))
+    for start in range(0, len(points), CHUNK):
+        chunk = points[start : start + CHUNK]
+        if len(chunk) != block.shape[1]:
+            block = np.empty((rows, len(chunk)))
+        yield chunk, block
+
+
+def _local_normal(
+    terms: JointTerms, points: np.ndarray, joint_type: str, loss: RobustLoss, scale: float
+) -> tuple[np.ndarray, np.ndarray, float, float, int, float, float]:
+    """Sum over one joint's samples ((N, 3) points) of w G^T G (9x9) and w G^T r (9),
+    with G = dr/d(twist, v); the robust cost, the plain squared sum, the number of
+    down-weighted samples, the weighted squared sum and the sum of weights.
+
+    G's rows are linear in a few per-sample features (c, s, z, x, y, 1), so the sums
+    are taken over the features (the Gram matrix of each chunk's block, one matrix
+    product) and mapped by constant matrices once per joint.
+    """
+    e1, e2 = _feature_maps(terms, joint_type)
+    rows, f1, f2, (i1, i2) = (
+        (_R_ROWS, _R_F1, _R_F2, _R_RES) if joint_type == "R" else (_P_ROWS, _P_F1, _P_F2, _P_RES)
+    )
+    gram = np.zeros((rows, rows))
+    cost = ssr = 0.0
+    down = 0
+    for chunk, block in _chunks(points, rows):
+        _chunk_block(terms, chunk, joint_type, block)
+        if loss == "linear":
+            gram += block @ block.T
+            continue
+        r1, r2 = block[i1], block[i2]
+        sq = r1 * r1 + r2 * r2
         w, costs = robust_weights(sq, loss, scale)
-        fw1, fw2, wr1, wr2 = f1 * w, f2 * w, r1 * w, r2 * w
-        cost, wssr, wsum = float(costs.sum()), float(w @ sq), float(w.sum())
-        down = int(np.count_nonzero(sq > scale**2))
-    h = e1.T @ (fw1 @ f1.T) @ e1 + e2.T @ (fw2 @ f2.T) @ e2
-    g = e1.T @ (f1 @ wr1) + e2.T @ (f2 @ wr2)
-    return h, g, cost, float(sq.sum()), down, wssr, wsum
+        gram += (block * w) @ block.T
+        cost += float(costs.sum())
+        ssr += float(sq.sum())
+        down += int(np.count_nonzero(sq > scale**2))
+    h = e1.T @ gram[np.ix_(f1, f1)] @ e1 + e2.T @ gram[np.ix_(f2, f2)] @ e2
+    g = e1.T @ gram[f1, i1] + e2.T @ gram[f2, i2]
+    wssr = float(gram[i1, i1] + gram[i2, i2])  # plain for linear: every weight 1
+    wsum = float(gram[f2[0], f2[0]])  # the row of ones: the sum of weights
+    if loss == "linear":
+        cost = ssr = wssr
+    return h, g, cost, ssr, down, wssr, wsum
 
 
 @dataclass(frozen=True)
@@ -574,8 +636,9 @@ def normal_equations(
 
 def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.ndarray]:
     """(N_j, 2) residuals per joint (m): radial, axial (R) or the two normal to the axis (P)."""
+    cache = chain_cache(state, layout)
     return [
-        joint_residuals(joint_terms(state, layout, j, jt), pts, jt)
+        joint_residuals(joint_terms(state, layout, j, jt, cache), pts, jt)
         for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True))
     ]
 
@@ -1000,16 +1063,28 @@ def robust_scale(state: ChainState, layout: Layout, problem: Problem) -> float:
 def sum_of_squares(state: ChainState, layout: Layout, problem: Problem) -> float:
     """Plain sum of squared residuals (m^2): one light pass, no Jacobian."""
     total = 0.0
-    for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
-        terms = joint_terms(state, layout, j, jt)
+    for pts, jt, terms in zip(
+        problem.points,
+        problem.joint_types,
+        _poses_and_locals(state, layout, problem.joint_types),
+        strict=True,
+    ):
         v = terms.local
-        for block in _blocks(pts):
-            x, y, z = _local(terms, block)
+        rho = math.hypot(v[0], v[1])
+        for chunk, block in _chunks(pts, 4):
+            x, y, z = _local_rows(terms, chunk, block[:3])
             if jt == "R":
-                r1, r2 = np.sqrt(x * x + y * y) - math.hypot(v[0], v[1]), z - v[2]
+                np.multiply(x, x, out=block[3])
+                y *= y
+                block[3] += y
+                np.sqrt(block[3], out=block[3])
+                block[3] -= rho
+                z -= v[2]
+                total += float(block[3] @ block[3] + z @ z)
             else:
-                r1, r2 = x - v[0], y - v[1]
-            total += float(r1 @ r1 + r2 @ r2)
+                x -= v[0]
+                y -= v[1]
+                total += float(x @ x + y @ y)
     return total
 
 
@@ -1045,6 +1120,12 @@ def solve(
     )
 
 
+def _predicted_drop(h: np.ndarray, g: np.ndarray, step: np.ndarray) -> float:
+    """The decrease of the cost sum r^2 along ``step`` that its quadratic model predicts:
+    -(2 g . step + step^T h step), with ``h`` = J^T J and ``g`` = J^T r."""
+    return float(-2.0 * (g @ step) - step @ h @ step)
+
+
 def _solve(
     state: ChainState,
     layout: Layout,
@@ -1064,7 +1145,11 @@ def _solve(
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
-    h, weak, trusted = cur.h, (), math.inf
+    weak: tuple[str, ...] = ()
+    h, trusted = cur.h, math.inf
+    # sigma^2 x PREDICTED_DROP_TOLERANCE, sigma^2 estimated from the residuals at the start
+    # (a refinement lowers it by far less than the tolerance's own slack).
+    drop_floor = PREDICTED_DROP_TOLERANCE * cur.ssr / max(2 * problem.samples - len(free), 1)
     newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
     refused = 0
     lam = INITIAL_DAMPING
@@ -1083,9 +1168,12 @@ def _solve(
             continue
         step = np.zeros(layout.size)
         step[free] = step_s / d
-        if np.abs(step).max() < STEP_TOLERANCE:
-            # The (nearly Gauss-Newton) step is below any measurable size: converged.
-            # Evaluating it would only compare costs that differ by rounding.
+        if np.abs(step).max() < STEP_TOLERANCE or (
+            loss == "linear" and _predicted_drop(h, cur.g, step) < drop_floor
+        ):
+            # The (nearly Gauss-Newton) step is below any measurable size, or below what
+            # the noise lets the data tell: converged. Evaluating it would only compare
+            # costs that differ by rounding, or by a negligible fraction of sigma^2.
             converged = True
             break
         trial_state = apply_step(state, layout, step)
