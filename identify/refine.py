@@ -343,6 +343,16 @@ def _poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> li
     return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (E, 3) arrays: np.cross's axis handling costs ~20 us a
+    call, and the solver's small problems call it by the thousand."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _suffix(mats: Sequence[np.ndarray], point: np.ndarray) -> np.ndarray:
     out = np.empty((len(mats) + 1, 4))
     out[-1] = np.append(point, 1.0)
@@ -379,14 +389,14 @@ def joint_terms(
         r, t = x[:, :3, :3], x[:, :3, 3]
         col = r[np.arange(len(r)), :, axis[before]]
         rb = rot[before][:, None]
-        jac[:3, c.param[before]] = np.where(rb, np.cross(t, col), col).T
+        jac[:3, c.param[before]] = np.where(rb, _cross(t, col), col).T
         jac[3:6, c.param[before]] = np.where(rb, col, 0.0).T
     after = c.factor > s
     if after.any():
         left = (split_inv @ c.prefix[c.factor[after]])[:, :3, :3]
         tail = suffix[c.factor[after] + 1, :3]
         unit = np.eye(3)[axis[after]]
-        g = np.where(rot[after][:, None], np.cross(unit, tail), unit)
+        g = np.where(rot[after][:, None], _cross(unit, tail), unit)
         jac[6:, c.param[after]] = np.einsum("eij,ej->ie", left, g)
     rot_n = (split_inv @ c.prefix[-1])[:3, :3]
     col0 = layout.own_point(j) if j in layout.own else layout.point
@@ -870,6 +880,27 @@ PROFILE_MAX_STEPS = 48
 """Steps per side at most (24 local standard deviations); a direction still flat there
 counts as undetermined beyond them (its std a lower bound, flagged)."""
 
+PROFILE_MAX_DIRECTIONS = 4
+"""Directions profiled at most, the flattest first: a recording pose shows one or two
+directions at second order (the COBRA's phase); more non-quadratic candidates mean a
+recording the model does not fit (wrong axes, a wrong joint type), whose std no profile
+makes trustworthy, and whose profiles would each cost up to 2 x PROFILE_MAX_STEPS
+solves. The others keep their local curvature."""
+
+PROFILE_SOLVE_ITERATIONS = 8
+"""Iterations of each profile point's solve at most (without the exact-curvature
+search): it starts from the previous point, half a local std away, where Gauss-Newton
+needs 2-3. A solve still moving after 8 leaves its rise an upper bound, which narrows
+the profile only where the model fits so badly that the direction is flagged anyway."""
+
+PROFILE_SAMPLES_PER_JOINT = 5_000
+"""Profiles of longer recordings run on this many evenly strided samples per joint,
+their rises scaled to all samples (the cost's rise is a sum over samples): a fixed cost
+whatever the length. The strided cost's own optimum sits ~sqrt(N / n) std from the full
+one, so the variance is then taken about the strided profile's minimum (as it is about
+the full one's, the estimate, otherwise); its shape is the full one's to ~1/sqrt(n) =
+1.4 %."""
+
 
 def likelihood_curvature(
     solution: Solution, problem: Problem, sigma: float, *, noise_free: bool = False
@@ -910,7 +941,13 @@ def likelihood_curvature(
     names = layout.names()
     changed = []
     inv = np.where(vals > 0, 1.0 / np.maximum(vals, 1e-300), 0.0)
+    strided = max(len(p) for p in problem.points) > PROFILE_SAMPLES_PER_JOINT
+    sub = problem.strided(PROFILE_SAMPLES_PER_JOINT) if strided else problem
+    per = problem.samples / max(sub.samples, 1)
+    profiled = 0
     for k in cand:
+        if profiled >= PROFILE_MAX_DIRECTIONS:
+            break
         step = np.zeros(layout.size)
         step[free] = s * vecs[:, k]
         if noise_free:
@@ -927,12 +964,19 @@ def likelihood_curvature(
             width = _rise_scale(state, layout, problem, step, target, reach)
             local = min(local, width * abs(float(vecs[li, k])))
 
-        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
-            return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
+        profiled += 1
+        origin, base = state, ssr0
+        if strided:
+            # The strided samples' profile at the estimate itself: the others refitted.
+            base, origin = _profile_point(state, layout, lay, sub, int(free[li]), 0.0, 0.0)
+
+        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay, base=base):
+            r, st = _profile_point(start, layout, lay, sub, int(free[li]), dt * s[li], base)
+            return per * r, st
 
         ts, rs = [0.0], [0.0]
         for sg in (1.0, -1.0):
-            st, dt = state, PROFILE_STEP * local
+            st, dt = origin, PROFILE_STEP * local
             for i in range(1, PROFILE_MAX_STEPS + 1):
                 r, st = rise(sg * dt, st)  # each step from the previous profile point
                 ts.append(sg * i * dt)
@@ -942,7 +986,8 @@ def likelihood_curvature(
         order = np.argsort(ts)
         t, r = np.asarray(ts)[order], np.asarray(rs)[order]
         w = np.exp(-0.5 * (r - r.min()) / target)
-        var = float(np.trapezoid(w * t**2, t) / np.trapezoid(w, t))  # about the estimate
+        centre = float(t[int(np.argmin(r))]) if strided else 0.0  # the profile's estimate
+        var = float(np.trapezoid(w * (t - centre) ** 2, t) / np.trapezoid(w, t))
         rest = target * float(vecs[li] ** 2 @ inv) - target * vecs[li, k] ** 2 * inv[k]
         own = var - rest
         if own <= 0 or vecs[li, k] ** 2 < 1e-12:
@@ -1007,7 +1052,16 @@ def _profile_point(
     rest refined; the rise of the squared sum over ``ssr0`` (m^2) and the state."""
     move = np.zeros(layout.size)
     move[lead] = step
-    sol = _solve(apply_step(start, layout, move), held, problem, "linear", None, find_null=False)
+    sol = _solve(
+        apply_step(start, layout, move),
+        held,
+        problem,
+        "linear",
+        None,
+        find_null=False,
+        max_iterations=PROFILE_SOLVE_ITERATIONS,
+        newton=False,
+    )
     return sol.normal.ssr - ssr0, sol.state
 
 
@@ -1134,7 +1188,16 @@ def _solve(
     scale: float | None,
     *,
     find_null: bool = True,
+    max_iterations: int = MAX_ITERATIONS,
+    newton: bool = True,
 ) -> Solution:
+    """Levenberg-Marquardt from ``state`` on ``problem`` (see :func:`solve`).
+
+    ``find_null``: hold the normal matrix's null directions first; ``max_iterations``:
+    stop there; ``newton``: measure the exact curvature along weak directions when
+    Gauss-Newton stalls, and at the end for the covariance (a profile's nested solves
+    go without: they need the cost, not the curvature).
+    """
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
     sc = 1.0 if scale is None else scale
@@ -1150,13 +1213,14 @@ def _solve(
     # sigma^2 x PREDICTED_DROP_TOLERANCE, sigma^2 estimated from the residuals at the start
     # (a refinement lowers it by far less than the tolerance's own slack).
     drop_floor = PREDICTED_DROP_TOLERANCE * cur.ssr / max(2 * problem.samples - len(free), 1)
+    exact = newton  # may the solver measure the exact curvature at all
     newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
     refused = 0
     lam = INITIAL_DAMPING
     converged = False
     it = 0
-    for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007 (it is reported)
-        if refused >= NEWTON_AFTER_REFUSALS and not newton:
+    for it in range(1, max_iterations + 1):  # noqa: B007 (it is reported)
+        if refused >= NEWTON_AFTER_REFUSALS and not newton and exact:
             newton = True
             h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
         hs, d = _scaled(h, free)
@@ -1197,7 +1261,7 @@ def _solve(
             if lam > 1e8:
                 converged = bool(np.abs(step).max() < 1e3 * STEP_TOLERANCE)
                 break
-    if not newton:
+    if not newton and exact:
         # The covariance wants the exact curvature even where the iterations did not.
         h, weak, _ = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     return Solution(
