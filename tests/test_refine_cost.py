@@ -192,7 +192,10 @@ def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data,
         for p in spoiled:
             fits_module.fit_joint(p, "R")
     bad = Recording(
-        tuple(type(jr)(p.copy(), jr.source, jr.name) for jr, p in zip(good.joints, spoiled))
+        tuple(
+            type(jr)(p.copy(), jr.source, jr.name)
+            for jr, p in zip(good.joints, spoiled, strict=True)
+        )
     )
     assert not np.allclose(bad.joints[0].points, good.joints[0].points)  # really spoiled
     start = time.process_time()
