@@ -20,7 +20,7 @@ from pathlib import Path
 import viser
 
 from dhscope.app.sessions import SESSIONS_DIR_DEFAULT
-from dhscope.app.viewer import demo_cache
+from dhscope.app.viewer import demo_cache, icon_cache
 from dhscope.app.viewer.controller import Controller
 from dhscope.app.viewer.panels import Panels
 from dhscope.app.viewer.sources import (
@@ -240,6 +240,7 @@ class ViewerApp:
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
+        icon_cache.warm()  # before the first tab needs them (0.7-3 s of its GUI)
         self.server = server
         return server
 

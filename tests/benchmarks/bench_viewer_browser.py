@@ -5,18 +5,23 @@ Run from the repository root (needs /usr/bin/chromium and playwright)::
     python tests/benchmarks/bench_viewer_browser.py            # 20 changes
     python tests/benchmarks/bench_viewer_browser.py --changes 40
 
-It serves the demo (UR3, simulated) on a free port, opens it in headless Chromium at
-1400x900, and switches the parallel-origin rule between ``paper`` (d2 = 112 mm) and
+It serves the demo (UR3, simulated; refinement on, the default) on a free port, opens
+it in headless Chromium at 1400x900, and first times the page's websocket opening to the
+DH table's first cells in the DOM (the Tables tab is opened by the page script as soon
+as it exists; goal 1.5 s, over ``--loads`` fresh pages, median). It then switches the
+parallel-origin rule between ``paper`` (d2 = 112 mm) and
 ``previous-origin`` (d2 = 0) through its dropdown, as a user does. A capturing
 listener in the page notes ``performance.now()`` at the pointer-down on the option;
 a MutationObserver notes when the DH table's text next changes. Both clocks are the
 page's own: the figure is what a user sees, websocket, server and rendering included.
-The target (issue 7): under 200 ms. Nothing is asserted; the figures are printed.
+The target (issue 7): under 200 ms. Nothing is asserted; the figures are printed, with
+the machine's load average (the machine may be shared: say it with every figure).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -36,6 +41,26 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
 VERBOSE = False
 TARGET_MS = 200.0
 """Issue 7's target from the click to the table changing."""
+
+FIRST_TABLE_TARGET_MS = 1500.0
+"""Issue 18's target from the page's connection to the demo's first DH table."""
+
+FIRST_TABLE = """() => {
+  // Before the page's own scripts: note when the page is connected (its "Connecting..."
+  // gone and the GUI's tabs there: viser's websocket lives in a worker, out of reach)
+  // and when the DH table first has cells with text.
+  window.__connected = null;
+  window.__firstTable = null;
+  new MutationObserver(() => {
+    if (window.__connected === null && document.querySelector("[role=tab]")
+        && !document.body.innerText.includes("Connecting..."))
+      window.__connected = performance.now();
+    if (window.__firstTable === null) {
+      const td = document.querySelector("table td");
+      if (td && td.innerText.trim()) window.__firstTable = performance.now();
+    }
+  }).observe(document, {subtree: true, childList: true, characterData: true});
+}"""
 
 OPTIONS = ("paper", "previous-origin")
 """Alternated: each changes d2 by 112 mm, so every change moves the table."""
@@ -69,14 +94,17 @@ INSTALL = """() => {
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=20)
+    parser.add_argument("--loads", type=int, default=5)
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
+    print(f"load average at the start: {_load()} (2 cores on this machine: {os.cpu_count()})")
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         app = ViewerApp(ServeConfig(port=0, sessions_dir=Path(tmp)))
         app.start()
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
+            first_table(browser, app.url, args.loads)
             page = browser.new_page(viewport={"width": 1400, "height": 900})
             page.set_default_timeout(60_000)
             page.goto(f"{app.url}/?fixedDpr=1")
@@ -121,10 +149,44 @@ def main() -> int:
             )
             share = sum(t < TARGET_MS for t in times) / len(times)
             print(f"  under {TARGET_MS:.0f} ms: {share:.0%}; {early} discarded (changed early)")
+            print(f"load average at the end: {_load()}")
         finally:
             browser.close()
             app.stop()
     return 0
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def first_table(browser, url: str, loads: int) -> None:
+    """Fresh pages: the websocket's opening to the DH table's first cells (page clock)."""
+    times = []
+    for _ in range(loads):
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.set_default_timeout(60_000)
+        page.add_init_script(f"({FIRST_TABLE})()")
+        page.goto(f"{url}/?fixedDpr=1")
+        page.get_by_role("tab", name="Tables").click()  # as soon as the GUI is there
+        deadline = time.monotonic() + 60
+        opened = shown = None
+        while time.monotonic() < deadline:
+            opened, shown = page.evaluate("[window.__connected, window.__firstTable]")
+            if shown is not None:
+                break
+            time.sleep(0.01)
+        page.close()
+        if opened is None or shown is None:
+            print("  a page showed no table within 60 s")
+            continue
+        times.append(shown - opened)
+    if times:
+        print(
+            f"page connected -> first DH table in the DOM, {len(times)} fresh pages: median "
+            f"{statistics.median(times):.0f} ms, max {max(times):.0f} ms "
+            f"(goal {FIRST_TABLE_TARGET_MS:.0f} ms)"
+        )
 
 
 if __name__ == "__main__":
