@@ -1,29 +1,41 @@
 """Benchmark: where ``dhscope identify`` spends its time, and how it compares to the floor.
 
-Prints three tables (asserts nothing):
+Prints four tables (asserts nothing), each with the machine's load average (the machine
+may be shared: a figure means little without it):
 
 1. Start-up: ``dhscope --help``, ``dhscope identify --help`` and an argument error,
    against a bare ``python -c pass`` (median wall-clock time of 7 runs each).
-2. Throughput against the floor (issue 12): ``dhscope identify`` on 7 joints x 200k
-   samples (t,x,y,z text, ~50 MB), as a whole process, against a bare process reading
-   the same files with pyarrow's CSV reader (``import pyarrow.csv; read_csv(...)`` each
-   file, default settings). Median of 5 interleaved runs; goal: ratio <= 1.25.
+2. Throughput against the parse floor, measured as ``../shared/bench/identify_floor.py``
+   measures it (the team's acceptance check): ``dhscope identify FOLDER --joint-types
+   RRRRRRR --home ...`` (refinement on, the text report; and ``--format json``) on
+   7 joints x 200k samples (t,x,y,z text, ~50 MB), as a whole process, against a
+   process that imports numpy and pyarrow, reads the 7 files with pyarrow's CSV reader
+   (column names generated, default threads) and makes the (N, 3) arrays. Alternated,
+   median of 5; goal: ratio <= 1.25.
 3. Batch (a fleet): ``dhscope identify --batch`` on :data:`FLEET` simulated UR3
    recordings (6 joints x :data:`FLEET_SAMPLES` samples, noise 0.05 mm), with
    ``--jobs 1`` and ``--jobs 2``: seconds per robot, whole command included.
-4. Stages, in a fresh process per size (so that imports are real): import, parse, fit,
-   frames (frames + table + warnings, fits reused), refinement (slot: not yet
-   implemented), report (the JSON document), for 7 joints x 1k .. 1M samples.
+4. Size sweep, 7 joints x 1k .. 1M samples: the whole command's seconds and peak memory
+   (MB, the process's maximum resident set) against the floor's, alternated (median of
+   3; 1 run at 1M); then the stages in a fresh process per size (so that imports are
+   real): import, parse, fit, frames (frames + table + warnings, fits reused),
+   refinement (the ML solve, the uncertainty, the Hayati test), report (the text).
 
-Run: ``python tests/benchmarks/bench_identify.py [--quick]`` (``--quick``: sizes up to
-100k, 3 runs, a quarter of the fleet). The machine is shared: figures vary by ~20 % from run to run.
+Run: ``python tests/benchmarks/bench_identify.py [--quick] [--only SECTION...]``
+(``--quick``: sizes up to 100k, 3 runs, a quarter of the fleet; sections: startup,
+throughput, batch, sweep, stages). Byte-compile first (``python -m compileall -q .``)
+when PYTHONDONTWRITEBYTECODE is set, as an installed package is: otherwise every run
+also compiles dhscope's modules (~80 ms). The machine is shared: figures vary by ~20 %
+from run to run; the ratios, from alternated runs, vary less.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -40,7 +52,7 @@ from dhscope.app.cli import BLAS_THREADS_VARIABLES  # noqa: E402
 from dhscope.identify.dh import DHTable  # noqa: E402
 from tests.synthetic import sweep, tracked_point_local  # noqa: E402
 
-SIZES = (1_000, 10_000, 100_000, 1_000_000)
+SIZES = (1_000, 10_000, 100_000, 200_000, 1_000_000)
 THROUGHPUT_SAMPLES = 200_000
 """Samples per joint of the throughput comparison (the issue's 7 x 200k)."""
 
@@ -67,46 +79,86 @@ KUKA = DHTable.from_array(
 )
 HOME = np.radians([90, -90, 0, -90, 0, 90, 0])
 
-DHSCOPE = [sys.executable, "-m", "dhscope"]
-"""The CLI as a fresh process (the console script runs the same ``main``)."""
+_CONSOLE = shutil.which("dhscope") or str(Path(sys.executable).with_name("dhscope"))
+DHSCOPE = [_CONSOLE] if Path(_CONSOLE).exists() else [sys.executable, "-m", "dhscope"]
+"""The CLI as a fresh process: the console script, as the floor script runs it."""
 
-BARE_ARROW = """
+HOME_DEGREES = ",".join(f"{math.degrees(h):g}" for h in HOME)
+"""--home as the identify command gets it (degrees)."""
+
+FLOOR = """
 import sys
-import pyarrow.csv as csv
+import numpy as np, pyarrow.csv as pc
 for path in sys.argv[1:]:
-    csv.read_csv(path)
+    t = pc.read_csv(path, read_options=pc.ReadOptions(autogenerate_column_names=True))
+    a = np.column_stack([t.column(k).to_numpy() for k in range(1, 4)])
 """
-"""The floor: a bare process reading the files with pyarrow's CSV reader."""
+"""The floor, as ../shared/bench/identify_floor.py has it: numpy and pyarrow imported,
+each file read by pyarrow's CSV reader (generated column names, default threads), the
+(N, 3) array made."""
+
+SWEEP_RUNS = 3
+"""Alternated runs per size of the sweep (1 at 1M samples a joint: 25 s of text)."""
 
 STAGES = """
 import json, sys, time
 t0 = time.perf_counter()
 import numpy as np
 from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.pipeline import fit_axes, identify
+from dhscope.identify.pipeline import fit_axes, identify_axes, refine_identification
 from dhscope.identify.readers import read_recording
-from dhscope.identify.report import to_document
+from dhscope.identify.report import format_text
 t1 = time.perf_counter()
 rec = read_recording([sys.argv[1]])
 t2 = time.perf_counter()
 conv = resolve_conventions()
 fits = fit_axes(rec, rec.n_joints * "R", conv)
 t3 = time.perf_counter()
-home = np.array([m.home for m in rec.meta]) if rec.meta else None
-ident = identify(rec, rec.n_joints * "R", conv, home=home, fits=fits)
+home = np.radians([float(h) for h in sys.argv[2].split(",")])
+ident = identify_axes([f.axis for f in fits], conv, home=home, fits=fits)
 t4 = time.perf_counter()
-# Refinement slot (helper `refine`): time the refinement of `ident` here, as
-# t_refine = time.perf_counter() after it; until then it is reported as not run.
-t5 = t4
-text = json.dumps(to_document(ident))
+ident = refine_identification(ident)
+t5 = time.perf_counter()
+text = format_text(ident)
 t6 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "parse": t2 - t1, "fit": t3 - t2, "frames": t4 - t3,
-                  "refine": None if t5 == t4 else t5 - t4, "report": t6 - t5}))
+                  "refine": t5 - t4, "report": t6 - t5}))
 """
 """One identification, stage by stage, in a fresh process (imports included)."""
 
 
-def wall(cmd: list[str], **kw) -> float:
+def load() -> str:
+    """The load average (1, 5, 15 min), to say with every figure."""
+    return "load " + " ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
+def measured(cmd: list[str]) -> tuple[float, float]:
+    """Wall-clock seconds and peak resident memory (MB) of a whole process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    seconds = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        sys.exit(f"{' '.join(cmd[:4])} failed (exit {proc.returncode})")
+    return seconds, usage.ru_maxrss / 1024  # KiB on Linux
+
+
+def identify_cmd(folder: Path, *extra: str) -> list[str]:
+    """The identify command as the floor script runs it."""
+    return [
+        *DHSCOPE,
+        "identify",
+        str(folder),
+        "--joint-types",
+        "RRRRRRR",
+        "--home",
+        HOME_DEGREES,
+        *extra,
+    ]
+
+
+def wall(cmd: list[str], **kw: object) -> float:
     t0 = time.perf_counter()
     subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False, **kw)
     return time.perf_counter() - t0
@@ -139,15 +191,19 @@ def throughput(tmp: Path, runs: int) -> None:
     folder = tmp / "throughput"
     mb = write_recording(folder, THROUGHPUT_SAMPLES)
     files = sorted(str(p) for p in folder.glob("j*.csv"))
-    bare, ours = [], []
-    for _ in range(runs):  # interleaved: both see the same machine load
-        bare.append(wall([sys.executable, "-c", BARE_ARROW, *files]))
-        ours.append(wall([*DHSCOPE, "identify", str(folder), "--format", "json"]))
-    b, o = statistics.median(bare), statistics.median(ours)
-    print(f"\nThroughput: 7 joints x {THROUGHPUT_SAMPLES:,} samples ({mb:.0f} MB of text)")
-    print(f"  bare pyarrow read_csv, whole process   {b:6.3f} s")
-    print(f"  dhscope identify, whole process        {o:6.3f} s")
-    print(f"  ratio                                  {o / b:6.2f}  (goal <= 1.25)")
+    bare, text, js = [], [], []
+    for _ in range(runs):  # alternated: all see the same machine load
+        text.append(measured(identify_cmd(folder))[0])
+        bare.append(measured([sys.executable, "-c", FLOOR, *files])[0])
+        js.append(measured(identify_cmd(folder, "--format", "json"))[0])
+    b, t, j = (statistics.median(x) for x in (bare, text, js))
+    print(
+        f"\nThroughput: 7 joints x {THROUGHPUT_SAMPLES:,} samples ({mb:.0f} MB of text), {load()}"
+    )
+    print(f"  parse floor (numpy + pyarrow read_csv)      {b:6.3f} s")
+    print(f"  dhscope identify (text report)              {t:6.3f} s   ratio {t / b:5.2f}")
+    print(f"  dhscope identify --format json              {j:6.3f} s   ratio {j / b:5.2f}")
+    print("  (goal: ratio <= 1.25; refinement on, --joint-types and --home given)")
 
 
 def batch(tmp: Path, fleet: int) -> None:
@@ -174,15 +230,36 @@ def batch(tmp: Path, fleet: int) -> None:
         )
 
 
-def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
-    print("\nStages of one identification, fresh process per size (s)")
-    names = ("import", "parse", "fit", "frames", "refine", "report")
-    print(f"  {'samples/joint':>13} " + " ".join(f"{n:>8}" for n in names) + f" {'MB':>7}")
+def sweep_sizes(tmp: Path, sizes: tuple[int, ...], runs: int) -> None:
+    print(f"\nSize sweep, 7 joints, whole processes alternated with the floor, {load()}")
+    print(
+        f"  {'samples/joint':>13} {'MB text':>8} {'identify s':>10} {'peak MB':>8}"
+        f" {'floor s':>8} {'floor MB':>8} {'ratio':>6}"
+    )
     for n in sizes:
         folder = tmp / str(n)
         mb = write_recording(folder, n)
+        files = sorted(str(p) for p in folder.glob("j*.csv"))
+        ours, floor = [], []
+        for _ in range(1 if n >= 1_000_000 else runs):
+            ours.append(measured(identify_cmd(folder)))
+            floor.append(measured([sys.executable, "-c", FLOOR, *files]))
+        o, f = statistics.median(x[0] for x in ours), statistics.median(x[0] for x in floor)
+        om, fm = max(x[1] for x in ours), max(x[1] for x in floor)
+        print(f"  {n:>13,} {mb:8.1f} {o:10.3f} {om:8.0f} {f:8.3f} {fm:8.0f} {o / f:6.2f}")
+    print(f"  ({load()} at the end)")
+
+
+def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
+    print(f"\nStages of one identification, fresh process per size (s), {load()}")
+    names = ("import", "parse", "fit", "frames", "refine", "report")
+    print(f"  {'samples/joint':>13} " + " ".join(f"{n:>8}" for n in names))
+    for n in sizes:
+        folder = tmp / str(n)
+        if not folder.exists():
+            write_recording(folder, n)
         out = subprocess.run(
-            [sys.executable, "-c", STAGES, str(folder)],
+            [sys.executable, "-c", STAGES, str(folder), HOME_DEGREES],
             capture_output=True,
             text=True,
             check=True,
@@ -190,21 +267,35 @@ def stages(tmp: Path, sizes: tuple[int, ...]) -> None:
             env={**os.environ, **dict.fromkeys(BLAS_THREADS_VARIABLES, "1")},  # as the CLI
         )
         t = json.loads(out.stdout)
-        cells = " ".join(f"{'-':>8}" if t[k] is None else f"{t[k]:8.3f}" for k in names)
-        print(f"  {n:>13,} {cells} {mb:7.1f}")
+        print(f"  {n:>13,} " + " ".join(f"{t[k]:8.3f}" for k in names))
     print(
         "  (import: numpy, pyarrow and the library; frames: frames, table and warnings with the"
-        " fits reused;\n   refine: not yet implemented; report: the JSON document)"
+        " fits reused;\n   refine: the ML solve, its uncertainty and the Hayati test; report:"
+        " the text report)"
     )
 
 
+SECTIONS = ("startup", "throughput", "batch", "sweep", "stages")
+
+
 def main() -> None:
-    quick = "--quick" in sys.argv
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="sizes to 100k, 3 runs")
+    parser.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS)
+    args = parser.parse_args()
+    quick = args.quick
+    sizes = SIZES[:3] if quick else SIZES
     with tempfile.TemporaryDirectory() as tmp:
-        startup(3 if quick else STARTUP_RUNS)
-        throughput(Path(tmp), 3 if quick else THROUGHPUT_RUNS)
-        batch(Path(tmp), FLEET // 4 if quick else FLEET)
-        stages(Path(tmp), SIZES[:3] if quick else SIZES)
+        if "startup" in args.only:
+            startup(3 if quick else STARTUP_RUNS)
+        if "throughput" in args.only:
+            throughput(Path(tmp), 3 if quick else THROUGHPUT_RUNS)
+        if "batch" in args.only:
+            batch(Path(tmp), FLEET // 4 if quick else FLEET)
+        if "sweep" in args.only:
+            sweep_sizes(Path(tmp), sizes, 1 if quick else SWEEP_RUNS)
+        if "stages" in args.only:
+            stages(Path(tmp), sizes)
 
 
 if __name__ == "__main__":
