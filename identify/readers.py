@@ -38,7 +38,7 @@ import stat
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path, PurePosixPath
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pyarrow as pa
@@ -54,7 +54,10 @@ from dhscope.identify.formats import (
 )
 from dhscope.identify.paths import confined
 from dhscope.identify.recording import JointRecording, LengthUnit, Recording
-from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
+
+if TYPE_CHECKING:  # imported where a recording.yaml is read: yaml, msgspec and the
+    # schema cost ~30 ms of every plain run's start-up
+    from dhscope.identify.recording_yaml import YamlSpec
 
 UnitsOption = Literal["auto", "m", "mm"]
 """``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
@@ -1014,6 +1017,7 @@ def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) ->
 
 def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> YamlSpec:
     """Check a ``recording.yaml`` (content) into a spec (:mod:`identify.recording_yaml`)."""
+    from dhscope.identify.recording_yaml import parse_recording_yaml
     _check_size(len(data), limit, source)
     return parse_recording_yaml(_decode(data, source).removeprefix("\ufeff"), source)
 
