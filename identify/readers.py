@@ -1018,6 +1018,7 @@ def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) ->
 def _parse_yaml(data: bytes, source: str, limit: int = MAX_YAML_BYTES) -> YamlSpec:
     """Check a ``recording.yaml`` (content) into a spec (:mod:`identify.recording_yaml`)."""
     from dhscope.identify.recording_yaml import parse_recording_yaml
+
     _check_size(len(data), limit, source)
     return parse_recording_yaml(_decode(data, source).removeprefix("\ufeff"), source)
 
