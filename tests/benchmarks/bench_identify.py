@@ -132,16 +132,48 @@ def load() -> str:
     return "load " + " ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
 
 
+PEAK_WRAPPER = """
+import atexit, runpy, sys
+def peak():
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                sys.stderr.write("peak-kib " + line.split()[1] + "\\n")
+atexit.register(peak)
+if sys.argv[1] == "-c":
+    code = sys.argv[2]
+    sys.argv = ["-c", *sys.argv[3:]]
+    exec(compile(code, "<command>", "exec"), {"__name__": "__main__"})
+elif sys.argv[1] == "-m":
+    sys.argv = sys.argv[2:]
+    runpy.run_module(sys.argv[0], run_name="__main__", alter_sys=True)
+else:
+    sys.argv = sys.argv[1:]
+    runpy.run_path(sys.argv[0], run_name="__main__")
+"""
+"""Runs a command's Python in this process and reports its own peak resident memory
+(VmHWM) at exit: a child's ``ru_maxrss`` from ``wait4`` starts at the parent's size
+(Linux keeps the larger one across fork and exec), which here is hundreds of MB."""
+
+
 def measured(cmd: list[str]) -> tuple[float, float]:
-    """Wall-clock seconds and peak resident memory (MB) of a whole process."""
+    """Wall-clock seconds and peak resident memory (MB) of a whole Python process:
+    ``[python, -c, code, args...]``, ``[python, -m, module, args...]`` or
+    ``[script, args...]`` (a console script)."""
+    rest = cmd[1:] if cmd[0] == sys.executable else cmd
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.run(
+        [sys.executable, "-c", PEAK_WRAPPER, *rest],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        check=False,
+    )
     seconds = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
-        sys.exit(f"{' '.join(cmd[:4])} failed (exit {proc.returncode})")
-    return seconds, usage.ru_maxrss / 1024  # KiB on Linux
+        sys.exit(f"{' '.join(cmd[:4])} failed (exit {proc.returncode}): {proc.stderr[-300:]}")
+    peaks = [line.split()[1] for line in proc.stderr.splitlines() if line.startswith("peak-kib")]
+    return seconds, int(peaks[-1]) / 1024 if peaks else math.nan
 
 
 def identify_cmd(folder: Path, *extra: str) -> list[str]:
