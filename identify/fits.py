@@ -141,8 +141,10 @@ def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
     would cost page faults on every fit.
     """
     for start in range(0, len(points), CHUNK):
-        # .T.copy(): the same array as np.ascontiguousarray(.T), 10x faster (numpy
-        # takes a generic strided path for the latter).
+        # Always a copy: the block is edited in place below, and np.ascontiguousarray
+        # returns the caller's own memory when the points are a transposed (3, N) array
+        # (the binary readers' layout: their axes came out at centre minus first
+        # sample). .T.copy() is also 10x faster than ascontiguousarray's strided path.
         block = points[start : start + CHUNK].T.copy()
         block -= origin[:, None]
         yield block
