@@ -207,3 +207,18 @@ def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data,
     assert ident.refinement is not None
     assert ident.refinement.uncertainty.second_order, "the case must exercise the profile"
     assert bad_cpu <= 20 * good_cpu + 4.0, (bad_cpu, good_cpu)
+
+
+def test_fitting_never_edits_the_recordings_points():
+    """A half circle of radius 0.2 m about (0.3, 0.2, 0.1), held as the binary readers hold
+    points (a transposed (3, N) array): the fit leaves them as they were and finds the
+    centre (the in-place chunking put it at centre minus first sample, (-0.2, 0, 0))."""
+    angle = np.linspace(0.0, math.pi, 500)
+    centre = np.array([0.3, 0.2, 0.1])
+    rows = np.stack([0.3 + 0.2 * np.cos(angle), 0.2 + 0.2 * np.sin(angle), np.full(500, 0.1)])
+    points = rows.T  # (N, 3), Fortran-ordered: (3, N) rows underneath
+    before = points.copy()
+    fit = fits_module.fit_joint(points, "R")
+    np.testing.assert_array_equal(points, before)
+    np.testing.assert_allclose(fit.axis.point, centre, atol=1e-9)
+    assert fit.radius == pytest.approx(0.2, abs=1e-9)
