@@ -28,8 +28,10 @@ NOT_COPIED = (
     "__pycache__",
     ".*cache",
     "test-artifacts",
+    ".typecheck",
 )
-"""What the wheel is not built from (VCS data, earlier builds, caches)."""
+"""What the wheel is not built from (VCS data, earlier builds, caches, and mypy's symlink
+to the root, which a copy would follow forever)."""
 
 
 @pytest.fixture(scope="module")
