@@ -88,10 +88,11 @@ def identify_recording(
             "joint_types",
         )
 
+    pose: np.ndarray | None
     if home is not None:
-        pose: np.ndarray | None = np.asarray(home, dtype=float)
-        if pose.shape != (len(types),):
-            raise InputError(f"{pose.size} values for {len(types)} joints", "home")
+        pose = given = np.asarray(home, dtype=float)
+        if given.shape != (len(types),):
+            raise InputError(f"{given.size} values for {len(types)} joints", "home")
     elif recording.meta:
         pose = np.array([m.home for m in recording.meta])
     elif model is not None:

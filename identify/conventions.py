@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 Preset = Literal["paper", "recommended"]
 """``paper``: the rules of the paper's public code, to reproduce its Table II.
@@ -221,7 +221,8 @@ def resolve_conventions(
             isinstance(value, float | int) and math.isfinite(value) and value > 0
         ):
             raise ValueError(f"{key} must be a positive finite number, not {value!r}")
-    changed = {k: v for k, v in given.items() if getattr(conv, k) != v}
+    # Any: each value was checked above against its field's Literal or kind.
+    changed: dict[str, Any] = {k: v for k, v in given.items() if getattr(conv, k) != v}
     if changed:
         conv = replace(conv, preset="custom", **changed)
     return conv

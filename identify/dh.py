@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dhscope.identify.recording import JointType
+from dhscope.identify.recording import JointType, as_joint_type
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
@@ -113,7 +113,9 @@ def table_from_frames(
     n = len(joint_types)
     home_arr = np.zeros(n) if home is None else np.asarray(home, dtype=float)
     rows = tuple(
-        joint_offset_row(row_between(poses[i], poses[i + 1]), joint_types[i], home_arr[i])  # type: ignore[arg-type]
+        joint_offset_row(
+            row_between(poses[i], poses[i + 1]), as_joint_type(joint_types[i]), home_arr[i]
+        )
         for i in range(n)
     )
     return DHTable(rows, joint_types, np.array(poses[0], dtype=float))

@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
-from dhscope.identify.conventions import choices
+from dhscope.identify.conventions import ParallelOrigin, choices
 from dhscope.identify.dh import DHTable, table_from_frames
 from dhscope.identify.frames import FrameStep, build_frames
 from dhscope.identify.lines import LineKind, PluckerLine, closest_points
@@ -228,7 +228,7 @@ def tables_by_rule(ident: Identification) -> dict[str, DHTable]:
         if rule == ident.conventions.parallel_origin:
             out[rule] = ident.table
             continue
-        conv = replace(ident.conventions, parallel_origin=rule)
+        conv = replace(ident.conventions, parallel_origin=cast(ParallelOrigin, rule))
         frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
         out[rule] = table_from_frames([f.pose for f in frames], joint_types, ident.home)
     return out

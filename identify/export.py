@@ -32,9 +32,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import yaml
 
-from dhscope.identify.dh import DHTable
+from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.forms import ModifiedComparison
-from dhscope.identify.modified import ModifiedTable, modified_matrices
+from dhscope.identify.modified import ModifiedRow, ModifiedTable, modified_matrices
 from dhscope.identify.pipeline import NominalComparison
 
 AnyTable = DHTable | ModifiedTable
@@ -148,9 +148,10 @@ def _matrix(m: np.ndarray) -> list[list[float]]:
 
 def _labelled_rows(table: AnyTable) -> list[tuple[str, str, np.ndarray]]:
     """(label, type, a/alpha/d/theta) per row; a modified table's flange row comes last."""
+    table_rows: Sequence[DHRow | ModifiedRow] = table.rows
     rows = [
         (str(i), jt, r.as_array())
-        for i, (r, jt) in enumerate(zip(table.rows, table.joint_types, strict=True), 1)
+        for i, (r, jt) in enumerate(zip(table_rows, table.joint_types, strict=True), 1)
     ]
     if isinstance(table, ModifiedTable):
         rows.append((FLANGE_LABEL, FLANGE_LABEL, table.flange.as_array()))
@@ -445,7 +446,8 @@ def rtb_snippet(
     suffix = "MDH" if modified else "DH"
 
     links = []
-    for i, (row, joint_type) in enumerate(zip(table.rows, table.joint_types, strict=True)):
+    table_rows: Sequence[DHRow | ModifiedRow] = table.rows
+    for i, (row, joint_type) in enumerate(zip(table_rows, table.joint_types, strict=True)):
         limits = _rtb_limits(qlim, i)
         if joint_type == "R":
             args = f"d={_si(row.d)!r}, a={_si(row.a)!r}, alpha={_si(row.alpha)!r}"

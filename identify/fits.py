@@ -16,7 +16,7 @@ linear in the number of samples and cheap at a million points.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -133,7 +133,7 @@ class AxisFit:
     rule), ``joint-log`` (joint values), ``orientation`` (the axis, from rotations)."""
 
 
-def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
+def _chunks(points: np.ndarray, origin: np.ndarray) -> Iterator[np.ndarray]:
     """The points minus ``origin``, chunk by chunk, as contiguous (3, m) blocks.
 
     Two reasons: numpy is slow on (N, 3) rows (an inner loop of length 3) and fast
@@ -198,7 +198,7 @@ def _circle_algebraic(u: list[np.ndarray], v: list[np.ndarray]) -> tuple[np.ndar
         count += len(uc)
     normal = np.array([[suu, suv], [suv, svv]])
     centre = np.linalg.solve(normal, np.array([swu, swv])) / 2.0
-    radius = float(np.sqrt(max((suu + svv) / count + centre @ centre, 0.0)))
+    radius = float(np.sqrt(max((suu + svv) / count + float(centre @ centre), 0.0)))
     return centre, radius
 
 
@@ -315,7 +315,20 @@ def _circle_model(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | 
     return centre, normal, radius
 
 
-def _circle_distances(points: np.ndarray, model: tuple[np.ndarray, np.ndarray, float]):
+LocusModel = tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, float]
+"""A joint's locus: a line (point, direction) or a circle (centre, normal, radius)."""
+
+
+def _locus_distances(points: np.ndarray, model: LocusModel) -> np.ndarray:
+    """Each point's distance to the line or the circle ``model``."""
+    if len(model) == 2:
+        return _line_distances(points, model)
+    return _circle_distances(points, model)
+
+
+def _circle_distances(
+    points: np.ndarray, model: tuple[np.ndarray, np.ndarray, float]
+) -> np.ndarray:
     centre, normal, radius = model
     d = points - centre
     h = d @ normal
@@ -358,7 +371,6 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
         return None
     sub = points[:: max(1, n // ROBUST_SAMPLES)]
     fit_model = _line_model if joint_type == "P" else _circle_model
-    distances = _line_distances if joint_type == "P" else _circle_distances
     keep = np.ones(len(sub), dtype=bool)
     model = None
     threshold = OUTLIER_FLOOR
@@ -368,7 +380,7 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
         model = fit_model(sub[keep])
         if model is None:
             return None
-        dist = distances(sub, model)  # type: ignore[arg-type]
+        dist = _locus_distances(sub, model)
         scale = float(np.median(dist[keep])) / RAYLEIGH_MEDIAN
         threshold = max(OUTLIER_SIGMAS * scale, OUTLIER_FLOOR)
         new = dist <= threshold
@@ -397,7 +409,11 @@ def _ambiguous(sweep: Sweep, unit: str, scale: Callable[[float], float]) -> str:
     )
 
 
-def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> np.ndarray:
+def _all_distances(
+    points: np.ndarray,
+    joint_type: JointType,
+    model: LocusModel,
+) -> np.ndarray:
     """Every sample's distance to the model, chunk by chunk on contiguous (3, m) rows
     (a million samples: ~5x faster than on (N, 3) rows)."""
     out = np.empty(len(points))
@@ -410,7 +426,8 @@ def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> n
         if joint_type == "P":
             d = np.sqrt(np.maximum(r2 - h * h, 0.0))
         else:
-            d = np.hypot(np.sqrt(np.maximum(r2 - h * h, 0.0)) - model[2], h)
+            radius = model[2] if len(model) == 3 else 0.0
+            d = np.hypot(np.sqrt(np.maximum(r2 - h * h, 0.0)) - radius, h)
         out[start : start + len(h)] = d
         start += len(h)
     return out

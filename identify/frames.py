@@ -219,8 +219,8 @@ def _choose_sign(
         if abs(cross[1]) > PAPER_SIGN_Y_THRESHOLD:
             return (x if x[1] > 0 else -x), "x: the sign with positive base y"
         return x, "x: n_i x n_i+1 as computed"
-    if rule == "nominal":
-        flip = _sign_cost(prev, -x, z, p, target) < _sign_cost(prev, x, z, p, target)  # type: ignore[arg-type]
+    if rule == "nominal" and target is not None:
+        flip = _sign_cost(prev, -x, z, p, target) < _sign_cost(prev, x, z, p, target)
         return (-x if flip else x), "x: the sign nearest the nominal row"
     # Continuity in the robot's own joint values: compare with the previous x turned
     # by this joint's recording position, so that theta stays within +-90 deg at q = 0.
@@ -252,7 +252,9 @@ def build_frames(
     home_arr = np.zeros(n) if home is None else np.asarray(home, dtype=float)
     lines = [PluckerLine.through(ax.point, ax.direction) for ax in axes]
     follow_nominal = nominal is not None and conv.sign_rule == "nominal"
-    pose0, rule0 = base_frame(axes[0], conv, nominal.base if follow_nominal else None)
+    pose0, rule0 = base_frame(
+        axes[0], conv, nominal.base if follow_nominal and nominal is not None else None
+    )
     steps = [FrameStep(0, pose0, None, rule0, (), None, None, None)]
     strict = conv.orthonormal_frames
 

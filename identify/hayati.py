@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from dhscope.identify.dh import DHRow, DHTable, row_between, wrap_angle
 from dhscope.identify.kinematics import dh_matrices
@@ -65,7 +66,9 @@ def _elementary(shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def hayati_matrices(theta, a, alpha, beta) -> np.ndarray:
+def hayati_matrices(
+    theta: ArrayLike, a: ArrayLike, alpha: ArrayLike, beta: ArrayLike
+) -> np.ndarray:
     """Stack of A = Rz(theta) Tx(a) Rx(alpha) Ry(beta), shape (..., 4, 4)."""
     theta, a, alpha, beta = np.broadcast_arrays(
         *(np.asarray(v, dtype=float) for v in (theta, a, alpha, beta))

@@ -9,11 +9,12 @@ q in the robot's own joint values (rad, m). Vectorised over configurations.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from dhscope.identify.dh import DHTable
 
 
-def dh_matrices(a, alpha, d, theta) -> np.ndarray:
+def dh_matrices(a: ArrayLike, alpha: ArrayLike, d: ArrayLike, theta: ArrayLike) -> np.ndarray:
     """Stack of A = Rz(theta) Tz(d) Tx(a) Rx(alpha), shape (..., 4, 4)."""
     a, alpha, d, theta = np.broadcast_arrays(
         *(np.asarray(v, dtype=float) for v in (a, alpha, d, theta))

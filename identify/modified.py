@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from dhscope.identify.conventions import DH_CONVENTIONS, DHConvention
 from dhscope.identify.dh import DHRow, DHTable, check_rows, row_difference, wrap_angle
@@ -111,7 +112,7 @@ class ModifiedTable:
         )
 
 
-def modified_matrices(a, alpha, d, theta) -> np.ndarray:
+def modified_matrices(a: ArrayLike, alpha: ArrayLike, d: ArrayLike, theta: ArrayLike) -> np.ndarray:
     """Stack of A = Rx(alpha) Tx(a) Rz(theta) Tz(d), shape (..., 4, 4)."""
     a, alpha, d, theta = np.broadcast_arrays(
         *(np.asarray(v, dtype=float) for v in (a, alpha, d, theta))

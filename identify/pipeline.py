@@ -179,7 +179,7 @@ def fit_axes(
         p, jt, jr = job
         return fit_joint(
             p,
-            jt,  # type: ignore[arg-type]
+            "P" if jt == "P" else "R",  # as fit_joint reads it; the table checks the letters
             conv.circle_fit,
             conv.direction_rule,
             jr.source,

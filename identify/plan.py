@@ -98,8 +98,10 @@ def _predict(
     protocol: tuple[RobotJoint, ...] | None,
 ) -> tuple[DHTable, tuple[RobotJoint, ...], Uncertainty]:
     rec = simulate(source, samples=samples, ranges=ranges, protocol=protocol)
-    jt = "".join(m.type for m in rec.meta)
-    home = np.array([m.home for m in rec.meta])
+    meta = rec.meta
+    assert meta is not None  # a simulated recording says every joint's protocol
+    jt = "".join(m.type for m in meta)
+    home = np.array([m.home for m in meta])
     offsets = dict(rec.tracked_offsets or {})
     ident = identify(rec, jt, replace(conv, refine=False), home=home, tracked_offsets=offsets)
     assert ident.fits is not None
@@ -115,10 +117,16 @@ def _predict(
     unc = uncertainty(ref.solution, ref.problem, home, sigma=noise, noise_free=True)
     limits = _limits(source)
     joints = tuple(
-        RobotJoint(m.name, m.type, lo, hi, m.home, float(m.start), float(m.end))  # type: ignore[arg-type]
-        for m, (lo, hi) in zip(rec.meta, limits, strict=True)
+        RobotJoint(m.name, m.type, lo, hi, m.home, _swept(m.start), _swept(m.end))
+        for m, (lo, hi) in zip(meta, limits, strict=True)
     )
     return ref.table, joints, unc
+
+
+def _swept(value: float | None) -> float:
+    """A simulated joint's sweep end (the simulation writes both ends of every sweep)."""
+    assert value is not None
+    return float(value)
 
 
 def _lengthened(joint: RobotJoint) -> tuple[float, float]:

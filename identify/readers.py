@@ -36,9 +36,8 @@ import os
 import re
 import stat
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path, PurePosixPath
-from typing import Literal
 
 import numpy as np
 import pyarrow as pa
@@ -52,12 +51,10 @@ from dhscope.identify.formats import (
     tracker_uploads,
     with_pose_orientations,
 )
+from dhscope.identify.parallel_read import read_side_by_side
 from dhscope.identify.paths import confined
-from dhscope.identify.recording import JointRecording, LengthUnit, Recording
+from dhscope.identify.recording import JointRecording, LengthUnit, Recording, UnitsOption
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
-
-UnitsOption = Literal["auto", "m", "mm"]
-"""``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
 
 MAX_FILE_BYTES: int = 256 * 2**20
 """Largest point file read (bytes). A 1M-sample ``t,x,y,z`` file is ~40 MB, so this
@@ -66,10 +63,6 @@ leaves room for long recordings while keeping a hostile upload from exhausting m
 
 MAX_YAML_BYTES: int = 2**20
 """Largest ``recording.yaml`` read (bytes): a real one is a few hundred bytes."""
-
-PARALLEL_READ_BYTES: int = 16 * 2**20
-"""Recordings larger than this (all files) are read on a thread pool; below it,
-threads cost more than they save."""
 
 MAX_JOINTS: int = 64
 """Most joints in one recording; serial arms have fewer than 10, this only bounds work."""
@@ -916,25 +909,8 @@ def _read_files(
 
 
 def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
-    """Read point files, several at once when they are large.
-
-    Arrow parses without the GIL, so the files are parsed side by side on this pool
-    (dhscope's own: Arrow's is not used, see :func:`_arrow_table`). Errors are those
-    of the first bad file in joint order, as in a sequential read.
-    """
-    sizes = [_size_or_zero(s) for s in sources]
-    if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
-        return [read_points_file(s, max_bytes=max_bytes) for s in sources]
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        futures = [pool.submit(read_points_file, s, max_bytes=max_bytes) for s in sources]
-        return [f.result() for f in futures]
-
-
-def _size_or_zero(source: str | Path) -> int:
-    try:
-        return os.stat(source).st_size
-    except (OSError, ValueError):
-        return 0  # the sequential read reports it
+    """Read point files, several at once when they are large (see :func:`_arrow_table`)."""
+    return read_side_by_side(partial(read_points_file, max_bytes=max_bytes), sources)
 
 
 def _assemble(

@@ -13,7 +13,25 @@ import numpy as np
 JointType = Literal["R", "P"]
 """R: revolute (also continuous), P: prismatic."""
 
+
+def as_joint_type(letter: str) -> JointType:
+    """One letter of a joint-type string (``"RRP"``), checked R or P, as a :data:`JointType`.
+
+    Raises:
+        ValueError: any other letter (joint types are checked where they enter, so
+            this is a bug in the caller).
+    """
+    if letter == "R":
+        return "R"
+    if letter == "P":
+        return "P"
+    raise ValueError(f"joint type must be R or P, not {letter!r}")
+
+
 LengthUnit = Literal["m", "mm"]
+
+UnitsOption = Literal["auto", "m", "mm"]
+"""``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import numpy as np
 from msgspec import Meta
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.recording import JointMeta, LengthUnit
+from dhscope.identify.recording import JointMeta, JointType, LengthUnit
 from dhscope.identify.schema import (
     MAX_JOINTS,
     Finite,
@@ -144,10 +144,9 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
             notes.append(f"{stem}: {label} has no home; taken as 0")
         notes.extend(_unknown(raw, _Joint, f"{stem}: {label}: "))
         name = f"j{number}" if joint.name is None else str(joint.name)
+        letter: JointType = "P" if joint.type in ("P", "p") else "R"
         out.meta.append(
-            JointMeta(
-                name, joint.type.upper(), joint.home or 0.0, joint.start, joint.end, joint.file
-            )  # type: ignore[arg-type]
+            JointMeta(name, letter, joint.home or 0.0, joint.start, joint.end, joint.file)
         )
         out.files.append(FileEntry(number, joint.file, file_line))
     if spec.tracked_point is not None:
@@ -162,11 +161,11 @@ def parse_recording_yaml(data: str, source: str) -> YamlSpec:
             )
         out.tracked_offsets[joint_no] = np.array(vec, dtype=np.float64)
     out.end_link, out.robot = spec.end_link, spec.source
-    out.units = None if spec.units in (None, "auto") else spec.units  # type: ignore[assignment]
+    out.units = None if spec.units is None or spec.units == "auto" else spec.units
     return out
 
 
-def _unknown(doc: dict, schema: type[msgspec.Struct], prefix: str) -> list[str]:
+def _unknown(doc: dict[str, object], schema: type[msgspec.Struct], prefix: str) -> list[str]:
     """A note naming the keys of ``doc`` that ``schema`` does not read (none: no note)."""
     known = {f.encode_name for f in msgspec.structs.fields(schema)}
     unknown = [str(k) for k in doc if k not in known]

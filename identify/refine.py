@@ -38,10 +38,10 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -390,7 +390,7 @@ class Problem:
         )
 
 
-def _blocks(points: np.ndarray):  # -> Iterator[np.ndarray]
+def _blocks(points: np.ndarray) -> Iterator[np.ndarray]:
     """The points as contiguous (3, m) blocks of CHUNK samples: numpy is slow on (N, 3)
     rows (an inner loop of length 3) and fast on long contiguous rows, and a chunk's
     temporaries stay in cache; transposing a chunk costs far less than a full copy."""
@@ -438,7 +438,8 @@ def _local(terms: JointTerms, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     f = terms.pose
     d = [cols[k] - f[k, 3] for k in range(3)]
     r = f[:3, :3]
-    return tuple(r[0, k] * d[0] + r[1, k] * d[1] + r[2, k] * d[2] for k in range(3))  # type: ignore[return-value]
+    x, y, z = (r[0, k] * d[0] + r[1, k] * d[1] + r[2, k] * d[2] for k in range(3))
+    return x, y, z
 
 
 def _local_normal(
@@ -548,7 +549,7 @@ def normal_equations(
 
     cache = chain_cache(state, layout)
 
-    def one(j: int) -> tuple:
+    def one(j: int) -> tuple[Any, ...]:
         jt = problem.joint_types[j]
         terms = joint_terms(state, layout, j, jt, cache)
         h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
@@ -561,8 +562,8 @@ def normal_equations(
     else:
         parts = [one(j) for j in idx]
     return Normal(
-        h=sum(p[0] for p in parts),  # type: ignore[arg-type]
-        g=sum(p[1] for p in parts),  # type: ignore[arg-type]
+        h=np.sum([p[0] for p in parts], axis=0),
+        g=np.sum([p[1] for p in parts], axis=0),
         cost=sum(p[2] for p in parts),
         ssr=sum(p[3] for p in parts),
         ssr_joint=tuple(p[3] for p in parts),
@@ -864,7 +865,9 @@ def likelihood_curvature(
             width = _rise_scale(state, layout, problem, step, target, reach)
             local = min(local, width * abs(float(vecs[li, k])))
 
-        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay):
+        def rise(
+            dt: float, start: ChainState, li: int = li, lay: Layout = lay
+        ) -> tuple[float, ChainState]:
             return _profile_point(start, layout, lay, problem, int(free[li]), dt * s[li], ssr0)
 
         ts, rs = [0.0], [0.0]
@@ -877,8 +880,8 @@ def likelihood_curvature(
                 if r > PROFILE_CUTOFF * target:
                     break
         order = np.argsort(ts)
-        t, r = np.asarray(ts)[order], np.asarray(rs)[order]
-        w = np.exp(-0.5 * (r - r.min()) / target)
+        t, rises = np.asarray(ts)[order], np.asarray(rs)[order]
+        w = np.exp(-0.5 * (rises - rises.min()) / target)
         var = float(np.trapezoid(w * t**2, t) / np.trapezoid(w, t))  # about the estimate
         rest = target * float(vecs[li] ** 2 @ inv) - target * vecs[li, k] ** 2 * inv[k]
         own = var - rest
@@ -1064,7 +1067,8 @@ def _solve(
         layout, extra = hold_null_directions(layout, cur.h)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
-    h, weak, trusted = cur.h, (), math.inf
+    weak: tuple[str, ...] = ()
+    h, trusted = cur.h, math.inf
     newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
     refused = 0
     lam = INITIAL_DAMPING

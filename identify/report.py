@@ -338,9 +338,10 @@ def _refinement_text(ref: Refinement) -> list[str]:
         )
         for i in hay.rows:
             r = hay.chain.rows[i - 1]
+            assert isinstance(r, HayatiRow)  # hay.rows are the chain's Hayati rows
             out.append(
-                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "  # type: ignore[union-attr]
-                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"  # type: ignore[union-attr]
+                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "
+                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"
             )
     return out
 

@@ -55,6 +55,7 @@ from msgspec import Meta
 from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
 from dhscope.identify.modified import DHConvention, dh_table_in, standard_to_modified
+from dhscope.identify.recording import as_joint_type
 from dhscope.identify.schema import (
     MAX_ABS_ANGLE,
     MAX_ABS_LENGTH,
@@ -444,7 +445,7 @@ class _Builder:
                 for key in ("lower", "upper", "home", "start", "end")
             }
             try:
-                out.append(_joint(name, jt, **values))  # type: ignore[arg-type]
+                out.append(_joint(name, as_joint_type(jt), **values))
             except ValueError as exc:
                 raise self.fail(str(exc), *where) from None
         return tuple(out)
@@ -556,7 +557,9 @@ def dh_robot(
 ) -> RobotModel:
     """A robot from a bare DH table (joints default as in robot files)."""
     if joints is None:
-        joints = tuple(_joint(f"j{i}", jt) for i, jt in enumerate(table.joint_types, start=1))  # type: ignore[arg-type]
+        joints = tuple(
+            _joint(f"j{i}", as_joint_type(jt)) for i, jt in enumerate(table.joint_types, start=1)
+        )
     return RobotModel(
         name=name,
         description=description,

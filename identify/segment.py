@@ -33,13 +33,12 @@ from scipy.ndimage import median_filter
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.fits import (
     RAYLEIGH_MEDIAN,
-    _circle_distances,
     _circle_model,
-    _line_distances,
     _line_model,
+    _locus_distances,
     robust_inliers,
 )
-from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.recording import JointRecording, JointType, Recording
 
 SPIKE_FILTER = 5
 """Samples in the running median taken of the positions before the speed: removes
@@ -219,7 +218,9 @@ def _still_noise(points: np.ndarray, still: np.ndarray) -> float:
     return float(np.median(all_dev)) / MAXWELL_MEDIAN
 
 
-def _same_curve(group: np.ndarray, segment: np.ndarray, joint_type: str, tolerance: float) -> bool:
+def _same_curve(
+    group: np.ndarray, segment: np.ndarray, joint_type: JointType, tolerance: float
+) -> bool:
     """Whether a segment continues a group's curve: one robust fit of both, and the
     median distance of each part to it within ``tolerance`` (each part on its own:
     a short leg of the next joint must not pass as the group's outliers)."""
@@ -227,15 +228,14 @@ def _same_curve(group: np.ndarray, segment: np.ndarray, joint_type: str, toleran
     sub = union[:: max(1, len(union) // 4000)]
     if len(sub) < 4:
         return True
-    found = robust_inliers(sub, joint_type)  # type: ignore[arg-type]
+    found = robust_inliers(sub, joint_type)
     fitted = sub if found is None else sub[found[0]]
     model = _line_model(fitted) if joint_type == "P" else _circle_model(fitted)
     if model is None:
         return False
-    distances = _line_distances if joint_type == "P" else _circle_distances
     for part in (group, segment):
         part = part[:: max(1, len(part) // 2000)]
-        if float(np.median(distances(part, model))) > tolerance:  # type: ignore[arg-type]
+        if float(np.median(_locus_distances(part, model))) > tolerance:
             return False
     return True
 
@@ -269,7 +269,8 @@ def split_take(
     for run in runs:
         if groups:
             # Beyond n groups the split has failed; keep grouping so the message counts sweeps.
-            joint_type = joint_types[min(len(groups), n) - 1]
+            letter = joint_types[min(len(groups), n) - 1]
+            joint_type: JointType = "P" if letter == "P" else "R"
             group = np.concatenate([points[a:b] for a, b in groups[-1]])
             if _same_curve(group, points[run[0] : run[1]], joint_type, tolerance):
                 groups[-1].append(run)

@@ -433,8 +433,10 @@ def simulate(
         InputError: settings out of range, or a joint whose sweep does not move.
     """
     jitter_pair = (
-        (float(jitter), float(jitter)) if np.isscalar(jitter) else tuple(map(float, jitter))
-    )  # type: ignore[arg-type]
+        (float(jitter[0]), float(jitter[1]))
+        if isinstance(jitter, tuple)
+        else (float(jitter), float(jitter))
+    )
     if (
         isinstance(seed, bool)
         or not isinstance(seed, int | np.integer)
@@ -444,7 +446,7 @@ def simulate(
     _check_settings(
         samples,
         float(noise),
-        jitter_pair,  # type: ignore[arg-type]
+        jitter_pair,
         float(outlier_fraction),
         min(int(max_samples), MAX_SAMPLES),
     )

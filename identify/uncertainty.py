@@ -19,6 +19,7 @@ import numpy as np
 
 from dhscope.identify.refine import (
     ROBUST_SCALE_SIGMAS,
+    ChainState,
     Layout,
     Normal,
     Problem,
@@ -117,7 +118,7 @@ def covariance_of(normal: Normal, layout: Layout, sigma: float) -> np.ndarray:
 
 
 def predicted_fk_error(
-    solution_state,
+    solution_state: ChainState,
     layout: Layout,
     cov: np.ndarray,
     joint_types: str,

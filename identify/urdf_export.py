@@ -122,7 +122,14 @@ def _pose_along(start: np.ndarray, stop: np.ndarray) -> np.ndarray:
     return out
 
 
-def _visual(link: ET.Element, pose: np.ndarray, material: str, *, cylinder=None, box=None) -> None:
+def _visual(
+    link: ET.Element,
+    pose: np.ndarray,
+    material: str,
+    *,
+    cylinder: tuple[float, float] | None = None,
+    box: Sequence[float] | None = None,
+) -> None:
     visual = ET.SubElement(link, "visual")
     _origin(visual, pose)
     geometry = ET.SubElement(visual, "geometry")
@@ -130,7 +137,7 @@ def _visual(link: ET.Element, pose: np.ndarray, material: str, *, cylinder=None,
         ET.SubElement(
             geometry, "cylinder", radius=_number(cylinder[0]), length=_number(cylinder[1])
         )
-    else:
+    elif box is not None:
         ET.SubElement(geometry, "box", size=_vector(box))
     ET.SubElement(visual, "material", name=material)
 

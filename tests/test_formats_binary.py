@@ -12,7 +12,7 @@ import pyarrow.feather as feather
 import pyarrow.parquet as pq
 import pytest
 
-from dhscope.identify import readers
+from dhscope.identify import parallel_read
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.formats import read_take
 from dhscope.identify.formats.binary import read_arrow_table, read_npy
@@ -117,7 +117,7 @@ def test_large_recordings_read_side_by_side_in_joint_order(tmp_path, monkeypatch
         _write(path, _exported(_points(10 + j) * 1e3), "parquet")
         paths.append(path)
     sequential = read_recording(paths)
-    monkeypatch.setattr(readers, "PARALLEL_READ_BYTES", 0)
+    monkeypatch.setattr(parallel_read, "PARALLEL_READ_BYTES", 0)
     pooled = read_recording(paths)
     for a, b in zip(pooled.joints, sequential.joints, strict=True):
         np.testing.assert_array_equal(a.points, b.points)

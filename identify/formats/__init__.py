@@ -9,11 +9,10 @@ recording per file (a single file may be a whole continuous take, which
 
 from __future__ import annotations
 
-import os
 import re
 import stat
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 
 from dhscope.identify.errors import RecordingError
@@ -32,7 +31,8 @@ from dhscope.identify.formats.sniff import (
 from dhscope.identify.formats.take import Selected, Take, UnitDecision, select
 from dhscope.identify.formats.trc import read_trc
 from dhscope.identify.formats.vicon import read_vicon
-from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.parallel_read import read_side_by_side
+from dhscope.identify.recording import JointRecording, LengthUnit, Recording, UnitsOption
 
 _JOINT_NUMBER = re.compile(r"(?:dh_j|joint|j)([0-9]+)\.[A-Za-z0-9]+$", re.IGNORECASE)
 
@@ -97,7 +97,7 @@ def is_tracker_file(path: str | Path) -> bool:
 def read_tracker_recording(
     sources: Sequence[str | Path],
     *,
-    units: str = "auto",
+    units: UnitsOption = "auto",
     marker: str | None = None,
     max_bytes: int,
     decide: UnitDecision | None = None,
@@ -117,29 +117,8 @@ def read_tracker_recording(
 
 
 def _read_takes(sources: Sequence[str | Path], max_bytes: int) -> list[Take]:
-    """Read the files side by side when they are large, as the text readers do.
-
-    Arrow decodes Parquet and Feather without the GIL, so one file per core (on
-    this pool, not Arrow's: see :mod:`.binary`); the Python-parsed formats merely
-    take turns. Errors are those of the first bad file in joint order, as in a
-    sequential read.
-    """
-    # The text readers' threshold, one definition (readers imports this package).
-    from dhscope.identify.readers import PARALLEL_READ_BYTES
-
-    sizes = [_size_or_zero(s) for s in sources]
-    if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
-        return [read_take(s, max_bytes=max_bytes) for s in sources]
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        futures = [pool.submit(read_take, s, max_bytes=max_bytes) for s in sources]
-        return [f.result() for f in futures]
-
-
-def _size_or_zero(source: str | Path) -> int:
-    try:
-        return os.stat(source).st_size
-    except (OSError, ValueError):
-        return 0  # the read reports it
+    """Read the files side by side when they are large, as the point-file readers do."""
+    return read_side_by_side(partial(read_take, max_bytes=max_bytes), sources)
 
 
 def tracker_uploads(files: Sequence[tuple[str, bytes]]) -> list[tuple[str, Format]]:
@@ -155,7 +134,7 @@ def tracker_uploads(files: Sequence[tuple[str, bytes]]) -> list[tuple[str, Forma
 def recording_from_tracker_uploads(
     files: Sequence[tuple[str, bytes]],
     *,
-    units: str = "auto",
+    units: UnitsOption = "auto",
     marker: str | None = None,
     max_bytes: int,
     decide: UnitDecision | None = None,
@@ -183,12 +162,14 @@ def recording_from_tracker_uploads(
 def recording_from_takes(
     takes: Sequence[Take],
     *,
-    units: str = "auto",
+    units: UnitsOption = "auto",
     marker: str | None = None,
     decide: UnitDecision | None = None,
 ) -> Recording:
     """One recording per take: the tracked marker of each, in metres, gaps dropped."""
-    joints, notes, units_seen = [], [], []
+    joints: list[JointRecording] = []
+    notes: list[str] = []
+    units_seen: list[str] = []
     for i, take in enumerate(takes, start=1):
         source = take.source
         chosen: Selected = select(take, marker=marker, units=units, decide=decide)
@@ -203,10 +184,10 @@ def recording_from_takes(
                 orientations=chosen.orientations,
             )
         )
-    unit = "mm" if units_seen and all(u == "mm" for u in units_seen) else "m"
+    unit: LengthUnit = "mm" if units_seen and all(u == "mm" for u in units_seen) else "m"
     return Recording(
         joints=tuple(joints),
-        unit=unit,  # type: ignore[arg-type]
+        unit=unit,
         unit_note="",  # said per file in the notes
         notes=tuple(notes),
     )

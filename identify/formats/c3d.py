@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import os
 import tempfile
+from typing import Any, cast
 
 import numpy as np
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats.take import Take, times_from_rate, unit_from_word
+from dhscope.identify.formats.take import Take, UpAxis, times_from_rate, unit_from_word
 
 
 def read_c3d(data: bytes, source: str) -> Take:
@@ -65,13 +66,13 @@ def read_c3d(data: bytes, source: str) -> Take:
     )
 
 
-def _up_axis(params: dict):  # -> tuple[UpAxis | None, str]
+def _up_axis(params: dict[str, Any]) -> tuple[UpAxis | None, str]:
     """POINT:Y_SCREEN names the axis drawn up on screen (``+Z`` in most labs)."""
     value = params.get("Y_SCREEN", {}).get("value", [])
     if len(value):
         axis = str(value[0]).strip().lstrip("+-").upper()
         if axis in ("X", "Y", "Z"):
-            return axis, "POINT:Y_SCREEN"
+            return cast(UpAxis, axis), "POINT:Y_SCREEN"
     return None, ""
 
 

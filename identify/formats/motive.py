@@ -97,7 +97,7 @@ def read_motive(data: bytes, source: str) -> Take:
     )
 
 
-def _has_xyz(columns: dict, name: str) -> bool:
+def _has_xyz(columns: dict[tuple[str, str, str], int], name: str) -> bool:
     return all((name, "Position", a) in columns for a in "XYZ")
 
 

@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.recording import LengthUnit, UnitsOption
 
 UpAxis = Literal["X", "Y", "Z"]
 """The vertical axis of a tracker's world frame (the identification needs none: the
@@ -44,7 +45,7 @@ _UNIT_WORDS: dict[str, str] = {
     "millimetres": "mm",
 }
 
-UnitDecision = Callable[[Sequence[np.ndarray], str], tuple[str, str]]
+UnitDecision = Callable[[Sequence[np.ndarray], UnitsOption], tuple[LengthUnit, str]]
 """How a unit is decided from the magnitudes (``readers.decide_units``)."""
 
 STATIC_SPAN = 5e-3
@@ -147,7 +148,7 @@ def select(
     take: Take,
     *,
     marker: str | None = None,
-    units: str = "auto",
+    units: UnitsOption = "auto",
     decide: UnitDecision | None = None,
 ) -> Selected:
     """Choose the tracked marker, convert it to metres and drop its gaps.
@@ -262,7 +263,7 @@ def _match(marker: str, names: list[str], take: Take) -> str:
 
 
 def _unit(
-    take: Take, units: str, points: np.ndarray, decide: UnitDecision | None
+    take: Take, units: UnitsOption, points: np.ndarray, decide: UnitDecision | None
 ) -> tuple[str, str]:
     if units not in ("auto", "m", "mm"):
         raise RecordingError(f"units must be auto, m or mm, not {units!r}", "--units")
