@@ -48,7 +48,7 @@ import unicodedata
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path, PurePosixPath
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import msgspec
 import numpy as np
@@ -72,7 +72,6 @@ from dhscope.identify.schema import (
     MAX_ABS_LENGTH,
     MAX_JOINTS,
     JointTypes,
-    bounded,
     check_one_line,
     convert,
     kind,
@@ -187,6 +186,7 @@ class EmbeddedRecording:
     joint_name: str = ""
     """Joint name, when known."""
 
+    # Defining __eq__ leaves the class unhashable (__hash__ None): a mutable array inside.
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, EmbeddedRecording):
             return NotImplemented
@@ -195,8 +195,6 @@ class EmbeddedRecording:
             and self.joint_name == other.joint_name
             and np.array_equal(self.points, other.points)
         )
-
-    __hash__ = None  # type: ignore[assignment]  # mutable array inside: not hashable
 
 
 @dataclass(frozen=True)
@@ -534,22 +532,24 @@ class _Description(str):
     """Multi-line text of at most :data:`MAX_DESCRIPTION_CHARS` characters."""
 
 
-_HumanLength = bounded(-MAX_ABS_LENGTH * MM_PER_M, MAX_ABS_LENGTH * MM_PER_M)
+_HumanLength = Annotated[float, Meta(ge=-MAX_ABS_LENGTH * MM_PER_M, le=MAX_ABS_LENGTH * MM_PER_M)]
 """A length in mm, or (``home_deg_mm``) an angle in degrees: within 1 km / 2800 turns."""
 
 
 class _Simulation(msgspec.Struct, forbid_unknown_fields=True):
-    samples: bounded(MIN_SIMULATION_SAMPLES, MAX_SIMULATION_SAMPLES, integer=True) = (  # type: ignore[valid-type]
+    samples: Annotated[int, Meta(ge=MIN_SIMULATION_SAMPLES, le=MAX_SIMULATION_SAMPLES)] = (
         DEFAULT_SIMULATION_SAMPLES
     )
-    noise_mm: bounded(0.0, MAX_SIMULATION_NOISE * MM_PER_M) = DEFAULT_SIMULATION_NOISE * MM_PER_M  # type: ignore[valid-type]
-    seed: bounded(0, MAX_SEED, integer=True) = 0  # type: ignore[valid-type]
+    noise_mm: Annotated[float, Meta(ge=0.0, le=MAX_SIMULATION_NOISE * MM_PER_M)] = (
+        DEFAULT_SIMULATION_NOISE * MM_PER_M
+    )
+    seed: Annotated[int, Meta(ge=0, le=MAX_SEED)] = 0
     ranges: SweepRanges = "protocol"
 
 
 class _Embedded(msgspec.Struct, forbid_unknown_fields=True):
     file_name: _FileName
-    samples: bounded(1, MAX_SESSION_BYTES, integer=True)  # type: ignore[valid-type]
+    samples: Annotated[int, Meta(ge=1, le=MAX_SESSION_BYTES)]
     points_m: _Points
     joint_name: _Name = _Name("")
 
@@ -576,12 +576,15 @@ def _conventions_schema() -> type[msgspec.Struct]:
         if f.name == "preset":
             continue
         options = choices(f.name)
-        tp = Literal[options] if options else bool if f.type in (bool, "bool") else positive()  # type: ignore[valid-type]
+        tp = Literal[options] if options else bool if f.type in (bool, "bool") else positive()
         items.append((human[f.name][0] if f.name in human else f.name, tp, msgspec.UNSET))
     return msgspec.defstruct("_Conventions", items, forbid_unknown_fields=True)
 
 
-_Conventions = _conventions_schema()
+if TYPE_CHECKING:
+    _Conventions = Any  # built from Conventions' fields at import: no static shape
+else:
+    _Conventions = _conventions_schema()
 
 
 class _SessionFile(msgspec.Struct, forbid_unknown_fields=True):
@@ -592,13 +595,16 @@ class _SessionFile(msgspec.Struct, forbid_unknown_fields=True):
     joint_types: JointTypes | None = None
     home_deg_mm: Annotated[list[_HumanLength], Meta(max_length=MAX_JOINTS)] | None = None
     tracked_offsets_mm: (
-        dict[bounded(1, MAX_JOINTS, integer=True), tuple[_HumanLength, _HumanLength, _HumanLength]]
+        dict[
+            Annotated[int, Meta(ge=1, le=MAX_JOINTS)],
+            tuple[_HumanLength, _HumanLength, _HumanLength],
+        ]
         | None
-    ) = None  # type: ignore[valid-type]
+    ) = None
     units: UnitsOption = "auto"
     nominal: _RobotName | None = None
     nominal_file: _FilePath | None = None
-    conventions: _Conventions = msgspec.field(default_factory=_Conventions)  # type: ignore[valid-type]
+    conventions: _Conventions = msgspec.field(default_factory=_Conventions)
     simulation: _Simulation = msgspec.field(default_factory=_Simulation)
     # Added after format 1 was first written: absent in older files, which open as
     # standard (the only convention there was); the format version stays 1.
@@ -749,7 +755,8 @@ def _from_document(
             if n is not None and joint > n:
                 raise fail("tracked_offsets_mm", f"{joint} is not a joint 1..{n}")
         tracked = tuple(
-            (j, tuple(_mm_to_m(v) for v in off)) for j, off in spec.tracked_offsets_mm.items()
+            (j, (_mm_to_m(x), _mm_to_m(y), _mm_to_m(z)))
+            for j, (x, y, z) in spec.tracked_offsets_mm.items()
         )
     recordings = tuple(
         EmbeddedRecording(str(r.file_name), r.points_m.array, str(r.joint_name))

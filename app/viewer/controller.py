@@ -567,7 +567,7 @@ class Controller:
         with self._client.atomic():
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
-            self.layers["uncertainty"].factor = view.cone_factor  # type: ignore[attr-defined]
+            self.layers.uncertainty.factor = view.cone_factor
             self.layers.update(ident, q)
             self.layers.set_visibility(self._shown_layers(view))
             self.urdf_model.update(q)
@@ -577,9 +577,9 @@ class Controller:
             offset = np.zeros(3)
             if view.beside and scale is not None:
                 offset = np.array([0.0, BESIDE_FACTOR * scale.extent, 0.0])
-            nominal = self.layers["nominal"]
-            if not np.array_equal(nominal.offset, offset):  # type: ignore[attr-defined]
-                nominal.offset = offset  # type: ignore[attr-defined]
+            nominal = self.layers.nominal
+            if not np.array_equal(nominal.offset, offset):
+                nominal.offset = offset
             self.urdf_model.set_offset(offset)
             if view.side_by_side and not view.stepping:
                 self.forms_layer.update(ident, q)

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from dhscope.app.viewer.layers import Layer, joint_color
+from dhscope.app.viewer.layer_base import Layer
+from dhscope.app.viewer.scene_style import joint_color
 from dhscope.identify.pipeline import Identification
 from dhscope.identify.uncertainty import axis_direction_std
 
@@ -214,7 +215,7 @@ class UncertaintyConesLayer(Layer):
                     self._name(key),
                     vertices,
                     faces,
-                    color=tuple(int(c) for c in color),
+                    color=joint_color(j),
                     opacity=CONE_OPACITY,
                     side="double",
                     cast_shadow=False,

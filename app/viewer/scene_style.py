@@ -1,0 +1,132 @@
+"""How the identification's scene looks: colours per joint and per kind of line, and
+marker sizes as fractions of the robot's extent (:class:`~app.viewer.layer_base.SceneScale`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+RGB = tuple[int, int, int]
+"""A colour, 0-255 per channel."""
+
+
+JOINT_COLORS: tuple[RGB, ...] = (
+    (230, 159, 0),
+    (51, 34, 136),
+    (68, 170, 153),
+    (204, 121, 167),
+    (153, 153, 51),
+    (136, 34, 85),
+    (86, 180, 233),
+    (221, 204, 119),
+)
+"""One colour per joint, colour-blind safe (Okabe-Ito orange, sky blue and reddish
+purple; Paul Tol's muted indigo, teal, olive, wine and sand) and kept apart from the
+frames' pure x/y/z red, green and blue: no joint is ever read as an axis direction.
+Joint j (1-based) takes ``JOINT_COLORS[(j - 1) % 8]``, in every layer and panel."""
+
+
+JOINT_COLOR_NAMES: tuple[str, ...] = (
+    "orange",
+    "indigo",
+    "teal",
+    "pink",
+    "olive",
+    "wine",
+    "sky blue",
+    "sand",
+)
+"""Words for :data:`JOINT_COLORS`, for the legend."""
+
+
+NORMAL_COLOR: RGB = (30, 30, 30)
+"""Common normals: near-black, distinct from every joint colour."""
+
+
+STICK_COLOR: RGB = (60, 60, 60)
+"""The identified chain's stick robot."""
+
+
+NOMINAL_COLOR: RGB = (0, 190, 210)
+"""The nominal chain's stick robot: cyan, so that it reads apart from the identified one."""
+
+
+BASE_ORIGIN_COLOR: RGB = (20, 20, 20)
+"""Origin sphere of frame 0, to tell the base apart from the other frames."""
+
+
+FRAME_ORIGIN_COLOR: RGB = (236, 236, 0)
+"""Origin sphere of frames 1..n (viser's default yellow)."""
+
+
+POINT_SIZE = 0.003
+"""Raw points: 0.3 % of the extent (~4.5 mm for the UR3 recording's 1.5 m box
+diagonal), visible but thin enough for the fitted circle to show through."""
+
+
+LINE_THICKNESS = 0.002
+"""Fitted circles, lines and common normals (world units, fraction of the extent)."""
+
+
+CENTRE_RADIUS = 0.006
+"""Circle-centre spheres, as a fraction of the extent."""
+
+
+CIRCLE_SAMPLES = 48
+"""Control points of a fitted circle's closed spline: 7.5 deg apart, which
+Catmull-Rom interpolation makes indistinguishable from a circle."""
+
+
+AXIS_MARGIN = 0.15
+"""Joint-axis arrows reach this fraction of the extent beyond the robot's bounds
+(projected on the axis), so that where two axes meet is always on screen."""
+
+
+ARROW_SHAFT = 0.002
+"""Arrow shaft radius (fraction of the extent)."""
+
+
+ARROW_HEAD_RADIUS = 0.006
+"""Arrow head radius (fraction of the extent)."""
+
+
+ARROW_HEAD_LENGTH = 0.02
+"""Arrow head length (fraction of the extent)."""
+
+
+FRAME_AXES_LENGTH = 0.05
+"""DH frame axes length (fraction of the extent): ~8 cm for the UR3 (1.5 m box
+diagonal), a third of its shortest link between parallel axes."""
+
+
+FRAME_AXES_RADIUS = 0.05
+"""DH frame axes radius, as a fraction of their length."""
+
+
+BASE_FRAME_SCALE = 1.5
+"""Frame 0 is drawn this much larger than the others."""
+
+
+STICK_THICKNESS = 0.004
+"""Stick-robot links (world units, fraction of the extent)."""
+
+
+STICK_FRAME_LENGTH = 0.025
+"""Stick-robot frame axes (fraction of the extent): half the DH frames'."""
+
+
+FAR_FRAME_FACTOR = 2.0
+"""Frame origins farther than this many robot extents from the robot's points are
+not part of the scene's size (see :meth:`SceneScale.of`), nor of the axes' span."""
+
+
+LABEL_OFFSET = 0.25
+"""Frame labels sit this fraction of the axes' length off the origin (along x+y)."""
+
+
+def joint_color(j: int) -> RGB:
+    """Colour of joint ``j`` (1-based)."""
+    return JOINT_COLORS[(j - 1) % len(JOINT_COLORS)]
+
+
+def rgb_array(color: RGB) -> np.ndarray:
+    return np.array(color, dtype=np.uint8)
