@@ -16,7 +16,15 @@ import threading
 from typing import Any
 
 import viser
-from viser import _messages
+
+from dhscope.app.viewer.viser_private import (
+    FileTransferStartUpload,
+    gui_uuid,
+    hide_notification,
+    incoming_handlers,
+    is_removed,
+    upload_states,
+)
 
 NOTICE_SECONDS = 6.0
 """Seconds an accepted upload's notification stays."""
@@ -39,8 +47,7 @@ class UploadNotices:
         self._last_ok: viser.NotificationHandle | None = None
         # Right after viser's own start handler (which the upload cap wraps in place):
         # when this one runs, the transfer is recorded, or refused at its start.
-        connection: Any = client._websock_connection
-        handlers = connection._incoming_handlers.setdefault(_messages.FileTransferStartUpload, [])
+        handlers = incoming_handlers(client).setdefault(FileTransferStartUpload, [])
         gui = client.gui
         at = next(
             (k + 1 for k, h in enumerate(handlers) if getattr(h, "__self__", None) is gui),
@@ -50,15 +57,14 @@ class UploadNotices:
 
     def watch(self, handle: Any) -> None:
         """Replace viser's notification for uploads through this button."""
-        self._watched.add(handle._impl.uuid)
+        self._watched.add(gui_uuid(handle))
 
-    def _on_start(self, client_id: int, message: _messages.FileTransferStartUpload) -> None:
+    def _on_start(self, client_id: int, message: FileTransferStartUpload) -> None:
         uuid = message.source_component_uuid
         if uuid not in self._watched:
             return
         transfer = message.transfer_uuid
-        connection = self._client._websock_connection
-        connection.queue_message(_messages.RemoveNotificationMessage(f"upload-{transfer}"))
+        hide_notification(self._client, f"upload-{transfer}")
         if transfer not in self._states():
             return  # refused at its start (the upload cap): that refusal is the notice
         size = message.size_bytes
@@ -79,7 +85,7 @@ class UploadNotices:
 
     def _states(self) -> dict[str, Any]:
         """viser's transfers under way for this tab (by transfer uuid)."""
-        return getattr(self._client.gui, "_current_file_upload_states", {})
+        return upload_states(self._client.gui)
 
     def refuse_dropped(self, title: str, body: str) -> None:
         """A transfer dropped while its parts arrived (the upload cap): its notice says
@@ -99,7 +105,7 @@ class UploadNotices:
     def transfer_of(self, handle: Any) -> str:
         """The transfer of the upload just finished on ``handle`` ("" if none)."""
         with self._lock:
-            return self._latest.pop(handle._impl.uuid, "")
+            return self._latest.pop(gui_uuid(handle), "")
 
     def finish(self, transfer: str, title: str, body: str, *, ok: bool) -> bool:
         """Turn an upload's notice into its outcome; False when it has none."""
@@ -112,7 +118,7 @@ class UploadNotices:
             # One "received" at a time: seven files one per click are one growing
             # story ("staged: 7 files"), not seven notifications.
             previous, self._last_ok = self._last_ok, notice if ok else self._last_ok
-        if ok and previous is not None and not previous._impl.removed:
+        if ok and previous is not None and not is_removed(previous):
             previous.remove()
         notice.title = title
         notice.body = body

@@ -8,7 +8,7 @@ comes after the whole file (a 200 MB upload: +311 MB of server memory) and a
 client announcing 1000 parts holds them all.
 
 :class:`UploadGuard` wraps those two handlers of one tab, in the tab's connection's
-handler list (``client._websock_connection._incoming_handlers``: viser registers
+handler list (:func:`~app.viewer.viser_private.incoming_handlers`: viser registers
 the bound methods there when the tab's ``client.gui`` is made; the wrappers take
 their places, so dispatch order is unchanged). A transfer announced over the cap,
 or beyond :data:`MAX_UPLOADS_IN_FLIGHT`, is never recorded; one whose parts add up
@@ -25,7 +25,14 @@ from collections.abc import Callable
 from typing import Any
 
 import viser
-from viser import _messages
+
+from dhscope.app.viewer.viser_private import (
+    FileTransferPart,
+    FileTransferStartUpload,
+    incoming_handlers,
+    upload_handlers,
+    upload_states,
+)
 
 log = logging.getLogger(__name__)
 
@@ -67,11 +74,12 @@ class UploadGuard:
         self.installed = False
         """Both handlers were found and wrapped."""
         try:
-            handlers = client._websock_connection._incoming_handlers  # type: ignore[attr-defined]
-            start = handlers[_messages.FileTransferStartUpload]
-            part = handlers[_messages.FileTransferPart]
-            i = start.index(self._gui._handle_file_transfer_start)
-            j = part.index(self._gui._handle_file_transfer_part)
+            handlers = incoming_handlers(client)
+            start = handlers[FileTransferStartUpload]
+            part = handlers[FileTransferPart]
+            start_handler, part_handler = upload_handlers(self._gui)
+            i = start.index(start_handler)
+            j = part.index(part_handler)
         except (AttributeError, KeyError, ValueError):
             log.warning("viser's upload handlers not found: the upload cap applies after upload")
             return
@@ -88,9 +96,9 @@ class UploadGuard:
         except Exception:  # the tab may be gone
             log.debug("upload refusal not sent", exc_info=True)
 
-    def _start(self, client_id: Any, message: _messages.FileTransferStartUpload) -> None:
+    def _start(self, client_id: Any, message: FileTransferStartUpload) -> None:
         size, parts = int(message.size_bytes), int(message.part_count)
-        states = self._gui._current_file_upload_states
+        states = upload_states(self._gui)
         if size < 0 or parts < 0 or size > self._max:
             self._refuse(
                 message.filename,
@@ -103,8 +111,8 @@ class UploadGuard:
             self._refuse(stale["filename"], "not finished before newer uploads: dropped")
         self._start_orig(client_id, message)
 
-    def _part(self, client_id: Any, message: _messages.FileTransferPart) -> None:
-        states = self._gui._current_file_upload_states
+    def _part(self, client_id: Any, message: FileTransferPart) -> None:
+        states = upload_states(self._gui)
         state = states.get(message.transfer_uuid)
         if state is not None:
             total = int(state["transferred_bytes"]) + len(message.content)

@@ -16,6 +16,7 @@ from dataclasses import replace
 from typing import Any, Protocol
 
 from dhscope.app.viewer.state import SessionState, UploadedBytes
+from dhscope.app.viewer.viser_private import gui_uuid, is_button
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown
 
@@ -84,33 +85,33 @@ class Wiring:
         to it (:attr:`refused`), never notified nor replaced while the user types.
         """
 
-        handle = getattr(register, "__self__", None)
+        handle: Any = getattr(register, "__self__", None)
         # Inputs whose latest value is all that matters (not buttons, not uploads):
         # browser callbacks run concurrently on viser's thread pool and may record
         # out of order; a callback older than the value recorded last is skipped.
         latest_wins = (
             handle is not None
             and getattr(register, "__name__", "") == "on_update"
-            and not handle._impl.is_button
+            and not is_button(handle)
         )
 
         if latest_wins:
-            self._recorded.setdefault(handle._impl.uuid, handle.update_timestamp)
-            self._known.setdefault(handle._impl.uuid, handle.value)
+            self._recorded.setdefault(gui_uuid(handle), handle.update_timestamp)
+            self._known.setdefault(gui_uuid(handle), handle.value)
         typed = latest_wins and isinstance(handle.value, str) and not hasattr(handle, "options")
 
         def decorate(fn: Callable[[Any], None]) -> Callable[[Any], None]:
             def callback(event: Any) -> None:
                 if not self.user():
                     if latest_wins:  # the program's own assignment: shown, so recorded
-                        self._recorded[handle._impl.uuid] = handle.update_timestamp
-                        self._known[handle._impl.uuid] = handle.value
+                        self._recorded[gui_uuid(handle)] = handle.update_timestamp
+                        self._known[gui_uuid(handle)] = handle.value
                     return
                 try:
                     if latest_wins:
                         with self.state.lock:
                             stamp = handle.update_timestamp
-                            uuid = handle._impl.uuid
+                            uuid = gui_uuid(handle)
                             if stamp < self._recorded.get(uuid, 0.0):
                                 return  # a later edit of this input is recorded already
                             self._recorded[uuid] = stamp
@@ -123,7 +124,7 @@ class Wiring:
                 except InputError as exc:
                     if typed:
                         with self.state.lock:
-                            self.refused[handle._impl.uuid] = (handle.value, str(exc))
+                            self.refused[gui_uuid(handle)] = (handle.value, str(exc))
                         self.on_refused()
                         return
                     self.actions.report_error("Not applied", exc)
@@ -140,7 +141,7 @@ class Wiring:
 
     def forget_refused(self, handles: Any) -> None:
         """Drop the refused texts of ``handles`` (the source changed: show its values)."""
-        uuids = {h._impl.uuid for h in handles}
+        uuids = {gui_uuid(h) for h in handles}
         with self.state.lock:
             dropped = [u for u in self.refused if u in uuids]
             for u in dropped:
@@ -164,7 +165,7 @@ class Wiring:
         """Show ``value`` in an input, unless the user edited it since the state was
         taken: that edit's callback is still to record it, and the update it asks for
         will show it (overwriting it here would make the last choice lose)."""
-        uuid = handle._impl.uuid
+        uuid = gui_uuid(handle)
         with self.state.lock:
             if uuid in self.refused:
                 return  # the user's refused text stays until corrected

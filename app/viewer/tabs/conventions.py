@@ -17,6 +17,7 @@ import viser
 from dhscope.app.viewer.state import ConventionChoice
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.typed import MM_PER_M, format_number, parse_positive
+from dhscope.app.viewer.viser_private import gui_uuid
 from dhscope.identify.conventions import PRESETS, Conventions, Preset, choices
 
 CONVENTION_LABELS: dict[str, str] = {
@@ -168,7 +169,7 @@ class ConventionsTab:
 
     def show_refused(self) -> None:
         """Say which typed values are not applied (next to the fields)."""
-        labels = {h._impl.uuid: convention_label(n) for n, h in self.inputs.items()}
+        labels = {gui_uuid(h): convention_label(n) for n, h in self.inputs.items()}
         with self._w.syncing():
             set_content(self.refused_note, self._w.refused_markdown(labels))
 

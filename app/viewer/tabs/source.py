@@ -36,6 +36,7 @@ from dhscope.app.viewer.typed import (
     parse_offsets,
     parse_order,
 )
+from dhscope.app.viewer.viser_private import gui_uuid
 from dhscope.identify.errors import InputError
 
 NO_ROBOT = "(none)"
@@ -275,11 +276,11 @@ class SourceTab:
     def show_refused(self) -> None:
         """Say which typed values are not applied (next to the fields)."""
         labels = {
-            self.joint_types._impl.uuid: "Joint types",
-            self.home._impl.uuid: "Initial positions",
-            self.offsets._impl.uuid: "Tracked offset",
-            self.order._impl.uuid: "Joint order",
-            self.sim_noise._impl.uuid: "Noise (mm)",
+            gui_uuid(self.joint_types): "Joint types",
+            gui_uuid(self.home): "Initial positions",
+            gui_uuid(self.offsets): "Tracked offset",
+            gui_uuid(self.order): "Joint order",
+            gui_uuid(self.sim_noise): "Noise (mm)",
         }
         with self._w.syncing():
             set_content(self.refused_note, self._w.refused_markdown(labels))

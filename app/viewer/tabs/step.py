@@ -15,6 +15,7 @@ from dhscope.app.viewer.modified_stepper import CRAIG_MARKS
 from dhscope.app.viewer.stepper import NormalShift, StepBlocks
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.tabs.tables import add_dh_switch
+from dhscope.app.viewer.viser_private import set_slider_marks
 from dhscope.identify.conventions import DHConvention
 from dhscope.identify.numbers import fmt_length
 
@@ -181,7 +182,7 @@ class StepTab:
         if convention == self._convention:
             return
         self._convention = convention
-        self.phase._marks = CRAIG_MARKS if convention == "modified" else STANDARD_MARKS  # type: ignore[attr-defined]
+        set_slider_marks(self.phase, CRAIG_MARKS if convention == "modified" else STANDARD_MARKS)
         self.phase.hint = MOTION_HINTS[convention]
 
     def show_blocks(self, blocks: StepBlocks | None, shift: NormalShift | None, step: int) -> None:

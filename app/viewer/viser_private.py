@@ -1,0 +1,104 @@
+"""Every use of viser's private internals, in one module: a viser upgrade touches this file.
+
+Checked against viser 1.1.1 (the version pyproject.toml pins), whose public API has no
+way to do these:
+
+* a GUI element's id (``handle._impl.uuid``: upload messages and the tabs' bookkeeping
+  name elements by it), whether it is a button, whether a notification was removed;
+* a slider's marks after it is made (``handle._marks``; ``add_slider(marks=...)`` only);
+* a tab's incoming message handlers (``client._websock_connection._incoming_handlers``),
+  where the upload cap and the upload notices take their places, and sending a tab a
+  raw message (hiding viser's own upload notification);
+* the uploads under way (``client.gui._current_file_upload_states``) and viser's own
+  handlers of upload messages (``GuiApi._handle_file_transfer_start`` / ``_part``);
+* the message types those handlers receive (``viser._messages``).
+
+If an upgrade moves one of these, fix it here; the callers say what they fall back to
+when a lookup fails (``AttributeError``, ``KeyError``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import viser
+from viser._messages import (
+    FileTransferPart,
+    FileTransferStartUpload,
+    GuiSliderMark,
+    RemoveNotificationMessage,
+)
+
+VISER_VERSION_CHECKED = "1.1.1"
+"""The viser release every access here was read against and tested with."""
+
+MessageHandler = Callable[[Any, Any], Any]
+"""A handler of one tab's incoming messages: (client id, message) -> None."""
+
+
+def gui_uuid(handle: Any) -> str:
+    """The id viser gives a GUI element (upload messages name their button by it)."""
+    return str(handle._impl.uuid)
+
+
+def is_button(handle: Any) -> bool:
+    """Whether a GUI element is a button (its ``on_update`` is a click, not a value)."""
+    return bool(handle._impl.is_button)
+
+
+def is_removed(handle: viser.NotificationHandle) -> bool:
+    """Whether a notification was removed already."""
+    return bool(handle._impl.removed)
+
+
+def set_slider_marks(handle: Any, marks: Sequence[tuple[float, str]]) -> None:
+    """Replace a slider's marks (``(value, label)`` each), as ``add_slider`` builds them."""
+    handle._marks = tuple(GuiSliderMark(value=float(v), label=label) for v, label in marks)
+
+
+def incoming_handlers(client: viser.ClientHandle) -> dict[type, list[MessageHandler]]:
+    """One tab's message handlers by message type (viser calls them in list order).
+
+    Raises:
+        AttributeError: this viser keeps them elsewhere.
+    """
+    handlers: dict[type, list[MessageHandler]] = client._websock_connection._incoming_handlers
+    return handlers
+
+
+def hide_notification(client: viser.ClientHandle, notification_id: str) -> None:
+    """Remove the notification ``notification_id`` from a tab (viser's own included)."""
+    client._websock_connection.queue_message(RemoveNotificationMessage(notification_id))
+
+
+def upload_states(gui: Any) -> dict[str, dict[str, Any]]:
+    """A tab's uploads under way, by transfer id (``filename``, ``total_bytes``,
+    ``transferred_bytes``...); empty for a stand-in client (tests) that keeps none."""
+    states: dict[str, dict[str, Any]] = getattr(gui, "_current_file_upload_states", {})
+    return states
+
+
+def upload_handlers(gui: Any) -> tuple[MessageHandler, MessageHandler]:
+    """viser's handlers of a tab's upload start and upload part messages.
+
+    Raises:
+        AttributeError: this viser handles uploads otherwise.
+    """
+    return gui._handle_file_transfer_start, gui._handle_file_transfer_part
+
+
+__all__ = [
+    "VISER_VERSION_CHECKED",
+    "FileTransferPart",
+    "FileTransferStartUpload",
+    "MessageHandler",
+    "gui_uuid",
+    "hide_notification",
+    "incoming_handlers",
+    "is_button",
+    "is_removed",
+    "set_slider_marks",
+    "upload_handlers",
+    "upload_states",
+]
