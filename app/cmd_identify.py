@@ -200,7 +200,8 @@ def parse_sections(text: str) -> tuple[TableForm, ...]:
         raise argparse.ArgumentTypeError(
             f"unknown section {bad[0]!r} (choose from {', '.join(TABLE_FORMS)})"
         )
-    return tuple(names)  # type: ignore[return-value]
+    by_name: dict[str, TableForm] = {form: form for form in TABLE_FORMS}  # typed names
+    return tuple(by_name[t] for t in names)
 
 
 def add_tracker_arguments(p: argparse.ArgumentParser) -> None:

@@ -34,6 +34,9 @@ ParallelOrigin = Literal["paper", "previous-origin", "nominal"]
 ``previous-origin``: through the previous frame's origin, so that d = 0.
 ``nominal``: where the nominal table's d puts it."""
 
+PARALLEL_ORIGINS: tuple[ParallelOrigin, ...] = get_args(ParallelOrigin)
+"""Every parallel-origin rule, in :data:`ParallelOrigin`'s order."""
+
 CircleFit = Literal["algebraic", "geometric"]
 """``algebraic``: the paper's linear least squares (eq. 17). ``geometric``:
 orthogonal distances, refined from the algebraic fit (better on short noisy arcs)."""

@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.conventions import ParallelOrigin, choices
+from dhscope.identify.conventions import PARALLEL_ORIGINS
 from dhscope.identify.dh import DHTable, table_from_frames
 from dhscope.identify.frames import FrameStep, build_frames
 from dhscope.identify.lines import LineKind, PluckerLine, closest_points
@@ -221,14 +221,14 @@ def tables_by_rule(ident: Identification) -> dict[str, DHTable]:
     other behaviour (e.g. the paper's non-orthonormal frames) is kept.
     """
     nominal = ident.comparison.nominal if ident.comparison is not None else None
-    rules = [r for r in choices("parallel_origin") if r != "nominal" or nominal is not None]
+    rules = [r for r in PARALLEL_ORIGINS if r != "nominal" or nominal is not None]
     joint_types = "".join(ax.joint_type for ax in ident.axes)
     out: dict[str, DHTable] = {}
     for rule in rules:
         if rule == ident.conventions.parallel_origin:
             out[rule] = ident.table
             continue
-        conv = replace(ident.conventions, parallel_origin=cast(ParallelOrigin, rule))
+        conv = replace(ident.conventions, parallel_origin=rule)
         frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
         out[rule] = table_from_frames([f.pose for f in frames], joint_types, ident.home)
     return out

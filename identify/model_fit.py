@@ -39,7 +39,7 @@ def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 
 def model_rms(
-    table: DHTable, home: Sequence[float], points: Sequence[np.ndarray]
+    table: DHTable, home: Sequence[float] | np.ndarray, points: Sequence[np.ndarray]
 ) -> tuple[float, np.ndarray]:
     """RMS distance (m) of every joint's recorded points from the model's path.
 

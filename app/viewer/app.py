@@ -16,6 +16,7 @@ import sys
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 import viser
 
@@ -47,7 +48,7 @@ DEFAULT_PORT = 8080
 BRAND_COLOR = (31, 119, 180)
 """Accent colour of the panel (the first joint's colour)."""
 
-CONTROL_WIDTH = "large"
+CONTROL_WIDTH: Literal["small", "medium", "large"] = "large"
 """Panel width: the DH tables have six columns of numbers."""
 
 INITIAL_CAMERA_DISTANCE = 0.9

@@ -587,8 +587,8 @@ class Controller:
                 self.forms_layer.remove()
             self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
             if view.stepping:
-                offset = view.normal_offset if view.normal_step == step else None
-                self._shift = self.director.draw_step(ident, step, phase, offset)
+                shown_offset = view.normal_offset if view.normal_step == step else None
+                self._shift = self.director.draw_step(ident, step, phase, shown_offset)
             else:
                 self._shift = None
                 self.director.leave_step()
@@ -647,7 +647,7 @@ class Controller:
         dh = dh_table_text(computed, view.dh, highlight=highlight)
         flash = self._flash
         fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
-        if fresh and view.dh == "standard":  # the moved cells are standard cells
+        if flash is not None and fresh and view.dh == "standard":  # moved cells are standard
             dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
         with panels.wiring.syncing():
             show_dh_switch(panels.tables.dh_switch, view.dh)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 from dhscope.app.viewer.tables import fmt_angle, fmt_length
 from dhscope.identify.conventions import Conventions
@@ -62,7 +63,8 @@ def parallel_tolerance_for(diag: PairDiagnosis, conv: Conventions) -> tuple[str,
 
 def _d_as_parallel(ident: Identification, diag: PairDiagnosis, field: str, value: float) -> float:
     """Row i's d once the pair is treated as parallel (every other convention unchanged)."""
-    conv = replace(ident.conventions, **{field: value})
+    tolerance: dict[str, Any] = {field: value}  # one of the float tolerance fields
+    conv = replace(ident.conventions, **tolerance)
     nominal = ident.comparison.nominal if ident.comparison is not None else None
     frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
     joint_types = "".join(ax.joint_type for ax in ident.axes)

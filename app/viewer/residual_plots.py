@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import viser
+import viser.uplot as uplot
 
 from dhscope.app.viewer.layers import joint_color
 from dhscope.identify.pipeline import Identification
@@ -99,14 +100,14 @@ def residual_axis(largest_mm: float) -> ResidualAxis:
     return ResidualAxis(math.ceil(largest_mm / step - 1e-9) * step, step)
 
 
-def chart_axes(axis: ResidualAxis) -> tuple[dict, dict]:
+def chart_axes(axis: ResidualAxis) -> tuple[dict[str, uplot.Scale], tuple[uplot.Axis, ...]]:
     """uPlot options of a chart with ``axis``: (scales, axes). The y range is a tuple
     (viser's client locks a y scale given one), the ticks and their texts are static."""
-    scales = {
+    scales: dict[str, uplot.Scale] = {
         "x": {"time": False},
         "y": {"auto": False, "range": (-axis.half_range, axis.half_range)},
     }
-    axes = (
+    axes: tuple[uplot.Axis, ...] = (
         {"label": "sample", "labelSize": LABEL_SIZE, "size": X_AXIS_SIZE},
         {
             "label": "residual (mm)",
@@ -171,7 +172,7 @@ class ResidualPlots:
         for j, r in enumerate(data, start=1):
             names = COMPONENTS[types[j - 1]]
             x = np.arange(len(r), dtype=float)
-            series = (
+            series: tuple[uplot.Series, ...] = (
                 {"label": "sample"},
                 {"label": f"{names[0]} (mm)", "stroke": _rgb(j), "width": 1},
                 {"label": f"{names[1]} (mm)", "stroke": _rgb(j, dim=True), "width": 1},
@@ -188,10 +189,10 @@ class ResidualPlots:
                 with self._folder:
                     chart = self._gui.add_uplot(
                         columns,
-                        series,  # type: ignore[arg-type]
+                        series,
                         title=title,
-                        scales=scales,  # type: ignore[arg-type]
-                        axes=axes,  # type: ignore[arg-type]
+                        scales=scales,
+                        axes=axes,
                         height=CHART_HEIGHT,
                         padding=PADDING,
                         aspect=2.0,

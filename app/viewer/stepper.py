@@ -64,7 +64,7 @@ from dhscope.app.viewer.layers import (
     circle_points,
     joint_color,
 )
-from dhscope.identify.conventions import choices
+from dhscope.identify.conventions import PARALLEL_ORIGINS
 from dhscope.identify.dh import DHRow, DHTable, row_between, table_from_frames
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
 from dhscope.identify.frames import build_frames
@@ -235,7 +235,7 @@ def origin_ghost(ident: Identification, step: int) -> OriginGhost | None:
     jt = "".join(ax.joint_type for ax in ident.axes)
     best: OriginGhost | None = None
     best_gap = GHOST_MIN_DISTANCE
-    for rule in choices("parallel_origin"):
+    for rule in PARALLEL_ORIGINS:
         if rule == ident.conventions.parallel_origin or (rule == "nominal" and nominal is None):
             continue
         conv = replace(ident.conventions, parallel_origin=rule)

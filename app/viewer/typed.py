@@ -18,7 +18,7 @@ MM_PER_M = 1e3
 """Lengths are typed and shown in millimetres."""
 
 
-def format_home(home: Sequence[float], joint_types: str) -> str:
+def format_home(home: Sequence[float] | np.ndarray, joint_types: str) -> str:
     """Joint values as typed: degrees for R, millimetres for P."""
     parts = [
         f"{math.degrees(v):g}" if t == "R" else f"{v * MM_PER_M:g}"

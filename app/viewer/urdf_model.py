@@ -93,7 +93,7 @@ class UrdfModelLayer:
         )
         self._q = None
 
-    def update(self, q: Sequence[float]) -> None:
+    def update(self, q: Sequence[float] | np.ndarray) -> None:
         """Pose the model at the identification's joint values ``q`` (rad, m)."""
         if self._urdf is None:
             return

@@ -162,7 +162,7 @@ class LayersTab:
         if self.readout.content != readout:
             self.readout.content = readout
 
-    def set_joints(self, spec: JointSliderSpec, q: Sequence[float]) -> None:
+    def set_joints(self, spec: JointSliderSpec, q: Sequence[float] | np.ndarray) -> None:
         """Joint sliders: rebuilt when the joints change, else only their values set."""
         if spec != self._slider_spec:
             for slider in self.joint_sliders:
@@ -190,7 +190,7 @@ class LayersTab:
         with self._w.syncing():
             for slider, value, jt in zip(self.joint_sliders, q, spec.joint_types, strict=True):
                 scale = 180.0 / math.pi if jt == "R" else MM_PER_M
-                slider.value = round(float(value) * scale, 6)
+                slider.value = round(float(value) * scale, 6)  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
 
     def _joint_callback(self) -> Callable[[Any], None]:
         def fn(_: Any) -> None:

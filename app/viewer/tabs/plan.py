@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
+import viser.uplot as uplot
 
 from dhscope.app.viewer.plan_plot import (
     DEFAULT_NOISE_MM,
@@ -306,10 +307,10 @@ class PlanTab:
         order: int,
     ) -> viser.GuiUplotHandle:
         x, rms, p95 = (np.asarray(c, dtype=float) for c in columns)
-        series: list[dict] = [
+        series: list[uplot.Series] = [
             {"label": x_label},
             {"label": "RMS (mm)", "stroke": RMS_COLOR, "width": 2},
-            {"label": "95 % (mm)", "stroke": P95_COLOR, "width": 2, "dash": [6, 4]},
+            {"label": "95 % (mm)", "stroke": P95_COLOR, "width": 2, "dash": (6, 4)},
         ]
         data = [x, rms, p95]
         if mark is not None:
@@ -323,7 +324,7 @@ class PlanTab:
                         "size": MARK_SIZE_PX,
                         "fill": MARK_COLOR,
                         "stroke": MARK_COLOR,
-                        "filter": [mark],
+                        "filter": [mark],  # type: ignore[typeddict-item]  # viser's uPlot types say tuple; any array is sent
                     },
                 }
             )
@@ -331,20 +332,20 @@ class PlanTab:
         # y linear from 0: the values read off directly, and the flattening of a curve
         # (where more sweep or more samples stop paying) shows as it is.
         top = float(HEADROOM * max(np.max(p95), np.max(rms)))
-        scales = {
-            "x": {"time": False, **({"distr": 3, "log": 10} if log_x else {})},
-            "y": {"auto": False, "range": (0.0, top)},
-        }
-        axes = ({"label": x_label}, {"label": "FK error (mm)"})
+        x_scale: uplot.Scale = {"time": False}
+        if log_x:
+            x_scale["distr"], x_scale["log"] = 3, 10
+        scales: dict[str, uplot.Scale] = {"x": x_scale, "y": {"auto": False, "range": (0.0, top)}}
+        axes: tuple[uplot.Axis, ...] = ({"label": x_label}, {"label": "FK error (mm)"})
         if chart is not None:
             chart.remove()  # series count and scales may change: rebuild
         with self._box:
             return self._gui.add_uplot(
                 tuple(data),
-                tuple(series),  # type: ignore[arg-type]
+                tuple(series),
                 title=title,
-                scales=scales,  # type: ignore[arg-type]
-                axes=axes,  # type: ignore[arg-type]
+                scales=scales,
+                axes=axes,
                 height=CHART_HEIGHT_PX,
                 order=order,
             )

@@ -87,7 +87,7 @@ class SessionTab:
                 current = self.session_choice.value
                 self.session_choice.options = options
                 if current in options:
-                    self.session_choice.value = current
+                    self.session_choice.value = current  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
 
 
 __all__ = ["EXPORTS", "SessionTab"]

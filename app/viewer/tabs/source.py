@@ -240,7 +240,7 @@ class SourceTab:
         inputs: Inputs,
         *,
         joint_types: str,
-        home: Sequence[float],
+        home: Sequence[float] | np.ndarray,
         offsets: dict[int, np.ndarray],
         simulated: bool,
         source_markdown: str,
@@ -256,15 +256,15 @@ class SourceTab:
         w.set(self.home, format_home(home, joint_types))
         w.set(self.offsets, format_offsets(offsets))
         with self._w.syncing():
-            self.units.value = inputs.units
+            self.units.value = inputs.units  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             sim = inputs.simulation
-            self.sim_samples.value = sim.samples
+            self.sim_samples.value = sim.samples  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             if not math.isclose(
                 _as_float(self.sim_noise.value), sim.noise * MM_PER_M, rel_tol=1e-9
             ):
-                self.sim_noise.value = format_number(sim.noise * MM_PER_M)
-            self.sim_ranges.value = sim.ranges
-            self.sim_seed.value = sim.seed
+                self.sim_noise.value = format_number(sim.noise * MM_PER_M)  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.sim_ranges.value = sim.ranges  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.sim_seed.value = sim.seed  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             for handle in (self.sim_samples, self.sim_noise, self.sim_ranges, self.sim_seed):
                 handle.disabled = not simulated
             self.units.disabled = simulated
@@ -306,9 +306,9 @@ class SourceTab:
             set_content(self.staged_info, text)
             if tuple(self.identify_as.options) != options:
                 self.identify_as.options = options
-            self.identify_as.value = staged.identify_as or NO_ROBOT
+            self.identify_as.value = staged.identify_as or NO_ROBOT  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             self.identify_as.disabled = not staged.files
-            self.order.value = ", ".join(staged.order)
+            self.order.value = ", ".join(staged.order)  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             label = f"Identify {n} file{'s' if n != 1 else ''}" if n else "Identify uploads"
             if self.apply_uploads.label != label:
                 self.apply_uploads.label = label
@@ -341,10 +341,10 @@ class SourceTab:
         """Nothing loaded ("(none)" and no files): say what to do."""
         self._shown_joint_types = inputs.joint_types or ""
         with self._w.syncing():
-            self.robot.value = NO_ROBOT
-            self.joint_types.value = inputs.joint_types or ""
-            self.home.value = ""
-            self.offsets.value = ""
+            self.robot.value = NO_ROBOT  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.joint_types.value = inputs.joint_types or ""  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.home.value = ""  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.offsets.value = ""  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             set_content(
                 self.source_info,
                 "**Nothing loaded.** Upload recordings below (one file per joint, one per "

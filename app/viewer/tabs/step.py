@@ -165,11 +165,11 @@ class StepTab:
     ) -> None:
         """Show the stepper's position and explanation."""
         with self._w.syncing():
-            self.stepping.value = stepping
+            self.stepping.value = stepping  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             self.step.max = max(count - 1, 1)
             self.step.disabled = count <= 1
-            self.step.value = step
-            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP
+            self.step.value = step  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             label = "Pause" if playing else "Play"
             if self.play.label != label:
                 self.play.label = label
@@ -210,7 +210,7 @@ class StepTab:
             if shift is not None:
                 mm = round(shift.offset * 1e3 / NORMAL_STEP_MM) * NORMAL_STEP_MM
                 if self.normal.value != mm:
-                    self.normal.value = mm
+                    self.normal.value = mm  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
                 set_content(
                     self.normal_text,
                     f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}; "

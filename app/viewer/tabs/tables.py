@@ -44,7 +44,7 @@ def show_dh_switch(switch: viser.GuiInputHandle[str], convention: DHConvention) 
     """Show ``convention`` on a switch (call inside ``Wiring.syncing()``)."""
     label = DH_SWITCH_LABELS[convention]
     if switch.value != label:
-        switch.value = label
+        switch.value = label  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
 
 
 @dataclass(frozen=True)

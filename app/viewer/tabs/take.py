@@ -154,7 +154,7 @@ class TakeTab:
         series: list[uplot.Series] = [
             uplot.Series(label="time (s)"),
             uplot.Series(label="speed (mm/s)", stroke=SPEED_COLOR, width=1),
-            uplot.Series(label="threshold", stroke=THRESHOLD_COLOR, width=1, dash=[6, 4]),
+            uplot.Series(label="threshold", stroke=THRESHOLD_COLOR, width=1, dash=(6, 4)),
         ]
         series += [
             uplot.Series(
