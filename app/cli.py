@@ -17,8 +17,8 @@ import importlib
 import os
 import re
 import sys
-from collections.abc import Sequence
-from typing import NoReturn
+from collections.abc import Iterable, Sequence
+from typing import Any, NoReturn, TypeVar, overload
 
 from dhscope import __version__
 from dhscope.identify.errors import InputError
@@ -47,6 +47,9 @@ load (0.05 s with one thread) and competes with the readers' and fits' own threa
 _ARGUMENT_ERROR = re.compile(r"argument (?:\S+/)?(\S+): (must .*)", re.DOTALL)
 """argparse's ``argument -o/--out: must ...``, said as ``--out must ...``."""
 
+_Namespace = TypeVar("_Namespace")
+"""The namespace a caller passes to fill (argparse's own typing)."""
+
 
 class DhscopeParser(argparse.ArgumentParser):
     """argparse, with two habits of people typing numbers.
@@ -59,11 +62,23 @@ class DhscopeParser(argparse.ArgumentParser):
       repeating the usage.
     """
 
-    def parse_known_args(  # type: ignore[override]
-        self,
-        args: Sequence[str] | None = None,
-        namespace: argparse.Namespace | None = None,
-    ) -> tuple[argparse.Namespace, list[str]]:
+    # The overloads are argparse's own (typeshed's), so that this override matches them.
+    @overload
+    def parse_known_args(
+        self, args: Iterable[str] | None = None, namespace: None = None
+    ) -> tuple[argparse.Namespace, list[str]]: ...
+
+    @overload
+    def parse_known_args(
+        self, args: Iterable[str] | None, namespace: _Namespace
+    ) -> tuple[_Namespace, list[str]]: ...
+
+    @overload
+    def parse_known_args(self, *, namespace: _Namespace) -> tuple[_Namespace, list[str]]: ...
+
+    def parse_known_args(
+        self, args: Iterable[str] | None = None, namespace: Any = None
+    ) -> tuple[Any, list[str]]:
         argv = list(sys.argv[1:] if args is None else args)
         return super().parse_known_args(join_negative_values(argv, self), namespace)
 

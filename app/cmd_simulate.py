@@ -163,7 +163,9 @@ def run(args: argparse.Namespace) -> int:
     )
     files = write_recording(recording, args.outdir)
 
-    point = ", ".join(f"{v:.6g}" for v in recording.tracked_point)  # type: ignore[union-attr]
+    tracked = recording.tracked_point
+    assert tracked is not None  # a simulation says the point it tracked
+    point = ", ".join(f"{v:.6g}" for v in tracked)
     print(
         f"wrote {len(files) - 1} joint recordings and recording.yaml to {args.outdir} "
         f"(source {recording.robot}, end link {recording.end_link}, tracked point [{point}] m)"

@@ -22,6 +22,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 import viser
@@ -29,7 +30,7 @@ import viser
 from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
-from dhscope.app.viewer.stepper import FrameStepper, NormalShift
+from dhscope.app.viewer.stepper import NormalShift
 from dhscope.identify.pipeline import Identification
 
 RELAYOUT_SECONDS = 0.1
@@ -38,6 +39,35 @@ when the camera comes to rest)."""
 
 AIM_DIRECTION = np.array([-0.6, 0.9, -0.5])
 """Direction of view of a new tab: from the front-right, above (z up)."""
+
+
+class StepConstruction(Protocol):
+    """What the director drives: the standard construction (:class:`FrameStepper`) or
+    Craig's (:class:`~app.viewer.modified_stepper.ModifiedStepper`)."""
+
+    def focus_points(self, ident: Identification, step: int) -> np.ndarray:
+        """The points the camera frames for ``step``."""
+        ...
+
+    def show(
+        self, ident: Identification, step: int, phase: float, view: CameraView | None = None
+    ) -> None:
+        """Draw ``step`` at ``phase``."""
+        ...
+
+    def set_normal_offset(
+        self, ident: Identification, step: int, offset: float
+    ) -> NormalShift | None:
+        """Slide a parallel pair's common normal (None: the construction has none)."""
+        ...
+
+    def relayout(self, view: CameraView) -> None:
+        """Lay the labels out for ``view``."""
+        ...
+
+    def remove(self) -> None:
+        """Remove every node."""
+        ...
 
 
 class SceneDirector:
@@ -50,10 +80,10 @@ class SceneDirector:
     """
 
     def __init__(
-        self, client: viser.ClientHandle, stepper: FrameStepper, layers: SceneLayers
+        self, client: viser.ClientHandle, stepper: StepConstruction, layers: SceneLayers
     ) -> None:
         self._client = client
-        self._stepper = stepper
+        self._stepper: StepConstruction = stepper
         self._layers = layers
         self.camera = CameraDirector(client)
         """Moves the camera."""
@@ -110,7 +140,7 @@ class SceneDirector:
                 return self._stepper.set_normal_offset(ident, step, normal_offset or 0.0)
             return None
 
-    def use_stepper(self, stepper: FrameStepper) -> None:
+    def use_stepper(self, stepper: StepConstruction) -> None:
         """Drive ``stepper`` from now on (the Standard / Modified switch: either
         construction, :mod:`app.viewer.modified_stepper`); the other one's drawing goes
         and the next step shown is framed afresh."""

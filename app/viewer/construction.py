@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TypeGuard
 
 import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraView
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
+from dhscope.app.viewer.layer_base import Node
 from dhscope.app.viewer.layers import (
     FAR_FRAME_FACTOR,
     FRAME_AXES_LENGTH,
@@ -163,7 +165,8 @@ class ConstructionScene:
         """Label key -> text as drawn (merged labels under their first key)."""
         return {p.keys[0]: p.text for p in self._board.placed}
 
-    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
+    def _alive(self, handle: Node | None, name: str) -> TypeGuard[Node]:
+        """Whether ``handle`` is the live node ``name`` (not removed behind our back)."""
         return handle is not None and self._scene.get_handle_by_name(name) is handle
 
     def _ensure_root(self) -> bool:
@@ -215,10 +218,10 @@ class ConstructionScene:
         moving_name = f"{self._root_name}/moving"
         if not self._alive(self._moving, moving_name) or rebuilt:
             if self._alive(self._moving, moving_name):
-                self._moving.remove()  # type: ignore[union-attr]
+                self._moving.remove()
             self._moving = self._frame(moving_name, pose, length, MOVING_ORIGIN_COLOR)
         else:
-            place(self._moving, pos, wxyz)  # type: ignore[arg-type]
+            place(self._moving, pos, wxyz)
         self.moving_pose = pose
         specs = [s for s in self._specs if s.key != "moving"]
         if self._near(ident, pos):
@@ -238,7 +241,7 @@ class ConstructionScene:
     def remove(self) -> None:
         """Remove every node (a later ``show`` draws afresh)."""
         if self._alive(self._root, self._root_name):
-            self._root.remove()  # type: ignore[union-attr]
+            self._root.remove()
         self._root = self._moving = None
         self._board.remove()
         self._static.clear()

@@ -585,7 +585,7 @@ class Controller:
                 self.forms_layer.update(ident, q)
             else:
                 self.forms_layer.remove()
-            self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
+            self.director.use_stepper(self.modified_stepper if modified else self.stepper)
             if view.stepping:
                 shown_offset = view.normal_offset if view.normal_step == step else None
                 self._shift = self.director.draw_step(ident, step, phase, shown_offset)

@@ -83,7 +83,9 @@ class DiagnosisLayer:
         reach = REACH_FACTOR * extent
         for dg in shown:
             i, j = dg.pair
-            foot_i, foot_j = dg.strict_feet  # type: ignore[misc]
+            if dg.strict_feet is None:  # filtered above; said again for the type
+                continue
+            foot_i, foot_j = dg.strict_feet
             start = ident.frames[i].origin
             if float(np.linalg.norm(start - ident.axes[i].point)) > reach:
                 # Frame i itself is far (the pair was taken as skew): start at axis

@@ -17,10 +17,13 @@ that no two overlap and coinciding frames share one label ("0 (std) / 0 (mod)").
 
 from __future__ import annotations
 
+from typing import TypeGuard
+
 import numpy as np
 import viser
 
 from dhscope.app.viewer.labels import LabelSpec
+from dhscope.app.viewer.layer_base import Node
 from dhscope.app.viewer.layers import (
     FAR_FRAME_FACTOR,
     FRAME_AXES_LENGTH,
@@ -85,7 +88,8 @@ class FormsLayer:
         """Something is drawn."""
         return bool(self._frames)
 
-    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
+    def _alive(self, handle: Node | None, name: str) -> TypeGuard[Node]:
+        """Whether ``handle`` is the live node ``name`` (not removed behind our back)."""
         return handle is not None and self._scene.get_handle_by_name(name) is handle
 
     def label_specs(self) -> list[LabelSpec]:
@@ -96,9 +100,9 @@ class FormsLayer:
         name = f"{self._root_name}/{key}"
         handle = self._frames.get(key)
         wxyz, pos = rotation_wxyz(pose[:3, :3]), pose[:3, 3]
-        if self._alive(handle, name) and np.isclose(handle.axes_length, length):  # type: ignore[union-attr]
+        if self._alive(handle, name) and np.isclose(handle.axes_length, length):
             # A fresh value each time: viser skips pose changes within allclose.
-            handle.wxyz, handle.position = wxyz, pos  # type: ignore[union-attr]
+            handle.wxyz, handle.position = wxyz, pos
             return
         self._frames[key] = self._scene.add_frame(
             name,
@@ -162,11 +166,11 @@ class FormsLayer:
         name = f"{self._root_name}/links"
         if len(segs) == 0:
             if self._alive(self._links, name):
-                self._links.remove()  # type: ignore[union-attr]
+                self._links.remove()
             self._links = None
             return
         if self._alive(self._links, name):
-            self._links.points = segs  # type: ignore[union-attr]
+            self._links.points = segs
             return
         self._links = self._scene.add_line_segments(
             name,
@@ -179,7 +183,7 @@ class FormsLayer:
     def remove(self) -> None:
         """Remove every node (a later ``update`` draws afresh); no labels."""
         if self._alive(self._root, self._root_name):
-            self._root.remove()  # type: ignore[union-attr]
+            self._root.remove()
         self._root = self._links = None
         self._frames.clear()
         self._specs = []

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeGuard, TypeVar
 
 import numpy as np
 import viser
@@ -62,6 +63,9 @@ LEADER_COLOR = (90, 90, 90)
 
 LEADER_THICKNESS_PX = 1.5
 """Leader line thickness (screen px)."""
+
+_Node = TypeVar("_Node", bound=viser.SceneNodeHandle)
+"""One kind of viser scene node."""
 
 
 def label_box(text: str) -> tuple[float, float]:
@@ -232,7 +236,8 @@ class LabelBoard:
         """Name of the board's root node."""
         return self._root_name
 
-    def _alive(self, handle: viser.SceneNodeHandle | None, name: str) -> bool:
+    def _alive(self, handle: _Node | None, name: str) -> TypeGuard[_Node]:
+        """Whether ``handle`` is the live node ``name`` (not removed behind our back)."""
         return handle is not None and self._scene.get_handle_by_name(name) is handle
 
     def set(self, specs: Sequence[LabelSpec], view: CameraView | None = None) -> None:
@@ -294,7 +299,7 @@ class LabelBoard:
         name = f"{self._root_name}/leaders"
         if not placed or view is None:
             if self._alive(self._leaders, name):
-                self._leaders.remove()  # type: ignore[union-attr]
+                self._leaders.remove()
             self._leaders = None
             return
         segs = []
@@ -307,7 +312,7 @@ class LabelBoard:
             segs.append([p.point, view.unproject(np.array([ex, ey]), float(depth[0]))])
         points = np.array(segs, dtype=float)
         if self._alive(self._leaders, name):
-            self._leaders.points = points  # type: ignore[union-attr]
+            self._leaders.points = points
         else:
             self._leaders = self._scene.add_line_segments(
                 name,
@@ -324,7 +329,7 @@ class LabelBoard:
                 handle.remove()
         self._labels.clear()
         if self._alive(self._leaders, f"{self._root_name}/leaders"):
-            self._leaders.remove()  # type: ignore[union-attr]
+            self._leaders.remove()
         self._leaders = None
         self._specs = []
         self.placed = []

@@ -76,7 +76,9 @@ class SessionFiles:
             if request.name not in self.names():
                 raise InputError("no such session in the sessions folder", request.name)
             path = session_dirs.session_path(request.name, self.sessions_dir)
-            session = load_session(path)  # type: ignore[arg-type]  # a listed name
+            if path is None:  # removed since it was listed
+                raise InputError("no such session in the sessions folder", request.name)
+            session = load_session(path)
         inputs, choice = inputs_from_session(session)
         return OpenedSession(inputs, choice, session.dh_convention)
 
@@ -95,16 +97,15 @@ class SessionFiles:
         if inputs.urdf_upload is not None or (
             urdf_path is not None and (embed_files or not self._inside_sessions(urdf_path))
         ):
-            raw = (
-                inputs.urdf_upload.content
-                if inputs.urdf_upload is not None
-                else Path(urdf_path).read_bytes()  # type: ignore[arg-type]
-            )
+            if inputs.urdf_upload is not None:
+                raw, source_name = inputs.urdf_upload.content, inputs.urdf_upload.name
+            else:
+                assert urdf_path is not None  # the condition above
+                raw, source_name = Path(urdf_path).read_bytes(), Path(urdf_path).name
             try:
                 urdf_text = raw.decode("utf-8")
             except UnicodeDecodeError:
                 raise InputError("the URDF is not UTF-8 text: cannot embed it", "session") from None
-            source_name = inputs.urdf_upload.name if inputs.urdf_upload else Path(urdf_path).name  # type: ignore[arg-type]
             urdf_name = safe_stem(Path(source_name).stem) + ".urdf"
             urdf_path = None
         recordings = () if loaded.simulated else embed_recording(loaded.recording)

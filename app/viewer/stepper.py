@@ -129,7 +129,8 @@ def recording_row(ident: Identification, i: int) -> DHRow:
 
 def motion_fractions(phase: float) -> tuple[float, float, float, float]:
     """How much of each elementary motion is done at ``phase`` (each in [0, 1])."""
-    return tuple(min(max(phase - k, 0.0), 1.0) for k in range(4))  # type: ignore[return-value]
+    first, second, third, fourth = (min(max(phase - k, 0.0), 1.0) for k in range(4))
+    return first, second, third, fourth
 
 
 def motion_pose(ident: Identification, step: int, phase: float) -> np.ndarray:
@@ -899,7 +900,7 @@ class FrameStepper(ConstructionScene):
     def _build_static(self, ident: Identification, step: int, scale: SceneScale) -> None:
         group_name = f"{self._root_name}/step"
         if self._alive(self._group, group_name):
-            self._group.remove()  # type: ignore[union-attr]
+            self._group.remove()
         self._static.clear()
         self._specs = []
         self._group = self._scene.add_frame(group_name, show_axes=False)
@@ -988,8 +989,8 @@ class FrameStepper(ConstructionScene):
                 )
         ghosts = ghosts_for(ident, step)
         radius = length * FRAME_AXES_RADIUS
-        if "x sign" in ghosts and self._near(ident, fs.origin):
-            tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative  # type: ignore[operator]
+        if "x sign" in ghosts and fs.x_alternative is not None and self._near(ident, fs.origin):
+            tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative
             self._add(
                 "ghost_x",
                 sc.add_arrows(
@@ -1117,9 +1118,9 @@ class FrameStepper(ConstructionScene):
         self.normal_offset, self.shift = float(offset), shift
         handle = self._static.get("normal_sits")
         fs = ident.frames[step]
-        if handle is not None and fs.feet is not None:
+        if isinstance(handle, viser.LineSegmentsHandle) and fs.feet is not None:
             u = fs.z
-            handle.points = np.array([[fs.feet[0] + offset * u, fs.feet[1] + offset * u]])  # type: ignore[attr-defined]
+            handle.points = np.array([[fs.feet[0] + offset * u, fs.feet[1] + offset * u]])
             handle.visible = abs(offset) > 0.0
         return shift
 
@@ -1166,7 +1167,8 @@ class FrameStepper(ConstructionScene):
     def set_visible(self, visible: bool) -> None:
         """Show or hide the whole construction."""
         self._ensure_root()
-        self._root.visible = bool(visible)  # type: ignore[union-attr]
+        if self._root is not None:  # made by _ensure_root
+            self._root.visible = bool(visible)
 
     def remove(self) -> None:
         """Remove every node of the stepper (a later ``show`` draws it afresh)."""

@@ -76,8 +76,8 @@ class LayersTab:
 
         @w.wire(self.presets.on_click)
         def _(event: Any) -> None:
-            preset = str(event.target.value)
-            layers = preset_layers(preset)  # type: ignore[arg-type]
+            preset = next(p for p in LAYER_PRESETS if p == event.target.value)  # a button's
+            layers = preset_layers(preset)
 
             def apply(s: Any) -> None:
                 s.view.layers = layers

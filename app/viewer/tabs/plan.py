@@ -174,7 +174,7 @@ class PlanTab:
             raise InputError(f"must be a whole number, not {s_hi:g}", "Samples axis")
         axes = PlanAxes(
             int(samples),
-            tuple(float(v) for v in self.sweep_axis.value),  # type: ignore[arg-type]
+            (float(self.sweep_axis.value[0]), float(self.sweep_axis.value[1])),
             (int(s_lo), round(s_hi)),
         )
         axes.check()
