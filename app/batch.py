@@ -9,6 +9,10 @@ the number of failures, capped at :data:`MAX_EXIT_STATUS`.
 ``--jobs N`` identifies on a pool of N processes: one identification is milliseconds
 of numpy plus the parse, so a fleet of thousands of robots fits one machine. Workers
 start from a clean server process (``forkserver``), not from a copy of this one.
+
+How one source is identified is the caller's (:mod:`app.cmd_identify` passes its own
+function, a module-level one so that workers can unpickle it): this module knows only
+the batch.
 """
 
 from __future__ import annotations
@@ -18,9 +22,9 @@ import copy
 import json
 import multiprocessing
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
-from typing import IO
+from typing import IO, Any
 
 from dhscope.identify.errors import InputError
 
@@ -31,18 +35,17 @@ and "killed by a signal" to shells."""
 CHUNK_SOURCES = 4
 """Sources handed to a worker at a time: fewer round trips, still balanced."""
 
+Document = Callable[[argparse.Namespace], dict[str, Any]]
+"""The JSON document of the identification the options ask for (one source)."""
 
-def batch_line(args: argparse.Namespace, source: str) -> tuple[bool, str]:
+
+def batch_line(args: argparse.Namespace, source: str, document: Document) -> tuple[bool, str]:
     """One source's JSON line (no newline), and whether it succeeded. Never raises:
     one bad recording must not stop a fleet."""
-    from dhscope.app.cmd_identify import dh_convention_of, identify_args
-    from dhscope.identify.report import to_document
-
     one = copy.copy(args)
     one.sources = [source]
     try:
-        ident = identify_args(one)
-        doc = {"source": source, **to_document(ident, dh_convention=dh_convention_of(one))}
+        doc = {"source": source, **document(one)}
         return True, json.dumps(doc, allow_nan=False)
     except InputError as exc:
         return False, json.dumps({"source": source, "error": str(exc)})
@@ -54,34 +57,39 @@ def batch_line(args: argparse.Namespace, source: str) -> tuple[bool, str]:
         return False, json.dumps({"source": source, "error": problem})
 
 
-def _batch_chunk(args: argparse.Namespace, sources: list[str]) -> list[tuple[bool, str]]:
-    return [batch_line(args, s) for s in sources]
+def _batch_chunk(
+    args: argparse.Namespace, sources: list[str], document: Document
+) -> list[tuple[bool, str]]:
+    return [batch_line(args, s, document) for s in sources]
 
 
-def batch_lines(args: argparse.Namespace) -> Iterator[tuple[bool, str]]:
+def batch_lines(args: argparse.Namespace, document: Document) -> Iterator[tuple[bool, str]]:
     """(ok, JSON line) per source, in order, on ``args.jobs`` processes."""
     sources = list(args.sources)
     jobs = min(int(args.jobs), len(sources))
     if jobs <= 1:
         for source in sources:
-            yield batch_line(args, source)
+            yield batch_line(args, source, document)
         return
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     chunks = [sources[i : i + CHUNK_SOURCES] for i in range(0, len(sources), CHUNK_SOURCES)]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-        for results in pool.map(_batch_chunk, [args] * len(chunks), chunks):
+        for results in pool.map(
+            _batch_chunk, [args] * len(chunks), chunks, [document] * len(chunks)
+        ):
             yield from results
 
 
-def run_batch(args: argparse.Namespace) -> int:
-    """Write the JSON lines (stdout or ``--output``); the exit status counts failures."""
+def run_batch(args: argparse.Namespace, document: Document) -> int:
+    """Write the JSON lines (stdout or ``--output``), one source's ``document`` each; the
+    exit status counts failures."""
     if args.format not in ("text", "json"):  # text: the default, not asked for
         raise InputError(f"--batch writes JSON lines, not {args.format}", "--format")
     out: IO[str] = args.output.open("w") if args.output else sys.stdout
     failures = 0
     try:
-        for ok, line in batch_lines(args):
+        for ok, line in batch_lines(args, document):
             failures += not ok
             out.write(line + "\n")
             out.flush()  # a long batch shows progress line by line

@@ -16,7 +16,7 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
@@ -433,12 +433,19 @@ def identify_args(args: argparse.Namespace) -> Identification:
     )
 
 
+def json_document(args: argparse.Namespace) -> dict[str, Any]:
+    """The JSON document of the identification the options ask for (``--batch``'s line)."""
+    from dhscope.identify.report import to_document
+
+    return to_document(identify_args(args), dh_convention=dh_convention_of(args))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; InputError propagates to the CLI's one-line handler."""
     if args.batch:
         from dhscope.app.batch import run_batch
 
-        return run_batch(args)
+        return run_batch(args, json_document)
     ident = identify_args(args)
     text = render(
         ident,

@@ -1,23 +1,7 @@
 """dhscope's identification library: standard DH parameters from joint recordings.
 
-Pure numpy/scipy; the viewer (``app``) builds on it, never the reverse.
-
-Modules, in the order the data flows:
-  recording / readers   files and uploads to points per joint (metres)
-  formats / segment     tracker exports (Motive, Vicon, QTM, TRC, C3D, binary); one take
-                        split into one sweep per joint
-  fits                  points to joint axes (circle or line fits, paper II)
-  lines                 Plücker lines, dual-number classification of axis pairs
-  conventions           every free choice, defined once (presets paper, recommended)
-  frames                axes to DH frames, with the alternatives not taken
-  dh                    frames to the DH table (eq. 28-31), home compensation
-  kinematics            forward kinematics of a DH table
-  pipeline              all of the above, end to end, plus warnings and nominal comparison
-  api                   identify_recording: one call from files (or a Recording) to that
-  robots / urdf / simulate / export   bundled robots, URDF chains, simulated recordings, formats
-  paths                 files named inside a folder must stay inside it (symlinks resolved)
-  modified / hayati / poe / forms     the same frames written as Craig's modified DH,
-                        Hayati's rows (near-parallel pairs) and the product of exponentials
+The viewer (``app``) builds on it, never the reverse. Its modules, in the order the data
+flows, are listed once: in the README's "Layout" section.
 
 Names are imported on first use (PEP 562): ``import dhscope.identify.errors`` (the CLI's
 start, ``dhscope --help``) must not pay for numpy and scipy.optimize (0.5 s).
@@ -44,7 +28,7 @@ _EXPORTS: dict[str, str] = {
     "AxisFit": "fits",
     "JointAxis": "fits",
     "fit_circle": "fits",
-    "fit_joint": "fits",
+    "fit_joint": "joint_fit",
     "fit_line": "fits",
     "KinematicForms": "forms",
     "kinematic_forms": "forms",
@@ -95,10 +79,11 @@ if TYPE_CHECKING:
     )
     from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import GeometryError, InputError, RecordingError, UrdfError
-    from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_line
+    from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_line
     from dhscope.identify.forms import KinematicForms, kinematic_forms
     from dhscope.identify.frames import FrameStep, build_frames
     from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
+    from dhscope.identify.joint_fit import fit_joint
     from dhscope.identify.kinematics import end_pose, frame_poses
     from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
     from dhscope.identify.modified import (

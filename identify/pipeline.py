@@ -19,13 +19,14 @@ from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import GeometryError, InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_joint, fit_messages
+from dhscope.identify.fits import AxisFit, JointAxis, fit_messages
 from dhscope.identify.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
     FrameStep,
     build_frames,
 )
+from dhscope.identify.joint_fit import fit_joint
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording

@@ -28,7 +28,8 @@ from dhscope.app.viewer.layers import (
 )
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.dh import DHTable
-from dhscope.identify.fits import AxisFit, fit_joint
+from dhscope.identify.fits import AxisFit
+from dhscope.identify.joint_fit import fit_joint
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA

@@ -17,7 +17,8 @@ import pytest
 from dhscope.app.cli import main
 from dhscope.identify.conventions import PAPER, RECOMMENDED
 from dhscope.identify.errors import GeometryError, RecordingError
-from dhscope.identify.fits import fit_joint, joint_coordinate, longest_sweep
+from dhscope.identify.fits import joint_coordinate, longest_sweep
+from dhscope.identify.joint_fit import fit_joint
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.pipeline import identify
 from dhscope.identify.readers import read_recording
