@@ -504,7 +504,7 @@ def identify(
 def refine_identification(
     ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
 ) -> Identification:
-    """The identification with its table and frames refined on every sample (issue 8).
+    """The identification with its table and frames refined on every sample.
 
     A refinement that is undefined (a tracked point on a revolute axis) leaves the
     geometric identification as it is, with a warning saying why.

@@ -1,4 +1,4 @@
-"""Planning a recording without data: predicted uncertainty of a protocol (issue 8).
+"""Planning a recording without data: predicted uncertainty of a protocol.
 
 How long must each joint sweep, how many samples, how good a tracker? The protocol is
 simulated without noise on the model (a bundled robot, a URDF, a robot YAML), the

@@ -1,4 +1,4 @@
-"""Maximum-likelihood refinement of the whole chain from every sample at once (issue 8).
+"""Maximum-likelihood refinement of the whole chain from every sample at once.
 
 The geometric identification fits each joint on its own; here one model explains
 every sample of every sweep: sample k of joint j's recording is

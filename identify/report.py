@@ -188,7 +188,7 @@ def tracked_point(ident: Identification) -> np.ndarray | None:
 def _refinement_document(
     doc: dict[str, Any], ref: Refinement, dh_convention: DHConvention = "standard"
 ) -> None:
-    """The issue-8 additions: dh[i].std, refinement, predicted_fk_error, correlation.
+    """The refinement's additions: dh[i].std, refinement, predicted_fk_error, correlation.
 
     ``dh[i].std`` is the standard table's (a modified table's rows are other numbers).
     """

@@ -1,4 +1,4 @@
-"""How well a refined chain is known: noise, parameter errors, predicted FK error (issue 8).
+"""How well a refined chain is known: noise, parameter errors, predicted FK error.
 
 From the refined problem's normal matrix ``H = J^T W J`` (held parameters left out,
 so the gauge the conventions chose stays fixed) and the noise estimate ``sigma``:

@@ -518,7 +518,7 @@ def test_batch_output_file_and_options_apply_to_every_source(fleet, tmp_path):
 
 
 PARALLEL_RUNS = 30
-"""identify runs in the abort test (issue 11: 1-3 % aborted when three ran at once)."""
+"""identify runs in the abort test (1-3 % aborted when three ran at once)."""
 
 PARALLEL_AT_ONCE = 3
 

@@ -1,4 +1,4 @@
-"""Exports of the Hayati model (issues 8 and 9) against a simulated robot.
+"""Exports of the Hayati model against a simulated robot.
 
 Truth: the simulated robot's forward kinematics of its tracked point (exact data), and
 the recorded samples themselves (noisy data: the residual is recomputed here from the

@@ -1,4 +1,4 @@
-"""The maximum-likelihood refinement (issue 8) against simulated robots with noise.
+"""The maximum-likelihood refinement against simulated robots with noise.
 
 Truth is the simulated robot: its forward kinematics of the tracked point, its noise
 level, and (for the coverage test) its exact-data identification in the same

@@ -365,7 +365,7 @@ BAD = {
         "inside the robot",
     ),
     "binary": (b"\xff\xfe\x00garbage", "UTF-8"),
-    # Issue 11: Python's int() raises ValueError beyond 4300 digits (was a traceback).
+    # Python's int() raises ValueError beyond 4300 digits (was a traceback).
     "huge int": (b"joint_types: R\ndh: [[0, 0, " + b"9" * 5000 + b", 0]]\n", "5000 digits"),
     "convention": (
         b"joint_types: R\ndh: [[0, 0, 0, 0]]\nconvention: craig\n",
@@ -399,7 +399,7 @@ def test_malformed_robot_files_are_one_line_errors(case: str, tmp_path: Path) ->
 
 
 def test_dh_convention_is_carried() -> None:
-    """Issue 9: ``convention: modified`` is read and kept; standard is the default."""
+    """``convention: modified`` is read and kept; standard is the default."""
     text = b"joint_types: RR\ndh: [[0.1, 90, 0, 0], [0.2, 0, 0, 0]]\nunits: {angle: deg}\n"
     assert parse_robot(text, "std.yaml").dh_convention == "standard"
     modified = parse_robot(text + b"convention: modified\n", "mod.yaml")

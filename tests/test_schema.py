@@ -26,13 +26,13 @@ POINTS = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n"
     [("1e-3", 1e-3), ("2E+1", 20.0), ("-1.5e2", -150.0), ("1.e5", 1e5), ("+3e0", 3.0)],
 )
 def test_exponents_without_a_dot_are_numbers(text: str, value: float) -> None:
-    # Issue 11: YAML 1.1 reads 1e-3 (no dot) as text; people and YAML 1.2 mean a number.
+    # YAML 1.1 reads 1e-3 (no dot) as text; people and YAML 1.2 mean a number.
     doc, _ = load_yaml_nodes(f"x: {text}\ny: '{text}'\n", "e.yaml")
     assert doc == {"x": value, "y": text}  # quoted, it stays text
 
 
 def test_huge_integers_are_one_line_errors_with_the_line() -> None:
-    # Issue 11: Python's int() raises ValueError past 4300 digits (a traceback before).
+    # Python's int() raises ValueError past 4300 digits (a traceback before).
     with pytest.raises(InputError, match=r"e\.yaml: line 3: .*5000 digits") as caught:
         load_yaml_nodes("a: 1\nb: 2\nc: " + "9" * 5000 + "\n", "e.yaml")
     assert "\n" not in str(caught.value)
@@ -42,7 +42,7 @@ def test_huge_integers_are_one_line_errors_with_the_line() -> None:
 
 
 def test_recording_yaml_huge_integer_is_refused(tmp_path: Path) -> None:
-    # Issue 11: the same 5000-digit integer in recording.yaml (a ValueError traceback).
+    # The same 5000-digit integer in recording.yaml (a ValueError traceback).
     (tmp_path / "j1.csv").write_text(POINTS.replace(" ", ","))
     (tmp_path / "recording.yaml").write_text(
         "joints:\n  - {type: R, file: j1.csv, home: " + "9" * 5000 + "}\n"

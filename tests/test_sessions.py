@@ -316,7 +316,7 @@ def test_saved_file_is_readable_by_others(tmp_path: Path) -> None:
         "lpt1",
         "",
         "   ",
-        " spaced ",  # refused, not trimmed: names are never changed (issue 11)
+        " spaced ",  # refused, not trimmed: names are never changed
         "trailing ",
         "a" * 101,
         "x:y",
@@ -534,7 +534,7 @@ def test_hostile_files_are_refused_in_one_line(case: str, tmp_path: Path) -> Non
 
 
 def test_exponents_without_a_dot_are_numbers() -> None:
-    # Issue 11: YAML 1.1 reads 1e-3 as text ("expected a number, got '1e-3'").
+    # YAML 1.1 reads 1e-3 as text ("expected a number, got '1e-3'").
     data = _with("simulation", {"noise_mm": "NOISE"}).replace(b"NOISE", b"1e-3")
     session = load_session(data, name="e.yaml")
     assert session.simulation.noise == 1e-6
@@ -550,7 +550,7 @@ def test_exponents_without_a_dot_are_numbers() -> None:
     ],
 )
 def test_server_side_limits_are_the_browsers(block: dict, words: str) -> None:
-    # Issue 11: a session asked for 1,000,000 samples a joint (26 s, 2.6 GB).
+    # A session asked for 1,000,000 samples a joint (26 s, 2.6 GB).
     with pytest.raises(InputError, match=words) as excinfo:
         load_session(_with("simulation", block), name="big.yaml")
     one_line_error(excinfo, "big.yaml")
@@ -561,7 +561,7 @@ def test_server_side_limits_are_the_browsers(block: dict, words: str) -> None:
 
 
 def test_symlinks_out_of_the_folder_are_not_followed(tmp_path: Path) -> None:
-    # Issue 11: a symlinked *.yaml in sessions/ was read and its first characters echoed.
+    # A symlinked *.yaml in sessions/ was read and its first characters echoed.
     secret = tmp_path / "secret.txt"
     secret.write_text("SECRET-TOKEN-123: hunter2\n", encoding="utf-8")
     folder = tmp_path / "sessions"

@@ -1,4 +1,4 @@
-"""Convention changes racing the tab's recompute and redraw (issue 11).
+"""Convention changes racing the tab's recompute and redraw.
 
 Browser edits reach viser's callbacks on a 32-thread pool, concurrently with the
 update that recomputes and redraws: before the fix, 6 of 8 bursts of 30 changes in
@@ -76,7 +76,7 @@ recomputes and redraws whatever the machine's load."""
 BURSTS = 4
 CHANGES = 20
 CHANGE_GAP_SECONDS = 0.02
-"""Burst test: 20 changes 20 ms apart, alternating two dropdowns (issue 11 sent 30 in 0.6 s)."""
+"""Burst test: 20 changes 20 ms apart, alternating two dropdowns (30 in 0.6 s were reported)."""
 BURST_FIELDS = ("parallel_origin", "sign_rule")
 MIN_RACED = CHANGES // 4
 """Burst test: at least this many changes arrive while a compute runs (most do: the

@@ -1,5 +1,5 @@
 """The Diagnostics tab: one card per near-parallel pair, one length format, and the
-"treat as parallel" button (issue 7). Truth: the demo UR3's pair 2-3 is about 0.004
+"treat as parallel" button. Truth: the demo UR3's pair 2-3 is about 0.004
 deg from parallel; under a tolerance below that it is skew and its strict normal sits
 hundreds of metres away; just above it, parallel again with the table's d2 back."""
 

@@ -1,4 +1,4 @@
-"""The Plan tab (issue 8): predicted FK error against sweep length and samples.
+"""The Plan tab: predicted FK error against sweep length and samples.
 
 Checked against independent truth: the curves equal ``plan()`` / ``predict()`` run
 directly at the tracker's noise (so the unit-noise shortcut is checked too), fall as

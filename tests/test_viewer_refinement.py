@@ -1,4 +1,4 @@
-"""The refinement in the viewer (issue 8): ± in the DH table, the summary in the Tables tab.
+"""The refinement in the viewer: ± in the DH table, the summary in the Tables tab.
 
 Through Python handles on a headless tab of the demo (UR3 simulated, 6 joints x 200
 samples, refinement on by default), as tests/test_viewer_wiring.py does.

@@ -1,4 +1,4 @@
-"""Uploads that cannot go wrong (issue 7): the joint count comes from the files, a
+"""Uploads that cannot go wrong: the joint count comes from the files, a
 robot's protocol goes with them only when its joint count fits and the user picks it,
 "(none)" is a valid empty state, missing initial positions are warned, and zips are
 checked before any member is read.

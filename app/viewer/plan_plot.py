@@ -1,4 +1,4 @@
-"""The Plan panel's numbers (issue 8): predicted FK error against sweep length and samples.
+"""The Plan panel's numbers: predicted FK error against sweep length and samples.
 
 For the robot a tab has loaded, :func:`plan_curves` predicts the tracked point's
 forward-kinematics error (RMS and 95th percentile) with :mod:`identify.plan`: once

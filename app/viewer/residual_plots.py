@@ -1,4 +1,4 @@
-"""The refinement's residual plots (issue 8): one uPlot chart per joint, residual
+"""The refinement's residual plots: one uPlot chart per joint, residual
 against sample, so that outliers (spikes) and drift (a slow trend) can be seen.
 
 Each sample of a revolute joint leaves two residuals at the refined chain

@@ -1,4 +1,4 @@
-"""Uncertainty cones on the refined joint axes (issue 8): a small scene layer.
+"""Uncertainty cones on the refined joint axes: a small scene layer.
 
 Each joint axis gets a translucent cone about it, its apex at the joint's centre (the
 fitted circle's centre, or the line's point, moved onto the refined axis), whose

@@ -4,7 +4,7 @@ Prints three tables (asserts nothing):
 
 1. Start-up: ``dhscope --help``, ``dhscope identify --help`` and an argument error,
    against a bare ``python -c pass`` (median wall-clock time of 7 runs each).
-2. Throughput against the floor (issue 12): ``dhscope identify`` on 7 joints x 200k
+2. Throughput against the floor: ``dhscope identify`` on 7 joints x 200k
    samples (t,x,y,z text, ~50 MB), as a whole process, against a bare process reading
    the same files with pyarrow's CSV reader (``import pyarrow.csv; read_csv(...)`` each
    file, default settings). Median of 5 interleaved runs; goal: ratio <= 1.25.

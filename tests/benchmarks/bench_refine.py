@@ -1,4 +1,4 @@
-"""Benchmark: the maximum-likelihood refinement, 7 joints x 1k .. 1M samples (issue 8).
+"""Benchmark: the maximum-likelihood refinement, 7 joints x 1k .. 1M samples.
 
 Goals: 7 x 200k refined in under 2 s and 7 x 1M in under 8 s on this 2-core machine.
 The refinement (DH fit, Hayati fit where pairs are taken as parallel, uncertainty) is

@@ -16,7 +16,7 @@ the callback and the controller's update synchronously. For each change it print
 * **complete**: until the parallel-axis diagnosis, computed just after the redraw,
   is flushed too.
 
-First, the **Plan tab** (issue 8): seconds to compute both curves for a few robots,
+First, the **Plan tab**: seconds to compute both curves for a few robots,
 the time Predict takes to return (the curves compute on the tab's plan worker), and
 the redraw times of convention changes made while the worker computes.
 

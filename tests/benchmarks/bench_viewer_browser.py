@@ -11,7 +11,7 @@ It serves the demo (UR3, simulated) on a free port, opens it in headless Chromiu
 listener in the page notes ``performance.now()`` at the pointer-down on the option;
 a MutationObserver notes when the DH table's text next changes. Both clocks are the
 page's own: the figure is what a user sees, websocket, server and rendering included.
-The target (issue 7): under 200 ms. Nothing is asserted; the figures are printed.
+The target: under 200 ms. Nothing is asserted; the figures are printed.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
 VERBOSE = False
 TARGET_MS = 200.0
-"""Issue 7's target from the click to the table changing."""
+"""The target from the click to the table changing."""
 
 OPTIONS = ("paper", "previous-origin")
 """Alternated: each changes d2 by 112 mm, so every change moves the table."""

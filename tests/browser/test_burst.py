@@ -1,4 +1,4 @@
-"""Bursts of convention changes clicked in a real browser (issue 11).
+"""Bursts of convention changes clicked in a real browser.
 
 The race was seen in Chromium: 6 of 8 bursts of 30 changes in 0.6 s ended on
 conventions other than the last chosen, once with a dropdown that disagreed with the

@@ -1,4 +1,4 @@
-"""The Plan tab (issue 8): how long to sweep, how good a tracker, before it is booked.
+"""The Plan tab: how long to sweep, how good a tracker, before it is booked.
 
 For the robot loaded, two uPlot charts of the tracked point's predicted FK error (RMS
 and 95th percentile, mm): against the sweep length, as a percentage of the current
