@@ -41,7 +41,7 @@ import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -582,9 +582,6 @@ def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.nd
 
 
 # --- gauge ----------------------------------------------------------------------------------
-
-
-RelationKind = Literal["intersecting", "identical", "parallel", "skew"]
 
 
 def gauge_layout(

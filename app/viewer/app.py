@@ -51,9 +51,6 @@ BRAND_COLOR = (31, 119, 180)
 CONTROL_WIDTH: Literal["small", "medium", "large"] = "large"
 """Panel width: the DH tables have six columns of numbers."""
 
-INITIAL_CAMERA_DISTANCE = 0.9
-"""Camera distance from the robot, in multiples of the recording's extent."""
-
 GRID_EXTENTS = 3.0
 """Floor grid side, in multiples of the recording's extent."""
 

@@ -67,11 +67,6 @@ class Computed:
     """The Diagnostics tab's cards (with the diagnoses)."""
 
     @property
-    def dh_std(self) -> list[dict[str, float]] | None:
-        """Per DH row its standard deviations (m, rad) when refined, for the ± cells."""
-        return refined_std(self.ident)
-
-    @property
     def has_nominal(self) -> bool:
         """A nominal table (robot or URDF) decides the free choices of "nominal" rules."""
         return self.loaded.nominal is not None or self.loaded.chain is not None

@@ -177,8 +177,6 @@ class Controller:
         self._fit_pending: tuple[Identification, Identification, LoadedSource] | None = None
         self.on_new_source: Callable[[], None] | None = None
         """Called after the first drawing of another source (the tab re-aims its camera)."""
-        self.last_update_seconds = 0.0
-        """Duration of the last update, everything included (s)."""
         self.last_redraw_seconds = 0.0
         """From taking the requests to the redraw flushed to the browser (s): the
         latency a user sees (the diagnosis follows it)."""
@@ -268,7 +266,6 @@ class Controller:
             self._process(start)
         except Exception as exc:
             self.report_error("Internal error", exc)
-        self.last_update_seconds = time.perf_counter() - start
         self.updates += 1
 
     def _process(self, start: float) -> None:

@@ -246,22 +246,6 @@ class LabelBoard:
         self._specs = list(specs)
         self.layout(view or self.view)
 
-    def update_text(self, key: str, text: str, point: np.ndarray | None = None) -> None:
-        """Change one label's text (and point) and lay out again."""
-        self._specs = [
-            LabelSpec(
-                s.key,
-                text,
-                s.point if point is None else np.asarray(point, float),
-                s.priority,
-                s.reserve,
-            )
-            if s.key == key
-            else s
-            for s in self._specs
-        ]
-        self.layout(self.view)
-
     def layout(self, view: CameraView | None) -> None:
         """Place the labels for ``view`` (None: each at its point, unmerged)."""
         self.view = view

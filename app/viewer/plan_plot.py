@@ -437,8 +437,6 @@ class PlanWorker:
         self._wanted: tuple[Hashable, PlanTarget, PlanAxes, float] | None = None
         self._thread: threading.Thread | None = None
         self._closed = False
-        self.running: Hashable | None = None
-        """The key being computed now (None: idle)."""
         self.computed = 0
         """Computations run (tests check that the cache and coalescing work)."""
 
@@ -485,12 +483,10 @@ class PlanWorker:
                 wanted, self._wanted = self._wanted, None
                 if wanted is None or self._closed:
                     self._thread = None
-                    self.running = None
                     return
                 key, target, axes, noise = wanted
                 if key in self._cache:
                     continue
-                self.running = key
             result = self._safe_compute(target, axes, noise)
             with self._lock:
                 self._cache.pop(key, None)
