@@ -105,6 +105,18 @@ def test_the_walk_finds_a_cycle_when_there_is_one() -> None:
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
+def test_the_library_imports_neither_the_app_nor_viser() -> None:
+    graph, files = import_graph(), _module_files()
+    library = [m for m in graph if m.startswith("dhscope.identify")]
+    assert len(library) > 30
+    for module in library:
+        assert not {t for t in graph[module] if t.startswith("dhscope.app")}, module
+        tree = ast.parse(files[module].read_text())
+        for node in ast.walk(tree):
+            names = list(_imported(node, module))
+            assert not [n for n in names if n.split(".")[0] == "viser"], module
+
+
 def test_no_import_cycle_in_the_package() -> None:
     cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle or ())
