@@ -9,6 +9,7 @@ own source, read with :mod:`ast` (every ``import`` and ``from ... import`` of
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -18,6 +19,7 @@ PACKAGE_FOLDERS = ("identify", "app", "assets", "sessions")
 """The checkout's folders that are ``dhscope.<folder>``."""
 
 
+@functools.cache
 def _module_files() -> dict[str, Path]:
     """Module name -> file, for every module of the package (folders with __init__.py)."""
     files = [REPO / "__init__.py", REPO / "__main__.py"]
@@ -46,6 +48,7 @@ def _imported(node: ast.AST, package: str) -> Iterator[str]:
         yield base
 
 
+@functools.cache  # one walk for the tests here (read only)
 def import_graph() -> dict[str, set[str]]:
     """Module -> the dhscope modules it imports anywhere in its source.
 
