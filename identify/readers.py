@@ -36,6 +36,7 @@ import os
 import re
 import stat
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from functools import partial
 from pathlib import Path, PurePosixPath
 
@@ -53,7 +54,13 @@ from dhscope.identify.formats import (
 )
 from dhscope.identify.parallel_read import read_side_by_side
 from dhscope.identify.paths import confined
-from dhscope.identify.recording import JointRecording, LengthUnit, Recording, UnitsOption
+from dhscope.identify.recording import (
+    MAX_ABS_COORDINATE,
+    JointRecording,
+    LengthUnit,
+    Recording,
+    UnitsOption,
+)
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
 
 MAX_FILE_BYTES: int = 256 * 2**20
@@ -83,11 +90,6 @@ MIN_DISTINCT_POINTS: int = 3
 
 MIN_FLAT_VALUES: int = 3 * MIN_DISTINCT_POINTS
 """A one-line flat list of x,y,z triples must hold at least this many values (3 points)."""
-
-MAX_ABS_COORDINATE = 1e5
-"""Largest accepted |coordinate| in the file's own unit: 100 m in mm, 100 km in m,
-far beyond any arm; larger values are garbage, and squaring them in the fits
-would overflow (1e300) or swamp a sub-millimetre axis (1e8)."""
 
 COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
 """Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
@@ -877,6 +879,13 @@ def recording_from_uploads(
     if yamls:
         source = yamls[0]
         spec = _parse_yaml(contents[source], source)
+        if spec.take is not None:
+            raise RecordingError(
+                "a continuous take with its recording.yaml is read from its folder; "
+                "upload the take alone",
+                source,
+                spec.take.line,
+            )
         arrays, paths = [], []
         lowered = {n.lower(): n for n in names}
         for entry in spec.files:
@@ -967,6 +976,27 @@ def _recording_from_yaml_file(path: Path, units: UnitsOption, max_bytes: int) ->
     except OSError as exc:
         raise RecordingError(f"cannot resolve its folder: {exc.strerror or exc}", source) from None
     arrays, paths = [], []
+    if spec.take is not None:  # one continuous take: read as any take, told by the yaml
+        target = folder / spec.take.file.replace("\\", "/")
+        if not target.resolve().is_relative_to(root) or not target.is_file():
+            raise RecordingError(
+                f"take: file {spec.take.file} is not a file in the yaml's folder",
+                source,
+                spec.take.line,
+            )
+        take = read_recording(
+            [target], units=units if units != "auto" else spec.units or "auto", max_bytes=max_bytes
+        )
+        return replace(
+            take,
+            meta=tuple(spec.meta),
+            tracked_point=spec.tracked_point,
+            tracked_offsets=dict(spec.tracked_offsets),
+            end_link=spec.end_link,
+            robot=spec.robot,
+            take_order=spec.take_order,
+            notes=(*spec.notes, *take.notes),
+        )
     for entry in spec.files:
         target = folder / entry.file.replace("\\", "/")
         try:
@@ -1018,6 +1048,7 @@ def _check_size(n_bytes: int, limit: int, source: str) -> None:
 
 
 __all__ = [
+    "MAX_ABS_COORDINATE",
     "MAX_FILE_BYTES",
     "MAX_JOINTS",
     "MIN_DISTINCT_POINTS",

@@ -30,6 +30,12 @@ def as_joint_type(letter: str) -> JointType:
 
 LengthUnit = Literal["m", "mm"]
 
+MAX_ABS_COORDINATE = 1e5
+"""Largest accepted |coordinate| in the file's own unit: 100 m in mm, 100 km in m,
+far beyond any arm; larger values are garbage, and squaring them in the fits
+would overflow (1e300) or swamp a sub-millimetre axis (1e8). Every reader (point
+files and tracker formats) refuses beyond it."""
+
 UnitsOption = Literal["auto", "m", "mm"]
 """``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
 
@@ -92,6 +98,9 @@ class Recording:
     tracked_offsets: dict[int, np.ndarray] = field(default_factory=dict)
     """Joint (1-based) -> offset (m, base frame) of the tracked point from that
     joint's axis, to subtract before fitting (``recording.yaml``'s ``tracked_offsets``)."""
+    take_order: tuple[int, ...] | None = None
+    """A continuous take's joint of each sweep, in time order (``recording.yaml``'s
+    ``take_order``); None: not said."""
     notes: tuple[str, ...] = field(default_factory=tuple)
     """Things the reader noticed (repeated leading samples, kept; files ignored...)."""
 

@@ -17,9 +17,9 @@ from dhscope.identify.conventions import TABLE_FORMS, TableForm
 from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.forms import kinematic_forms, modified_comparison
 from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
-from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
 from dhscope.identify.refinement import Refinement, home_point
 
@@ -112,6 +112,8 @@ def to_document(
     if isinstance(written, ModifiedTable):
         doc["flange"] = _row(written.flange)
     doc["hayati"] = hayati_document(forms.hayati)
+    if forms.hayati_notes:
+        doc["hayati"]["notes"] = list(forms.hayati_notes)
     doc["poe"] = poe_document(forms.poe)
     for j, axis in enumerate(ident.axes):
         entry: dict[str, Any] = {
@@ -153,6 +155,8 @@ def to_document(
     point = tracked_point(ident)
     if point is not None:
         doc["tracked_point"] = [float(v) for v in point]
+    if ident.tracked_point_choice is not None:
+        doc["tracked_point_choice"] = ident.tracked_point_choice.document()
     if ident.refinement is not None:
         _refinement_document(doc, ident.refinement, dh_convention)
     if ident.comparison is not None:
@@ -182,7 +186,9 @@ def tracked_point(ident: Identification) -> np.ndarray | None:
     if not ident.fits:
         return None
     frame_n = frame_poses(ident.table, ident.home)[-1]
-    return (np.linalg.inv(frame_n) @ np.append(home_point(ident.fits), 1.0))[:3]
+    choice = ident.tracked_point_choice
+    world = choice.point if choice is not None else home_point(ident.fits)
+    return (np.linalg.inv(frame_n) @ np.append(world, 1.0))[:3]
 
 
 def _refinement_document(
@@ -347,7 +353,8 @@ def _refinement_text(ref: Refinement) -> list[str]:
 
 
 def _hayati_lines(ident: Identification) -> list[str]:
-    chain = kinematic_forms(ident).hayati
+    forms = kinematic_forms(ident)
+    chain = forms.hayati
     pairs = ", ".join(f"{i}-{i + 1}" for i in chain.hayati_rows) or "none"
     lines = [
         "Hayati rows for near-parallel pairs (" + pairs + "): "
@@ -359,6 +366,7 @@ def _hayati_lines(ident: Identification) -> list[str]:
             if ident.refinement is not None and ident.refinement.hayati is not None
             else ""
         ),
+        *forms.hayati_notes,
         "",
         "  i  kind    theta (deg)       a (mm)  alpha (deg)   beta (deg)       d (mm)",
     ]

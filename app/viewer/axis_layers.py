@@ -19,7 +19,7 @@ from dhscope.app.viewer.scene_style import (
     joint_color,
     rgb_array,
 )
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 
 def axis_segments(ident: Identification, scale: SceneScale) -> np.ndarray:

@@ -14,7 +14,7 @@ from dhscope.app.viewer.scene_style import (
     rgb_array,
 )
 from dhscope.identify.fits import AxisFit
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 
 class PointsLayer(Layer):

@@ -22,7 +22,7 @@ from dhscope.app.viewer.scene_style import (
     FRAME_ORIGIN_COLOR,
     RGB,
 )
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 Node = TypeVar("Node", bound=viser.SceneNodeHandle)
 """One kind of viser scene node (a point cloud, a frame...)."""

@@ -68,7 +68,7 @@ from dhscope.app.viewer.scene_style import (
     joint_color,
 )
 from dhscope.app.viewer.uncertainty_layer import UncertaintyConesLayer
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 
 
 class SceneLayers:

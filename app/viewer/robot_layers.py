@@ -17,8 +17,8 @@ from dhscope.app.viewer.scene_style import (
     rgb_array,
 )
 from dhscope.identify.dh import DHTable
+from dhscope.identify.identification import Identification
 from dhscope.identify.kinematics import frame_poses
-from dhscope.identify.pipeline import Identification
 
 
 def chain_points(table: DHTable, poses: np.ndarray) -> np.ndarray:

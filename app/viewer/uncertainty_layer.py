@@ -28,7 +28,7 @@ import viser
 
 from dhscope.app.viewer.layer_base import Layer
 from dhscope.app.viewer.scene_style import joint_color
-from dhscope.identify.pipeline import Identification
+from dhscope.identify.identification import Identification
 from dhscope.identify.uncertainty import axis_direction_std
 
 TARGET_HALF_ANGLE = math.radians(6.0)

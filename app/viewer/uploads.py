@@ -30,6 +30,7 @@ from dhscope.app.viewer.viser_private import (
     FileTransferPart,
     FileTransferStartUpload,
     incoming_handlers,
+    release_upload,
     upload_handlers,
     upload_states,
 )
@@ -96,6 +97,20 @@ class UploadGuard:
         except Exception:  # the tab may be gone
             log.debug("upload refusal not sent", exc_info=True)
 
+    def _release(self, component: str | None, transfer: str, size: int) -> None:
+        """Let the browser's upload button go: it stays disabled until the server
+        acknowledges every byte, and a refused transfer is never acknowledged.
+
+        The acknowledgement of the whole size re-enables it at once; viser's own
+        "File uploaded successfully" notification, which that acknowledgement would
+        complete, is removed first (an update of a removed notification is a no-op
+        in the client), so the refusal is the only word about the file.
+        """
+        try:
+            release_upload(self._gui, component, transfer, size)
+        except Exception:  # the tab may be gone
+            log.debug("upload release not sent", exc_info=True)
+
     def _start(self, client_id: Any, message: FileTransferStartUpload) -> None:
         size, parts = int(message.size_bytes), int(message.part_count)
         states = upload_states(self._gui)
@@ -104,6 +119,7 @@ class UploadGuard:
                 message.filename,
                 f"{_mb(size)} is over the upload limit of {_mb(self._max)}",
             )
+            self._release(message.source_component_uuid, message.transfer_uuid, size)
             return
         while len(states) >= MAX_UPLOADS_IN_FLIGHT:
             # A transfer the browser abandoned would block the tab: the oldest goes.
@@ -123,6 +139,11 @@ class UploadGuard:
                     state["filename"],
                     f"{_mb(total)} sent, over the upload limit of {_mb(self._max)} "
                     f"or the {_mb(int(state['total_bytes']))} announced: dropped",
+                )
+                self._release(
+                    message.source_component_uuid,
+                    message.transfer_uuid,
+                    int(state["total_bytes"]),
                 )
                 return
         self._part_orig(client_id, message)

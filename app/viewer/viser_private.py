@@ -9,8 +9,10 @@ way to do these:
 * a tab's incoming message handlers (``client._websock_connection._incoming_handlers``),
   where the upload cap and the upload notices take their places, and sending a tab a
   raw message (hiding viser's own upload notification);
-* the uploads under way (``client.gui._current_file_upload_states``) and viser's own
-  handlers of upload messages (``GuiApi._handle_file_transfer_start`` / ``_part``);
+* the uploads under way (``client.gui._current_file_upload_states``), viser's own
+  handlers of upload messages (``GuiApi._handle_file_transfer_start`` / ``_part``), and
+  acknowledging a refused upload so that its button is enabled again
+  (``GuiApi._websock_interface``);
 * the message types those handlers receive (``viser._messages``).
 
 If an upgrade moves one of these, fix it here; the callers say what they fall back to
@@ -25,6 +27,7 @@ from typing import Any
 import viser
 from viser._messages import (
     FileTransferPart,
+    FileTransferPartAck,
     FileTransferStartUpload,
     GuiSliderMark,
     RemoveNotificationMessage,
@@ -79,6 +82,22 @@ def upload_states(gui: Any) -> dict[str, dict[str, Any]]:
     return states
 
 
+def release_upload(gui: Any, component: str | None, transfer: str, size: int) -> None:
+    """Let a tab's upload button go after a refused transfer: viser's own upload
+    notification removed first, then the whole ``size`` acknowledged (the button stays
+    disabled until every byte is)."""
+    socket = gui._websock_interface
+    socket.queue_message(RemoveNotificationMessage(f"upload-{transfer}"))
+    socket.queue_message(
+        FileTransferPartAck(
+            source_component_uuid=component,
+            transfer_uuid=transfer,
+            transferred_bytes=max(size, 0),
+            total_bytes=max(size, 0),
+        )
+    )
+
+
 def upload_handlers(gui: Any) -> tuple[MessageHandler, MessageHandler]:
     """viser's handlers of a tab's upload start and upload part messages.
 
@@ -98,6 +117,7 @@ __all__ = [
     "incoming_handlers",
     "is_button",
     "is_removed",
+    "release_upload",
     "set_slider_marks",
     "upload_handlers",
     "upload_states",
