@@ -16,7 +16,7 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
@@ -197,7 +197,8 @@ def parse_sections(text: str) -> tuple[TableForm, ...]:
         raise argparse.ArgumentTypeError(
             f"unknown section {bad[0]!r} (choose from {', '.join(TABLE_FORMS)})"
         )
-    return tuple(names)  # type: ignore[return-value]
+    by_name: dict[str, TableForm] = {form: form for form in TABLE_FORMS}  # typed names
+    return tuple(by_name[t] for t in names)
 
 
 def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
@@ -428,12 +429,19 @@ def identify_args(args: argparse.Namespace) -> Identification:
     return identify_settled(settled, conv)
 
 
+def json_document(args: argparse.Namespace) -> dict[str, Any]:
+    """The JSON document of the identification the options ask for (``--batch``'s line)."""
+    from dhscope.identify.report import to_document
+
+    return to_document(identify_args(args), dh_convention=dh_convention_of(args))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; InputError propagates to the CLI's one-line handler."""
     if args.batch:
         from dhscope.app.batch import run_batch
 
-        return run_batch(args)
+        return run_batch(args, json_document)
     ident = identify_args(args)
     text = render(
         ident,

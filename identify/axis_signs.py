@@ -33,6 +33,7 @@ from dhscope.identify.fits import (
     joint_coordinate,
     longest_sweep,
 )
+from dhscope.identify.recording import as_joint_type
 
 LINE_DISTANCE_SCALE = 0.1
 """Metres of distance between a nominal axis and a measured one that weigh like one
@@ -111,7 +112,7 @@ def sign_is_unsettled(fit: AxisFit) -> bool:
 def reference_axes_of_poses(poses: np.ndarray, joint_types: str) -> tuple[JointAxis, ...]:
     """Joint axes 1..n of a DH chain from its frame poses 0..n (axis i is z of frame i-1)."""
     return tuple(
-        JointAxis(t, poses[i, :3, 3].copy(), poses[i, :3, 2].copy())  # type: ignore[arg-type]
+        JointAxis(as_joint_type(t), poses[i, :3, 3].copy(), poses[i, :3, 2].copy())
         for i, t in enumerate(joint_types)
     )
 

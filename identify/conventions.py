@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 Preset = Literal["paper", "recommended"]
 """``paper``: the rules of the paper's public code, to reproduce its Table II.
@@ -33,6 +33,9 @@ ParallelOrigin = Literal["paper", "previous-origin", "nominal"]
 ``paper``: through the previous joint's circle centre.
 ``previous-origin``: through the previous frame's origin, so that d = 0.
 ``nominal``: where the nominal table's d puts it."""
+
+PARALLEL_ORIGINS: tuple[ParallelOrigin, ...] = get_args(ParallelOrigin)
+"""Every parallel-origin rule, in :data:`ParallelOrigin`'s order."""
 
 CircleFit = Literal["algebraic", "geometric"]
 """``algebraic``: the paper's linear least squares (eq. 17). ``geometric``:
@@ -221,7 +224,8 @@ def resolve_conventions(
             isinstance(value, float | int) and math.isfinite(value) and value > 0
         ):
             raise ValueError(f"{key} must be a positive finite number, not {value!r}")
-    changed = {k: v for k, v in given.items() if getattr(conv, k) != v}
+    # Any: each value was checked above against its field's Literal or kind.
+    changed: dict[str, Any] = {k: v for k, v in given.items() if getattr(conv, k) != v}
     if changed:
         conv = replace(conv, preset="custom", **changed)
     return conv

@@ -25,7 +25,7 @@ from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.conventions import choices
+from dhscope.identify.conventions import PARALLEL_ORIGINS
 from dhscope.identify.dh import DHTable, table_from_frames
 from dhscope.identify.frames import FrameStep, build_frames
 from dhscope.identify.lines import LineKind, PluckerLine, closest_points
@@ -221,7 +221,7 @@ def tables_by_rule(ident: Identification) -> dict[str, DHTable]:
     other behaviour (e.g. the paper's non-orthonormal frames) is kept.
     """
     nominal = ident.comparison.nominal if ident.comparison is not None else None
-    rules = [r for r in choices("parallel_origin") if r != "nominal" or nominal is not None]
+    rules = [r for r in PARALLEL_ORIGINS if r != "nominal" or nominal is not None]
     joint_types = "".join(ax.joint_type for ax in ident.axes)
     out: dict[str, DHTable] = {}
     for rule in rules:

@@ -16,7 +16,7 @@ linear in the number of samples and cheap at a million points.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -138,7 +138,7 @@ class AxisFit:
     rule), ``joint-log`` (joint values), ``orientation`` (the axis, from rotations)."""
 
 
-def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
+def _chunks(points: np.ndarray, origin: np.ndarray) -> Iterator[np.ndarray]:
     """The points minus ``origin``, chunk by chunk, as contiguous (3, m) blocks.
 
     Two reasons: numpy is slow on (N, 3) rows (an inner loop of length 3) and fast
@@ -205,7 +205,7 @@ def _circle_algebraic(u: list[np.ndarray], v: list[np.ndarray]) -> tuple[np.ndar
         count += len(uc)
     normal = np.array([[suu, suv], [suv, svv]])
     centre = np.linalg.solve(normal, np.array([swu, swv])) / 2.0
-    radius = float(np.sqrt(max((suu + svv) / count + centre @ centre, 0.0)))
+    radius = float(np.sqrt(max((suu + svv) / count + float(centre @ centre), 0.0)))
     return centre, radius
 
 
@@ -322,7 +322,20 @@ def _circle_model(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | 
     return centre, normal, radius
 
 
-def _circle_distances(points: np.ndarray, model: tuple[np.ndarray, np.ndarray, float]):
+LocusModel = tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, float]
+"""A joint's locus: a line (point, direction) or a circle (centre, normal, radius)."""
+
+
+def _locus_distances(points: np.ndarray, model: LocusModel) -> np.ndarray:
+    """Each point's distance to the line or the circle ``model``."""
+    if len(model) == 2:
+        return _line_distances(points, model)
+    return _circle_distances(points, model)
+
+
+def _circle_distances(
+    points: np.ndarray, model: tuple[np.ndarray, np.ndarray, float]
+) -> np.ndarray:
     centre, normal, radius = model
     d = points - centre
     h = d @ normal
@@ -365,7 +378,6 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
         return None
     sub = points[:: max(1, n // ROBUST_SAMPLES)]
     fit_model = _line_model if joint_type == "P" else _circle_model
-    distances = _line_distances if joint_type == "P" else _circle_distances
     keep = np.ones(len(sub), dtype=bool)
     model = None
     threshold = OUTLIER_FLOOR
@@ -375,7 +387,7 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
         model = fit_model(sub[keep])
         if model is None:
             return None
-        dist = distances(sub, model)  # type: ignore[arg-type]
+        dist = _locus_distances(sub, model)
         scale = float(np.median(dist[keep])) / RAYLEIGH_MEDIAN
         threshold = max(OUTLIER_SIGMAS * scale, OUTLIER_FLOOR)
         new = dist <= threshold
@@ -412,7 +424,11 @@ def _paper_disagrees(sweep: Sweep, unit: str, scale: Callable[[float], float]) -
     )
 
 
-def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> np.ndarray:
+def _all_distances(
+    points: np.ndarray,
+    joint_type: JointType,
+    model: LocusModel,
+) -> np.ndarray:
     """Every sample's distance to the model, chunk by chunk on contiguous (3, m) rows
     (a million samples: ~5x faster than on (N, 3) rows)."""
     out = np.empty(len(points))
@@ -425,7 +441,8 @@ def _all_distances(points: np.ndarray, joint_type: JointType, model: tuple) -> n
         if joint_type == "P":
             d = np.sqrt(np.maximum(r2 - h * h, 0.0))
         else:
-            radial = np.sqrt(np.maximum(r2 - h * h, 0.0)) - model[2]
+            radius = model[2] if len(model) == 3 else 0.0
+            radial = np.sqrt(np.maximum(r2 - h * h, 0.0)) - radius
             d = np.sqrt(radial * radial + h * h)  # np.hypot is ~5x slower
         out[start : start + len(h)] = d
         start += len(h)
@@ -441,14 +458,6 @@ def _still_run(points: np.ndarray, radius: float) -> int:
             run = start + int(far.argmax())
             return run if run > 1 else 0
     return len(points)
-
-
-def _outlier_note(outliers: np.ndarray, total: int, distance: np.ndarray, threshold: float) -> str:
-    return (
-        f"{len(outliers)} of {total} samples set aside as outliers "
-        f"({distance.min() * 1e3:.1f}-{distance.max() * 1e3:.1f} mm off, median "
-        f"{np.median(distance) * 1e3:.1f} mm; threshold {threshold * 1e3:.2f} mm)"
-    )
 
 
 def fit_line(
@@ -602,73 +611,6 @@ def fit_circle(
     )
 
 
-def fit_joint(
-    points: np.ndarray,
-    joint_type: JointType,
-    method: CircleFit = "algebraic",
-    direction_rule: DirectionRule = "robust",
-    source: str = "",
-    *,
-    robust: bool = True,
-    joint_values: np.ndarray | None = None,
-    orientations: np.ndarray | None = None,
-) -> AxisFit:
-    """Fit one joint's recording by its type (R: circle, P: line).
-
-    Args:
-        points: (N, 3) samples (m), in recording order.
-        joint_type: R or P.
-        method, direction_rule: As :func:`fit_circle`.
-        source: Name for error messages.
-        robust: Set aside outliers first (:func:`robust_inliers`); a recording
-            without any fits exactly as without this.
-        joint_values: (N,) the joint's own values per sample (a joint log): the
-            axis is signed so that they increase positively about / along it.
-        orientations: (N, 4) end-effector quaternions (x, y, z, w), base frame:
-            a revolute axis's direction then comes from the relative rotations
-            (:mod:`identify.orientation`), independent of the radius.
-
-    Raises:
-        GeometryError: when what remains after the outliers cannot be fitted.
-    """
-    found = robust_inliers(points, joint_type) if robust else None
-    kept = points
-    if found is not None:
-        mask = found[0]
-        kept = points[mask]
-        if len(kept) < 3:
-            raise GeometryError(
-                f"only {len(kept)} of {len(points)} samples lie on one "
-                f"{'line' if joint_type == 'P' else 'circle'}: nothing left to fit",
-                source,
-            )
-        joint_values = None if joint_values is None else np.asarray(joint_values)[mask]
-        orientations = None if orientations is None else np.asarray(orientations)[mask]
-    if joint_type == "P":
-        fit = fit_line(kept, source, direction_rule)
-    else:
-        fit = fit_circle(kept, method, direction_rule, source)
-        if orientations is not None:
-            from dhscope.identify.orientation import axis_from_orientations
-
-            fit = axis_from_orientations(fit, orientations)
-    if joint_values is not None:
-        fit = sign_by_joint_values(fit, joint_values)
-    if found is not None:
-        outliers = points[~found[0]]
-        distance = _axis_distances(outliers, fit)
-        note = _outlier_note(outliers, len(points), distance, found[1])
-        fit = replace(fit, outliers=outliers, warnings=(note, *fit.warnings))
-    return fit
-
-
-def _axis_distances(points: np.ndarray, fit: AxisFit) -> np.ndarray:
-    axis = fit.axis
-    if axis.joint_type == "P":
-        return _line_distances(points, (axis.point, axis.direction))
-    return _circle_distances(points, (axis.point, axis.direction, fit.radius))
-
-
 def joint_coordinate(fit: AxisFit, points: np.ndarray) -> np.ndarray:
     """Each sample's coordinate about the fitted axis: unwrapped angle (R, rad,
     right-handed about the direction) or position along it (P, m)."""
@@ -750,7 +692,6 @@ __all__ = [
     "JointAxis",
     "Sweep",
     "fit_circle",
-    "fit_joint",
     "fit_line",
     "fit_messages",
     "joint_coordinate",

@@ -19,7 +19,7 @@ from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import GeometryError, InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_joint, fit_messages
+from dhscope.identify.fits import AxisFit, JointAxis, fit_messages
 from dhscope.identify.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
@@ -27,6 +27,7 @@ from dhscope.identify.frames import (
     build_frames,
 )
 from dhscope.identify.identification import Identification, NominalComparison
+from dhscope.identify.joint_fit import fit_joint
 from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.lines import margin_notes
 from dhscope.identify.recording import JointRecording, Recording
@@ -139,7 +140,7 @@ def fit_axes(
         p, jt, jr = job
         return fit_joint(
             p,
-            jt,  # type: ignore[arg-type]
+            "P" if jt == "P" else "R",  # as fit_joint reads it; the table checks the letters
             conv.circle_fit,
             conv.direction_rule,
             jr.source,
@@ -487,7 +488,7 @@ def identify(
 def refine_identification(
     ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
 ) -> Identification:
-    """The identification with its table and frames refined on every sample (issue 8).
+    """The identification with its table and frames refined on every sample.
 
     A refinement that is undefined (a tracked point on a revolute axis) leaves the
     geometric identification as it is, with a warning saying why.

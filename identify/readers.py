@@ -36,10 +36,10 @@ import os
 import re
 import stat
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
+from functools import partial
 from pathlib import Path, PurePosixPath
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -53,15 +53,19 @@ from dhscope.identify.formats import (
     tracker_uploads,
     with_pose_orientations,
 )
+from dhscope.identify.parallel_read import read_side_by_side
 from dhscope.identify.paths import confined
-from dhscope.identify.recording import JointRecording, LengthUnit, Recording
+from dhscope.identify.recording import (
+    MAX_ABS_COORDINATE,
+    JointRecording,
+    LengthUnit,
+    Recording,
+    UnitsOption,
+)
 
 if TYPE_CHECKING:  # imported where a recording.yaml is read: yaml, msgspec and the
     # schema cost ~30 ms of every plain run's start-up
     from dhscope.identify.recording_yaml import YamlSpec
-
-UnitsOption = Literal["auto", "m", "mm"]
-"""``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
 
 MAX_FILE_BYTES: int = 256 * 2**20
 """Largest point file read (bytes). A 1M-sample ``t,x,y,z`` file is ~40 MB, so this
@@ -70,10 +74,6 @@ leaves room for long recordings while keeping a hostile upload from exhausting m
 
 MAX_YAML_BYTES: int = 2**20
 """Largest ``recording.yaml`` read (bytes): a real one is a few hundred bytes."""
-
-PARALLEL_READ_BYTES: int = 16 * 2**20
-"""Recordings larger than this (all files) are read on a thread pool; below it,
-threads cost more than they save."""
 
 MAX_JOINTS: int = 64
 """Most joints in one recording; serial arms have fewer than 10, this only bounds work."""
@@ -94,11 +94,6 @@ MIN_DISTINCT_POINTS: int = 3
 
 MIN_FLAT_VALUES: int = 3 * MIN_DISTINCT_POINTS
 """A one-line flat list of x,y,z triples must hold at least this many values (3 points)."""
-
-MAX_ABS_COORDINATE = 1e5
-"""Largest accepted |coordinate| in the file's own unit: 100 m in mm, 100 km in m,
-far beyond any arm; larger values are garbage, and squaring them in the fits
-would overflow (1e300) or swamp a sub-millimetre axis (1e8)."""
 
 COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
 """Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
@@ -934,25 +929,8 @@ def _read_files(
 
 
 def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
-    """Read point files, several at once when they are large.
-
-    Arrow parses without the GIL, so the files are parsed side by side on this pool
-    (dhscope's own: Arrow's is not used, see :func:`_arrow_table`). Errors are those
-    of the first bad file in joint order, as in a sequential read.
-    """
-    sizes = [_size_or_zero(s) for s in sources]
-    if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
-        return [read_points_file(s, max_bytes=max_bytes) for s in sources]
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        futures = [pool.submit(read_points_file, s, max_bytes=max_bytes) for s in sources]
-        return [f.result() for f in futures]
-
-
-def _size_or_zero(source: str | Path) -> int:
-    try:
-        return os.stat(source).st_size
-    except (OSError, ValueError):
-        return 0  # the sequential read reports it
+    """Read point files, several at once when they are large (see :func:`_arrow_table`)."""
+    return read_side_by_side(partial(read_points_file, max_bytes=max_bytes), sources)
 
 
 def _assemble(
@@ -1083,6 +1061,7 @@ def _check_size(n_bytes: int, limit: int, source: str) -> None:
 
 
 __all__ = [
+    "MAX_ABS_COORDINATE",
     "MAX_FILE_BYTES",
     "MAX_JOINTS",
     "MIN_DISTINCT_POINTS",

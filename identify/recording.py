@@ -13,7 +13,31 @@ import numpy as np
 JointType = Literal["R", "P"]
 """R: revolute (also continuous), P: prismatic."""
 
+
+def as_joint_type(letter: str) -> JointType:
+    """One letter of a joint-type string (``"RRP"``), checked R or P, as a :data:`JointType`.
+
+    Raises:
+        ValueError: any other letter (joint types are checked where they enter, so
+            this is a bug in the caller).
+    """
+    if letter == "R":
+        return "R"
+    if letter == "P":
+        return "P"
+    raise ValueError(f"joint type must be R or P, not {letter!r}")
+
+
 LengthUnit = Literal["m", "mm"]
+
+MAX_ABS_COORDINATE = 1e5
+"""Largest accepted |coordinate| in the file's own unit: 100 m in mm, 100 km in m,
+far beyond any arm; larger values are garbage, and squaring them in the fits
+would overflow (1e300) or swamp a sub-millimetre axis (1e8). Every reader (point
+files and tracker formats) refuses beyond it."""
+
+UnitsOption = Literal["auto", "m", "mm"]
+"""``auto``: decide from the magnitudes; ``m`` / ``mm``: the files are in that unit."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Maximum-likelihood refinement of the whole chain from every sample at once (issue 8).
+"""Maximum-likelihood refinement of the whole chain from every sample at once.
 
 The geometric identification fits each joint on its own; here one model explains
 every sample of every sweep: sample k of joint j's recording is
@@ -38,10 +38,10 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any
 
 import numpy as np
 
@@ -620,7 +620,7 @@ def normal_equations(
 
     cache = chain_cache(state, layout)
 
-    def one(j: int) -> tuple:
+    def one(j: int) -> tuple[Any, ...]:
         jt = problem.joint_types[j]
         terms = joint_terms(state, layout, j, jt, cache)
         h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
@@ -633,8 +633,8 @@ def normal_equations(
     else:
         parts = [one(j) for j in idx]
     return Normal(
-        h=sum(p[0] for p in parts),  # type: ignore[arg-type]
-        g=sum(p[1] for p in parts),  # type: ignore[arg-type]
+        h=np.sum([p[0] for p in parts], axis=0),
+        g=np.sum([p[1] for p in parts], axis=0),
         cost=sum(p[2] for p in parts),
         ssr=sum(p[3] for p in parts),
         ssr_joint=tuple(p[3] for p in parts),
@@ -654,9 +654,6 @@ def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.nd
 
 
 # --- gauge ----------------------------------------------------------------------------------
-
-
-RelationKind = Literal["intersecting", "identical", "parallel", "skew"]
 
 
 def gauge_layout(

@@ -194,7 +194,7 @@ def tracked_point(ident: Identification) -> np.ndarray | None:
 def _refinement_document(
     doc: dict[str, Any], ref: Refinement, dh_convention: DHConvention = "standard"
 ) -> None:
-    """The issue-8 additions: dh[i].std, refinement, predicted_fk_error, correlation.
+    """The refinement's additions: dh[i].std, refinement, predicted_fk_error, correlation.
 
     ``dh[i].std`` is the standard table's (a modified table's rows are other numbers).
     """
@@ -344,9 +344,10 @@ def _refinement_text(ref: Refinement) -> list[str]:
         )
         for i in hay.rows:
             r = hay.chain.rows[i - 1]
+            assert isinstance(r, HayatiRow)  # hay.rows are the chain's Hayati rows
             out.append(
-                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "  # type: ignore[union-attr]
-                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"  # type: ignore[union-attr]
+                f"    row {i}: theta {math.degrees(r.theta):.4f} deg, a {r.a * 1e3:.4f} mm, "
+                f"alpha {math.degrees(r.alpha):.5f} deg, beta {math.degrees(r.beta):.5f} deg"
             )
     return out
 

@@ -1,4 +1,4 @@
-"""How well a refined chain is known: noise, parameter errors, predicted FK error (issue 8).
+"""How well a refined chain is known: noise, parameter errors, predicted FK error.
 
 From the refined problem's normal matrix ``H = J^T W J`` (held parameters left out,
 so the gauge the conventions chose stays fixed) and the noise estimate ``sigma``:
@@ -19,6 +19,7 @@ import numpy as np
 
 from dhscope.identify.refine import (
     ROBUST_SCALE_SIGMAS,
+    ChainState,
     Layout,
     Normal,
     Problem,
@@ -117,7 +118,7 @@ def covariance_of(normal: Normal, layout: Layout, sigma: float) -> np.ndarray:
 
 
 def predicted_fk_error(
-    solution_state,
+    solution_state: ChainState,
     layout: Layout,
     cov: np.ndarray,
     joint_types: str,

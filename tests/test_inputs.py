@@ -324,7 +324,8 @@ def test_column_major_points_are_fitted_without_being_changed():
     t = np.linspace(0.0, 2.0, 500)
     rows = np.column_stack([np.cos(t), np.sin(t), 0.2 + 0 * t]) + rng.normal(0, 1e-4, (500, 3))
     columns = np.asfortranarray(rows)
-    from dhscope.identify.fits import fit_joint, robust_inliers
+    from dhscope.identify.fits import robust_inliers
+    from dhscope.identify.joint_fit import fit_joint
 
     robust_inliers(columns, "R")
     np.testing.assert_array_equal(columns, rows)

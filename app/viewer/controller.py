@@ -182,8 +182,6 @@ class Controller:
         self._fit_pending: tuple[Identification, Identification, LoadedSource] | None = None
         self.on_new_source: Callable[[], None] | None = None
         """Called after the first drawing of another source (the tab re-aims its camera)."""
-        self.last_update_seconds = 0.0
-        """Duration of the last update, everything included (s)."""
         self.last_redraw_seconds = 0.0
         """From taking the requests to the redraw flushed to the browser (s): the
         latency a user sees (the diagnosis follows it)."""
@@ -273,7 +271,6 @@ class Controller:
             self._process(start)
         except Exception as exc:
             self.report_error("Internal error", exc)
-        self.last_update_seconds = time.perf_counter() - start
         self.updates += 1
 
     def _process(self, start: float) -> None:
@@ -572,7 +569,7 @@ class Controller:
         with self._client.atomic():
             if full:
                 self.urdf_model.show(loaded.urdf_display, loaded.joint_names)
-            self.layers["uncertainty"].factor = view.cone_factor  # type: ignore[attr-defined]
+            self.layers.uncertainty.factor = view.cone_factor
             self.layers.update(ident, q)
             self.layers.set_visibility(self._shown_layers(view))
             self.urdf_model.update(q)
@@ -582,18 +579,18 @@ class Controller:
             offset = np.zeros(3)
             if view.beside and scale is not None:
                 offset = np.array([0.0, BESIDE_FACTOR * scale.extent, 0.0])
-            nominal = self.layers["nominal"]
-            if not np.array_equal(nominal.offset, offset):  # type: ignore[attr-defined]
-                nominal.offset = offset  # type: ignore[attr-defined]
+            nominal = self.layers.nominal
+            if not np.array_equal(nominal.offset, offset):
+                nominal.offset = offset
             self.urdf_model.set_offset(offset)
             if view.side_by_side and not view.stepping:
                 self.forms_layer.update(ident, q)
             else:
                 self.forms_layer.remove()
-            self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
+            self.director.use_stepper(self.modified_stepper if modified else self.stepper)
             if view.stepping:
-                offset = view.normal_offset if view.normal_step == step else None
-                self._shift = self.director.draw_step(ident, step, phase, offset)
+                shown_offset = view.normal_offset if view.normal_step == step else None
+                self._shift = self.director.draw_step(ident, step, phase, shown_offset)
             else:
                 self._shift = None
                 self.director.leave_step()
@@ -652,7 +649,7 @@ class Controller:
         dh = dh_table_text(computed, view.dh, highlight=highlight)
         flash = self._flash
         fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
-        if fresh and view.dh == "standard":  # the moved cells are standard cells
+        if flash is not None and fresh and view.dh == "standard":  # moved cells are standard
             dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
         with panels.wiring.syncing():
             show_dh_switch(panels.tables.dh_switch, view.dh)

@@ -16,12 +16,13 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.formats.budget import check_decoded, decoded_budget
-from dhscope.identify.formats.take import Take, times_from_rate, unit_from_word
+from dhscope.identify.formats.take import Take, UpAxis, times_from_rate, unit_from_word
 
 BLOCK = 512
 """C3D sections are counted in 512-byte blocks."""
@@ -256,13 +257,13 @@ def _run_worker(path: Path, out: Path, size: int, source: str) -> None:
         )
 
 
-def _up_axis(params: dict):  # -> tuple[UpAxis | None, str]
+def _up_axis(params: dict[str, Any]) -> tuple[UpAxis | None, str]:
     """POINT:Y_SCREEN names the axis drawn up on screen (``+Z`` in most labs)."""
     value = params.get("Y_SCREEN", {}).get("value", [])
     if len(value):
         axis = str(value[0]).strip().lstrip("+-").upper()
         if axis in ("X", "Y", "Z"):
-            return axis, "POINT:Y_SCREEN"
+            return cast(UpAxis, axis), "POINT:Y_SCREEN"
     return None, ""
 
 

@@ -23,7 +23,7 @@ READ_FAILED = 3
 """Exit status: ezc3d raised (its one-line message is on stderr)."""
 
 
-def _values(params: dict, name: str) -> list[str]:
+def _values(params: dict[str, Any], name: str) -> list[str]:
     """A POINT parameter's values as strings ([] when absent)."""
     return [str(v) for v in params.get(name, {}).get("value", [])]
 

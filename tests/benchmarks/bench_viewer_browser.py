@@ -14,7 +14,7 @@ parallel-origin rule between ``paper`` (d2 = 112 mm) and
 listener in the page notes ``performance.now()`` at the pointer-down on the option;
 a MutationObserver notes when the DH table's text next changes. Both clocks are the
 page's own: the figure is what a user sees, websocket, server and rendering included.
-The target (issue 7): under 200 ms. Nothing is asserted; the figures are printed, with
+The target: under 200 ms. Nothing is asserted; the figures are printed, with
 the machine's load average (the machine may be shared: say it with every figure).
 """
 
@@ -40,10 +40,10 @@ CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
 VERBOSE = False
 TARGET_MS = 200.0
-"""Issue 7's target from the click to the table changing."""
+"""The target from the click to the table changing."""
 
 FIRST_TABLE_TARGET_MS = 1500.0
-"""Issue 18's target from the page's connection to the demo's first DH table."""
+"""The target from the page's connection to the demo's first DH table."""
 
 FIRST_TABLE = """() => {
   // Before the page's own scripts: note when the page is connected (its "Connecting..."

@@ -15,6 +15,7 @@ from dhscope.app.viewer.modified_stepper import CRAIG_MARKS
 from dhscope.app.viewer.stepper import NormalShift, StepBlocks
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.tabs.tables import add_dh_switch
+from dhscope.app.viewer.viser_private import set_slider_marks
 from dhscope.identify.conventions import DHConvention
 from dhscope.identify.numbers import fmt_length
 
@@ -164,11 +165,11 @@ class StepTab:
     ) -> None:
         """Show the stepper's position and explanation."""
         with self._w.syncing():
-            self.stepping.value = stepping
+            self.stepping.value = stepping  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             self.step.max = max(count - 1, 1)
             self.step.disabled = count <= 1
-            self.step.value = step
-            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP
+            self.step.value = step  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
+            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
             label = "Pause" if playing else "Play"
             if self.play.label != label:
                 self.play.label = label
@@ -181,7 +182,7 @@ class StepTab:
         if convention == self._convention:
             return
         self._convention = convention
-        self.phase._marks = CRAIG_MARKS if convention == "modified" else STANDARD_MARKS  # type: ignore[attr-defined]
+        set_slider_marks(self.phase, CRAIG_MARKS if convention == "modified" else STANDARD_MARKS)
         self.phase.hint = MOTION_HINTS[convention]
 
     def show_blocks(self, blocks: StepBlocks | None, shift: NormalShift | None, step: int) -> None:
@@ -209,7 +210,7 @@ class StepTab:
             if shift is not None:
                 mm = round(shift.offset * 1e3 / NORMAL_STEP_MM) * NORMAL_STEP_MM
                 if self.normal.value != mm:
-                    self.normal.value = mm
+                    self.normal.value = mm  # type: ignore[misc]  # viser's value setter is apart from its getter: mypy sees none
                 set_content(
                     self.normal_text,
                     f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}; "

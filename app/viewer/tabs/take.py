@@ -27,6 +27,7 @@ import viser.uplot as uplot
 
 from dhscope.app.viewer.layers import joint_color
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.app.viewer.viser_private import gui_uuid
 from dhscope.identify.inputs import parse_take_order
 from dhscope.identify.segment import TakeSplit
 
@@ -170,7 +171,7 @@ class TakeTab:
     def show_refused(self) -> None:
         """Say whether the typed take order is not applied (next to the field)."""
         with self._w.syncing():
-            labels = {self.order._impl.uuid: "Take order"}
+            labels = {gui_uuid(self.order): "Take order"}
             set_content(self.refused_note, self._w.refused_markdown(labels))
 
     def _record_order(self, _event: object) -> None:
