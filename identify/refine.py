@@ -537,7 +537,7 @@ def _chunk_block(terms: JointTerms, chunk: np.ndarray, joint_type: str, out: np.
     np.subtract(y, v[1], out=out[5])
 
 
-def _chunks(points: np.ndarray, rows: int):  # -> Iterator[tuple[np.ndarray, np.ndarray]]
+def _chunks(points: np.ndarray, rows: int) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """The points in chunks of CHUNK samples, each with a (rows, m) block to write into
     (one for all full chunks, so a pass allocates twice)."""
     block = np.empty((rows, min(CHUNK, len(points))))
@@ -967,7 +967,9 @@ def likelihood_curvature(
             # The strided samples' profile at the estimate itself: the others refitted.
             base, origin = _profile_point(state, layout, lay, sub, int(free[li]), 0.0, 0.0)
 
-        def rise(dt: float, start: ChainState, li: int = li, lay: Layout = lay, base=base):
+        def rise(
+            dt: float, start: ChainState, li: int = li, lay: Layout = lay, base: float = base
+        ) -> tuple[float, ChainState]:
             r, st = _profile_point(start, layout, lay, sub, int(free[li]), dt * s[li], base)
             return per * r, st
 
@@ -981,9 +983,9 @@ def likelihood_curvature(
                 if r > PROFILE_CUTOFF * target:
                     break
         order = np.argsort(ts)
-        t, r = np.asarray(ts)[order], np.asarray(rs)[order]
-        w = np.exp(-0.5 * (r - r.min()) / target)
-        centre = float(t[int(np.argmin(r))]) if strided else 0.0  # the profile's estimate
+        t, rise_at = np.asarray(ts)[order], np.asarray(rs)[order]
+        w = np.exp(-0.5 * (rise_at - rise_at.min()) / target)
+        centre = float(t[int(np.argmin(rise_at))]) if strided else 0.0  # the profile's estimate
         var = float(np.trapezoid(w * (t - centre) ** 2, t) / np.trapezoid(w, t))
         rest = target * float(vecs[li] ** 2 @ inv) - target * vecs[li, k] ** 2 * inv[k]
         own = var - rest
