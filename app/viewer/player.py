@@ -71,11 +71,11 @@ class StepPlayer:
             thread.join(timeout=timeout)
 
     def _run(self) -> None:
-        last = time.perf_counter()
+        last_tick = time.perf_counter()
         while True:
             time.sleep(PLAY_INTERVAL)
             now = time.perf_counter()
-            dt, last = now - last, now
+            dt, last_tick = now - last_tick, now
             ident = self._count()
             with self._state.lock:
                 view = self._state.view
@@ -83,9 +83,9 @@ class StepPlayer:
                     return
                 player = self._for(view.dh)
                 player.speed = view.speed
-                last = player._count(ident) - 1
+                last_step = player._count(ident) - 1
                 view.step, view.phase, view.playing = player.tick(
-                    ident, min(view.step, last), view.phase, dt
+                    ident, min(view.step, last_step), view.phase, dt
                 )
             self._update()
 
