@@ -14,28 +14,24 @@ import viser
 import viser.transforms as vtf
 
 from dhscope.app.viewer.camera import CameraView, frame_points
-from dhscope.app.viewer.stepper import (
+from dhscope.app.viewer.step_model import (
     GHOST_MIN_DISTANCE,
-    MOTION_SECONDS,
     PHASE_MAX,
-    STEP_HOLD_SECONDS,
     ZERO_MOTION,
-    FrameStepper,
-    Player,
     current_motion,
     ghosts_for,
     landing_error,
-    motion_label,
     motion_pose,
     motion_sizes,
     origin_ghost,
     recording_row,
     row_for_step,
     shift_normal,
-    step_blocks,
     step_count,
-    step_text,
 )
+from dhscope.app.viewer.step_scene import FrameStepper
+from dhscope.app.viewer.step_schedule import MOTION_SECONDS, STEP_HOLD_SECONDS, PlaySchedule
+from dhscope.app.viewer.step_text import motion_label, step_blocks, step_text
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.dh import DHTable
 from dhscope.identify.fits import JointAxis
@@ -231,7 +227,7 @@ def test_motion_label_format(ident) -> None:
 
 
 def test_play_skips_motions_of_zero_size(ident) -> None:
-    player = Player()
+    player = PlaySchedule()
     player.start(ident, 0)
     step, phase, playing = player.tick(ident, 0, 0.0, 0.05)
     assert step == 1 and playing  # step 0 has no motion: not held
@@ -253,7 +249,7 @@ def test_play_skips_motions_of_zero_size(ident) -> None:
     )  # a step where nothing moves is not held
     expected = moving * MOTION_SECONDS + held * STEP_HOLD_SECONDS
     assert total == pytest.approx(expected, abs=0.2)
-    fast = Player(speed=4.0)
+    fast = PlaySchedule(speed=4.0)
     fast.start(ident, 1)
     _, phase4, _ = fast.tick(ident, 1, 0.0, STEP_HOLD_SECONDS / 4 + 0.1)
     assert phase4 > 0.0  # four times as fast: the hold is over

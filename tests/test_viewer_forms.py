@@ -18,12 +18,9 @@ from viewer_clients import Tab, click, open_tab, upload
 
 from dhscope.app.sessions import load_session
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from dhscope.app.viewer.modified_stepper import (
-    ModifiedPlayer,
-    modified_motion_sizes,
-    modified_step_count,
-)
-from dhscope.app.viewer.stepper import ZERO_MOTION
+from dhscope.app.viewer.modified_step_model import modified_motion_sizes, modified_step_count
+from dhscope.app.viewer.step_model import ZERO_MOTION
+from dhscope.app.viewer.step_schedule import ModifiedPlaySchedule
 from dhscope.identify.export import table_markdown
 from dhscope.identify.forms import describe_convention
 from dhscope.identify.kinematics import frame_poses
@@ -240,7 +237,7 @@ def test_step_tab_switch_builds_the_modified_frames_in_craigs_order(tab: Tab) ->
 
 def test_modified_player_plays_every_step_to_the_flange(tab: Tab) -> None:
     ident = tab.controller.computed.ident
-    player = ModifiedPlayer()
+    player = ModifiedPlaySchedule()
     player.start(ident, 0)
     step, phase, playing, visited = 0, 0.0, True, set()
     for _ in range(10_000):

@@ -23,7 +23,7 @@ from viser import GuiApi
 
 from dhscope.app.sessions import load_session
 from dhscope.app.viewer import compute as compute_module
-from dhscope.app.viewer import stepper as stepper_module
+from dhscope.app.viewer import step_schedule as schedule_module
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
 from dhscope.app.viewer.state import ConventionChoice
@@ -407,8 +407,8 @@ def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
 
 
 def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(stepper_module, "MOTION_SECONDS", 0.02)
-    monkeypatch.setattr(stepper_module, "STEP_HOLD_SECONDS", 0.0)
+    monkeypatch.setattr(schedule_module, "MOTION_SECONDS", 0.02)
+    monkeypatch.setattr(schedule_module, "STEP_HOLD_SECONDS", 0.0)
     tab.panels.step.step.value = 5
     click(tab.panels.step.play)
     assert tab.session.state.view.playing

@@ -8,13 +8,15 @@ Modules, one job each:
   compute      one complete identification of a tab, with its caches
   staging      recording uploads: checked, staged, identified together
   session_io   saved sessions and exports
-  player       the stepper's Play thread
+  step_playback  the Step tab's Play thread
   panels       the GUI: a status line and one class per tab (``tabs/``)
   tabs         source, conventions, tables, diagnostics, step, layers, session
   typed        values typed and shown (deg, mm) to SI and back
   tables       markdown of fit quality, pair relations and change summaries
   layers       scene layers of an identification (points, fits, axes, frames, chains)
-  stepper      the step-by-step construction of the frames
+  step_model, step_text, step_schedule, step_scene
+               the step-by-step construction: what a step is, its text, Play's
+               timing, its drawing (modified_step_*: Craig's construction)
   urdf_model   the robot's URDF model
   uploads      the upload cap, enforced while an upload's parts arrive
 """

@@ -29,7 +29,8 @@ import viser
 from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
-from dhscope.app.viewer.stepper import FrameStepper, NormalShift
+from dhscope.app.viewer.step_model import NormalShift
+from dhscope.app.viewer.step_scene import FrameStepper
 from dhscope.identify.pipeline import Identification
 
 RELAYOUT_SECONDS = 0.1

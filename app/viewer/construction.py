@@ -1,7 +1,7 @@
 """What the two step-by-step constructions of the Step tab draw the same way.
 
-The standard construction (:mod:`app.viewer.stepper`, frame i on axis i+1) and the
-modified one (:mod:`app.viewer.modified_stepper`, frame i on axis i) build other
+The standard construction (:mod:`app.viewer.step_scene`, frame i on axis i+1) and the
+modified one (:mod:`app.viewer.modified_step_scene`, frame i on axis i) build other
 frames with other motions, but show them alike: the step's axes as arrows spanning
 what the step is about, the frames already built faded, the goal frame faded, a
 large frame moving from one to the other with its label, all sized to the step.
@@ -11,7 +11,6 @@ This module owns those pieces and the bookkeeping of the scene nodes
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -30,9 +29,6 @@ from dhscope.app.viewer.layers import (
 )
 from dhscope.identify.fits import JointAxis
 from dhscope.identify.pipeline import Identification
-
-ZERO_MOTION = 1e-7
-"""A motion smaller than this (m or rad) has nothing to show: Play skips it."""
 
 MOVING_ORIGIN_COLOR: RGB = (220, 0, 220)
 """Origin sphere of the animated frame: magenta, unlike every static frame."""
@@ -58,15 +54,6 @@ MIN_FOCUS = 0.03
 
 FADED_THICKNESS_PX = 2.0
 """Screen thickness (px) of the faded frames (built and goal)."""
-
-
-def next_motion(sizes: Sequence[float], phase: float) -> float | None:
-    """The phase where the first motion of size > :data:`ZERO_MOTION` at or after
-    ``phase`` starts (``sizes``: the step's four motions in playing order)."""
-    for k in range(math.floor(phase + 1e-12), 4):
-        if sizes[k] > ZERO_MOTION:
-            return max(float(k), phase)
-    return None
 
 
 def pale_frame_segments(pose: np.ndarray, length: float) -> np.ndarray:
@@ -257,11 +244,9 @@ __all__ = [
     "MOVING_MIN",
     "MOVING_ORIGIN_COLOR",
     "STEP_SHAFT",
-    "ZERO_MOTION",
     "ConstructionScene",
     "add_faded_frames",
     "add_step_axes",
     "axis_span",
-    "next_motion",
     "pale_frame_segments",
 ]

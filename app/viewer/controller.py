@@ -12,7 +12,7 @@ panels are set back to it.
 
 The work is split by job: :mod:`~app.viewer.compute` identifies,
 :mod:`~app.viewer.staging` checks and stages uploads, :mod:`~app.viewer.session_io`
-reads and writes sessions and exports, :mod:`~app.viewer.player` plays the stepper;
+reads and writes sessions and exports, :mod:`~app.viewer.step_playback` plays the stepper;
 each panel tab (:mod:`~app.viewer.tabs`) shows its part.
 
 Requests coalesce: while one update runs, further requests only mark it to run
@@ -46,13 +46,10 @@ from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.forms_layer import FormsLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
-from dhscope.app.viewer.modified_stepper import (
-    ModifiedStepper,
-    modified_step_blocks,
-    modified_step_count,
-)
+from dhscope.app.viewer.modified_step_model import modified_step_count
+from dhscope.app.viewer.modified_step_scene import ModifiedStepper
+from dhscope.app.viewer.modified_step_text import modified_step_blocks
 from dhscope.app.viewer.panels import Panels
-from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.readout import end_effector
 from dhscope.app.viewer.session_io import SessionFiles
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
@@ -66,14 +63,10 @@ from dhscope.app.viewer.state import (
     SessionState,
     ViewState,
 )
-from dhscope.app.viewer.stepper import (
-    FrameStepper,
-    NormalShift,
-    StepBlocks,
-    row_for_step,
-    step_blocks,
-    step_count,
-)
+from dhscope.app.viewer.step_model import NormalShift, row_for_step, step_count
+from dhscope.app.viewer.step_playback import PlaybackThread
+from dhscope.app.viewer.step_scene import FrameStepper
+from dhscope.app.viewer.step_text import StepBlocks, step_blocks
 from dhscope.app.viewer.tables import (
     describe_change,
     fit_comparison,
@@ -145,7 +138,7 @@ class Controller:
         """Checks and stages recording uploads."""
         self.files = SessionFiles(sessions_dir, int(max_upload_bytes))
         """Sessions and exports."""
-        self.player = StepPlayer(state, self._drawn_ident, self.request_update, self._is_closed)
+        self.player = PlaybackThread(state, self._drawn_ident, self.request_update, self._is_closed)
         """Plays the stepper."""
         self.layers = SceneLayers(client.scene, f"{SCENE_ROOT}/dh")
         """The identification's scene layers."""

@@ -31,7 +31,7 @@ import zstandard
 from websockets.sync.client import connect
 
 from dhscope.app.viewer.layers import SceneLayers
-from dhscope.app.viewer.stepper import FrameStepper
+from dhscope.app.viewer.step_scene import FrameStepper
 from dhscope.identify.conventions import resolve_conventions
 from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
 from dhscope.identify.pipeline import fit_axes, identify_axes

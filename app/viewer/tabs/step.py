@@ -1,6 +1,6 @@
 """The Step tab: the step-by-step construction of the DH frames (controls and text).
 
-The scene side (what is drawn at each step and phase) is :mod:`app.viewer.stepper`;
+The scene side (what is drawn at each step and phase) is :mod:`app.viewer.step_scene`;
 this tab records which step and phase the user wants, and shows the step's text.
 """
 
@@ -11,8 +11,9 @@ from typing import Any
 
 import viser
 
-from dhscope.app.viewer.modified_stepper import CRAIG_MARKS
-from dhscope.app.viewer.stepper import NormalShift, StepBlocks
+from dhscope.app.viewer.modified_step_text import CRAIG_MARKS
+from dhscope.app.viewer.step_model import NormalShift
+from dhscope.app.viewer.step_text import StepBlocks
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.tabs.tables import add_dh_switch
 from dhscope.identify.conventions import DHConvention
@@ -188,7 +189,7 @@ class StepTab:
         """The step's three blocks, its DH row, and "where the normal sits" (parallel pairs).
 
         Args:
-            blocks: From :func:`~app.viewer.stepper.step_blocks`; None: not stepping.
+            blocks: From :func:`~app.viewer.step_text.step_blocks`; None: not stepping.
             shift: What moving the normal does (None: not a parallel pair).
             step: The step shown.
         """

@@ -1,4 +1,4 @@
-"""The stepper's player: a thread that advances the step and phase while "Play" is on.
+"""Playback of the Step tab: a thread that advances the step and phase while "Play" is on.
 
 It only writes :class:`~app.viewer.state.ViewState` (under the state's lock) and asks
 the controller to update, as a user moving the Motion slider would.
@@ -10,22 +10,26 @@ import threading
 import time
 from collections.abc import Callable
 
-from dhscope.app.viewer.modified_stepper import ModifiedPlayer
 from dhscope.app.viewer.state import SessionState
-from dhscope.app.viewer.stepper import MOTION_SECONDS, STEP_HOLD_SECONDS, Player
+from dhscope.app.viewer.step_schedule import (
+    MOTION_SECONDS,
+    STEP_HOLD_SECONDS,
+    ModifiedPlaySchedule,
+    PlaySchedule,
+)
 from dhscope.identify.pipeline import Identification
 
 PLAY_INTERVAL = 1 / 30
 """Seconds between animation frames while the stepper plays (30 fps)."""
 
 
-class StepPlayer:
+class PlaybackThread:
     """Plays the construction of one tab.
 
     Args:
         state: The tab's state.
         step_count: The identification drawn now (None: nothing loaded); the
-            schedule of its motions (:class:`~app.viewer.stepper.Player`) skips those
+            schedule of its motions (:class:`~app.viewer.step_schedule.PlaySchedule`) skips those
             of zero size.
         request_update: The controller's update.
         closed: Whether the tab is gone.
@@ -43,12 +47,12 @@ class StepPlayer:
         self._update = request_update
         self._closed = closed
         self._thread: threading.Thread | None = None
-        self._player = Player()
-        self._modified = ModifiedPlayer()
-        """Plays the modified construction (view.dh == "modified")."""
+        self._standard = PlaySchedule()
+        self._modified = ModifiedPlaySchedule()
+        """Times the modified construction (view.dh == "modified")."""
 
-    def _for(self, dh: str) -> Player:
-        return self._modified if dh == "modified" else self._player
+    def _for(self, dh: str) -> PlaySchedule:
+        return self._modified if dh == "modified" else self._standard
 
     def start(self) -> None:
         """Play from the current step (no-op when already playing)."""
@@ -58,9 +62,9 @@ class StepPlayer:
         if ident is not None:
             with self._state.lock:
                 step, phase = self._state.view.step, self._state.view.phase
-                player = self._for(self._state.view.dh)
+                schedule = self._for(self._state.view.dh)
             if phase <= 0.0:
-                player.start(ident, step)
+                schedule.start(ident, step)
         self._thread = threading.Thread(target=self._run, name="dhscope-stepper", daemon=True)
         self._thread.start()
 
@@ -81,13 +85,13 @@ class StepPlayer:
                 view = self._state.view
                 if self._closed() or not view.playing or ident is None:
                     return
-                player = self._for(view.dh)
-                player.speed = view.speed
-                last_step = player._count(ident) - 1
-                view.step, view.phase, view.playing = player.tick(
+                schedule = self._for(view.dh)
+                schedule.speed = view.speed
+                last_step = schedule.steps(ident) - 1
+                view.step, view.phase, view.playing = schedule.tick(
                     ident, min(view.step, last_step), view.phase, dt
                 )
             self._update()
 
 
-__all__ = ["MOTION_SECONDS", "PLAY_INTERVAL", "STEP_HOLD_SECONDS", "StepPlayer"]
+__all__ = ["MOTION_SECONDS", "PLAY_INTERVAL", "STEP_HOLD_SECONDS", "PlaybackThread"]
