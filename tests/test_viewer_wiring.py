@@ -388,7 +388,7 @@ def test_nominal_beside_shifts_the_nominal_and_the_model(tab: Tab) -> None:
 
 
 def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
-    click(tab.panels.step.next_step)
+    tab.panels.step.controls.value = "Next"
     view = tab.session.state.view
     assert view.stepping and view.step == 1
     assert "Step 1" in tab.panels.step.text.content
@@ -399,7 +399,7 @@ def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
     assert "**parallel**" in tab.panels.step.text.content
     tab.panels.step.phase.value = 2.5
     assert tab.controller.stepper.moving_pose is not None
-    click(tab.panels.step.prev_step)
+    tab.panels.step.controls.value = "Previous"
     assert tab.session.state.view.step == 1
     tab.panels.step.stepping.value = False
     assert not tab.controller.stepper.handles
@@ -410,13 +410,13 @@ def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.Monkey
     monkeypatch.setattr(schedule_module, "MOTION_SECONDS", 0.02)
     monkeypatch.setattr(schedule_module, "STEP_HOLD_SECONDS", 0.0)
     tab.panels.step.step.value = 5
-    click(tab.panels.step.play)
+    tab.panels.step.controls.value = "Play"
     assert tab.session.state.view.playing
     # Generous: under load (8 helpers on 2 cores) each tick's redraw takes longer.
     assert wait_for(lambda: not tab.session.state.view.playing, timeout=40)
     assert tab.session.state.view.step == 6
     # The player's last tick ends playing, then its update redraws the button.
-    assert wait_for(lambda: tab.panels.step.play.label == "Play", timeout=5)
+    assert wait_for(lambda: tab.panels.step.controls.options[1] == "Play", timeout=5)
 
 
 # ----------------------------------------------------------------------------- export, sessions

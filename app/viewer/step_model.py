@@ -220,6 +220,59 @@ FK_CHECK_SEED = 7
 """Seed of those configurations (the same every time: the figure does not flicker)."""
 
 
+FK_SAME = 1e-6
+"""An FK change under this (m; 1 µm) is rounding: the normal of exactly parallel axes
+moves freely (0.000 mm on exact axes), and the demo's axes 0.004 deg apart move it by
+a few µm per 100 mm, well under any tracker's scatter but not rounding."""
+
+NORMAL_PROBE = 0.1
+"""How far (m) the normal is moved to say what moving it costs (100 mm, as the strip's
+label says)."""
+
+NormalVerdict = Literal["same robot", "within the scatter", "another robot"]
+"""What moving the normal of a parallel pair does to the forward kinematics: nothing
+(exactly parallel axes), less than the recorded points' scatter (no recording tells
+the two tables apart), or more (the table describes another robot)."""
+
+
+@dataclass(frozen=True)
+class NormalCost:
+    """What moving a parallel pair's normal costs in forward kinematics, measured."""
+
+    fk_change: float
+    """Largest end-point distance (m) between the moved and the identified table."""
+    probe_change: float
+    """The same for the normal moved :data:`NORMAL_PROBE` (what moving it costs, said
+    before it is moved)."""
+    scatter: float
+    """The recorded points' scatter about the two joints' fitted circles (m): the
+    largest RMS (radial or out of plane) of the pair's fits; 0 without fits."""
+    angle: float
+    """The pair's angle (rad): 0 for exactly parallel axes."""
+    verdict: NormalVerdict
+    """:data:`NormalVerdict`."""
+
+
+def normal_cost(
+    ident: Identification, step: int, fk_change: float, probe_change: float
+) -> NormalCost:
+    """Judge an FK change of the moved normal (m) against the points' scatter."""
+    rel = ident.frames[step].relation
+    angle = rel.angle if rel is not None else 0.0
+    fits = ident.fits or ()
+    pair = [f for f in fits[step - 1 : step + 1] if f is not None]
+    figures = [v for f in pair for v in (f.rms_radial, f.rms_plane) if math.isfinite(v)]
+    scatter = max(figures, default=0.0)
+    verdict: NormalVerdict
+    if fk_change <= FK_SAME:
+        verdict = "same robot"
+    elif fk_change <= scatter:
+        verdict = "within the scatter"
+    else:
+        verdict = "another robot"
+    return NormalCost(fk_change, probe_change, scatter, angle, verdict)
+
+
 @dataclass(frozen=True)
 class NormalShift:
     """What moving a parallel pair's common normal along the axes does."""
@@ -236,6 +289,8 @@ class NormalShift:
     """Largest end-point distance (m) between this table's and the identification's
     forward kinematics over :data:`FK_CHECK_SAMPLES` random configurations: 0 up to
     rounding for exactly parallel axes, the DH approximation for nearly parallel ones."""
+    cost: NormalCost
+    """What that change means, against the recorded points' scatter."""
 
 
 def normal_range(ident: Identification, step: int, extent: float) -> tuple[float, float]:
@@ -260,15 +315,24 @@ def shift_normal(ident: Identification, step: int, offset: float) -> NormalShift
     rel = ident.frames[step].relation
     if rel is None or rel.kind != "parallel":
         raise ValueError(f"step {step} is not a parallel pair: its normal is fixed")
+    table, change = _moved_table(ident, step, float(offset))
+    _, probe = _moved_table(ident, step, NORMAL_PROBE)
+    cost = normal_cost(ident, step, change, probe)
+    return NormalShift(
+        float(offset), table, table.rows[step - 1].d, table.rows[step].d, change, cost
+    )
+
+
+def _moved_table(ident: Identification, step: int, offset: float) -> tuple[DHTable, float]:
+    """The table with frame ``step`` moved ``offset`` (m) along its z, and its FK change."""
     poses = [f.pose.copy() for f in ident.frames]
-    poses[step][:3, 3] += float(offset) * poses[step][:3, 2]
+    poses[step][:3, 3] += offset * poses[step][:3, 2]
     jt = "".join(ax.joint_type for ax in ident.axes)
     table = table_from_frames(poses, jt, ident.home)
     rng = np.random.default_rng(FK_CHECK_SEED)
     lo = np.array([-math.pi if t == "R" else -0.1 for t in jt])
     q = rng.uniform(lo, -lo, size=(FK_CHECK_SAMPLES, len(jt)))
-    change = float(fk_deviation(table, ident.table, q).max())
-    return NormalShift(float(offset), table, table.rows[step - 1].d, table.rows[step].d, change)
+    return table, float(fk_deviation(table, ident.table, q).max())
 
 
 def motion_sizes(ident: Identification, step: int) -> tuple[float, float, float, float]:
@@ -297,14 +361,18 @@ def current_motion(phase: float) -> int | None:
 
 __all__ = [
     "FK_CHECK_SAMPLES",
+    "FK_SAME",
     "GHOST_MIN_DISTANCE",
     "LANDING_TOLERANCE",
     "MOTIONS",
+    "NORMAL_PROBE",
     "PHASE_MAX",
     "ZERO_MOTION",
     "Ghost",
     "Motion",
+    "NormalCost",
     "NormalShift",
+    "NormalVerdict",
     "OriginGhost",
     "check_step",
     "current_motion",
@@ -314,6 +382,7 @@ __all__ = [
     "motion_pose",
     "motion_sizes",
     "next_motion",
+    "normal_cost",
     "normal_range",
     "origin_ghost",
     "recording_row",

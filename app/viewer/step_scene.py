@@ -49,7 +49,7 @@ from dhscope.app.viewer.step_model import (
     origin_ghost,
     shift_normal,
 )
-from dhscope.app.viewer.step_text import motion_label, motion_label_reserve
+from dhscope.app.viewer.step_text import motion_label, motion_label_reserve, strip_label
 from dhscope.identify.numbers import fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification
 
@@ -323,7 +323,8 @@ class FrameStepper(ConstructionScene):
             ),
         )
         # On the strip, away from the axes' ends and the origin.
-        self._label("strip", "every line here is a common normal", 0.5 * (a + b) + 0.7 * hi * u, 5)
+        cost = shift_normal(ident, step, 0.0).cost
+        self._label("strip", strip_label(cost), 0.5 * (a + b) + 0.7 * hi * u, 5)
         self._add(
             "normal_sits",
             self._scene.add_line_segments(

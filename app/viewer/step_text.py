@@ -15,8 +15,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from dhscope.app.viewer.step_model import (
+    FK_SAME,
     LANDING_TOLERANCE,
+    NORMAL_PROBE,
     ZERO_MOTION,
+    NormalCost,
+    NormalShift,
+    NormalVerdict,
     check_step,
     current_motion,
     ghosts_for,
@@ -413,15 +418,76 @@ def step_blocks(
     )
 
 
+# ----------------------------------------------------------------------------- the normal
+
+VERDICT_COLORS: dict[NormalVerdict, str] = {
+    "same robot": "#2b8a3e",
+    "within the scatter": "#c77700",
+    "another robot": "#c92a2a",
+}
+"""Colour of what moving the normal costs: green (nothing), amber (under the points'
+scatter), red (more: another robot)."""
+
+
+def normal_cost_markdown(step: int, shift: NormalShift) -> str:
+    """What "where the normal sits" did, for the Step tab: d_i, d_i+1 and the forward
+    kinematics change, measured over random configurations, coloured by its verdict.
+    Before the normal is moved, what moving it :data:`NORMAL_PROBE` would cost."""
+    cost = shift.cost
+    head = f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}"
+    figure = fmt_length(cost.fk_change)
+    apart = f"the axes are {fmt_angle(cost.angle)} apart"
+    if cost.probe_change <= FK_SAME:
+        verdict: NormalVerdict = "same robot"
+        said = f"forward kinematics unchanged ({figure}): the axes are exactly parallel"
+    elif shift.offset == 0.0:
+        verdict = "within the scatter" if cost.probe_change <= cost.scatter else "another robot"
+        said = (
+            f"moving the normal {fmt_length(NORMAL_PROBE)} moves the forward kinematics by "
+            f"{fmt_length(cost.probe_change)} ({apart}; the points' scatter is "
+            f"{fmt_length(cost.scatter)})"
+        )
+    elif cost.verdict == "another robot":
+        verdict = cost.verdict
+        said = (
+            f"forward kinematics moves by {figure}, more than the points' scatter "
+            f"({fmt_length(cost.scatter)}): {apart}, not parallel, and this table is "
+            "another robot"
+        )
+    else:
+        verdict = "within the scatter"
+        said = (
+            f"forward kinematics moves by {figure}, under the points' scatter "
+            f"({fmt_length(cost.scatter)}): {apart}, so only one of these normals is "
+            "exact, but no recording tells them apart"
+        )
+    color = VERDICT_COLORS[verdict]
+    return f'{head}; <span style="color:{color}"><b>{said}</b></span>.'
+
+
+def strip_label(cost: NormalCost) -> str:
+    """The label on the strip of common normals: for exactly parallel axes every line
+    there is one; for a near-parallel pair, what a normal moved along it costs."""
+    if cost.probe_change <= FK_SAME:
+        return "every line here is a common normal"
+    return (
+        f"nearly parallel ({fmt_angle(cost.angle)}): a normal moved "
+        f"{fmt_length(NORMAL_PROBE)} moves the robot {fmt_length(cost.probe_change)}"
+    )
+
+
 __all__ = [
     "MOTION_SYMBOLS",
+    "VERDICT_COLORS",
     "StepBlocks",
     "motion_label",
     "motion_label_reserve",
     "motion_progress",
     "motion_text",
+    "normal_cost_markdown",
     "step_blocks",
     "step_row_markdown",
     "step_text",
+    "strip_label",
     "widest_motion_text",
 ]

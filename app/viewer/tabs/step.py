@@ -10,14 +10,14 @@ from collections.abc import Callable
 from typing import Any
 
 import viser
+from viser._messages import GuiSliderMark
 
 from dhscope.app.viewer.modified_step_text import CRAIG_MARKS
 from dhscope.app.viewer.step_model import NormalShift
-from dhscope.app.viewer.step_text import StepBlocks
+from dhscope.app.viewer.step_text import StepBlocks, normal_cost_markdown
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.tabs.tables import add_dh_switch
 from dhscope.identify.conventions import DHConvention
-from dhscope.identify.numbers import fmt_length
 
 PHASE_MAX = 4.0
 """The four elementary motions of a DH row (theta, d, a, alpha) span phase 0..4."""
@@ -48,6 +48,23 @@ MOTION_HINTS: dict[DHConvention, str] = {
 NORMAL_STEP_MM = 1.0
 """Resolution of "where the normal sits" (mm)."""
 
+PREVIOUS, PLAY, PAUSE, NEXT = "Previous", "Play", "Pause", "Next"
+"""The control row's buttons (Play reads Pause while playing)."""
+
+CONTROL_LABELS = (PREVIOUS, PLAY, NEXT)
+"""The control row as it starts."""
+
+TEXT_BOX_RESERVE_PX = 560
+"""Height (px) of the page above and around the step's text box: the header, the tab
+bar, the DH switch, the checkbox, the control row and the three sliders (measured at
+1400x900 and 1920x1080): the box takes the rest of the window's height."""
+
+NORMAL_FOLDER_PX = 150
+"""Height (px) of the "where the normal sits" folder, when shown above the text."""
+
+TEXT_BOX_MIN_PX = 160
+"""The text box is never lower than this (px), even in a short window."""
+
 
 class StepTab:
     """The Step tab's handles.
@@ -65,9 +82,9 @@ class StepTab:
         self.stepping = gui.add_checkbox(
             "Show the construction", False, hint="Build the DH frames one at a time."
         )
-        self.prev_step = gui.add_button("Previous", icon=viser.Icon.PLAYER_TRACK_PREV)
-        self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
-        self.next_step = gui.add_button("Next", icon=viser.Icon.PLAYER_TRACK_NEXT)
+        self.controls = gui.add_button_group("Steps", CONTROL_LABELS)
+        """Previous / Play (Pause while playing) / Next, in one row above the text: the
+        text scrolls in its own box, so the row never leaves the view."""
         self.step = gui.add_slider("Step", min=0, max=1, step=1, initial_value=0)
         self.phase = gui.add_slider(
             "Motion",
@@ -87,8 +104,6 @@ class StepTab:
             initial_value=1.0,
             hint="Play speed: 1 is 1.2 s per motion.",
         )
-        self.row = gui.add_markdown("")
-        self.text = gui.add_markdown("")
         self.normal_folder = gui.add_folder("Where the normal sits", visible=False)
         with self.normal_folder:
             self.normal = gui.add_slider(
@@ -97,16 +112,14 @@ class StepTab:
                 max=500.0,
                 step=NORMAL_STEP_MM,
                 initial_value=0.0,
-                hint="Move the common normal of the parallel pair along the axes: d changes, "
-                "the robot does not.",
+                hint="Move the common normal of the parallel pair along the axes: d changes; "
+                "the forward kinematics only for exactly parallel axes stays the same.",
             )
             self.normal_text = gui.add_markdown("")
-        self.why_folder = gui.add_folder("Why", expand_by_default=False, visible=False)
-        with self.why_folder:
-            self.why = gui.add_markdown("")
-        self.careful_folder = gui.add_folder("Careful", expand_by_default=False, visible=False)
-        with self.careful_folder:
-            self.careful = gui.add_markdown("")
+        self.text = gui.add_markdown("")
+        """The step's text in a box of its own height (what happens, its DH row, Why and
+        Careful folded): a long text scrolls inside it, not the panel."""
+        self._blocks: tuple[StepBlocks | None, bool] = (None, False)
 
         @w.wire(self.speed.on_update)
         def _(event: Any) -> None:
@@ -125,26 +138,32 @@ class StepTab:
             on = bool(event.target.value)
             w.edit(lambda s: setattr(s.view, "stepping", on))
 
-        def move(delta: int) -> Callable[[Any], None]:
-            def fn(_: Any) -> None:
-                with w.state.lock:
-                    view = w.state.view
-                    view.stepping, view.playing = True, False
-                    view.step = max(0, min(int(self.step.max), view.step + delta))
-                    view.phase = 0.0  # at frame i-1: Play or the Motion slider moves it
+        def move(delta: int) -> None:
+            with w.state.lock:
+                view = w.state.view
+                view.stepping, view.playing = True, False
+                view.step = max(0, min(int(self.step.max), view.step + delta))
+                view.phase = 0.0  # at frame i-1: Play or the Motion slider moves it
 
-            return fn
-
-        w.wire(self.prev_step.on_click)(move(-1))
-        w.wire(self.next_step.on_click)(move(+1))
-
-        @w.wire(self.play.on_click)
-        def _(_: Any) -> None:
+        def play() -> None:
             with w.state.lock:
                 view = w.state.view
                 view.stepping, view.playing = True, not view.playing
                 if view.playing and view.phase >= PHASE_MAX and view.step >= int(self.step.max):
                     view.step, view.phase = 0, 0.0
+
+        actions: dict[str, Callable[[], None]] = {
+            PREVIOUS: lambda: move(-1),
+            NEXT: lambda: move(+1),
+            PLAY: play,
+            PAUSE: play,
+        }
+
+        @w.wire(self.controls.on_click)
+        def _(event: Any) -> None:
+            action = actions.get(str(event.target.value))
+            if action is not None:
+                action()
 
         @w.wire(self.step.on_update)
         def _(event: Any) -> None:
@@ -163,17 +182,16 @@ class StepTab:
     def show(
         self, *, count: int, step: int, phase: float, stepping: bool, playing: bool, text: str
     ) -> None:
-        """Show the stepper's position and explanation."""
+        """Show the stepper's position (``text``: replaces the step's text when given)."""
         with self._w.syncing():
-            self.stepping.value = stepping
+            assign(self.stepping, stepping)
             self.step.max = max(count - 1, 1)
             self.step.disabled = count <= 1
-            self.step.value = step
-            self.phase.value = round(phase / PHASE_STEP) * PHASE_STEP
-            label = "Pause" if playing else "Play"
-            if self.play.label != label:
-                self.play.label = label
-                self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+            assign(self.step, step)
+            assign(self.phase, round(phase / PHASE_STEP) * PHASE_STEP)
+            options = (PREVIOUS, PAUSE if playing else PLAY, NEXT)
+            if tuple(self.controls.options) != options:
+                self.controls.options = options
             if text:
                 set_content(self.text, text)
 
@@ -182,11 +200,14 @@ class StepTab:
         if convention == self._convention:
             return
         self._convention = convention
-        self.phase._marks = CRAIG_MARKS if convention == "modified" else STANDARD_MARKS  # type: ignore[attr-defined]
+        marks = CRAIG_MARKS if convention == "modified" else STANDARD_MARKS
+        # viser 1.1.1 has no public setter for a slider's marks; they are sent as
+        # GuiSliderMark objects (plain tuples would reach the page as arrays).
+        self.phase._marks = tuple(GuiSliderMark(v, label) for v, label in marks)
         self.phase.hint = MOTION_HINTS[convention]
 
     def show_blocks(self, blocks: StepBlocks | None, shift: NormalShift | None, step: int) -> None:
-        """The step's three blocks, its DH row, and "where the normal sits" (parallel pairs).
+        """The step's text, its DH row, and "where the normal sits" (parallel pairs).
 
         Args:
             blocks: From :func:`~app.viewer.step_text.step_blocks`; None: not stepping.
@@ -195,27 +216,64 @@ class StepTab:
         """
         with self._w.syncing():
             if blocks is None:
-                for handle in (self.row, self.text, self.why, self.careful, self.normal_text):
-                    set_content(handle, "")
-                self.normal_folder.visible = self.why_folder.visible = False
-                self.careful_folder.visible = False
+                set_content(self.text, "")
+                set_content(self.normal_text, "")
+                self.normal_folder.visible = False
                 return
-            set_content(self.row, blocks.row)
-            set_content(self.text, f"**{blocks.title}**\n\n{blocks.what}")
-            set_content(self.why, blocks.why)
-            set_content(self.careful, blocks.careful)
-            self.why_folder.visible = bool(blocks.why)
-            self.careful_folder.visible = bool(blocks.careful)
             self.normal_folder.visible = shift is not None
+            set_content(self.text, step_text_box(blocks, normal_shown=shift is not None))
             if shift is not None:
                 mm = round(shift.offset * 1e3 / NORMAL_STEP_MM) * NORMAL_STEP_MM
                 if self.normal.value != mm:
-                    self.normal.value = mm
-                set_content(
-                    self.normal_text,
-                    f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}; "
-                    f"forward kinematics unchanged: {shift.fk_change * 1e3:.3f} mm",
-                )
+                    assign(self.normal, mm)
+                set_content(self.normal_text, normal_cost_markdown(step, shift))
 
 
-__all__ = ["PHASE_MAX", "PHASE_STEP", "StepTab"]
+def assign(handle: Any, value: object) -> None:
+    """Set a GUI input's value (``Any``: mypy reads viser 1.1.1's generic ``value``
+    setter, which takes ``T | ndarray``, as read-only)."""
+    handle.value = value
+
+
+def step_text_box(blocks: StepBlocks, *, normal_shown: bool) -> str:
+    """The step's text as one markdown in a box of bounded height: the title, what
+    happens, the DH row, then *Why* and *Careful* folded (``<details>``). The box's
+    height leaves the panel's controls above it in view (:data:`TEXT_BOX_RESERVE_PX`,
+    more when the "where the normal sits" folder is shown)."""
+    reserve = TEXT_BOX_RESERVE_PX + (NORMAL_FOLDER_PX if normal_shown else 0)
+    parts = [
+        f'<div class="dhscope-step-text" style="max-height: max({TEXT_BOX_MIN_PX}px, '
+        f'calc(100vh - {reserve}px)); overflow-y: auto; padding-right: 4px">',
+        "",
+        f"**{blocks.title}**",
+        "",
+        blocks.what,
+        "",
+        blocks.row,
+        "",
+    ]
+    for summary, body in (("Why", blocks.why), ("Careful", blocks.careful)):
+        if body:
+            parts += [
+                f"<details><summary><b>{summary}</b></summary>",
+                "",
+                body,
+                "",
+                "</details>",
+                "",
+            ]
+    parts.append("</div>")
+    return "\n".join(parts)
+
+
+__all__ = [
+    "CONTROL_LABELS",
+    "NEXT",
+    "PAUSE",
+    "PHASE_MAX",
+    "PHASE_STEP",
+    "PLAY",
+    "PREVIOUS",
+    "StepTab",
+    "step_text_box",
+]
