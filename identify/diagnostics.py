@@ -11,7 +11,7 @@ module says so with numbers, pair by pair, for the report and the viewer:
   classification tolerances (from :class:`identify.lines.LineRelation`);
 * pairs under :data:`NEAR_PARALLEL_DIAGNOSE`: the feet of the strict common
   normal (or that they are undefined), the d that row would get there, the d it
-  would get if axis i+1 were tilted by +-:data:`DIAG_TILT`, and the d every
+  would get if axis i+1 were tilted by ±:data:`DIAG_TILT`, and the d every
   parallel-origin rule gives, with a plain-language explanation.
 
 Pure numpy (no viewer imports). SI inside (m, rad); mm and deg only in text.
@@ -29,6 +29,7 @@ from dhscope.identify.conventions import choices
 from dhscope.identify.dh import DHTable, table_from_frames
 from dhscope.identify.frames import FrameStep, build_frames
 from dhscope.identify.lines import LineKind, PluckerLine, closest_points
+from dhscope.identify.numbers import PLUS_MINUS, fmt_angle, fmt_length
 from dhscope.identify.pipeline import NEAR_PARALLEL_WARN, Identification
 
 NEAR_PARALLEL_DIAGNOSE = NEAR_PARALLEL_WARN
@@ -54,9 +55,6 @@ any normal of axis i+1 is used instead."""
 D_CHANGE_REPORT = 1e-5
 """Other rows whose d moves by more than this (m; 0.01 mm, the last digit the
 text prints) under another parallel-origin rule are named in the explanation."""
-
-HUGE_MM = 1e6
-"""Lengths from this many mm (1 km) on are written in scientific notation."""
 
 StrictFeet = Literal["skipped", "undefined", "defined"]
 """State of the strict common normal of a pair. ``skipped``: the pair is not
@@ -242,16 +240,14 @@ def _tolerances(ident: Identification) -> tuple[float, float]:
 
 
 def fmt_mm(metres: float) -> str:
-    """A length in mm for text: 2 decimals, scientific from :data:`HUGE_MM` on."""
-    mm = metres * 1e3
-    # round(..) + 0.0: no "-0.00" for a value that rounds to zero.
-    return f"{mm:.3e} mm" if abs(mm) >= HUGE_MM else f"{round(mm, 2) + 0.0:.2f} mm"
+    """A length for text, as everywhere: :func:`identify.numbers.fmt_length` (mm below
+    10 m, then m, km; two decimals; no signed zero)."""
+    return fmt_length(metres)
 
 
 def fmt_deg(radians: float) -> str:
-    """An angle in degrees for text, with enough digits for near-parallel pairs."""
-    deg = math.degrees(radians)
-    return f"{round(deg, 4) + 0.0:.4f} deg" if abs(deg) < 1 else f"{deg:.2f} deg"
+    """An angle for text, as everywhere: :func:`identify.numbers.fmt_angle`."""
+    return fmt_angle(radians)
 
 
 def _explain(diag: PairDiagnosis, ident: Identification, tables: dict[str, DHTable]) -> str:
@@ -320,9 +316,9 @@ def _explain(diag: PairDiagnosis, ident: Identification, tables: dict[str, DHTab
         )
     if diag.d_tilt_plus is not None and diag.d_tilt_minus is not None:
         parts.append(
-            f"Tilting axis {j} by only +-{fmt_deg(diag.tilt)} would move that strict normal so "
-            f"that d{i} = {fmt_mm(diag.d_tilt_plus)} / {fmt_mm(diag.d_tilt_minus)}: d is not "
-            "determined by the measured geometry."
+            f"Tilting axis {j} by only {PLUS_MINUS}{fmt_deg(diag.tilt)} would move that strict "
+            f"normal so that d{i} = {fmt_mm(diag.d_tilt_plus)} / {fmt_mm(diag.d_tilt_minus)}: "
+            "d is not determined by the measured geometry."
         )
     return " ".join(parts)
 
@@ -427,7 +423,7 @@ def diagnosis_markdown(diags: tuple[PairDiagnosis, ...] | list[PairDiagnosis]) -
     tilt = fmt_deg(diags[0].tilt)
     lines = [
         "| axes | relation | angle (deg) | distance (mm) | parallel margin | meet margin "
-        f"| d in table (mm) | strict d (mm) | d at +-{tilt} tilt (mm) |",
+        f"| d in table (mm) | strict d (mm) | d at {PLUS_MINUS}{tilt} tilt (mm) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for dg in diags:

@@ -21,6 +21,13 @@ KM_FROM = 1000.0
 DECIMALS = 2
 """Decimals of every length (0.01 mm resolution for link lengths)."""
 
+FINE_DECIMALS = 3
+"""Decimals of forward-kinematics differences (µm resolution in mm): a moved normal
+on axes 0.004 deg apart changes the robot by a few µm, which two decimals round away."""
+
+PLUS_MINUS = "±"
+"""How "plus or minus" is written (never "+-")."""
+
 SMALL_ANGLE_DEG = 1.0
 """Angles under this (deg) get four decimals instead of two."""
 
@@ -30,20 +37,25 @@ def _no_minus_zero(value: float, decimals: int) -> float:
     return round(value, decimals) + 0.0
 
 
-def fmt_length(metres: float) -> str:
+def fmt_length(metres: float, decimals: int = DECIMALS) -> str:
     """A length for text: mm below 10 m, m below 1 km, km above, two decimals.
 
-    >>> fmt_length(0.11237), fmt_length(914.55), fmt_length(1190.0)
-    ('112.37 mm', '914.55 m', '1.19 km')
+    Args:
+        metres: The length (m).
+        decimals: Decimals (default :data:`DECIMALS`); :data:`FINE_DECIMALS` for
+            forward-kinematics differences of a few µm.
+
+    >>> fmt_length(0.11237), fmt_length(914.55), fmt_length(1190.0), fmt_length(7e-6, 3)
+    ('112.37 mm', '914.55 m', '1.19 km', '0.007 mm')
     """
     if not math.isfinite(metres):
         return f"{metres} m"
     size = abs(metres)
     if size < MM_BELOW:
-        return f"{_no_minus_zero(metres * 1e3, DECIMALS):.{DECIMALS}f} mm"
+        return f"{_no_minus_zero(metres * 1e3, decimals):.{decimals}f} mm"
     if size < KM_FROM:
-        return f"{_no_minus_zero(metres, DECIMALS):.{DECIMALS}f} m"
-    return f"{_no_minus_zero(metres / 1e3, DECIMALS):,.{DECIMALS}f} km"
+        return f"{_no_minus_zero(metres, decimals):.{decimals}f} m"
+    return f"{_no_minus_zero(metres / 1e3, decimals):,.{decimals}f} km"
 
 
 def fmt_angle(radians: float) -> str:
@@ -54,4 +66,12 @@ def fmt_angle(radians: float) -> str:
     return f"{_no_minus_zero(deg, 2):.2f} deg"
 
 
-__all__ = ["KM_FROM", "MM_BELOW", "fmt_angle", "fmt_length"]
+__all__ = [
+    "DECIMALS",
+    "FINE_DECIMALS",
+    "KM_FROM",
+    "MM_BELOW",
+    "PLUS_MINUS",
+    "fmt_angle",
+    "fmt_length",
+]

@@ -44,7 +44,7 @@ def test_cards_of_the_demo_and_treat_as_parallel(tab: Tab) -> None:
     card = diag.cards[0]
     body = plain(card[1].content)
     assert card[0].label.startswith("Axes 2-3 · skew")
-    assert "d2 strict" in body and "d2 at +-0.0100 deg" in body and "As parallel" in body
+    assert "d2 strict" in body and "d2 at ±0.0100 deg" in body and "As parallel" in body
     for text in (body, *(plain(b.content) for _, b, _ in diag.cards)):
         assert "e+" not in text and "e-" not in text  # no scientific lengths
         assert ONE_FORMAT.search(text)

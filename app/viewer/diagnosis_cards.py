@@ -2,7 +2,8 @@
 
 A card says, inside the panel's width (no wide table): the angle and distance of
 the axes, the margin of the parallel test, row i's d now, at the strict common
-normal and with axis i+1 tilted by +-0.01 deg, what the other rule gives, and the
+normal and with axis i+1 tilted by ±0.01 deg, what the other rule gives (and what it
+does to the forward kinematics: nothing only for exactly parallel axes), and the
 tolerance that would treat the pair as parallel (the card's button sets it). Pairs
 far from parallel get one line: their d follows from the geometry. Lengths use one
 format (:func:`~app.viewer.tables.fmt_length`: mm below 10 m, then m, km).
@@ -12,12 +13,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import cast
 
+import numpy as np
+
+from dhscope.app.viewer.step_model import (
+    FK_CHECK_SAMPLES,
+    FK_CHECK_SEED,
+    FK_SAME,
+    pair_scatter,
+)
 from dhscope.app.viewer.tables import fmt_angle, fmt_length
-from dhscope.identify.conventions import Conventions
+from dhscope.identify.conventions import Conventions, ParallelOrigin
 from dhscope.identify.dh import table_from_frames
 from dhscope.identify.diagnostics import PairDiagnosis
 from dhscope.identify.frames import build_frames
+from dhscope.identify.kinematics import fk_deviation
+from dhscope.identify.numbers import FINE_DECIMALS
 from dhscope.identify.pipeline import Identification
 
 TOLERANCE_ABOVE = 1.05
@@ -62,12 +74,38 @@ def parallel_tolerance_for(diag: PairDiagnosis, conv: Conventions) -> tuple[str,
 
 def _d_as_parallel(ident: Identification, diag: PairDiagnosis, field: str, value: float) -> float:
     """Row i's d once the pair is treated as parallel (every other convention unchanged)."""
-    conv = replace(ident.conventions, **{field: value})
+    conv = replace(ident.conventions, **{field: value})  # type: ignore[arg-type]
     nominal = ident.comparison.nominal if ident.comparison is not None else None
     frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
     joint_types = "".join(ax.joint_type for ax in ident.axes)
     table = table_from_frames([f.pose for f in frames], joint_types, ident.home)
     return table.rows[diag.index - 1].d
+
+
+def _rule_fk_change(ident: Identification, rule: str) -> float:
+    """Largest end-point distance (m) between the table under parallel-origin ``rule``
+    and the identified one, over :data:`FK_CHECK_SAMPLES` random configurations: 0 up
+    to rounding when the pairs are exactly parallel, not for near-parallel ones."""
+    conv = replace(ident.conventions, parallel_origin=cast(ParallelOrigin, rule))
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+    frames = build_frames(ident.axes, conv, home=ident.home, nominal=nominal)
+    joint_types = "".join(ax.joint_type for ax in ident.axes)
+    table = table_from_frames([f.pose for f in frames], joint_types, ident.home)
+    rng = np.random.default_rng(FK_CHECK_SEED)
+    lo = np.array([-math.pi if t == "R" else -0.1 for t in joint_types])
+    q = rng.uniform(lo, -lo, size=(FK_CHECK_SAMPLES, len(joint_types)))
+    return float(fk_deviation(table, ident.table, q).max())
+
+
+def _kinematics_said(change: float, scatter: float) -> str:
+    """What another rule's table does to the forward kinematics, in the card's words:
+    nothing, less than the points' ``scatter`` (m), or more (another robot)."""
+    figure, noise = fmt_length(change, FINE_DECIMALS), fmt_length(scatter, FINE_DECIMALS)
+    if change <= FK_SAME:
+        return f"same kinematics: FK within {fmt_length(FK_SAME, FINE_DECIMALS)}"
+    if change <= scatter:
+        return f"FK moves by {figure}, under the points' scatter {noise}"
+    return f"**another robot: FK moves by {figure}, more than the points' scatter {noise}**"
 
 
 def _margin(diag: PairDiagnosis) -> str:
@@ -97,19 +135,20 @@ def pair_cards(diags: tuple[PairDiagnosis, ...], ident: Identification) -> list[
             lines.append(f"**d{i} strict** undefined (parallel to machine precision)")
         if dg.d_tilt_plus is not None and dg.d_tilt_minus is not None:
             lines.append(
-                f"**d{i} at +-{fmt_angle(dg.tilt)}** {fmt_length(dg.d_tilt_plus)} / "
+                f"**d{i} at ±{fmt_angle(dg.tilt)}** {fmt_length(dg.d_tilt_plus)} / "
                 f"{fmt_length(dg.d_tilt_minus)}"
             )
         button: tuple[str, float] | None = None
         label = ""
         if dg.kind == "parallel":
             others = [
-                f"`{rule}` d{i} = {fmt_length(d)}"
+                f"`{rule}` d{i} = {fmt_length(d)} "
+                f"({_kinematics_said(_rule_fk_change(ident, rule), pair_scatter(ident, i))})"
                 for rule, d in dg.d_by_rule.items()
                 if rule != conv.parallel_origin
             ]
             if others:
-                lines.append("**Other rules** " + " · ".join(others) + " (same kinematics)")
+                lines.append("**Other rules** " + " · ".join(others))
         else:
             field, value = parallel_tolerance_for(dg, conv)
             d_par = _d_as_parallel(ident, dg, field, value)

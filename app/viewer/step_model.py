@@ -225,6 +225,10 @@ FK_SAME = 1e-6
 moves freely (0.000 mm on exact axes), and the demo's axes 0.004 deg apart move it by
 a few µm per 100 mm, well under any tracker's scatter but not rounding."""
 
+EXACTLY_PARALLEL = 1e-9
+"""A pair whose angle is under this (rad) is exactly parallel: every line normal to
+both is a common normal, and moving the normal changes nothing (to rounding)."""
+
 NORMAL_PROBE = 0.1
 """How far (m) the normal is moved to say what moving it costs (100 mm, as the strip's
 label says)."""
@@ -253,18 +257,24 @@ class NormalCost:
     """:data:`NormalVerdict`."""
 
 
+def pair_scatter(ident: Identification, i: int) -> float:
+    """The recorded points' scatter (m) about the fits of joints i and i+1: the largest
+    RMS, radial or out of plane; 0 without fits (exact axes)."""
+    fits = ident.fits or ()
+    pair = [f for f in fits[i - 1 : i + 1] if f is not None]
+    figures = [v for f in pair for v in (f.rms_radial, f.rms_plane) if math.isfinite(v)]
+    return max(figures, default=0.0)
+
+
 def normal_cost(
     ident: Identification, step: int, fk_change: float, probe_change: float
 ) -> NormalCost:
     """Judge an FK change of the moved normal (m) against the points' scatter."""
     rel = ident.frames[step].relation
     angle = rel.angle if rel is not None else 0.0
-    fits = ident.fits or ()
-    pair = [f for f in fits[step - 1 : step + 1] if f is not None]
-    figures = [v for f in pair for v in (f.rms_radial, f.rms_plane) if math.isfinite(v)]
-    scatter = max(figures, default=0.0)
+    scatter = pair_scatter(ident, step)
     verdict: NormalVerdict
-    if fk_change <= FK_SAME:
+    if fk_change <= FK_SAME or angle <= EXACTLY_PARALLEL:
         verdict = "same robot"
     elif fk_change <= scatter:
         verdict = "within the scatter"
@@ -360,7 +370,9 @@ def current_motion(phase: float) -> int | None:
 
 
 __all__ = [
+    "EXACTLY_PARALLEL",
     "FK_CHECK_SAMPLES",
+    "FK_CHECK_SEED",
     "FK_SAME",
     "GHOST_MIN_DISTANCE",
     "LANDING_TOLERANCE",
@@ -385,6 +397,7 @@ __all__ = [
     "normal_cost",
     "normal_range",
     "origin_ghost",
+    "pair_scatter",
     "recording_row",
     "row_for_step",
     "shift_normal",

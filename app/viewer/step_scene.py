@@ -292,7 +292,7 @@ class FrameStepper(ConstructionScene):
             )
             self._label(
                 "ghost_origin",
-                f"`{ghost.rule}` rule: d{step} = {fmt_length(ghost.d)}",
+                f"{ghost.rule} rule: d{step} = {fmt_length(ghost.d)}",
                 ghost.origin,
                 4,
             )

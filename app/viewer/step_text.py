@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from dhscope.app.viewer.step_model import (
+    EXACTLY_PARALLEL,
     FK_SAME,
     LANDING_TOLERANCE,
     NORMAL_PROBE,
@@ -33,7 +34,7 @@ from dhscope.app.viewer.step_model import (
 )
 from dhscope.identify.dh import DHRow
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
-from dhscope.identify.numbers import fmt_angle, fmt_length
+from dhscope.identify.numbers import FINE_DECIMALS, fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification
 
 
@@ -435,31 +436,30 @@ def normal_cost_markdown(step: int, shift: NormalShift) -> str:
     Before the normal is moved, what moving it :data:`NORMAL_PROBE` would cost."""
     cost = shift.cost
     head = f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}"
-    figure = fmt_length(cost.fk_change)
+    figure = fmt_length(cost.fk_change, FINE_DECIMALS)
     apart = f"the axes are {fmt_angle(cost.angle)} apart"
-    if cost.probe_change <= FK_SAME:
-        verdict: NormalVerdict = "same robot"
+    scatter = f"the points' scatter is {fmt_length(cost.scatter, FINE_DECIMALS)}"
+    verdict = cost.verdict
+    if cost.angle <= EXACTLY_PARALLEL:
         said = f"forward kinematics unchanged ({figure}): the axes are exactly parallel"
     elif shift.offset == 0.0:
-        verdict = "within the scatter" if cost.probe_change <= cost.scatter else "another robot"
+        probe = cost.probe_change
+        verdict = "within the scatter" if probe <= max(cost.scatter, FK_SAME) else "another robot"
         said = (
             f"moving the normal {fmt_length(NORMAL_PROBE)} moves the forward kinematics by "
-            f"{fmt_length(cost.probe_change)} ({apart}; the points' scatter is "
-            f"{fmt_length(cost.scatter)})"
+            f"{fmt_length(probe, FINE_DECIMALS)} ({apart}; {scatter})"
         )
-    elif cost.verdict == "another robot":
-        verdict = cost.verdict
+    elif verdict == "another robot":
         said = (
             f"forward kinematics moves by {figure}, more than the points' scatter "
-            f"({fmt_length(cost.scatter)}): {apart}, not parallel, and this table is "
-            "another robot"
+            f"({fmt_length(cost.scatter, FINE_DECIMALS)}): {apart}, not parallel, and this "
+            "table is another robot"
         )
     else:
         verdict = "within the scatter"
         said = (
-            f"forward kinematics moves by {figure}, under the points' scatter "
-            f"({fmt_length(cost.scatter)}): {apart}, so only one of these normals is "
-            "exact, but no recording tells them apart"
+            f"forward kinematics moves by {figure} ({apart}; {scatter}): only one of "
+            "these normals is exact, but no recording tells them apart"
         )
     color = VERDICT_COLORS[verdict]
     return f'{head}; <span style="color:{color}"><b>{said}</b></span>.'
@@ -468,11 +468,12 @@ def normal_cost_markdown(step: int, shift: NormalShift) -> str:
 def strip_label(cost: NormalCost) -> str:
     """The label on the strip of common normals: for exactly parallel axes every line
     there is one; for a near-parallel pair, what a normal moved along it costs."""
-    if cost.probe_change <= FK_SAME:
+    if cost.angle <= EXACTLY_PARALLEL:
         return "every line here is a common normal"
     return (
         f"nearly parallel ({fmt_angle(cost.angle)}): a normal moved "
-        f"{fmt_length(NORMAL_PROBE)} moves the robot {fmt_length(cost.probe_change)}"
+        f"{fmt_length(NORMAL_PROBE)} moves the robot "
+        f"{fmt_length(cost.probe_change, FINE_DECIMALS)}"
     )
 
 
