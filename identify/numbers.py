@@ -58,6 +58,18 @@ def fmt_length(metres: float, decimals: int = DECIMALS) -> str:
     return f"{_no_minus_zero(metres / 1e3, decimals):,.{decimals}f} km"
 
 
+def fmt_count(value: float) -> str:
+    """A large dimensionless figure (a condition number), to the unit with thousands
+    separators: ``117,449``.
+
+    >>> fmt_count(117449.3), fmt_count(12.6)
+    ('117,449', '13')
+    """
+    if not math.isfinite(value):
+        return str(value)
+    return f"{round(value) + 0:,d}"
+
+
 def fmt_angle(radians: float) -> str:
     """An angle in degrees for text: four decimals under 1 deg, else two."""
     deg = math.degrees(radians)
@@ -73,5 +85,6 @@ __all__ = [
     "MM_BELOW",
     "PLUS_MINUS",
     "fmt_angle",
+    "fmt_count",
     "fmt_length",
 ]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import re
 import threading
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -112,7 +113,12 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     assert calls == []  # a convention change reuses the fits
     assert tab.panels.status.content.count("Last change") == 1
     assert tab.panels.status.content.count("Parallel origin") == 1
-    assert wait_for(lambda: "<mark>" not in tab.panels.tables.dh_table.content, timeout=5)
+    # The second change's cells stay marked until the next change, and the Tables tab's
+    # label counts them (the table is on another tab: a mark that fades is never seen).
+    time.sleep(2.0)
+    d2 = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln.startswith("| 2 ")]
+    assert "<mark>" in d2[0]
+    assert tab.panels.tables_tab._label.startswith("Tables (")
 
 
 def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(

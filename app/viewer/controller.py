@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import copy
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -88,8 +89,6 @@ log = logging.getLogger(__name__)
 SCENE_ROOT = "/dhscope"
 """Scene node every drawing of a tab hangs from."""
 
-FLASH_SECONDS = 1.5
-"""Seconds the DH table cells a change moved stay marked: long enough to see which."""
 
 NOTIFY_SECONDS = 8.0
 """Seconds a success notification stays (errors stay until closed)."""
@@ -501,11 +500,9 @@ class Controller:
         else:
             change = describe_change(previous.ident, new.ident)
             self.last_change, self.change_details = change.headline, change.details
-            if change.cells:
-                self._flash = (new.ident, change.cells, time.perf_counter() + FLASH_SECONDS)
-                timer = threading.Timer(FLASH_SECONDS, self.request_update)
-                timer.daemon = True
-                timer.start()
+            # The moved cells stay marked until the next change (the table is on
+            # another tab: a mark that fades is gone before a user gets there).
+            self._flash = (new.ident, change.cells, math.inf) if change.cells else None
             if change.moved_beyond_fits:
                 self._fit_pending = (previous.ident, new.ident, new.loaded)
 
@@ -641,10 +638,11 @@ class Controller:
         flash = self._flash
         fresh = flash is not None and flash[0] is ident and time.perf_counter() < flash[2]
         if fresh and view.dh == "standard":  # the moved cells are standard cells
-            dh = mark_cells(dh, set(flash[1]))  # what the change moved, for a moment
+            dh = mark_cells(dh, set(flash[1]))  # what the last change moved
         with panels.wiring.syncing():
             show_dh_switch(panels.tables.dh_switch, view.dh)
         panels.tables.show_dh_table(dh, comparison_text(computed, view.dh))
+        panels.show_changed_cells(len(flash[1]) if fresh and flash is not None else 0)
         modified = view.dh == "modified"
         panels.step.show(
             count=modified_step_count(ident) if modified else step_count(ident),

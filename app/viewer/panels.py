@@ -41,6 +41,9 @@ from dhscope.app.viewer.typed import (
     parse_order,
 )
 
+TABLES_LABEL = "Tables"
+"""The Tables tab's label when the last change moved no cell."""
+
 
 class Panels:
     """Every GUI element of one tab, built on ``client.gui``, grouped by tab.
@@ -71,7 +74,9 @@ class Panels:
             self.source = SourceTab(gui, self.wiring, robot_names)
         with self.tab_group.add_tab("Conventions", viser.Icon.ADJUSTMENTS):
             self.conventions = ConventionsTab(gui, self.wiring)
-        with self.tab_group.add_tab("Tables", viser.Icon.TABLE):
+        self.tables_tab = self.tab_group.add_tab(TABLES_LABEL, viser.Icon.TABLE)
+        """The Tables tab: its label says how many cells the last change moved."""
+        with self.tables_tab:
             self.tables = TablesTab(gui, self.wiring)
         with self.tab_group.add_tab("Diagnostics", viser.Icon.ALERT_TRIANGLE):
             self.diagnostics = DiagnosticsTab(gui, self.wiring)
@@ -90,6 +95,16 @@ class Panels:
     def _show_refused(self) -> None:
         self.source.show_refused()
         self.conventions.show_refused()
+
+    def show_changed_cells(self, count: int) -> None:
+        """The Tables tab's label: ``Tables (2 changed)`` until the next change."""
+        label = f"{TABLES_LABEL} ({count} changed)" if count else TABLES_LABEL
+        tab = self.tables_tab
+        if tab._label != label:
+            # viser 1.1.1 has no public setter for a tab's label: set it and resend the
+            # tab group's labels, as its own icon setter does.
+            tab._label = label
+            tab._parent._rebuild_tab_props()
 
     def show_status(self, text: str) -> None:
         """The line above the tabs."""

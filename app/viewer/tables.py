@@ -26,7 +26,7 @@ from dhscope.identify.forms import (
 from dhscope.identify.kinematics import fk_deviation
 from dhscope.identify.model_fit import model_rms
 from dhscope.identify.modified import DHConvention, modified_frame_poses
-from dhscope.identify.numbers import fmt_angle, fmt_length
+from dhscope.identify.numbers import FINE_DECIMALS, fmt_angle, fmt_count, fmt_length
 from dhscope.identify.pipeline import Identification, NominalComparison
 
 MM_PER_M = 1e3
@@ -174,8 +174,8 @@ def fit_comparison(
     before: Identification, after: Identification, points: Sequence[np.ndarray]
 ) -> tuple[float, float]:
     """RMS distance (m) of the recorded points from the previous and the new model."""
-    old, _ = model_rms(before.table, before.home, points)
-    new, _ = model_rms(after.table, after.home, points)
+    old, _ = model_rms(before.table, [float(v) for v in before.home], points)
+    new, _ = model_rms(after.table, [float(v) for v in after.home], points)
     return old, new
 
 
@@ -235,7 +235,49 @@ def describe_change(before: Identification, after: Identification) -> ChangeText
         lines.append("Table: " + ", ".join(cell_text) + ".")
     residual = fit_residual(after)
     beyond = fk is not None and residual is not None and fk > residual
+    conditioning = conditioning_text(before, after)
+    if conditioning:
+        lines.append(conditioning)
+        cond = after.refinement.uncertainty.condition_number  # type: ignore[union-attr]
+        if beyond and cond >= ILL_CONDITIONED:
+            headline += f" · ill-conditioned table (condition number {fmt_count(cond)})"
     return ChangeText(headline, "\n".join(lines), frozenset(cells), beyond)
+
+
+ILL_CONDITIONED = 1e4
+"""Condition number (of the refinement's Jacobi-scaled Jacobian) from which the table is
+called ill-conditioned: some combination of its parameters is fixed by the data
+10,000 times more weakly than another, so the refinement can move the FK by more than
+the residuals while fitting the points as well (a near-parallel pair taken as skew)."""
+
+
+def conditioning_text(before: Identification, after: Identification) -> str:
+    """Why the FK moved, when it did: the new table's condition number and predicted FK
+    error (from the refinement's uncertainty), against the previous table's. Empty
+    without a refinement."""
+    ref, old = after.refinement, before.refinement
+    if ref is None:
+        return ""
+    unc = ref.uncertainty
+    cond, fk_rms = unc.condition_number, unc.fk_rms
+    text = (
+        f"Table conditioning: condition number {fmt_count(cond)}"
+        + (f" (was {fmt_count(old.uncertainty.condition_number)})" if old is not None else "")
+        + f"; predicted FK error {fmt_length(fk_rms, FINE_DECIMALS)} RMS"
+        + (
+            f" (was {fmt_length(old.uncertainty.fk_rms, FINE_DECIMALS)})"
+            if old is not None and math.isfinite(old.uncertainty.fk_rms)
+            else ""
+        )
+        + "."
+    )
+    if cond >= ILL_CONDITIONED:
+        text += (
+            f" Ill-conditioned (from {fmt_count(ILL_CONDITIONED)} on): the data fix some "
+            "combination of the parameters only weakly, so the table can move the forward "
+            "kinematics while fitting the recorded points as well."
+        )
+    return text
 
 
 def fit_verdict(old: float, new: float) -> str:
