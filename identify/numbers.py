@@ -58,6 +58,17 @@ def fmt_length(metres: float, decimals: int = DECIMALS) -> str:
     return f"{_no_minus_zero(metres / 1e3, decimals):,.{decimals}f} km"
 
 
+def fmt_plain(value: float, decimals: int) -> str:
+    """A plain number (a matrix entry), ``decimals`` decimals, no signed zero.
+
+    >>> fmt_plain(-0.00001, 4), fmt_plain(0.70710678, 4)
+    ('0.0000', '0.7071')
+    """
+    if not math.isfinite(value):
+        return str(value)
+    return f"{_no_minus_zero(value, decimals):.{decimals}f}"
+
+
 def fmt_count(value: float) -> str:
     """A large dimensionless figure (a condition number), to the unit with thousands
     separators: ``117,449``.
@@ -87,4 +98,5 @@ __all__ = [
     "fmt_angle",
     "fmt_count",
     "fmt_length",
+    "fmt_plain",
 ]

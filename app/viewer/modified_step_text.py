@@ -21,6 +21,7 @@ from dhscope.app.viewer.step_text import (
     motion_text,
     widest_motion_text,
 )
+from dhscope.app.viewer.step_transform import modified_factors, transform_markdown
 from dhscope.identify.numbers import fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification
 
@@ -139,6 +140,7 @@ def modified_step_blocks(ident: Identification, step: int, phase: float = 0.0) -
         why="",
         careful="",
         row=_row_cells(ident, step, phase) + note,
+        transform=transform_markdown(step, modified_factors(ident, step)),
     )
 
 

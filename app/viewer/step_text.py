@@ -32,6 +32,7 @@ from dhscope.app.viewer.step_model import (
     origin_ghost,
     recording_row,
 )
+from dhscope.app.viewer.step_transform import standard_factors, transform_markdown
 from dhscope.identify.dh import DHRow
 from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
 from dhscope.identify.numbers import FINE_DECIMALS, fmt_angle, fmt_length
@@ -283,6 +284,9 @@ class StepBlocks:
     """Markdown (collapsible): the diagnosis of a near-parallel pair; empty if none."""
     row: str
     """Markdown: the one-row DH table of the step, the animated cell highlighted."""
+    transform: str = ""
+    """Markdown (collapsible): A_i, its four elementary factors and their product
+    (:mod:`app.viewer.step_transform`); empty for step 0."""
 
 
 def _cell(text: str, on: bool) -> str:
@@ -379,6 +383,7 @@ def step_blocks(
             why="",
             careful="",
             row=row_md,
+            transform=transform_markdown(step, standard_factors(ident, step)),
         )
     i, j = step, step + 1
     rel = fs.relation
@@ -416,6 +421,7 @@ def step_blocks(
         why="\n".join(why),
         careful=careful,
         row=row_md,
+        transform=transform_markdown(step, standard_factors(ident, step)),
     )
 
 

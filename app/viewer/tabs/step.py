@@ -252,7 +252,12 @@ def step_text_box(blocks: StepBlocks, *, normal_shown: bool) -> str:
         blocks.row,
         "",
     ]
-    for summary, body in (("Why", blocks.why), ("Careful", blocks.careful)):
+    folded = (
+        ("Why", blocks.why),
+        ("Careful", blocks.careful),
+        ("Transform A (factors and product)", blocks.transform),
+    )
+    for summary, body in folded:
         if body:
             parts += [
                 f"<details><summary><b>{summary}</b></summary>",
