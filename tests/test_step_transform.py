@@ -45,6 +45,7 @@ def test_the_step_text_and_label_write_the_product() -> None:
     ident = chain_ident(UR3)
     blocks = step_blocks(ident, 2)
     rows = matrix_rows(product(standard_factors(ident, 2)))
+    assert rows[3] == ["0", "0", "0", "1"]
     for cells in rows:
         assert " | ".join(cells) in blocks.transform
         assert not any(c.startswith("-0.") and float(c) == 0.0 for c in cells), cells

@@ -101,10 +101,12 @@ def matrix_rows(matrix: np.ndarray) -> list[list[str]]:
     """A 4x4 homogeneous matrix's entries as text: rotation to four decimals, the
     translation in mm (the unit is said once, by the caller)."""
     rows = []
-    for r in range(4):
+    for r in range(3):
         cells = [fmt_plain(float(matrix[r, c]), ROTATION_DECIMALS) for c in range(3)]
         cells.append(fmt_plain(float(matrix[r, 3]) * 1e3, TRANSLATION_DECIMALS))
         rows.append(cells)
+    # The homogeneous row: 0 0 0 1, not a length.
+    rows.append([fmt_plain(float(matrix[3, c]), 0) for c in range(4)])
     return rows
 
 
