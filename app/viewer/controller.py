@@ -103,6 +103,10 @@ itself (its axes, points, fits, normal, the frames built so far), with one label
 object; only the mesh stays, translucent."""
 
 
+LECTURE_THREAD = "dhscope-lecture"
+"""The thread that records a lecture file for download."""
+
+
 class Controller:
     """Recomputes and redraws one tab.
 
@@ -718,6 +722,22 @@ class Controller:
     def _send_export(
         self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
     ) -> None:
+        if kind == "lecture" and threading.current_thread().name != LECTURE_THREAD:
+            # Recording the construction takes seconds: on a thread of its own, so the
+            # tab stays live; the download comes when it is done.
+            self._client.add_notification(
+                "Recording the lecture file",
+                "The step-by-step construction, as one HTML file (a few seconds).",
+                color="blue",
+                auto_close_seconds=NOTIFY_SECONDS,
+            )
+            threading.Thread(
+                target=self._send_export,
+                args=(kind, computed, convention),
+                name=LECTURE_THREAD,
+                daemon=True,
+            ).start()
+            return
         try:
             name, data = self.files.export(kind, computed, convention)
         except InputError as exc:

@@ -172,6 +172,12 @@ class SessionFiles:
                     computed.ident.table, name=f"{stem}_identified", limits=loaded.limits
                 )
                 return f"{stem}_identified.urdf", text.encode()
+            if kind == "lecture":
+                from dhscope.app.viewer.lecture_export import lecture_title, record_lecture
+
+                title = lecture_title(loaded.label, computed.choice.preset)
+                lecture = record_lecture(computed.ident, title=title, dh=convention)
+                return f"{stem}_construction.html", lecture.html.encode()
             if kind == "rtb":
                 text = rtb_snippet(table, name=f"{stem}_identified", qlim=loaded.limits)
                 return f"{stem}_dhrobot.py", text.encode()

@@ -18,7 +18,7 @@ from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
 from dhscope.identify.conventions import Conventions, DHConvention, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
-ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"]
+ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session", "lecture"]
 """Files the Export panel offers for download."""
 
 LayerKey = LayerName | Literal["urdf", "diagnosis"]

@@ -9,6 +9,7 @@ import viser
 
 from dhscope.app.viewer.state import ExportKind, SessionLoad
 from dhscope.app.viewer.tabs.base import Wiring
+from dhscope.app.viewer.tabs.step import assign
 from dhscope.identify.errors import InputError
 
 EXPORTS: tuple[tuple[ExportKind, str], ...] = (
@@ -18,6 +19,7 @@ EXPORTS: tuple[tuple[ExportKind, str], ...] = (
     ("latex", "DH table (LaTeX)"),
     ("urdf", "Identified robot (URDF)"),
     ("rtb", "Robotics Toolbox DHRobot"),
+    ("lecture", "Step-by-step lecture (offline HTML)"),
 )
 """Export buttons: kind and label."""
 
@@ -87,7 +89,7 @@ class SessionTab:
                 current = self.session_choice.value
                 self.session_choice.options = options
                 if current in options:
-                    self.session_choice.value = current
+                    assign(self.session_choice, current)
 
 
 __all__ = ["EXPORTS", "SessionTab"]
