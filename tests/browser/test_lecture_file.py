@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 MIN_SECONDS = 20.0
 """A lecture must be able to pause on each step: 20 s of playback or more in all."""
 
+PAGE_TIMEOUT_MS = 120_000
+"""Per action: software WebGL redraws the playing scene every frame on a loaded machine."""
+
 LOCAL_SCHEMES = ("file:", "data:", "blob:")
 """What the page may load: the file itself and what it unpacks in memory."""
 
@@ -66,15 +69,18 @@ def test_the_file_plays_offline(browser: Browser, ur3_lecture: Path) -> None:
             r.abort()
 
     page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
     try:
         page.route("**/*", route)
         page.on("pageerror", lambda exc: errors.append(str(exc)))
         page.goto(ur3_lecture.as_uri())
-        page.wait_for_selector("canvas", timeout=60_000)
+        page.wait_for_selector("canvas", timeout=120_000)
         time.sleep(12.0)  # a few steps into the playback
         notice = page.get_by_text("Software WebGL rendering detected")
         if notice.count():  # headless Chromium draws in software; a lecture hall does not
-            page.locator(".mantine-Notification-root").filter(has=notice).locator("button").click()
+            page.locator(".mantine-Notification-root").filter(has=notice).locator(
+                "button"
+            ).dispatch_event("click")
         shot(page, "lecture_ur3_1400x900")
         page.screenshot(path=str(REPO / "docs" / "lecture-export.png"))
         assert not errors, errors
