@@ -111,6 +111,12 @@ class SceneDirector:
                 return self._stepper.set_normal_offset(ident, step, normal_offset or 0.0)
             return None
 
+    def set_text_scale(self, scale: float) -> None:
+        """Labels ``scale`` times viser's 12 px, in teach mode and out of it."""
+        with self._lock:
+            self._stepper.set_text_scale(scale)
+            self.labels.scale = scale
+
     def use_stepper(self, stepper: FrameStepper) -> None:
         """Drive ``stepper`` from now on (the Standard / Modified switch: either
         construction, :mod:`app.viewer.modified_stepper`); the other one's drawing goes

@@ -216,6 +216,10 @@ class ConstructionScene:
             self.view = view
         self._board.set(self._specs, self.view)
 
+    def set_text_scale(self, scale: float) -> None:
+        """Label text ``scale`` times viser's 12 px (the Step tab's text size)."""
+        self._board.scale = scale
+
     def relayout(self, view: CameraView) -> None:
         """Lay the labels out for ``view`` (the camera moved)."""
         self.view = view

@@ -580,6 +580,7 @@ class Controller:
             else:
                 self.forms_layer.remove()
             self.director.use_stepper(self.modified_stepper if modified else self.stepper)  # type: ignore[arg-type]
+            self.director.set_text_scale(view.text_scale)
             if view.stepping:
                 offset = view.normal_offset if view.normal_step == step else None
                 self._shift = self.director.draw_step(ident, step, phase, offset)

@@ -64,10 +64,12 @@ LEADER_THICKNESS_PX = 1.5
 """Leader line thickness (screen px)."""
 
 
-def label_box(text: str) -> tuple[float, float]:
-    """Estimated (width, height) in px of viser's box around ``text``."""
+def label_box(text: str, scale: float = 1.0) -> tuple[float, float]:
+    """Estimated (width, height) in px of viser's box around ``text`` at ``scale`` times
+    the 12 px font (the Step tab's text size)."""
     lines = text.split("\n")
-    return max(len(line) for line in lines) * CHAR_PX + BOX_PAD_PX, LINE_PX * len(lines)
+    width = max(len(line) for line in lines) * CHAR_PX + BOX_PAD_PX
+    return width * scale, LINE_PX * len(lines) * scale
 
 
 @dataclass(frozen=True)
@@ -122,8 +124,9 @@ def _outside_many(rects: np.ndarray, view: CameraView) -> np.ndarray:
     return w * h - iw * ih
 
 
-def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
-    """Merge labels of coinciding points and give each a free place (see the module)."""
+def layout_labels(specs: Sequence[LabelSpec], view: CameraView, scale: float = 1.0) -> list[Placed]:
+    """Merge labels of coinciding points and give each a free place (see the module);
+    boxes are ``scale`` times the 12 px font's."""
     if not specs:
         return []
     order = sorted(range(len(specs)), key=lambda k: (specs[k].priority, k))
@@ -149,7 +152,7 @@ def layout_labels(specs: Sequence[LabelSpec], view: CameraView) -> list[Placed]:
             parts = [p for p in parts if p not in t] + [t]
         text = " / ".join(parts)
         wide = " / ".join(specs[k].reserve or specs[k].text for k in g)
-        w, h = label_box(max(text, wide, key=len))
+        w, h = label_box(max(text, wide, key=len), scale)
         ax, ay = px[g[0]]
         d = float(depth[g[0]])
         if d <= 0:  # behind the eye: leave it at its point (viser hides it)
@@ -226,6 +229,20 @@ class LabelBoard:
         """The layout last applied."""
         self.view: CameraView | None = None
         """The view last laid out for."""
+        self._scale = 1.0
+
+    @property
+    def scale(self) -> float:
+        """Label text size, times viser's 12 px (a projector wants more)."""
+        return self._scale
+
+    @scale.setter
+    def scale(self, scale: float) -> None:
+        if scale != self._scale:
+            self._scale = float(scale)
+            for handle in self._labels.values():
+                handle.font_screen_scale = self._scale
+            self.layout(self.view)
 
     @property
     def root(self) -> str:
@@ -266,7 +283,7 @@ class LabelBoard:
                 for s in self._specs
             ]
         else:
-            placed = layout_labels(self._specs, view)
+            placed = layout_labels(self._specs, view, self._scale)
         keep: set[str] = set()
         for p in placed:
             key = p.keys[0]
@@ -275,7 +292,11 @@ class LabelBoard:
             handle = self._labels.get(key)
             if not self._alive(handle, name):
                 self._labels[key] = self._scene.add_label(
-                    name, p.text, position=p.position, anchor="center-center"
+                    name,
+                    p.text,
+                    position=p.position,
+                    anchor="center-center",
+                    font_screen_scale=self._scale,
                 )
             else:
                 assert handle is not None

@@ -183,6 +183,8 @@ class ViewState:
     """The stepper plays on its own."""
     speed: float = 1.0
     """Play speed (1: each elementary motion takes 1.2 s)."""
+    text_scale: float = 1.0
+    """Size of the step's text and the scene's labels, times the default (Step tab)."""
     normal_step: int | None = None
     """The step whose parallel pair's normal was moved ("where the normal sits")."""
     normal_offset: float = 0.0

@@ -54,13 +54,17 @@ PREVIOUS, PLAY, PAUSE, NEXT = "Previous", "Play", "Pause", "Next"
 CONTROL_LABELS = (PREVIOUS, PLAY, NEXT)
 """The control row as it starts."""
 
-TEXT_BOX_RESERVE_PX = 560
+TEXT_BOX_RESERVE_PX = 600
 """Height (px) of the page above and around the step's text box: the header, the tab
-bar, the DH switch, the checkbox, the control row and the three sliders (measured at
-1400x900 and 1920x1080): the box takes the rest of the window's height."""
+bar, the DH switch, the checkbox, the control row, the three sliders and the text
+size menu (measured at 1400x900 and 1920x1080): the box takes the rest of the
+window's height."""
 
 NORMAL_FOLDER_PX = 150
 """Height (px) of the "where the normal sits" folder, when shown above the text."""
+
+TEXT_SIZES: dict[str, float] = {"Normal": 1.0, "Large": 1.3, "Projector": 1.7}
+"""The text size menu: the step's text and the scene's labels, times the default."""
 
 TEXT_BOX_MIN_PX = 160
 """The text box is never lower than this (px), even in a short window."""
@@ -104,6 +108,12 @@ class StepTab:
             initial_value=1.0,
             hint="Play speed: 1 is 1.2 s per motion.",
         )
+        self.text_size = gui.add_dropdown(
+            "Text size",
+            tuple(TEXT_SIZES),
+            initial_value="Normal",
+            hint="The step's text and the scene's labels, larger for a projector.",
+        )
         self.normal_folder = gui.add_folder("Where the normal sits", visible=False)
         with self.normal_folder:
             self.normal = gui.add_slider(
@@ -120,6 +130,11 @@ class StepTab:
         """The step's text in a box of its own height (what happens, its DH row, Why and
         Careful folded): a long text scrolls inside it, not the panel."""
         self._blocks: tuple[StepBlocks | None, bool] = (None, False)
+
+        @w.wire(self.text_size.on_update)
+        def _(event: Any) -> None:
+            scale = TEXT_SIZES.get(str(event.target.value), 1.0)
+            w.edit(lambda s: setattr(s.view, "text_scale", scale))
 
         @w.wire(self.speed.on_update)
         def _(event: Any) -> None:
@@ -221,7 +236,9 @@ class StepTab:
                 self.normal_folder.visible = False
                 return
             self.normal_folder.visible = shift is not None
-            set_content(self.text, step_text_box(blocks, normal_shown=shift is not None))
+            scale = TEXT_SIZES.get(str(self.text_size.value), 1.0)
+            box = step_text_box(blocks, normal_shown=shift is not None, scale=scale)
+            set_content(self.text, box)
             if shift is not None:
                 mm = round(shift.offset * 1e3 / NORMAL_STEP_MM) * NORMAL_STEP_MM
                 if self.normal.value != mm:
@@ -235,7 +252,7 @@ def assign(handle: Any, value: object) -> None:
     handle.value = value
 
 
-def step_text_box(blocks: StepBlocks, *, normal_shown: bool) -> str:
+def step_text_box(blocks: StepBlocks, *, normal_shown: bool, scale: float = 1.0) -> str:
     """The step's text as one markdown in a box of bounded height: the title, what
     happens, the DH row, then *Why* and *Careful* folded (``<details>``). The box's
     height leaves the panel's controls above it in view (:data:`TEXT_BOX_RESERVE_PX`,
@@ -243,7 +260,8 @@ def step_text_box(blocks: StepBlocks, *, normal_shown: bool) -> str:
     reserve = TEXT_BOX_RESERVE_PX + (NORMAL_FOLDER_PX if normal_shown else 0)
     parts = [
         f'<div class="dhscope-step-text" style="max-height: max({TEXT_BOX_MIN_PX}px, '
-        f'calc(100vh - {reserve}px)); overflow-y: auto; padding-right: 4px">',
+        f"calc(100vh - {reserve}px)); overflow-y: auto; padding-right: 4px; "
+        f'font-size: {scale:g}em">',
         "",
         f"**{blocks.title}**",
         "",
