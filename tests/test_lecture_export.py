@@ -39,3 +39,15 @@ def test_the_session_tab_sends_the_lecture_file(tab: Tab, tmp_path: Path) -> Non
     modified = read_lecture(path).label_texts()
     assert any("flange row F" in t for t in modified)
     assert any(re.search(r"\bframe F\b", t) for t in modified)
+
+
+def test_a_bad_source_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from dhscope.app.cli import main
+
+    out = tmp_path / "x.html"
+    assert main(["export-html", str(tmp_path / "missing"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing" in err and "Traceback" not in err
+    assert not out.exists()

@@ -19,11 +19,12 @@ import contextlib
 import io
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
 import viser
+from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage
 
 from dhscope.app.viewer.camera import CameraView, frame_points
 from dhscope.app.viewer.layers import SceneScale
@@ -56,6 +57,12 @@ MAX_BYTES = 30 * 2**20
 
 VIEW_SIZE = (1280, 800)
 """The canvas (px) the opening view and the labels are laid out for (a 16:10 screen)."""
+
+CAMERA_FRAMES = 8
+"""Frames of the camera's glide to the next step."""
+
+CAMERA_SECONDS = 0.8
+"""Seconds the glide takes (before the step's hold)."""
 
 CAPTION_MARGIN_PX = 24.0
 """The caption's top-left corner, this far (px) inside the opening view's corner."""
@@ -104,8 +111,22 @@ def _caption(title: str, blocks: StepBlocks, step: int, factors: tuple[Factor, .
     for line in blocks.what.splitlines():
         if _MOTION_LINE.match(line):
             lines.append(("→ " if "▶" in line else "   ") + _plain(line))
+    row = _table_row(blocks.row)
+    if row:
+        lines.append(row)
     lines += transform_lines(step, factors)
     return "\n".join(lines)
+
+
+def _table_row(markdown: str) -> str:
+    """The step's one-row DH table (markdown) as one line: ``DH row 2: θ2 = ..., d2 = ...``."""
+    rows = [line for line in markdown.splitlines() if line.startswith("|")]
+    if len(rows) < 3:
+        return ""
+    names = [c.strip() for c in rows[0].strip("|").split("|")]
+    cells = [_plain(c).strip() for c in rows[2].strip("|").split("|")]
+    pairs = ", ".join(f"{n} = {c}" for n, c in zip(names[1:], cells[1:], strict=True))
+    return f"DH row {cells[0]} (the table's): {pairs}"
 
 
 @dataclass(frozen=True)
@@ -142,6 +163,26 @@ def _construction(
         lambda s: standard_factors(ident, s) if s > 0 else (),
         partial(motion_sizes, ident),
     )
+
+
+def _ease(t: float) -> float:
+    """Smoothstep: a camera glide that starts and ends at rest."""
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _caption_point(view: CameraView) -> np.ndarray:
+    """The world point at the top left of ``view``, at the depth of what it looks at."""
+    depth = float(np.linalg.norm(view.look_at - view.position))
+    return view.unproject(np.array([CAPTION_MARGIN_PX, CAPTION_MARGIN_PX]), depth)
+
+
+def _move_camera(server: viser.ViserServer, view: CameraView) -> None:
+    """Record a camera move to ``view``. viser 1.1.1 moves cameras per client only (no
+    client is connected here) and its initial camera only sets where "reset view"
+    goes; the recording takes the same messages a client's camera handle sends."""
+    queue = server._websock_server.queue_message  # no public server-wide camera move
+    queue(SetCameraLookAtMessage(tuple(float(v) for v in view.look_at)))  # type: ignore[arg-type]
+    queue(SetCameraPositionMessage(tuple(float(v) for v in view.position)))  # type: ignore[arg-type]
 
 
 def _opening_view(ident: Identification) -> CameraView:
@@ -197,22 +238,37 @@ def _record(
         position=np.array([*((scale.lo[:2] + scale.hi[:2]) / 2), min(float(scale.lo[2]), 0.0)]),
     )
     build = _construction(server.scene, ident, dh)
-    corner = view.unproject(
-        np.array([CAPTION_MARGIN_PX, CAPTION_MARGIN_PX]),
-        float(np.linalg.norm(view.look_at - view.position)),
+    caption = server.scene.add_label(
+        "/caption", title, position=_caption_point(view), anchor="top-left"
     )
-    caption = server.scene.add_label("/caption", title, position=corner, anchor="top-left")
     recorder = server.get_scene_serializer()
     seconds = 0.0
+    shown = view
 
-    def frame(step: int, phase: float, hold: float) -> None:
-        nonlocal seconds
-        build.scene.show(ident, step, phase, view)
+    def frame(step: int, phase: float, hold: float, camera: CameraView | None = None) -> None:
+        nonlocal seconds, shown
+        if camera is not None:
+            shown = camera
+            _move_camera(server, camera)
+            caption.position = _caption_point(camera)
+        build.scene.show(ident, step, phase, shown)
         caption.text = _caption(title, build.blocks(step, phase), step, build.factors(step))
         recorder.insert_sleep(hold)
         seconds += hold
 
     for step in range(build.count):
+        # The camera glides to what the step is about (a wrist step of a few cm fills
+        # the view), then the step is held before its motions play.
+        goal = frame_points(build.scene.focus_points(ident, step), view)
+        start = shown
+        for f in range(1, CAMERA_FRAMES + 1):
+            t = _ease(f / CAMERA_FRAMES)
+            between = replace(
+                goal,
+                position=(1 - t) * start.position + t * goal.position,
+                look_at=(1 - t) * start.look_at + t * goal.look_at,
+            )
+            frame(step, 0.0, CAMERA_SECONDS / CAMERA_FRAMES, between)
         frame(step, 0.0, STEP_HOLD_SECONDS)
         sizes = build.sizes(step)
         for k in range(4):
