@@ -436,37 +436,54 @@ VERDICT_COLORS: dict[NormalVerdict, str] = {
 scatter), red (more: another robot)."""
 
 
+def fk_figure(change: float) -> str:
+    """An FK change (m) for text, µm resolution: ``under 0.001 mm`` below :data:`FK_SAME`."""
+    if change < FK_SAME:
+        return f"under {fmt_length(FK_SAME, FINE_DECIMALS)}"
+    return fmt_length(change, FINE_DECIMALS)
+
+
 def normal_cost_markdown(step: int, shift: NormalShift) -> str:
     """What "where the normal sits" did, for the Step tab: d_i, d_i+1 and the forward
     kinematics change, measured over random configurations, coloured by its verdict.
     Before the normal is moved, what moving it :data:`NORMAL_PROBE` would cost."""
     cost = shift.cost
     head = f"d{step} = {fmt_length(shift.d)}, d{step + 1} = {fmt_length(shift.d_next)}"
-    figure = fmt_length(cost.fk_change, FINE_DECIMALS)
     apart = f"the axes are {fmt_angle(cost.angle)} apart"
     scatter = f"the points' scatter is {fmt_length(cost.scatter, FINE_DECIMALS)}"
-    verdict = cost.verdict
+    verdict: NormalVerdict
     if cost.angle <= EXACTLY_PARALLEL:
-        said = f"forward kinematics unchanged ({figure}): the axes are exactly parallel"
+        verdict = "same robot"
+        said = (
+            f"forward kinematics unchanged ({fk_figure(cost.fk_change)}): the axes are "
+            "exactly parallel"
+        )
     elif shift.offset == 0.0:
         probe = cost.probe_change
-        verdict = "within the scatter" if probe <= max(cost.scatter, FK_SAME) else "another robot"
+        if probe <= FK_SAME:
+            verdict = "same robot"
+        else:
+            verdict = "within the scatter" if probe <= cost.scatter else "another robot"
         said = (
-            f"moving the normal {fmt_length(NORMAL_PROBE)} moves the forward kinematics by "
-            f"{fmt_length(probe, FINE_DECIMALS)} ({apart}; {scatter})"
-        )
-    elif verdict == "another robot":
-        said = (
-            f"forward kinematics moves by {figure}, more than the points' scatter "
-            f"({fmt_length(cost.scatter, FINE_DECIMALS)}): {apart}, not parallel, and this "
-            "table is another robot"
+            f"moving the normal {fmt_length(NORMAL_PROBE)} changes the forward kinematics by "
+            f"{fk_figure(probe)} ({apart}; {scatter})"
         )
     else:
-        verdict = "within the scatter"
-        said = (
-            f"forward kinematics moves by {figure} ({apart}; {scatter}): only one of "
-            "these normals is exact, but no recording tells them apart"
-        )
+        verdict = cost.verdict
+        figure = fk_figure(cost.fk_change)
+        if verdict == "same robot":
+            said = f"forward kinematics unchanged to {figure} ({apart}; {scatter})"
+        elif verdict == "within the scatter":
+            said = (
+                f"forward kinematics moves by {figure} ({apart}; {scatter}): only one of "
+                "these normals is exact, but no recording tells them apart"
+            )
+        else:
+            said = (
+                f"forward kinematics moves by {figure}, more than the points' scatter "
+                f"({fmt_length(cost.scatter, FINE_DECIMALS)}): {apart}, not parallel, and "
+                "this table is another robot"
+            )
     color = VERDICT_COLORS[verdict]
     return f'{head}; <span style="color:{color}"><b>{said}</b></span>.'
 
@@ -478,8 +495,7 @@ def strip_label(cost: NormalCost) -> str:
         return "every line here is a common normal"
     return (
         f"nearly parallel ({fmt_angle(cost.angle)}): a normal moved "
-        f"{fmt_length(NORMAL_PROBE)} moves the robot "
-        f"{fmt_length(cost.probe_change, FINE_DECIMALS)}"
+        f"{fmt_length(NORMAL_PROBE)} moves the robot {fk_figure(cost.probe_change)}"
     )
 
 
@@ -487,6 +503,7 @@ __all__ = [
     "MOTION_SYMBOLS",
     "VERDICT_COLORS",
     "StepBlocks",
+    "fk_figure",
     "motion_label",
     "motion_label_reserve",
     "motion_progress",
