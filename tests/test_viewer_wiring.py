@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import re
 import threading
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from viser import GuiApi
 
 from dhscope.app.sessions import load_session
 from dhscope.app.viewer import compute as compute_module
-from dhscope.app.viewer import stepper as stepper_module
+from dhscope.app.viewer import step_schedule as schedule_module
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.panels import NO_ROBOT, parse_home, parse_offsets
 from dhscope.app.viewer.state import ConventionChoice
@@ -112,7 +113,12 @@ def test_parallel_origin_changes_d2_not_the_kinematics_and_does_not_refit(
     assert calls == []  # a convention change reuses the fits
     assert tab.panels.status.content.count("Last change") == 1
     assert tab.panels.status.content.count("Parallel origin") == 1
-    assert wait_for(lambda: "<mark>" not in tab.panels.tables.dh_table.content, timeout=5)
+    # The second change's cells stay marked until the next change, and the Tables tab's
+    # label counts them (the table is on another tab: a mark that fades is never seen).
+    time.sleep(2.0)
+    d2 = [ln for ln in tab.panels.tables.dh_table.content.splitlines() if ln.startswith("| 2 ")]
+    assert "<mark>" in d2[0]
+    assert tab.panels.tables_tab._label.startswith("Tables (")
 
 
 def test_a_change_beyond_the_fit_residuals_says_which_table_fits_better(
@@ -388,7 +394,7 @@ def test_nominal_beside_shifts_the_nominal_and_the_model(tab: Tab) -> None:
 
 
 def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
-    click(tab.panels.step.next_step)
+    tab.panels.step.controls.value = "Next"
     view = tab.session.state.view
     assert view.stepping and view.step == 1
     assert "Step 1" in tab.panels.step.text.content
@@ -399,7 +405,7 @@ def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
     assert "**parallel**" in tab.panels.step.text.content
     tab.panels.step.phase.value = 2.5
     assert tab.controller.stepper.moving_pose is not None
-    click(tab.panels.step.prev_step)
+    tab.panels.step.controls.value = "Previous"
     assert tab.session.state.view.step == 1
     tab.panels.step.stepping.value = False
     assert not tab.controller.stepper.handles
@@ -407,16 +413,16 @@ def test_stepper_steps_and_highlights_the_row(tab: Tab) -> None:
 
 
 def test_play_advances_and_stops_at_the_end(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(stepper_module, "MOTION_SECONDS", 0.02)
-    monkeypatch.setattr(stepper_module, "STEP_HOLD_SECONDS", 0.0)
+    monkeypatch.setattr(schedule_module, "MOTION_SECONDS", 0.02)
+    monkeypatch.setattr(schedule_module, "STEP_HOLD_SECONDS", 0.0)
     tab.panels.step.step.value = 5
-    click(tab.panels.step.play)
+    tab.panels.step.controls.value = "Play"
     assert tab.session.state.view.playing
     # Generous: under load (8 helpers on 2 cores) each tick's redraw takes longer.
     assert wait_for(lambda: not tab.session.state.view.playing, timeout=40)
     assert tab.session.state.view.step == 6
     # The player's last tick ends playing, then its update redraws the button.
-    assert wait_for(lambda: tab.panels.step.play.label == "Play", timeout=5)
+    assert wait_for(lambda: tab.panels.step.controls.options[1] == "Play", timeout=5)
 
 
 # ----------------------------------------------------------------------------- export, sessions

@@ -30,7 +30,7 @@ import viser
 from dhscope.app.viewer.camera import CameraDirector, CameraView, frame_points
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layers import SceneLayers, SceneScale
-from dhscope.app.viewer.stepper import NormalShift
+from dhscope.app.viewer.step_model import NormalShift
 from dhscope.identify.identification import Identification
 
 RELAYOUT_SECONDS = 0.1
@@ -63,6 +63,10 @@ class StepConstruction(Protocol):
 
     def relayout(self, view: CameraView) -> None:
         """Lay the labels out for ``view``."""
+        ...
+
+    def set_text_scale(self, scale: float) -> None:
+        """Labels ``scale`` times viser's 12 px."""
         ...
 
     def remove(self) -> None:
@@ -139,6 +143,12 @@ class SceneDirector:
             if rel is not None and rel.kind == "parallel":
                 return self._stepper.set_normal_offset(ident, step, normal_offset or 0.0)
             return None
+
+    def set_text_scale(self, scale: float) -> None:
+        """Labels ``scale`` times viser's 12 px, in teach mode and out of it."""
+        with self._lock:
+            self._stepper.set_text_scale(scale)
+            self.labels.scale = scale
 
     def use_stepper(self, stepper: StepConstruction) -> None:
         """Drive ``stepper`` from now on (the Standard / Modified switch: either

@@ -12,7 +12,7 @@ panels are set back to it.
 
 The work is split by job: :mod:`~app.viewer.compute` identifies,
 :mod:`~app.viewer.staging` checks and stages uploads, :mod:`~app.viewer.session_io`
-reads and writes sessions and exports, :mod:`~app.viewer.player` plays the stepper;
+reads and writes sessions and exports, :mod:`~app.viewer.step_playback` plays the stepper;
 each panel tab (:mod:`~app.viewer.tabs`) shows its part.
 
 Requests coalesce: while one update runs, further requests only mark it to run
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import copy
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -46,13 +47,10 @@ from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
 from dhscope.app.viewer.diagnosis_layer import DiagnosisLayer
 from dhscope.app.viewer.forms_layer import FormsLayer
 from dhscope.app.viewer.layers import LAYER_PRESETS, SceneLayers, legend_markdown
-from dhscope.app.viewer.modified_stepper import (
-    ModifiedStepper,
-    modified_step_blocks,
-    modified_step_count,
-)
+from dhscope.app.viewer.modified_step_model import modified_step_count
+from dhscope.app.viewer.modified_step_scene import ModifiedStepper
+from dhscope.app.viewer.modified_step_text import modified_step_blocks
 from dhscope.app.viewer.panels import Panels
-from dhscope.app.viewer.player import StepPlayer
 from dhscope.app.viewer.readout import end_effector
 from dhscope.app.viewer.session_io import SessionFiles
 from dhscope.app.viewer.sources import DEFAULT_MAX_UPLOAD_BYTES, LoadedSource, load_source
@@ -66,14 +64,10 @@ from dhscope.app.viewer.state import (
     SessionState,
     ViewState,
 )
-from dhscope.app.viewer.stepper import (
-    FrameStepper,
-    NormalShift,
-    StepBlocks,
-    row_for_step,
-    step_blocks,
-    step_count,
-)
+from dhscope.app.viewer.step_model import NormalShift, row_for_step, step_count
+from dhscope.app.viewer.step_playback import PlaybackThread
+from dhscope.app.viewer.step_scene import FrameStepper
+from dhscope.app.viewer.step_text import StepBlocks, step_blocks
 from dhscope.app.viewer.tables import (
     describe_change,
     fit_comparison,
@@ -95,8 +89,6 @@ log = logging.getLogger(__name__)
 SCENE_ROOT = "/dhscope"
 """Scene node every drawing of a tab hangs from."""
 
-FLASH_SECONDS = 1.5
-"""Seconds the DH table cells a change moved stay marked: long enough to see which."""
 
 NOTIFY_SECONDS = 8.0
 """Seconds a success notification stays (errors stay until closed)."""
@@ -109,6 +101,10 @@ STEPPER_REPLACES: tuple[str, ...] = tuple(k for k, on in LAYER_PRESETS["Teach"].
 """Layers hidden while stepping (teach mode): the stepper draws what the step is about
 itself (its axes, points, fits, normal, the frames built so far), with one label per
 object; only the mesh stays, translucent."""
+
+
+LECTURE_THREAD = "dhscope-lecture"
+"""The thread that records a lecture file for download."""
 
 
 class Controller:
@@ -150,7 +146,7 @@ class Controller:
             sessions_dir, int(max_upload_bytes), saved_sessions=saved_sessions
         )
         """Sessions and exports."""
-        self.player = StepPlayer(state, self._drawn_ident, self.request_update, self._is_closed)
+        self.player = PlaybackThread(state, self._drawn_ident, self.request_update, self._is_closed)
         """Plays the stepper."""
         self.layers = SceneLayers(client.scene, f"{SCENE_ROOT}/dh")
         """The identification's scene layers."""
@@ -510,11 +506,9 @@ class Controller:
         else:
             change = describe_change(previous.ident, new.ident)
             self.last_change, self.change_details = change.headline, change.details
-            if change.cells:
-                self._flash = (new.ident, change.cells, time.perf_counter() + FLASH_SECONDS)
-                timer = threading.Timer(FLASH_SECONDS, self.request_update)
-                timer.daemon = True
-                timer.start()
+            # The moved cells stay marked until the next change (the table is on
+            # another tab: a mark that fades is gone before a user gets there).
+            self._flash = (new.ident, change.cells, math.inf) if change.cells else None
             if change.moved_beyond_fits:
                 self._fit_pending = (previous.ident, new.ident, new.loaded)
 
@@ -588,6 +582,7 @@ class Controller:
             else:
                 self.forms_layer.remove()
             self.director.use_stepper(self.modified_stepper if modified else self.stepper)
+            self.director.set_text_scale(view.text_scale)
             if view.stepping:
                 shown_offset = view.normal_offset if view.normal_step == step else None
                 self._shift = self.director.draw_step(ident, step, phase, shown_offset)
@@ -654,6 +649,7 @@ class Controller:
         with panels.wiring.syncing():
             show_dh_switch(panels.tables.dh_switch, view.dh)
         panels.tables.show_dh_table(dh, comparison_text(computed, view.dh))
+        panels.show_changed_cells(len(flash[1]) if fresh and flash is not None else 0)
         modified = view.dh == "modified"
         panels.step.show(
             count=modified_step_count(ident) if modified else step_count(ident),
@@ -729,6 +725,22 @@ class Controller:
     def _send_export(
         self, kind: ExportKind, computed: Computed, convention: DHConvention = "standard"
     ) -> None:
+        if kind == "lecture" and threading.current_thread().name != LECTURE_THREAD:
+            # Recording the construction takes seconds: on a thread of its own, so the
+            # tab stays live; the download comes when it is done.
+            self._client.add_notification(
+                "Recording the lecture file",
+                "The step-by-step construction, as one HTML file (a few seconds).",
+                color="blue",
+                auto_close_seconds=NOTIFY_SECONDS,
+            )
+            threading.Thread(
+                target=self._send_export,
+                args=(kind, computed, convention),
+                name=LECTURE_THREAD,
+                daemon=True,
+            ).start()
+            return
         try:
             name, data = self.files.export(kind, computed, convention)
         except InputError as exc:

@@ -18,7 +18,7 @@ from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
 from dhscope.identify.conventions import Conventions, DHConvention, Preset, resolve_conventions
 from dhscope.identify.readers import UnitsOption
 
-ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session"]
+ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session", "lecture"]
 """Files the Export panel offers for download."""
 
 LayerKey = LayerName | Literal["urdf", "diagnosis"]
@@ -190,6 +190,8 @@ class ViewState:
     """The stepper plays on its own."""
     speed: float = 1.0
     """Play speed (1: each elementary motion takes 1.2 s)."""
+    text_scale: float = 1.0
+    """Size of the step's text and the scene's labels, times the default (Step tab)."""
     normal_step: int | None = None
     """The step whose parallel pair's normal was moved ("where the normal sits")."""
     normal_offset: float = 0.0
