@@ -23,13 +23,13 @@ import numpy as np
 from dhscope.identify.fits import AxisFit, _plane_basis, joint_coordinate
 from dhscope.identify.recording import Recording
 
-Evidence = Literal["single", "sweeps", "pose", "none", "first-sample"]
+Evidence = Literal["single", "sweeps", "pose", "none", "unplaced"]
 """What chose the tracked point. ``single``: the loci meet at one point. ``sweeps``:
 the others lie off some joint's swept stretch. ``pose``: the sweeps could not tell (or
 one locus alone was left), the recording pose could (where ``recording.yaml``'s start
 and home, or a joint log, put each joint's sample at that pose). ``none``: nothing
-could: the first was taken. ``first-sample``: one locus alone (the other joints
-tracked offset points), nothing to place the pose on it: its first sample was taken."""
+could: the first was taken. ``unplaced``: one locus alone (the other joints tracked
+offset points) and nothing to place the pose on it: a point of it was taken."""
 
 HOME_POINT_PHASES = 720
 """Phases (every 0.5 deg) of the last circle (or positions along the last line) tried
@@ -146,11 +146,11 @@ class TrackedPointChoice:
 
     def warnings(self) -> list[str]:
         """Both candidates and what would settle them, when the sweeps cannot."""
-        if self.evidence == "first-sample":
+        if self.evidence == "unplaced":
             return [
                 f"tracked point at the recording pose: only joint {self.joints[0]}'s locus "
                 "passes through it (the others, if any, tracked offset points), so any of its "
-                "points fits; its first sample was taken: the sweep's start and home in "
+                "points fits; one was taken: the sweep's start and home in "
                 "recording.yaml, or a joint log, settle it"
             ]
         if self.decided:
@@ -263,34 +263,51 @@ def _strided(points: np.ndarray, count: int) -> np.ndarray:
     return kept if len(points) == 0 or stride == 1 else np.vstack([kept, points[-1:]])
 
 
-def _starts(fits: Sequence[AxisFit]) -> np.ndarray:
-    """Starts of the search: local minima of the loci's misfit along the last locus, and
-    each joint's recorded sample nearest every locus."""
+def _scan(fits: Sequence[AxisFit]) -> np.ndarray:
+    """Points along the last joint's locus: its circle's phases, or its line over the
+    travel widened by :data:`LINE_SCAN_MARGIN` times the recording's extent."""
     last = fits[-1]
     c, n = last.axis.point, last.axis.direction
-    u, w = _plane_basis(n)
     if last.axis.joint_type == "R":
+        u, w = _plane_basis(n)
         ph = np.linspace(0, 2 * math.pi, HOME_POINT_PHASES, endpoint=False)
-        scan = c + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
-    else:
-        every = np.concatenate([f.points for f in fits])
-        extent = float(np.linalg.norm(np.ptp(every, axis=0)))
-        along = (last.points - c) @ n
-        t = np.linspace(
-            float(along.min()) - LINE_SCAN_MARGIN * extent,
-            float(along.max()) + LINE_SCAN_MARGIN * extent,
-            HOME_POINT_PHASES,
-        )
-        scan = c + np.outer(t, n)
+        return c + last.radius * (np.outer(np.cos(ph), u) + np.outer(np.sin(ph), w))
+    every = np.concatenate([_strided(f.points, SWEEP_TEST_SAMPLES) for f in fits])
+    extent = float(np.linalg.norm(np.ptp(every, axis=0)))
+    along = (last.points - c) @ n
+    t = np.linspace(
+        float(along.min()) - LINE_SCAN_MARGIN * extent,
+        float(along.max()) + LINE_SCAN_MARGIN * extent,
+        HOME_POINT_PHASES,
+    )
+    return c + np.outer(t, n)
+
+
+def _recorded(fit: AxisFit) -> np.ndarray:
+    """A joint's samples tried as starts (:data:`HOME_POINT_CANDIDATES`, evenly strided)."""
+    return fit.points[:: max(1, len(fit.points) // HOME_POINT_CANDIDATES)]
+
+
+def _starts(fits: Sequence[AxisFit]) -> np.ndarray:
+    """Starts of the search: each joint's recorded sample nearest every locus, and the
+    local minima of the loci's misfit along the last locus."""
+    scan = _scan(fits)
     cost = (locus_residuals(scan, fits) ** 2).sum(axis=1)
-    # Recorded samples first: where the loci leave a continuum of equally good points
-    # (one locus, coaxial circles), the choice stays on a sample, the same whatever else.
+    # Recorded samples first: equally good starts keep their order (see the caller).
     starts = []
     for fit in fits:
-        cand = fit.points[:: max(1, len(fit.points) // HOME_POINT_CANDIDATES)]
+        cand = _recorded(fit)
         starts.append(cand[[int(np.argmin((locus_residuals(cand, fits) ** 2).sum(axis=1)))]])
-    starts.append(scan[_local_minima(cost, last.axis.joint_type == "R")])
+    starts.append(scan[_local_minima(cost, fits[-1].axis.joint_type == "R")])
     return np.concatenate(starts)
+
+
+def _nearest_every_locus(fits: Sequence[AxisFit]) -> np.ndarray:
+    """Among every joint's tried samples and the last locus's scan, the point nearest
+    every locus (the first of equals): where all of a locus fits alike, the first
+    guess the identification always made, so that the tables it gave stay."""
+    cand = np.concatenate([*(_recorded(f) for f in fits), _scan(fits)])
+    return cand[int(np.argmin((locus_residuals(cand, fits) ** 2).sum(axis=1)))]
 
 
 def noise_scale(fits: Sequence[AxisFit]) -> float:
@@ -380,12 +397,12 @@ def locate_tracked_point(
     lone: Evidence | None = None
     if len(chosen_fits) < 2:
         # One locus: every point of it fits, and every sample lies on it: only the
-        # recording pose can place the point on it; else its first sample, said.
+        # recording pose can place the point on it; else a point of it, said.
         known = hints() if hints is not None else []
         hint = known[used[0]] if used[0] < len(known) else None
-        start = chosen_fits[0].points[0] if hint is None else hint
+        start = _nearest_every_locus(chosen_fits) if hint is None else hint
         distinct = [polish(start, chosen_fits)]
-        lone = "first-sample" if hint is None else "pose"
+        lone = "unplaced" if hint is None else "pose"
     offs = []
     for p in distinct:
         per_joint = [off_sweep(p, f) for f in chosen_fits]
@@ -411,7 +428,7 @@ def locate_tracked_point(
         candidates=tuple(distinct[i] for i in ranked),
         off_sweep=tuple(offs[i][0] for i in ranked),
         off_joint=tuple(offs[i][1] for i in ranked),
-        decided=evidence not in ("none", "first-sample"),
+        decided=evidence not in ("none", "unplaced"),
         joints=tuple(j + 1 for j in used),
         evidence=evidence,
         off_pose=tuple(off_pose[i] for i in ranked) if off_pose else (),

@@ -279,9 +279,9 @@ def test_one_locus_left_is_placed_by_the_recording_pose() -> None:
     ours = (end_pose(ident.table, q) @ np.append(local, 1.0))[:, :3]
     theirs = (end_pose(RP_ARM, q) @ np.append(rec.tracked_point, 1.0))[:, :3]
     assert float(np.linalg.norm(ours - theirs, axis=1).max()) < NOISY_FK
-    # The points alone cannot place it: the first sample is taken, and said.
+    # The points alone cannot place it: a point of the locus is taken, and said.
     plain = identify(_plain(rec), "RP", conv, home=home, tracked_offsets=rec.tracked_offsets)
     assert plain.tracked_point_choice is not None
-    assert plain.tracked_point_choice.evidence == "first-sample"
+    assert plain.tracked_point_choice.evidence == "unplaced"
     (warning,) = [w for w in plain.warnings if w.startswith("tracked point")]
     assert "only joint 1's locus" in warning and "joint log" in warning
