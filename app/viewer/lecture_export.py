@@ -24,7 +24,6 @@ from functools import partial
 
 import numpy as np
 import viser
-from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage
 
 from dhscope.app.viewer.camera import CameraView, frame_points
 from dhscope.app.viewer.layers import SceneScale
@@ -41,6 +40,7 @@ from dhscope.app.viewer.step_transform import (
     standard_factors,
     transform_lines,
 )
+from dhscope.app.viewer.viser_private import move_every_camera
 from dhscope.identify.errors import InputError
 from dhscope.identify.modified import DHConvention
 from dhscope.identify.pipeline import Identification
@@ -180,9 +180,7 @@ def _move_camera(server: viser.ViserServer, view: CameraView) -> None:
     """Record a camera move to ``view``. viser 1.1.1 moves cameras per client only (no
     client is connected here) and its initial camera only sets where "reset view"
     goes; the recording takes the same messages a client's camera handle sends."""
-    queue = server._websock_server.queue_message  # no public server-wide camera move
-    queue(SetCameraLookAtMessage(tuple(float(v) for v in view.look_at)))  # type: ignore[arg-type]
-    queue(SetCameraPositionMessage(tuple(float(v) for v in view.position)))  # type: ignore[arg-type]
+    move_every_camera(server, view.look_at, view.position)
 
 
 def _opening_view(ident: Identification) -> CameraView:

@@ -86,7 +86,8 @@ def modified_motion_values(ident: Identification, step: int) -> tuple[float, flo
 
 def modified_motion_sizes(ident: Identification, step: int) -> tuple[float, float, float, float]:
     """|alpha|, |a|, |theta|, |d| of the step (Craig's order; zeros for step 0)."""
-    return tuple(abs(v) for v in modified_motion_values(ident, step))  # type: ignore[return-value]
+    alpha, a, theta, d = modified_motion_values(ident, step)
+    return abs(alpha), abs(a), abs(theta), abs(d)
 
 
 def modified_pose(ident: Identification, step: int, phase: float) -> np.ndarray:

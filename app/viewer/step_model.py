@@ -79,7 +79,8 @@ def recording_row(ident: Identification, i: int) -> DHRow:
 
 def motion_fractions(phase: float) -> tuple[float, float, float, float]:
     """How much of each elementary motion is done at ``phase`` (each in [0, 1])."""
-    return tuple(min(max(phase - k, 0.0), 1.0) for k in range(4))  # type: ignore[return-value]
+    first, second, third, fourth = (min(max(phase - k, 0.0), 1.0) for k in range(4))
+    return first, second, third, fourth
 
 
 def motion_pose(ident: Identification, step: int, phase: float) -> np.ndarray:

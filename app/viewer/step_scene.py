@@ -252,8 +252,8 @@ class FrameStepper(ConstructionScene):
                 )
         ghosts = ghosts_for(ident, step)
         radius = length * FRAME_AXES_RADIUS
-        if "x sign" in ghosts and self._near(ident, fs.origin):
-            tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative  # type: ignore[operator]
+        if "x sign" in ghosts and fs.x_alternative is not None and self._near(ident, fs.origin):
+            tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative
             self._add(
                 "ghost_x",
                 sc.add_arrows(
@@ -382,9 +382,9 @@ class FrameStepper(ConstructionScene):
         self.normal_offset, self.shift = float(offset), shift
         handle = self._static.get("normal_sits")
         fs = ident.frames[step]
-        if handle is not None and fs.feet is not None:
+        if isinstance(handle, viser.LineSegmentsHandle) and fs.feet is not None:
             u = fs.z
-            handle.points = np.array([[fs.feet[0] + offset * u, fs.feet[1] + offset * u]])  # type: ignore[attr-defined]
+            handle.points = np.array([[fs.feet[0] + offset * u, fs.feet[1] + offset * u]])
             handle.visible = abs(offset) > 0.0
         return shift
 
@@ -431,7 +431,8 @@ class FrameStepper(ConstructionScene):
     def set_visible(self, visible: bool) -> None:
         """Show or hide the whole construction."""
         self._ensure_root()
-        self._root.visible = bool(visible)  # type: ignore[union-attr]
+        if self._root is not None:  # made by _ensure_root
+            self._root.visible = bool(visible)
 
     def remove(self) -> None:
         """Remove every node of the stepper (a later ``show`` draws it afresh)."""

@@ -236,9 +236,9 @@ def describe_change(before: Identification, after: Identification) -> ChangeText
     residual = fit_residual(after)
     beyond = fk is not None and residual is not None and fk > residual
     conditioning = conditioning_text(before, after)
-    if conditioning:
+    if conditioning and after.refinement is not None:  # a conditioning text needs one
         lines.append(conditioning)
-        cond = after.refinement.uncertainty.condition_number  # type: ignore[union-attr]
+        cond = after.refinement.uncertainty.condition_number
         if beyond and cond >= ILL_CONDITIONED:
             headline += f" · ill-conditioned table (condition number {fmt_count(cond)})"
     return ChangeText(headline, "\n".join(lines), frozenset(cells), beyond)

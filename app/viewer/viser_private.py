@@ -13,6 +13,8 @@ way to do these:
   handlers of upload messages (``GuiApi._handle_file_transfer_start`` / ``_part``), and
   acknowledging a refused upload so that its button is enabled again
   (``GuiApi._websock_interface``);
+* moving every client's camera at once, recordings included
+  (``ViserServer._websock_server``);
 * the message types those handlers receive (``viser._messages``).
 
 If an upgrade moves one of these, fix it here; the callers say what they fall back to
@@ -24,6 +26,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
 import viser
 from viser._messages import (
     FileTransferPart,
@@ -31,6 +34,8 @@ from viser._messages import (
     FileTransferStartUpload,
     GuiSliderMark,
     RemoveNotificationMessage,
+    SetCameraLookAtMessage,
+    SetCameraPositionMessage,
 )
 
 VISER_VERSION_CHECKED = "1.1.1"
@@ -98,6 +103,17 @@ def release_upload(gui: Any, component: str | None, transfer: str, size: int) ->
     )
 
 
+def move_every_camera(server: viser.ViserServer, look_at: np.ndarray, position: np.ndarray) -> None:
+    """Move the camera of every client, and of any recording of the scene (viser moves
+    cameras per client only: ``client.camera``), with the messages a client's camera
+    handle sends."""
+    x, y, z = (float(v) for v in look_at)
+    px, py, pz = (float(v) for v in position)
+    queue = server._websock_server.queue_message
+    queue(SetCameraLookAtMessage((x, y, z)))
+    queue(SetCameraPositionMessage((px, py, pz)))
+
+
 def upload_handlers(gui: Any) -> tuple[MessageHandler, MessageHandler]:
     """viser's handlers of a tab's upload start and upload part messages.
 
@@ -117,6 +133,7 @@ __all__ = [
     "incoming_handlers",
     "is_button",
     "is_removed",
+    "move_every_camera",
     "release_upload",
     "set_slider_marks",
     "upload_handlers",
