@@ -423,6 +423,8 @@ def refine_chain(
             "refinement: not determined by the data, held: " + ", ".join(sol.extra_held)
         )
     warnings += [f"refinement: {f}" for f in unc.flags]
+    if unc.noise_model is not None:
+        warnings += [f"uncertainty: {w}" for w in unc.noise_model.warnings]
     hay, hay_warn = (None, [])
     if hayati:
         hay, hay_warn = _hayati(sol, problem, kinds, angles, home, base_held, own, loss, unc.noise)

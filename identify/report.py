@@ -19,6 +19,8 @@ from dhscope.identify.forms import kinematic_forms, modified_comparison
 from dhscope.identify.hayati import HayatiChain, HayatiRow
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
+from dhscope.identify.noise_model import NoiseModel
+from dhscope.identify.noise_model import describe as describe_noise
 from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
 from dhscope.identify.refinement import Refinement, home_point
@@ -185,6 +187,44 @@ def tracked_point(ident: Identification) -> np.ndarray | None:
     return (np.linalg.inv(frame_n) @ np.append(home_point(ident.fits), 1.0))[:3]
 
 
+def noise_model_document(model: NoiseModel) -> dict[str, Any]:
+    """The noise model the uncertainty assumes, for the JSON (SI)."""
+    return {
+        "kind": model.kind,
+        "description": describe_noise(model),
+        "fk_rms_white": model.fk_rms_white,
+        "joints": [
+            {
+                "joint": jn.joint,
+                "samples": jn.samples,
+                "scale": list(jn.scale),
+                "lag1": list(jn.lag1),
+                "correlation_time": list(jn.correlation_time),
+                "rho": list(jn.rho),
+                "effective_samples": jn.effective_samples,
+                "std_factor": jn.std_factor,
+            }
+            for jn in model.joints
+        ],
+        "warnings": list(model.warnings),
+    }
+
+
+def noise_model_text(model: NoiseModel) -> list[str]:
+    """The report's lines on the noise model (mm)."""
+    out = [f"  {describe_noise(model)}"]
+    if model.kind == "ar1" and math.isfinite(model.fk_rms_white):
+        out.append(f"  (white noise would predict {model.fk_rms_white * 1e3:.4f} mm RMS)")
+    if model.joints:
+        out.append(
+            "  per joint lag-1 (radial/axial): "
+            + ", ".join(f"{jn.lag1[0]:.2f}/{jn.lag1[1]:.2f}" for jn in model.joints)
+            + "; effective samples: "
+            + ", ".join(f"{jn.effective_samples:.0f}" for jn in model.joints)
+        )
+    return out
+
+
 def _refinement_document(
     doc: dict[str, Any], ref: Refinement, dh_convention: DHConvention = "standard"
 ) -> None:
@@ -218,6 +258,8 @@ def _refinement_document(
         "base_std": {k: unc.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
         "tracked_point_std": [unc.std_of(f"point.{c}") for c in "xyz"],
     }
+    if unc.noise_model is not None:
+        block["noise_model"] = noise_model_document(unc.noise_model)
     if ref.own_points:
         block["tracked_points"] = {str(j): [float(v) for v in p] for j, p in ref.own_points.items()}
     hay = ref.hayati
@@ -324,6 +366,8 @@ def _refinement_text(ref: Refinement) -> list[str]:
         f"  predicted FK error of the tracked point: RMS {unc.fk_rms * 1e3:.4f} mm, "
         f"95 % {unc.fk_p95 * 1e3:.4f} mm; condition number {unc.condition_number:.1f}",
     ]
+    if unc.noise_model is not None:
+        out += noise_model_text(unc.noise_model)
     if ref.loss != "linear":
         out.append(
             f"  robust scale {ref.scale * 1e3:.4f} mm: {ref.downweighted} samples down-weighted"

@@ -17,6 +17,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dhscope.identify.noise_model import (
+    SCALE_SPREAD_WARN,
+    JointNoise,
+    NoiseKind,
+    NoiseModel,
+    measure_noise,
+    noise_warnings,
+    sandwich_covariance,
+)
 from dhscope.identify.refine import (
     ROBUST_SCALE_SIGMAS,
     Layout,
@@ -87,6 +96,9 @@ class Uncertainty:
     """Parameters leading a direction the recording pose shows only at second order:
     their std is not linear in the noise (a quartic cost: it grows as sqrt(sigma)), so
     neither is the predicted FK error."""
+    noise_model: NoiseModel | None = None
+    """The noise model the covariance assumes, and what the residuals said of it
+    (see identify.noise_model); None where not measured."""
 
     @property
     def free_names(self) -> tuple[str, ...]:
@@ -138,15 +150,22 @@ def predicted_fk_error(
     return rms, p95
 
 
-def axis_direction_std(solution: Solution, joint_types: str, sigma: float) -> np.ndarray:
+def axis_direction_std(
+    solution: Solution,
+    joint_types: str,
+    sigma: float,
+    covariance: np.ndarray | None = None,
+) -> np.ndarray:
     """(n,) each joint axis's direction uncertainty at the recording pose (rad): the
     largest standard deviation of its tilt (the axis is z of frame j-1; a tilt is the
-    rotation twist's x and y in that frame), from the covariance at noise ``sigma``."""
+    rotation twist's x and y in that frame), from ``covariance`` (the free parameters',
+    e.g. :attr:`Uncertainty.covariance`, which carries the measured noise model), else
+    the white-noise covariance at ``sigma``."""
     from dhscope.identify.refine import joint_terms
 
     layout = solution.layout
     free = np.flatnonzero(layout.free)
-    cov = covariance_of(solution.normal, layout, sigma)
+    cov = covariance_of(solution.normal, layout, sigma) if covariance is None else covariance
     out = np.zeros(len(joint_types))
     for j, jt in enumerate(joint_types):
         tilt = joint_terms(solution.state, layout, j, jt).jac[3:5, free]
@@ -236,6 +255,19 @@ def uncertainty(
     h, widened = likelihood_curvature(solution, problem, sig, noise_free=noise_free)
     normal = replace(normal, h=h)
     cov = covariance_of(normal, layout, sig)
+    cov_white = cov
+    kind: NoiseKind = "white"
+    joints: tuple[JointNoise, ...] = ()
+    if sigma is None and solution.loss == "linear":
+        # A recording: its residuals say whether white noise describes it.
+        measured = measure_noise(solution, problem, sig)
+        joints = measured.joints
+        scales = [max(jn.scale) for jn in joints if max(jn.scale) > 0]
+        spread = len(scales) > 1 and max(scales) > SCALE_SPREAD_WARN * min(scales)
+        if spread or any(r > 0 for jn in joints for r in jn.rho):
+            kind = "ar1"
+            h_inverse = covariance_of(normal, layout, 1.0)
+            cov = sandwich_covariance(cov_white, h_inverse, measured, layout, sig)
     std = np.zeros(layout.size)
     std[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     sd = std[free]
@@ -252,6 +284,12 @@ def uncertainty(
         if fk
         else (math.nan, math.nan)
     )
+    fk_white = (
+        predicted_fk_error(solution.state, layout, cov_white, problem.joint_types, home, qq)[0]
+        if fk and kind == "ar1"
+        else fk_rms
+    )
+    noise_model = NoiseModel(kind, joints, fk_white, tuple(noise_warnings(joints)))
     # Led by the solver's Newton directions or widened by their profile likelihood.
     second_order = tuple(dict.fromkeys((*solution.weak, *widened)))
     return Uncertainty(
@@ -267,6 +305,7 @@ def uncertainty(
         fk_rms=fk_rms,
         fk_p95=fk_p95,
         second_order=second_order,
+        noise_model=noise_model,
     )
 
 

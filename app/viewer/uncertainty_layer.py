@@ -198,7 +198,10 @@ class UncertaintyConesLayer(Layer):
             and self._get("legend") is not None
         ):
             return
-        sigma = axis_direction_std(ref.solution, ident.table.joint_types, ref.uncertainty.noise)
+        # The covariance carries the noise model the report states (correlated sweeps).
+        sigma = axis_direction_std(
+            ref.solution, ident.table.joint_types, ref.uncertainty.noise, ref.uncertainty.covariance
+        )
         spec = self.spec = cone_spec(sigma, self.factor)
         length = scale.size(CONE_LENGTH)
         outlines, colors = [], []
