@@ -89,10 +89,12 @@ class JointNoise:
     correlation_time: tuple[float, float]
     """Integrated autocorrelation time of each component (samples; 1 for white)."""
     rho: tuple[float, float]
-    """The AR(1) lag-1 correlation used: the one with that correlation time (a real
-    sweep's correlation is rarely AR(1): it falls fast, then drifts or ripples; the
-    correlation time is what the variance of a sum depends on), 0 where the lag-1
-    is not significant (see LAG1_SIGNIFICANCE)."""
+    """The AR(1) lag-1 correlation used: the larger of the measured lag-1 and the
+    AR(1) one with that correlation time, 0 where the lag-1 is not significant (see
+    LAG1_SIGNIFICANCE). A real sweep's correlation is rarely AR(1) (it falls, then
+    drifts or ripples) and the variance of a sum depends on the correlation time; but
+    on a few hundred samples that time is estimated low (the window truncates it and
+    the fit absorbs the slowest part), where the lag-1 is nearly unbiased."""
     effective_samples: float
     """``N (1 - rho) / (1 + rho)`` of the more correlated component (at least 1)."""
     std_factor: float
@@ -275,7 +277,7 @@ def measure_noise(solution: Solution, problem: Problem, sigma: float) -> NoiseMe
         lag = tuple(lag1_autocorrelation(res[:, c]) for c in range(2))
         taus = tuple(correlation_time(res[:, c]) for c in range(2))
         rho = tuple(
-            min(equivalent_lag1(t), MAX_LAG1) if _significant(r, n) > 0 else 0.0
+            min(max(r, equivalent_lag1(t)), MAX_LAG1) if _significant(r, n) > 0 else 0.0
             for r, t in zip(lag, taus, strict=True)
         )
         scale = tuple(math.sqrt(float((res[:, c] ** 2).mean()) * dof) for c in range(2))

@@ -1,0 +1,53 @@
+"""Simulated recordings with correlated noise whose statistics are known (test helper).
+
+The truth is the simulated robot; the noise along each sweep is a stationary
+first-order autoregression per coordinate (``e_k = rho e_(k-1) + sqrt(1 - rho^2) w_k``,
+marginal std ``noise``), optionally plus white noise: what a controller's or a
+filtered tracker's positions look like, with a correlation the test sets.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from dhscope.identify.dh import DHTable
+from dhscope.identify.recording import Recording
+from tests.synthetic import sweep, tracked_point_local
+
+
+def ar1_noise(rng: np.random.Generator, samples: int, rho: float, noise: float) -> np.ndarray:
+    """(samples, 3) stationary AR(1) noise with lag-1 ``rho`` and marginal std ``noise``."""
+    w = rng.normal(0.0, noise, (samples, 3))
+    out = np.empty_like(w)
+    out[0] = w[0]
+    innovation = math.sqrt(1.0 - rho * rho)
+    for k in range(1, samples):
+        out[k] = rho * out[k - 1] + innovation * w[k]
+    return out
+
+
+def correlated_sweep(
+    table: DHTable,
+    home: np.ndarray,
+    *,
+    rho: float,
+    noise: float,
+    white: float = 0.0,
+    seed: int = 0,
+    samples: int = 200,
+) -> tuple[Recording, np.ndarray]:
+    """The paper's protocol on ``table`` with AR(1) noise (plus ``white``) on every sweep;
+    and the tracked point (frame n)."""
+    point = tracked_point_local(table, home)
+    exact = sweep(table, home, point, samples=samples)
+    rng = np.random.default_rng(seed)
+    joints = []
+    for jr in exact.joints:
+        e = ar1_noise(rng, len(jr.points), rho, noise)
+        if white:
+            e = e + rng.normal(0.0, white, e.shape)
+        joints.append(replace(jr, points=jr.points + e))
+    return replace(exact, joints=tuple(joints)), point

@@ -1,0 +1,147 @@
+"""The uncertainty under the residuals' own noise model (identify.noise_model).
+
+Truth: simulated robots with AR(1)-correlated noise of known lag-1 (their actual
+parameter and FK errors over many seeds), dense matrix algebra for the filtered sum,
+and the paper's real recordings split into two halves (their models must differ by
+what the two reports predict).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dhscope.identify.api import identify_recording
+from dhscope.identify.compare import compare_identifications, split_recording
+from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.kinematics import end_pose
+from dhscope.identify.noise_model import ar1_weighted_gram, lag1_autocorrelation
+from dhscope.identify.pipeline import identify
+from dhscope.identify.readers import read_recording
+from dhscope.identify.refine import point_world, state_from_table
+from dhscope.identify.report import format_text
+from dhscope.identify.uncertainty import random_configurations
+from tests.correlated_noise import ar1_noise, correlated_sweep
+from tests.test_refine import HOME6, run, skew_6r
+
+NOISE = 1e-4
+"""0.1 mm marginal std per coordinate."""
+
+SEEDS = 30
+"""Noise seeds per coverage run: the RMS of 16 z-scores per seed over 30 seeds is
+known to a few percent; the FK ratio to about 10 %."""
+
+
+def test_filtered_sum_is_the_dense_ar1_quadratic_form():
+    """sum_kl rho^|k-l| a_k a_l^T against the explicit Toeplitz matrix, across blocks."""
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(300, 4))
+    for rho in (0.0, 0.5, 0.97):
+        k = np.arange(len(a))
+        sigma = rho ** np.abs(k[:, None] - k[None, :])
+        np.testing.assert_allclose(ar1_weighted_gram(a, rho), a.T @ sigma @ a, rtol=1e-10)
+
+
+def test_lag1_of_a_simulated_ar1_series():
+    rng = np.random.default_rng(4)
+    got = np.mean([lag1_autocorrelation(ar1_noise(rng, 2000, 0.8, 1.0)[:, 0]) for _ in range(20)])
+    assert abs(got - 0.8) < 0.02
+
+
+def test_white_noise_keeps_the_white_model_and_says_so():
+    ident, _ = run(skew_6r(), HOME6, noise=5e-5, seed=1)
+    ref = ident.refinement
+    assert ref is not None and ref.uncertainty.noise_model is not None
+    model = ref.uncertainty.noise_model
+    assert model.kind == "white"
+    assert not model.warnings
+    assert not any(w.startswith("uncertainty:") for w in ident.warnings)
+    assert "independent white noise" in format_text(ident)
+
+
+def _coverage(rho: float) -> tuple[np.ndarray, float, float]:
+    """z-scores of rows 2-5 (gauge-free), and the actual FK error over the predicted one
+    and over the white-noise prediction, over SEEDS recordings with AR(1) noise."""
+    table, home = skew_6r(), HOME6
+    exact, point = run(table, home, noise=0.0, samples=200)
+    truth = exact.table.as_array()
+    q = random_configurations(table.joint_types, 200, seed=9)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    conv = resolve_conventions()
+    z, actual, predicted, white = [], [], [], []
+    for seed in range(SEEDS):
+        rec, _ = correlated_sweep(table, home, rho=rho, noise=NOISE, seed=seed)
+        ident = identify(rec, table.joint_types, conv, home=home)
+        ref = ident.refinement
+        assert ref is not None and ref.uncertainty.noise_model is not None
+        rows = ident.table.as_array()
+        for i in range(2, 6):
+            std = ref.row_std(i)
+            for k, name in enumerate(("a", "alpha", "d", "theta")):
+                diff = rows[i - 1, k] - truth[i - 1, k]
+                if name in ("alpha", "theta"):
+                    diff = math.remainder(diff, 2 * math.pi)
+                z.append(diff / std[name])
+        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
+        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
+        actual.append(float((err**2).mean()))
+        predicted.append(ref.uncertainty.fk_rms**2)
+        white.append(ref.uncertainty.noise_model.fk_rms_white**2)
+    return (
+        np.asarray(z),
+        math.sqrt(np.mean(actual) / np.mean(predicted)),
+        math.sqrt(np.mean(actual) / np.mean(white)),
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("rho", "z_rms_max", "within1", "within2"),
+    [(0.5, 1.25, 0.58, 0.88), (0.9, 1.6, 0.5, 0.8)],
+)
+def test_coverage_on_ar1_correlated_noise(rho, z_rms_max, within1, within2):
+    """Correlated noise: the reported std and predicted FK error hold where the white
+    ones understate (at lag-1 0.9, by sqrt(19) = 4.4x). The residuals' lag-1 is a
+    little low (the fit absorbs the slowest part of the noise), so at 0.9 the std is
+    still ~25 % short: the bounds say so."""
+    z, fk_ratio, fk_white_ratio = _coverage(rho)
+    z_rms = float(np.sqrt((z**2).mean()))
+    assert 0.8 < z_rms < z_rms_max, z_rms
+    assert np.mean(np.abs(z) < 1) > within1
+    assert np.mean(np.abs(z) < 2) > within2
+    assert 0.75 < fk_ratio < 1.35, fk_ratio
+    if rho >= 0.9:
+        # The white model fails this test: the correction is what passes it.
+        assert fk_white_ratio > 2.5, fk_white_ratio
+
+
+def test_correlated_recording_is_warned_with_the_figure():
+    rec, _ = correlated_sweep(skew_6r(), HOME6, rho=0.95, noise=NOISE, seed=2)
+    ident = identify(rec, "RRRRRR", resolve_conventions(), home=HOME6)
+    warned = [w for w in ident.warnings if w.startswith("uncertainty: residuals along joint")]
+    assert warned, ident.warnings
+    assert "the white-noise std would understate the uncertainty about" in warned[0]
+    ref = ident.refinement
+    assert ref is not None and ref.uncertainty.noise_model is not None
+    assert ref.uncertainty.noise_model.kind == "ar1"
+    assert ref.uncertainty.fk_rms > 2 * ref.uncertainty.noise_model.fk_rms_white
+
+
+@pytest.mark.parametrize(("folder", "robot"), [("SAWYER1", "sawyer"), ("KUKA", "kuka")])
+def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, folder, robot):
+    """The paper's real recordings (controller positions, residuals correlated along
+    every sweep), split into alternate sixths of each sweep: the two halves' models
+    differ by 0.5-2x what their two reports predict (the white-noise reports: 5-9x)."""
+    first, second = split_recording(read_recording([faria_data / folder]), 6)
+    a = identify_recording(first, robot=robot)
+    b = identify_recording(second, robot=robot)
+    cmp = compare_identifications(a, b)
+    assert 0.5 <= cmp.ratio <= 2.0, cmp.summary
+    assert cmp.verdict == "consistent"
+    refs = [i.refinement for i in (a, b)]
+    whites = [
+        r.uncertainty.noise_model.fk_rms_white for r in refs if r and r.uncertainty.noise_model
+    ]
+    assert cmp.fk_difference_rms > 1.5 * math.hypot(*whites)  # the white reports fail it
