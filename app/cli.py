@@ -28,6 +28,7 @@ SUBCOMMANDS = (
     "dhscope.app.cmd_simulate",
     "dhscope.app.cmd_serve",
     "dhscope.app.cmd_plan",
+    "dhscope.app.cmd_compare",
 )
 """Modules providing subcommands, in help order."""
 
