@@ -31,19 +31,12 @@ understates one from this model by about ``sqrt((1 + rho) / (1 - rho))`` (lag-1
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.refine import (
-    Layout,
-    Problem,
-    Solution,
-    joint_residuals,
-    joint_terms,
-)
+from dhscope.identify.refine import Layout, Problem, Solution, joint_terms
 
 NoiseKind = Literal["white", "ar1"]
 """``white``: independent samples, one noise level (the maximum-likelihood model);
@@ -123,17 +116,6 @@ class NoiseModel:
         return any(r > 0 for jn in self.joints for r in jn.rho)
 
 
-@dataclass(frozen=True)
-class NoiseMeasurement:
-    """The per-joint noise and the sums the sandwich covariance needs."""
-
-    joints: tuple[JointNoise, ...]
-    meat: np.ndarray
-    """(P, P) J^T Sigma J under the measured AR(1) model (m^2 / parameter units^2)."""
-    gauss_newton: np.ndarray
-    """(P, P) J^T J (Gauss-Newton's normal matrix), the same pass's."""
-
-
 def lag1_autocorrelation(values: np.ndarray) -> float:
     """Lag-1 autocorrelation of a series about its mean (0 for fewer than 3 values or
     a constant series)."""
@@ -195,102 +177,102 @@ def ar1_factor(rho: float, samples: int) -> float:
     return min(math.sqrt((1 + rho) / (1 - rho)), math.sqrt(max(samples, 1)))
 
 
-def _jacobian_rows(
-    terms_pose: np.ndarray, local: np.ndarray, points: np.ndarray, joint_type: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per sample, the two residuals' derivatives (N, 9) with respect to the local twist
-    of F_j and to v_j (see identify.refine's _chunk_normal, whose rows these are)."""
-    y = (points - terms_pose[:3, 3]) @ terms_pose[:3, :3]
-    x, yy, z = y[:, 0], y[:, 1], y[:, 2]
-    n = len(x)
-    g1, g2 = np.zeros((n, 9)), np.zeros((n, 9))
+def _local_columns(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(3, N) the samples in the joint's local frame, F_j^-1 . p: contiguous rows (numpy
+    is slow on the (N, 3) columns, an inner loop of length 3)."""
+    return pose[:3, :3].T @ (np.ascontiguousarray(points.T) - pose[:3, 3:4])
+
+
+def _residual_rows(loc: np.ndarray, local: np.ndarray, joint_type: str) -> np.ndarray:
+    """(2, N) the residuals (identify.refine.joint_residuals's, as rows)."""
+    x, y, z = loc
     if joint_type == "R":
-        rr = np.sqrt(x * x + yy * yy)
+        return np.stack([np.sqrt(x * x + y * y) - math.hypot(local[0], local[1]), z - local[2]])
+    return np.stack([x - local[0], y - local[1]])
+
+
+def _jacobian_rows(
+    loc: np.ndarray, local: np.ndarray, joint_type: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per residual component, its derivatives (9, N) with respect to the local twist of
+    F_j and to v_j, one column per sample (identify.refine's _chunk_normal's rows)."""
+    x, y, z = loc
+    n = len(x)
+    g1, g2 = np.zeros((9, n)), np.zeros((9, n))
+    if joint_type == "R":
+        rr = np.sqrt(x * x + y * y)
         inv = 1.0 / np.where(rr > 0, rr, 1e-300)
-        c, s = x * inv, yy * inv
+        c, s = x * inv, y * inv
         rho = math.hypot(local[0], local[1])
         # r1 row: [-c, -s, 0, s z, -c z, 0, -vx/rho, -vy/rho, 0]
-        g1[:, 0], g1[:, 1], g1[:, 3], g1[:, 4] = -c, -s, s * z, -c * z
-        g1[:, 6], g1[:, 7] = -local[0] / rho, -local[1] / rho
+        g1[0], g1[1], g1[3], g1[4] = -c, -s, s * z, -c * z
+        g1[6], g1[7] = -local[0] / rho, -local[1] / rho
         # r2 row: [0, 0, -1, -y, x, 0, 0, 0, -1]
-        g2[:, 2], g2[:, 3], g2[:, 4], g2[:, 8] = -1.0, -yy, x, -1.0
+        g2[2], g2[3], g2[4], g2[8] = -1.0, -y, x, -1.0
     else:
         # r1 row: [-1, 0, 0, 0, -z, y, -1, 0, 0]; r2 row: [0, -1, 0, z, 0, -x, 0, -1, 0]
-        g1[:, 0], g1[:, 4], g1[:, 5], g1[:, 6] = -1.0, -z, yy, -1.0
-        g2[:, 1], g2[:, 3], g2[:, 5], g2[:, 7] = -1.0, z, -x, -1.0
+        g1[0], g1[4], g1[5], g1[6] = -1.0, -z, y, -1.0
+        g2[1], g2[3], g2[5], g2[7] = -1.0, z, -x, -1.0
     return g1, g2
 
 
-def _blocks(n: int) -> Iterator[slice]:
-    for start in range(0, n, FILTER_BLOCK):
-        yield slice(start, min(start + FILTER_BLOCK, n))
-
-
-def ar1_weighted_gram(rows: np.ndarray, rho: float) -> np.ndarray:
-    """``sum_kl rho^|k-l| a_k a_l^T`` of the rows ``a_k`` (N, m), exactly, in O(N B m^2).
+def ar1_weighted_gram(columns: np.ndarray, rho: float) -> np.ndarray:
+    """``sum_kl rho^|k-l| a_k a_l^T`` of the columns ``a_k`` of (m, N), exactly, with
+    B multiply-adds per sample and row for the filter.
 
     With ``f_k = sum_{l<=k} rho^(k-l) a_l`` (a first-order recursive filter) and
     ``P = sum_k a_k f_k^T``, the sum is ``P + P^T - sum_k a_k a_k^T``. The filter runs
-    by blocks: a lower-triangular Toeplitz product inside, the last value carried.
+    by blocks of FILTER_BLOCK samples: a triangular Toeplitz product inside, the last
+    value carried.
     """
-    a = np.asarray(rows, float)
-    gram = a.T @ a
-    if rho <= 0 or len(a) < 2:
+    a = np.asarray(columns, float)
+    gram = a @ a.T
+    n = a.shape[1]
+    if rho <= 0 or n < 2:
         return gram
     lags = np.arange(FILTER_BLOCK)
-    toeplitz = np.tril(rho ** np.maximum(lags[:, None] - lags[None, :], 0))
+    # toeplitz_t[l, k] = rho^(k - l) for k >= l: (m, B) @ it filters a block of columns.
+    toeplitz_t = np.triu(rho ** np.maximum(lags[None, :] - lags[:, None], 0))
     powers = rho ** (lags + 1)
-    carried = np.zeros(a.shape[1])
-    p = np.zeros((a.shape[1], a.shape[1]))
-    for sl in _blocks(len(a)):
-        block = a[sl]
-        m = len(block)
-        filtered = toeplitz[:m, :m] @ block + np.outer(powers[:m], carried)
-        p += block.T @ filtered
-        carried = filtered[-1]
+    carried = np.zeros(a.shape[0])
+    p = np.zeros((a.shape[0], a.shape[0]))
+    for start in range(0, n, FILTER_BLOCK):
+        block = a[:, start : start + FILTER_BLOCK]
+        m = block.shape[1]
+        filtered = block @ toeplitz_t[:m, :m] + np.outer(carried, powers[:m])
+        p += block @ filtered.T
+        carried = filtered[:, -1]
     return p + p.T - gram
 
 
-def measure_noise(solution: Solution, problem: Problem, sigma: float) -> NoiseMeasurement:
-    """Per joint the residuals' scale and lag-1 correlation, and the sandwich's sums.
+def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...]:
+    """Per joint the residuals' scales, lag-1 and correlation times (one light pass).
 
-    Args:
-        solution: The refined problem (its state and layout).
-        problem: Its samples, per joint in recording order.
-        sigma: The white noise estimate (m): the per-joint scales carry its
-            degrees-of-freedom correction, so that white noise gives ``M = sigma^2 H``.
+    The scales carry the noise estimate's degrees-of-freedom correction, so that white
+    noise gives ``M = sigma^2 H`` in :func:`sandwich_sums`. The correlation time (an FFT
+    of the sweep) is measured only where the lag-1 is significant.
     """
     layout: Layout = solution.layout
-    state = solution.state
-    size = layout.size
-    meat = np.zeros((size, size))
-    gn = np.zeros((size, size))
     m_total = 2 * problem.samples
     dof = m_total / max(m_total - int(layout.free.sum()), 1)
-    ssr_total = 0.0
-    per_joint = []
+    out = []
     for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
-        terms = joint_terms(state, layout, j, jt)
-        res = joint_residuals(terms, pts, jt)
-        ssr_total += float((res**2).sum())
+        terms = joint_terms(solution.state, layout, j, jt)
+        res = _residual_rows(_local_columns(terms.pose, pts), terms.local, jt)
         n = len(pts)
-        lag = tuple(lag1_autocorrelation(res[:, c]) for c in range(2))
-        taus = tuple(correlation_time(res[:, c]) for c in range(2))
+        lag = tuple(lag1_autocorrelation(r) for r in res)
+        taus = tuple(
+            correlation_time(r) if _significant(g, n) > 0 else 1.0
+            for r, g in zip(res, lag, strict=True)
+        )
         rho = tuple(
             min(max(r, equivalent_lag1(t)), MAX_LAG1) if _significant(r, n) > 0 else 0.0
             for r, t in zip(lag, taus, strict=True)
         )
-        scale = tuple(math.sqrt(float((res[:, c] ** 2).mean()) * dof) for c in range(2))
-        g1, g2 = _jacobian_rows(terms.pose, terms.local, pts, jt)
-        m9 = np.zeros((9, 9))
-        h9 = g1.T @ g1 + g2.T @ g2
-        for g, s, r in ((g1, scale[0], rho[0]), (g2, scale[1], rho[1])):
-            m9 += s**2 * ar1_weighted_gram(g, r)
-        meat += terms.jac.T @ m9 @ terms.jac
-        gn += terms.jac.T @ h9 @ terms.jac
+        scale = tuple(math.sqrt(float(r @ r) / max(n, 1) * dof) for r in res)
         worst = int(np.argmax(rho))
         factor = ar1_factor(rho[worst], n)
-        per_joint.append(
+        out.append(
             JointNoise(
                 joint=j + 1,
                 samples=n,
@@ -302,33 +284,40 @@ def measure_noise(solution: Solution, problem: Problem, sigma: float) -> NoiseMe
                 std_factor=factor,
             )
         )
-    # The scales were measured about the solution; rescale so that their pooled
-    # variance is sigma's (a robust or given sigma then sets the level, the residuals
-    # only the shape across joints).
-    pooled = ssr_total * dof / max(m_total, 1)
-    if pooled > 0 and sigma > 0:
-        meat *= sigma**2 / pooled
-        ratio = sigma / math.sqrt(pooled)
-        per_joint = [
-            JointNoise(
-                jn.joint,
-                jn.samples,
-                (jn.scale[0] * ratio, jn.scale[1] * ratio),
-                jn.lag1,
-                jn.correlation_time,
-                jn.rho,
-                jn.effective_samples,
-                jn.std_factor,
-            )
-            for jn in per_joint
-        ]
-    return NoiseMeasurement(tuple(per_joint), meat, gn)
+    return tuple(out)
+
+
+def sandwich_sums(
+    solution: Solution, problem: Problem, joints: tuple[JointNoise, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``M = J^T Sigma J`` under the measured model and Gauss-Newton's ``J^T J``, both
+    (P, P): one pass over the samples, each joint's rows filtered by its AR(1)."""
+    layout = solution.layout
+    meat = np.zeros((layout.size, layout.size))
+    gn = np.zeros_like(meat)
+    for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
+        terms = joint_terms(solution.state, layout, j, jt)
+        g1, g2 = _jacobian_rows(_local_columns(terms.pose, pts), terms.local, jt)
+        jn = joints[j]
+        m9 = jn.scale[0] ** 2 * ar1_weighted_gram(g1, jn.rho[0])
+        m9 += jn.scale[1] ** 2 * ar1_weighted_gram(g2, jn.rho[1])
+        meat += terms.jac.T @ m9 @ terms.jac
+        gn += terms.jac.T @ (g1 @ g1.T + g2 @ g2.T) @ terms.jac
+    return meat, gn
+
+
+def needs_correlated_model(joints: tuple[JointNoise, ...]) -> bool:
+    """Whether the residuals contradict the white model: a significant correlation on
+    some joint, or sweeps whose noise levels differ by more than SCALE_SPREAD_WARN."""
+    scales = [max(jn.scale) for jn in joints if max(jn.scale) > 0]
+    spread = len(scales) > 1 and max(scales) > SCALE_SPREAD_WARN * min(scales)
+    return spread or any(r > 0 for jn in joints for r in jn.rho)
 
 
 def sandwich_covariance(
     white: np.ndarray,
     h_inverse: np.ndarray,
-    measured: NoiseMeasurement,
+    sums: tuple[np.ndarray, np.ndarray],
     layout: Layout,
     sigma: float,
 ) -> np.ndarray:
@@ -342,12 +331,13 @@ def sandwich_covariance(
     Args:
         white: (F, F) ``sigma^2 H^-1``.
         h_inverse: (F, F) ``H^-1`` (the same H).
-        measured: :func:`measure_noise`'s sums.
+        sums: :func:`sandwich_sums`' ``M`` and ``J^T J``.
         layout: The free parameters.
         sigma: The white noise level of ``white``.
     """
     free = np.flatnonzero(layout.free)
-    excess = (measured.meat - sigma**2 * measured.gauss_newton)[np.ix_(free, free)]
+    meat, gauss_newton = sums
+    excess = (meat - sigma**2 * gauss_newton)[np.ix_(free, free)]
     cov = white + h_inverse @ excess @ h_inverse
     return 0.5 * (cov + cov.T)
 
@@ -391,13 +381,14 @@ __all__ = [
     "WARN_FACTOR",
     "JointNoise",
     "NoiseKind",
-    "NoiseMeasurement",
     "NoiseModel",
     "ar1_factor",
     "ar1_weighted_gram",
     "describe",
     "lag1_autocorrelation",
     "measure_noise",
+    "needs_correlated_model",
     "noise_warnings",
     "sandwich_covariance",
+    "sandwich_sums",
 ]

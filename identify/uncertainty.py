@@ -18,13 +18,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dhscope.identify.noise_model import (
-    SCALE_SPREAD_WARN,
     JointNoise,
     NoiseKind,
     NoiseModel,
     measure_noise,
+    needs_correlated_model,
     noise_warnings,
     sandwich_covariance,
+    sandwich_sums,
 )
 from dhscope.identify.refine import (
     ROBUST_SCALE_SIGMAS,
@@ -260,14 +261,12 @@ def uncertainty(
     joints: tuple[JointNoise, ...] = ()
     if sigma is None and solution.loss == "linear":
         # A recording: its residuals say whether white noise describes it.
-        measured = measure_noise(solution, problem, sig)
-        joints = measured.joints
-        scales = [max(jn.scale) for jn in joints if max(jn.scale) > 0]
-        spread = len(scales) > 1 and max(scales) > SCALE_SPREAD_WARN * min(scales)
-        if spread or any(r > 0 for jn in joints for r in jn.rho):
+        joints = measure_noise(solution, problem)
+        if needs_correlated_model(joints):
             kind = "ar1"
             h_inverse = covariance_of(normal, layout, 1.0)
-            cov = sandwich_covariance(cov_white, h_inverse, measured, layout, sig)
+            sums = sandwich_sums(solution, problem, joints)
+            cov = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
     std = np.zeros(layout.size)
     std[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     sd = std[free]

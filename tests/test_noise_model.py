@@ -41,7 +41,7 @@ def test_filtered_sum_is_the_dense_ar1_quadratic_form():
     for rho in (0.0, 0.5, 0.97):
         k = np.arange(len(a))
         sigma = rho ** np.abs(k[:, None] - k[None, :])
-        np.testing.assert_allclose(ar1_weighted_gram(a, rho), a.T @ sigma @ a, rtol=1e-10)
+        np.testing.assert_allclose(ar1_weighted_gram(a.T, rho), a.T @ sigma @ a, rtol=1e-10)
 
 
 def test_lag1_of_a_simulated_ar1_series():
