@@ -30,6 +30,7 @@ from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import Refinement, refine_chain
+from dhscope.identify.validation import GeometricRefit, Validation, validate_refinement
 
 FEW_SAMPLES = 10
 """A circle needs 3 points and passes through them exactly: under this many samples
@@ -138,6 +139,9 @@ class Identification:
     refinement: Refinement | None = None
     """The maximum-likelihood refinement (``conventions.refine``); ``table`` and
     ``frames`` are then the refined ones and ``refinement.initial_table`` the geometric."""
+    validation: Validation | None = None
+    """The held-out validation that chose between the geometric and the refined models
+    (identify.validation), when the refinement ran and the sweeps were long enough."""
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:
@@ -523,6 +527,17 @@ def refine_identification(
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
+    validation = validate_refinement(
+        ident.fits,
+        ident.home,
+        _geometric_refit(ident),
+        base_held=conv.base_frame == "identity",
+        own=sorted(tracked_offsets or {}),
+        loss=conv.robust_loss,
+    )
+    notes = ident.notes if validation is None else (*ident.notes, validation.reason)
+    if validation is not None and validation.chosen == "geometric":
+        return replace(ident, notes=notes, validation=validation)
     poses = frame_poses(ref.table, ident.home)
     nominal = ident.comparison.nominal if ident.comparison is not None else None
     return replace(
@@ -532,7 +547,45 @@ def refine_identification(
         comparison=compare_with_nominal(ref.table, nominal) if nominal is not None else None,
         refinement=ref,
         warnings=(*ident.warnings, *ref.warnings),
+        notes=notes,
+        validation=validation,
     )
+
+
+def _geometric_refit(ident: Identification) -> GeometricRefit:
+    """The geometric identification of ``ident`` on other samples (the validation's
+    folds): the same conventions, pose and nominal; the samples' offsets already off."""
+    conv = ident.conventions
+    fits = ident.fits or ()
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+
+    def refit(
+        points: Sequence[np.ndarray],
+    ) -> tuple[DHTable, Sequence[FrameStep], Sequence[AxisFit]]:
+        new = tuple(
+            fit_joint(
+                p,
+                f.axis.joint_type,
+                conv.circle_fit,
+                conv.direction_rule,
+                robust=conv.direction_rule == "robust",
+            )
+            for p, f in zip(points, fits, strict=True)
+        )
+        # Each fold's axes point as the full recording's do (a direction rule decided
+        # on fewer samples may flip one): the same table written the same way.
+        new = tuple(
+            replace(g, axis=replace(g.axis, direction=-g.axis.direction))
+            if float(g.axis.direction @ f.axis.direction) < 0
+            else g
+            for g, f in zip(new, fits, strict=True)
+        )
+        fold = identify_axes(
+            [g.axis for g in new], conv, home=ident.home, nominal=nominal, fits=new
+        )
+        return fold.table, fold.frames, new
+
+    return refit
 
 
 def _offset_warnings(recording: Recording, offsets: Mapping[int, np.ndarray] | None) -> list[str]:

@@ -25,6 +25,7 @@ from dhscope.identify.hayati import HayatiChain, HayatiRow
 from dhscope.identify.kinematics import frame_poses
 from dhscope.identify.refine import (
     ChainState,
+    Layout,
     Problem,
     RobustLoss,
     Solution,
@@ -350,6 +351,137 @@ def _hayati(
     return result, warnings
 
 
+@dataclass(frozen=True)
+class RefinementStart:
+    """What the solver starts from: the samples, the geometric chain, the gauge."""
+
+    problem: Problem
+    state: ChainState
+    """The geometric table with parallel rows snapped, and the first tracked point(s)."""
+    layout: Layout
+    """The conventions' gauge (and the holds of a prismatic joint's own point)."""
+    kinds: tuple[str, ...]
+    """How each pair's row was written (see :func:`_kinds`)."""
+    own: tuple[int, ...]
+    """Joints (0-based) with their own tracked point."""
+    tracked_point: np.ndarray
+    """(3,) the first shared tracked point, in the geometric frame n (m)."""
+
+
+def refinement_start(
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    fits: Sequence[AxisFit],
+    home: np.ndarray,
+    *,
+    base_held: bool,
+    own: Mapping[int, object] | Sequence[int] | None = None,
+) -> RefinementStart:
+    """The solver's start from a geometric identification (see :func:`refine_chain`).
+
+    ``own``: joints (1-based) that get their own tracked point (a mapping's keys, e.g.
+    the tracked offsets, or a sequence).
+    """
+    jt = table.joint_types
+    n = table.n
+    problem = Problem(tuple(f.points for f in fits), jt)
+    own_idx = sorted(j - 1 for j in (own or ()) if 1 <= j <= n)
+    p_home = home_point(fits, own_idx)
+    frame_n = frame_poses(table, home)[-1]
+    t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
+    kinds = _kinds(frames, table)
+    state0 = _exactly_parallel(state_from_table(table, home, t0, own_idx), kinds)
+    for j in own_idx:
+        # A joint that tracked another point: start from the point of its own locus
+        # nearest the shared one (its offset is what the user said, not its truth).
+        own_world = _nearest_on_locus(fits[j], p_home)
+        state0.own_points[j] = (np.linalg.inv(frame_n) @ np.append(own_world, 1.0))[:3]
+    lay = gauge_layout(
+        n,
+        kinds,
+        own=own_idx,
+        base_held=base_held,
+        last_alpha=float(state0.rows[-1, 1]),
+        joint_types=jt,
+    )
+    poses = frame_poses(table, home)
+    for j in own_idx:
+        if jt[j] == "P":
+            # A prismatic joint's own point slides along its axis unseen: hold the
+            # point's frame-n coordinate closest to that axis.
+            along = poses[-1][:3, :3].T @ poses[j][:3, 2]
+            lay.held[lay.own_point(j) + int(np.argmax(np.abs(along)))] = True
+    return RefinementStart(problem, state0, lay, tuple(kinds), tuple(own_idx), t0)
+
+
+def _hayati_rows(kinds: Sequence[str], angles: Sequence[float], joint_types: str) -> list[int]:
+    """Rows (0-based) the Hayati fit writes as Hayati rows: revolute pairs taken as
+    parallel whose axes the frames measured tilted."""
+    return [
+        i
+        for i, (k, ang) in enumerate(zip(kinds, angles, strict=True))
+        if k == "parallel" and ang > 0 and joint_types[i] == "R"
+    ]
+
+
+def refined_solution(
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    fits: Sequence[AxisFit],
+    home: np.ndarray,
+    *,
+    base_held: bool,
+    own: Sequence[int] = (),
+    loss: RobustLoss = "linear",
+) -> Solution:
+    """The refined chain alone, as :func:`refine_chain` reaches it, without its
+    uncertainty or the Hayati model's report: what a held-out validation scores.
+
+    The DH fit; then, on pairs taken as parallel, the Hayati fit and its chi-square
+    test (the noise from the Hayati fit's residuals); where the data refute exact
+    parallelism, the DH fit again with those rows' alpha free.
+    """
+    start = refinement_start(table, frames, fits, home, base_held=base_held, own=own)
+    problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
+    sol = solve(start.state, start.layout, problem, loss)
+    angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
+    rows = _hayati_rows(kinds, angles, jt)
+    if not rows:
+        return sol
+    last_alpha = float(start.state.rows[-1, 1])
+    lay = gauge_layout(
+        n,
+        kinds,
+        own=start.own,
+        base_held=base_held,
+        last_alpha=last_alpha,
+        hayati=rows,
+        joint_types=jt,
+    )
+    lay.held[lay.point :] |= sol.layout.held[lay.point :]
+    hay = solve(_hayati_start(sol.state, rows), lay, problem, loss, sol.scale or None)
+    free = int(hay.layout.free.sum())
+    noise2 = hay.normal.ssr / max(2 * problem.samples - free, 1)
+    stat = max(sol.normal.ssr - hay.normal.ssr, 0.0) / max(noise2, 1e-300)
+    if chi2_sf(stat, 2 * len(rows)) >= HAYATI_SIGNIFICANCE:
+        return sol
+    start_rows = sol.state.rows.copy()
+    start_rows[rows, 1] = state_from_table(table, home, start.tracked_point, start.own).rows[
+        rows, 1
+    ]
+    lay_t = gauge_layout(
+        n,
+        kinds,
+        own=start.own,
+        base_held=base_held,
+        last_alpha=last_alpha,
+        tilted=rows,
+        joint_types=jt,
+    )
+    lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
+    return solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
+
+
 def refine_chain(
     table: DHTable,
     frames: Sequence[FrameStep],
@@ -379,29 +511,10 @@ def refine_chain(
     """
     jt = table.joint_types
     n = table.n
-    problem = Problem(tuple(f.points for f in fits), jt)
-    own = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= n)
-    p_home = home_point(fits, own)
-    frame_n = frame_poses(table, home)[-1]
-    t0 = (np.linalg.inv(frame_n) @ np.append(p_home, 1.0))[:3]
-    kinds = _kinds(frames, table)
+    start = refinement_start(table, frames, fits, home, base_held=base_held, own=tracked_offsets)
+    problem, state0, lay, kinds = start.problem, start.state, start.layout, start.kinds
+    own, t0 = list(start.own), start.tracked_point
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
-    state0 = _exactly_parallel(state_from_table(table, home, t0, own), kinds)
-    for j in own:
-        # A joint that tracked another point: start from the point of its own locus
-        # nearest the shared one (its offset is what the user said, not its truth).
-        own_world = _nearest_on_locus(fits[j], p_home)
-        state0.own_points[j] = (np.linalg.inv(frame_n) @ np.append(own_world, 1.0))[:3]
-    lay = gauge_layout(
-        n, kinds, own=own, base_held=base_held, last_alpha=float(state0.rows[-1, 1]), joint_types=jt
-    )
-    poses = frame_poses(table, home)
-    for j in own:
-        if jt[j] == "P":
-            # A prismatic joint's own point slides along its axis unseen: hold the
-            # point's frame-n coordinate closest to that axis.
-            along = poses[-1][:3, :3].T @ poses[j][:3, 2]
-            lay.held[lay.own_point(j) + int(np.argmax(np.abs(along)))] = True
     sol = solve(state0, lay, problem, loss)
     if not np.isfinite(sol.normal.ssr):
         raise GeometryError("refinement diverged")
@@ -491,7 +604,10 @@ __all__ = [
     "HAYATI_SIGNIFICANCE",
     "HayatiRefinement",
     "Refinement",
+    "RefinementStart",
     "chi2_sf",
     "home_point",
     "refine_chain",
+    "refined_solution",
+    "refinement_start",
 ]

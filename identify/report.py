@@ -24,6 +24,7 @@ from dhscope.identify.noise_model import describe as describe_noise
 from dhscope.identify.pipeline import Identification
 from dhscope.identify.poe import PoeModel
 from dhscope.identify.refinement import Refinement, home_point
+from dhscope.identify.validation import Validation
 
 Section = TableForm
 """Extra text-report sections (``--also``): a DH table in the other convention,
@@ -157,6 +158,8 @@ def to_document(
         doc["tracked_point"] = [float(v) for v in point]
     if ident.refinement is not None:
         _refinement_document(doc, ident.refinement, dh_convention)
+    if ident.validation is not None:
+        doc["validation"] = validation_document(ident.validation)
     if ident.comparison is not None:
         comp = ident.comparison
         mod = modified_comparison(ident) if dh_convention == "modified" else None
@@ -223,6 +226,18 @@ def noise_model_text(model: NoiseModel) -> list[str]:
             + ", ".join(f"{jn.effective_samples:.0f}" for jn in model.joints)
         )
     return out
+
+
+def validation_document(validation: Validation) -> dict[str, Any]:
+    """The held-out validation, for the JSON (SI)."""
+    return {
+        "folds": validation.folds,
+        "samples": validation.samples,
+        "chosen": validation.chosen,
+        "reason": validation.reason,
+        "held_out_rms": {s.model: s.rms for s in validation.scores},
+        "held_out_rms_joint": {s.model: list(s.rms_joint) for s in validation.scores},
+    }
 
 
 def _refinement_document(
