@@ -219,9 +219,9 @@ def _kinds(frames: Sequence[FrameStep], table: DHTable) -> list[str]:
     normal, or parallel), and then keeps its measured a and alpha: ``near-identical``
     (its common normal's place and direction, d and theta, are rounding noise on
     lines that close: held; a and alpha refined)."""
-    out = []
+    out: list[str] = []
     for f, row in zip(frames[1:-1], table.rows, strict=False):
-        kind = f.relation.kind if f.relation is not None else "skew"
+        kind: str = f.relation.kind if f.relation is not None else "skew"
         if kind == "identical":
             flat = abs(math.sin(row.alpha)) < IDENTICAL_SLACK * EXACTLY_IDENTICAL_ANGLE
             if not flat:
@@ -538,7 +538,8 @@ def refine_chain(
     warnings += [f"refinement: {f}" for f in unc.flags]
     if unc.noise_model is not None:
         warnings += [f"uncertainty: {w}" for w in unc.noise_model.warnings]
-    hay, hay_warn = (None, [])
+    hay: HayatiRefinement | None = None
+    hay_warn: list[str] = []
     if hayati:
         hay, hay_warn = _hayati(sol, problem, kinds, angles, home, base_held, own, loss, unc.noise)
     warnings += hay_warn
@@ -549,8 +550,8 @@ def refine_chain(
         # (by d's shift x the tilt), and Hayati's model is the one to use.
         tilted = [i - 1 for i in hay.rows]
         start_rows = sol.state.rows.copy()
-        geometric = state_from_table(table, home, t0, own).rows
-        start_rows[tilted, 1] = geometric[tilted, 1]
+        geometric_rows = state_from_table(table, home, t0, own).rows
+        start_rows[tilted, 1] = geometric_rows[tilted, 1]
         lay_t = gauge_layout(
             n,
             kinds,

@@ -162,7 +162,11 @@ def validate_refinement(
             ssr["geometric"] += _held_out_ssr(geometric, shared.layout, test, jt)
             # The refinement as the pipeline runs it (a pair whose tilt the data prove
             # gets its alpha freed after the Hayati test): the model scored is the one kept.
-            for model, joints in (("refined", own), ("per-sweep", per_sweep_points(n, own))):
+            refits: tuple[tuple[CandidateModel, Sequence[int]], ...] = (
+                ("refined", own),
+                ("per-sweep", per_sweep_points(n, own)),
+            )
+            for model, joints in refits:
                 sol = refined_solution(
                     table, frames, fold_fits, home, base_held=base_held, own=joints, loss=loss
                 )
