@@ -536,8 +536,6 @@ def refine_chain(
             "refinement: not determined by the data, held: " + ", ".join(sol.extra_held)
         )
     warnings += [f"refinement: {f}" for f in unc.flags]
-    if unc.noise_model is not None:
-        warnings += [f"uncertainty: {w}" for w in unc.noise_model.warnings]
     hay: HayatiRefinement | None = None
     hay_warn: list[str] = []
     if hayati:
@@ -571,6 +569,10 @@ def refine_chain(
             + " refined (not 0: the data show the tilt); d stays the convention's, so this "
             "table depends on the parallel-origin rule: prefer the Hayati model"
         )
+    if unc.noise_model is not None:
+        # The final fit's residuals (a first fit with a proven tilt snapped away has
+        # residuals that are the tilt, not the noise).
+        warnings += [f"uncertainty: {w}" for w in unc.noise_model.warnings]
     fk_rms, fk_max = _fk_difference(sol.state, state0, jt, home)
     names = sol.layout.names()
     return Refinement(

@@ -16,6 +16,7 @@ import pytest
 from dhscope.identify.api import identify_recording
 from dhscope.identify.compare import compare_identifications, split_recording
 from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.dh import DHTable
 from dhscope.identify.kinematics import end_pose
 from dhscope.identify.noise_model import ar1_weighted_gram, lag1_autocorrelation
 from dhscope.identify.pipeline import identify
@@ -24,7 +25,8 @@ from dhscope.identify.refine import point_world, state_from_table
 from dhscope.identify.report import format_text
 from dhscope.identify.uncertainty import random_configurations
 from tests.correlated_noise import ar1_noise, correlated_sweep
-from tests.test_refine import HOME6, run, skew_6r
+from tests.synthetic import STANFORD
+from tests.test_refine import HOME6, fk_rms, near_parallel_6r, run, skew_6r
 
 NOISE = 1e-4
 """0.1 mm marginal std per coordinate."""
@@ -145,3 +147,29 @@ def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, 
         r.uncertainty.noise_model.fk_rms_white for r in refs if r and r.uncertainty.noise_model
     ]
     assert cmp.fk_difference_rms > 1.5 * math.hypot(*whites)  # the white reports fail it
+
+
+def test_a_proven_tilt_is_not_mistaken_for_correlated_noise():
+    """A pair taken as parallel whose tilt the data prove is refitted with alpha free:
+    the noise model is measured on that final fit (white here), not on the first fit
+    whose residuals are the tilt snapped away."""
+    ident, _ = run(near_parallel_6r(0.45), HOME6, noise=5e-5, seed=0)
+    ref = ident.refinement
+    assert ref is not None and ref.uncertainty.noise_model is not None
+    assert any("alpha of row(s) 2 refined" in w for w in ident.warnings)
+    assert ref.uncertainty.noise_model.kind == "white"
+    assert not [w for w in ident.warnings if w.startswith("uncertainty:")]
+
+
+@pytest.mark.parametrize("row", [2, 3])
+def test_noise_free_stanford_with_a_tilt_stays_exact_after_refinement(row):
+    """Refinement must not move a noise-free result: the Stanford arm (prismatic joint
+    3) with a 0.05 deg tilt on row 2 or 3, exact within 0.2 um refined as unrefined."""
+    arr = STANFORD.as_array().copy()
+    arr[row - 1, 1] += math.radians(0.05)
+    table = DHTable.from_array(arr, STANFORD.joint_types)
+    home = np.array([0.1, -0.4, 0.3, -0.3, 0.5, 0.2])
+    q = random_configurations(table.joint_types, 300, seed=3)
+    for refine in (False, True):
+        ident, point = run(table, home, noise=0.0, refine=refine)
+        assert fk_rms(ident, table, point, q) < 2e-7
