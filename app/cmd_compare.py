@@ -48,7 +48,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         type=int,
         help="without B: split A's sweeps into N segments, alternate ones to each half",
     )
-    p.add_argument("--format", choices=["text", "json"], default="text")
+    p.add_argument(
+        "--format",
+        choices=["text", "json"],
+        default="text",
+        help="text (mm, deg) for people; json (SI) for tools",
+    )
     p.set_defaults(run=run)
 
 
