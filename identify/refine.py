@@ -621,7 +621,9 @@ def gauge_layout(
         held[lay.row(i, "beta")] = i not in hayati
     for i, kind in enumerate(kinds):
         if kind == "parallel":
-            held[lay.row(i, "d")] = True
+            # A tilt the data prove makes the pair two skew lines: d is then where their
+            # common normal is (weakly seen, but seen), no longer the convention's choice.
+            held[lay.row(i, "d")] = i not in tilted
             held[lay.row(i, "alpha")] = i not in hayati and i not in tilted
         elif kind == "identical":
             for name in ("a", "alpha", "d", "theta"):
@@ -640,11 +642,15 @@ def gauge_layout(
     return lay
 
 
-def hold_null_directions(layout: Layout, h: np.ndarray) -> tuple[Layout, list[str]]:
+def hold_null_directions(
+    layout: Layout, h: np.ndarray, keep_free: Sequence[str] = ()
+) -> tuple[Layout, list[str]]:
     """Hold parameters along the scaled normal matrix's structural null directions.
 
     Each null direction holds the free parameter with the largest share in it,
     until none is left (a prismatic axis's position, a point the sweeps cannot see).
+    A direction led by a parameter of ``keep_free`` stays free: one the data see only
+    at second order (a proven tilt's common normal), left to the exact curvature.
     """
     held = layout.held.copy()
     names = layout.names()
@@ -653,13 +659,13 @@ def hold_null_directions(layout: Layout, h: np.ndarray) -> tuple[Layout, list[st
         free = np.flatnonzero(~held)
         hs, _ = _scaled(h, free)
         vals, vecs = np.linalg.eigh(hs)
-        small = vals < NULL_TOLERANCE * max(vals[-1], 1e-300)
-        if not small.any():
+        small = np.flatnonzero(vals < NULL_TOLERANCE * max(vals[-1], 1e-300))
+        picks = [free[int(np.argmax(np.abs(vecs[:, k])))] for k in small]
+        picks = [p for p in picks if names[p] not in keep_free]
+        if not picks:
             break
-        vec = vecs[:, np.argmin(vals)]
-        pick = free[int(np.argmax(np.abs(vec)))]
-        held[pick] = True
-        added.append(names[pick])
+        held[picks[0]] = True
+        added.append(names[picks[0]])
     return replace(layout, held=held), added
 
 
@@ -1021,6 +1027,7 @@ def solve(
     scale: float | None = None,
     *,
     subsample: int | None = None,
+    keep_free: Sequence[str] = (),
 ) -> Solution:
     """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
 
@@ -1029,11 +1036,11 @@ def solve(
     """
     subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
     if max(len(p) for p in problem.points) <= subsample:
-        return _solve(state, layout, problem, loss, scale)
+        return _solve(state, layout, problem, loss, scale, keep_free=keep_free)
     coarse_problem = problem.strided(subsample)
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, coarse_problem)
-    coarse = _solve(state, layout, coarse_problem, loss, scale)
+    coarse = _solve(state, layout, coarse_problem, loss, scale, keep_free=keep_free)
     initial = sum_of_squares(state, layout, problem)
     fine = _solve(coarse.state, coarse.layout, problem, loss, scale, find_null=False)
     return replace(
@@ -1053,6 +1060,7 @@ def _solve(
     scale: float | None,
     *,
     find_null: bool = True,
+    keep_free: Sequence[str] = (),
 ) -> Solution:
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
@@ -1061,7 +1069,7 @@ def _solve(
     initial_ssr = cur.ssr
     extra: list[str] = []
     if find_null:
-        layout, extra = hold_null_directions(layout, cur.h)
+        layout, extra = hold_null_directions(layout, cur.h, keep_free)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
     h, weak, trusted = cur.h, (), math.inf

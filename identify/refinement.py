@@ -414,6 +414,13 @@ def refinement_start(
     return RefinementStart(problem, state0, lay, tuple(kinds), tuple(own_idx), t0)
 
 
+def tilted_depths(tilted: Sequence[int], n: int) -> tuple[str, ...]:
+    """The d of each tilted row (0-based) and of the row after it: the pair's common
+    normal slides along the nearly parallel axes as the two trade, which the data see
+    only at second order (not a structural null direction to hold)."""
+    return tuple(f"d{k + 1}" for i in tilted for k in (i, i + 1) if k < n)
+
+
 def _hayati_rows(kinds: Sequence[str], angles: Sequence[float], joint_types: str) -> list[int]:
     """Rows (0-based) the Hayati fit writes as Hayati rows: revolute pairs taken as
     parallel whose axes the frames measured tilted."""
@@ -479,7 +486,14 @@ def refined_solution(
         joint_types=jt,
     )
     lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-    return solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
+    return solve(
+        replace(sol.state, rows=start_rows),
+        lay_t,
+        problem,
+        loss,
+        sol.scale or None,
+        keep_free=tilted_depths(rows, n),
+    )
 
 
 def refine_chain(
@@ -543,9 +557,10 @@ def refine_chain(
     warnings += hay_warn
     if hay is not None and hay.supported == "hayati":
         # The data refute exact parallelism: alpha = 0 would cost more than the noise.
-        # Free alpha on those rows (d stays the convention's), as the geometric table
-        # does with the measured tilt; the table then depends on the parallel-origin rule
-        # (by d's shift x the tilt), and Hayati's model is the one to use.
+        # Free alpha and d on those rows: the pair is two skew lines, and holding d at a
+        # parallel-origin rule's value would make each rule a different robot. Their
+        # common normal's place trades d against the next row's d at second order only:
+        # that direction is left to the exact curvature, not held as null.
         tilted = [i - 1 for i in hay.rows]
         start_rows = sol.state.rows.copy()
         geometric_rows = state_from_table(table, home, t0, own).rows
@@ -560,14 +575,22 @@ def refine_chain(
             joint_types=jt,
         )
         lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-        sol = solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol.scale or None)
+        sol = solve(
+            replace(sol.state, rows=start_rows),
+            lay_t,
+            problem,
+            loss,
+            sol.scale or None,
+            keep_free=tilted_depths(tilted, n),
+        )
         unc = uncertainty(sol, problem, home)
         refined = table_from_state(sol.state, jt, home)
         warnings.append(
             "refinement: alpha of row(s) "
             + ", ".join(str(i) for i in hay.rows)
-            + " refined (not 0: the data show the tilt); d stays the convention's, so this "
-            "table depends on the parallel-origin rule: prefer the Hayati model"
+            + " refined, with d (not 0: the data show the tilt, so the pair is two skew "
+            "lines and d is where their common normal is, whatever the parallel-origin rule; "
+            "weakly determined, see its std): prefer the Hayati model"
         )
     if unc.noise_model is not None:
         # The final fit's residuals (a first fit with a proven tilt snapped away has

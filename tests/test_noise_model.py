@@ -173,3 +173,29 @@ def test_noise_free_stanford_with_a_tilt_stays_exact_after_refinement(row):
     for refine in (False, True):
         ident, point = run(table, home, noise=0.0, refine=refine)
         assert fk_rms(ident, table, point, q) < 2e-7
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tilt", [0.3, 0.45])
+def test_every_convention_reaches_the_same_optimum_on_a_proven_tilt(tilt):
+    """A near-parallel pair (taken as parallel, its tilt proven by the Hayati test) at
+    0.05 mm noise: every sign rule and parallel-origin rule gives the same refined
+    robot within 0.001 mm (maximum likelihood does not depend on how the table is
+    written; holding d at each rule's value made each rule a different robot, 0.017 and
+    0.040 mm apart at these tilts)."""
+    table = near_parallel_6r(tilt)
+    q = random_configurations(table.joint_types, 300, seed=3)
+    worlds = []
+    rules = (
+        {},
+        {"sign_rule": "paper", "parallel_origin": "previous-origin"},
+        {"parallel_origin": "paper"},
+    )
+    for rule in rules:
+        ident, _ = run(table, HOME6, noise=5e-5, seed=0, **rule)
+        ref = ident.refinement
+        assert ref is not None and ref.converged
+        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
+        worlds.append(point_world(st, q, table.joint_types))
+    spread = max(float(np.linalg.norm(w - worlds[0], axis=1).max()) for w in worlds)
+    assert spread < 1e-6, f"{spread * 1e3:.6f} mm"
