@@ -1072,7 +1072,8 @@ def _solve(
         layout, extra = hold_null_directions(layout, cur.h, keep_free)
     free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
-    h, weak, trusted = cur.h, (), math.inf
+    weak: tuple[str, ...] = ()
+    h, trusted = cur.h, math.inf
     newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
     refused = 0
     lam = INITIAL_DAMPING
