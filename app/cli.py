@@ -29,6 +29,7 @@ SUBCOMMANDS = (
     "dhscope.app.cmd_serve",
     "dhscope.app.cmd_plan",
     "dhscope.app.cmd_export_html",
+    "dhscope.app.cmd_compare",
 )
 """Modules providing subcommands, in help order."""
 

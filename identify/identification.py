@@ -18,6 +18,7 @@ from dhscope.identify.frames import FrameStep
 from dhscope.identify.lines import LineRelation
 from dhscope.identify.refinement import Refinement
 from dhscope.identify.tracked_point import TrackedPointChoice
+from dhscope.identify.validation import Validation
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,9 @@ class Identification:
     tracked_point_choice: TrackedPointChoice | None = None
     """Where the tracked point was at the recording pose, among the points the joints'
     loci meet at (None without fits); the refinement starts from it."""
+    validation: Validation | None = None
+    """The held-out validation that chose between the geometric and the refined models
+    (identify.validation), when the refinement ran and the sweeps were long enough."""
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:

@@ -33,6 +33,7 @@ from dhscope.identify.lines import margin_notes
 from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.refinement import refine_chain
 from dhscope.identify.tracked_point import locate_tracked_point, pose_hints
+from dhscope.identify.validation import GeometricRefit, validate_refinement
 from dhscope.identify.value_bounds import (
     check_home,
     check_tracked_offset,
@@ -523,6 +524,17 @@ def refine_identification(
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
+    validation = validate_refinement(
+        ident.fits,
+        ident.home,
+        _geometric_refit(ident),
+        base_held=conv.base_frame == "identity",
+        own=sorted(tracked_offsets or {}),
+        loss=conv.robust_loss,
+    )
+    notes = ident.notes if validation is None else (*ident.notes, validation.reason)
+    if validation is not None and validation.chosen == "geometric":
+        return replace(ident, notes=notes, validation=validation)
     poses = frame_poses(ref.table, ident.home)
     nominal = ident.comparison.nominal if ident.comparison is not None else None
     return replace(
@@ -532,6 +544,8 @@ def refine_identification(
         comparison=compare_with_nominal(ref.table, nominal) if nominal is not None else None,
         refinement=ref,
         warnings=(*ident.warnings, *ref.warnings),
+        notes=notes,
+        validation=validation,
     )
 
 
@@ -539,6 +553,42 @@ def _size_warnings(recording: Recording) -> list[str]:
     """A recording no arm could make (a unit declared wrong): one warning."""
     warning = recording_size_warning([jr.points for jr in recording.joints])
     return [warning] if warning else []
+
+
+def _geometric_refit(ident: Identification) -> GeometricRefit:
+    """The geometric identification of ``ident`` on other samples (the validation's
+    folds): the same conventions, pose and nominal; the samples' offsets already off."""
+    conv = ident.conventions
+    fits = ident.fits or ()
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+
+    def refit(
+        points: Sequence[np.ndarray],
+    ) -> tuple[DHTable, Sequence[FrameStep], Sequence[AxisFit]]:
+        new = tuple(
+            fit_joint(
+                p,
+                f.axis.joint_type,
+                conv.circle_fit,
+                conv.direction_rule,
+                robust=conv.direction_rule == "robust",
+            )
+            for p, f in zip(points, fits, strict=True)
+        )
+        # Each fold's axes point as the full recording's do (a direction rule decided
+        # on fewer samples may flip one): the same table written the same way.
+        new = tuple(
+            replace(g, axis=replace(g.axis, direction=-g.axis.direction))
+            if float(g.axis.direction @ f.axis.direction) < 0
+            else g
+            for g, f in zip(new, fits, strict=True)
+        )
+        fold = identify_axes(
+            [g.axis for g in new], conv, home=ident.home, nominal=nominal, fits=new
+        )
+        return fold.table, fold.frames, new
+
+    return refit
 
 
 def _offset_warnings(recording: Recording, offsets: Mapping[int, np.ndarray] | None) -> list[str]:

@@ -18,10 +18,10 @@ from dhscope.identify.fits import (
     JOINT_LOG_AGREEMENT,
     JointAxis,
     fit_circle,
-    fit_joint,
     sign_by_joint_values,
 )
 from dhscope.identify.frames import build_frames
+from dhscope.identify.joint_fit import fit_joint
 from dhscope.identify.lines import NEAR_TOLERANCE
 from dhscope.identify.pipeline import identify_axes
 
