@@ -168,7 +168,9 @@ def first_table(browser, url: str, loads: int) -> None:
         page.set_default_timeout(60_000)
         page.add_init_script(f"({FIRST_TABLE})()")
         page.goto(f"{url}/?fixedDpr=1")
-        page.get_by_role("tab", name="Tables").click()  # as soon as the GUI is there
+        # As soon as the GUI is there; no_wait_after: under load, waiting for "scheduled
+        # navigations" after the click held it for a minute (there are none).
+        page.get_by_role("tab", name="Tables").click(no_wait_after=True)
         deadline = time.monotonic() + 60
         opened = shown = None
         while time.monotonic() < deadline:
