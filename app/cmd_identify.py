@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
+    add_topic_argument,
     conventions_from_args,
     number,
     parse_home,
@@ -205,16 +206,22 @@ def parse_sections(text: str) -> tuple[TableForm, ...]:
 
 def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
     """Tracker exports and continuous takes (:mod:`identify.formats`, :mod:`identify.segment`)."""
-    group = p.add_argument_group("tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy)")
+    group = p.add_argument_group(
+        "tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy) and ROS bags"
+    )
     group.add_argument(
-        "--marker", metavar="NAME", help="the marker or rigid body tracked (when several move)"
+        "--marker",
+        metavar="NAME",
+        help="the marker or rigid body tracked (when several move); a bag's /tf: the child frame",
     )
     group.add_argument(
         "--joint-log",
         metavar="FILE",
         type=Path,
-        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by",
+        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by "
+        "(a bag's JointState topic is its joint log already)",
     )
+    add_topic_argument(group)
 
 
 def add_refinement_arguments(p: argparse.ArgumentParser) -> None:
@@ -269,7 +276,9 @@ def prepare(
 
     from dhscope.identify.readers import read_recording
 
-    recording = read_recording(args.sources, units=args.units, marker=args.marker)
+    recording = read_recording(
+        args.sources, units=args.units, marker=args.marker, topic=getattr(args, "topic", None)
+    )
     robot = _load_robot(args.robot) if args.robot else None
     nominal = _load_robot(args.nominal).dh if args.nominal else (robot.dh if robot else None)
 
@@ -280,13 +289,21 @@ def prepare(
         joint_types, origin = "".join(m.type for m in recording.meta), "recording.yaml"
     elif robot is not None:
         joint_types, origin = robot.joint_types, f"--robot {args.robot}"
+    elif recording.joint_log is not None and recording.n_joints == 1:
+        # A take with its joint log (a bag's joint states): one revolute joint per column.
+        joint_types = "R" * recording.joint_log.values.shape[1]
+        origin = f"the joint log {recording.joint_log.source}"
     else:
         joint_types, origin = "R" * recording.n_joints, "--joint-types"
-    if args.joint_log is not None or (recording.n_joints == 1 and len(joint_types) > 1):
+    has_log = args.joint_log is not None or recording.joint_log is not None
+    if has_log or (recording.n_joints == 1 and len(joint_types) > 1):
         from dhscope.identify.segment import is_take, split_recording
 
-        if args.joint_log is not None or is_take(recording, joint_types):
-            recording, _ = split_recording(recording, joint_types, args.joint_log)
+        if has_log or is_take(recording, joint_types):
+            names = robot.joint_names if robot is not None else None
+            recording, _ = split_recording(
+                recording, joint_types, args.joint_log, joint_names=names
+            )
     if len(joint_types) != recording.n_joints:
         raise InputError(
             f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
@@ -403,6 +420,7 @@ def model_dh(args: argparse.Namespace) -> Identification:
             ("--units", args.units != "auto"),
             ("--marker", args.marker),
             ("--joint-log", args.joint_log),
+            ("--topic", getattr(args, "topic", None)),
         )
         if given
     ]

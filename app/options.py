@@ -226,6 +226,16 @@ def parse_tracked_offsets(
     return out
 
 
+def add_topic_argument(group: argparse._ArgumentGroup) -> None:
+    """``--topic``: the pose topic of a ROS bag (:mod:`identify.formats.rosbag`)."""
+    group.add_argument(
+        "--topic",
+        metavar="TOPIC",
+        help="ROS bag: the pose topic (PoseStamped, TransformStamped, Odometry, or /tf with "
+        "--marker CHILD); default: the bag's only pose topic",
+    )
+
+
 def parse_joint_types(text: str, *, option: str = "--joint-types") -> str:
     """Joint types as typed: ``RRPR`` (spaces and commas ignored)."""
     jt = text.strip().upper().replace(" ", "").replace(",", "")

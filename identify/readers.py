@@ -37,6 +37,7 @@ import re
 import stat
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path, PurePosixPath
 from typing import Literal
 
@@ -52,6 +53,8 @@ from dhscope.identify.formats import (
     tracker_uploads,
     with_pose_orientations,
 )
+from dhscope.identify.formats.rosbag import is_bag, read_bag
+from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS
 from dhscope.identify.paths import confined
 from dhscope.identify.recording import JointRecording, LengthUnit, Recording
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
@@ -99,6 +102,23 @@ would overflow (1e300) or swamp a sub-millimetre axis (1e8)."""
 COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
 """Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
 
+TIMED_COLUMNS: tuple[int, ...] = (4, 8)
+"""Column counts whose first column is the sample time (``t,x,y,z``, ``t,x,y,z,q...``)."""
+
+TIME_HEADERS: frozenset[str] = frozenset(
+    ("t", "time", "times", "timestamp", "stamp", "time_s", "t_s", "seconds", "%time", "sec")
+)
+"""Header names (lowercase) that make the first column the time; any other name there
+(``frame``, ``index``) is not taken for one."""
+
+NANOSECOND_STEPS_ABOVE: float = 1e6
+"""Time steps larger than this are nanoseconds (ROS stamps as one integer), not
+seconds: no recording samples once every 11 days, while any tracker or controller
+below 1 kHz steps by more than 1e6 ns."""
+
+SECONDS_PER_NANOSECOND: float = 1e-9
+"""Seconds in a nanosecond."""
+
 HEADER_MAX_CHARS: int = 4096
 """A first line longer than this is never taken as a header (a header names a few
 columns); it bounds the work spent on deciding, e.g. on a one-line flat file."""
@@ -128,11 +148,23 @@ first joint (``j1`` is joint 1; ``joint0`` and ``DH_J0`` are joint 1)."""
 EXTENSIONS: tuple[str, ...] = ("csv", "txt", "log", "dat")
 """Extensions of per-joint point files (case-insensitive)."""
 
+FOLDER_EXTENSIONS: tuple[str, ...] = (
+    *EXTENSIONS,
+    *(suffix.lstrip(".") for suffix in TRACKER_EXTENSIONS),
+)
+"""Extensions of per-joint files in a folder: the point files' and every tracker
+format's (``.tsv .trc .c3d .parquet .feather .npy`` ...); the content decides how each
+is read."""
+
+JOINT_LOG_COLUMNS: tuple[str, ...] = ("actual_q_", "position")
+"""Header words of a joint log's columns (UR RTDE, ROS ``joint_states`` CSV): a file of
+a folder whose header has one is the take's joint log, not a recording."""
+
 YAML_NAMES: tuple[str, ...] = ("recording.yaml", "recording.yml")
 """Names of the recording description inside a folder or an upload."""
 
 _FAMILY_RE = re.compile(
-    r"(?P<prefix>dh_j|joint|j)(?P<number>[0-9]+)\.(?P<ext>" + "|".join(EXTENSIONS) + r")",
+    r"(?P<prefix>dh_j|joint|j)(?P<number>[0-9]+)\.(?P<ext>" + "|".join(FOLDER_EXTENSIONS) + r")",
     re.IGNORECASE,
 )
 _UTF8_BOM = b"\xef\xbb\xbf"
@@ -161,6 +193,30 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
     Raises:
         RecordingError: For any input that is not a usable recording (see module doc).
     """
+    return parse_points_with_times(data, source, max_bytes=max_bytes)[0]
+
+
+def parse_points_with_times(
+    data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BYTES
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Parse one recording's text into its points and, when it has them, its times.
+
+    A plain take keeps its time column so that a joint log can be aligned to it: the
+    first of 4 (``t,x,y,z``) or 8 columns is the time when a header names it as one
+    (:data:`TIME_HEADERS`) or when there is no header; it must increase, and stamps in
+    nanoseconds (ROS) are converted to seconds (:func:`seconds_from_stamps`).
+
+    Args:
+        data: As :func:`parse_points`.
+        source: As :func:`parse_points`.
+        max_bytes: As :func:`parse_points`.
+
+    Returns:
+        (N, 3) points as :func:`parse_points`, and (N,) times (s) or None.
+
+    Raises:
+        RecordingError: As :func:`parse_points`.
+    """
     _check_size(len(data), max_bytes, source)
     if not isinstance(data, str):
         fast = _arrow_points(data, source)
@@ -176,6 +232,15 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
         text = _decode(data, source)
         raw = memoryview(data)[len(_UTF8_BOM) if data.startswith(_UTF8_BOM) else 0 :]
     return _parse_text(text.removeprefix("\ufeff"), source, raw)
+
+
+def seconds_from_stamps(times: np.ndarray) -> np.ndarray:
+    """Times in seconds: stamps whose median step exceeds :data:`NANOSECOND_STEPS_ABOVE`
+    are nanoseconds (ROS ``header.stamp`` written as one integer) and are scaled."""
+    times = np.asarray(times, dtype=float)
+    if len(times) > 1 and float(np.median(np.diff(times))) > NANOSECOND_STEPS_ABOVE:
+        return times * SECONDS_PER_NANOSECOND
+    return times
 
 
 def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np.ndarray:
@@ -194,6 +259,17 @@ def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np
     Raises:
         RecordingError: Missing, unreadable, too large or invalid file.
     """
+    return read_points_file_with_times(path, max_bytes=max_bytes)[0]
+
+
+def read_points_file_with_times(
+    path: str | Path, *, max_bytes: int = MAX_FILE_BYTES
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read one point file into its points and times (:func:`parse_points_with_times`).
+
+    Raises:
+        RecordingError: As :func:`read_points_file`.
+    """
     source = str(path)
     path = Path(path)
     info = _stat(path, source)
@@ -207,7 +283,7 @@ def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np
             data = handle.read(max_bytes + 1)  # +1: notice a file that grew since stat
     except OSError as exc:
         raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
-    return parse_points(data, source, max_bytes=max_bytes)
+    return parse_points_with_times(data, source, max_bytes=max_bytes)
 
 
 def leading_repeats(points: np.ndarray) -> int:
@@ -227,7 +303,7 @@ def leading_repeats(points: np.ndarray) -> int:
     return len(points) if index is None else index
 
 
-def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
+def _arrow_points(data: bytes, source: str) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The common case at the speed of the parse alone: Arrow on the raw bytes, with only
     the file's head decoded (to find a header and the separator). None when anything
     is unusual; :func:`_parse_text` then reads the whole text and names any problem.
@@ -250,7 +326,9 @@ def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
     if first is None:
         return None
     start, end, line_no = first
+    header = None
     if _is_header(head[start:end]):
+        header = head[start:end]
         first = _next_content_line(head, end, line_no, has_cr)
         if first is None:
             return None
@@ -262,7 +340,7 @@ def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
     table = _arrow_table(view, line_no - 1, separator, n_columns)
     if table is None:
         return None
-    return _points_from_table(table, source, line_no)
+    return _points_from_table(table, source, line_no), _time_column(table, header)
 
 
 def _decode(data: bytes, source: str) -> str:
@@ -277,7 +355,9 @@ def _decode(data: bytes, source: str) -> str:
         ) from None
 
 
-def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.ndarray:
+def _parse_text(
+    text: str, source: str, raw: memoryview | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Parse decoded text (BOM removed) into checked (N, 3) points.
 
     Line ends may be LF, CRLF or CR: lines are found here without normalising the whole
@@ -294,7 +374,9 @@ def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.nda
     if first is None:
         raise RecordingError("empty file: no samples", source)
     start, end, line_no = first
+    header = None
     if _is_header(text[start:end]):
+        header = text[start:end]
         header_line = line_no
         first = _next_content_line(text, end, line_no, has_cr)
         if first is None:
@@ -308,7 +390,22 @@ def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.nda
             text = text.replace("\r\n", "\n").replace("\r", "\n")
         lines = text.split("\n")[line_no - 1 :]
         table = _careful_table(lines, separator, line_no, source)
-    return _points_from_table(table, source, line_no)
+    return _points_from_table(table, source, line_no), _time_column(table, header)
+
+
+def _time_column(table: np.ndarray, header: str | None) -> np.ndarray | None:
+    """The sample times of a parsed table (see :func:`parse_points_with_times`), or None."""
+    n_rows, n_columns = table.shape
+    if n_rows < 2 or n_columns not in TIMED_COLUMNS:
+        return None  # x,y,z rows, or one line (a flat list of triples)
+    if header is not None:
+        names = [f.strip().strip('"').lower() for f in _HEADER_SPLIT_RE.split(header) if f]
+        if not names or names[0] not in TIME_HEADERS:
+            return None  # the first column is named, and not as a time (a frame number...)
+    times = seconds_from_stamps(table[:, 0])
+    if not (np.diff(times) > 0).all():
+        return None  # not a clock: the points alone are used, as before
+    return np.ascontiguousarray(times)
 
 
 def _next_content_line(
@@ -669,6 +766,164 @@ def _folder_files(folder: Path) -> tuple[list[Path], str | None]:
     return files, note
 
 
+def read_folder(
+    folder: str | Path,
+    *,
+    units: UnitsOption = "auto",
+    max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
+) -> Recording:
+    """Read a folder by its content (a ``recording.yaml`` in it is read by
+    :func:`read_recording`, which calls this otherwise).
+
+    * Per-joint files (``j1..jN``, ``joint0..``, ``DH_J0..`` by the number in the name,
+      any extension of :data:`FOLDER_EXTENSIONS`) identify like the same files named one
+      by one: tracker exports by their format (``marker`` applying to all), plain point
+      files as such; one folder holds one kind.
+    * Otherwise one take: a single tracker export or a single timed point file
+      (``t,x,y,z``), and beside it at most one joint log (a header with ``actual_q_..`` or
+      ``position`` columns, or a time column and joint columns that are no point file);
+      the take is split by the log as by ``--joint-log``. Files of other kinds
+      (README, notes, images) are listed in a note.
+
+    Raises:
+        RecordingError: Not a folder, nothing of the above, or a family numbered wrongly.
+    """
+    path = Path(folder)
+    source = str(path)
+    names = _listed_files(path)
+    try:
+        order, note = _choose_family(names, source)
+    except RecordingError as no_family:
+        if any(_FAMILY_RE.fullmatch(n) for n in names):
+            raise  # a family numbered wrongly: its own message
+        take = _folder_take(path, names, units, max_bytes, marker)
+        if take is None:
+            raise no_family from None
+        return take
+    files = [path / names[i] for i in order]
+    for file in files:  # a listed file may be a symlink: it must not lead out of the folder
+        confined(file, path, str(file))
+    notes = [note] if note else []
+    trackers = [f for f in files if is_tracker_file(f)]
+    if trackers and len(trackers) != len(files):
+        plain = next(f for f in files if f not in trackers)
+        raise RecordingError(
+            f"{trackers[0].name} is a tracker export, {plain.name} a plain point file: "
+            "one kind of file per folder",
+            source,
+        )
+    if trackers:
+        recording = read_tracker_recording(
+            files, units=units, marker=marker, max_bytes=max_bytes, decide=decide_units
+        )
+        return replace(recording, notes=(*notes, *recording.notes))
+    if marker is not None:
+        raise RecordingError("--marker applies to tracker files (Motive, Vicon, ...)", "--marker")
+    return _read_files([str(f) for f in files], units, max_bytes, notes)
+
+
+def _read_folder(path: Path, units: UnitsOption, max_bytes: int, marker: str | None) -> Recording:
+    return read_folder(path, units=units, max_bytes=max_bytes, marker=marker)
+
+
+def _listed_files(folder: Path) -> list[str]:
+    source = str(folder)
+    info = _stat(folder, source)
+    if not stat.S_ISDIR(info.st_mode):
+        raise RecordingError("not a folder", source)
+    try:
+        with os.scandir(folder) as entries:
+            return sorted(e.name for e in entries if _is_file(e) and not e.name.startswith("."))
+    except OSError as exc:
+        raise RecordingError(f"cannot list: {exc.strerror or exc}", source) from None
+
+
+def _folder_take(
+    folder: Path, names: list[str], units: UnitsOption, max_bytes: int, marker: str | None
+) -> Recording | None:
+    """One take (and its joint log) in a folder without per-joint files, or None."""
+    readable = [n for n in names if n.rsplit(".", 1)[-1].lower() in FOLDER_EXTENSIONS]
+    takes: list[str] = []
+    logs: list[str] = []
+    for name in readable:
+        file = folder / name
+        confined(file, folder, str(file))
+        kind = _file_kind(file)
+        if kind == "take":
+            takes.append(name)
+        elif kind == "log":
+            logs.append(name)
+    if len(takes) != 1 or len(logs) > 1:
+        if len(takes) > 1:
+            raise RecordingError(
+                f"{len(takes)} takes ({', '.join(takes)}) and no per-joint names (j1..jN): "
+                "name them j1..jN, or give one take",
+                str(folder),
+            )
+        return None
+    take = folder / takes[0]
+    recording = read_recording([take], units=units, max_bytes=max_bytes, marker=marker)
+    notes = [f"{folder.name or folder}: one take, {takes[0]}"]
+    skipped = [n for n in names if n not in takes and n not in logs]
+    if skipped:
+        notes.append(f"{folder.name or folder}: not recordings, skipped: {', '.join(skipped)}")
+    log = None
+    if logs:
+        from dhscope.identify.segment import read_joint_log
+
+        log = read_joint_log(folder / logs[0], None)
+        notes.append(f"{folder.name or folder}: joint log {logs[0]}")
+    return replace(recording, notes=(*notes, *recording.notes), joint_log=log)
+
+
+FileKind = Literal["take", "log", "other"]
+"""What a file of a folder without per-joint files is (:func:`_file_kind`)."""
+
+
+def _file_kind(file: Path) -> FileKind:
+    """A take (a tracker export, or a point file with times), a joint log, or other."""
+    try:
+        if is_tracker_file(file):
+            return "take"
+    except RecordingError:
+        return "other"  # a tracker extension on other content
+    try:
+        with file.open("rb") as handle:
+            head = handle.read(HEADER_MAX_CHARS)
+    except OSError:
+        return "other"
+    try:
+        first = head.decode("utf-8-sig").lstrip().split("\n", 1)[0].strip()
+    except UnicodeDecodeError:
+        return "other"  # binary: an image, a PDF
+    lower = first.lower()
+    if _is_header(first) and any(word in lower for word in JOINT_LOG_COLUMNS):
+        return "log"
+    try:
+        _, times = read_points_file_with_times(file)
+    except RecordingError:
+        fields = [f for f in _HEADER_SPLIT_RE.split(lower) if f]
+        timed = _is_header(first) and bool(set(fields) & TIME_HEADERS) and len(fields) > 1
+        return "log" if timed else "other"
+    if times is None:
+        return "other"
+    fields = [f.strip('"') for f in _HEADER_SPLIT_RE.split(lower) if f]
+    if _is_header(first) and not _names_xyz(fields[1:4]):
+        return "log"  # a time column and three joints (t,q1,q2,q3): no point file
+    return "take"
+
+
+def _names_xyz(fields: Sequence[str]) -> bool:
+    """Header fields naming x, y and z, in that order (``x``, ``pos_x``, ``X (mm)``)."""
+    if len(fields) != 3:
+        return False
+    return all(
+        re.search(rf"(^|[^a-z]){axis}([^a-z]|$)", field) is not None
+        for axis, field in zip("xyz", fields, strict=True)
+    )
+
+
 def _is_file(entry: os.DirEntry[str]) -> bool:
     try:
         return entry.is_file()
@@ -693,7 +948,8 @@ def _choose_family(names: Sequence[str], where: str) -> tuple[list[int], str | N
     if not present:
         raise RecordingError(
             "no joint recordings found: expected j1.csv.., joint0.log.., DH_J0.txt.. "
-            "(.csv .txt .log .dat) or a recording.yaml",
+            "(any format dhscope reads: .csv .txt .tsv .trc .c3d .parquet .npy ...), "
+            "a recording.yaml, one take (with its joint log) or a ROS bag",
             where,
         )
     prefix = present[0]
@@ -787,17 +1043,21 @@ def read_recording(
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
     marker: str | None = None,
+    topic: str | None = None,
 ) -> Recording:
     """Read a recording given as the CLI's SOURCE... arguments.
 
     Args:
-        sources: One folder (per-joint files, or a ``recording.yaml`` inside it), one
-            ``recording.yaml`` (any ``.yaml``/``.yml`` path), or point files in joint
-            order.
+        sources: One folder (per-joint files in any format read, a ``recording.yaml``
+            inside it, or one take with its joint log: :func:`read_folder`), one
+            ``recording.yaml`` (any ``.yaml``/``.yml`` path), one ROS bag
+            (:mod:`identify.formats.rosbag`), or point files in joint order.
         units: Unit of the point files (``auto`` decides; a ``units`` key in the yaml is
             used when this is ``auto``).
         max_bytes: Largest accepted point file, in bytes.
-        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body.
+        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body; a
+            bag's ``/tf``: the child frame.
+        topic: A ROS bag: its pose topic (None: its only pose-like topic).
 
     Returns:
         The recording, points in metres.
@@ -814,16 +1074,20 @@ def read_recording(
     if len(sources) == 1:
         path = Path(sources[0])
         info = _stat(path, str(sources[0]))
+        if is_bag(path):  # a ROS 1 .bag, a ROS 2 bag folder or its .db3 / .mcap
+            return read_bag(path, topic=topic, marker=marker, units=units)
+        if topic is not None:
+            raise RecordingError("--topic applies to ROS bags", "--topic")
         if stat.S_ISDIR(info.st_mode):
             for name in YAML_NAMES:
                 if (path / name).is_file():
                     confined(path / name, path, str(path / name))  # no link out of the folder
                     return _recording_from_yaml_file(path / name, units, max_bytes)
-            files, note = _folder_files(path)
-            notes.extend([note] if note else [])
-            return _read_files([str(f) for f in files], units, max_bytes, notes)
+            return _read_folder(path, units, max_bytes, marker)
         if path.suffix.lower() in _YAML_SUFFIXES:
             return _recording_from_yaml_file(path, units, max_bytes)
+    if topic is not None:
+        raise RecordingError("--topic applies to a ROS bag, given alone", "--topic")
     for source in sources:
         path = Path(source)
         if path.is_dir():
@@ -897,8 +1161,16 @@ def recording_from_uploads(
             paths.append(match)
         return _assemble(arrays, paths, units, spec.notes, spec, source)
     order, note = _choose_family(names, "upload")
-    arrays = [parse_points(contents[names[i]], names[i], max_bytes=max_bytes) for i in order]
-    return _assemble(arrays, [names[i] for i in order], units, [note] if note else [])
+    parsed = [
+        parse_points_with_times(contents[names[i]], names[i], max_bytes=max_bytes) for i in order
+    ]
+    return _assemble(
+        [p for p, _ in parsed],
+        [names[i] for i in order],
+        units,
+        [note] if note else [],
+        times=[t for _, t in parsed],
+    )
 
 
 def _upload_name(name: str) -> str:
@@ -910,12 +1182,15 @@ def _read_files(
 ) -> Recording:
     if len(sources) > MAX_JOINTS:
         raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
-    arrays = _read_all(sources, max_bytes)
+    parsed = _read_all(sources, max_bytes)
+    arrays, times = [p for p, _ in parsed], [t for _, t in parsed]
     # 8-column pose files also carry the end effector's rotation: keep it.
-    return with_pose_orientations(_assemble(arrays, sources, units, notes))
+    return with_pose_orientations(_assemble(arrays, sources, units, notes, times=times))
 
 
-def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
+def _read_all(
+    sources: Sequence[str | Path], max_bytes: int
+) -> list[tuple[np.ndarray, np.ndarray | None]]:
     """Read point files, several at once when they are large.
 
     Arrow parses without the GIL, so the files are parsed side by side on this pool
@@ -924,9 +1199,11 @@ def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]
     """
     sizes = [_size_or_zero(s) for s in sources]
     if len(sources) < 2 or sum(sizes) < PARALLEL_READ_BYTES:
-        return [read_points_file(s, max_bytes=max_bytes) for s in sources]
+        return [read_points_file_with_times(s, max_bytes=max_bytes) for s in sources]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        futures = [pool.submit(read_points_file, s, max_bytes=max_bytes) for s in sources]
+        futures = [
+            pool.submit(read_points_file_with_times, s, max_bytes=max_bytes) for s in sources
+        ]
         return [f.result() for f in futures]
 
 
@@ -944,18 +1221,21 @@ def _assemble(
     notes: list[str],
     spec: YamlSpec | None = None,
     yaml_source: str = "",
+    *,
+    times: Sequence[np.ndarray | None] | None = None,
 ) -> Recording:
     declared = spec.units if spec else None
+    times = list(times) if times is not None else [None] * len(arrays)
     unit, unit_note = _resolve_units(arrays, units, declared, Path(yaml_source).name)
     names = [m.name for m in spec.meta] if spec else [f"j{i}" for i in range(1, len(arrays) + 1)]
     notes = list(notes)
     joints = []
-    for points, source, name in zip(arrays, sources, names, strict=True):
+    for points, source, name, stamps in zip(arrays, sources, names, times, strict=True):
         repeats = leading_repeats(points)
         if repeats >= NOTE_REPEATS_FROM:
             notes.append(f"{_upload_name(source)}: first {repeats} samples repeat the same point")
         metres = points / MM_PER_M if unit == "mm" else points
-        joints.append(JointRecording(points=metres, source=source, name=name))
+        joints.append(JointRecording(points=metres, source=source, name=name, times=stamps))
     return Recording(
         joints=tuple(joints),
         unit=unit,
@@ -1050,7 +1330,11 @@ __all__ = [
     "joint_files_in_folder",
     "leading_repeats",
     "parse_points",
+    "parse_points_with_times",
+    "read_folder",
     "read_points_file",
+    "read_points_file_with_times",
     "read_recording",
     "recording_from_uploads",
+    "seconds_from_stamps",
 ]

@@ -54,6 +54,21 @@ class JointMeta:
 
 
 @dataclass(frozen=True)
+class JointLog:
+    """Time-stamped joint values (a robot controller's log, a bag's ``JointState``)."""
+
+    times: np.ndarray
+    """(M,) times (s) from the log's first sample, on the log's own clock."""
+    values: np.ndarray
+    """(M, k) joint values (rad, m), one column per logged joint."""
+    source: str
+    """The file (or ``bag topic``), for messages."""
+    names: tuple[str, ...] = ()
+    """Joint names of the columns when the log has them (ROS ``JointState.name``), so
+    they can be matched to a robot's joints; empty: the columns are in joint order."""
+
+
+@dataclass(frozen=True)
 class Recording:
     """One recording per joint, in joint order, with what is known about them."""
 
@@ -76,10 +91,14 @@ class Recording:
     joint's axis, to subtract before fitting (``recording.yaml``'s ``tracked_offsets``)."""
     notes: tuple[str, ...] = field(default_factory=tuple)
     """Things the reader noticed (repeated leading samples, kept; files ignored...)."""
+    joint_log: JointLog | None = None
+    """The robot's joint values recorded with a continuous take (a ROS bag's
+    ``JointState`` topic, a joint log beside the take in its folder): the take is split
+    by it as by ``--joint-log``."""
 
     @property
     def n_joints(self) -> int:
         return len(self.joints)
 
 
-__all__ = ["JointMeta", "JointRecording", "JointType", "LengthUnit", "Recording"]
+__all__ = ["JointLog", "JointMeta", "JointRecording", "JointType", "LengthUnit", "Recording"]

@@ -24,6 +24,7 @@ segments, which is what a timeline of the take draws (:func:`take_timeline`).
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -39,7 +40,8 @@ from dhscope.identify.fits import (
     _line_model,
     robust_inliers,
 )
-from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.readers import seconds_from_stamps
+from dhscope.identify.recording import JointLog, JointRecording, Recording
 
 SPIKE_FILTER = 5
 """Samples in the running median taken of the positions before the speed: removes
@@ -89,9 +91,6 @@ MAXWELL_MEDIAN = 1.5382
 
 LOG_MOVING_FRACTION = 0.02
 """Joint log: a joint moves where its speed exceeds this fraction of its peak."""
-
-ROS_NANOSECONDS = 1e6
-"""Joint-log time steps larger than this are nanoseconds (ROS stamps), not seconds."""
 
 
 @dataclass(frozen=True)
@@ -298,27 +297,16 @@ def split_take(
     return TakeSplit(t, speed, threshold, noise, segments, sweeps)
 
 
-@dataclass(frozen=True)
-class JointLog:
-    """Time-stamped joint values (a robot controller's log)."""
-
-    times: np.ndarray
-    """(M,) times (s)."""
-    values: np.ndarray
-    """(M, n) joint values (rad, m), joint order."""
-    source: str
-    """The file."""
-
-
 _TIME_NAMES = ("time", "timestamp", "t", "%time", "field.header.stamp", "stamp", "time_s")
 
 
-def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
+def read_joint_log(path: str | Path, n_joints: int | None) -> JointLog:
     """Read a joint log CSV: a header row, a time column, one column per joint.
 
     Joint columns, in order of preference: UR RTDE's ``actual_q_0..``, ROS's
     ``field.position0..`` / ``position_0..``, else every other numeric column
-    (there must then be exactly ``n_joints``). Times in nanoseconds (ROS stamps)
+    (there must then be exactly ``n_joints``; None: any number, checked when the
+    robot is known, :func:`log_for_joints`). Times in nanoseconds (ROS stamps)
     are converted to seconds.
     """
     source = str(path)
@@ -336,7 +324,7 @@ def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
         joint_cols = [i for i, h in enumerate(lower) if "position" in h]
     if not joint_cols:
         joint_cols = [i for i in range(len(header)) if i != time_col]
-    if len(joint_cols) != n_joints:
+    if n_joints is not None and len(joint_cols) != n_joints:
         raise RecordingError(
             f"joint log has {len(joint_cols)} joint columns "
             f"({', '.join(header[i] for i in joint_cols)}), the robot {n_joints} joints",
@@ -353,10 +341,8 @@ def read_joint_log(path: str | Path, n_joints: int) -> JointLog:
         )
     except (ValueError, IndexError) as exc:
         raise RecordingError(f"joint log is not a numeric table ({exc})", source) from None
-    time_col, joint_cols = 0, list(range(1, n_joints + 1))
-    times = table[:, time_col].astype(float)
-    if len(times) > 1 and float(np.median(np.diff(times))) > ROS_NANOSECONDS:
-        times = times * 1e-9
+    time_col, joint_cols = 0, list(range(1, len(joint_cols) + 1))
+    times = seconds_from_stamps(table[:, time_col])
     if len(times) < 2 or (np.diff(times) <= 0).any():
         raise RecordingError("joint log times must increase", source)
     return JointLog(times - times[0], table[:, joint_cols], source)
@@ -412,27 +398,101 @@ def split_by_joint_log(
 
 def is_take(recording: Recording, joint_types: str, joint_log: object = None) -> bool:
     """Whether a recording is one continuous take to split: one file with sample
-    times (a tracker export) and several joints expected, or a joint log given."""
+    times (a tracker export, a ``t,x,y,z`` file, a bag) and several joints expected, or
+    a joint log given (or recorded with it)."""
     if recording.n_joints != 1 or recording.joints[0].times is None:
         return False
-    return len(joint_types) > 1 or joint_log is not None
+    return len(joint_types) > 1 or joint_log is not None or recording.joint_log is not None
+
+
+def log_for_joints(
+    log: JointLog, n_joints: int, joint_names: Sequence[str] | None = None
+) -> tuple[JointLog, str]:
+    """The columns of a joint log that are the robot's joints, in joint order.
+
+    A log with joint names (a ROS ``JointState``) is matched by name to the robot's
+    joints when they are known (exactly, else by a unique name ending with the robot's:
+    ``ur3_shoulder_pan_joint`` for ``shoulder_pan_joint``); otherwise its columns are
+    taken in message order, and there must be as many as joints.
+
+    Returns:
+        The log of ``n_joints`` columns and a note saying how they were chosen ("" for a
+        log without names, in joint order).
+
+    Raises:
+        RecordingError: The columns cannot be told apart as the robot's joints.
+    """
+    k = log.values.shape[1]
+    if joint_names and log.names and len(joint_names) == n_joints:
+        columns = [_named_column(name, log.names) for name in joint_names]
+        if all(c is not None for c in columns):
+            picked = [c for c in columns if c is not None]
+            names = tuple(log.names[c] for c in picked)
+            note = f"joint log {log.source}: joints matched by name ({', '.join(names)})"
+            return JointLog(log.times, log.values[:, picked], log.source, names), note
+    if k == n_joints:
+        how = "in message order" if log.names else ""
+        shown = f" ({', '.join(log.names)})" if log.names else ""
+        note = f"joint log {log.source}: joints {how}{shown}" if how else ""
+        return log, note
+    listed = f" ({', '.join(log.names)})" if log.names else ""
+    hint = (
+        "; none match the robot's joint names"
+        if joint_names and log.names
+        else "; give the robot (--robot or a URDF) so they are matched by name"
+        if log.names
+        else ""
+    )
+    raise RecordingError(
+        f"joint log has {k} joints{listed}, the robot {n_joints}{hint}", log.source
+    )
+
+
+def _named_column(name: str, names: Sequence[str]) -> int | None:
+    if name in names:
+        return names.index(name)
+    ends = [i for i, n in enumerate(names) if n.endswith(name)]
+    return ends[0] if len(ends) == 1 else None
 
 
 def split_recording(
-    recording: Recording, joint_types: str, joint_log: str | Path | None = None
+    recording: Recording,
+    joint_types: str,
+    joint_log: str | Path | JointLog | None = None,
+    *,
+    joint_names: Sequence[str] | None = None,
 ) -> tuple[Recording, TakeSplit]:
-    """A one-file take -> one recording per joint (orientation and joint values kept)."""
+    """A one-file take -> one recording per joint (orientation and joint values kept).
+
+    Args:
+        recording: The take (one joint recording with times).
+        joint_types: R/P per joint.
+        joint_log: A joint log file (``--joint-log``) or one already read; None: the
+            recording's own (:attr:`Recording.joint_log`, e.g. a bag's joint states),
+            else the take is split by its motion.
+        joint_names: The robot's joint names, to match a named log's columns.
+    """
     if recording.n_joints != 1:
         raise RecordingError(
             f"a continuous take is one file; {recording.n_joints} were given", "sources"
         )
     take = recording.joints[0]
-    if joint_log is not None:
+    log: JointLog | None
+    if joint_log is None:
+        log = recording.joint_log
+    elif isinstance(joint_log, JointLog):
+        log = joint_log
+    else:
         log = read_joint_log(joint_log, len(joint_types))
+    notes: list[str] = []
+    if log is not None:
+        log, note = log_for_joints(log, len(joint_types), joint_names)
+        notes.extend([note] if note else [])
         split, q = split_by_joint_log(take.points, take.times, joint_types, log, take.source)
     else:
         split, q = split_take(take.points, take.times, joint_types, source=take.source), None
-    return _cut(recording, split, q), split
+    cut = _cut(recording, split, q)
+    return replace(cut, notes=(*cut.notes, *notes)), split
 
 
 def _cut(recording: Recording, split: TakeSplit, q: np.ndarray | None) -> Recording:
@@ -512,6 +572,7 @@ __all__ = [
     "TakeSplit",
     "Timeline",
     "is_take",
+    "log_for_joints",
     "moving_segments",
     "read_joint_log",
     "speed_series",
