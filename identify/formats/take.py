@@ -222,8 +222,11 @@ def select(
         )
     kept = points[valid] if gaps else points
     unit, unit_note = _unit(take, units, kept, decide)
-    # A view when nothing changes (the fits read it chunk by chunk, transposed anyway).
+    # A view when nothing changes and it is row-major already; Arrow's columns come
+    # column-major, which the geometric fits misread (a UR3 folder of Parquet files
+    # identified 2 m off its CSV twin): rows are made contiguous here, once.
     metres = kept * METRES_PER_UNIT[unit] if METRES_PER_UNIT[unit] != 1.0 else kept
+    metres = np.ascontiguousarray(metres)
     times = None if take.times is None else np.asarray(take.times, dtype=float)
     if times is not None and gaps:
         times = times[valid]
