@@ -53,8 +53,14 @@ from dhscope.identify.formats import (
     tracker_uploads,
     with_pose_orientations,
 )
-from dhscope.identify.formats.rosbag import is_bag, read_bag
-from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS
+from dhscope.identify.formats.rosbag import (
+    bag_suffix,
+    bag_uploads,
+    is_bag,
+    read_bag,
+    read_bag_uploads,
+)
+from dhscope.identify.formats.sniff import SNIFF_BYTES, TRACKER_EXTENSIONS, sniff_bytes
 from dhscope.identify.paths import confined
 from dhscope.identify.recording import JointRecording, LengthUnit, Recording
 from dhscope.identify.recording_yaml import YamlSpec, parse_recording_yaml
@@ -843,75 +849,112 @@ def _folder_take(
     folder: Path, names: list[str], units: UnitsOption, max_bytes: int, marker: str | None
 ) -> Recording | None:
     """One take (and its joint log) in a folder without per-joint files, or None."""
-    readable = [n for n in names if n.rsplit(".", 1)[-1].lower() in FOLDER_EXTENSIONS]
-    takes: list[str] = []
-    logs: list[str] = []
-    for name in readable:
+    kinds: dict[str, FileKind] = {}
+    for name in names:
         file = folder / name
+        if name.rsplit(".", 1)[-1].lower() not in FOLDER_EXTENSIONS:
+            kinds[name] = "other"
+            continue
         confined(file, folder, str(file))
-        kind = _file_kind(file)
-        if kind == "take":
-            takes.append(name)
-        elif kind == "log":
-            logs.append(name)
-    if len(takes) != 1 or len(logs) > 1:
-        if len(takes) > 1:
-            raise RecordingError(
-                f"{len(takes)} takes ({', '.join(takes)}) and no per-joint names (j1..jN): "
-                "name them j1..jN, or give one take",
-                str(folder),
-            )
+        try:
+            if is_tracker_file(file):
+                kinds[name] = "take"
+                continue
+        except RecordingError:
+            kinds[name] = "other"  # a tracker extension on other content
+            continue
+        try:
+            with file.open("rb") as handle:
+                kinds[name] = file_kind(name, handle.read(max_bytes + 1), max_bytes=max_bytes)
+        except OSError:
+            kinds[name] = "other"
+    found = take_and_log(kinds, str(folder), alone=True)
+    if found is None:
         return None
-    take = folder / takes[0]
-    recording = read_recording([take], units=units, max_bytes=max_bytes, marker=marker)
-    notes = [f"{folder.name or folder}: one take, {takes[0]}"]
-    skipped = [n for n in names if n not in takes and n not in logs]
-    if skipped:
-        notes.append(f"{folder.name or folder}: not recordings, skipped: {', '.join(skipped)}")
+    take, log_name = found
+    recording = read_recording([folder / take], units=units, max_bytes=max_bytes, marker=marker)
     log = None
-    if logs:
+    if log_name is not None:
         from dhscope.identify.segment import read_joint_log
 
-        log = read_joint_log(folder / logs[0], None)
-        notes.append(f"{folder.name or folder}: joint log {logs[0]}")
+        log = read_joint_log(folder / log_name, None)
+    notes = _take_notes(folder.name or str(folder), kinds, take, log_name)
     return replace(recording, notes=(*notes, *recording.notes), joint_log=log)
 
 
-FileKind = Literal["take", "log", "other"]
-"""What a file of a folder without per-joint files is (:func:`_file_kind`)."""
+def _take_notes(label: str, kinds: dict[str, FileKind], take: str, log: str | None) -> list[str]:
+    notes = [f"{label}: one take, {take}" + (f", and its joint log {log}" if log else "")]
+    skipped = [n for n in kinds if n not in (take, log)]
+    if skipped:
+        notes.append(f"{label}: not recordings, skipped: {', '.join(skipped)}")
+    return notes
 
 
-def _file_kind(file: Path) -> FileKind:
-    """A take (a tracker export, or a point file with times), a joint log, or other."""
+def take_and_log(
+    kinds: dict[str, FileKind], where: str, *, alone: bool
+) -> tuple[str, str | None] | None:
+    """The take and its joint log among files classified by :func:`file_kind`, or None.
+
+    One take and at most one joint log. A tracker export is a take by itself; a timed
+    point file is one when a joint log is beside it, or with ``alone`` (a folder's only
+    recording); by itself among uploads it stays one joint's recording, as before.
+
+    Raises:
+        RecordingError: Several takes beside a joint log, or several joint logs.
+    """
+    takes = [n for n, k in kinds.items() if k in ("take", "timed")]
+    logs = [n for n, k in kinds.items() if k == "log"]
+    if len(takes) > 1 and logs:
+        raise RecordingError(
+            f"{len(takes)} takes ({', '.join(takes)}) beside the joint log {logs[0]}: "
+            "give one take",
+            where,
+        )
+    if len(logs) > 1 and len(takes) == 1:
+        raise RecordingError(f"{len(logs)} joint logs ({', '.join(logs)}): give one", where)
+    if len(takes) != 1 or len(logs) > 1:
+        return None
+    take = takes[0]
+    if kinds[take] == "take" or logs or alone:
+        return take, logs[0] if logs else None
+    return None
+
+
+FileKind = Literal["take", "timed", "points", "log", "other"]
+"""What a file is, by its content (:func:`file_kind`)."""
+
+
+def file_kind(name: str, data: bytes, *, max_bytes: int = MAX_FILE_BYTES) -> FileKind:
+    """What a file among others (a folder's, a zip's, the uploads') is, by its content.
+
+    ``take``: a tracker export (Motive, Vicon, QTM, TRC, C3D, binary); ``timed``: a point
+    file with a time column (``t,x,y,z``: a take when a joint log is beside it);
+    ``points``: a point file without times; ``log``: a joint log (a header with
+    :data:`JOINT_LOG_COLUMNS`, or a time column and joint columns that are no point file,
+    as ``t,q1,q2,q3``); ``other``: anything else (README, notes, images).
+    """
+    if sniff_bytes(data[:SNIFF_BYTES], name) is not None:
+        return "take"
     try:
-        if is_tracker_file(file):
-            return "take"
-    except RecordingError:
-        return "other"  # a tracker extension on other content
-    try:
-        with file.open("rb") as handle:
-            head = handle.read(HEADER_MAX_CHARS)
-    except OSError:
-        return "other"
-    try:
-        first = head.decode("utf-8-sig").lstrip().split("\n", 1)[0].strip()
+        first = data[:HEADER_MAX_CHARS].decode("utf-8-sig").lstrip().split("\n", 1)[0]
     except UnicodeDecodeError:
-        return "other"  # binary: an image, a PDF
+        first = ""  # binary, or a character cut at the head's end: the parse decides
+    first = first.strip()
     lower = first.lower()
-    if _is_header(first) and any(word in lower for word in JOINT_LOG_COLUMNS):
+    header = _is_header(first)
+    if header and any(word in lower for word in JOINT_LOG_COLUMNS):
         return "log"
+    fields = [f.strip('"') for f in _HEADER_SPLIT_RE.split(lower) if f]
     try:
-        _, times = read_points_file_with_times(file)
+        _, times = parse_points_with_times(data, name, max_bytes=max_bytes)
     except RecordingError:
-        fields = [f for f in _HEADER_SPLIT_RE.split(lower) if f]
-        timed = _is_header(first) and bool(set(fields) & TIME_HEADERS) and len(fields) > 1
+        timed = header and bool(set(fields) & TIME_HEADERS) and len(fields) > 1
         return "log" if timed else "other"
     if times is None:
-        return "other"
-    fields = [f.strip('"') for f in _HEADER_SPLIT_RE.split(lower) if f]
-    if _is_header(first) and not _names_xyz(fields[1:4]):
+        return "points"
+    if header and not _names_xyz(fields[1:4]):
         return "log"  # a time column and three joints (t,q1,q2,q3): no point file
-    return "take"
+    return "timed"
 
 
 def _names_xyz(fields: Sequence[str]) -> bool:
@@ -1108,17 +1151,24 @@ def recording_from_uploads(
     *,
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
+    topic: str | None = None,
 ) -> Recording:
     """Build a recording from uploaded ``(name, content)`` pairs.
 
     Joint order comes from the names, by the same families as folders (any folder part
     of a name is dropped). A ``recording.yaml`` (or a single ``.yaml``/``.yml``) among the
-    uploads describes the recording; its ``file`` entries are matched by file name.
+    uploads describes the recording; its ``file`` entries are matched by file name. A
+    ROS bag (or the files of a ROS 2 bag folder) is read as :func:`read_recording` reads
+    it; two files that are a take and its joint log (:func:`take_and_log`) are the take,
+    split by the log once the joints are known.
 
     Args:
         files: Uploaded names and contents.
         units: As :func:`read_recording`.
         max_bytes: Largest accepted upload, in bytes.
+        marker: As :func:`read_recording`.
+        topic: As :func:`read_recording`.
 
     Returns:
         The recording, points in metres.
@@ -1130,6 +1180,12 @@ def recording_from_uploads(
     if not files:
         raise RecordingError("no files uploaded", "upload")
     names = [_upload_name(name) for name, _ in files]
+    if bag_uploads(files):  # a ROS bag, or a ROS 2 bag folder's files (a zip of it)
+        return read_bag_uploads(files, topic=topic, marker=marker, units=units, max_bytes=max_bytes)
+    if len(files) == TAKE_WITH_LOG_FILES:
+        take = _take_upload(files, names, units, max_bytes, marker)
+        if take is not None:
+            return take
     if tracker_uploads(files):  # Motive, Vicon, QTM, TRC, C3D, binary
         return recording_from_tracker_uploads(
             [(n, c) for n, (_, c) in zip(names, files, strict=True)],
@@ -1171,6 +1227,86 @@ def recording_from_uploads(
         [note] if note else [],
         times=[t for _, t in parsed],
     )
+
+
+def is_take_upload(files: Sequence[tuple[str, bytes]]) -> bool:
+    """Whether uploads are one continuous take, to split into the robot's joints: a ROS
+    bag (or a ROS 2 bag folder's files), one tracker export, or a take and its joint log
+    (:func:`take_and_log`). The viewer offers every robot for one, as the CLI splits it.
+    """
+    if not files:
+        return False
+    if bag_uploads(files):
+        return True
+    if len(files) == 1:
+        return bool(tracker_uploads(files))
+    if len(files) != TAKE_WITH_LOG_FILES:
+        return False
+    try:
+        kinds = {_upload_name(n): file_kind(_upload_name(n), c) for n, c in files}
+        found = take_and_log(kinds, "upload", alone=False)
+    except RecordingError:
+        return False  # read when identified, which names the problem
+    return found is not None and found[1] is not None
+
+
+def names_a_joint(name: str) -> bool:
+    """Whether a file name numbers a joint (``j1.csv``, ``joint0.trc``, ``DH_J0.txt``): such
+    a file is meant as a recording, and is refused rather than skipped when it is none."""
+    return _FAMILY_RE.fullmatch(_upload_name(name)) is not None
+
+
+def is_recording_content(name: str, data: bytes, *, max_bytes: int = MAX_FILE_BYTES) -> bool:
+    """Whether a file among others (a zip's) is a recording or a part of one, by content:
+    a point file, a tracker export, a joint log, a ROS bag, a yaml; or named as a joint
+    (then its problems are said, not skipped). README, notes and images are not."""
+    if names_a_joint(name) or name.lower().endswith(_YAML_SUFFIXES):
+        return True
+    if bag_suffix(data[:16]) is not None:
+        return True
+    try:
+        return file_kind(_upload_name(name), data, max_bytes=max_bytes) != "other"
+    except RecordingError:
+        return True  # over the limit: the check that follows says so
+
+
+TAKE_WITH_LOG_FILES = 2
+"""Uploads that may be a take and its joint log: only then is each file's kind read
+first (:func:`file_kind` parses it), so per-joint uploads are parsed once."""
+
+
+def _take_upload(
+    files: Sequence[tuple[str, bytes]],
+    names: list[str],
+    units: UnitsOption,
+    max_bytes: int,
+    marker: str | None,
+) -> Recording | None:
+    """Uploads that are a take and its joint log, as one take with its log; else None."""
+    contents = dict(zip(names, (c for _, c in files), strict=True))
+    kinds = {n: file_kind(n, contents[n], max_bytes=max_bytes) for n in names}
+    found = take_and_log(kinds, "upload", alone=False)
+    if found is None or found[1] is None:
+        return None
+    take, log_name = found
+    if kinds[take] == "take":
+        recording = recording_from_tracker_uploads(
+            [(take, contents[take])],
+            units=units,
+            marker=marker,
+            max_bytes=max_bytes,
+            decide=decide_units,
+        )
+    else:
+        points, times = parse_points_with_times(contents[take], take, max_bytes=max_bytes)
+        recording = _assemble([points], [take], units, [], times=[times])
+    from dhscope.identify.segment import parse_joint_log
+
+    log = parse_joint_log(
+        _decode(contents[log_name], log_name).removeprefix("\ufeff"), log_name, None
+    )
+    notes = _take_notes("upload", kinds, take, log_name)
+    return replace(recording, notes=(*notes, *recording.notes), joint_log=log)
 
 
 def _upload_name(name: str) -> str:
@@ -1327,8 +1463,12 @@ __all__ = [
     "MIN_DISTINCT_POINTS",
     "UnitsOption",
     "decide_units",
+    "file_kind",
+    "is_recording_content",
+    "is_take_upload",
     "joint_files_in_folder",
     "leading_repeats",
+    "names_a_joint",
     "parse_points",
     "parse_points_with_times",
     "read_folder",
@@ -1337,4 +1477,5 @@ __all__ = [
     "read_recording",
     "recording_from_uploads",
     "seconds_from_stamps",
+    "take_and_log",
 ]

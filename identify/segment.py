@@ -314,6 +314,11 @@ def read_joint_log(path: str | Path, n_joints: int | None) -> JointLog:
         text = Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise RecordingError(f"cannot read the joint log: {exc}", source) from None
+    return parse_joint_log(text, source, n_joints)
+
+
+def parse_joint_log(text: str, source: str, n_joints: int | None) -> JointLog:
+    """A joint log's text (an upload's, a file's) read as :func:`read_joint_log` reads."""
     first = text.split("\n", 1)[0]
     delimiter = "\t" if "\t" in first else ("," if "," in first else " ")
     header = [h.strip().strip('"') for h in first.split(delimiter if delimiter != " " else None)]
@@ -574,6 +579,7 @@ __all__ = [
     "is_take",
     "log_for_joints",
     "moving_segments",
+    "parse_joint_log",
     "read_joint_log",
     "speed_series",
     "split_at",

@@ -27,6 +27,7 @@ from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
     decide_units,
+    is_take_upload,
     leading_repeats,
     parse_points,
     read_recording,
@@ -167,9 +168,14 @@ def _recording(
 
 def _uploads_in_order(files: list[tuple[str, bytes]], inputs: Inputs, max_bytes: int) -> Recording:
     """The uploads as one recording, one joint per file in the order given."""
-    if any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files) or tracker_uploads(files):
+    if (
+        any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files)
+        or tracker_uploads(files)
+        or is_take_upload(files)
+    ):
         # A recording.yaml among the uploads says itself which file is which joint; a
-        # tracker export keeps its times (a continuous take is split by them).
+        # tracker export, a bag, a take beside its joint log keep their times (a
+        # continuous take is split by them).
         return recording_from_uploads(files, units=inputs.units, max_bytes=max_bytes)
     if len(files) > MAX_JOINTS:
         raise InputError(f"{len(files)} files: at most {MAX_JOINTS} joints", "recordings")

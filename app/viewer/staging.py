@@ -28,7 +28,9 @@ from dhscope.app.viewer.zip_uploads import is_zip, read_zip
 from dhscope.identify.errors import InputError
 from dhscope.identify.export import escape_markdown
 from dhscope.identify.formats import tracker_uploads
-from dhscope.identify.readers import MAX_JOINTS, parse_points
+from dhscope.identify.formats.rosbag import bag_suffix
+from dhscope.identify.readers import MAX_JOINTS, file_kind, is_recording_content, parse_points
+from dhscope.identify.readers import is_take_upload as is_take_uploads
 from dhscope.identify.recording_yaml import parse_recording_yaml
 from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
 
@@ -56,8 +58,8 @@ _YAML_SUFFIXES = (".yaml", ".yml")
 READ_LATER = "read when identified"
 """Why staged joints are unknown: the files say, once read together."""
 
-TAKE_LATER = "the take is split into its joints when identified, or pick a robot"
-"""Why a staged take's joints are unknown: its motion says, or the robot picked."""
+TAKE_LATER = "one take: type its joint types (R/P per joint) or pick a robot"
+"""Why a staged take's joints are unknown: the robot picked says, or the types typed."""
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,9 @@ def staged_joints(staged: StagedRecordings) -> StagedJoints | None:
     if not files:
         return None
     robot = _robot(staged.identify_as) if staged.identify_as else None
-    yamls = [f for f in files if f.name.lower().endswith(_YAML_SUFFIXES)]
+    take = is_take_upload(files)
+    # A ROS 2 bag folder's metadata.yaml is no recording.yaml.
+    yamls = [] if take else [f for f in files if f.name.lower().endswith(_YAML_SUFFIXES)]
     if len(yamls) == 1:
         try:
             spec = parse_recording_yaml(yamls[0].content.decode("utf-8-sig"), yamls[0].name)
@@ -114,8 +118,11 @@ def staged_joints(staged: StagedRecordings) -> StagedJoints | None:
         )
     if yamls:  # more than one: the identification says which is wrong
         return StagedJoints(len(files), None, None, "", None, pending=READ_LATER)
-    if is_take_upload(files):
+    if take:
         if robot is None:
+            if staged.joint_types:  # typed: the take is split into that many joints
+                n = len(staged.joint_types)
+                return StagedJoints(len(files), n, staged.joint_types, "typed", None)
             return StagedJoints(len(files), None, None, "", None, pending=TAKE_LATER)
         n = robot.n  # the take is split into the robot's joints
     else:
@@ -140,6 +147,11 @@ def staged_joints_markdown(joints: StagedJoints) -> str:
             f"{head}, {types} (one revolute joint per file), "
             f"initial positions {UNKNOWN} (type them once identified)."
         )
+    if joints.types_from == "typed":
+        return (
+            f"{head}, {types} (typed: the take is split into them), "
+            f"initial positions {UNKNOWN} (type them once identified)."
+        )
     source = (
         "the recording.yaml"
         if joints.types_from == "recording.yaml"
@@ -155,9 +167,10 @@ def robots_with_joints(n: int) -> tuple[str, ...]:
 
 
 def is_take_upload(files: Sequence[UploadedBytes]) -> bool:
-    """One tracker export (Motive, Vicon, QTM, TRC, C3D, binary): possibly a continuous
-    take, which a robot of any joint count splits (:mod:`app.viewer.take_source`)."""
-    return len(files) == 1 and bool(tracker_uploads([(files[0].name, files[0].content)]))
+    """One continuous take (a tracker export, a ROS bag, a take and its joint log:
+    :func:`identify.readers.is_take_upload`), which a robot of any joint count splits
+    (:mod:`app.viewer.take_source`)."""
+    return is_take_uploads([(f.name, f.content) for f in files])
 
 
 def robots_for(files: Sequence[UploadedBytes]) -> tuple[str, ...]:
@@ -166,6 +179,18 @@ def robots_for(files: Sequence[UploadedBytes]) -> tuple[str, ...]:
     if is_take_upload(files):
         return tuple(bundled_robot_names())
     return robots_with_joints(len(files))
+
+
+def types_typed_for_staged(state: SessionState) -> bool:
+    """Whether typed joint types are for the staged files (call under the lock): one
+    take staged as none, not identified yet, which no robot splits; else they are the
+    loaded source's."""
+    staged = state.staged
+    if not staged.files or staged.identify_as is not None:
+        return False
+    if {id(f) for f in staged.files} == {id(f) for f in state.inputs.uploads}:
+        return False  # identified: the fields are the loaded source's
+    return is_take_upload(staged.files)
 
 
 def staged_question(staged: StagedRecordings) -> str:
@@ -199,9 +224,9 @@ class UploadStager:
         self._report = report_error
         self.max_bytes = max_bytes
         """Largest accepted upload (bytes)."""
-        self._shown: tuple[tuple[int, ...], str | None] = ((), None)
-        """The staged files (ids) and robot pick last reported: the panel describes
-        the staged joints by them, so a new pick is a change to show."""
+        self._shown: tuple[tuple[int, ...], str | None, str | None] = ((), None, None)
+        """The staged files (ids), robot pick and typed joint types last reported: the
+        panel describes the staged joints by them, so a new pick is a change to show."""
 
     def stage(self, requests: Requests) -> tuple[bool, list[UploadOutcome]]:
         """Check and stage the uploads of ``requests``; identify the staged files when
@@ -221,7 +246,8 @@ class UploadStager:
             in_use = inputs.uploads
             self._default_robot(staged, inputs.robot)
             identify_as = staged.identify_as
-        shown = (tuple(id(f) for f in files), identify_as)
+            typed = staged.joint_types
+        shown = (tuple(id(f) for f in files), identify_as, typed)
         changed = bool(requests.recording_uploads or requests.clear_staged) or shown != self._shown
         self._shown = shown
         if not files:
@@ -245,8 +271,13 @@ class UploadStager:
                 self._state.inputs = replace(current, uploads=ordered)
             else:
                 fresh = current.with_robot(identify_as)
+                typed = staged.joint_types if identify_as is None else None
                 self._state.inputs = replace(
-                    fresh, uploads=ordered, recording_paths=(), embedded=()
+                    fresh,
+                    uploads=ordered,
+                    recording_paths=(),
+                    embedded=(),
+                    joint_types=typed or fresh.joint_types,
                 )
         return True, outcomes
 
@@ -264,6 +295,19 @@ class UploadStager:
         try:
             if is_zip(upload):
                 contents = read_zip(upload, self.max_bytes)
+                # README.txt, notes.csv: named like recordings, and none by content.
+                members = [
+                    f
+                    for f in contents.files
+                    if is_recording_content(f.name, f.content, max_bytes=self.max_bytes)
+                ]
+                skipped = (*contents.ignored, *(f.name for f in contents.files if f not in members))
+                if not members:
+                    raise InputError(
+                        "no recordings in the zip; skipped " + ", ".join(skipped),
+                        upload.name or "upload.zip",
+                    )
+                contents = replace(contents, files=tuple(members), ignored=skipped)
                 if len(contents.files) > MAX_JOINTS:
                     raise InputError(
                         f"{len(contents.files)} recordings: at most {MAX_JOINTS} joints",
@@ -304,10 +348,17 @@ class UploadStager:
                 where,
             )
         if upload.name.lower().endswith((".yaml", ".yml")):
-            return  # a recording.yaml: checked with the files it names
+            return  # a recording.yaml (or a bag's metadata.yaml): checked with its files
         if tracker_uploads([(upload.name, upload.content)]):
             return  # a tracker export: read (and a take split) when identified
-        parse_points(upload.content, where, max_bytes=self.max_bytes)
+        if bag_suffix(upload.content[:16]) is not None:
+            return  # a ROS bag: read (and split by its joint states) when identified
+        try:
+            parse_points(upload.content, where, max_bytes=self.max_bytes)
+        except InputError:
+            if file_kind(upload.name, upload.content, max_bytes=self.max_bytes) == "log":
+                return  # a joint log, to split the take uploaded beside it
+            raise
 
     @staticmethod
     def ordered(files: list[UploadedBytes], order: Sequence[str]) -> list[UploadedBytes]:
@@ -340,4 +391,5 @@ __all__ = [
     "staged_joints",
     "staged_joints_markdown",
     "staged_question",
+    "types_typed_for_staged",
 ]

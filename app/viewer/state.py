@@ -215,6 +215,9 @@ class StagedRecordings:
     picked: bool = False
     """The user chose ``identify_as`` (a robot or none): it stays while it fits the
     files, and the loaded robot is no longer offered in its place."""
+    joint_types: str | None = None
+    """R/P per joint typed for a staged take identified as none (no robot says how many
+    joints it is split into); None: not typed."""
 
 
 @dataclass

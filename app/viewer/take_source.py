@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.readers import is_take_upload
 from dhscope.identify.recording import Recording
 from dhscope.identify.robots import RobotModel
 from dhscope.identify.segment import TakeSplit, is_take, split_at, split_recording
@@ -49,9 +50,24 @@ def split_loaded(
             span holds too few samples (one line, naming the file).
     """
     types = expected_joint_types(inputs, robot, chain)
+    if types is None and recording.joint_log is not None and recording.n_joints == 1:
+        types = "R" * recording.joint_log.values.shape[1]  # as the CLI: one R per column
+    uploaded_take = is_take_upload([(u.name, u.content) for u in inputs.uploads])
+    if types is None and uploaded_take and recording.n_joints == 1:
+        # Else the whole take would be fitted as one joint, and refused for another reason.
+        raise RecordingError(
+            "one take: type its joint types (R/P per joint) or pick a robot, to split it",
+            recording.joints[0].source,
+        )
     if types is None or recording.meta or not is_take(recording, types):
         return recording, None
-    cut, split = split_recording(recording, types)
+    if chain is not None and chain.n == len(types):
+        names: tuple[str, ...] | None = chain.joint_names
+    elif robot is not None and robot.n == len(types):
+        names = robot.joint_names
+    else:
+        names = None
+    cut, split = split_recording(recording, types, joint_names=names)
     spans = inputs.take_spans
     if spans is None:
         return cut, split

@@ -6,7 +6,8 @@ uncompressed size over the upload limit (as declared, and as actually read: a ly
 header cannot inflate past it), absolute paths or ``..`` (paths out of the zip),
 symbolic links, encrypted members, two members of one name. Folders inside the zip
 are flattened (members are named by their file name); entries that are not
-recordings (README, ``__MACOSX/``, dotfiles) are listed and skipped.
+recordings by their name (images, ``__MACOSX/``, dotfiles) are listed and skipped, and
+the stager skips those whose content is none either (a ``README.txt``, ``notes.txt``).
 """
 
 from __future__ import annotations
@@ -19,13 +20,25 @@ from pathlib import PurePosixPath
 
 from dhscope.app.viewer.state import UploadedBytes
 from dhscope.identify.errors import InputError
+from dhscope.identify.formats.rosbag import BAG_SUFFIXES
+from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS
 
 MAX_ZIP_MEMBERS = 64
 """Most entries in an uploaded zip: a robot has at most a few dozen joints, and a
 recording set with a ``recording.yaml`` one file more."""
 
-RECORDING_SUFFIXES = (".csv", ".txt", ".log", ".dat", ".yaml", ".yml")
-"""Member suffixes taken for recordings."""
+RECORDING_SUFFIXES = (
+    ".csv",
+    ".txt",
+    ".log",
+    ".dat",
+    ".yaml",
+    ".yml",
+    *TRACKER_EXTENSIONS,
+    *BAG_SUFFIXES,
+)
+"""Member suffixes that may be recordings (point files, tracker exports, a ROS bag or a
+ROS 2 bag folder's files); their content decides (:mod:`app.viewer.staging`)."""
 
 READ_CHUNK = 1 << 16
 """Bytes read from a member at a time (the size cap is checked as they come)."""
@@ -89,8 +102,10 @@ def read_zip(upload: UploadedBytes, max_bytes: int) -> ZipContents:
             parts = PurePosixPath(name.replace("\\", "/")).parts
             hidden = any(p.startswith(".") or p == "__MACOSX" for p in parts)
             if hidden or not base.lower().endswith(RECORDING_SUFFIXES):
-                if not hidden:
-                    ignored.append(base)
+                # Finder's resource forks are listed once, as their folder.
+                shown = "__MACOSX/" if "__MACOSX" in parts else base
+                if shown not in ignored:
+                    ignored.append(shown)
                 continue
             if info.flag_bits & 0x1:
                 raise InputError(f"member {name!r} is encrypted", where)
@@ -113,7 +128,11 @@ def read_zip(upload: UploadedBytes, max_bytes: int) -> ZipContents:
                 raise InputError(f"member {name!r} cannot be read ({exc})", where) from None
             files.append(UploadedBytes(base, b"".join(chunks)))
         if not files:
-            raise InputError("no recordings in the zip (.csv, .txt, .log, .dat, .yaml)", where)
+            raise InputError(
+                "no recordings in the zip (.csv, .txt, .log, .dat, .yaml, tracker exports, "
+                "a ROS bag)",
+                where,
+            )
     return ZipContents(tuple(files), tuple(ignored))
 
 

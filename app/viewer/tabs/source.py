@@ -16,12 +16,14 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.staging import (
+    TAKE_LATER,
     UNKNOWN,
     StagedJoints,
     robots_for,
     staged_joints,
     staged_joints_markdown,
     staged_question,
+    types_typed_for_staged,
 )
 from dhscope.app.viewer.state import Inputs, SessionState, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
@@ -56,8 +58,11 @@ def _as_float(text: str) -> float:
         return math.nan
 
 
-MIME_RECORDINGS = ".csv,.txt,.log,.dat,.yaml,.yml,.zip"
-"""File types offered by the recordings upload (a zip holds several recordings)."""
+MIME_RECORDINGS = (
+    ".csv,.txt,.log,.dat,.tsv,.trc,.c3d,.parquet,.feather,.npy,.yaml,.yml,.bag,.mcap,.db3,.zip"
+)
+"""File types offered by the recordings upload: point files, tracker exports, ROS bags
+(a zip holds several recordings, or a ROS 2 bag folder)."""
 
 MIME_URDF = ".urdf,.xml"
 """File types offered by the URDF upload."""
@@ -179,7 +184,12 @@ class SourceTab:
 
         @w.wire(self.joint_types.on_update)
         def _(event: Any) -> None:
-            w.edit_inputs(joint_types=parse_joint_types(event.target.value))
+            types = parse_joint_types(event.target.value)
+            with w.state.lock:
+                if types_typed_for_staged(w.state):  # a take staged as none: its joints
+                    w.state.staged.joint_types = types
+                    return
+            w.edit_inputs(joint_types=types)
 
         @w.wire(self.home.on_update)
         def _(event: Any) -> None:
@@ -321,18 +331,24 @@ class SourceTab:
         File units is theirs to set. None: the fields are the loaded source's
         (:meth:`show_inputs`), and editable."""
         waiting = joints is not None
+        # A take staged as none: nothing says how many joints it holds, so its joint
+        # types are typed here (and split the take); the other fields wait.
+        typing = joints is not None and (
+            joints.pending == TAKE_LATER or joints.types_from == "typed"
+        )
         if joints is not None:
             types = joints.joint_types
             known = joints.count is not None
             home = UNKNOWN if joints.home is None or not types else format_home(joints.home, types)
             offsets = format_offsets(joints.offsets) if known else UNKNOWN
-            self._w.set(self.joint_types, types or UNKNOWN)
+            self._w.set(self.joint_types, types or ("" if typing else UNKNOWN))
             self._w.set(self.home, home)
             self._w.set(self.offsets, offsets)
         with self._w.syncing():
             for handle in (self.joint_types, self.home, self.offsets):
-                if handle.disabled != waiting:
-                    handle.disabled = waiting
+                locked = waiting and not (typing and handle is self.joint_types)
+                if handle.disabled != locked:
+                    handle.disabled = locked
             if waiting and self.units.disabled:
                 self.units.disabled = False  # the staged files' unit (a simulation has none)
 
