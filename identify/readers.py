@@ -1286,9 +1286,11 @@ def _take_upload(
     contents = dict(zip(names, (c for _, c in files), strict=True))
     kinds = {n: file_kind(n, contents[n], max_bytes=max_bytes) for n in names}
     found = take_and_log(kinds, "upload", alone=False)
-    if found is None or found[1] is None:
+    if found is None:
         return None
     take, log_name = found
+    if log_name is None:
+        return None  # a tracker take alone: read by the tracker path
     if kinds[take] == "take":
         recording = recording_from_tracker_uploads(
             [(take, contents[take])],

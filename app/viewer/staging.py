@@ -301,13 +301,16 @@ class UploadStager:
                     for f in contents.files
                     if is_recording_content(f.name, f.content, max_bytes=self.max_bytes)
                 ]
-                skipped = (*contents.ignored, *(f.name for f in contents.files if f not in members))
+                not_recordings = (
+                    *contents.ignored,
+                    *(f.name for f in contents.files if f not in members),
+                )
                 if not members:
                     raise InputError(
-                        "no recordings in the zip; skipped " + ", ".join(skipped),
+                        "no recordings in the zip; skipped " + ", ".join(not_recordings),
                         upload.name or "upload.zip",
                     )
-                contents = replace(contents, files=tuple(members), ignored=skipped)
+                contents = replace(contents, files=tuple(members), ignored=not_recordings)
                 if len(contents.files) > MAX_JOINTS:
                     raise InputError(
                         f"{len(contents.files)} recordings: at most {MAX_JOINTS} joints",

@@ -188,7 +188,9 @@ def recording_from_takes(
     decide: UnitDecision | None = None,
 ) -> Recording:
     """One recording per take: the tracked marker of each, in metres, gaps dropped."""
-    joints, notes, units_seen = [], [], []
+    joints: list[JointRecording] = []
+    notes: list[str] = []
+    units_seen: list[str] = []
     for i, take in enumerate(takes, start=1):
         source = take.source
         chosen: Selected = select(take, marker=marker, units=units, decide=decide)

@@ -44,7 +44,7 @@ _UNIT_WORDS: dict[str, str] = {
     "millimetres": "mm",
 }
 
-UnitDecision = Callable[[Sequence[np.ndarray], str], tuple[str, str]]
+UnitDecision = Callable[[Sequence[np.ndarray], Literal["auto", "m", "mm"]], tuple[str, str]]
 """How a unit is decided from the magnitudes (``readers.decide_units``)."""
 
 STATIC_SPAN = 5e-3
