@@ -1133,6 +1133,8 @@ def read_recording(
         raise RecordingError("--topic applies to a ROS bag, given alone", "--topic")
     for source in sources:
         path = Path(source)
+        if is_bag(path):
+            raise RecordingError("a ROS bag must be the only source given", str(source))
         if path.is_dir():
             raise RecordingError("a folder must be the only source given", str(source))
         if path.suffix.lower() in _YAML_SUFFIXES:

@@ -4,7 +4,8 @@ marker or rigid body chosen, in metres, gaps dropped (:mod:`.take`).
 
 :func:`read_tracker_recording` is the one entry point the readers call: one
 recording per file (a single file may be a whole continuous take, which
-:mod:`identify.segment` splits into joints).
+:mod:`identify.segment` splits into joints). ROS bags are read by :mod:`.rosbag` (a
+take with its joint log); it imports ``rosbags`` only when a bag is read.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats.take import Take, UnitDecision, select
+from dhscope.identify.formats.take import Take, select
 from dhscope.identify.recording import JointLog, JointRecording, Recording
 
 if TYPE_CHECKING:
@@ -151,7 +151,6 @@ def read_bag(
     topic: str | None = None,
     marker: str | None = None,
     units: str = "auto",
-    decide: UnitDecision | None = None,
 ) -> Recording:
     """Read a bag as one continuous take with its joint log (see the module doc).
 
@@ -161,7 +160,6 @@ def read_bag(
         marker: ``--marker``: on ``/tf``, the child frame tracked.
         units: ``auto`` or ``m`` (ROS is metres), or ``mm`` for a bridge that breaks
             REP 103 (noted as overriding it).
-        decide: Unused (ROS declares its unit); accepted as the other readers' is.
 
     Returns:
         A one-joint recording (the take: points in m, times in s from its first sample,
@@ -171,7 +169,6 @@ def read_bag(
     Raises:
         RecordingError: One line naming the bag and the problem.
     """
-    del decide  # the unit is declared by ROS itself
     source = str(path)
     bag = _bag_path(Path(path))
     try:
@@ -464,9 +461,13 @@ def read_bag_uploads(
         paths = []
         for upload_name, content in stores:
             suffix = bag_suffix(content[:16]) or ""
-            stem = PurePosixPath(upload_name.replace("\\", "/")).stem or "bag"
-            safe = "".join(ch for ch in stem if ch.isalnum() or ch in "-_.") or "bag"
-            path = root / f"{safe}{suffix}"
+            # The upload's own name: a ROS 2 metadata.yaml names its storage files.
+            base = PurePosixPath(upload_name.replace("\\", "/")).name
+            if base in ("", ".", "..") or base.startswith("."):
+                base = "bag"
+            if not base.lower().endswith(suffix):
+                base += suffix  # rosbags picks its reader by the suffix
+            path = root / base
             path.write_bytes(content)
             paths.append(path)
         if metadata:

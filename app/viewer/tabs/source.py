@@ -113,6 +113,7 @@ class SourceTab:
                 icon=viser.Icon.FILE_UPLOAD,
                 mime_type=MIME_RECORDINGS,
                 hint="One file per joint (j1.csv, j2.csv...): one per click, they add up; "
+                "or one take (a tracker export, a ROS bag) and its joint log; "
                 "or a zip of them all (it replaces the files uploaded before).",
             )
             self.staged_info = gui.add_markdown("_No files uploaded._")
@@ -121,9 +122,10 @@ class SourceTab:
                 (NO_ROBOT,),
                 initial_value=NO_ROBOT,
                 disabled=True,
-                hint="A bundled robot with as many joints as files: its joint types, "
-                "initial positions and nominal go with them. (none): joint types R, "
-                "initial positions to type.",
+                hint="A bundled robot with as many joints as files (any robot for one "
+                "take): its joint types, initial positions and nominal go with them. "
+                "(none): joint types R per file, or typed for a take; initial positions "
+                "to type.",
             )
             self.order = gui.add_text(
                 "Joint order", "", hint="Uploaded file names in joint order, comma-separated."
