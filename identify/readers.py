@@ -829,10 +829,6 @@ def read_folder(
     return _read_files([str(f) for f in files], units, max_bytes, notes)
 
 
-def _read_folder(path: Path, units: UnitsOption, max_bytes: int, marker: str | None) -> Recording:
-    return read_folder(path, units=units, max_bytes=max_bytes, marker=marker)
-
-
 def _listed_files(folder: Path) -> list[str]:
     source = str(folder)
     info = _stat(folder, source)
@@ -1126,7 +1122,7 @@ def read_recording(
                 if (path / name).is_file():
                     confined(path / name, path, str(path / name))  # no link out of the folder
                     return _recording_from_yaml_file(path / name, units, max_bytes)
-            return _read_folder(path, units, max_bytes, marker)
+            return read_folder(path, units=units, max_bytes=max_bytes, marker=marker)
         if path.suffix.lower() in _YAML_SUFFIXES:
             return _recording_from_yaml_file(path, units, max_bytes)
     if topic is not None:
