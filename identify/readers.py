@@ -778,9 +778,12 @@ def read_folder(
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
     marker: str | None = None,
+    topic: str | None = None,
 ) -> Recording:
     """Read a folder by its content (a ``recording.yaml`` in it is read by
     :func:`read_recording`, which calls this otherwise).
+
+    ``topic`` (a bag's pose topic) applies to a folder holding one ROS bag file only.
 
     * Per-joint files (``j1..jN``, ``joint0..``, ``DH_J0..`` by the number in the name,
       any extension of :data:`FOLDER_EXTENSIONS`) identify like the same files named one
@@ -789,8 +792,8 @@ def read_folder(
     * Otherwise one take: a single tracker export or a single timed point file
       (``t,x,y,z``), and beside it at most one joint log (a header with ``actual_q_..`` or
       ``position`` columns, or a time column and joint columns that are no point file);
-      the take is split by the log as by ``--joint-log``. Files of other kinds
-      (README, notes, images) are listed in a note.
+      the take is split by the log as by ``--joint-log``; or else a single ROS bag file.
+      Files of other kinds (README, notes, images) are listed in a note.
 
     Raises:
         RecordingError: Not a folder, nothing of the above, or a family numbered wrongly.
@@ -798,15 +801,22 @@ def read_folder(
     path = Path(folder)
     source = str(path)
     names = _listed_files(path)
+    bags = [n for n in names if is_bag(path / n)]
+    if topic is not None:
+        if len(bags) != 1:
+            raise RecordingError("--topic applies to ROS bags", "--topic")
+        return _folder_bag(path, names, bags[0], topic, marker, units)
     try:
         order, note = _choose_family(names, source)
     except RecordingError as no_family:
         if any(_FAMILY_RE.fullmatch(n) for n in names):
             raise  # a family numbered wrongly: its own message
         take = _folder_take(path, names, units, max_bytes, marker)
-        if take is None:
-            raise no_family from None
-        return take
+        if take is not None:
+            return take
+        if len(bags) == 1:  # a folder holding a ROS 1 bag (and its notes)
+            return _folder_bag(path, names, bags[0], None, marker, units)
+        raise no_family from None
     files = [path / names[i] for i in order]
     for file in files:  # a listed file may be a symlink: it must not lead out of the folder
         confined(file, path, str(file))
@@ -827,6 +837,19 @@ def read_folder(
     if marker is not None:
         raise RecordingError("--marker applies to tracker files (Motive, Vicon, ...)", "--marker")
     return _read_files([str(f) for f in files], units, max_bytes, notes)
+
+
+def _folder_bag(
+    folder: Path, names: list[str], bag: str, topic: str | None, marker: str | None, units: str
+) -> Recording:
+    """The one ROS bag file of a folder, the other files listed as skipped."""
+    confined(folder / bag, folder, str(folder / bag))
+    recording = read_bag(folder / bag, topic=topic, marker=marker, units=units)
+    skipped = [n for n in names if n != bag]
+    if not skipped:
+        return recording
+    note = f"{folder.name or folder}: not recordings, skipped: {', '.join(skipped)}"
+    return replace(recording, notes=(*recording.notes, note))
 
 
 def _listed_files(folder: Path) -> list[str]:
@@ -1115,14 +1138,14 @@ def read_recording(
         info = _stat(path, str(sources[0]))
         if is_bag(path):  # a ROS 1 .bag, a ROS 2 bag folder or its .db3 / .mcap
             return read_bag(path, topic=topic, marker=marker, units=units)
-        if topic is not None:
-            raise RecordingError("--topic applies to ROS bags", "--topic")
         if stat.S_ISDIR(info.st_mode):
             for name in YAML_NAMES:
-                if (path / name).is_file():
+                if (path / name).is_file() and topic is None:
                     confined(path / name, path, str(path / name))  # no link out of the folder
                     return _recording_from_yaml_file(path / name, units, max_bytes)
-            return read_folder(path, units=units, max_bytes=max_bytes, marker=marker)
+            return read_folder(path, units=units, max_bytes=max_bytes, marker=marker, topic=topic)
+        if topic is not None:
+            raise RecordingError("--topic applies to ROS bags", "--topic")
         if path.suffix.lower() in _YAML_SUFFIXES:
             return _recording_from_yaml_file(path, units, max_bytes)
     if topic is not None:

@@ -247,6 +247,23 @@ def test_a_bag_identifies_like_the_plain_take_with_its_joint_log(
     _within(_fk(rec, robot, split=True), plain_take_fk)
 
 
+def test_a_folder_holding_one_bag_and_notes_is_the_bag(tmp_path, take):
+    robot, sim = take
+    bag = ros_bags.write_bag(
+        tmp_path / "calib.bag",
+        "ros1",
+        sim.times,
+        sim.points,
+        sim.quaternions,
+        sim.q,
+        robot.joint_names,
+    )
+    (tmp_path / "notes.txt").write_text("calibration of the UR3, 15 Dec\n")
+    got = read_recording([tmp_path])
+    assert got.joint_log is not None and "skipped: notes.txt" in " ".join(got.notes)
+    np.testing.assert_array_equal(got.joints[0].points, read_recording([bag]).joints[0].points)
+
+
 def test_bag_on_the_command_line_and_its_refusals(tmp_path, capsys, take):
     robot, sim = take
     path = ros_bags.write_bag(
