@@ -22,7 +22,7 @@ from dhscope.app.cli import main
 from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
+from dhscope.identify.readers import file_kind, read_recording, take_and_log
 from dhscope.identify.robots import load_robot
 from dhscope.identify.segment import split_recording
 from dhscope.identify.simulate import simulate
@@ -372,3 +372,30 @@ def test_damaged_bags_and_bags_without_poses_are_one_line(tmp_path, take):
     shutil.copy(good, renamed)
     with pytest.raises(RecordingError, match=r"its content is a \.bag bag: name it bag\.bag"):
         read_recording([renamed])
+
+
+def test_what_a_file_is_comes_from_its_content():
+    rows = np.column_stack([np.arange(5.0) * 0.01, np.random.default_rng(2).normal(size=(5, 3))])
+
+    def text(header: str) -> bytes:
+        lines = [header] if header else []
+        lines += [",".join(f"{v:.6f}" for v in row) for row in rows]
+        return ("\n".join(lines) + "\n").encode()
+
+    assert file_kind("take.csv", text("t,x,y,z")) == "timed"
+    assert file_kind("take.csv", text("")) == "timed"
+    assert file_kind("take.csv", text("time,pos_x,pos_y,pos_z")) == "timed"
+    assert file_kind("log.csv", text("time,q1,q2,q3")) == "log"  # 4 columns, no x,y,z
+    assert file_kind("rtde.csv", b"timestamp,actual_q_0,actual_q_1\n0,1,2\n0.1,1,2\n") == "log"
+    assert file_kind("data.dat", rows.tobytes()) == "other"  # binary, no known format
+    assert file_kind("README.txt", b"UR3 calibration, 15 Dec\n") == "other"
+    assert file_kind("photo.jpg", b"\xff\xd8\xff\xe0\x00\x10JFIF") == "other"
+    xyz = b"\n".join(b"%f,%f,%f" % tuple(r) for r in rows[:, 1:]) + b"\n"
+    assert file_kind("j1.csv", xyz) == "points"
+    # A timed file alone among uploads is one joint's recording; beside a log, a take.
+    assert take_and_log({"take.csv": "timed"}, "upload", alone=False) is None
+    assert take_and_log({"take.csv": "timed"}, "folder", alone=True) == ("take.csv", None)
+    pair = {"take.csv": "timed", "joints.csv": "log", "notes.txt": "other"}
+    assert take_and_log(pair, "upload", alone=False) == ("take.csv", "joints.csv")
+    with pytest.raises(RecordingError, match=r"2 takes \(a.trc, b.csv\) beside the joint log"):
+        take_and_log({"a.trc": "take", "b.csv": "timed", "j.csv": "log"}, "folder", alone=True)
