@@ -1211,9 +1211,13 @@ def recording_from_uploads(
         return recording_from_tracker_uploads(
             [(n, c) for n, (_, c) in zip(names, files, strict=True)],
             units=units,
+            marker=marker,
             max_bytes=max_bytes,
             decide=decide_units,
         )
+    if marker is not None or topic is not None:
+        flag = "--marker" if marker is not None else "--topic"
+        raise RecordingError(f"{flag} applies to tracker files and ROS bags", flag)
     contents: dict[str, bytes] = {}
     for name, (_, content) in zip(names, files, strict=True):
         if name in contents:

@@ -305,7 +305,8 @@ def test_tf_with_several_children_names_them(tmp_path, take):
         extra_tf_children=("base_link",),
     )
     with pytest.raises(
-        RecordingError, match="2 child frames: choose one with --marker: base_link, tool"
+        RecordingError,
+        match=r"2 child frames: choose one with --marker \(the viewer.s Marker\): base_link, tool",
     ):
         read_recording([path])
     with pytest.raises(RecordingError, match="no child frame 'flange'; it has: base_link, tool"):

@@ -187,3 +187,32 @@ def test_a_bag_or_a_zip_of_a_ros2_bag_folder_identifies_as_the_cli_does(
     np.testing.assert_allclose(
         _table(tab), _cli_table([str(path), "--robot", "ur3"]), atol=SAME_TABLE
     )
+
+
+def test_a_bag_of_several_pose_topics_takes_the_topic_typed(tab: Tab, tmp_path: Path) -> None:
+    robot = load_robot("ur3")
+    take = simulate_take(robot, noise=NOISE, seed=5)
+    bag = ros_bags.write_bag(
+        tmp_path / "two.bag",
+        "ros1",
+        take.times,
+        take.points,
+        take.quaternions,
+        take.q,
+        robot.joint_names,
+        extra_pose_topics=("/vrpn_client_node/base/pose",),
+    )
+    source = tab.panels.source
+    before = tab.controller.computed
+    _send(tab, bag)
+    source.identify_as.value = "ur3"
+    click(source.apply_uploads)
+    assert "2 pose topics: choose one with --topic" in tab.errors()[-1][1]
+    assert tab.controller.computed is before
+    source.topic.value = ros_bags.POSE_TOPIC  # typed for the staged bag
+    assert tab.controller.computed is before  # nothing reloads until it is identified
+    click(source.apply_uploads)
+    loaded = tab.controller.computed.loaded
+    assert loaded.take is not None and loaded.inputs.topic == ros_bags.POSE_TOPIC
+    want = _cli_table([str(bag), "--robot", "ur3", "--topic", ros_bags.POSE_TOPIC])
+    np.testing.assert_allclose(_table(tab), want, atol=SAME_TABLE)

@@ -176,7 +176,9 @@ def _uploads_in_order(files: list[tuple[str, bytes]], inputs: Inputs, max_bytes:
         # A recording.yaml among the uploads says itself which file is which joint; a
         # tracker export, a bag, a take beside its joint log keep their times (a
         # continuous take is split by them).
-        return recording_from_uploads(files, units=inputs.units, max_bytes=max_bytes)
+        return recording_from_uploads(
+            files, units=inputs.units, max_bytes=max_bytes, marker=inputs.marker, topic=inputs.topic
+        )
     if len(files) > MAX_JOINTS:
         raise InputError(f"{len(files)} files: at most {MAX_JOINTS} joints", "recordings")
     arrays = [parse_points(content, name, max_bytes=max_bytes) for name, content in files]

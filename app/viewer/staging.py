@@ -181,6 +181,15 @@ def robots_for(files: Sequence[UploadedBytes]) -> tuple[str, ...]:
     return robots_with_joints(len(files))
 
 
+def staged_waiting(state: SessionState) -> bool:
+    """Whether files are staged and not identified yet (call under the lock): what is
+    typed for them (marker, topic) waits with them."""
+    staged = state.staged
+    return bool(staged.files) and {id(f) for f in staged.files} != {
+        id(f) for f in state.inputs.uploads
+    }
+
+
 def types_typed_for_staged(state: SessionState) -> bool:
     """Whether typed joint types are for the staged files (call under the lock): one
     take staged as none, not identified yet, which no robot splits; else they are the
@@ -278,6 +287,8 @@ class UploadStager:
                     recording_paths=(),
                     embedded=(),
                     joint_types=typed or fresh.joint_types,
+                    marker=staged.marker,
+                    topic=staged.topic,
                 )
         return True, outcomes
 
@@ -394,5 +405,6 @@ __all__ = [
     "staged_joints",
     "staged_joints_markdown",
     "staged_question",
+    "staged_waiting",
     "types_typed_for_staged",
 ]

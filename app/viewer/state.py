@@ -79,6 +79,11 @@ class Inputs:
     robot's own offsets, when its measured recordings are used."""
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     """Settings of simulated recordings."""
+    marker: str | None = None
+    """The marker or rigid body of uploaded tracker files, or a bag's /tf child frame
+    (the CLI's ``--marker``); None: the one that moves."""
+    topic: str | None = None
+    """An uploaded ROS bag's pose topic (the CLI's ``--topic``); None: its only one."""
     take_spans: tuple[tuple[float, float], ...] | None = None
     """Per joint (t_start, t_end) in s of a continuous take's sweeps, as edited on the
     Take tab's timeline; None: the take is split by its motion."""
@@ -128,6 +133,8 @@ class Inputs:
             joint_types=None,
             home=None,
             tracked_offsets=None,
+            marker=None,
+            topic=None,
             take_spans=None,
         )
 
@@ -218,6 +225,10 @@ class StagedRecordings:
     joint_types: str | None = None
     """R/P per joint typed for a staged take identified as none (no robot says how many
     joints it is split into); None: not typed."""
+    marker: str | None = None
+    """Marker (or /tf child frame) typed for the staged files before they are identified."""
+    topic: str | None = None
+    """Pose topic typed for a staged ROS bag before it is identified."""
 
 
 @dataclass

@@ -277,7 +277,8 @@ def _choose_pose_topic(topics: dict[str, str], topic: str | None, source: str) -
         raise RecordingError(f"no pose topic ({readable}); the bag has: {held}", source)
     if len(poses) > 1:
         raise RecordingError(
-            f"{len(poses)} pose topics: choose one with --topic: {_listed(topics, poses)}",
+            f"{len(poses)} pose topics: choose one with --topic (the viewer's Bag topic): "
+            + _listed(topics, poses),
             source,
         )
     return poses[0]
@@ -344,8 +345,8 @@ def _read_poses(
     if kind == "TFMessage":
         if wanted is None and len(children) > 1:
             raise RecordingError(
-                f"{topic} holds {len(children)} child frames: choose one with --marker: "
-                + ", ".join(sorted(children)),
+                f"{topic} holds {len(children)} child frames: choose one with --marker "
+                "(the viewer's Marker): " + ", ".join(sorted(children)),
                 source,
             )
         if wanted is not None and wanted not in children:

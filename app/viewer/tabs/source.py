@@ -23,6 +23,7 @@ from dhscope.app.viewer.staging import (
     staged_joints,
     staged_joints_markdown,
     staged_question,
+    staged_waiting,
     types_typed_for_staged,
 )
 from dhscope.app.viewer.state import Inputs, SessionState, StagedRecordings
@@ -130,6 +131,18 @@ class SourceTab:
             self.order = gui.add_text(
                 "Joint order", "", hint="Uploaded file names in joint order, comma-separated."
             )
+            self.marker = gui.add_text(
+                "Marker",
+                "",
+                hint="Tracker files: the marker or rigid body (when several move); "
+                "a ROS bag's /tf: the child frame. Empty: the one that moves.",
+            )
+            self.topic = gui.add_text(
+                "Bag topic",
+                "",
+                hint="A ROS bag's pose topic (PoseStamped, TransformStamped, Odometry, /tf). "
+                "Empty: the bag's only one.",
+            )
             self.apply_uploads = gui.add_button(
                 "Identify uploads", icon=viser.Icon.MATH_FUNCTION, disabled=True
             )
@@ -156,6 +169,20 @@ class SourceTab:
         def _(event: Any) -> None:
             order = parse_order(event.target.value)
             w.edit(lambda s: setattr(s.staged, "order", order))
+
+        def typed_name(field: str) -> Any:
+            def edit(event: Any) -> None:
+                value = event.target.value.strip() or None
+                with w.state.lock:
+                    if staged_waiting(w.state):  # for the staged files, once identified
+                        setattr(w.state.staged, field, value)
+                        return
+                w.edit_inputs(**{field: value})
+
+            return edit
+
+        w.wire(self.marker.on_update)(typed_name("marker"))
+        w.wire(self.topic.on_update)(typed_name("topic"))
 
         @w.wire(self.apply_uploads.on_click)
         def _(_: Any) -> None:
@@ -312,6 +339,13 @@ class SourceTab:
                 f"`{name[:60]}`" for name in staged.ignored
             )
         self._show_staged_joints(joints)
+        # Marker and topic: the staged files' until identified, then the loaded source's.
+        loaded = self._shown_inputs
+        waiting = bool(staged.files) and not in_use
+        marker = staged.marker if waiting else (loaded.marker if loaded else None)
+        topic = staged.topic if waiting else (loaded.topic if loaded else None)
+        self._w.set(self.marker, marker or "")
+        self._w.set(self.topic, topic or "")
         options = (*robots_for(staged.files), NO_ROBOT) if n else (NO_ROBOT,)
         with self._w.syncing():
             set_content(self.staged_info, text)
