@@ -26,7 +26,7 @@ import stat
 import tempfile
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -450,6 +450,7 @@ def read_bag_uploads(
     """
     total = sum(len(c) for _, c in files)
     name = next(n for n, c in files if bag_suffix(c[:16]) is not None)
+    name = PurePosixPath(name.replace("\\", "/")).name or name  # as the other uploads
     if total > max_bytes:
         raise RecordingError(f"{total:,} bytes is over the limit of {max_bytes:,} bytes", name)
     with tempfile.TemporaryDirectory(prefix="dhscope-bag-") as folder:
@@ -481,14 +482,18 @@ def read_bag_uploads(
 
 
 def _renamed(recording: Recording, temporary: str, name: str) -> Recording:
-    """The recording with the temporary path replaced by the upload's name."""
-    from dataclasses import replace
+    """The recording with the temporary path replaced by the upload's name (the notes
+    and the joint log's source begin with the bag's name)."""
+    short = _short_path(temporary)
+
+    def renamed(text: str) -> str:
+        return name + text[len(short) :] if text.startswith(short) else text
 
     joints = tuple(replace(j, source=name) for j in recording.joints)
-    notes = tuple(n.replace(_short_path(temporary), name) for n in recording.notes)
+    notes = tuple(renamed(n) for n in recording.notes)
     log = recording.joint_log
     if log is not None:
-        log = replace(log, source=log.source.replace(_short_path(temporary), name))
+        log = replace(log, source=renamed(log.source))
     return replace(recording, joints=joints, notes=notes, joint_log=log)
 
 
