@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from dhscope.app.options import (
     add_convention_arguments,
+    add_topic_argument,
     conventions_from_args,
     number,
     parse_home,
@@ -203,15 +204,20 @@ def parse_sections(text: str) -> tuple[TableForm, ...]:
 
 def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
     """Tracker exports and continuous takes (:mod:`identify.formats`, :mod:`identify.segment`)."""
-    group = p.add_argument_group("tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy)")
+    group = p.add_argument_group(
+        "tracker files (Motive, Vicon, QTM, TRC, C3D, Parquet, .npy) and ROS bags"
+    )
     group.add_argument(
-        "--marker", metavar="NAME", help="the marker or rigid body tracked (when several move)"
+        "--marker",
+        metavar="NAME",
+        help="the marker or rigid body tracked (when several move); a bag's /tf: the child frame",
     )
     group.add_argument(
         "--joint-log",
         metavar="FILE",
         type=Path,
-        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by",
+        help="time-stamped joint values (UR RTDE, ROS joint_states CSV) to split a take by "
+        "(a bag's JointState topic is its joint log already)",
     )
     group.add_argument(
         "--take-order",
@@ -226,6 +232,7 @@ def add_tracker_arguments(p: argparse.ArgumentParser) -> None:
         help="keep the guessed sign of axes nothing settles (out-and-back sweeps without a "
         "joint log or nominal); the output then warns at the top",
     )
+    add_topic_argument(group)
 
 
 def add_refinement_arguments(p: argparse.ArgumentParser) -> None:
@@ -294,7 +301,9 @@ def prepare(args: argparse.Namespace) -> SettledInputs:
     from dhscope.identify.inputs import StatedInputs, settle_inputs
     from dhscope.identify.readers import read_recording
 
-    recording = read_recording(args.sources, units=args.units, marker=args.marker)
+    recording = read_recording(
+        args.sources, units=args.units, marker=args.marker, topic=getattr(args, "topic", None)
+    )
     home = args.home
     stated = StatedInputs(
         joint_types=args.joint_types,
@@ -402,6 +411,7 @@ def model_dh(args: argparse.Namespace) -> Identification:
             ("--joint-log", args.joint_log),
             ("--take-order", getattr(args, "take_order", None)),
             ("--accept-unsigned-axes", getattr(args, "accept_unsigned_axes", False)),
+            ("--topic", getattr(args, "topic", None)),
         )
         if given
     ]

@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from dhscope.identify.segment import TakeSplit
     from dhscope.identify.urdf import UrdfChain
 
-InputSource = Literal["argument", "recording.yaml", "robot", "urdf", "default"]
+InputSource = Literal["argument", "recording.yaml", "robot", "urdf", "joint log", "default"]
 """Where a settled value came from, first to last in precedence."""
 
 T = TypeVar("T")
@@ -121,6 +121,10 @@ class StatedInputs:
     urdf: UrdfChain | None = None
     """A URDF chain (the viewer's model): joint types, initial positions and axis
     signs when it has the recording's joint count."""
+    take_needs_types: bool = False
+    """The recording is known to be one take of several joints (an uploaded tracker
+    export): without joint types, a robot or a URDF it is refused, not fitted as one
+    joint."""
     accept_unsigned_axes: bool = False
     """Keep guessed axis signs that nothing settles (with a top-level warning)."""
 
@@ -255,7 +259,31 @@ def _settle_types(
     chain = stated.urdf
     if chain is not None and (chain.n == recording.n_joints or is_one_take(recording)):
         return Settled(chain.joint_types, "urdf"), chain.source
+    log = recording.joint_log
+    if log is not None and recording.n_joints == 1:
+        # A take recorded with its joint values (a bag's joint states): a revolute
+        # joint per logged column, as nothing else says otherwise.
+        return Settled("R" * log.values.shape[1], "joint log"), f"the joint log {log.source}"
+    if stated.take_needs_types and is_one_take(recording):
+        # An upload the readers know as a take (a tracker export): fitted as one joint,
+        # it would be refused for a reason that is not the user's.
+        raise InputError(
+            "one continuous take: give its joint types (R/P per joint), a robot or a URDF "
+            "to split it into one sweep per joint",
+            names.joint_types,
+        )
     return Settled("R" * recording.n_joints, "default"), names.joint_types
+
+
+def _joint_names(
+    robot: RobotModel | None, chain: UrdfChain | None, n: int
+) -> tuple[str, ...] | None:
+    """The joints' names, to match a named joint log's columns (a ROS JointState)."""
+    if chain is not None and chain.n == n:
+        return tuple(chain.joint_names)
+    if robot is not None and robot.n == n:
+        return tuple(robot.joint_names)
+    return None
 
 
 def _settle_order(
@@ -296,7 +324,8 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
     take_order: Settled[tuple[int, ...]] | None = None
     take_recording: Recording | None = None
     n_types = len(types.value)
-    if stated.joint_log is not None or (is_one_take(recording) and n_types > 1):
+    logged = stated.joint_log is not None or recording.joint_log is not None
+    if logged or (is_one_take(recording) and n_types > 1):
         # Imported here: scipy's filters are for takes only (a plain recording needs none).
         from dhscope.identify.segment import is_take, split_recording
 
@@ -313,15 +342,16 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
             recording,
             types.value,
             stated.joint_log,
-            order=None if stated.joint_log is not None else given_order,
+            order=None if logged else given_order,
             order_hint=names.order_hint,
+            joint_names=_joint_names(robot, stated.urdf, n_types),
         )
-        logged_order = take.time_order if stated.joint_log is not None else None
+        logged_order = take.time_order if logged else None
         if given_order is not None and logged_order not in (None, given_order):
-            logged = ",".join(str(j) for j in take.time_order)
+            log_order = ",".join(str(j) for j in take.time_order)
             said = ",".join(str(j) for j in given_order)
             raise InputError(
-                f"the joint log moves the joints in the order {logged}, the take order "
+                f"the joint log moves the joints in the order {log_order}, the take order "
                 f"says {said}: give one of them",
                 names.take_order,
             )

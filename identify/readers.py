@@ -39,7 +39,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from functools import partial
 from pathlib import Path, PurePosixPath
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pyarrow as pa
@@ -53,6 +53,14 @@ from dhscope.identify.formats import (
     tracker_uploads,
     with_pose_orientations,
 )
+from dhscope.identify.formats.rosbag import (
+    bag_suffix,
+    bag_uploads,
+    is_bag,
+    read_bag,
+    read_bag_uploads,
+)
+from dhscope.identify.formats.sniff import SNIFF_BYTES, TRACKER_EXTENSIONS, sniff_bytes
 from dhscope.identify.parallel_read import read_side_by_side
 from dhscope.identify.paths import confined
 from dhscope.identify.recording import (
@@ -98,6 +106,23 @@ MIN_FLAT_VALUES: int = 3 * MIN_DISTINCT_POINTS
 COLUMNS_TO_XYZ: dict[int, slice] = {3: slice(0, 3), 4: slice(1, 4), 8: slice(1, 4)}
 """Accepted column counts and where x, y, z are: ``x,y,z``; ``t,x,y,z``; ``t,x,y,z,q...``."""
 
+TIMED_COLUMNS: tuple[int, ...] = (4, 8)
+"""Column counts whose first column is the sample time (``t,x,y,z``, ``t,x,y,z,q...``)."""
+
+TIME_HEADERS: frozenset[str] = frozenset(
+    ("t", "time", "times", "timestamp", "stamp", "time_s", "t_s", "seconds", "%time", "sec")
+)
+"""Header names (lowercase) that make the first column the time; any other name there
+(``frame``, ``index``) is not taken for one."""
+
+NANOSECOND_STEPS_ABOVE: float = 1e6
+"""Time steps larger than this are nanoseconds (ROS stamps as one integer), not
+seconds: no recording samples once every 11 days, while any tracker or controller
+below 1 kHz steps by more than 1e6 ns."""
+
+SECONDS_PER_NANOSECOND: float = 1e-9
+"""Seconds in a nanosecond."""
+
 HEADER_MAX_CHARS: int = 4096
 """A first line longer than this is never taken as a header (a header names a few
 columns); it bounds the work spent on deciding, e.g. on a one-line flat file."""
@@ -127,11 +152,23 @@ first joint (``j1`` is joint 1; ``joint0`` and ``DH_J0`` are joint 1)."""
 EXTENSIONS: tuple[str, ...] = ("csv", "txt", "log", "dat")
 """Extensions of per-joint point files (case-insensitive)."""
 
+FOLDER_EXTENSIONS: tuple[str, ...] = (
+    *EXTENSIONS,
+    *(suffix.lstrip(".") for suffix in TRACKER_EXTENSIONS),
+)
+"""Extensions of per-joint files in a folder: the point files' and every tracker
+format's (``.tsv .trc .c3d .parquet .feather .npy`` ...); the content decides how each
+is read."""
+
+JOINT_LOG_COLUMNS: tuple[str, ...] = ("actual_q_", "position")
+"""Header words of a joint log's columns (UR RTDE, ROS ``joint_states`` CSV): a file of
+a folder whose header has one is the take's joint log, not a recording."""
+
 YAML_NAMES: tuple[str, ...] = ("recording.yaml", "recording.yml")
 """Names of the recording description inside a folder or an upload."""
 
 _FAMILY_RE = re.compile(
-    r"(?P<prefix>dh_j|joint|j)(?P<number>[0-9]+)\.(?P<ext>" + "|".join(EXTENSIONS) + r")",
+    r"(?P<prefix>dh_j|joint|j)(?P<number>[0-9]+)\.(?P<ext>" + "|".join(FOLDER_EXTENSIONS) + r")",
     re.IGNORECASE,
 )
 _UTF8_BOM = b"\xef\xbb\xbf"
@@ -160,6 +197,30 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
     Raises:
         RecordingError: For any input that is not a usable recording (see module doc).
     """
+    return parse_points_with_times(data, source, max_bytes=max_bytes)[0]
+
+
+def parse_points_with_times(
+    data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BYTES
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Parse one recording's text into its points and, when it has them, its times.
+
+    A plain take keeps its time column so that a joint log can be aligned to it: the
+    first of 4 (``t,x,y,z``) or 8 columns is the time when a header names it as one
+    (:data:`TIME_HEADERS`) or when there is no header; it must increase, and stamps in
+    nanoseconds (ROS) are converted to seconds (:func:`seconds_from_stamps`).
+
+    Args:
+        data: As :func:`parse_points`.
+        source: As :func:`parse_points`.
+        max_bytes: As :func:`parse_points`.
+
+    Returns:
+        (N, 3) points as :func:`parse_points`, and (N,) times (s) or None.
+
+    Raises:
+        RecordingError: As :func:`parse_points`.
+    """
     _check_size(len(data), max_bytes, source)
     if not isinstance(data, str):
         fast = _arrow_points(data, source)
@@ -175,6 +236,15 @@ def parse_points(data: bytes | str, source: str, *, max_bytes: int = MAX_FILE_BY
         text = _decode(data, source)
         raw = memoryview(data)[len(_UTF8_BOM) if data.startswith(_UTF8_BOM) else 0 :]
     return _parse_text(text.removeprefix("\ufeff"), source, raw)
+
+
+def seconds_from_stamps(times: np.ndarray) -> np.ndarray:
+    """Times in seconds: stamps whose median step exceeds :data:`NANOSECOND_STEPS_ABOVE`
+    are nanoseconds (ROS ``header.stamp`` written as one integer) and are scaled."""
+    times = np.asarray(times, dtype=float)
+    if len(times) > 1 and float(np.median(np.diff(times))) > NANOSECOND_STEPS_ABOVE:
+        return times * SECONDS_PER_NANOSECOND
+    return times
 
 
 def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np.ndarray:
@@ -193,6 +263,17 @@ def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np
     Raises:
         RecordingError: Missing, unreadable, too large or invalid file.
     """
+    return read_points_file_with_times(path, max_bytes=max_bytes)[0]
+
+
+def read_points_file_with_times(
+    path: str | Path, *, max_bytes: int = MAX_FILE_BYTES
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read one point file into its points and times (:func:`parse_points_with_times`).
+
+    Raises:
+        RecordingError: As :func:`read_points_file`.
+    """
     source = str(path)
     path = Path(path)
     info = _stat(path, source)
@@ -206,7 +287,7 @@ def read_points_file(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES) -> np
             data = handle.read(max_bytes + 1)  # +1: notice a file that grew since stat
     except OSError as exc:
         raise RecordingError(f"cannot read: {exc.strerror or exc}", source) from None
-    return parse_points(data, source, max_bytes=max_bytes)
+    return parse_points_with_times(data, source, max_bytes=max_bytes)
 
 
 def leading_repeats(points: np.ndarray) -> int:
@@ -226,7 +307,7 @@ def leading_repeats(points: np.ndarray) -> int:
     return len(points) if index is None else index
 
 
-def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
+def _arrow_points(data: bytes, source: str) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The common case at the speed of the parse alone: Arrow on the raw bytes, with only
     the file's head decoded (to find a header and the separator). None when anything
     is unusual; :func:`_parse_text` then reads the whole text and names any problem.
@@ -249,7 +330,9 @@ def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
     if first is None:
         return None
     start, end, line_no = first
+    header = None
     if _is_header(head[start:end]):
+        header = head[start:end]
         first = _next_content_line(head, end, line_no, has_cr)
         if first is None:
             return None
@@ -261,7 +344,7 @@ def _arrow_points(data: bytes, source: str) -> np.ndarray | None:
     table = _arrow_table(view, line_no - 1, separator, n_columns)
     if table is None:
         return None
-    return _points_from_table(table, source, line_no)
+    return _points_from_table(table, source, line_no), _time_column(table, header)
 
 
 def _decode(data: bytes, source: str) -> str:
@@ -276,7 +359,9 @@ def _decode(data: bytes, source: str) -> str:
         ) from None
 
 
-def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.ndarray:
+def _parse_text(
+    text: str, source: str, raw: memoryview | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Parse decoded text (BOM removed) into checked (N, 3) points.
 
     Line ends may be LF, CRLF or CR: lines are found here without normalising the whole
@@ -293,7 +378,9 @@ def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.nda
     if first is None:
         raise RecordingError("empty file: no samples", source)
     start, end, line_no = first
+    header = None
     if _is_header(text[start:end]):
+        header = text[start:end]
         header_line = line_no
         first = _next_content_line(text, end, line_no, has_cr)
         if first is None:
@@ -307,7 +394,22 @@ def _parse_text(text: str, source: str, raw: memoryview | None = None) -> np.nda
             text = text.replace("\r\n", "\n").replace("\r", "\n")
         lines = text.split("\n")[line_no - 1 :]
         table = _careful_table(lines, separator, line_no, source)
-    return _points_from_table(table, source, line_no)
+    return _points_from_table(table, source, line_no), _time_column(table, header)
+
+
+def _time_column(table: np.ndarray, header: str | None) -> np.ndarray | None:
+    """The sample times of a parsed table (see :func:`parse_points_with_times`), or None."""
+    n_rows, n_columns = table.shape
+    if n_rows < 2 or n_columns not in TIMED_COLUMNS:
+        return None  # x,y,z rows, or one line (a flat list of triples)
+    if header is not None:
+        names = [f.strip().strip('"').lower() for f in _HEADER_SPLIT_RE.split(header) if f]
+        if not names or names[0] not in TIME_HEADERS:
+            return None  # the first column is named, and not as a time (a frame number...)
+    times = seconds_from_stamps(table[:, 0])
+    if not (np.diff(times) > 0).all():
+        return None  # not a clock: the points alone are used, as before
+    return np.ascontiguousarray(times)
 
 
 def _next_content_line(
@@ -675,6 +777,225 @@ def _folder_files(folder: Path) -> tuple[list[Path], str | None]:
     return files, note
 
 
+def read_folder(
+    folder: str | Path,
+    *,
+    units: UnitsOption = "auto",
+    max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
+    topic: str | None = None,
+) -> Recording:
+    """Read a folder by its content (a ``recording.yaml`` in it is read by
+    :func:`read_recording`, which calls this otherwise).
+
+    ``topic`` (a bag's pose topic) applies to a folder holding one ROS bag file only.
+
+    * Per-joint files (``j1..jN``, ``joint0..``, ``DH_J0..`` by the number in the name,
+      any extension of :data:`FOLDER_EXTENSIONS`) identify like the same files named one
+      by one: tracker exports by their format (``marker`` applying to all), plain point
+      files as such; one folder holds one kind.
+    * Otherwise one take: a single tracker export or a single timed point file
+      (``t,x,y,z``), and beside it at most one joint log (a header with ``actual_q_..`` or
+      ``position`` columns, or a time column and joint columns that are no point file);
+      the take is split by the log as by ``--joint-log``; or else a single ROS bag file.
+      Files of other kinds (README, notes, images) are listed in a note.
+
+    Raises:
+        RecordingError: Not a folder, nothing of the above, or a family numbered wrongly.
+    """
+    path = Path(folder)
+    source = str(path)
+    names = _listed_files(path)
+    bags = [n for n in names if is_bag(path / n)]
+    if topic is not None:
+        if len(bags) != 1:
+            raise RecordingError("--topic applies to ROS bags", "--topic")
+        return _folder_bag(path, names, bags[0], topic, marker, units)
+    try:
+        order, note = _choose_family(names, source)
+    except RecordingError as no_family:
+        if any(_FAMILY_RE.fullmatch(n) for n in names):
+            raise  # a family numbered wrongly: its own message
+        take = _folder_take(path, names, units, max_bytes, marker)
+        if take is not None:
+            return take
+        if len(bags) == 1:  # a folder holding a ROS 1 bag (and its notes)
+            return _folder_bag(path, names, bags[0], None, marker, units)
+        raise no_family from None
+    files = [path / names[i] for i in order]
+    for file in files:  # a listed file may be a symlink: it must not lead out of the folder
+        confined(file, path, str(file))
+    notes = [note] if note else []
+    trackers = [f for f in files if is_tracker_file(f)]
+    if trackers and len(trackers) != len(files):
+        plain = next(f for f in files if f not in trackers)
+        raise RecordingError(
+            f"{trackers[0].name} is a tracker export, {plain.name} a plain point file: "
+            "one kind of file per folder",
+            source,
+        )
+    if trackers:
+        recording = read_tracker_recording(
+            files, units=units, marker=marker, max_bytes=max_bytes, decide=decide_units
+        )
+        return replace(recording, notes=(*notes, *recording.notes))
+    if marker is not None:
+        raise RecordingError("--marker applies to tracker files (Motive, Vicon, ...)", "--marker")
+    return _read_files([str(f) for f in files], units, max_bytes, notes)
+
+
+def _folder_bag(
+    folder: Path,
+    names: list[str],
+    bag: str,
+    topic: str | None,
+    marker: str | None,
+    units: UnitsOption,
+) -> Recording:
+    """The one ROS bag file of a folder, the other files listed as skipped."""
+    confined(folder / bag, folder, str(folder / bag))
+    recording = read_bag(folder / bag, topic=topic, marker=marker, units=units)
+    skipped = [n for n in names if n != bag]
+    if not skipped:
+        return recording
+    note = f"{folder.name or folder}: not recordings, skipped: {', '.join(skipped)}"
+    return replace(recording, notes=(*recording.notes, note))
+
+
+def _listed_files(folder: Path) -> list[str]:
+    source = str(folder)
+    info = _stat(folder, source)
+    if not stat.S_ISDIR(info.st_mode):
+        raise RecordingError("not a folder", source)
+    try:
+        with os.scandir(folder) as entries:
+            return sorted(e.name for e in entries if _is_file(e) and not e.name.startswith("."))
+    except OSError as exc:
+        raise RecordingError(f"cannot list: {exc.strerror or exc}", source) from None
+
+
+def _folder_take(
+    folder: Path, names: list[str], units: UnitsOption, max_bytes: int, marker: str | None
+) -> Recording | None:
+    """One take (and its joint log) in a folder without per-joint files, or None."""
+    kinds: dict[str, FileKind] = {}
+    for name in names:
+        file = folder / name
+        if name.rsplit(".", 1)[-1].lower() not in FOLDER_EXTENSIONS:
+            kinds[name] = "other"
+            continue
+        confined(file, folder, str(file))
+        try:
+            if is_tracker_file(file):
+                kinds[name] = "take"
+                continue
+        except RecordingError:
+            kinds[name] = "other"  # a tracker extension on other content
+            continue
+        try:
+            with file.open("rb") as handle:
+                kinds[name] = file_kind(name, handle.read(max_bytes + 1), max_bytes=max_bytes)
+        except OSError:
+            kinds[name] = "other"
+    found = take_and_log(kinds, str(folder), alone=True)
+    if found is None:
+        return None
+    take, log_name = found
+    recording = read_recording([folder / take], units=units, max_bytes=max_bytes, marker=marker)
+    log = None
+    if log_name is not None:
+        from dhscope.identify.segment import read_joint_log
+
+        log = read_joint_log(folder / log_name, None)
+    notes = _take_notes(folder.name or str(folder), kinds, take, log_name)
+    return replace(recording, notes=(*notes, *recording.notes), joint_log=log)
+
+
+def _take_notes(label: str, kinds: dict[str, FileKind], take: str, log: str | None) -> list[str]:
+    notes = [f"{label}: one take, {take}" + (f", and its joint log {log}" if log else "")]
+    skipped = [n for n in kinds if n not in (take, log)]
+    if skipped:
+        notes.append(f"{label}: not recordings, skipped: {', '.join(skipped)}")
+    return notes
+
+
+def take_and_log(
+    kinds: dict[str, FileKind], where: str, *, alone: bool
+) -> tuple[str, str | None] | None:
+    """The take and its joint log among files classified by :func:`file_kind`, or None.
+
+    One take and at most one joint log. A tracker export is a take by itself; a timed
+    point file is one when a joint log is beside it, or with ``alone`` (a folder's only
+    recording); by itself among uploads it stays one joint's recording, as before.
+
+    Raises:
+        RecordingError: Several takes beside a joint log, or several joint logs.
+    """
+    takes = [n for n, k in kinds.items() if k in ("take", "timed")]
+    logs = [n for n, k in kinds.items() if k == "log"]
+    if len(takes) > 1 and logs:
+        raise RecordingError(
+            f"{len(takes)} takes ({', '.join(takes)}) beside the joint log {logs[0]}: "
+            "give one take",
+            where,
+        )
+    if len(logs) > 1 and len(takes) == 1:
+        raise RecordingError(f"{len(logs)} joint logs ({', '.join(logs)}): give one", where)
+    if len(takes) != 1 or len(logs) > 1:
+        return None
+    take = takes[0]
+    if kinds[take] == "take" or logs or alone:
+        return take, logs[0] if logs else None
+    return None
+
+
+FileKind = Literal["take", "timed", "points", "log", "other"]
+"""What a file is, by its content (:func:`file_kind`)."""
+
+
+def file_kind(name: str, data: bytes, *, max_bytes: int = MAX_FILE_BYTES) -> FileKind:
+    """What a file among others (a folder's, a zip's, the uploads') is, by its content.
+
+    ``take``: a tracker export (Motive, Vicon, QTM, TRC, C3D, binary); ``timed``: a point
+    file with a time column (``t,x,y,z``: a take when a joint log is beside it);
+    ``points``: a point file without times; ``log``: a joint log (a header with
+    :data:`JOINT_LOG_COLUMNS`, or a time column and joint columns that are no point file,
+    as ``t,q1,q2,q3``); ``other``: anything else (README, notes, images).
+    """
+    if sniff_bytes(data[:SNIFF_BYTES], name) is not None:
+        return "take"
+    try:
+        first = data[:HEADER_MAX_CHARS].decode("utf-8-sig").lstrip().split("\n", 1)[0]
+    except UnicodeDecodeError:
+        first = ""  # binary, or a character cut at the head's end: the parse decides
+    first = first.strip()
+    lower = first.lower()
+    header = _is_header(first)
+    if header and any(word in lower for word in JOINT_LOG_COLUMNS):
+        return "log"
+    fields = [f.strip('"') for f in _HEADER_SPLIT_RE.split(lower) if f]
+    try:
+        _, times = parse_points_with_times(data, name, max_bytes=max_bytes)
+    except RecordingError:
+        timed = header and bool(set(fields) & TIME_HEADERS) and len(fields) > 1
+        return "log" if timed else "other"
+    if times is None:
+        return "points"
+    if header and not _names_xyz(fields[1:4]):
+        return "log"  # a time column and three joints (t,q1,q2,q3): no point file
+    return "timed"
+
+
+def _names_xyz(fields: Sequence[str]) -> bool:
+    """Header fields naming x, y and z, in that order (``x``, ``pos_x``, ``X (mm)``)."""
+    if len(fields) != 3:
+        return False
+    return all(
+        re.search(rf"(^|[^a-z]){axis}([^a-z]|$)", field) is not None
+        for axis, field in zip("xyz", fields, strict=True)
+    )
+
+
 def _is_file(entry: os.DirEntry[str]) -> bool:
     try:
         return entry.is_file()
@@ -699,7 +1020,8 @@ def _choose_family(names: Sequence[str], where: str) -> tuple[list[int], str | N
     if not present:
         raise RecordingError(
             "no joint recordings found: expected j1.csv.., joint0.log.., DH_J0.txt.. "
-            "(.csv .txt .log .dat) or a recording.yaml",
+            "(any format dhscope reads: .csv .txt .tsv .trc .c3d .parquet .npy ...), "
+            "a recording.yaml, one take (with its joint log) or a ROS bag",
             where,
         )
     prefix = present[0]
@@ -793,17 +1115,21 @@ def read_recording(
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
     marker: str | None = None,
+    topic: str | None = None,
 ) -> Recording:
     """Read a recording given as the CLI's SOURCE... arguments.
 
     Args:
-        sources: One folder (per-joint files, or a ``recording.yaml`` inside it), one
-            ``recording.yaml`` (any ``.yaml``/``.yml`` path), or point files in joint
-            order.
+        sources: One folder (per-joint files in any format read, a ``recording.yaml``
+            inside it, or one take with its joint log: :func:`read_folder`), one
+            ``recording.yaml`` (any ``.yaml``/``.yml`` path), one ROS bag
+            (:mod:`identify.formats.rosbag`), or point files in joint order.
         units: Unit of the point files (``auto`` decides; a ``units`` key in the yaml is
             used when this is ``auto``).
         max_bytes: Largest accepted point file, in bytes.
-        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body.
+        marker: Tracker files (:mod:`identify.formats`): the marker or rigid body; a
+            bag's ``/tf``: the child frame.
+        topic: A ROS bag: its pose topic (None: its only pose-like topic).
 
     Returns:
         The recording, points in metres.
@@ -820,18 +1146,24 @@ def read_recording(
     if len(sources) == 1:
         path = Path(sources[0])
         info = _stat(path, str(sources[0]))
+        if is_bag(path):  # a ROS 1 .bag, a ROS 2 bag folder or its .db3 / .mcap
+            return read_bag(path, topic=topic, marker=marker, units=units)
         if stat.S_ISDIR(info.st_mode):
             for name in YAML_NAMES:
-                if (path / name).is_file():
+                if (path / name).is_file() and topic is None:
                     confined(path / name, path, str(path / name))  # no link out of the folder
                     return _recording_from_yaml_file(path / name, units, max_bytes)
-            files, note = _folder_files(path)
-            notes.extend([note] if note else [])
-            return _read_files([str(f) for f in files], units, max_bytes, notes)
+            return read_folder(path, units=units, max_bytes=max_bytes, marker=marker, topic=topic)
+        if topic is not None:
+            raise RecordingError("--topic applies to ROS bags", "--topic")
         if path.suffix.lower() in _YAML_SUFFIXES:
             return _recording_from_yaml_file(path, units, max_bytes)
+    if topic is not None:
+        raise RecordingError("--topic applies to a ROS bag, given alone", "--topic")
     for source in sources:
         path = Path(source)
+        if is_bag(path):
+            raise RecordingError("a ROS bag must be the only source given", str(source))
         if path.is_dir():
             raise RecordingError("a folder must be the only source given", str(source))
         if path.suffix.lower() in _YAML_SUFFIXES:
@@ -850,17 +1182,24 @@ def recording_from_uploads(
     *,
     units: UnitsOption = "auto",
     max_bytes: int = MAX_FILE_BYTES,
+    marker: str | None = None,
+    topic: str | None = None,
 ) -> Recording:
     """Build a recording from uploaded ``(name, content)`` pairs.
 
     Joint order comes from the names, by the same families as folders (any folder part
     of a name is dropped). A ``recording.yaml`` (or a single ``.yaml``/``.yml``) among the
-    uploads describes the recording; its ``file`` entries are matched by file name.
+    uploads describes the recording; its ``file`` entries are matched by file name. A
+    ROS bag (or the files of a ROS 2 bag folder) is read as :func:`read_recording` reads
+    it; two files that are a take and its joint log (:func:`take_and_log`) are the take,
+    split by the log once the joints are known.
 
     Args:
         files: Uploaded names and contents.
         units: As :func:`read_recording`.
         max_bytes: Largest accepted upload, in bytes.
+        marker: As :func:`read_recording`.
+        topic: As :func:`read_recording`.
 
     Returns:
         The recording, points in metres.
@@ -872,13 +1211,23 @@ def recording_from_uploads(
     if not files:
         raise RecordingError("no files uploaded", "upload")
     names = [_upload_name(name) for name, _ in files]
+    if bag_uploads(files):  # a ROS bag, or a ROS 2 bag folder's files (a zip of it)
+        return read_bag_uploads(files, topic=topic, marker=marker, units=units, max_bytes=max_bytes)
+    if len(files) == TAKE_WITH_LOG_FILES:
+        take = _take_upload(files, names, units, max_bytes, marker)
+        if take is not None:
+            return take
     if tracker_uploads(files):  # Motive, Vicon, QTM, TRC, C3D, binary
         return recording_from_tracker_uploads(
             [(n, c) for n, (_, c) in zip(names, files, strict=True)],
             units=units,
+            marker=marker,
             max_bytes=max_bytes,
             decide=decide_units,
         )
+    if marker is not None or topic is not None:
+        flag = "--marker" if marker is not None else "--topic"
+        raise RecordingError(f"{flag} applies to tracker files and ROS bags", flag)
     contents: dict[str, bytes] = {}
     for name, (_, content) in zip(names, files, strict=True):
         if name in contents:
@@ -910,8 +1259,98 @@ def recording_from_uploads(
             paths.append(match)
         return _assemble(arrays, paths, units, spec.notes, spec, source)
     order, note = _choose_family(names, "upload")
-    arrays = [parse_points(contents[names[i]], names[i], max_bytes=max_bytes) for i in order]
-    return _assemble(arrays, [names[i] for i in order], units, [note] if note else [])
+    parsed = [
+        parse_points_with_times(contents[names[i]], names[i], max_bytes=max_bytes) for i in order
+    ]
+    return _assemble(
+        [p for p, _ in parsed],
+        [names[i] for i in order],
+        units,
+        [note] if note else [],
+        times=[t for _, t in parsed],
+    )
+
+
+def is_take_upload(files: Sequence[tuple[str, bytes]]) -> bool:
+    """Whether uploads are one continuous take, to split into the robot's joints: a ROS
+    bag (or a ROS 2 bag folder's files), one tracker export, or a take and its joint log
+    (:func:`take_and_log`). The viewer offers every robot for one, as the CLI splits it.
+    """
+    if not files:
+        return False
+    if bag_uploads(files):
+        return True
+    if len(files) == 1:
+        return bool(tracker_uploads(files))
+    if len(files) != TAKE_WITH_LOG_FILES:
+        return False
+    try:
+        kinds = {_upload_name(n): file_kind(_upload_name(n), c) for n, c in files}
+        found = take_and_log(kinds, "upload", alone=False)
+    except RecordingError:
+        return False  # read when identified, which names the problem
+    return found is not None and found[1] is not None
+
+
+def names_a_joint(name: str) -> bool:
+    """Whether a file name numbers a joint (``j1.csv``, ``joint0.trc``, ``DH_J0.txt``): such
+    a file is meant as a recording, and is refused rather than skipped when it is none."""
+    return _FAMILY_RE.fullmatch(_upload_name(name)) is not None
+
+
+def is_recording_content(name: str, data: bytes, *, max_bytes: int = MAX_FILE_BYTES) -> bool:
+    """Whether a file among others (a zip's) is a recording or a part of one, by content:
+    a point file, a tracker export, a joint log, a ROS bag, a yaml; or named as a joint
+    (then its problems are said, not skipped). README, notes and images are not."""
+    if names_a_joint(name) or name.lower().endswith(_YAML_SUFFIXES):
+        return True
+    if bag_suffix(data[:16]) is not None:
+        return True
+    try:
+        return file_kind(_upload_name(name), data, max_bytes=max_bytes) != "other"
+    except RecordingError:
+        return True  # over the limit: the check that follows says so
+
+
+TAKE_WITH_LOG_FILES = 2
+"""Uploads that may be a take and its joint log: only then is each file's kind read
+first (:func:`file_kind` parses it), so per-joint uploads are parsed once."""
+
+
+def _take_upload(
+    files: Sequence[tuple[str, bytes]],
+    names: list[str],
+    units: UnitsOption,
+    max_bytes: int,
+    marker: str | None,
+) -> Recording | None:
+    """Uploads that are a take and its joint log, as one take with its log; else None."""
+    contents = dict(zip(names, (c for _, c in files), strict=True))
+    kinds = {n: file_kind(n, contents[n], max_bytes=max_bytes) for n in names}
+    found = take_and_log(kinds, "upload", alone=False)
+    if found is None:
+        return None
+    take, log_name = found
+    if log_name is None:
+        return None  # a tracker take alone: read by the tracker path
+    if kinds[take] == "take":
+        recording = recording_from_tracker_uploads(
+            [(take, contents[take])],
+            units=units,
+            marker=marker,
+            max_bytes=max_bytes,
+            decide=decide_units,
+        )
+    else:
+        points, times = parse_points_with_times(contents[take], take, max_bytes=max_bytes)
+        recording = _assemble([points], [take], units, [], times=[times])
+    from dhscope.identify.segment import parse_joint_log
+
+    log = parse_joint_log(
+        _decode(contents[log_name], log_name).removeprefix("\ufeff"), log_name, None
+    )
+    notes = _take_notes("upload", kinds, take, log_name)
+    return replace(recording, notes=(*notes, *recording.notes), joint_log=log)
 
 
 def _upload_name(name: str) -> str:
@@ -923,14 +1362,18 @@ def _read_files(
 ) -> Recording:
     if len(sources) > MAX_JOINTS:
         raise RecordingError(f"{len(sources)} files: at most {MAX_JOINTS} joints", "sources")
-    arrays = _read_all(sources, max_bytes)
+    parsed = _read_all(sources, max_bytes)
+    arrays, times = [p for p, _ in parsed], [t for _, t in parsed]
     # 8-column pose files also carry the end effector's rotation: keep it.
-    return with_pose_orientations(_assemble(arrays, sources, units, notes))
+    return with_pose_orientations(_assemble(arrays, sources, units, notes, times=times))
 
 
-def _read_all(sources: Sequence[str | Path], max_bytes: int) -> list[np.ndarray]:
-    """Read point files, several at once when they are large (see :func:`_arrow_table`)."""
-    return read_side_by_side(partial(read_points_file, max_bytes=max_bytes), sources)
+def _read_all(
+    sources: Sequence[str | Path], max_bytes: int
+) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """Read point files with their time columns, several at once when they are large
+    (see :func:`_arrow_table`)."""
+    return read_side_by_side(partial(read_points_file_with_times, max_bytes=max_bytes), sources)
 
 
 def _assemble(
@@ -940,18 +1383,21 @@ def _assemble(
     notes: list[str],
     spec: YamlSpec | None = None,
     yaml_source: str = "",
+    *,
+    times: Sequence[np.ndarray | None] | None = None,
 ) -> Recording:
     declared = spec.units if spec else None
+    times = list(times) if times is not None else [None] * len(arrays)
     unit, unit_note = _resolve_units(arrays, units, declared, Path(yaml_source).name)
     names = [m.name for m in spec.meta] if spec else [f"j{i}" for i in range(1, len(arrays) + 1)]
     notes = list(notes)
     joints = []
-    for points, source, name in zip(arrays, sources, names, strict=True):
+    for points, source, name, stamps in zip(arrays, sources, names, times, strict=True):
         repeats = leading_repeats(points)
         if repeats >= NOTE_REPEATS_FROM:
             notes.append(f"{_upload_name(source)}: first {repeats} samples repeat the same point")
         metres = points / MM_PER_M if unit == "mm" else points
-        joints.append(JointRecording(points=metres, source=source, name=name))
+        joints.append(JointRecording(points=metres, source=source, name=name, times=stamps))
     return Recording(
         joints=tuple(joints),
         unit=unit,
@@ -1067,10 +1513,19 @@ __all__ = [
     "MIN_DISTINCT_POINTS",
     "UnitsOption",
     "decide_units",
+    "file_kind",
+    "is_recording_content",
+    "is_take_upload",
     "joint_files_in_folder",
     "leading_repeats",
+    "names_a_joint",
     "parse_points",
+    "parse_points_with_times",
+    "read_folder",
     "read_points_file",
+    "read_points_file_with_times",
     "read_recording",
     "recording_from_uploads",
+    "seconds_from_stamps",
+    "take_and_log",
 ]

@@ -34,6 +34,7 @@ from dhscope.identify.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
     decide_units,
+    is_take_upload,
     leading_repeats,
     parse_points,
     read_recording,
@@ -179,10 +180,17 @@ def _recording(
 
 def _uploads_in_order(files: list[tuple[str, bytes]], inputs: Inputs, max_bytes: int) -> Recording:
     """The uploads as one recording, one joint per file in the order given."""
-    if any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files) or tracker_uploads(files):
+    if (
+        any(name.lower().endswith(SESSION_SUFFIXES) for name, _ in files)
+        or tracker_uploads(files)
+        or is_take_upload(files)
+    ):
         # A recording.yaml among the uploads says itself which file is which joint; a
-        # tracker export keeps its times (a continuous take is split by them).
-        return recording_from_uploads(files, units=inputs.units, max_bytes=max_bytes)
+        # tracker export, a bag, a take beside its joint log keep their times (a
+        # continuous take is split by them).
+        return recording_from_uploads(
+            files, units=inputs.units, max_bytes=max_bytes, marker=inputs.marker, topic=inputs.topic
+        )
     if len(files) > MAX_JOINTS:
         raise InputError(f"{len(files)} files: at most {MAX_JOINTS} joints", "recordings")
     arrays = [parse_points(content, name, max_bytes=max_bytes) for name, content in files]
@@ -284,6 +292,7 @@ def _stated(
         nominal=nominal,
         urdf=chain,
         accept_unsigned_axes=inputs.accept_unsigned_axes,
+        take_needs_types=is_take_upload([(u.name, u.content) for u in inputs.uploads]),
     )
 
 

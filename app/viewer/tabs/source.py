@@ -16,12 +16,15 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.staging import (
+    TAKE_LATER,
     UNKNOWN,
     StagedJoints,
     robots_for,
     staged_joints,
     staged_joints_markdown,
     staged_question,
+    staged_waiting,
+    types_typed_for_staged,
 )
 from dhscope.app.viewer.state import Inputs, SessionState, StagedRecordings
 from dhscope.app.viewer.tabs.base import Wiring, set_content
@@ -57,8 +60,11 @@ def _as_float(text: str) -> float:
         return math.nan
 
 
-MIME_RECORDINGS = ".csv,.txt,.log,.dat,.yaml,.yml,.zip"
-"""File types offered by the recordings upload (a zip holds several recordings)."""
+MIME_RECORDINGS = (
+    ".csv,.txt,.log,.dat,.tsv,.trc,.c3d,.parquet,.feather,.npy,.yaml,.yml,.bag,.mcap,.db3,.zip"
+)
+"""File types offered by the recordings upload: point files, tracker exports, ROS bags
+(a zip holds several recordings, or a ROS 2 bag folder)."""
 
 MIME_URDF = ".urdf,.xml"
 """File types offered by the URDF upload."""
@@ -109,6 +115,7 @@ class SourceTab:
                 icon=viser.Icon.FILE_UPLOAD,
                 mime_type=MIME_RECORDINGS,
                 hint="One file per joint (j1.csv, j2.csv...): one per click, they add up; "
+                "or one take (a tracker export, a ROS bag) and its joint log; "
                 "or a zip of them all (it replaces the files uploaded before).",
             )
             self.staged_info = gui.add_markdown("_No files uploaded._")
@@ -117,12 +124,25 @@ class SourceTab:
                 (NO_ROBOT,),
                 initial_value=NO_ROBOT,
                 disabled=True,
-                hint="A bundled robot with as many joints as files: its joint types, "
-                "initial positions and nominal go with them. (none): joint types R, "
-                "initial positions to type.",
+                hint="A bundled robot with as many joints as files (any robot for one "
+                "take): its joint types, initial positions and nominal go with them. "
+                "(none): joint types R per file, or typed for a take; initial positions "
+                "to type.",
             )
             self.order = gui.add_text(
                 "Joint order", "", hint="Uploaded file names in joint order, comma-separated."
+            )
+            self.marker = gui.add_text(
+                "Marker",
+                "",
+                hint="Tracker files: the marker or rigid body (when several move); "
+                "a ROS bag's /tf: the child frame. Empty: the one that moves.",
+            )
+            self.topic = gui.add_text(
+                "Bag topic",
+                "",
+                hint="A ROS bag's pose topic (PoseStamped, TransformStamped, Odometry, /tf). "
+                "Empty: the bag's only one.",
             )
             self.apply_uploads = gui.add_button(
                 "Identify uploads", icon=viser.Icon.MATH_FUNCTION, disabled=True
@@ -150,6 +170,20 @@ class SourceTab:
         def _(event: Any) -> None:
             order = parse_order(event.target.value)
             w.edit(lambda s: setattr(s.staged, "order", order))
+
+        def typed_name(field: str) -> Any:
+            def edit(event: Any) -> None:
+                value = event.target.value.strip() or None
+                with w.state.lock:
+                    if staged_waiting(w.state):  # for the staged files, once identified
+                        setattr(w.state.staged, field, value)
+                        return
+                w.edit_inputs(**{field: value})
+
+            return edit
+
+        w.wire(self.marker.on_update)(typed_name("marker"))
+        w.wire(self.topic.on_update)(typed_name("topic"))
 
         @w.wire(self.apply_uploads.on_click)
         def _(_: Any) -> None:
@@ -180,7 +214,12 @@ class SourceTab:
 
         @w.wire(self.joint_types.on_update)
         def _(event: Any) -> None:
-            w.edit_inputs(joint_types=parse_joint_types(event.target.value))
+            types = parse_joint_types(event.target.value)
+            with w.state.lock:
+                if types_typed_for_staged(w.state):  # a take staged as none: its joints
+                    w.state.staged.joint_types = types
+                    return
+            w.edit_inputs(joint_types=types)
 
         @w.wire(self.home.on_update)
         def _(event: Any) -> None:
@@ -301,6 +340,13 @@ class SourceTab:
                 f"`{name[:60]}`" for name in staged.ignored
             )
         self._show_staged_joints(joints)
+        # Marker and topic: the staged files' until identified, then the loaded source's.
+        loaded = self._shown_inputs
+        waiting = bool(staged.files) and not in_use
+        marker = staged.marker if waiting else (loaded.marker if loaded else None)
+        topic = staged.topic if waiting else (loaded.topic if loaded else None)
+        self._w.set(self.marker, marker or "")
+        self._w.set(self.topic, topic or "")
         options = (*robots_for(staged.files), NO_ROBOT) if n else (NO_ROBOT,)
         with self._w.syncing():
             set_content(self.staged_info, text)
@@ -322,18 +368,24 @@ class SourceTab:
         File units is theirs to set. None: the fields are the loaded source's
         (:meth:`show_inputs`), and editable."""
         waiting = joints is not None
+        # A take staged as none: nothing says how many joints it holds, so its joint
+        # types are typed here (and split the take); the other fields wait.
+        typing = joints is not None and (
+            joints.pending == TAKE_LATER or joints.types_from == "typed"
+        )
         if joints is not None:
             types = joints.joint_types
             known = joints.count is not None
             home = UNKNOWN if joints.home is None or not types else format_home(joints.home, types)
             offsets = format_offsets(joints.offsets) if known else UNKNOWN
-            self._w.set(self.joint_types, types or UNKNOWN)
+            self._w.set(self.joint_types, types or ("" if typing else UNKNOWN))
             self._w.set(self.home, home)
             self._w.set(self.offsets, offsets)
         with self._w.syncing():
             for handle in (self.joint_types, self.home, self.offsets):
-                if handle.disabled != waiting:
-                    handle.disabled = waiting
+                locked = waiting and not (typing and handle is self.joint_types)
+                if handle.disabled != locked:
+                    handle.disabled = locked
             if waiting and self.units.disabled:
                 self.units.disabled = False  # the staged files' unit (a simulation has none)
 
