@@ -2,7 +2,8 @@
 
 The tests feed the same cases (tests/test_readers.py ``PATHOLOGICAL`` and its deep YAML
 nestings, tests/test_robots.py ``BAD``, tests/test_sessions.py
-``HOSTILE``, tests/test_urdf.py ``HOSTILE``) and assert the one-line refusal under a
+``HOSTILE``, tests/test_urdf.py ``HOSTILE``, the binary bombs of
+tests/test_input_budget.py) and assert the one-line refusal under a
 hang guard (tests/hang_guard.py); how quickly each is refused is measured here.
 Goal: every case refused in under 1 s on a quiet 2-core machine.
 
@@ -22,6 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from dhscope.app.sessions import load_session
 from dhscope.identify.errors import InputError
+from dhscope.identify.formats import read_take
+from dhscope.identify.formats.c3d import read_c3d
 from dhscope.identify.readers import parse_points, read_recording
 from dhscope.identify.robots import load_robot
 from dhscope.identify.urdf import load_chain
@@ -61,7 +64,32 @@ def cases(folder: Path) -> dict[str, Callable[[], object]]:
         out[f"session {name}"] = lambda data=data, name=name: load_session(data, name=name)
     for name, (data, _message) in test_urdf.HOSTILE.items():
         out[f"urdf {name}"] = lambda data=data: load_chain(data, name="evil.urdf")
+    out.update(_binary_bombs(folder))
     return out
+
+
+def _binary_bombs(folder: Path) -> dict[str, Callable[[], object]]:
+    """The binary recordings that declare far more than they hold
+    (tests/test_input_budget.py), and a C3D whose parameters made ezc3d allocate
+    until bad_alloc (refused by its child process)."""
+    import random
+
+    from tests import test_input_budget as budget
+
+    parquet, feather, npy = folder / "b.parquet", folder / "b.feather", folder / "b.npy"
+    budget._parquet_bomb(parquet, 300)
+    budget._feather_bomb(feather, 200)
+    npy.write_bytes(budget._npy_with_shape(b"(1000000000000, 3)"))
+    c3d = bytearray(budget._c3d(folder))
+    rng, section = random.Random(17), (c3d[0] - 1) * 512
+    at = rng.randrange(section + 4, section + 512 * c3d[section + 2] - 16)
+    c3d[at : at + 16] = bytes(rng.randrange(256) for _ in range(16))
+    return {
+        "parquet 300 M constant rows": lambda: read_take(parquet, max_bytes=2**30),
+        "feather 200 M constant rows": lambda: read_take(feather, max_bytes=2**30),
+        "npy header 1e12 rows": lambda: read_take(npy, max_bytes=2**30),
+        "c3d parameter section bad_alloc (child)": lambda: read_c3d(bytes(c3d), "evil.c3d"),
+    }
 
 
 def main() -> None:
