@@ -19,7 +19,7 @@ from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.conventions import Conventions
 from dhscope.identify.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.errors import GeometryError, InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_joint, fit_messages
+from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_joint, fit_messages
 from dhscope.identify.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
@@ -196,10 +196,46 @@ def fit_axes(
         )
 
     if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:
-        return tuple(map(fit, jobs))
-    # numpy releases the GIL in the chunked passes: joints fit side by side on every core.
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        return tuple(pool.map(fit, jobs))
+        fits = tuple(map(fit, jobs))
+    else:
+        # numpy releases the GIL in the chunked passes: joints fit side by side on every core.
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            fits = tuple(pool.map(fit, jobs))
+    for f, jt, jr in zip(fits, joint_types, recording.joints, strict=True):
+        if jt == "P":
+            _refuse_arc_as_line(f, jr.source)
+    return fits
+
+
+ARC_OFF_LINE_RATIO = 0.02
+"""A prismatic joint's points more than this fraction of their travel (RMS) off their
+line may be an arc: a real prismatic recording sits ~6e-4 of its travel off it (the
+paper's COBRA joint 3: 0.12 mm over 200 mm), the UR3's arcs read as lines 0.09-0.16."""
+
+ARC_GAIN = 0.25
+"""...and is one when a circle fits it this much better (RMS) than the line: noise
+alone (a short, noisy prismatic sweep) fits a circle no better than a line."""
+
+
+def _refuse_arc_as_line(line: AxisFit, source: str) -> None:
+    """Refuse a "prismatic" joint whose points trace an arc (a revolute joint typed P):
+    the mirror of the circle fit's "points lie on a line" refusal, and what keeps a
+    chain of such lines (``--joint-types PPPPPP`` on an arm) out of a refinement that
+    has nothing to converge to."""
+    if not line.rms_radial > ARC_OFF_LINE_RATIO * line.span:
+        return
+    try:
+        circle = fit_circle(line.points)
+    except GeometryError:
+        return  # no plane, no arc: a noisy line
+    if circle.rms_radial < ARC_GAIN * line.rms_radial:
+        raise GeometryError(
+            f"points lie on an arc (radius {circle.radius * 1e3:.0f} mm, "
+            f"{circle.rms_radial * 1e3:.2g} mm RMS off it), not a line "
+            f"({line.rms_radial * 1e3:.0f} mm RMS off the best one): is this joint "
+            "revolute, not prismatic? (--joint-types)",
+            source,
+        )
 
 
 def _random_configurations(table: DHTable, count: int) -> np.ndarray:

@@ -221,3 +221,32 @@ def test_a_fifo_named_as_a_urdf_is_refused_at_once(capsys, tmp_path, command):
     argv = [command, str(fifo)] + ([str(tmp_path / "out")] if command == "simulate" else [])
     err = _refused(capsys, *argv)
     assert "robot.urdf: not a regular file" in err
+
+
+def test_joint_types_pppppp_on_the_ur3_answers_at_once(capsys, ur3_folder):
+    """Every revolute arc typed prismatic: refused from the geometric fit, naming the
+    file and the flag (it ran the refinement for minutes before)."""
+    err = _refused(capsys, "identify", str(ur3_folder), "--joint-types", "PPPPPP")
+    assert "j1.csv: points lie on an arc (radius" in err
+    assert "is this joint revolute, not prismatic? (--joint-types)" in err
+
+
+@pytest.mark.parametrize("noise", [5e-5, 2e-3])
+def test_a_short_noisy_prismatic_sweep_is_still_a_line(noise):
+    """Noise is not curvature: a 40 mm prismatic sweep with up to 2 mm noise (5 % of its
+    travel off the line) fits a circle no better than a line, and is identified."""
+    from dhscope.identify.recording import JointRecording, Recording
+
+    rng = np.random.default_rng(11)
+    travel = np.linspace(0.0, 0.04, 300)
+    line = np.array([0.5, 0.2, 0.3]) + np.outer(travel, [0.0, 0.6, 0.8])
+    arc = np.linspace(0.0, 1.5, 300)
+    circle = np.column_stack([0.3 * np.cos(arc), 0.3 * np.sin(arc), 0 * arc])
+    rec = Recording(
+        joints=(
+            JointRecording(points=circle + rng.normal(0, 5e-5, circle.shape), source="j1.csv"),
+            JointRecording(points=line + rng.normal(0, noise, line.shape), source="j2.csv"),
+        )
+    )
+    ident = identify(rec, "RP", GEOMETRIC, home=np.zeros(2))
+    np.testing.assert_allclose(abs(ident.axes[1].direction @ [0.0, 0.6, 0.8]), 1.0, atol=0.05)
