@@ -218,6 +218,7 @@ def run(
     if args.list_sessions:
         print(session_dirs.format_listing(sessions_dir), end="")
         return 0
+    loopback = check_host(args.host)  # first: a typo is said before anything loads
     source = _session_or_source(args.source, sessions_dir)
     stale = session_dirs.remove_stale_saves(sessions_dir)
     if stale:
@@ -234,7 +235,6 @@ def run(
         raise InputError(f"{args.port} is not a port number (0-65535)", "--port")
     if not args.max_upload_mb > 0:
         raise InputError(f"must be positive, got {args.max_upload_mb}", "--max-upload-mb")
-    loopback = check_host(args.host)
     shared_sessions = bool(getattr(args, "shared_sessions", False))
     config = ServeConfig(
         source=source,
