@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -47,17 +46,12 @@ ROTATION_NOISE = 1e-4
 BASE = np.array([0.4, -0.3, 0.0])
 """A static marker on the robot's base (m): ignored by the readers, with a note."""
 
-GEOMETRIC = replace(RECOMMENDED, refine=False)
-"""The comparisons test the reading, so they use the geometric identification alone:
-the refinement of some noise draws (seed 11 here) lands 2 m off from points differing
-by 1e-16 m (noted for its owners), which would test the refinement, not the reader."""
-
 
 def _fk(recording, robot, *, split: bool = False) -> float:
     if split:
         recording, _ = split_recording(recording, robot.joint_types, joint_names=robot.joint_names)
     ident = identify(
-        recording, robot.joint_types, GEOMETRIC, home=np.asarray(robot.home), nominal=robot.dh
+        recording, robot.joint_types, RECOMMENDED, home=np.asarray(robot.home), nominal=robot.dh
     )
     assert ident.comparison is not None
     return float(ident.comparison.fk_max)

@@ -6,7 +6,7 @@ holds the checks)::
     python tests/benchmarks/bench_lab_recordings.py
 
 Prints, for a simulated UR3 (0.05 mm noise): the FK error against the nominal
-(geometric identification) of a folder of each tracker format and its ratio to the
+(the recommended identification, refined) of a folder of each tracker format and its ratio to the
 plain-CSV folder of the same points; and for one continuous take, the FK error of
 ``take.csv --joint-log joints.csv`` and of the same take as ROS 1, ROS 2 sqlite3 and
 MCAP bags (PoseStamped and /tf), with the bag's read time (wall clock, best of 3).
