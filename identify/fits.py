@@ -141,9 +141,9 @@ def _chunks(points: np.ndarray, origin: np.ndarray):  # -> Iterator[np.ndarray]
     would cost page faults on every fit.
     """
     for start in range(0, len(points), CHUNK):
-        block = np.ascontiguousarray(points[start : start + CHUNK].T)
-        block -= origin[:, None]
-        yield block
+        # A new array, always: ascontiguousarray of a column-major (Arrow's) input is a
+        # view, and subtracting in place moved the caller's points by the centroid.
+        yield np.subtract(points[start : start + CHUNK].T, origin[:, None], order="C")
 
 
 def _scatter(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

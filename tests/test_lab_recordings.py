@@ -394,3 +394,16 @@ def test_what_a_file_is_comes_from_its_content():
     assert take_and_log(pair, "upload", alone=False) == ("take.csv", "joints.csv")
     with pytest.raises(RecordingError, match=r"2 takes \(a.trc, b.csv\) beside the joint log"):
         take_and_log({"a.trc": "take", "b.csv": "timed", "j.csv": "log"}, "folder", alone=True)
+
+
+def test_a_fit_leaves_column_major_points_as_they_were(ur3):
+    # Arrow gives column-major arrays; a fit used to shift them by their centroid in place.
+    from dhscope.identify.fits import fit_joint
+
+    _, rec = ur3
+    points = np.asfortranarray(rec.joints[2].points)
+    before = points.copy()
+    fitted = fit_joint(points, "R")
+    np.testing.assert_array_equal(points, before)
+    again = fit_joint(np.ascontiguousarray(before), "R")
+    np.testing.assert_allclose(fitted.axis.point, again.axis.point, atol=1e-12)
