@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -47,17 +46,12 @@ ROTATION_NOISE = 1e-4
 BASE = np.array([0.4, -0.3, 0.0])
 """A static marker on the robot's base (m): ignored by the readers, with a note."""
 
-GEOMETRIC = replace(RECOMMENDED, refine=False)
-"""The comparisons test the reading, so they use the geometric identification alone:
-the refinement of some noise draws (seed 11 here) lands 2 m off from points differing
-by 1e-16 m (noted for its owners), which would test the refinement, not the reader."""
-
 
 def _fk(recording, robot, *, split: bool = False) -> float:
     if split:
         recording, _ = split_recording(recording, robot.joint_types, joint_names=robot.joint_names)
     ident = identify(
-        recording, robot.joint_types, GEOMETRIC, home=np.asarray(robot.home), nominal=robot.dh
+        recording, robot.joint_types, RECOMMENDED, home=np.asarray(robot.home), nominal=robot.dh
     )
     assert ident.comparison is not None
     return float(ident.comparison.fk_max)
@@ -400,3 +394,16 @@ def test_what_a_file_is_comes_from_its_content():
     assert take_and_log(pair, "upload", alone=False) == ("take.csv", "joints.csv")
     with pytest.raises(RecordingError, match=r"2 takes \(a.trc, b.csv\) beside the joint log"):
         take_and_log({"a.trc": "take", "b.csv": "timed", "j.csv": "log"}, "folder", alone=True)
+
+
+def test_a_fit_leaves_column_major_points_as_they_were(ur3):
+    # Arrow gives column-major arrays; a fit used to shift them by their centroid in place.
+    from dhscope.identify.fits import fit_joint
+
+    _, rec = ur3
+    points = np.asfortranarray(rec.joints[2].points)
+    before = points.copy()
+    fitted = fit_joint(points, "R")
+    np.testing.assert_array_equal(points, before)
+    again = fit_joint(np.ascontiguousarray(before), "R")
+    np.testing.assert_allclose(fitted.axis.point, again.axis.point, atol=1e-12)
