@@ -50,6 +50,7 @@ def identify_recording(
     tracked_offsets: Mapping[int, Sequence[float] | np.ndarray] | None = None,
     units: UnitsOption = "auto",
     marker: str | None = None,
+    topic: str | None = None,
     take_order: Sequence[int] | None = None,
     joint_log: str | Path | None = None,
     accept_unsigned_axes: bool = False,
@@ -72,7 +73,9 @@ def identify_recording(
         tracked_offsets: Per joint (1-based), the offset (m, base frame) of the tracked
             point to subtract from that joint's points.
         units: Unit of the point files: ``auto`` (decided from the magnitudes), m, mm.
-        marker: Tracker files: the marker or rigid body tracked (when several move).
+        marker: Tracker files: the marker or rigid body tracked (when several move);
+            a ROS bag's ``/tf``: the child frame tracked.
+        topic: A ROS bag: its pose topic (default: the bag's only pose-like topic).
         take_order: A continuous take: the joint (1-based) each sweep belongs to, in
             time order, e.g. ``(6, 5, 4, 3, 2, 1)``; default: sweep k is joint k.
         joint_log: A continuous take: time-stamped joint values (UR RTDE, ROS
@@ -91,7 +94,7 @@ def identify_recording(
         recording = source
     else:
         sources = [source] if isinstance(source, str | Path) else list(source)
-        recording = read_recording(sources, units=units, marker=marker)
+        recording = read_recording(sources, units=units, marker=marker, topic=topic)
     stated = StatedInputs(
         joint_types=joint_types,
         home=home,

@@ -407,3 +407,23 @@ def test_a_fit_leaves_column_major_points_as_they_were(ur3):
     np.testing.assert_array_equal(points, before)
     again = fit_joint(np.ascontiguousarray(before), "R")
     np.testing.assert_allclose(fitted.axis.point, again.axis.point, atol=1e-12)
+
+
+def test_the_python_api_identifies_a_bag_as_the_command_line_does(tmp_path, capsys, take):
+    """One settle behind both doors: the bag's joint states split the take for the API
+    too (joint names matched to the robot's), and the table is the CLI's."""
+    from dhscope import identify_recording
+
+    robot, sim = take
+    path = _bag_path(tmp_path, "mcap", "calib")
+    ros_bags.write_bag(
+        path, "mcap", sim.times, sim.points, sim.quaternions, sim.q, robot.joint_names
+    )
+    ident = identify_recording(path, robot="ur3")
+    assert main(["identify", str(path), "--robot", "ur3", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    cli_rows = np.array([[r["a"], r["alpha"], r["d"], r["theta"]] for r in doc["dh"]])
+    api_rows = np.array([[r.a, r.alpha, r.d, r.theta] for r in ident.table.rows])
+    np.testing.assert_allclose(api_rows, cli_rows, atol=1e-12)
+    assert ident.comparison is not None
+    assert ident.comparison.fk_max < 1e-3  # the simulated UR3 at 0.05 mm noise: sub-mm
