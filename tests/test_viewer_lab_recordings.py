@@ -109,7 +109,7 @@ def test_a_take_of_a_robot_not_bundled_identifies_with_typed_joint_types(tab: Ta
     assert not source.joint_types.disabled
     assert "type its joint types" in source.staged_info.content
     click(source.apply_uploads)
-    assert "one take: type its joint types" in tab.errors()[-1][1]
+    assert "one continuous take: give its joint types" in tab.errors()[-1][1]
     assert tab.controller.computed is before  # what was loaded stays
     source.joint_types.value = "RRRRRR"
     assert "typed: the take is split into them" in source.staged_info.content
