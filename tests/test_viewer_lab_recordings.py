@@ -113,10 +113,13 @@ def test_a_take_of_a_robot_not_bundled_identifies_with_typed_joint_types(tab: Ta
     assert tab.controller.computed is before  # what was loaded stays
     source.joint_types.value = "RRRRRR"
     assert "typed: the take is split into them" in source.staged_info.content
+    # Out-and-back sweeps and no nominal: two axes' signs are the user's to accept, as
+    # on the command line (--accept-unsigned-axes).
+    tab.panels.take.accept_unsigned.value = True
     click(source.apply_uploads)
     loaded = tab.controller.computed.loaded
     assert loaded.robot is None and loaded.take is not None and loaded.recording.n_joints == 6
-    want = _cli_table([str(files["motive"]), "--joint-types", "RRRRRR"])
+    want = _cli_table([str(files["motive"]), "--joint-types", "RRRRRR", "--accept-unsigned-axes"])
     np.testing.assert_allclose(_table(tab), want, atol=SAME_TABLE)
 
 
