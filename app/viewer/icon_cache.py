@@ -14,6 +14,8 @@ import threading
 
 import viser
 
+from dhscope.app.viewer.viser_private import read_icon
+
 log = logging.getLogger(__name__)
 
 ICONS: tuple[viser.IconName, ...] = (
@@ -45,13 +47,11 @@ list): at most viser's 32 cached."""
 
 
 def _read_all() -> None:
-    try:
-        from viser._icons import svg_from_icon  # private: viser has no public warm-up
-    except ImportError:  # another viser: its first tab pays, nothing breaks
-        return
     for icon in ICONS:
         try:
-            svg_from_icon(icon)
+            read_icon(icon)
+        except ImportError:  # another viser: its first tab pays, nothing breaks
+            return
         except Exception:  # a missing icon is viser's to report, when it is used
             log.debug("icon %s not warmed", icon, exc_info=True)
 

@@ -123,6 +123,14 @@ def upload_handlers(gui: Any) -> tuple[MessageHandler, MessageHandler]:
     return gui._handle_file_transfer_start, gui._handle_file_transfer_part
 
 
+def read_icon(icon: Any) -> None:
+    """Read ``icon``'s SVG into viser's icon cache (viser re-parses its 4 MB icon zip for
+    each icon first used; it has no public warm-up). ImportError on another viser."""
+    from viser._icons import svg_from_icon
+
+    svg_from_icon(icon)
+
+
 __all__ = [
     "VISER_VERSION_CHECKED",
     "FileTransferPart",
@@ -134,6 +142,7 @@ __all__ = [
     "is_button",
     "is_removed",
     "move_every_camera",
+    "read_icon",
     "release_upload",
     "set_slider_marks",
     "upload_handlers",
