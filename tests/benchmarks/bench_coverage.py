@@ -84,11 +84,10 @@ def repeat_test(folder: str, robot: str, segments: int) -> str:
         for i in (a, b)
         if i.refinement is not None and i.refinement.uncertainty.noise_model is not None
     ]
-    white = math.hypot(*whites)
-    return (
-        f"{folder} in {segments} segments: {cmp.summary}; "
-        f"white-noise reports: {cmp.fk_difference_rms / white:.1f}x"
-    )
+    white = math.hypot(*whites) if len(whites) == 2 else 0.0
+    said = f"{cmp.fk_difference_rms / white:.1f}x" if white > 0 else "n/a"
+    kept = "/".join(i.validation.chosen if i.validation else "unvalidated" for i in (a, b))
+    return f"{folder} in {segments} segments ({kept}): {cmp.summary}; white-noise reports: {said}"
 
 
 def main() -> None:
