@@ -54,7 +54,7 @@ PREVIOUS, PLAY, PAUSE, NEXT = "Previous", "Play", "Pause", "Next"
 CONTROL_LABELS = (PREVIOUS, PLAY, NEXT)
 """The control row as it starts."""
 
-TEXT_BOX_RESERVE_PX = 600
+TEXT_BOX_RESERVE_PX = 500
 """Height (px) of the page above and around the step's text box: the header, the tab
 bar, the DH switch, the checkbox, the control row, the three sliders and the text
 size menu (measured at 1400x900 and 1920x1080): the box takes the rest of the
