@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.2.0"
 
 _EXPORTS: dict[str, str] = {
-    "Conventions": "dhscope.identify.conventions",
-    "PAPER": "dhscope.identify.conventions",
-    "RECOMMENDED": "dhscope.identify.conventions",
-    "resolve_conventions": "dhscope.identify.conventions",
-    "DHRow": "dhscope.identify.dh",
-    "DHTable": "dhscope.identify.dh",
+    "Conventions": "dhscope.identify.geometry.conventions",
+    "PAPER": "dhscope.identify.geometry.conventions",
+    "RECOMMENDED": "dhscope.identify.geometry.conventions",
+    "resolve_conventions": "dhscope.identify.geometry.conventions",
+    "DHRow": "dhscope.identify.forms.dh",
+    "DHTable": "dhscope.identify.forms.dh",
     "InputError": "dhscope.identify.errors",
     "Identification": "dhscope.identify.identification",
     "identify": "dhscope.identify.pipeline",
@@ -31,13 +31,13 @@ _EXPORTS: dict[str, str] = {
     "identify_recording": "dhscope.identify.api",
     "format_text": "dhscope.identify.report",
     "to_document": "dhscope.identify.report",
-    "simulate": "dhscope.identify.simulate",
-    "read_recording": "dhscope.identify.readers",
-    "Recording": "dhscope.identify.recording",
-    "load_robot": "dhscope.identify.robots",
-    "load_chain": "dhscope.identify.urdf",
-    "frame_poses": "dhscope.identify.kinematics",
-    "end_pose": "dhscope.identify.kinematics",
+    "simulate": "dhscope.identify.simulate.recordings",
+    "read_recording": "dhscope.identify.io.readers",
+    "Recording": "dhscope.identify.io.recording",
+    "load_robot": "dhscope.identify.io.robots",
+    "load_chain": "dhscope.identify.io.urdf",
+    "frame_poses": "dhscope.identify.forms.kinematics",
+    "end_pose": "dhscope.identify.forms.kinematics",
 }
 """Public name -> the module that defines it."""
 
@@ -67,18 +67,23 @@ __all__ = [
 
 if TYPE_CHECKING:
     from dhscope.identify.api import identify_recording
-    from dhscope.identify.conventions import PAPER, RECOMMENDED, Conventions, resolve_conventions
-    from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import InputError
+    from dhscope.identify.forms.dh import DHRow, DHTable
+    from dhscope.identify.forms.kinematics import end_pose, frame_poses
+    from dhscope.identify.geometry.conventions import (
+        PAPER,
+        RECOMMENDED,
+        Conventions,
+        resolve_conventions,
+    )
     from dhscope.identify.identification import Identification
-    from dhscope.identify.kinematics import end_pose, frame_poses
+    from dhscope.identify.io.readers import read_recording
+    from dhscope.identify.io.recording import Recording
+    from dhscope.identify.io.robots import load_robot
+    from dhscope.identify.io.urdf import load_chain
     from dhscope.identify.pipeline import identify, identify_axes
-    from dhscope.identify.readers import read_recording
-    from dhscope.identify.recording import Recording
     from dhscope.identify.report import format_text, to_document
-    from dhscope.identify.robots import load_robot
-    from dhscope.identify.simulate import simulate
-    from dhscope.identify.urdf import load_chain
+    from dhscope.identify.simulate.recordings import simulate
 
 
 def __getattr__(name: str) -> Any:

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:  # the parser is built for --help without numpy: import on use
-    from dhscope.identify.compare import Comparison
+    from dhscope.identify.calibrate.compare import Comparison
 
 MM_PER_M = 1e3
 
@@ -107,9 +107,9 @@ def _text(cmp: Comparison) -> str:
 def run(args: argparse.Namespace) -> int:
     """Compare; bad input raises InputError (the CLI prints one line, exit 2)."""
     from dhscope.identify.api import identify_recording
-    from dhscope.identify.compare import compare_identifications, split_recording
-    from dhscope.identify.readers import read_recording
-    from dhscope.identify.robots import load_robot
+    from dhscope.identify.calibrate.compare import compare_identifications, split_recording
+    from dhscope.identify.io.readers import read_recording
+    from dhscope.identify.io.robots import load_robot
 
     given = [x for x in (args.second, args.nominal, args.split) if x is not None]
     if len(given) != 1:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dhscope.identify.conventions import DH_CONVENTIONS
+from dhscope.identify.geometry.conventions import DH_CONVENTIONS
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

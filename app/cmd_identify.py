@@ -27,19 +27,19 @@ from dhscope.app.options import (
     parse_take_order,
     parse_tracked_offsets,
 )
-from dhscope.identify.conventions import (
+from dhscope.identify.errors import InputError
+from dhscope.identify.geometry.conventions import (
     DH_CONVENTIONS,
     TABLE_FORMS,
     DHConvention,
     TableForm,
     choices,
 )
-from dhscope.identify.errors import InputError
 
 if TYPE_CHECKING:
     from dhscope.identify.identification import Identification
     from dhscope.identify.inputs import InputNames, SettledInputs
-    from dhscope.identify.robots import RobotModel
+    from dhscope.identify.io.robots import RobotModel
 
 OutputFormat = Literal["text", "json", "yaml", "csv", "markdown", "latex"]
 
@@ -274,7 +274,7 @@ def dh_convention_of(args: argparse.Namespace) -> DHConvention:
 
 
 def _load_robot(name: str) -> RobotModel:
-    from dhscope.identify.robots import load_robot
+    from dhscope.identify.io.robots import load_robot
 
     return load_robot(name)
 
@@ -299,7 +299,7 @@ def prepare(args: argparse.Namespace) -> SettledInputs:
     """Read the recording and settle everything else by the library's one rule
     (:func:`identify.inputs.settle_inputs`); the options only change their spelling."""
     from dhscope.identify.inputs import StatedInputs, settle_inputs
-    from dhscope.identify.readers import read_recording
+    from dhscope.identify.io.readers import read_recording
 
     recording = read_recording(
         args.sources, units=args.units, marker=args.marker, topic=getattr(args, "topic", None)
@@ -331,7 +331,7 @@ def render(
 
     ``table="hayati"`` writes the Hayati model instead (:mod:`identify.hayati_export`).
     """
-    from dhscope.identify.forms import kinematic_forms, modified_comparison
+    from dhscope.identify.forms.all_forms import kinematic_forms, modified_comparison
 
     if table == "hayati":
         return render_hayati(ident, fmt)
@@ -351,7 +351,7 @@ def render(
         import yaml
 
         return yaml.safe_dump(doc, sort_keys=False)
-    from dhscope.identify.export import table_csv, table_latex, table_markdown
+    from dhscope.identify.forms.export import table_csv, table_latex, table_markdown
 
     if dh_convention == "modified":
         forms = kinematic_forms(ident)
@@ -373,7 +373,7 @@ def render_hayati(ident: Identification, fmt: OutputFormat) -> str:
     Raises:
         InputError: ``fmt`` is text or json, which carry the Hayati model already.
     """
-    from dhscope.identify import hayati_export as hx
+    from dhscope.identify.forms import hayati_export as hx
 
     if fmt not in TABLE_EXPORT_FORMATS:
         raise InputError(
@@ -399,7 +399,7 @@ def is_urdf(sources: list[str]) -> bool:
 
 def model_dh(args: argparse.Namespace) -> Identification:
     """The exact DH table of a URDF chain, through the same line geometry."""
-    from dhscope.identify.urdf import load_chain, model_identification
+    from dhscope.identify.io.urdf import load_chain, model_identification
 
     ignored = [
         flag

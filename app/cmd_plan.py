@@ -18,7 +18,7 @@ from dhscope.app.cmd_simulate import SHOWN_DEFAULT_SAMPLES
 from dhscope.app.options import add_convention_arguments, conventions_from_args
 
 if TYPE_CHECKING:  # the parser is built for --help without numpy: import on use
-    from dhscope.identify.plan import Plan
+    from dhscope.identify.calibrate.plan import Plan
 
 MM = 1e-3
 """Metres per millimetre."""
@@ -109,7 +109,7 @@ def _sweep(value: float, joint_type: str) -> str:
 
 
 def _text(result: Plan) -> str:
-    from dhscope.identify.plan import LENGTHEN
+    from dhscope.identify.calibrate.plan import LENGTHEN
 
     unc = result.uncertainty
     lines = [
@@ -155,8 +155,8 @@ def _text(result: Plan) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Plan; bad input raises InputError (the CLI prints one line, exit 2)."""
-    from dhscope.identify.plan import check_plan_settings, plan
-    from dhscope.identify.simulate import resolve_source
+    from dhscope.identify.calibrate.plan import check_plan_settings, plan
+    from dhscope.identify.simulate.recordings import resolve_source
 
     check_plan_settings(args.samples, args.noise_mm * MM)  # before loading the source
     source = resolve_source(args.source, base_link=args.base_link, end_link=args.end_link)

@@ -17,7 +17,7 @@ import threading
 from pathlib import Path
 
 from dhscope.app.options import number
-from dhscope.identify.conventions import DH_CONVENTIONS
+from dhscope.identify.geometry.conventions import DH_CONVENTIONS
 
 DEFAULT_MAX_UPLOAD_MB = 50
 """Default upload cap (MB): see :data:`app.viewer.sources.DEFAULT_MAX_UPLOAD_BYTES`."""
@@ -191,7 +191,7 @@ def _session_or_source(source: str | None, sessions_dir: Path) -> str | None:
     (``ur3-paper``, ``examples/ur3-paper.yaml``, ``sessions/ur3-paper.yaml`` from any
     folder: the example sessions are package data)."""
     from dhscope.app.session_dirs import find_session
-    from dhscope.identify.robots import bundled_robot_names
+    from dhscope.identify.io.robots import bundled_robot_names
 
     if source is None or Path(source).exists() or source in bundled_robot_names():
         return source

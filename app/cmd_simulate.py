@@ -145,8 +145,8 @@ def _identify_hint(outdir: Path, offsets: dict[int, np.ndarray], nominal: str | 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write; bad input raises InputError (the CLI prints one line, exit 2)."""
-    from dhscope.identify.robots import RobotModel, load_robot
-    from dhscope.identify.simulate import (
+    from dhscope.identify.io.robots import RobotModel, load_robot
+    from dhscope.identify.simulate.recordings import (
         DEFAULT_SAMPLES,
         resolve_source,
         simulate,

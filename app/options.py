@@ -16,8 +16,8 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Literal
 
-from dhscope.identify.conventions import Conventions, Preset, choices, resolve_conventions
 from dhscope.identify.errors import InputError
+from dhscope.identify.geometry.conventions import Conventions, Preset, choices, resolve_conventions
 
 if TYPE_CHECKING:
     import numpy as np
@@ -198,7 +198,7 @@ def parse_home(
         )
     import numpy as np
 
-    from dhscope.identify.value_bounds import check_home
+    from dhscope.identify.io.value_bounds import check_home
 
     scale = _PER_METRE[length]
     home = np.array(
@@ -217,7 +217,7 @@ def parse_tracked_offsets(
     """Tracked offsets as typed, ``J:x,y,z`` each (base frame, ``length``), to SI."""
     import numpy as np
 
-    from dhscope.identify.value_bounds import check_tracked_offset
+    from dhscope.identify.io.value_bounds import check_tracked_offset
 
     out: dict[int, np.ndarray] = {}
     for item in items or []:

@@ -34,6 +34,10 @@ a browser upload to a viewer that other people can reach):
   a message saying what is allowed, never silently changed. A :class:`~pathlib.Path`
   is a destination chosen by the program's caller (a command-line argument) and
   is used as given.
+
+Long because a session file is a public format: its schema, the validation of every
+field (each a one-line error) and the atomic save and validated load are one contract,
+kept in one place.
 """
 
 from __future__ import annotations
@@ -56,7 +60,8 @@ import yaml
 from msgspec import Meta
 
 from dhscope.app.session_dirs import user_sessions_dir
-from dhscope.identify.conventions import (
+from dhscope.identify.errors import InputError
+from dhscope.identify.geometry.conventions import (
     PRESETS,
     Conventions,
     DHConvention,
@@ -64,11 +69,10 @@ from dhscope.identify.conventions import (
     choices,
     resolve_conventions,
 )
-from dhscope.identify.errors import InputError
-from dhscope.identify.readers import MIN_DISTINCT_POINTS, UnitsOption
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.robots import bundled_robot_names
-from dhscope.identify.schema import (
+from dhscope.identify.io.readers import MIN_DISTINCT_POINTS, UnitsOption
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import bundled_robot_names
+from dhscope.identify.io.schema import (
     MAX_ABS_LENGTH,
     MAX_JOINTS,
     JointTypes,
@@ -78,7 +82,7 @@ from dhscope.identify.schema import (
     line_of,
     positive,
 )
-from dhscope.identify.yaml_safe import load_yaml_nodes
+from dhscope.identify.io.yaml_safe import load_yaml_nodes
 
 SESSION_FORMAT = 1
 """Version of the file format, written as ``dhscope_session: 1``; a file of another
@@ -360,7 +364,7 @@ def session_recording(session: Session) -> Recording | None:
         )
         return Recording(joints, unit="m", unit_note="embedded in the session (metres)")
     if session.recording_paths:
-        from dhscope.identify.readers import read_recording
+        from dhscope.identify.io.readers import read_recording
 
         return read_recording(list(session.recording_paths), units=session.units)
     return None

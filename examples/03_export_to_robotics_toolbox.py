@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from dhscope import end_pose, identify_recording, load_robot, simulate
-from dhscope.identify.export import rtb_snippet, table_markdown
+from dhscope.identify.forms.export import rtb_snippet, table_markdown
 
 
 def main(run: bool) -> None:

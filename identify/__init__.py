@@ -13,81 +13,69 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS: dict[str, str] = {
-    "identify_recording": "api",
-    "PAPER": "conventions",
-    "PRESETS": "conventions",
-    "RECOMMENDED": "conventions",
-    "Conventions": "conventions",
-    "resolve_conventions": "conventions",
-    "DHRow": "dh",
-    "DHTable": "dh",
-    "GeometryError": "errors",
-    "InputError": "errors",
-    "RecordingError": "errors",
-    "UrdfError": "errors",
-    "AxisFit": "fits",
-    "JointAxis": "fits",
-    "fit_circle": "fits",
-    "fit_joint": "joint_fit",
-    "fit_line": "fits",
-    "KinematicForms": "forms",
-    "kinematic_forms": "forms",
-    "FrameStep": "frames",
-    "build_frames": "frames",
-    "HayatiChain": "hayati",
-    "HayatiRow": "hayati",
-    "hayati_end_pose": "hayati",
-    "end_pose": "kinematics",
-    "frame_poses": "kinematics",
-    "LineKind": "lines",
-    "LineRelation": "lines",
-    "PluckerLine": "lines",
-    "relate": "lines",
-    "DHConvention": "modified",
-    "ModifiedRow": "modified",
-    "ModifiedTable": "modified",
-    "modified_end_pose": "modified",
-    "modified_to_standard": "modified",
-    "standard_to_modified": "modified",
-    "Identification": "identification",
-    "NominalComparison": "identification",
-    "fit_axes": "pipeline",
-    "identify": "pipeline",
-    "identify_axes": "pipeline",
-    "PoeModel": "poe",
-    "poe_end_pose": "poe",
-    "poe_from_table": "poe",
-    "JointMeta": "recording",
-    "JointRecording": "recording",
-    "Recording": "recording",
-    "TakeSplit": "segment",
-    "Timeline": "segment",
-    "split_recording": "segment",
-    "split_take": "segment",
-    "take_timeline": "segment",
+    "identify_recording": "dhscope.identify.api",
+    "PAPER": "dhscope.identify.geometry.conventions",
+    "PRESETS": "dhscope.identify.geometry.conventions",
+    "RECOMMENDED": "dhscope.identify.geometry.conventions",
+    "Conventions": "dhscope.identify.geometry.conventions",
+    "resolve_conventions": "dhscope.identify.geometry.conventions",
+    "DHRow": "dhscope.identify.forms.dh",
+    "DHTable": "dhscope.identify.forms.dh",
+    "GeometryError": "dhscope.identify.errors",
+    "InputError": "dhscope.identify.errors",
+    "RecordingError": "dhscope.identify.errors",
+    "UrdfError": "dhscope.identify.errors",
+    "AxisFit": "dhscope.identify.geometry.fits",
+    "JointAxis": "dhscope.identify.geometry.fits",
+    "fit_circle": "dhscope.identify.geometry.fits",
+    "fit_joint": "dhscope.identify.geometry.joint_fit",
+    "fit_line": "dhscope.identify.geometry.fits",
+    "KinematicForms": "dhscope.identify.forms.all_forms",
+    "kinematic_forms": "dhscope.identify.forms.all_forms",
+    "FrameStep": "dhscope.identify.geometry.frames",
+    "build_frames": "dhscope.identify.geometry.frames",
+    "HayatiChain": "dhscope.identify.forms.hayati",
+    "HayatiRow": "dhscope.identify.forms.hayati",
+    "hayati_end_pose": "dhscope.identify.forms.hayati",
+    "end_pose": "dhscope.identify.forms.kinematics",
+    "frame_poses": "dhscope.identify.forms.kinematics",
+    "LineKind": "dhscope.identify.geometry.lines",
+    "LineRelation": "dhscope.identify.geometry.lines",
+    "PluckerLine": "dhscope.identify.geometry.lines",
+    "relate": "dhscope.identify.geometry.lines",
+    "DHConvention": "dhscope.identify.forms.modified",
+    "ModifiedRow": "dhscope.identify.forms.modified",
+    "ModifiedTable": "dhscope.identify.forms.modified",
+    "modified_end_pose": "dhscope.identify.forms.modified",
+    "modified_to_standard": "dhscope.identify.forms.modified",
+    "standard_to_modified": "dhscope.identify.forms.modified",
+    "Identification": "dhscope.identify.identification",
+    "NominalComparison": "dhscope.identify.identification",
+    "fit_axes": "dhscope.identify.pipeline",
+    "identify": "dhscope.identify.pipeline",
+    "identify_axes": "dhscope.identify.pipeline",
+    "PoeModel": "dhscope.identify.forms.poe",
+    "poe_end_pose": "dhscope.identify.forms.poe",
+    "poe_from_table": "dhscope.identify.forms.poe",
+    "JointMeta": "dhscope.identify.io.recording",
+    "JointRecording": "dhscope.identify.io.recording",
+    "Recording": "dhscope.identify.io.recording",
+    "TakeSplit": "dhscope.identify.io.segment",
+    "Timeline": "dhscope.identify.io.segment",
+    "split_recording": "dhscope.identify.io.segment",
+    "split_take": "dhscope.identify.io.segment",
+    "take_timeline": "dhscope.identify.io.segment",
 }
 """Public name -> the submodule of :mod:`dhscope.identify` that defines it."""
 
 if TYPE_CHECKING:
     from dhscope.identify.api import identify_recording
-    from dhscope.identify.conventions import (
-        PAPER,
-        PRESETS,
-        RECOMMENDED,
-        Conventions,
-        resolve_conventions,
-    )
-    from dhscope.identify.dh import DHRow, DHTable
     from dhscope.identify.errors import GeometryError, InputError, RecordingError, UrdfError
-    from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_line
-    from dhscope.identify.forms import KinematicForms, kinematic_forms
-    from dhscope.identify.frames import FrameStep, build_frames
-    from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
-    from dhscope.identify.identification import Identification, NominalComparison
-    from dhscope.identify.joint_fit import fit_joint
-    from dhscope.identify.kinematics import end_pose, frame_poses
-    from dhscope.identify.lines import LineKind, LineRelation, PluckerLine, relate
-    from dhscope.identify.modified import (
+    from dhscope.identify.forms.all_forms import KinematicForms, kinematic_forms
+    from dhscope.identify.forms.dh import DHRow, DHTable
+    from dhscope.identify.forms.hayati import HayatiChain, HayatiRow, hayati_end_pose
+    from dhscope.identify.forms.kinematics import end_pose, frame_poses
+    from dhscope.identify.forms.modified import (
         DHConvention,
         ModifiedRow,
         ModifiedTable,
@@ -95,16 +83,28 @@ if TYPE_CHECKING:
         modified_to_standard,
         standard_to_modified,
     )
-    from dhscope.identify.pipeline import fit_axes, identify, identify_axes
-    from dhscope.identify.poe import PoeModel, poe_end_pose, poe_from_table
-    from dhscope.identify.recording import JointMeta, JointRecording, Recording
-    from dhscope.identify.segment import (
+    from dhscope.identify.forms.poe import PoeModel, poe_end_pose, poe_from_table
+    from dhscope.identify.geometry.conventions import (
+        PAPER,
+        PRESETS,
+        RECOMMENDED,
+        Conventions,
+        resolve_conventions,
+    )
+    from dhscope.identify.geometry.fits import AxisFit, JointAxis, fit_circle, fit_line
+    from dhscope.identify.geometry.frames import FrameStep, build_frames
+    from dhscope.identify.geometry.joint_fit import fit_joint
+    from dhscope.identify.geometry.lines import LineKind, LineRelation, PluckerLine, relate
+    from dhscope.identify.identification import Identification, NominalComparison
+    from dhscope.identify.io.recording import JointMeta, JointRecording, Recording
+    from dhscope.identify.io.segment import (
         TakeSplit,
         Timeline,
         split_recording,
         split_take,
         take_timeline,
     )
+    from dhscope.identify.pipeline import fit_axes, identify, identify_axes
 
 
 def __getattr__(name: str) -> Any:
@@ -113,7 +113,7 @@ def __getattr__(name: str) -> Any:
         # AttributeError (not KeyError) lets ``from dhscope.identify import urdf`` fall
         # back to importing the submodule.
         raise AttributeError(f"module 'dhscope.identify' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"dhscope.identify.{module}"), name)
+    value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 

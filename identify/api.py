@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dhscope.identify.conventions import Conventions, Preset, resolve_conventions
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.conventions import Conventions, Preset, resolve_conventions
 from dhscope.identify.identification import Identification
 from dhscope.identify.inputs import InputNames, StatedInputs, identify_settled, settle_inputs
-from dhscope.identify.readers import UnitsOption, read_recording
-from dhscope.identify.recording import Recording
+from dhscope.identify.io.readers import UnitsOption, read_recording
+from dhscope.identify.io.recording import Recording
 
 SourceArg = str | Path | Sequence[str | Path] | Recording
 """A folder, a ``recording.yaml``, point files in joint order (or one continuous take),

@@ -11,14 +11,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dhscope.identify.conventions import Conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.fits import AxisFit, JointAxis
-from dhscope.identify.frames import FrameStep
-from dhscope.identify.lines import LineRelation
-from dhscope.identify.refinement import Refinement
-from dhscope.identify.tracked_point import TrackedPointChoice
-from dhscope.identify.validation import Validation
+from dhscope.identify.calibrate.refinement import Refinement
+from dhscope.identify.calibrate.validation import Validation
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.geometry.fits import AxisFit, JointAxis
+from dhscope.identify.geometry.frames import FrameStep
+from dhscope.identify.geometry.lines import LineRelation
+from dhscope.identify.geometry.tracked_point import TrackedPointChoice
 
 
 @dataclass(frozen=True)

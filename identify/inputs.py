@@ -29,21 +29,25 @@ from typing import TYPE_CHECKING, Generic, Literal, TypeVar
 
 import numpy as np
 
-from dhscope.identify.axis_signs import SignNames, reference_axes_of_poses, settle_axis_signs
-from dhscope.identify.conventions import Conventions
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.fits import AxisFit, JointAxis
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.geometry.axis_signs import (
+    SignNames,
+    reference_axes_of_poses,
+    settle_axis_signs,
+)
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.geometry.fits import AxisFit, JointAxis
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.io.recording import Recording
+from dhscope.identify.io.regular_files import check_regular
+from dhscope.identify.io.robots import RobotModel, load_robot
 from dhscope.identify.pipeline import fit_axes, identify
-from dhscope.identify.recording import Recording
-from dhscope.identify.regular_files import check_regular
-from dhscope.identify.robots import RobotModel, load_robot
 
 if TYPE_CHECKING:
-    from dhscope.identify.segment import TakeSplit
-    from dhscope.identify.urdf import UrdfChain
+    from dhscope.identify.io.segment import TakeSplit
+    from dhscope.identify.io.urdf import UrdfChain
 
 InputSource = Literal["argument", "recording.yaml", "robot", "urdf", "joint log", "default"]
 """Where a settled value came from, first to last in precedence."""
@@ -207,7 +211,7 @@ def parse_take_order(text: str, option: str) -> tuple[int, ...] | None:
 
 def _robots_with(n: int) -> list[str]:
     """Bundled robots of ``n`` joints (named when another robot's count does not fit)."""
-    from dhscope.identify.robots import bundled_robot_names
+    from dhscope.identify.io.robots import bundled_robot_names
 
     return [name for name in bundled_robot_names() if load_robot(name).n == n]
 
@@ -297,7 +301,7 @@ def _settle_order(
         order, source, where = tuple(recording.take_order), "recording.yaml", "recording.yaml"
     else:
         return Settled(tuple(range(1, n + 1)), "default")
-    from dhscope.identify.segment import check_take_order
+    from dhscope.identify.io.segment import check_take_order
 
     return Settled(check_take_order(order, n, where), source)
 
@@ -327,7 +331,7 @@ def settle_inputs(recording: Recording, stated: StatedInputs, names: InputNames)
     logged = stated.joint_log is not None or recording.joint_log is not None
     if logged or (is_one_take(recording) and n_types > 1):
         # Imported here: scipy's filters are for takes only (a plain recording needs none).
-        from dhscope.identify.segment import is_take, split_recording
+        from dhscope.identify.io.segment import is_take, split_recording
 
         if not is_take(recording, types.value, stated.joint_log):
             raise InputError(

@@ -3,6 +3,9 @@
 Split in two so that a convention change does not refit: :func:`fit_axes`
 depends only on the points and ``conventions.fit_key()``; :func:`identify_axes`
 does everything else from the axes (and is what the URDF model DH uses too).
+
+Long because each warning about a result (every discrete choice, with its margin) is
+written beside the step that makes the choice.
 """
 
 from __future__ import annotations
@@ -16,25 +19,25 @@ from dataclasses import replace
 import numpy as np
 
 from dhscope.identify.blas import single_blas_thread
-from dhscope.identify.conventions import Conventions
-from dhscope.identify.dh import DHTable, table_difference, table_from_frames
+from dhscope.identify.calibrate.refinement import refine_chain
+from dhscope.identify.calibrate.validation import GeometricRefit, validate_refinement
 from dhscope.identify.errors import GeometryError, InputError
-from dhscope.identify.fits import AxisFit, JointAxis, fit_circle, fit_messages
-from dhscope.identify.frames import (
+from dhscope.identify.forms.dh import DHTable, table_difference, table_from_frames
+from dhscope.identify.forms.kinematics import end_pose, fk_deviation, frame_poses
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.geometry.fits import AxisFit, JointAxis, fit_circle, fit_messages
+from dhscope.identify.geometry.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
     FrameStep,
     build_frames,
 )
+from dhscope.identify.geometry.joint_fit import fit_joint
+from dhscope.identify.geometry.lines import margin_notes
+from dhscope.identify.geometry.tracked_point import locate_tracked_point, pose_hints
 from dhscope.identify.identification import Identification, NominalComparison
-from dhscope.identify.joint_fit import fit_joint
-from dhscope.identify.kinematics import end_pose, fk_deviation, frame_poses
-from dhscope.identify.lines import margin_notes
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.refinement import refine_chain
-from dhscope.identify.tracked_point import locate_tracked_point, pose_hints
-from dhscope.identify.validation import GeometricRefit, validate_refinement
-from dhscope.identify.value_bounds import (
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.value_bounds import (
     check_home,
     check_tracked_offset,
     recording_size_warning,

@@ -13,18 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from dhscope.identify.conventions import TABLE_FORMS, TableForm
-from dhscope.identify.dh import DHRow, DHTable
-from dhscope.identify.forms import kinematic_forms, modified_comparison
-from dhscope.identify.hayati import HayatiChain, HayatiRow
+from dhscope.identify.calibrate.noise_model import NoiseModel
+from dhscope.identify.calibrate.noise_model import describe as describe_noise
+from dhscope.identify.calibrate.refinement import Refinement, home_point
+from dhscope.identify.calibrate.validation import Validation
+from dhscope.identify.forms.all_forms import kinematic_forms, modified_comparison
+from dhscope.identify.forms.dh import DHRow, DHTable
+from dhscope.identify.forms.hayati import HayatiChain, HayatiRow
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.forms.modified import DHConvention, ModifiedRow, ModifiedTable
+from dhscope.identify.forms.poe import PoeModel
+from dhscope.identify.geometry.conventions import TABLE_FORMS, TableForm
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import frame_poses
-from dhscope.identify.modified import DHConvention, ModifiedRow, ModifiedTable
-from dhscope.identify.noise_model import NoiseModel
-from dhscope.identify.noise_model import describe as describe_noise
-from dhscope.identify.poe import PoeModel
-from dhscope.identify.refinement import Refinement, home_point
-from dhscope.identify.validation import Validation
 
 Section = TableForm
 """Extra text-report sections (``--also``): a DH table in the other convention,

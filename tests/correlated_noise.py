@@ -13,8 +13,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from dhscope.identify.dh import DHTable
-from dhscope.identify.recording import Recording
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.io.recording import Recording
 from tests.synthetic import sweep, tracked_point_local
 
 

@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 
-from dhscope.identify.dh import DHTable
-from dhscope.identify.kinematics import end_pose, frame_poses
-from dhscope.identify.recording import JointRecording, Recording
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import end_pose, frame_poses
+from dhscope.identify.io.recording import JointRecording, Recording
 
 
 def pose(rx: float, ry: float, rz: float, t: tuple[float, float, float]) -> np.ndarray:

@@ -16,7 +16,7 @@ import pytest
 
 import dhscope
 from dhscope import InputError, Recording, identify_recording, load_robot, simulate
-from dhscope.identify.simulate import write_recording
+from dhscope.identify.simulate.recordings import write_recording
 from tests.conftest import REPO
 
 

@@ -382,7 +382,7 @@ def test_every_option_has_help_text():
 
 def test_simulate_help_shows_the_simulators_default_samples():
     from dhscope.app.cmd_simulate import SHOWN_DEFAULT_SAMPLES
-    from dhscope.identify.simulate import DEFAULT_SAMPLES
+    from dhscope.identify.simulate.recordings import DEFAULT_SAMPLES
 
     assert SHOWN_DEFAULT_SAMPLES == DEFAULT_SAMPLES
 
@@ -457,8 +457,8 @@ def test_argument_errors_name_the_flag_in_the_users_unit(args, message):
 @pytest.fixture(scope="module")
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Three simulated recordings (their robots are the truth) and one broken one."""
-    from dhscope.identify.robots import load_robot
-    from dhscope.identify.simulate import simulate, write_recording
+    from dhscope.identify.io.robots import load_robot
+    from dhscope.identify.simulate.recordings import simulate, write_recording
 
     root = tmp_path_factory.mktemp("fleet")
     out = {}
@@ -482,7 +482,7 @@ def test_batch_one_json_line_per_source_failures_counted(fleet, jobs):
     assert [d["source"] for d in lines] == [*map(str, sources), str(missing)]
     assert set(lines[1]) == {"source", "error"} and "line 2" in lines[1]["error"]
     assert "does not exist" in lines[4]["error"]
-    from dhscope.identify.robots import load_robot
+    from dhscope.identify.io.robots import load_robot
 
     for doc, robot in zip(
         [lines[0], lines[2], lines[3]], ["ur3", "cobra650", "irb140"], strict=True

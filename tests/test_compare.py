@@ -11,7 +11,7 @@ import json
 import math
 
 from dhscope.app.cli import main
-from dhscope.identify.compare import compare_identifications
+from dhscope.identify.calibrate.compare import compare_identifications
 from tests.test_refine import HOME6, run, skew_6r
 
 

@@ -18,7 +18,7 @@ from viewer_clients import connect_tab, wait_for
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.state import Inputs
-from dhscope.identify.robots import load_robot
+from dhscope.identify.io.robots import load_robot
 
 
 @pytest.fixture(scope="module")

@@ -16,15 +16,15 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.diagnostics import (
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import JointAxis
+from dhscope.identify.geometry.lines import PluckerLine, closest_points
+from dhscope.identify.geometry.parallel_diagnostics import (
     DIAG_TILT,
     NEAR_PARALLEL_DIAGNOSE,
     diagnose,
     diagnosis_markdown,
 )
-from dhscope.identify.fits import JointAxis
-from dhscope.identify.lines import PluckerLine, closest_points
 from dhscope.identify.pipeline import identify_axes
 
 D = 0.25
@@ -147,8 +147,8 @@ def test_markdown_table_and_explanations() -> None:
 @pytest.mark.shared
 def test_ur3_parallel_origin_rules(faria_data) -> None:
     """UR3 with the paper's rules: d2 = 112.37 mm (paper) against 0.00 (previous-origin)."""
+    from dhscope.identify.io.recording import JointRecording, Recording
     from dhscope.identify.pipeline import identify
-    from dhscope.identify.recording import JointRecording, Recording
 
     folder = faria_data / "UR3"
     joints = tuple(

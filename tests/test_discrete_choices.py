@@ -13,16 +13,16 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.fits import (
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import (
     JOINT_LOG_AGREEMENT,
     JointAxis,
     fit_circle,
     sign_by_joint_values,
 )
-from dhscope.identify.frames import build_frames
-from dhscope.identify.joint_fit import fit_joint
-from dhscope.identify.lines import NEAR_TOLERANCE
+from dhscope.identify.geometry.frames import build_frames
+from dhscope.identify.geometry.joint_fit import fit_joint
+from dhscope.identify.geometry.lines import NEAR_TOLERANCE
 from dhscope.identify.pipeline import identify_axes
 
 RADIUS = 0.2

@@ -24,9 +24,8 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.export import (
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.export import (
     CSV_COLUMNS,
     HUMAN_DECIMALS,
     WARNING_MARKER,
@@ -37,8 +36,9 @@ from dhscope.identify.export import (
     table_markdown,
     table_yaml,
 )
-from dhscope.identify.fits import JointAxis
-from dhscope.identify.kinematics import end_pose, frame_poses
+from dhscope.identify.forms.kinematics import end_pose, frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import JointAxis
 from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import PUMA560, SCARA, STANFORD, pose
 
@@ -300,7 +300,7 @@ def test_yaml_has_no_aliases_or_tags(ident: Identification) -> None:
 
 def test_yaml_readable_by_robot_loader(ident: Identification, tmp_path: Path) -> None:
     # What ``dhscope identify ... --nominal exported.yaml`` reads.
-    from dhscope.identify.robots import load_robot
+    from dhscope.identify.io.robots import load_robot
 
     path = tmp_path / "exported.yaml"
     path.write_text(table_yaml(ident.table, name="exported"), encoding="utf-8")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dhscope.identify.errors import GeometryError
-from dhscope.identify.fits import fit_circle, fit_line
+from dhscope.identify.geometry.fits import fit_circle, fit_line
 
 
 def arc(centre, normal, radius, start, stop, n=200, noise=0.0, seed=0):

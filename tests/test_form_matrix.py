@@ -28,14 +28,14 @@ from dhscope.app.cmd_identify import (
     identify_args,
     render,
 )
-from dhscope.identify.conventions import DH_CONVENTIONS, TABLE_FORMS
-from dhscope.identify.dh import DHRow, DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.forms import kinematic_forms
-from dhscope.identify.hayati import hayati_end_pose
-from dhscope.identify.kinematics import end_pose
-from dhscope.identify.robots import RobotJoint, dh_robot
-from dhscope.identify.simulate import simulate, write_recording
+from dhscope.identify.forms.all_forms import kinematic_forms
+from dhscope.identify.forms.dh import DHRow, DHTable
+from dhscope.identify.forms.hayati import hayati_end_pose
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import DH_CONVENTIONS, TABLE_FORMS
+from dhscope.identify.io.robots import RobotJoint, dh_robot
+from dhscope.identify.simulate.recordings import simulate, write_recording
 from tests.conftest import REPO
 
 FORMATS: tuple[OutputFormat, ...] = ("text", "json", "yaml", "csv", "markdown", "latex")

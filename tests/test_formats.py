@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from dhscope.app.cli import main
-from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats import read_take, sniff
+from dhscope.identify.geometry.conventions import RECOMMENDED
+from dhscope.identify.io.formats import read_take, sniff
+from dhscope.identify.io.readers import read_recording, recording_from_uploads
+from dhscope.identify.io.robots import load_robot
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording, recording_from_uploads
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate
+from dhscope.identify.simulate.recordings import simulate
 from tests import tracker_files as tf
 
 GAP_EVERY = 37

@@ -12,11 +12,11 @@ import pyarrow.feather as feather
 import pyarrow.parquet as pq
 import pytest
 
-from dhscope.identify import parallel_read
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats import read_take
-from dhscope.identify.formats.binary import read_arrow_table, read_npy
-from dhscope.identify.readers import read_recording, recording_from_uploads
+from dhscope.identify.io import parallel_read
+from dhscope.identify.io.formats import read_take
+from dhscope.identify.io.formats.binary import read_arrow_table, read_npy
+from dhscope.identify.io.readers import read_recording, recording_from_uploads
 
 ROWS = 5000
 """Samples per file: enough for several 1000-row groups and NPY blocks to matter."""
@@ -163,10 +163,10 @@ def test_same_points_same_table_in_every_container_off_the_origin(tmp_path, gaps
     """CSV, Parquet, Feather and .npy of one recording, circles ~1.8 m off the origin:
     the same table and the same axis positions; and those axes are the base-frame
     recording's axes moved by the same rigid motion (the geometry's own truth)."""
-    from dhscope.identify.conventions import RECOMMENDED
+    from dhscope.identify.geometry.conventions import RECOMMENDED
+    from dhscope.identify.io.robots import load_robot
     from dhscope.identify.pipeline import identify
-    from dhscope.identify.robots import load_robot
-    from dhscope.identify.simulate import simulate
+    from dhscope.identify.simulate.recordings import simulate
     from tests import tracker_files as tf
 
     robot = load_robot("ur3")
@@ -214,10 +214,10 @@ def test_same_points_same_table_in_every_container_off_the_origin(tmp_path, gaps
 def test_reading_never_edits_the_readers_arrays(tmp_path):
     """What a reader returned is unchanged after the identification: the recording owns
     fresh C-contiguous points, whatever the reader's layout."""
-    from dhscope.identify.conventions import RECOMMENDED
-    from dhscope.identify.formats.take import select
+    from dhscope.identify.geometry.conventions import RECOMMENDED
+    from dhscope.identify.io.formats.take import select
+    from dhscope.identify.io.recording import JointRecording, Recording
     from dhscope.identify.pipeline import identify
-    from dhscope.identify.recording import JointRecording, Recording
 
     path = tmp_path / "j1.npy"
     angle = np.linspace(0.0, 2.5, 400)

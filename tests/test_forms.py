@@ -21,10 +21,10 @@ import scipy.linalg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dhscope.identify.conventions import Conventions, resolve_conventions
-from dhscope.identify.dh import DHTable, table_difference
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import (
+from dhscope.identify.forms.all_forms import kinematic_forms, modified_comparison
+from dhscope.identify.forms.dh import DHTable, table_difference
+from dhscope.identify.forms.export import (
     MODIFIED_CSV_COLUMNS,
     rtb_snippet,
     table_csv,
@@ -32,17 +32,15 @@ from dhscope.identify.export import (
     table_markdown,
     table_yaml,
 )
-from dhscope.identify.fits import JointAxis
-from dhscope.identify.forms import kinematic_forms, modified_comparison
-from dhscope.identify.hayati import (
+from dhscope.identify.forms.hayati import (
     HayatiChain,
     HayatiRow,
     hayati_end_pose,
     hayati_matrices,
     hayati_row_between,
 )
-from dhscope.identify.kinematics import end_pose, frame_poses
-from dhscope.identify.modified import (
+from dhscope.identify.forms.kinematics import end_pose, frame_poses
+from dhscope.identify.forms.modified import (
     ModifiedTable,
     modified_end_pose,
     modified_frame_poses,
@@ -51,10 +49,12 @@ from dhscope.identify.modified import (
     modified_to_standard,
     standard_to_modified,
 )
+from dhscope.identify.forms.poe import poe_end_pose
+from dhscope.identify.geometry.conventions import Conventions, resolve_conventions
+from dhscope.identify.geometry.fits import JointAxis
+from dhscope.identify.io.robots import bundled_robot_names, load_robot, parse_robot, robot_to_yaml
+from dhscope.identify.io.urdf import load_chain, model_identification
 from dhscope.identify.pipeline import Identification, identify_axes
-from dhscope.identify.poe import poe_end_pose
-from dhscope.identify.robots import bundled_robot_names, load_robot, parse_robot, robot_to_yaml
-from dhscope.identify.urdf import load_chain, model_identification
 from tests.conftest import REPO
 from tests.synthetic import COBRA_LIKE, PUMA560, SCARA, STANFORD, UR3, pose
 from tests.test_identify_synthetic import chains
@@ -362,8 +362,8 @@ def test_real_urdfs_every_form_moves_the_tracked_point_alike(rel) -> None:
 def test_measured_axes_every_form_is_the_identified_table(faria_data: Path, preset) -> None:
     """On the paper's UR3 recording (noisy axes, the paper's snapped x and identity base
     under its preset) the other forms are written from the table: they are its robot."""
+    from dhscope.identify.io.readers import read_recording
     from dhscope.identify.pipeline import identify
-    from dhscope.identify.readers import read_recording
 
     recording = read_recording([str(faria_data / "UR3")])
     home = np.radians([0, 0, -90, 0, 90, 0])

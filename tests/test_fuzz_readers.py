@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import InputError
+from dhscope.identify.geometry.conventions import RECOMMENDED
+from dhscope.identify.io.readers import read_recording, recording_from_uploads
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording, recording_from_uploads
 from tests import tracker_files as tf
 from tests.hang_guard import no_hang
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from dhscope.identify.errors import InputError, UrdfError
-from dhscope.identify.readers import read_recording
-from dhscope.identify.urdf import load_chain, load_urdf
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.urdf import load_chain, load_urdf
 from tests.test_cli import dhscope
 
 SECRET = "hunter2-secret-token"

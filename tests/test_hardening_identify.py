@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.kinematics import frame_poses
-from dhscope.identify.lines import PluckerLine, intersection_paper
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.lines import PluckerLine, intersection_paper
+from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
 from tests.synthetic import (
     COBRA_LIKE,
     STANFORD,

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.robots import RobotJoint
 from dhscope.identify.pipeline import identify
-from dhscope.identify.robots import RobotJoint
-from dhscope.identify.simulate import (
+from dhscope.identify.simulate.recordings import (
     INTERACTIVE_MAX_SAMPLES,
     TRACK_CLEARANCE,
     simulate,

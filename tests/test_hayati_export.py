@@ -17,11 +17,11 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from dhscope.app.cmd_identify import render
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHRow, DHTable
+from dhscope.identify.calibrate.uncertainty import random_configurations
 from dhscope.identify.errors import InputError
-from dhscope.identify.hayati import HayatiChain, HayatiRow, hayati_end_pose
-from dhscope.identify.hayati_export import (
+from dhscope.identify.forms.dh import DHRow, DHTable
+from dhscope.identify.forms.hayati import HayatiChain, HayatiRow, hayati_end_pose
+from dhscope.identify.forms.hayati_export import (
     HAYATI_CSV_COLUMNS,
     hayati_csv,
     hayati_for_export,
@@ -30,9 +30,9 @@ from dhscope.identify.hayati_export import (
     hayati_markdown,
     hayati_yaml,
 )
-from dhscope.identify.kinematics import end_pose
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.pipeline import identify
-from dhscope.identify.uncertainty import random_configurations
 from tests.synthetic import PUMA560, sweep, tracked_point_local
 
 EXACT_FK = 1e-9
@@ -152,7 +152,7 @@ def test_people_formats_label_rows_and_leave_missing_parameters_empty():
         (DHRow(0.0, math.pi / 2, 0.3, 0.0), HayatiRow(0.1, 0.4318, 0.002, -0.004)),
         "RR",
     )
-    from dhscope.identify.hayati_export import HayatiExport
+    from dhscope.identify.forms.hayati_export import HayatiExport
 
     export = HayatiExport(chain, np.array([0.0, 0.0, 0.07]), "geometric")
     md = hayati_markdown(export).splitlines()
@@ -177,8 +177,8 @@ def test_bad_hayati_yaml_is_a_one_line_input_error():
 
 def test_cli_table_hayati(tmp_path, capsys):
     from dhscope.app.cli import main
-    from dhscope.identify.robots import load_robot
-    from dhscope.identify.simulate import simulate, write_recording
+    from dhscope.identify.io.robots import load_robot
+    from dhscope.identify.simulate.recordings import simulate, write_recording
 
     write_recording(simulate(load_robot("ur3"), samples=40, seed=2), tmp_path)
     assert main(["identify", str(tmp_path), "--no-refine", "--format", "csv", "--table",

@@ -15,9 +15,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.fits import fit_circle
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import fit_circle
 from dhscope.identify.pipeline import fit_axes, identify
 from tests.synthetic import (
     PUMA560,

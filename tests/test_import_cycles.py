@@ -98,7 +98,7 @@ def test_the_walk_sees_imports_inside_functions() -> None:
     graph = import_graph()
     # run() imports the batch module when --batch is given, to keep start-up short.
     assert "dhscope.app.batch" in graph["dhscope.app.cmd_identify"]
-    assert "dhscope.identify.orientation" in graph["dhscope.identify.joint_fit"]
+    assert "dhscope.identify.geometry.orientation" in graph["dhscope.identify.geometry.joint_fit"]
     assert len(graph) > 100  # every module of identify/ and app/
 
 

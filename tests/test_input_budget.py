@@ -23,9 +23,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.formats import parse_take, read_take
-from dhscope.identify.formats.binary import read_npy
-from dhscope.identify.formats.c3d import read_c3d
+from dhscope.identify.io.formats import parse_take, read_take
+from dhscope.identify.io.formats.binary import read_npy
+from dhscope.identify.io.formats.c3d import read_c3d
 from tests import tracker_files as tf
 from tests.hang_guard import no_hang
 
@@ -237,7 +237,7 @@ MINIMAL_URDF = """<robot name="r">
 def test_a_2gib_sparse_mesh_is_left_out_with_a_note(tmp_path):
     """The probe's sparse 2 GiB STL beside a URDF: not loaded (it took the server to
     5.9 GB), said in the notes; a small mesh beside it still loads."""
-    from dhscope.identify.urdf import MAX_MESH_BYTES, load_urdf
+    from dhscope.identify.io.urdf import MAX_MESH_BYTES, load_urdf
 
     (tmp_path / "meshes").mkdir()
     big = tmp_path / "meshes" / "big.stl"

@@ -1,7 +1,7 @@
 """One settle of the inputs, through every front door; takes in any order; axis signs.
 
 Truth: robots of known geometry (an all-skew 6R, the Stanford arm, the UR3) jogged as a
-user records them (``identify/take_sim.py``: continuous takes, in a chosen joint order,
+user records them (``simulate/continuous_take.py``: continuous takes, in a chosen joint order,
 one way first or out and back), whose forward kinematics the identified table must
 reproduce; and, for refusals, the same bad input given to the CLI, the Python API and
 the viewer's loader, which must say the same words (each with its own option names).
@@ -22,14 +22,14 @@ from dhscope.app.cmd_identify import command_line_names
 from dhscope.app.viewer.sources import VIEWER_NAMES, load_source
 from dhscope.app.viewer.state import Inputs
 from dhscope.identify.api import API_NAMES
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
+from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.inputs import InputNames, StatedInputs, settle_inputs
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.robots import RobotJoint, RobotModel, load_robot
-from dhscope.identify.simulate import simulate, write_recording
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import RobotJoint, RobotModel, load_robot
+from dhscope.identify.simulate.continuous_take import simulate_take
+from dhscope.identify.simulate.recordings import simulate, write_recording
 from tests import tracker_files as tf
 from tests.synthetic import STANFORD, fk_error
 
@@ -324,8 +324,8 @@ def test_column_major_points_are_fitted_without_being_changed():
     t = np.linspace(0.0, 2.0, 500)
     rows = np.column_stack([np.cos(t), np.sin(t), 0.2 + 0 * t]) + rng.normal(0, 1e-4, (500, 3))
     columns = np.asfortranarray(rows)
-    from dhscope.identify.fits import robust_inliers
-    from dhscope.identify.joint_fit import fit_joint
+    from dhscope.identify.geometry.fits import robust_inliers
+    from dhscope.identify.geometry.joint_fit import fit_joint
 
     robust_inliers(columns, "R")
     np.testing.assert_array_equal(columns, rows)

@@ -1,7 +1,7 @@
 """Recordings as labs keep them: folders of tracker files, plain takes with a joint log,
 ROS bags (ROS 1, ROS 2 sqlite3, ROS 2 MCAP).
 
-Truth: a simulated UR3 (``identify/simulate.py`` per joint, ``identify/take_sim.py`` for
+Truth: a simulated UR3 (``simulate/recordings.py`` per joint, ``simulate/continuous_take.py`` for
 one continuous take), whose nominal DH is the robot's; the forward-kinematics error of
 the identified table against it (``comparison.fk_max``) must match that of the same
 points given as plain CSV files, which the other tests check against Table II and the
@@ -18,14 +18,14 @@ import numpy as np
 import pytest
 
 from dhscope.app.cli import main
-from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import RecordingError
+from dhscope.identify.geometry.conventions import RECOMMENDED
+from dhscope.identify.io.readers import file_kind, read_recording, take_and_log
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.segment import split_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import file_kind, read_recording, take_and_log
-from dhscope.identify.robots import load_robot
-from dhscope.identify.segment import split_recording
-from dhscope.identify.simulate import simulate
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.simulate.continuous_take import simulate_take
+from dhscope.identify.simulate.recordings import simulate
 from tests import ros_bags
 from tests import tracker_files as tf
 
@@ -398,7 +398,7 @@ def test_what_a_file_is_comes_from_its_content():
 
 def test_a_fit_leaves_column_major_points_as_they_were(ur3):
     # Arrow gives column-major arrays; a fit used to shift them by their centroid in place.
-    from dhscope.identify.fits import fit_joint
+    from dhscope.identify.geometry.fits import fit_joint
 
     _, rec = ur3
     points = np.asfortranarray(rec.joints[2].points)

@@ -26,11 +26,11 @@ from dhscope.app.viewer.layers import (
     StickRobotLayer,
     rotation_wxyz,
 )
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.fits import AxisFit
-from dhscope.identify.joint_fit import fit_joint
-from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import AxisFit
+from dhscope.identify.geometry.joint_fit import fit_joint
 from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA
 from tests.synthetic import RECORDING_POSES as HOME

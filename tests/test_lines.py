@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dhscope.identify.conventions import PAPER, RECOMMENDED
-from dhscope.identify.lines import PluckerLine, closest_points, intersection_paper, relate
+from dhscope.identify.geometry.conventions import PAPER, RECOMMENDED
+from dhscope.identify.geometry.lines import PluckerLine, closest_points, intersection_paper, relate
 
 vec = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array)
 

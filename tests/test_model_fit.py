@@ -9,11 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dhscope.identify.dh import DHTable
-from dhscope.identify.model_fit import model_rms
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.model_fit import model_rms
+from dhscope.identify.io.robots import load_robot
 from dhscope.identify.pipeline import apply_tracked_offsets
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate
+from dhscope.identify.simulate.recordings import simulate
 
 
 @pytest.mark.parametrize("name", ["ur3", "cobra650", "iiwa7"])

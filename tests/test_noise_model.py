@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 from dhscope.identify.api import identify_recording
-from dhscope.identify.compare import compare_identifications, split_recording
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.kinematics import end_pose
-from dhscope.identify.noise_model import ar1_weighted_gram, lag1_autocorrelation
+from dhscope.identify.calibrate.compare import compare_identifications, split_recording
+from dhscope.identify.calibrate.noise_model import ar1_weighted_gram, lag1_autocorrelation
+from dhscope.identify.calibrate.solver import point_world, state_from_table
+from dhscope.identify.calibrate.uncertainty import random_configurations
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.refine import point_world, state_from_table
 from dhscope.identify.report import format_text
-from dhscope.identify.uncertainty import random_configurations
 from tests.correlated_noise import ar1_noise, correlated_sweep
 from tests.synthetic import STANFORD
 from tests.test_refine import HOME6, fk_rms, near_parallel_6r, run, skew_6r

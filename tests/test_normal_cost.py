@@ -14,7 +14,7 @@ import re
 
 from dhscope.app.viewer.step_model import shift_normal
 from dhscope.app.viewer.step_text import VERDICT_COLORS, normal_cost_markdown, strip_label
-from dhscope.identify.dh import DHTable
+from dhscope.identify.forms.dh import DHTable
 from tests.synthetic import UR3
 from tests.test_stepper import chain_ident
 

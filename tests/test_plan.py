@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from dhscope.app.cli import main
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.calibrate.plan import plan, predict
+from dhscope.identify.calibrate.solver import point_world, state_from_table
+from dhscope.identify.calibrate.uncertainty import random_configurations
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.robots import load_robot
 from dhscope.identify.pipeline import identify
-from dhscope.identify.plan import plan, predict
-from dhscope.identify.refine import point_world, state_from_table
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import _model, simulate
-from dhscope.identify.uncertainty import random_configurations
+from dhscope.identify.simulate.recordings import _model, simulate
 
 NOISE = 5e-5
 

@@ -20,9 +20,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dhscope.identify import readers
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.readers import (
+from dhscope.identify.io import readers
+from dhscope.identify.io.readers import (
     MAX_ABS_COORDINATE,
     MAX_FILE_BYTES,
     decide_units,

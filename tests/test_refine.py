@@ -13,12 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import PAPER, resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.hayati import hayati_end_pose
-from dhscope.identify.kinematics import end_pose
-from dhscope.identify.pipeline import Identification, identify
-from dhscope.identify.refine import (
+from dhscope.identify.calibrate.solver import (
     _rigid_inv,
     _vee,
     apply_step,
@@ -29,10 +24,15 @@ from dhscope.identify.refine import (
     se3_exp,
     state_from_table,
 )
+from dhscope.identify.calibrate.uncertainty import random_configurations
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.hayati import hayati_end_pose
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import PAPER, resolve_conventions
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.pipeline import Identification, identify
 from dhscope.identify.report import tracked_point
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate
-from dhscope.identify.uncertainty import random_configurations
+from dhscope.identify.simulate.recordings import simulate
 from tests.synthetic import PUMA560, STANFORD, UR3, sweep, tracked_point_local
 
 NOISE = 5e-5
@@ -137,7 +137,7 @@ def test_analytic_jacobians_match_finite_differences():
 
 def test_refinement_row_is_identify_hayati_row():
     """The refinement's row with d = 0 is identify.hayati's one definition."""
-    from dhscope.identify.hayati import HayatiChain, HayatiRow
+    from dhscope.identify.forms.hayati import HayatiChain, HayatiRow
 
     st = state_from_table(PUMA560, np.zeros(6), np.array([0.1, 0.0, 0.0]))
     rows = st.rows.copy()
@@ -357,7 +357,7 @@ def test_stretched_scara_with_its_tracked_point_in_line_converges_with_an_honest
 
 def test_cli_refine_flags_and_json_additions(tmp_path, capsys):
     from dhscope.app.cli import main
-    from dhscope.identify.simulate import write_recording
+    from dhscope.identify.simulate.recordings import write_recording
 
     rec = simulate(load_robot("ur3"), samples=60, noise=NOISE, seed=2)
     write_recording(rec, tmp_path)

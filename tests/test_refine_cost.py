@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dhscope.identify import fits as fits_module
-from dhscope.identify import refine
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.calibrate import solver as refine
+from dhscope.identify.geometry import fits as fits_module
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording import Recording
 from tests.synthetic import COBRA_LIKE, STRETCHED_SCARA_POSE, sweep, tracked_point_local
 
 UR3_HOME = np.radians([0, 0, -90, 0, 90, 0])

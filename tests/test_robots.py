@@ -14,18 +14,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.kinematics import end_pose
-from dhscope.identify.modified import ModifiedTable, modified_end_pose
-from dhscope.identify.robots import (
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.forms.modified import ModifiedTable, modified_end_pose
+from dhscope.identify.io.robots import (
     MAX_ROBOT_BYTES,
     bundled_robot_names,
     load_robot,
     parse_robot,
     robot_to_yaml,
 )
-from dhscope.identify.urdf import load_chain
+from dhscope.identify.io.urdf import load_chain
 from tests.hang_guard import no_hang
 
 REPO = Path(__file__).resolve().parents[1]
@@ -189,7 +189,7 @@ def test_cobra_tracked_offset_is_the_readmes() -> None:
 @pytest.mark.parametrize("name", sorted(NOMINAL))
 def test_protocol_reproduces_the_papers_recordings(name: str, faria_data: Path) -> None:
     """The nominal, home, start and end put the tracked point where the paper recorded it."""
-    from dhscope.identify.readers import read_recording
+    from dhscope.identify.io.readers import read_recording
 
     robot = load_robot(name)
     recording = read_recording([faria_data / DATA_FOLDER[name]], units="m")

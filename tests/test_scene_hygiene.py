@@ -29,7 +29,7 @@ from dhscope.app.viewer.layers import (
     riding_poses,
 )
 from dhscope.app.viewer.readout import end_effector, rpy_of
-from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.numbers import fmt_angle, fmt_length
 from tests.synthetic import UR3
 from tests.test_layers import make_ident

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from dhscope.identify.errors import InputError, RecordingError
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording_yaml import parse_recording_yaml
-from dhscope.identify.schema import Finite, Vector3, convert
-from dhscope.identify.yaml_safe import MAX_INT_DIGITS, load_yaml_nodes
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.recording_yaml import parse_recording_yaml
+from dhscope.identify.io.schema import Finite, Vector3, convert
+from dhscope.identify.io.yaml_safe import MAX_INT_DIGITS, load_yaml_nodes
 
 POINTS = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n"
 

@@ -26,9 +26,9 @@ from dhscope.app.sessions import (
     session_conventions,
     session_recording,
 )
-from dhscope.identify.conventions import RECOMMENDED, resolve_conventions
 from dhscope.identify.errors import InputError
-from dhscope.identify.robots import bundled_robot_names
+from dhscope.identify.geometry.conventions import RECOMMENDED, resolve_conventions
+from dhscope.identify.io.robots import bundled_robot_names
 from tests.hang_guard import no_hang
 from tests.synthetic import SCARA, sweep
 

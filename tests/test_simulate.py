@@ -17,15 +17,15 @@ import pytest
 import yaml
 
 from dhscope.app.cli import main
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import table_difference
 from dhscope.identify.errors import InputError
-from dhscope.identify.kinematics import end_pose
+from dhscope.identify.forms.dh import table_difference
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.robots import bundled_robot_names, load_robot
+from dhscope.identify.io.urdf import load_chain
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.robots import bundled_robot_names, load_robot
-from dhscope.identify.simulate import OUTLIER_DISTANCE, simulate, write_recording
-from dhscope.identify.urdf import load_chain
+from dhscope.identify.simulate.recordings import OUTLIER_DISTANCE, simulate, write_recording
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 URDF_DIR = SHARED / "urdf"

@@ -32,10 +32,10 @@ from dhscope.app.viewer.step_model import (
 from dhscope.app.viewer.step_scene import FrameStepper
 from dhscope.app.viewer.step_schedule import MOTION_SECONDS, STEP_HOLD_SECONDS, PlaySchedule
 from dhscope.app.viewer.step_text import motion_label, step_blocks, step_text
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.fits import JointAxis
-from dhscope.identify.kinematics import dh_matrices, frame_poses
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import dh_matrices, frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.fits import JointAxis
 from dhscope.identify.pipeline import Identification, identify_axes
 from tests.synthetic import COBRA_LIKE as SCARA
 from tests.synthetic import RECORDING_POSES as HOME
@@ -286,9 +286,9 @@ def test_step_text_explains_the_pair(ident) -> None:
 def test_paper_ur3_skew_pair_at_a_kilometre_stays_framed(server, faria_data) -> None:
     # The paper's UR3 recording with a 0.01 deg angle tolerance: pair 2-3 is skew and
     # frame 2 lands on the strict common normal, about a kilometre away.
+    from dhscope.identify.io.readers import read_recording
+    from dhscope.identify.io.robots import load_robot
     from dhscope.identify.pipeline import identify
-    from dhscope.identify.readers import read_recording
-    from dhscope.identify.robots import load_robot
     from tests.paper_data import PROTOCOL
 
     types, home_deg, _ = PROTOCOL["UR3"]

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import PAPER
+from dhscope.identify.geometry.conventions import PAPER
+from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
 from tests.paper_data import PROTOCOL, TABLE_II, TOL_DEG, TOL_MM
 
 
@@ -71,8 +71,8 @@ BUNDLED = {
 def test_recommended_with_the_nominal_has_no_jumps_or_flips(faria_data, robot):
     """Table II's 112 mm d jumps and 180 deg flips are convention, not measurement:
     with every free choice following the datasheet, each parameter lands near it."""
-    from dhscope.identify.conventions import resolve_conventions
-    from dhscope.identify.robots import load_robot
+    from dhscope.identify.geometry.conventions import resolve_conventions
+    from dhscope.identify.io.robots import load_robot
 
     model = load_robot(BUNDLED[robot])
     ident = identify(

@@ -1,8 +1,8 @@
 """One continuous take: split into sweeps, signed by the longest sweep, robust to spikes.
 
-Truth: simulated takes (``identify/take_sim.py``) of bundled robots, whose true sweep
+Truth: simulated takes (``simulate/continuous_take.py``) of bundled robots, whose true sweep
 times, joint values and nominal DH are known; and the paper's per-joint protocol
-(``identify/simulate.py``) for the spike test.
+(``identify/simulate/recordings.py``) for the spike test.
 """
 
 from __future__ import annotations
@@ -15,18 +15,18 @@ import numpy as np
 import pytest
 
 from dhscope.app.cli import main
-from dhscope.identify.conventions import PAPER, RECOMMENDED
 from dhscope.identify.errors import GeometryError, RecordingError
-from dhscope.identify.fits import joint_coordinate, longest_sweep
-from dhscope.identify.joint_fit import fit_joint
-from dhscope.identify.kinematics import frame_poses
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.geometry.conventions import PAPER, RECOMMENDED
+from dhscope.identify.geometry.fits import joint_coordinate, longest_sweep
+from dhscope.identify.geometry.joint_fit import fit_joint
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.segment import read_joint_log, split_at, split_recording, take_timeline
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.robots import load_robot
-from dhscope.identify.segment import read_joint_log, split_at, split_recording, take_timeline
-from dhscope.identify.simulate import simulate
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.simulate.continuous_take import simulate_take
+from dhscope.identify.simulate.recordings import simulate
 from tests import tracker_files as tf
 
 NOISE = 5e-5
@@ -158,7 +158,7 @@ def test_two_percent_spikes_move_the_result_less_than_its_uncertainty():
     home, types = np.asarray(robot.home), robot.joint_types
     tables, spiky_diff = [], []
     q = np.random.default_rng(9).uniform(-math.pi, math.pi, (200, 6))
-    from dhscope.identify.kinematics import fk_deviation
+    from dhscope.identify.forms.kinematics import fk_deviation
 
     for seed in range(6):
         rec = simulate(robot, samples=400, noise=NOISE, seed=seed)

@@ -18,15 +18,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHRow, DHTable
-from dhscope.identify.kinematics import end_pose, frame_poses
+from dhscope.identify.forms.dh import DHRow, DHTable
+from dhscope.identify.forms.kinematics import end_pose, frame_poses
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import RobotJoint, dh_robot
+from dhscope.identify.io.urdf import load_chain
 from dhscope.identify.pipeline import Identification, identify
-from dhscope.identify.recording import JointRecording, Recording
 from dhscope.identify.report import to_document, tracked_point
-from dhscope.identify.robots import RobotJoint, dh_robot
-from dhscope.identify.simulate import SimulatedRecording, simulate, write_recording
-from dhscope.identify.urdf import load_chain
+from dhscope.identify.simulate.recordings import SimulatedRecording, simulate, write_recording
 from tests.conftest import REPO
 
 NOISE = 0.05e-3

@@ -23,9 +23,9 @@ from dhscope.app.viewer.uncertainty_layer import (
     cone_spec,
     nice_floor,
 )
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.calibrate.uncertainty import axis_direction_std
+from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.pipeline import identify
-from dhscope.identify.uncertainty import axis_direction_std
 from tests.synthetic import UR3, sweep, tracked_point_local
 
 HOME = np.radians([0, 0, -90, 0, 90, 0])

@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dhscope.identify import urdf as urdf_module
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError, UrdfError
-from dhscope.identify.kinematics import end_pose
-from dhscope.identify.urdf import load_chain, load_urdf, model_identification, serial_chain
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io import urdf as urdf_module
+from dhscope.identify.io.urdf import load_chain, load_urdf, model_identification, serial_chain
 from tests.hang_guard import no_hang
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"

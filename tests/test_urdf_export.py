@@ -17,13 +17,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable, table_difference
 from dhscope.identify.errors import InputError
-from dhscope.identify.kinematics import end_pose, frame_poses
-from dhscope.identify.robots import bundled_robot_names, load_robot
-from dhscope.identify.urdf import load_chain, model_identification
-from dhscope.identify.urdf_export import BASE_LINK, FLANGE_LINK, dh_to_urdf, matrix_to_rpy
+from dhscope.identify.forms.dh import DHTable, table_difference
+from dhscope.identify.forms.kinematics import end_pose, frame_poses
+from dhscope.identify.forms.urdf_export import BASE_LINK, FLANGE_LINK, dh_to_urdf, matrix_to_rpy
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.robots import bundled_robot_names, load_robot
+from dhscope.identify.io.urdf import load_chain, model_identification
 
 EXACT = 1e-9
 """Poses through the URDF against the DH product (m, rotation entries): rpy and

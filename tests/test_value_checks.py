@@ -22,14 +22,14 @@ import pytest
 from dhscope.app.cli import main
 from dhscope.app.cmd_serve import check_host, listening_lines
 from dhscope.identify.api import identify_recording
-from dhscope.identify.conventions import RECOMMENDED
 from dhscope.identify.errors import InputError, RecordingError
-from dhscope.identify.formats import read_take
+from dhscope.identify.geometry.conventions import RECOMMENDED
+from dhscope.identify.io.formats import read_take
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.urdf import load_chain
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate, write_recording
-from dhscope.identify.urdf import load_chain
+from dhscope.identify.simulate.recordings import simulate, write_recording
 from tests import tracker_files as tf
 from tests.conftest import REPO
 from tests.hang_guard import no_hang
@@ -235,7 +235,7 @@ def test_joint_types_pppppp_on_the_ur3_answers_at_once(capsys, ur3_folder):
 def test_a_short_noisy_prismatic_sweep_is_still_a_line(noise):
     """Noise is not curvature: a 40 mm prismatic sweep with up to 2 mm noise (5 % of its
     travel off the line) fits a circle no better than a line, and is identified."""
-    from dhscope.identify.recording import JointRecording, Recording
+    from dhscope.identify.io.recording import JointRecording, Recording
 
     rng = np.random.default_rng(11)
     travel = np.linspace(0.0, 0.04, 300)

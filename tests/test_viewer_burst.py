@@ -47,7 +47,7 @@ from viewer_clients import (
 )
 
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
-from dhscope.identify.conventions import choices
+from dhscope.identify.geometry.conventions import choices
 
 FIELD = "parallel_origin"
 """The dropdown raced: it moves d2 and d3 of the demo UR3 (its axes 2-3-4 are parallel),

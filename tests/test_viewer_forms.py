@@ -21,16 +21,16 @@ from dhscope.app.viewer.app import ServeConfig, ViewerApp
 from dhscope.app.viewer.modified_step_model import modified_motion_sizes, modified_step_count
 from dhscope.app.viewer.step_model import ZERO_MOTION
 from dhscope.app.viewer.step_schedule import ModifiedPlaySchedule
-from dhscope.identify.export import table_markdown
-from dhscope.identify.forms import describe_convention
-from dhscope.identify.kinematics import frame_poses
-from dhscope.identify.modified import (
+from dhscope.identify.forms.all_forms import describe_convention
+from dhscope.identify.forms.export import table_markdown
+from dhscope.identify.forms.kinematics import frame_poses
+from dhscope.identify.forms.modified import (
     modified_difference,
     modified_frame_poses,
     standard_to_modified,
 )
+from dhscope.identify.io.robots import read_robot_file
 from dhscope.identify.pipeline import compare_with_nominal
-from dhscope.identify.robots import read_robot_file
 
 ROUND_TRIP_TOL = 1e-9
 """m and rad: the YAML holds SI values to full precision (repr floats), so a reloaded

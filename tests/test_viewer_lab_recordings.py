@@ -2,7 +2,7 @@
 (joint types typed under "(none)"), a joint log uploaded beside a take, a zip with a
 README and notes in it, a ROS bag and a zip of a ROS 2 bag folder.
 
-Truth: a simulated UR3 take (``identify/take_sim.py``) and the CLI's table of the same
+Truth: a simulated UR3 take (``simulate/continuous_take.py``) and the CLI's table of the same
 files (``dhscope identify``), which tests/test_lab_recordings.py checks against the
 simulation; viewer and CLI run the same reading, split and identification.
 """
@@ -20,10 +20,10 @@ import pytest
 from viewer_clients import Tab, click, upload
 
 from dhscope.app.cli import main
-from dhscope.app.viewer.tabs.source import NO_ROBOT
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate
-from dhscope.identify.take_sim import simulate_take
+from dhscope.app.viewer.tabs.source_tab import NO_ROBOT
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.simulate.continuous_take import simulate_take
+from dhscope.identify.simulate.recordings import simulate
 from tests import ros_bags
 from tests import tracker_files as tf
 

@@ -31,12 +31,12 @@ from dhscope.app.viewer.plan_plot import (
 )
 from dhscope.app.viewer.sources import load_source
 from dhscope.app.viewer.state import Inputs
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.calibrate.plan import plan, predict, scaled_protocol
 from dhscope.identify.errors import InputError
-from dhscope.identify.plan import plan, predict, scaled_protocol
-from dhscope.identify.robots import load_robot
-from dhscope.identify.simulate import simulate, write_recording
-from dhscope.identify.urdf import UrdfChain
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.urdf import UrdfChain
+from dhscope.identify.simulate.recordings import simulate, write_recording
 
 NOISE_MM = 0.05
 """The tracker noise of the checks (mm): not the unit noise the curves are computed at."""

@@ -149,7 +149,7 @@ def test_a_session_in_a_folder_named_urdf_reads_no_meshes_from_its_parent(tmp_pa
     """A session saved in ``home/urdf/`` with a URDF beside it: a mesh named up into
     ``home/`` is not read (``home`` is no package); a real package's meshes still are."""
     from dhscope.app.sessions import Session, load_session, save_session
-    from dhscope.identify.urdf import load_urdf
+    from dhscope.identify.io.urdf import load_urdf
     from tests.test_hardening_files import STL, mesh_doc
 
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)

@@ -15,7 +15,7 @@ from viewer_clients import Tab, plain
 
 from dhscope.app.viewer.residual_plots import MAX_OVERSHOOT, residual_axis
 from dhscope.app.viewer.uncertainty_layer import MAX_HALF_ANGLE, cone_factor
-from dhscope.identify.uncertainty import axis_direction_std
+from dhscope.identify.calibrate.uncertainty import axis_direction_std
 
 CELL = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+)")
 """A ``value ± std`` cell of the DH table (mm or deg)."""

@@ -28,7 +28,7 @@ from dhscope.app.viewer.staging import (
 )
 from dhscope.app.viewer.state import StagedRecordings, UploadedBytes
 from dhscope.app.viewer.zip_uploads import MAX_ZIP_MEMBERS
-from dhscope.identify.robots import load_robot
+from dhscope.identify.io.robots import load_robot
 from tests.paper_data import TABLE_II, TOL_MM
 
 KUKA_TABLE_II = np.array(TABLE_II["KUKA"])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from viewer_clients import Tab
 
-from dhscope.app.viewer.tabs.step import TEXT_SIZES
+from dhscope.app.viewer.tabs.step_tab import TEXT_SIZES
 
 
 def test_projector_text_size_scales_the_text_and_the_labels(tab: Tab) -> None:

@@ -2,7 +2,7 @@
 the robot's joints as the CLI splits it, drawn on the Take tab's timeline, re-cut at
 edited boundaries.
 
-Truth: a simulated take of the UR3 (``identify/take_sim.py``) written as a Motive CSV,
+Truth: a simulated take of the UR3 (``simulate/continuous_take.py``) written as a Motive CSV,
 whose true sweep times are known; and the CLI's table of the same file.
 """
 
@@ -19,9 +19,9 @@ from viewer_clients import Tab, click, open_tab, upload
 
 from dhscope.app.cli import main
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from dhscope.app.viewer.tabs.take import timeline_series
-from dhscope.identify.robots import load_robot
-from dhscope.identify.take_sim import simulate_take
+from dhscope.app.viewer.tabs.take_tab import timeline_series
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.simulate.continuous_take import simulate_take
 from tests import tracker_files as tf
 
 NOISE = 5e-5
@@ -142,8 +142,8 @@ def test_a_take_that_does_not_split_into_the_robots_joints_keeps_what_was_loaded
 
 
 def test_timeline_series_colours_each_sweep_only(take_file) -> None:
-    from dhscope.identify.readers import read_recording
-    from dhscope.identify.segment import split_recording
+    from dhscope.identify.io.readers import read_recording
+    from dhscope.identify.io.segment import split_recording
 
     rec = read_recording([take_file[0]])
     _, split = split_recording(rec, "RRRRRR")

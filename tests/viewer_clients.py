@@ -27,8 +27,8 @@ from viser._gui_handles import UploadedFile
 from websockets.sync.client import connect
 
 from dhscope.app.viewer.app import ClientSession, ViewerApp
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHTable
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.pipeline import identify
 
 CONNECT_TIMEOUT = 10.0

@@ -33,8 +33,8 @@ from dhscope.app.viewer.sources import (
 from dhscope.app.viewer.state import ConventionChoice, Inputs, SessionState
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.uploads import UploadGuard
-from dhscope.identify.conventions import DHConvention
-from dhscope.identify.robots import bundled_robot_names
+from dhscope.identify.geometry.conventions import DHConvention
+from dhscope.identify.io.robots import bundled_robot_names
 
 log = logging.getLogger(__name__)
 

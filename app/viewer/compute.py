@@ -24,14 +24,18 @@ from dhscope.app.viewer.tables import (
     relations_markdown,
     warnings_markdown,
 )
-from dhscope.app.viewer.tabs.tables import TablesText
-from dhscope.identify.conventions import Conventions
-from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, PairDiagnosis, fmt_deg
+from dhscope.app.viewer.tabs.tables_tab import TablesText
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import table_markdown
+from dhscope.identify.forms.export import table_markdown
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.geometry.parallel_diagnostics import (
+    NEAR_PARALLEL_DIAGNOSE,
+    PairDiagnosis,
+    fmt_deg,
+)
 from dhscope.identify.inputs import settle_signs
+from dhscope.identify.io.urdf import model_identification
 from dhscope.identify.pipeline import Identification, fit_axes, identify
-from dhscope.identify.urdf import model_identification
 
 RESULT_CACHE_SIZE = 8
 """Identifications kept per source, by conventions: switching back to conventions

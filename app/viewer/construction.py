@@ -29,7 +29,7 @@ from dhscope.app.viewer.layers import (
     place,
     rotation_wxyz,
 )
-from dhscope.identify.fits import JointAxis
+from dhscope.identify.geometry.fits import JointAxis
 from dhscope.identify.identification import Identification
 
 MOVING_ORIGIN_COLOR: RGB = (220, 0, 220)

@@ -23,6 +23,9 @@ choice, and no redraw puts an older one back into the panel's inputs. Bad
 input (:class:`~identify.errors.InputError`) becomes a red notification; anything
 else a notification "internal error" and a logged traceback: a callback never
 takes the server down.
+
+Long because it is the one place a tab recomputes and redraws: every GUI change ends
+here by design, so that one method owns the order of updates.
 """
 
 from __future__ import annotations
@@ -75,13 +78,13 @@ from dhscope.app.viewer.tables import (
     mark_cells,
 )
 from dhscope.app.viewer.tabs import JointSliderSpec
-from dhscope.app.viewer.tabs.step import PHASE_MAX
-from dhscope.app.viewer.tabs.tables import TablesText, show_dh_switch
+from dhscope.app.viewer.tabs.step_tab import PHASE_MAX
+from dhscope.app.viewer.tabs.tables_tab import TablesText, show_dh_switch
 from dhscope.app.viewer.upload_notices import UploadNotices
 from dhscope.app.viewer.urdf_model import UrdfModelLayer
-from dhscope.identify.conventions import DHConvention
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown
+from dhscope.identify.forms.export import escape_markdown
+from dhscope.identify.geometry.conventions import DHConvention
 from dhscope.identify.pipeline import Identification, apply_tracked_offsets
 
 log = logging.getLogger(__name__)

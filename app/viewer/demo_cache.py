@@ -32,9 +32,9 @@ import yourdfpy
 
 from dhscope.app.viewer.sources import LoadedSource
 from dhscope.app.viewer.state import ConventionChoice, Inputs
-from dhscope.identify.diagnostics import diagnose as _diagnose
+from dhscope.identify.geometry.parallel_diagnostics import diagnose as _diagnose
 from dhscope.identify.identification import Identification
-from dhscope.identify.urdf import UrdfModel, load_urdf
+from dhscope.identify.io.urdf import UrdfModel, load_urdf
 
 log = logging.getLogger(__name__)
 

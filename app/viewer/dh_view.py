@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dhscope.app.viewer.compute import Computed
 from dhscope.app.viewer.tables import dh_markdown, nominal_difference_markdown
-from dhscope.identify.conventions import DHConvention
-from dhscope.identify.export import AnyTable, table_markdown
-from dhscope.identify.forms import kinematic_forms, modified_comparison
+from dhscope.identify.forms.all_forms import kinematic_forms, modified_comparison
+from dhscope.identify.forms.export import AnyTable, table_markdown
+from dhscope.identify.geometry.conventions import DHConvention
 
 CONVENTION_LABELS: dict[str, DHConvention] = {"Standard": "standard", "Modified": "modified"}
 """The switch's labels (what people read) and the convention each stands for."""

@@ -24,12 +24,12 @@ from dhscope.app.viewer.step_model import (
     pair_scatter,
 )
 from dhscope.app.viewer.tables import fmt_angle, fmt_length
-from dhscope.identify.conventions import Conventions, ParallelOrigin
-from dhscope.identify.dh import table_from_frames
-from dhscope.identify.diagnostics import PairDiagnosis
-from dhscope.identify.frames import build_frames
+from dhscope.identify.forms.dh import table_from_frames
+from dhscope.identify.forms.kinematics import fk_deviation
+from dhscope.identify.geometry.conventions import Conventions, ParallelOrigin
+from dhscope.identify.geometry.frames import build_frames
+from dhscope.identify.geometry.parallel_diagnostics import PairDiagnosis
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import fk_deviation
 from dhscope.identify.numbers import FINE_DECIMALS
 
 TOLERANCE_ABOVE = 1.05

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
-from dhscope.identify.diagnostics import PairDiagnosis
+from dhscope.identify.geometry.parallel_diagnostics import PairDiagnosis
 from dhscope.identify.identification import Identification
 from dhscope.identify.numbers import fmt_length
 

@@ -13,7 +13,7 @@ from dhscope.app.viewer.scene_style import (
     joint_color,
     rgb_array,
 )
-from dhscope.identify.fits import AxisFit
+from dhscope.identify.geometry.fits import AxisFit
 from dhscope.identify.identification import Identification
 
 

@@ -33,8 +33,8 @@ from dhscope.app.viewer.layers import (
     rotation_wxyz,
 )
 from dhscope.app.viewer.tables import modified_frames
+from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import frame_poses
 
 STANDARD_ORIGIN: RGB = (30, 90, 230)
 """Origin sphere of a standard frame: blue."""

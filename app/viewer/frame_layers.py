@@ -15,8 +15,8 @@ from dhscope.app.viewer.scene_style import (
     FRAME_ORIGIN_COLOR,
     LABEL_OFFSET,
 )
+from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import frame_poses
 
 
 def riding_poses(ident: Identification, q: np.ndarray | None = None) -> np.ndarray:

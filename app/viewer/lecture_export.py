@@ -42,7 +42,7 @@ from dhscope.app.viewer.step_transform import (
 )
 from dhscope.app.viewer.viser_private import move_every_camera
 from dhscope.identify.errors import InputError
-from dhscope.identify.modified import DHConvention
+from dhscope.identify.forms.modified import DHConvention
 from dhscope.identify.pipeline import Identification
 
 FRAMES_PER_MOTION = 12

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from dhscope.app.viewer.step_model import PHASE_MAX
-from dhscope.identify.modified import (
+from dhscope.identify.forms.modified import (
     CRAIG_MOTIONS,
     ModifiedTable,
     modified_frame_poses,

@@ -30,8 +30,8 @@ from dhscope.app.viewer.tabs import (
     Wiring,
 )
 from dhscope.app.viewer.tabs.base import set_content
-from dhscope.app.viewer.tabs.session import EXPORTS
-from dhscope.app.viewer.tabs.source import NO_ROBOT
+from dhscope.app.viewer.tabs.session_tab import EXPORTS
+from dhscope.app.viewer.tabs.source_tab import NO_ROBOT
 from dhscope.app.viewer.typed import (
     format_home,
     format_offsets,

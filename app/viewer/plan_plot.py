@@ -28,13 +28,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from dhscope.app.viewer.sources import LoadedSource
-from dhscope.identify.conventions import Conventions
+from dhscope.identify.calibrate.plan import SweepOption, plan, predict, scaled_protocol
+from dhscope.identify.calibrate.uncertainty import BARELY_ANGLE, BARELY_LENGTH
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown
-from dhscope.identify.plan import SweepOption, plan, predict, scaled_protocol
-from dhscope.identify.robots import RobotJoint
-from dhscope.identify.simulate import INTERACTIVE_MAX_SAMPLES, MAX_SAMPLES, Ranges, SimSource
-from dhscope.identify.uncertainty import BARELY_ANGLE, BARELY_LENGTH
+from dhscope.identify.forms.export import escape_markdown
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.io.robots import RobotJoint
+from dhscope.identify.simulate.recordings import (
+    INTERACTIVE_MAX_SAMPLES,
+    MAX_SAMPLES,
+    Ranges,
+    SimSource,
+)
 
 log = logging.getLogger(__name__)
 

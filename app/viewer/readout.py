@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dhscope.identify.forms.kinematics import end_pose, fk_deviation
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import end_pose, fk_deviation
 from dhscope.identify.numbers import fmt_angle, fmt_length
 
 

@@ -23,8 +23,8 @@ import viser
 import viser.uplot as uplot
 
 from dhscope.app.viewer.layers import joint_color
+from dhscope.identify.calibrate.solver import residuals
 from dhscope.identify.identification import Identification
-from dhscope.identify.refine import residuals
 
 MM_PER_M = 1e3
 

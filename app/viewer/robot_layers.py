@@ -16,9 +16,9 @@ from dhscope.app.viewer.scene_style import (
     STICK_THICKNESS,
     rgb_array,
 )
-from dhscope.identify.dh import DHTable
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.identification import Identification
-from dhscope.identify.kinematics import frame_poses
 
 
 def chain_points(table: DHTable, poses: np.ndarray) -> np.ndarray:

@@ -15,10 +15,16 @@ from dhscope.app.viewer.compute import Computed
 from dhscope.app.viewer.dh_view import export_comparison, table_in
 from dhscope.app.viewer.sources import inputs_from_session
 from dhscope.app.viewer.state import ConventionChoice, ExportKind, Inputs, SessionLoad
-from dhscope.identify.conventions import DHConvention
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import rtb_snippet, table_csv, table_latex, table_markdown, table_yaml
-from dhscope.identify.urdf_export import dh_to_urdf
+from dhscope.identify.forms.export import (
+    rtb_snippet,
+    table_csv,
+    table_latex,
+    table_markdown,
+    table_yaml,
+)
+from dhscope.identify.forms.urdf_export import dh_to_urdf
+from dhscope.identify.geometry.conventions import DHConvention
 
 EXPORT_STEM_CHARS = 40
 """Longest robot-name part of a downloaded file's name."""

@@ -18,11 +18,10 @@ import numpy as np
 from dhscope.app.sessions import Session, load_session
 from dhscope.app.viewer.state import DEMO_ROBOT, ConventionChoice, Inputs, UploadedBytes
 from dhscope.app.viewer.take_source import recut_at_spans
-from dhscope.identify.conventions import DHConvention
-from dhscope.identify.dh import DHTable
 from dhscope.identify.errors import InputError
-from dhscope.identify.fits import AxisFit
-from dhscope.identify.formats import tracker_uploads
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.conventions import DHConvention
+from dhscope.identify.geometry.fits import AxisFit
 from dhscope.identify.inputs import (
     InputNames,
     SettledInputs,
@@ -30,7 +29,8 @@ from dhscope.identify.inputs import (
     is_one_take,
     settle_inputs,
 )
-from dhscope.identify.readers import (
+from dhscope.identify.io.formats import tracker_uploads
+from dhscope.identify.io.readers import (
     MAX_JOINTS,
     NOTE_REPEATS_FROM,
     decide_units,
@@ -40,11 +40,11 @@ from dhscope.identify.readers import (
     read_recording,
     recording_from_uploads,
 )
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
-from dhscope.identify.segment import TakeSplit
-from dhscope.identify.simulate import INTERACTIVE_MAX_SAMPLES, simulate
-from dhscope.identify.urdf import UrdfChain, load_chain
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import RobotModel, bundled_robot_names, load_robot
+from dhscope.identify.io.segment import TakeSplit
+from dhscope.identify.io.urdf import UrdfChain, load_chain
+from dhscope.identify.simulate.recordings import INTERACTIVE_MAX_SAMPLES, simulate
 
 DEFAULT_MAX_UPLOAD_BYTES = 50 * 2**20
 """Largest accepted upload (50 MiB): tracker recordings of a million samples are ~40 MB,
@@ -238,7 +238,7 @@ def _limits(robot: RobotModel | None, chain, joint_types: str) -> tuple[tuple[fl
 
 
 def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str:
-    from dhscope.identify.export import escape_markdown
+    from dhscope.identify.forms.export import escape_markdown
 
     if robot is not None:
         what = f"**{escape_markdown(robot.name)}**"

@@ -26,13 +26,13 @@ from dhscope.app.viewer.sources import natural_order
 from dhscope.app.viewer.state import Requests, SessionState, StagedRecordings, UploadedBytes
 from dhscope.app.viewer.zip_uploads import is_zip, read_zip
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown
-from dhscope.identify.formats import tracker_uploads
-from dhscope.identify.formats.rosbag import bag_suffix
-from dhscope.identify.readers import MAX_JOINTS, file_kind, is_recording_content, parse_points
-from dhscope.identify.readers import is_take_upload as is_take_uploads
-from dhscope.identify.recording_yaml import parse_recording_yaml
-from dhscope.identify.robots import RobotModel, bundled_robot_names, load_robot
+from dhscope.identify.forms.export import escape_markdown
+from dhscope.identify.io.formats import tracker_uploads
+from dhscope.identify.io.formats.rosbag import bag_suffix
+from dhscope.identify.io.readers import MAX_JOINTS, file_kind, is_recording_content, parse_points
+from dhscope.identify.io.readers import is_take_upload as is_take_uploads
+from dhscope.identify.io.recording_yaml import parse_recording_yaml
+from dhscope.identify.io.robots import RobotModel, bundled_robot_names, load_robot
 
 ReportError = Callable[[str, BaseException], None]
 """The controller's ``report_error(title, exc)``."""

@@ -15,8 +15,13 @@ from typing import Literal
 
 from dhscope.app.sessions import EmbeddedRecording, SimulationSettings
 from dhscope.app.viewer.layers import LAYER_NAMES, LayerName, preset_layers
-from dhscope.identify.conventions import Conventions, DHConvention, Preset, resolve_conventions
-from dhscope.identify.readers import UnitsOption
+from dhscope.identify.geometry.conventions import (
+    Conventions,
+    DHConvention,
+    Preset,
+    resolve_conventions,
+)
+from dhscope.identify.io.readers import UnitsOption
 
 ExportKind = Literal["yaml", "csv", "markdown", "latex", "urdf", "rtb", "session", "lecture"]
 """Files the Export panel offers for download."""

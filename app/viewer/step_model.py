@@ -29,10 +29,10 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from dhscope.identify.conventions import ParallelOrigin
-from dhscope.identify.dh import DHRow, DHTable, row_between, table_from_frames
-from dhscope.identify.frames import build_frames
-from dhscope.identify.kinematics import dh_matrices, fk_deviation
+from dhscope.identify.forms.dh import DHRow, DHTable, row_between, table_from_frames
+from dhscope.identify.forms.kinematics import dh_matrices, fk_deviation
+from dhscope.identify.geometry.conventions import ParallelOrigin
+from dhscope.identify.geometry.frames import build_frames
 from dhscope.identify.pipeline import Identification
 
 PHASE_MAX = 4.0

@@ -33,8 +33,13 @@ from dhscope.app.viewer.step_model import (
     recording_row,
 )
 from dhscope.app.viewer.step_transform import standard_factors, transform_markdown
-from dhscope.identify.dh import DHRow
-from dhscope.identify.diagnostics import NEAR_PARALLEL_DIAGNOSE, diagnose, fmt_deg, fmt_mm
+from dhscope.identify.forms.dh import DHRow
+from dhscope.identify.geometry.parallel_diagnostics import (
+    NEAR_PARALLEL_DIAGNOSE,
+    diagnose,
+    fmt_deg,
+    fmt_mm,
+)
 from dhscope.identify.numbers import FINE_DECIMALS, fmt_angle, fmt_length
 from dhscope.identify.pipeline import Identification
 

@@ -13,20 +13,20 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from dhscope.app.viewer.tabs.conventions import NUMBER_SCALES, convention_label
-from dhscope.identify.conventions import Conventions
-from dhscope.identify.dh import DHTable
-from dhscope.identify.export import escape_markdown, table_markdown
-from dhscope.identify.forms import (
+from dhscope.app.viewer.tabs.conventions_tab import NUMBER_SCALES, convention_label
+from dhscope.identify.forms.all_forms import (
     ModifiedComparison,
     describe_convention,
     kinematic_forms,
     modified_comparison,
 )
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.export import escape_markdown, table_markdown
+from dhscope.identify.forms.kinematics import fk_deviation
+from dhscope.identify.forms.modified import DHConvention, modified_frame_poses
+from dhscope.identify.geometry.conventions import Conventions
+from dhscope.identify.geometry.model_fit import model_rms
 from dhscope.identify.identification import Identification, NominalComparison
-from dhscope.identify.kinematics import fk_deviation
-from dhscope.identify.model_fit import model_rms
-from dhscope.identify.modified import DHConvention, modified_frame_poses
 from dhscope.identify.numbers import FINE_DECIMALS, fmt_angle, fmt_count, fmt_length
 
 MM_PER_M = 1e3

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from dhscope.identify.errors import RecordingError
 from dhscope.identify.inputs import SettledInputs
-from dhscope.identify.segment import split_at
+from dhscope.identify.io.segment import split_at
 
 if TYPE_CHECKING:
     from dhscope.app.viewer.state import Inputs

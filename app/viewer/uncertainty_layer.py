@@ -28,8 +28,8 @@ import viser
 
 from dhscope.app.viewer.layer_base import Layer
 from dhscope.app.viewer.scene_style import joint_color
+from dhscope.identify.calibrate.uncertainty import axis_direction_std
 from dhscope.identify.identification import Identification
-from dhscope.identify.uncertainty import axis_direction_std
 
 TARGET_HALF_ANGLE = math.radians(6.0)
 """The median axis's cone is at most this wide (half-angle), at least 2.5x narrower

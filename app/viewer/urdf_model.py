@@ -20,7 +20,7 @@ from viser.extras import ViserUrdf
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.state import UploadedBytes
 from dhscope.identify.errors import InputError
-from dhscope.identify.urdf import load_urdf
+from dhscope.identify.io.urdf import load_urdf
 
 log = logging.getLogger(__name__)
 

@@ -20,8 +20,8 @@ from pathlib import PurePosixPath
 
 from dhscope.app.viewer.state import UploadedBytes
 from dhscope.identify.errors import InputError
-from dhscope.identify.formats.rosbag import BAG_SUFFIXES
-from dhscope.identify.formats.sniff import TRACKER_EXTENSIONS
+from dhscope.identify.io.formats.rosbag import BAG_SUFFIXES
+from dhscope.identify.io.formats.sniff import TRACKER_EXTENSIONS
 
 MAX_ZIP_MEMBERS = 64
 """Most entries in an uploaded zip: a robot has at most a few dozen joints, and a

@@ -1,4 +1,4 @@
-# Omron Adept Cobra 650 SCARA as the paper used it (simulated in V-REP). Schema: identify/robots.py.
+# Omron Adept Cobra 650 SCARA as the paper used it (simulated in V-REP). Schema: identify/io/robots.py.
 name: cobra650
 description: Omron Adept Cobra 650, RRPR SCARA (650 mm reach), the paper's simulated COBRA
 units: {length: m, angle: deg}

@@ -29,8 +29,8 @@ REPO = HERE.parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from dhscope.identify.robots import parse_robot  # noqa: E402
-from dhscope.identify.urdf_export import dh_to_urdf  # noqa: E402
+from dhscope.identify.forms.urdf_export import dh_to_urdf  # noqa: E402
+from dhscope.identify.io.robots import parse_robot  # noqa: E402
 
 GENERATED_PREFIX = "urdf/"
 """YAML ``urdf`` values of generated files: ``urdf/NAME.urdf`` (the UR3 points deeper)."""

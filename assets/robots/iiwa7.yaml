@@ -1,4 +1,4 @@
-# KUKA LBR iiwa 7 R800 as the paper used it (a real robot). Schema: identify/robots.py.
+# KUKA LBR iiwa 7 R800 as the paper used it (a real robot). Schema: identify/io/robots.py.
 name: iiwa7
 description: KUKA LBR iiwa 7 R800, 7R redundant lightweight arm (SRS), the paper's real KUKA
 units: {length: m, angle: deg}

@@ -1,4 +1,4 @@
-# ABB IRB 140 as the paper used it (simulated in V-REP). Schema: identify/robots.py.
+# ABB IRB 140 as the paper used it (simulated in V-REP). Schema: identify/io/robots.py.
 name: irb140
 description: ABB IRB 140, 6R industrial arm (810 mm reach), the paper's simulated ABB
 units: {length: m, angle: deg}

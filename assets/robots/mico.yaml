@@ -1,4 +1,4 @@
-# Kinova MICO (6 DOF, curved wrist) as the paper used it (simulated in V-REP). Schema: identify/robots.py.
+# Kinova MICO (6 DOF, curved wrist) as the paper used it (simulated in V-REP). Schema: identify/io/robots.py.
 name: mico
 description: Kinova MICO, 6R assistive arm with a curved (60 deg) wrist, the paper's simulated MICO
 units: {length: m, angle: deg}

@@ -1,4 +1,4 @@
-# Franka Emika Panda, in Franka's own modified (Craig) DH. Schema: identify/robots.py.
+# Franka Emika Panda, in Franka's own modified (Craig) DH. Schema: identify/io/robots.py.
 name: panda
 description: Franka Emika Panda, 7R redundant collaborative arm, Franka's published modified DH
 units: {length: m, angle: deg}
@@ -39,10 +39,10 @@ sources: |
     pi/2, pi/4): inside every limit, away from singularities (joint 4 must stay
     negative, joint 6 positive).
   start, end: none published (the paper recorded no Panda): the robot-file default, a
-    third of each joint's range around home, clipped to the limits (identify/robots.py;
+    third of each joint's range around home, clipped to the limits (identify/io/robots.py;
     the paper found a third of the range enough).
   tracked_point: none given: simulations track the default point 0.1 m off the last
-    axis in the flange frame (identify/simulate.py).
+    axis in the flange frame (identify/simulate/recordings.py).
   urdf: Franka's franka_description Panda as redistributed by example-robot-data 6.0.0,
     unchanged (Apache-2.0, urdf/panda/LICENSE); its end link panda_hand_tcp is 0.1034 m
     beyond the flange.

@@ -1,4 +1,4 @@
-# Rethink Robotics Sawyer as the paper used it (a real robot). Schema: identify/robots.py.
+# Rethink Robotics Sawyer as the paper used it (a real robot). Schema: identify/io/robots.py.
 name: sawyer
 description: Rethink Robotics Sawyer, 7R arm with shoulder, elbow and wrist offsets, the paper's real Sawyer
 units: {length: m, angle: deg}

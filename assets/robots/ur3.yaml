@@ -1,4 +1,4 @@
-# Universal Robots UR3 (CB3) as the paper used it (simulated in V-REP). Schema: identify/robots.py.
+# Universal Robots UR3 (CB3) as the paper used it (simulated in V-REP). Schema: identify/io/robots.py.
 name: ur3
 description: Universal Robots UR3 (CB3), 6R collaborative arm (500 mm reach), the paper's simulated UR3
 units: {length: m, angle: deg}

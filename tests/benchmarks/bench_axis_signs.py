@@ -1,4 +1,4 @@
-"""What settling out-and-back axis signs by the nominal costs (``identify/axis_signs.py``).
+"""What settling out-and-back axis signs by the nominal costs (``identify/geometry/axis_signs.py``).
 
 Run from the repository root (prints, asserts nothing)::
 
@@ -17,12 +17,12 @@ import math
 import time
 
 from dhscope.identify.api import API_NAMES
-from dhscope.identify.conventions import RECOMMENDED
+from dhscope.identify.geometry.conventions import RECOMMENDED
 from dhscope.identify.inputs import StatedInputs, settle_inputs, settle_signs
+from dhscope.identify.io.recording import JointRecording, Recording
+from dhscope.identify.io.robots import load_robot
 from dhscope.identify.pipeline import fit_axes
-from dhscope.identify.recording import JointRecording, Recording
-from dhscope.identify.robots import load_robot
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.simulate.continuous_take import simulate_take
 
 NOISE = 1e-5
 """Tracker noise per coordinate (m): low enough for the iiwa7's seventh joint, whose

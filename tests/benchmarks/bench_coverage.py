@@ -22,13 +22,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from dhscope.identify.api import identify_recording
-from dhscope.identify.compare import compare_identifications, split_recording
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.kinematics import end_pose
+from dhscope.identify.calibrate.compare import compare_identifications, split_recording
+from dhscope.identify.calibrate.solver import point_world, state_from_table
+from dhscope.identify.calibrate.uncertainty import random_configurations
+from dhscope.identify.forms.kinematics import end_pose
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.readers import read_recording
-from dhscope.identify.refine import point_world, state_from_table
-from dhscope.identify.uncertainty import random_configurations
 from tests.correlated_noise import correlated_sweep
 from tests.test_refine import HOME6, run, skew_6r
 

@@ -43,7 +43,7 @@ import pyarrow.parquet as pq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from dhscope.identify.readers import read_recording
+from dhscope.identify.io.readers import read_recording
 
 JOINTS = 7
 """Files per set (a 7-joint arm)."""

@@ -23,11 +23,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from dhscope.app.sessions import load_session
 from dhscope.identify.errors import InputError
-from dhscope.identify.formats import read_take
-from dhscope.identify.formats.c3d import read_c3d
-from dhscope.identify.readers import parse_points, read_recording
-from dhscope.identify.robots import load_robot
-from dhscope.identify.urdf import load_chain
+from dhscope.identify.io.formats import read_take
+from dhscope.identify.io.formats.c3d import read_c3d
+from dhscope.identify.io.readers import parse_points, read_recording
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.urdf import load_chain
 from tests import test_readers, test_robots, test_sessions, test_urdf
 
 GOAL_S = 1.0

@@ -49,7 +49,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from dhscope.app.cli import BLAS_THREADS_VARIABLES  # noqa: E402
-from dhscope.identify.dh import DHTable  # noqa: E402
+from dhscope.identify.forms.dh import DHTable  # noqa: E402
 from tests.synthetic import sweep, tracked_point_local  # noqa: E402
 
 SIZES = (1_000, 10_000, 100_000, 200_000, 1_000_000)
@@ -104,9 +104,9 @@ STAGES = """
 import json, sys, time
 t0 = time.perf_counter()
 import numpy as np
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.pipeline import fit_axes, identify_axes, refine_identification
-from dhscope.identify.readers import read_recording
+from dhscope.identify.io.readers import read_recording
 from dhscope.identify.report import format_text
 t1 = time.perf_counter()
 rec = read_recording([sys.argv[1]])
@@ -239,8 +239,8 @@ def throughput(tmp: Path, runs: int) -> None:
 
 
 def batch(tmp: Path, fleet: int) -> None:
-    from dhscope.identify.robots import load_robot
-    from dhscope.identify.simulate import simulate, write_recording
+    from dhscope.identify.io.robots import load_robot
+    from dhscope.identify.simulate.recordings import simulate, write_recording
 
     ur3 = load_robot("ur3")
     folders = []

@@ -23,11 +23,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # tests/ importabl
 
 import numpy as np
 
-from dhscope.identify.readers import read_recording
-from dhscope.identify.robots import load_robot
-from dhscope.identify.segment import split_recording
-from dhscope.identify.simulate import simulate
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.io.segment import split_recording
+from dhscope.identify.simulate.continuous_take import simulate_take
+from dhscope.identify.simulate.recordings import simulate
 from tests import ros_bags
 from tests import test_lab_recordings as lab
 

@@ -32,10 +32,10 @@ from websockets.sync.client import connect
 
 from dhscope.app.viewer.layers import SceneLayers
 from dhscope.app.viewer.step_scene import FrameStepper
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.diagnostics import diagnose, diagnosis_markdown
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.parallel_diagnostics import diagnose, diagnosis_markdown
+from dhscope.identify.io.recording import JointRecording, Recording
 from dhscope.identify.pipeline import fit_axes, identify_axes
-from dhscope.identify.recording import JointRecording, Recording
 
 UR3 = Path(__file__).resolve().parents[3] / "shared" / "data" / "faria2019" / "UR3"
 """The paper's UR3 recording (``t,x,y,z`` CSV files, metres)."""
@@ -56,7 +56,7 @@ RECV_TIMEOUT = 5.0
 def load_recording() -> tuple[Recording, str]:
     """The UR3 recording, through the project's reader when it is there."""
     try:
-        from dhscope.identify.readers import read_recording
+        from dhscope.identify.io.readers import read_recording
 
         return read_recording([UR3]), "identify.readers.read_recording"
     except ImportError:

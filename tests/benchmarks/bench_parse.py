@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from dhscope.identify.errors import RecordingError
-from dhscope.identify.readers import read_points_file, read_recording
+from dhscope.identify.io.readers import read_points_file, read_recording
 
 SIZES: tuple[int, ...] = (1_000, 10_000, 100_000, 1_000_000)
 """Rows of the synthetic files."""

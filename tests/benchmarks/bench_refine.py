@@ -19,8 +19,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from dhscope.identify import refine
-from dhscope.identify.conventions import resolve_conventions
+from dhscope.identify.calibrate import solver as refine
+from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.pipeline import fit_axes, identify, refine_identification
 from tests.benchmarks.bench_identify import KUKA
 from tests.synthetic import sweep, tracked_point_local

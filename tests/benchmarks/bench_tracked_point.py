@@ -20,12 +20,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from dhscope.identify.conventions import resolve_conventions
-from dhscope.identify.dh import DHRow, DHTable
+from dhscope.identify.forms.dh import DHRow, DHTable
+from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.tracked_point import locate_tracked_point, pose_hints
+from dhscope.identify.io.robots import RobotJoint, dh_robot, load_robot
 from dhscope.identify.pipeline import fit_axes
-from dhscope.identify.robots import RobotJoint, dh_robot, load_robot
-from dhscope.identify.simulate import simulate
-from dhscope.identify.tracked_point import locate_tracked_point, pose_hints
+from dhscope.identify.simulate.recordings import simulate
 
 SIZES = (200, 20_000, 1_000_000)
 """Samples per joint."""

@@ -175,7 +175,7 @@ def plan_panel(changes: int) -> None:
     )
     from dhscope.app.viewer.sources import load_source
     from dhscope.app.viewer.state import Inputs
-    from dhscope.identify.conventions import resolve_conventions
+    from dhscope.identify.geometry.conventions import resolve_conventions
 
     print("Plan tab, both curves at the default axes (samples 50..100k, sweeps 50..200 %):")
     for robot in PLAN_ROBOTS:

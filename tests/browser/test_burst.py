@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from viewer_clients import compute_afresh, human_rows, library_table, wait_for
 
-from dhscope.identify.conventions import choices
+from dhscope.identify.geometry.conventions import choices
 from tests.browser.pages import open_page, open_tab, shot
 from tests.browser.test_browser import dh_values
 

@@ -18,8 +18,8 @@ from viewer_clients import wait_for
 
 from dhscope.app.cli import main
 from dhscope.app.viewer.app import ViewerApp
-from dhscope.identify.robots import load_robot
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.simulate.continuous_take import simulate_take
 from tests import ros_bags
 from tests.browser.pages import choose, open_page, open_tab, upload
 

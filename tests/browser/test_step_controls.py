@@ -20,8 +20,8 @@ from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ClientSession, ViewerApp
 from dhscope.app.viewer.step_schedule import MOTION_SECONDS, STEP_HOLD_SECONDS
-from dhscope.identify.dh import DHTable
-from dhscope.identify.urdf_export import dh_to_urdf
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.urdf_export import dh_to_urdf
 from tests.browser.pages import label_nodes, open_page, open_tab, serve, settle, shot
 from tests.synthetic import UR3
 

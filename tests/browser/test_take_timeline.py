@@ -17,8 +17,8 @@ import pytest
 from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ServeConfig, ViewerApp
-from dhscope.identify.robots import load_robot
-from dhscope.identify.take_sim import simulate_take
+from dhscope.identify.io.robots import load_robot
+from dhscope.identify.simulate.continuous_take import simulate_take
 from tests import tracker_files as tf
 from tests.browser.pages import ARTIFACTS, open_page, open_tab
 

@@ -2,15 +2,15 @@
 computed. Callbacks only record requests (:class:`~app.viewer.tabs.base.Wiring`)."""
 
 from dhscope.app.viewer.tabs.base import PanelActions, Wiring
-from dhscope.app.viewer.tabs.conventions import ConventionsTab
-from dhscope.app.viewer.tabs.diagnostics import DiagnosticsTab
-from dhscope.app.viewer.tabs.layers import JointSliderSpec, LayersTab
-from dhscope.app.viewer.tabs.plan import PlanTab
-from dhscope.app.viewer.tabs.session import SessionTab
-from dhscope.app.viewer.tabs.source import SourceTab
-from dhscope.app.viewer.tabs.step import StepTab
-from dhscope.app.viewer.tabs.tables import TablesTab, TablesText
-from dhscope.app.viewer.tabs.take import TakeTab
+from dhscope.app.viewer.tabs.conventions_tab import ConventionsTab
+from dhscope.app.viewer.tabs.diagnostics_tab import DiagnosticsTab
+from dhscope.app.viewer.tabs.layers_tab import JointSliderSpec, LayersTab
+from dhscope.app.viewer.tabs.plan_tab import PlanTab
+from dhscope.app.viewer.tabs.session_tab import SessionTab
+from dhscope.app.viewer.tabs.source_tab import SourceTab
+from dhscope.app.viewer.tabs.step_tab import StepTab
+from dhscope.app.viewer.tabs.tables_tab import TablesTab, TablesText
+from dhscope.app.viewer.tabs.take_tab import TakeTab
 
 __all__ = [
     "ConventionsTab",

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 from dhscope.app.viewer.state import SessionState, UploadedBytes
 from dhscope.app.viewer.viser_private import gui_uuid, is_button
 from dhscope.identify.errors import InputError
-from dhscope.identify.export import escape_markdown
+from dhscope.identify.forms.export import escape_markdown
 
 
 class PanelActions(Protocol):

@@ -1,0 +1,3 @@
+"""Simulated recordings: the paper's protocol, and continuous takes, on a robot model.
+
+The module map is in the README's "Layout" section."""
