@@ -421,6 +421,28 @@ def tilted_depths(tilted: Sequence[int], n: int) -> tuple[str, ...]:
     return tuple(f"d{k + 1}" for i in tilted for k in (i, i + 1) if k < n)
 
 
+def _tilted_solve(
+    state: ChainState,
+    layout: Layout,
+    problem: Problem,
+    loss: RobustLoss,
+    dh: Solution,
+    tilted: Sequence[int],
+) -> Solution:
+    """The DH fit with the tilted rows' alpha and d free (see :func:`tilted_depths`);
+    where the tilt is too slight for the data to place the common normal (the solve
+    crawls along it to MAX_ITERATIONS), d is held at the convention's value instead, as
+    for a parallel pair: a converged fit that depends on the parallel-origin rule."""
+    n = layout.n
+    sol = solve(state, layout, problem, loss, dh.scale or None, keep_free=tilted_depths(tilted, n))
+    if sol.converged:
+        return sol
+    held = layout.held.copy()
+    for i in tilted:
+        held[layout.row(i, "d")] = True
+    return solve(state, replace(layout, held=held), problem, loss, dh.scale or None)
+
+
 def _hayati_rows(kinds: Sequence[str], angles: Sequence[float], joint_types: str) -> list[int]:
     """Rows (0-based) the Hayati fit writes as Hayati rows: revolute pairs taken as
     parallel whose axes the frames measured tilted."""
@@ -486,14 +508,7 @@ def refined_solution(
         joint_types=jt,
     )
     lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-    return solve(
-        replace(sol.state, rows=start_rows),
-        lay_t,
-        problem,
-        loss,
-        sol.scale or None,
-        keep_free=tilted_depths(rows, n),
-    )
+    return _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, rows)
 
 
 def refine_chain(
@@ -575,22 +590,21 @@ def refine_chain(
             joint_types=jt,
         )
         lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-        sol = solve(
-            replace(sol.state, rows=start_rows),
-            lay_t,
-            problem,
-            loss,
-            sol.scale or None,
-            keep_free=tilted_depths(tilted, n),
-        )
+        sol = _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, tilted)
         unc = uncertainty(sol, problem, home)
         refined = table_from_state(sol.state, jt, home)
         warnings.append(
             "refinement: alpha of row(s) "
             + ", ".join(str(i) for i in hay.rows)
-            + " refined, with d (not 0: the data show the tilt, so the pair is two skew "
-            "lines and d is where their common normal is, whatever the parallel-origin rule; "
-            "weakly determined, see its std): prefer the Hayati model"
+            + (
+                " refined, with d (not 0: the data show the tilt, so the pair is two skew "
+                "lines and d is where their common normal is, whatever the parallel-origin "
+                "rule; weakly determined, see its std): prefer the Hayati model"
+                if not any(sol.layout.held[sol.layout.row(i, "d")] for i in tilted)
+                else " refined (not 0: the data show the tilt); d stays the convention's (too "
+                "slight a tilt to place the common normal), so this table depends on the "
+                "parallel-origin rule: prefer the Hayati model"
+            )
         )
     if unc.noise_model is not None:
         # The final fit's residuals (a first fit with a proven tilt snapped away has
