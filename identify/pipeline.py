@@ -570,6 +570,7 @@ def refine_identification(
         base_held=conv.base_frame == "identity",
         own=sorted(tracked_offsets or {}),
         loss=conv.robust_loss,
+        start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
     )
     notes = ident.notes if validation is None else (*ident.notes, validation.reason)
     if validation is not None and validation.chosen == "geometric":

@@ -402,15 +402,19 @@ def refined_solution(
     base_held: bool,
     own: Sequence[int] = (),
     loss: RobustLoss = "linear",
+    start_point: np.ndarray | None = None,
 ) -> Solution:
     """The refined chain alone, as :func:`refine_chain` reaches it, without its
-    uncertainty or the Hayati model's report: what a held-out validation scores.
+    uncertainty or the Hayati model's report: what a held-out validation scores
+    (``start_point``: as :func:`refinement_start`'s).
 
     The DH fit; then, on pairs taken as parallel, the Hayati fit and its chi-square
     test (the noise from the Hayati fit's residuals); where the data refute exact
     parallelism, the DH fit again with those rows' alpha free.
     """
-    start = refinement_start(table, frames, fits, home, base_held=base_held, own=own)
+    start = refinement_start(
+        table, frames, fits, home, base_held=base_held, own=own, start_point=start_point
+    )
     problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
     sol = solve(start.state, start.layout, problem, loss)
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]

@@ -136,6 +136,7 @@ def validate_refinement(
     own: Sequence[int] = (),
     loss: RobustLoss = "linear",
     folds: int = VALIDATION_FOLDS,
+    start_point: np.ndarray | None = None,
 ) -> Validation | None:
     """Score the candidates on held-out runs of every sweep; None when the sweeps are
     too short to cut or a fold cannot be fitted (the refinement is then kept as is).
@@ -148,6 +149,10 @@ def validate_refinement(
         own: Joints (1-based) that tracked their own point (a tracked offset).
         loss: The refinement's loss.
         folds: Runs per sweep.
+        start_point: The tracked point at the recording pose (base frame, m) the full
+            recording chose: every fold starts from it (the same pose, so the same
+            point; searching the candidates again per fold would cost more than the
+            folds' solves and could pick another side on fewer samples).
     """
     points = [f.points[:: max(1, -(-len(f.points) // VALIDATION_SAMPLES_PER_JOINT))] for f in fits]
     if min(len(p) for p in points) < folds * MIN_SAMPLES_PER_FOLD:
@@ -163,7 +168,15 @@ def validate_refinement(
         test = [p[lab == k] for p, lab in zip(points, labels, strict=True)]
         try:
             table, frames, fold_fits = refit(train)
-            shared = refinement_start(table, frames, fold_fits, home, base_held=base_held, own=own)
+            shared = refinement_start(
+                table,
+                frames,
+                fold_fits,
+                home,
+                base_held=base_held,
+                own=own,
+                start_point=start_point,
+            )
             geometric = replace(
                 state_from_table(table, home, shared.tracked_point, shared.own),
                 own_points=shared.state.own_points,
@@ -177,7 +190,14 @@ def validate_refinement(
             )
             for model, joints in refits:
                 sol = refined_solution(
-                    table, frames, fold_fits, home, base_held=base_held, own=joints, loss=loss
+                    table,
+                    frames,
+                    fold_fits,
+                    home,
+                    base_held=base_held,
+                    own=joints,
+                    loss=loss,
+                    start_point=start_point,
                 )
                 ssr[model] += _held_out_ssr(sol.state, sol.layout, test, jt)
         except (GeometryError, np.linalg.LinAlgError, ValueError):
