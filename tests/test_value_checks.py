@@ -250,3 +250,21 @@ def test_a_short_noisy_prismatic_sweep_is_still_a_line(noise):
     )
     ident = identify(rec, "RP", GEOMETRIC, home=np.zeros(2))
     np.testing.assert_allclose(abs(ident.axes[1].direction @ [0.0, 0.6, 0.8]), 1.0, atol=0.05)
+
+
+@pytest.mark.parametrize("where", ["alone", "in a folder"])
+def test_a_fifo_as_a_recording_is_refused_without_opening_it(capsys, tmp_path, where):
+    """Whether a path is a ROS bag or a tracker export is read from its first bytes: a
+    FIFO is never opened for that (its open blocks until a writer comes, for ever)."""
+    if where == "alone":
+        fifo = source = tmp_path / "take.csv"
+    else:
+        source = tmp_path / "takes"
+        source.mkdir()
+        fifo = source / "j1.csv"
+    os.mkfifo(fifo)
+    with no_hang(f"a FIFO {where}"):
+        code = main(["identify", str(source), "--no-refine"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert str(source) in err and len(err.strip().splitlines()) == 1

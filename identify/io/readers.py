@@ -870,6 +870,9 @@ def _folder_take(
             kinds[name] = "other"
             continue
         confined(file, folder, str(file))
+        if not file.is_file():  # a FIFO or device in the folder: never opened
+            kinds[name] = "other"
+            continue
         try:
             if is_tracker_file(file):
                 kinds[name] = "take"

@@ -113,6 +113,8 @@ def is_bag(path: str | Path) -> bool:
     try:
         if p.is_dir():
             return (p / ROS2_METADATA).is_file()
+        if not p.is_file():  # a FIFO's open would block for ever, a device never end
+            return False
         with p.open("rb") as handle:
             return bag_suffix(handle.read(16)) is not None
     except OSError:

@@ -69,6 +69,8 @@ def sniff(path: str | Path) -> Format | None:
         RecordingError: an extension of a tracker format on other content.
     """
     path = Path(path)
+    if not path.is_file():  # a FIFO's open blocks for ever: the reader that follows refuses
+        return None
     try:
         with path.open("rb") as handle:
             head = handle.read(SNIFF_BYTES)
