@@ -398,7 +398,7 @@ def test_what_a_file_is_comes_from_its_content():
 
 def test_a_fit_leaves_column_major_points_as_they_were(ur3):
     # Arrow gives column-major arrays; a fit used to shift them by their centroid in place.
-    from dhscope.identify.geometry.fits import fit_joint
+    from dhscope.identify.geometry.joint_fit import fit_joint
 
     _, rec = ur3
     points = np.asfortranarray(rec.joints[2].points)

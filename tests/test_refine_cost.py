@@ -23,6 +23,7 @@ import pytest
 from dhscope.identify.calibrate import solver as refine
 from dhscope.identify.geometry import fits as fits_module
 from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.geometry.joint_fit import fit_joint
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
@@ -190,7 +191,7 @@ def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data,
         patch.setattr(fits_module, "_chunks", _old_in_place_chunks)
         spoiled = [np.ascontiguousarray(jr.points.T).T for jr in good.joints]  # (3, N).T
         for p in spoiled:
-            fits_module.fit_joint(p, "R")
+            fit_joint(p, "R")
     bad = Recording(
         tuple(
             type(jr)(p.copy(), jr.source, jr.name)
@@ -218,7 +219,7 @@ def test_fitting_never_edits_the_recordings_points():
     rows = np.stack([0.3 + 0.2 * np.cos(angle), 0.2 + 0.2 * np.sin(angle), np.full(500, 0.1)])
     points = rows.T  # (N, 3), Fortran-ordered: (3, N) rows underneath
     before = points.copy()
-    fit = fits_module.fit_joint(points, "R")
+    fit = fit_joint(points, "R")
     np.testing.assert_array_equal(points, before)
     np.testing.assert_allclose(fit.axis.point, centre, atol=1e-9)
     assert fit.radius == pytest.approx(0.2, abs=1e-9)

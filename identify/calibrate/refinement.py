@@ -6,6 +6,9 @@ joint's circle or line meets: the tracked point at the recording pose lies on al
 them), the gauge from the frames' relations, the DH fit, the Hayati fit of pairs
 taken as parallel (with the test of which model the data support), the uncertainty,
 and the forward-kinematics change the refinement made.
+
+Long because the DH fit, its Hayati alternative, the refit of tilted rows and the
+validation's bare solution share one start and one gauge, written once here.
 """
 
 from __future__ import annotations
