@@ -33,7 +33,12 @@ from dhscope.identify.calibrate.solver import (
     sum_of_squares,
     table_from_state,
 )
-from dhscope.identify.calibrate.uncertainty import Uncertainty, random_configurations, uncertainty
+from dhscope.identify.calibrate.uncertainty import (
+    Uncertainty,
+    noise_estimate,
+    random_configurations,
+    uncertainty,
+)
 from dhscope.identify.errors import GeometryError
 from dhscope.identify.forms.dh import DHRow, DHTable
 from dhscope.identify.forms.hayati import HayatiChain, HayatiRow
@@ -212,44 +217,21 @@ def _fk_difference(
 
 def _hayati(
     dh: Solution,
+    hayati: HayatiSolve,
     problem: Problem,
-    kinds: Sequence[str],
-    angles: Sequence[float],
     home: np.ndarray,
-    base_held: bool,
-    own: Sequence[int],
-    loss: RobustLoss,
     noise: float,
-) -> tuple[HayatiRefinement | None, list[str]]:
-    rows = [
-        i
-        for i, (k, ang) in enumerate(zip(kinds, angles, strict=True))
-        if k == "parallel" and ang > 0 and problem.joint_types[i] == "R"
-    ]
-    if not rows:
-        return None, []
-    n = len(problem.joint_types)
-    lay = gauge_layout(
-        n,
-        kinds,
-        own=own,
-        base_held=base_held,
-        last_alpha=float(dh.state.rows[-1, 1]),
-        hayati=rows,
-        joint_types=problem.joint_types,
-    )
-    lay.held[lay.point :] |= dh.layout.held[lay.point :]  # the tracked points' holds
-    start = _hayati_start(dh.state, rows)
-    sol = solve(start, lay, problem, loss, dh.scale or None)
+) -> tuple[HayatiRefinement, list[str]]:
+    """The Hayati model's report from its fit (:func:`solve_chain`'s): its table, the
+    std of its rows, the test, and how far the two models' tracked points part."""
+    sol, rows, stat, p_value = hayati.solution, hayati.rows, hayati.chi2, hayati.p_value
     unc = uncertainty(sol, problem, home, fk=False)
-    samples = problem.samples
-    stat = max(dh.normal.ssr - sol.normal.ssr, 0.0) / max(unc.noise, 1e-300) ** 2
     dof = 2 * len(rows)
-    p_value = chi2_sf(stat, dof)
-    supported: Literal["dh", "hayati"] = "hayati" if p_value < HAYATI_SIGNIFICANCE else "dh"
+    supported: Literal["dh", "hayati"] = "hayati" if hayati.supported else "dh"
     fk_rms, fk_max = _fk_difference(dh.state, sol.state, problem.joint_types, home)
     table_rows: list[HayatiRow | DHRow] = []
     std_rows = []
+    samples = problem.samples
     for i, (jt, r) in enumerate(zip(problem.joint_types, sol.state.rows, strict=True)):
         a, alpha, d, theta, beta = r
         if jt == "R":
@@ -396,6 +378,105 @@ def _hayati_rows(kinds: Sequence[str], angles: Sequence[float], joint_types: str
     ]
 
 
+@dataclass(frozen=True)
+class HayatiSolve:
+    """The Hayati fit of the pairs taken as parallel, and its test against the DH fit."""
+
+    solution: Solution
+    rows: tuple[int, ...]
+    """0-based rows written as Hayati rows."""
+    chi2: float
+    """(SSR_dh - SSR_hayati) / sigma^2, sigma from the Hayati fit's residuals."""
+    p_value: float
+    supported: bool
+    """The data refute exact parallelism (p < HAYATI_SIGNIFICANCE)."""
+
+
+@dataclass(frozen=True)
+class ChainSolves:
+    """The solves of one refinement, as :func:`solve_chain` runs them."""
+
+    start: RefinementStart
+    dh: Solution
+    """The DH fit (parallel rows snapped)."""
+    hayati: HayatiSolve | None
+    """The Hayati fit, where a pair taken as parallel was measured tilted."""
+    tilted: Solution | None
+    """The DH fit again with the tilted rows' alpha free, where the Hayati test said so."""
+
+    @property
+    def final(self) -> Solution:
+        """The refined chain: the tilted refit where there is one, else the DH fit."""
+        return self.tilted if self.tilted is not None else self.dh
+
+
+def solve_chain(
+    start: RefinementStart,
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    home: np.ndarray,
+    *,
+    base_held: bool,
+    loss: RobustLoss = "linear",
+    hayati: bool = True,
+) -> ChainSolves:
+    """The refinement's solves, written once for :func:`refine_chain` and the held-out
+    validation's :func:`refined_solution`.
+
+    The DH fit; then, on pairs taken as parallel whose axes the frames measured tilted,
+    the Hayati fit and its chi-square test (the noise from the Hayati fit's residuals);
+    where the data refute exact parallelism, the DH fit again with those rows' alpha
+    (and d, see :func:`tilted_depths`) free.
+    """
+    problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
+    sol = solve(start.state, start.layout, problem, loss)
+    if not np.isfinite(sol.normal.ssr):
+        raise GeometryError("refinement diverged")
+    angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
+    rows = _hayati_rows(kinds, angles, jt) if hayati else []
+    if not rows:
+        return ChainSolves(start, sol, None, None)
+    last_alpha = float(start.state.rows[-1, 1])
+    lay = gauge_layout(
+        n,
+        kinds,
+        own=start.own,
+        base_held=base_held,
+        last_alpha=last_alpha,
+        hayati=rows,
+        joint_types=jt,
+    )
+    lay.held[lay.point :] |= sol.layout.held[lay.point :]  # the tracked points' holds
+    hay = solve(_hayati_start(sol.state, rows), lay, problem, loss, sol.scale or None)
+    noise = noise_estimate(hay, problem)
+    stat = max(sol.normal.ssr - hay.normal.ssr, 0.0) / max(noise, 1e-300) ** 2
+    p_value = chi2_sf(stat, 2 * len(rows))
+    test = HayatiSolve(hay, tuple(rows), stat, p_value, p_value < HAYATI_SIGNIFICANCE)
+    if not test.supported:
+        return ChainSolves(start, sol, test, None)
+    # The data refute exact parallelism: alpha = 0 would cost more than the noise.
+    # Free alpha and d on those rows: the pair is two skew lines, and holding d at a
+    # parallel-origin rule's value would make each rule a different robot. Their
+    # common normal's place trades d against the next row's d at second order only:
+    # that direction is left to the exact curvature, not held as null.
+    tilted = list(rows)
+    start_rows = sol.state.rows.copy()
+    geometric = state_from_table(table, home, start.tracked_point, start.own).rows
+    start_rows[tilted, 1] = geometric[tilted, 1]
+    lay_t = gauge_layout(
+        n,
+        kinds,
+        own=start.own,
+        base_held=base_held,
+        last_alpha=last_alpha,
+        tilted=tilted,
+        joint_types=jt,
+    )
+    lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
+    refit = _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, tilted)
+    return ChainSolves(start, sol, test, refit)
+
+
 def refined_solution(
     table: DHTable,
     frames: Sequence[FrameStep],
@@ -409,53 +490,11 @@ def refined_solution(
 ) -> Solution:
     """The refined chain alone, as :func:`refine_chain` reaches it, without its
     uncertainty or the Hayati model's report: what a held-out validation scores
-    (``start_point``: as :func:`refinement_start`'s).
-
-    The DH fit; then, on pairs taken as parallel, the Hayati fit and its chi-square
-    test (the noise from the Hayati fit's residuals); where the data refute exact
-    parallelism, the DH fit again with those rows' alpha free.
-    """
+    (``start_point``: as :func:`refinement_start`'s)."""
     start = refinement_start(
         table, frames, fits, home, base_held=base_held, own=own, start_point=start_point
     )
-    problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
-    sol = solve(start.state, start.layout, problem, loss)
-    angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
-    rows = _hayati_rows(kinds, angles, jt)
-    if not rows:
-        return sol
-    last_alpha = float(start.state.rows[-1, 1])
-    lay = gauge_layout(
-        n,
-        kinds,
-        own=start.own,
-        base_held=base_held,
-        last_alpha=last_alpha,
-        hayati=rows,
-        joint_types=jt,
-    )
-    lay.held[lay.point :] |= sol.layout.held[lay.point :]
-    hay = solve(_hayati_start(sol.state, rows), lay, problem, loss, sol.scale or None)
-    free = int(hay.layout.free.sum())
-    noise2 = hay.normal.ssr / max(2 * problem.samples - free, 1)
-    stat = max(sol.normal.ssr - hay.normal.ssr, 0.0) / max(noise2, 1e-300)
-    if chi2_sf(stat, 2 * len(rows)) >= HAYATI_SIGNIFICANCE:
-        return sol
-    start_rows = sol.state.rows.copy()
-    start_rows[rows, 1] = state_from_table(table, home, start.tracked_point, start.own).rows[
-        rows, 1
-    ]
-    lay_t = gauge_layout(
-        n,
-        kinds,
-        own=start.own,
-        base_held=base_held,
-        last_alpha=last_alpha,
-        tilted=rows,
-        joint_types=jt,
-    )
-    lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-    return _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, rows)
+    return solve_chain(start, table, frames, home, base_held=base_held, loss=loss).final
 
 
 def refine_chain(
@@ -489,7 +528,6 @@ def refine_chain(
         GeometryError: the refinement is undefined (a tracked point on a revolute axis).
     """
     jt = table.joint_types
-    n = table.n
     start = refinement_start(
         table,
         frames,
@@ -499,14 +537,10 @@ def refine_chain(
         own=tracked_offsets,
         start_point=start_point,
     )
-    problem, state0, lay, kinds = start.problem, start.state, start.layout, start.kinds
+    problem, state0, lay = start.problem, start.state, start.layout
     own, t0 = list(start.own), start.tracked_point
-    angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
-    sol = solve(state0, lay, problem, loss)
-    if not np.isfinite(sol.normal.ssr):
-        raise GeometryError("refinement diverged")
-    unc = uncertainty(sol, problem, home)
-    refined = table_from_state(sol.state, jt, home)
+    solves = solve_chain(start, table, frames, home, base_held=base_held, loss=loss, hayati=hayati)
+    sol = solves.dh
     # The geometric table as written (its measured tilts too): the solves start from
     # it with parallel rows snapped, a refit of tilted rows from the refined chain.
     geometric = replace(state_from_table(table, home, t0, own), own_points=state0.own_points)
@@ -522,35 +556,13 @@ def refine_chain(
         warnings.append(
             "refinement: not determined by the data, held: " + ", ".join(sol.extra_held)
         )
-    warnings += [f"refinement: {f}" for f in unc.flags]
     hay: HayatiRefinement | None = None
-    hay_warn: list[str] = []
-    if hayati:
-        hay, hay_warn = _hayati(sol, problem, kinds, angles, home, base_held, own, loss, unc.noise)
-    warnings += hay_warn
-    if hay is not None and hay.supported == "hayati":
-        # The data refute exact parallelism: alpha = 0 would cost more than the noise.
-        # Free alpha and d on those rows: the pair is two skew lines, and holding d at a
-        # parallel-origin rule's value would make each rule a different robot. Their
-        # common normal's place trades d against the next row's d at second order only:
-        # that direction is left to the exact curvature, not held as null.
-        tilted = [i - 1 for i in hay.rows]
-        start_rows = sol.state.rows.copy()
-        geometric_rows = state_from_table(table, home, t0, own).rows
-        start_rows[tilted, 1] = geometric_rows[tilted, 1]
-        lay_t = gauge_layout(
-            n,
-            kinds,
-            own=own,
-            base_held=base_held,
-            last_alpha=float(state0.rows[-1, 1]),
-            tilted=tilted,
-            joint_types=jt,
-        )
-        lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-        sol = _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, tilted)
-        unc = uncertainty(sol, problem, home)
-        refined = table_from_state(sol.state, jt, home)
+    if solves.hayati is not None:
+        hay, hay_warn = _hayati(sol, solves.hayati, problem, home, noise_estimate(sol, problem))
+        warnings += hay_warn
+    if solves.tilted is not None:
+        assert hay is not None
+        sol = solves.tilted
         warnings.append(
             "refinement: alpha of row(s) "
             + ", ".join(str(i) for i in hay.rows)
@@ -558,12 +570,17 @@ def refine_chain(
                 " refined, with d (not 0: the data show the tilt, so the pair is two skew "
                 "lines and d is where their common normal is, whatever the parallel-origin "
                 "rule; weakly determined, see its std): prefer the Hayati model"
-                if not any(sol.layout.held[sol.layout.row(i, "d")] for i in tilted)
+                if not any(sol.layout.held[sol.layout.row(i - 1, "d")] for i in hay.rows)
                 else " refined (not 0: the data show the tilt); d stays the convention's (too "
                 "slight a tilt to place the common normal), so this table depends on the "
                 "parallel-origin rule: prefer the Hayati model"
             )
         )
+    # The uncertainty of the chain reported (its profile likelihood is the costly part:
+    # once, on the final fit). The flags follow the model they describe.
+    unc = uncertainty(sol, problem, home)
+    warnings += [f"refinement: {f}" for f in unc.flags]
+    refined = table_from_state(sol.state, jt, home)
     if unc.noise_model is not None:
         # The final fit's residuals (a first fit with a proven tilt snapped away has
         # residuals that are the tilt, not the noise).
@@ -600,7 +617,9 @@ def refine_chain(
 
 __all__ = [
     "HAYATI_SIGNIFICANCE",
+    "ChainSolves",
     "HayatiRefinement",
+    "HayatiSolve",
     "Refinement",
     "RefinementStart",
     "chi2_sf",
@@ -608,4 +627,5 @@ __all__ = [
     "refine_chain",
     "refined_solution",
     "refinement_start",
+    "solve_chain",
 ]

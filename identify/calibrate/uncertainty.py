@@ -214,6 +214,24 @@ def _second_order_flags(
     return out
 
 
+def noise_estimate(solution: Solution, problem: Problem) -> float:
+    """The noise standard deviation (m) a refinement's residuals show, per coordinate,
+    corrected for the free parameters (the residual sum over m - p degrees of freedom).
+
+    Args:
+        solution: The refined problem.
+        problem: Its data.
+    """
+    p = int(solution.layout.free.sum())
+    m = 2 * problem.samples
+    if solution.loss == "linear":
+        return math.sqrt(solution.normal.ssr / max(m - p, 1))
+    # Outliers would inflate the plain estimate, and weights bias a weighted one
+    # low: the residual components' median absolute deviation is robust to both.
+    raw = robust_scale(solution.state, solution.layout, problem) / ROBUST_SCALE_SIGMAS
+    return raw * math.sqrt(m / max(m - p, 1))
+
+
 def uncertainty(
     solution: Solution,
     problem: Problem,
@@ -240,15 +258,7 @@ def uncertainty(
     """
     layout, normal = solution.layout, solution.normal
     free = layout.free
-    p = int(free.sum())
-    m = 2 * problem.samples
-    if solution.loss == "linear":
-        est = math.sqrt(normal.ssr / max(m - p, 1))
-    else:
-        # Outliers would inflate the plain estimate, and weights bias a weighted one
-        # low: the residual components' median absolute deviation is robust to both.
-        raw = robust_scale(solution.state, layout, problem) / ROBUST_SCALE_SIGMAS
-        est = raw * math.sqrt(m / max(m - p, 1))
+    est = noise_estimate(solution, problem)
     noise_joint = tuple(
         math.sqrt(s / max(2 * len(pts), 1))
         for s, pts in zip(normal.ssr_joint, problem.points, strict=True)
@@ -317,6 +327,7 @@ __all__ = [
     "Uncertainty",
     "axis_direction_std",
     "covariance_of",
+    "noise_estimate",
     "predicted_fk_error",
     "random_configurations",
     "uncertainty",
