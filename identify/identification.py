@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dhscope.identify.calibrate.known_joints import Estimator, KnownJointCalibration
 from dhscope.identify.calibrate.refinement import Refinement
 from dhscope.identify.calibrate.validation import Validation
 from dhscope.identify.forms.dh import DHTable
@@ -68,6 +69,15 @@ class Identification:
     validation: Validation | None = None
     """The held-out validation that chose between the geometric and the refined models
     (identify.validation), when the refinement ran and the sweeps were long enough."""
+    known_joints: KnownJointCalibration | None = None
+    """The known-joint-value calibration (identify.calibrate.known_joints), when every
+    sample's joint values are known and explain the samples: ``table`` and ``frames``
+    are then its own (``refinement`` stays the sweep model's)."""
+
+    @property
+    def estimator(self) -> Estimator:
+        """Which estimator gave ``table``: the joint values, or the sweeps' geometry."""
+        return "known-joints" if self.known_joints is not None else "sweep-geometry"
 
     @property
     def relations(self) -> tuple[LineRelation, ...]:

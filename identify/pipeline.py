@@ -19,7 +19,13 @@ from dataclasses import replace
 import numpy as np
 
 from dhscope.identify.blas import single_blas_thread
-from dhscope.identify.calibrate.refinement import refine_chain
+from dhscope.identify.calibrate.known_joints import (
+    calibrate_known_joints,
+    distrust,
+    known_joint_samples,
+)
+from dhscope.identify.calibrate.refinement import refine_chain, refinement_start
+from dhscope.identify.calibrate.solver import sum_of_squares
 from dhscope.identify.calibrate.validation import GeometricRefit, validate_refinement
 from dhscope.identify.errors import GeometryError, InputError
 from dhscope.identify.forms.dh import DHTable, table_difference, table_from_frames
@@ -521,7 +527,75 @@ def identify(
         ],
     )
     ident = replace(ident, tracked_point_choice=choice)
-    return refine_identification(ident, tracked_offsets) if conv.refine else ident
+    if not conv.refine:
+        return ident
+    refined = refine_identification(ident, tracked_offsets)
+    return calibrate_with_joint_values(refined, recording, tracked_offsets)
+
+
+@single_blas_thread()
+def calibrate_with_joint_values(
+    ident: Identification,
+    recording: Recording,
+    tracked_offsets: Mapping[int, np.ndarray] | None = None,
+) -> Identification:
+    """The identification calibrated with every sample's joint values, when the
+    recording has them (a take split by its joint log), from its table as the start
+    (identify.calibrate.known_joints); else as it is.
+
+    The joint values are not used, with a warning saying why, when tracked offsets
+    were given (the samples are then of several points), or when the fit leaves the
+    samples further off than the sweeps' noise allows (known_joints.TRUST_FACTOR).
+    """
+    if ident.fits is None:
+        return ident
+    samples = known_joint_samples(recording, tuple(f.outliers for f in ident.fits))
+    if samples is None or _identity_base_miss(ident.axes, ident.conventions) is not None:
+        return ident
+    if tracked_offsets:
+        return replace(
+            ident,
+            warnings=(
+                *ident.warnings,
+                "joint values not used: with tracked offsets the samples are of several "
+                "points (the sweep geometry is kept)",
+            ),
+        )
+    ref = ident.refinement
+    if ref is not None:
+        state, layout, noise = ref.solution.state, ref.solution.layout, ref.uncertainty.noise
+    else:
+        choice = ident.tracked_point_choice
+        start = refinement_start(
+            ident.table,
+            ident.frames,
+            ident.fits,
+            ident.home,
+            base_held=ident.conventions.base_frame == "identity",
+            start_point=choice.point if choice is not None else None,
+        )
+        state, layout = start.state, start.layout
+        ssr = sum_of_squares(state, layout, start.problem)
+        noise = math.sqrt(ssr / max(2 * start.problem.samples, 1))
+    try:
+        cal = calibrate_known_joints(
+            samples, state, layout, ident.table.joint_types, ident.home, sweep_noise=noise
+        )
+    except np.linalg.LinAlgError as exc:
+        return replace(ident, warnings=(*ident.warnings, f"joint values not used: {exc}"))
+    refused = distrust(cal)
+    if refused is not None:
+        return replace(ident, warnings=(*ident.warnings, refused))
+    poses = frame_poses(cal.table, ident.home)
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+    return replace(
+        ident,
+        table=cal.table,
+        frames=tuple(replace(f, pose=p) for f, p in zip(ident.frames, poses, strict=True)),
+        comparison=compare_with_nominal(cal.table, nominal) if nominal is not None else None,
+        known_joints=cal,
+        warnings=(*ident.warnings, *(f"known joint values: {w}" for w in cal.warnings)),
+    )
 
 
 @single_blas_thread()
@@ -654,6 +728,7 @@ __all__ = [
     "Identification",
     "NominalComparison",
     "apply_tracked_offsets",
+    "calibrate_with_joint_values",
     "compare_with_nominal",
     "fit_axes",
     "identify",

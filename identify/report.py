@@ -13,6 +13,12 @@ from typing import Any
 
 import numpy as np
 
+from dhscope.identify.calibrate.known_joints import (
+    CALIBRATION_INDEX,
+    ESTIMATOR_NAMES,
+    KnownJointCalibration,
+    describe_estimator,
+)
 from dhscope.identify.calibrate.noise_model import NoiseModel
 from dhscope.identify.calibrate.noise_model import describe as describe_noise
 from dhscope.identify.calibrate.refinement import Refinement, home_point
@@ -164,6 +170,14 @@ def to_document(
         _refinement_document(doc, ident.refinement, dh_convention)
     if ident.validation is not None:
         doc["validation"] = validation_document(ident.validation)
+    if ident.fits is not None:
+        doc["estimator"] = {
+            "kind": ident.estimator,
+            "name": ESTIMATOR_NAMES[ident.estimator],
+            "calibration_index": CALIBRATION_INDEX[ident.estimator],
+        }
+    if ident.known_joints is not None:
+        _known_joints_document(doc, ident.known_joints, dh_convention)
     if ident.comparison is not None:
         comp = ident.comparison
         mod = modified_comparison(ident) if dh_convention == "modified" else None
@@ -185,7 +199,10 @@ def to_document(
 
 
 def tracked_point(ident: Identification) -> np.ndarray | None:
-    """The tracked point in frame n (m): refined, else where the joints' loci meet."""
+    """The tracked point in frame n (m): calibrated or refined, else where the joints'
+    loci meet."""
+    if ident.known_joints is not None:
+        return ident.known_joints.tracked_point
     if ident.refinement is not None:
         return ident.refinement.tracked_point
     if not ident.fits:
@@ -307,6 +324,64 @@ def _refinement_document(
     doc["condition_number"] = unc.condition_number
 
 
+def _known_joints_document(
+    doc: dict[str, Any], cal: KnownJointCalibration, dh_convention: DHConvention
+) -> None:
+    """The known-joint-value calibration's additions: its ``dh[i].std`` (the table is
+    its own), ``predicted_fk_error`` and the ``known_joints`` block."""
+    if dh_convention == "standard":
+        for i, row in enumerate(doc["dh"], start=1):
+            row["std"] = cal.row_std(i)
+    doc["predicted_fk_error"] = {"rms": cal.fk_rms, "p95": cal.fk_p95}
+    doc["known_joints"] = {
+        "residual_rms": cal.residual_rms,
+        "initial_residual_rms": cal.initial_residual_rms,
+        "sweep_noise": cal.sweep_noise,
+        "samples": cal.samples,
+        "strided": cal.strided,
+        "iterations": cal.iterations,
+        "converged": bool(cal.converged),
+        "clock_offset": cal.clock_offset,
+        "clock_offset_std": cal.clock_offset_std,
+        "held": list(cal.held),
+        "noise_model": cal.noise_kind,
+        "noise_joint": [
+            {
+                "joint": jn.joint,
+                "samples": jn.samples,
+                "scale": list(jn.scale),
+                "lag1": list(jn.lag1),
+                "rho": list(jn.rho),
+                "std_factor": jn.std_factor,
+            }
+            for jn in cal.noise
+        ],
+        "condition_number": cal.condition_number,
+        "observability": cal.observability,
+        "fk_change": {"rms": cal.fk_change_rms, "max": cal.fk_change_max},
+        "base_std": {k: cal.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
+        "tracked_point_std": [cal.std_of(f"point.{c}") for c in "xyz"],
+    }
+
+
+def _known_joints_text(cal: KnownJointCalibration) -> list[str]:
+    strided = f", every {cal.strided}th" if cal.strided > 1 else ""
+    return [
+        "",
+        f"known joint values ({cal.samples} samples{strided}, {cal.iterations} iterations"
+        f"{'' if cal.converged else ', NOT converged'}): residual RMS per coordinate "
+        f"{cal.initial_residual_rms * 1e3:.4f} -> {cal.residual_rms * 1e3:.4f} mm (the sweeps' "
+        f"noise {cal.sweep_noise * 1e3:.4f} mm)",
+        f"  joint log clock moved by {cal.clock_offset * 1e3:.3f} ± "
+        f"{cal.clock_offset_std * 1e3:.3f} ms from the split's alignment",
+        f"  tracked point moved from the sweep estimate: RMS {cal.fk_change_rms * 1e3:.4f} mm, "
+        f"max {cal.fk_change_max * 1e3:.4f} mm over random configurations",
+        f"  predicted FK error of the tracked point: RMS {cal.fk_rms * 1e3:.4f} mm, 95 % "
+        f"{cal.fk_p95 * 1e3:.4f} mm ({cal.noise_kind} noise); condition number "
+        f"{cal.condition_number:.1f}, observability index {cal.observability:.4f}",
+    ]
+
+
 def _shown(value: float) -> float:
     """Rounded as printed, without a "-0.0000" for a value that rounds to zero."""
     return round(value, 4) + 0.0
@@ -359,17 +434,23 @@ def _standard_lines(ident: Identification) -> list[str]:
     table = ident.table
     lines = [f"Standard DH ({table.joint_types}), conventions: {ident.conventions.preset}", ""]
     rows = _table_lines(table)
-    ref = ident.refinement
-    if ref is None:
+    ref, cal = ident.refinement, ident.known_joints
+    row_std = cal.row_std if cal is not None else ref.row_std if ref is not None else None
+    if row_std is None:
         return lines + rows
     rows[0] += "  ± a (mm)  ± alpha (deg)  ± d (mm)  ± theta (deg)"
     for i in range(1, table.n + 1):
-        std = ref.row_std(i)
+        std = row_std(i)
         rows[i] += (
             f"  {std['a'] * 1e3:8.4f}  {math.degrees(std['alpha']):13.4f}  "
             f"{std['d'] * 1e3:8.4f}  {math.degrees(std['theta']):13.4f}"
         )
-    return lines + rows + _refinement_text(ref)
+    out = lines + rows
+    if ref is not None:
+        out += _refinement_text(ref)
+    else:
+        out.append("(± one standard deviation; 0 where the conventions hold the parameter)")
+    return out + (_known_joints_text(cal) if cal is not None else [])
 
 
 def _refinement_text(ref: Refinement) -> list[str]:
@@ -490,6 +571,8 @@ def format_text(
         lines[0] += f", conventions: {ident.conventions.preset}"
     else:
         lines = _standard_lines(ident)
+    if ident.fits is not None:
+        lines += ["", describe_estimator(ident.estimator)]
     if not np.allclose(table.base, np.eye(4)):
         lines += ["", "base (frame 0 in the world, m):"]
         lines += ["  " + " ".join(f"{v:>10.6f}" for v in row) for row in table.base]

@@ -245,6 +245,18 @@ def ar1_weighted_gram(columns: np.ndarray, rho: float) -> np.ndarray:
     return p + p.T - gram
 
 
+def series_ar1(series: np.ndarray) -> tuple[float, float, float]:
+    """One residual component along the recording order: its lag-1, its correlation
+    time (samples; measured only where the lag-1 is significant, else 1) and the AR(1)
+    lag-1 the covariance uses (see :attr:`JointNoise.rho`; 0 when not significant)."""
+    n = len(series)
+    lag = lag1_autocorrelation(series)
+    if _significant(lag, n) <= 0:
+        return lag, 1.0, 0.0
+    tau = correlation_time(series)
+    return lag, tau, min(max(lag, equivalent_lag1(tau)), MAX_LAG1)
+
+
 def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...]:
     """Per joint the residuals' scales, lag-1 and correlation times (one light pass).
 
@@ -260,15 +272,7 @@ def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...
         terms = joint_terms(solution.state, layout, j, jt)
         res = _residual_rows(_local_columns(terms.pose, pts), terms.local, jt)
         n = len(pts)
-        lag = tuple(lag1_autocorrelation(r) for r in res)
-        taus = tuple(
-            correlation_time(r) if _significant(g, n) > 0 else 1.0
-            for r, g in zip(res, lag, strict=True)
-        )
-        rho = tuple(
-            min(max(r, equivalent_lag1(t)), MAX_LAG1) if _significant(r, n) > 0 else 0.0
-            for r, t in zip(lag, taus, strict=True)
-        )
+        lag, taus, rho = zip(*(series_ar1(r) for r in res), strict=True)
         scale = tuple(math.sqrt(float(r @ r) / max(n, 1) * dof) for r in res)
         worst = int(np.argmax(rho))
         factor = ar1_factor(rho[worst], n)
@@ -391,4 +395,5 @@ __all__ = [
     "noise_warnings",
     "sandwich_covariance",
     "sandwich_sums",
+    "series_ar1",
 ]

@@ -145,6 +145,10 @@ class Recording:
     """The robot's joint values recorded with a continuous take (a ROS bag's
     ``JointState`` topic, a joint log beside the take in its folder): the take is split
     by it as by ``--joint-log``."""
+    sample_joint_log: JointLog | None = None
+    """A take split by a joint log: that log (its columns in joint order) with its times
+    on the take's clock, so that every sample's joint values (at
+    :attr:`JointRecording.times`) interpolate from it; None: not known per sample."""
 
     @property
     def n_joints(self) -> int:

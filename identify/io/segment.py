@@ -155,6 +155,9 @@ class TakeSplit:
     order_given: bool = False
     """The order was given (a take order) or read (a joint log); False: sweep k was
     taken as joint k, the time order."""
+    log_offset: float | None = None
+    """Seconds added to the joint log's times to put them on the take's clock (the
+    first motion in each, aligned); None: not split by a joint log."""
 
     @property
     def time_order(self) -> tuple[int, ...]:
@@ -513,6 +516,7 @@ def split_by_joint_log(
         f"joint log {log.source}",
         order=in_time,
         order_given=True,
+        log_offset=offset,
     )
     return split, q
 
@@ -626,6 +630,11 @@ def split_recording(
         )
         q = None
     cut = _cut(recording, split, q)
+    if log is not None and split.log_offset is not None:
+        # Every sample's joint values, for a calibration that uses them (it refines
+        # this alignment: the first motions are seen at different speed thresholds).
+        aligned = replace(log, times=log.times + split.log_offset)
+        cut = replace(cut, sample_joint_log=aligned)
     return replace(cut, notes=(*cut.notes, *notes)), split
 
 
