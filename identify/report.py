@@ -333,53 +333,7 @@ def _known_joints_document(
         for i, row in enumerate(doc["dh"], start=1):
             row["std"] = cal.row_std(i)
     doc["predicted_fk_error"] = {"rms": cal.fk_rms, "p95": cal.fk_p95}
-    doc["known_joints"] = {
-        "residual_rms": cal.residual_rms,
-        "initial_residual_rms": cal.initial_residual_rms,
-        "sweep_noise": cal.sweep_noise,
-        "samples": cal.samples,
-        "strided": cal.strided,
-        "iterations": cal.iterations,
-        "converged": bool(cal.converged),
-        "clock_offset": cal.clock_offset,
-        "clock_offset_std": cal.clock_offset_std,
-        "held": list(cal.held),
-        "noise_model": cal.noise_kind,
-        "noise_joint": [
-            {
-                "joint": jn.joint,
-                "samples": jn.samples,
-                "scale": list(jn.scale),
-                "lag1": list(jn.lag1),
-                "rho": list(jn.rho),
-                "std_factor": jn.std_factor,
-            }
-            for jn in cal.noise
-        ],
-        "condition_number": cal.condition_number,
-        "observability": cal.observability,
-        "fk_change": {"rms": cal.fk_change_rms, "max": cal.fk_change_max},
-        "base_std": {k: cal.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
-        "tracked_point_std": [cal.std_of(f"point.{c}") for c in "xyz"],
-    }
-
-
-def _known_joints_text(cal: KnownJointCalibration) -> list[str]:
-    strided = f", every {cal.strided}th" if cal.strided > 1 else ""
-    return [
-        "",
-        f"known joint values ({cal.samples} samples{strided}, {cal.iterations} iterations"
-        f"{'' if cal.converged else ', NOT converged'}): residual RMS per coordinate "
-        f"{cal.initial_residual_rms * 1e3:.4f} -> {cal.residual_rms * 1e3:.4f} mm (the sweeps' "
-        f"noise {cal.sweep_noise * 1e3:.4f} mm)",
-        f"  joint log clock moved by {cal.clock_offset * 1e3:.3f} ± "
-        f"{cal.clock_offset_std * 1e3:.3f} ms from the split's alignment",
-        f"  tracked point moved from the sweep estimate: RMS {cal.fk_change_rms * 1e3:.4f} mm, "
-        f"max {cal.fk_change_max * 1e3:.4f} mm over random configurations",
-        f"  predicted FK error of the tracked point: RMS {cal.fk_rms * 1e3:.4f} mm, 95 % "
-        f"{cal.fk_p95 * 1e3:.4f} mm ({cal.noise_kind} noise); condition number "
-        f"{cal.condition_number:.1f}, observability index {cal.observability:.4f}",
-    ]
+    doc["known_joints"] = cal.document()
 
 
 def _shown(value: float) -> float:
@@ -450,7 +404,7 @@ def _standard_lines(ident: Identification) -> list[str]:
         out += _refinement_text(ref)
     else:
         out.append("(± one standard deviation; 0 where the conventions hold the parameter)")
-    return out + (_known_joints_text(cal) if cal is not None else [])
+    return out + (cal.text_lines() if cal is not None else [])
 
 
 def _refinement_text(ref: Refinement) -> list[str]:

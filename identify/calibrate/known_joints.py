@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -256,6 +256,57 @@ class KnownJointCalibration:
     def row_std(self, i: int) -> dict[str, float]:
         """Standard deviations of row i (1-based): a, alpha, d, theta (m, rad)."""
         return {k: self.std_of(f"{k}{i}") for k in ("a", "alpha", "d", "theta")}
+
+    def document(self) -> dict[str, Any]:
+        """The JSON document's ``known_joints`` block (SI)."""
+        return {
+            "residual_rms": self.residual_rms,
+            "initial_residual_rms": self.initial_residual_rms,
+            "sweep_noise": self.sweep_noise,
+            "samples": self.samples,
+            "strided": self.strided,
+            "iterations": self.iterations,
+            "converged": bool(self.converged),
+            "clock_offset": self.clock_offset,
+            "clock_offset_std": self.clock_offset_std,
+            "held": list(self.held),
+            "noise_model": self.noise_kind,
+            "noise_joint": [
+                {
+                    "joint": jn.joint,
+                    "samples": jn.samples,
+                    "scale": list(jn.scale),
+                    "lag1": list(jn.lag1),
+                    "rho": list(jn.rho),
+                    "std_factor": jn.std_factor,
+                }
+                for jn in self.noise
+            ],
+            "calibration_index": self.calibration_index,
+            "condition_number": self.condition_number,
+            "observability": self.observability,
+            "fk_change": {"rms": self.fk_change_rms, "max": self.fk_change_max},
+            "base_std": {k: self.std_of(f"base.{k}") for k in ("tx", "ty", "tz", "rx", "ry", "rz")},
+            "tracked_point_std": [self.std_of(f"point.{c}") for c in "xyz"],
+        }
+
+    def text_lines(self) -> list[str]:
+        """The text report's section (mm, ms)."""
+        strided = f", every {self.strided}th" if self.strided > 1 else ""
+        return [
+            "",
+            f"known joint values ({self.samples} samples{strided}, {self.iterations} iterations"
+            f"{'' if self.converged else ', NOT converged'}): residual RMS per coordinate "
+            f"{self.initial_residual_rms * 1e3:.4f} -> {self.residual_rms * 1e3:.4f} mm (the "
+            f"sweeps' noise {self.sweep_noise * 1e3:.4f} mm)",
+            f"  joint log clock moved by {self.clock_offset * 1e3:.3f} ± "
+            f"{self.clock_offset_std * 1e3:.3f} ms from the split's alignment",
+            f"  tracked point moved from the sweep estimate: RMS {self.fk_change_rms * 1e3:.4f} "
+            f"mm, max {self.fk_change_max * 1e3:.4f} mm over random configurations",
+            f"  predicted FK error of the tracked point: RMS {self.fk_rms * 1e3:.4f} mm, 95 % "
+            f"{self.fk_p95 * 1e3:.4f} mm ({self.noise_kind} noise); condition number "
+            f"{self.condition_number:.1f}, observability index {self.observability:.4f}",
+        ]
 
 
 def _offset_columns(layout: Layout, joint_types: str) -> list[int]:
