@@ -106,16 +106,19 @@ def _reported(doc: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 # --- the take and its log ---------------------------------------------------------------
 
 
-def _take(tmp_path: Path, noise: float, seed: int, log_scale: float = 1.0) -> SimulatedTake:
+def _take(
+    tmp_path: Path, noise: float, seed: int, log_scale: float = 1.0, log_every: int = 1
+) -> SimulatedTake:
     """take.npy and rtde.csv (UR RTDE columns, the controller's clock) in tmp_path;
-    ``log_scale`` multiplies joint 2's logged values (a wrong gear ratio)."""
+    ``log_scale`` multiplies joint 2's logged values (a wrong gear ratio); the log holds
+    every ``log_every``-th tracker sample (a controller logging slower)."""
     robot = _robot(SKEW6, SKEW6_HOME, "skew6")
     take = simulate_take(robot, noise=noise, sweeps=_one_way_first(robot), seed=seed)
     tf.write_npy(tmp_path / "take.npy", take.times, take.points)
     logged = take.q.copy()
     logged[:, 1] = SKEW6_HOME[1] + log_scale * (logged[:, 1] - SKEW6_HOME[1])
     header = "timestamp," + ",".join(f"actual_q_{j}" for j in range(6))
-    rows = np.column_stack([take.times + LOG_CLOCK, logged])
+    rows = np.column_stack([take.times + LOG_CLOCK, logged])[::log_every]
     np.savetxt(tmp_path / "rtde.csv", rows, delimiter=",", header=header, comments="", fmt="%.9f")
     return take
 
@@ -137,9 +140,15 @@ def _identify(tmp_path: Path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_a_take_with_its_log_is_as_close_to_the_truth_as_a_plain_known_q_fit(tmp_path, seed):
-    take = _take(tmp_path, NOISE, seed)
+@pytest.mark.parametrize(
+    ("seed", "log_every"), [(1, 1), (2, 1), (3, 1), (4, 2)], ids=["1", "2", "3", "log-50Hz"]
+)
+def test_a_take_with_its_log_is_as_close_to_the_truth_as_a_plain_known_q_fit(
+    tmp_path, seed, log_every
+):
+    # The plain fit gets the true joint value of every sample; dhscope reads them from the
+    # log (at half the tracker's rate for log-50Hz: a ROS driver under a 100 Hz tracker).
+    take = _take(tmp_path, NOISE, seed, log_every=log_every)
     ident = _identify(tmp_path)
     assert ident.estimator == "known-joints"
     ours = _fk_rms(*_reported(to_document(ident)))
@@ -150,7 +159,7 @@ def test_a_take_with_its_log_is_as_close_to_the_truth_as_a_plain_known_q_fit(tmp
     # The log's clock, moved from the split's alignment onto the tracker's: the take and
     # the log sample the same instants, so the truth is a whole number of samples.
     shift = ident.known_joints.clock_offset * 100.0
-    assert abs(shift - round(shift)) < 0.01, shift
+    assert abs(shift - round(shift)) < 0.01 * log_every, shift
 
 
 def test_a_noise_free_take_with_its_log_is_exact(tmp_path):

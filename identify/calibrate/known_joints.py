@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from dhscope.identify.calibrate.noise_model import (
     WARN_FACTOR,
@@ -123,15 +125,26 @@ class KnownJointSamples:
     strided: int = 1
     """Every ``strided``-th sample was kept (see MAX_SAMPLES)."""
 
+    @cached_property
+    def _spline(self) -> CubicSpline:
+        return CubicSpline(self.log.times, self.log.values, axis=0)
+
     def joint_values(self, clock: float) -> tuple[np.ndarray, np.ndarray]:
-        """(M, n) joint values at the samples and their rates, with the log's clock
-        moved by ``clock`` seconds (the log's sample at time t is read at t + clock)."""
-        t = self.times - clock
-        lt, vals = self.log.times, self.log.values
-        rates = np.gradient(vals, lt, axis=0)
-        q = np.column_stack([np.interp(t, lt, vals[:, j]) for j in range(vals.shape[1])])
-        qd = np.column_stack([np.interp(t, lt, rates[:, j]) for j in range(vals.shape[1])])
-        return q, -qd
+        """(M, n) joint values at the samples and their derivatives with respect to
+        ``clock``, with the log's clock moved by ``clock`` seconds (the log's sample at
+        time t is read at t + clock).
+
+        Read from a cubic spline through the log: a controller logs slower than a
+        tracker samples (a ROS driver at 50 Hz under a 100 Hz tracker), and linear
+        interpolation between its samples is off by ``q'' h^2 / 8`` (0.1 mrad at 20 ms
+        and 2 rad/s^2: 0.05 mm at half a metre); the spline's error is ``h^4`` small.
+        Outside the log, its end values."""
+        lt = self.log.times
+        t = np.clip(self.times - clock, lt[0], lt[-1])
+        inside = ((self.times - clock) >= lt[0]) & ((self.times - clock) <= lt[-1])
+        q = self._spline(t)
+        rate = self._spline(t, 1) * inside[:, None]
+        return q, -rate
 
 
 def known_joint_samples(
