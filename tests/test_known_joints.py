@@ -24,6 +24,7 @@ from dhscope.identify.io.readers import read_recording
 from dhscope.identify.io.segment import split_recording
 from dhscope.identify.simulate.continuous_take import SimulatedTake, simulate_take
 from tests import tracker_files as tf
+from tests.correlated_noise import ar1_noise
 from tests.test_inputs import SKEW6, SKEW6_HOME, TRACKED_POINT, _one_way_first, _robot
 
 NOISE = 5e-5
@@ -44,6 +45,15 @@ LOG_CLOCK = 1234.5
 
 CONFIGURATIONS = 500
 """Random configurations (uniform in +-pi per joint) the FK errors are averaged over."""
+
+PREDICTED_WITHIN = (0.5, 2.0)
+"""The measured FK error (RMS over seeds) over the predicted one: the issue's bar for
+an uncertainty that holds (8 seeds: the ratio's own spread is about 15 %)."""
+
+CORRELATED_SEEDS = 8
+CORRELATED_LAG1 = 0.9
+"""Tracker noise correlated along the take (AR(1) per coordinate, lag-1 0.9): a white
+model would understate the std about sqrt(19) = 4.4x."""
 
 HOME_DEG = ",".join(f"{math.degrees(h):.12g}" for h in SKEW6_HOME)
 
@@ -170,6 +180,27 @@ def test_a_noise_free_take_with_its_log_is_exact(tmp_path):
     q = np.random.default_rng(3).uniform(-math.pi, math.pi, (CONFIGURATIONS, 6))
     truth = _fk(np.eye(4), SKEW6.as_array(), TRACKED_POINT, q)
     assert float(np.linalg.norm(_fk(base, rows, point, q) - truth, axis=1).max()) < NOISE_FREE_EXACT
+
+
+@pytest.mark.slow
+def test_correlated_noise_is_carried_into_the_predicted_error(tmp_path):
+    measured, predicted = [], []
+    for seed in range(CORRELATED_SEEDS):
+        folder = tmp_path / str(seed)
+        folder.mkdir()
+        take = _take(folder, 0.0, seed)
+        noise = ar1_noise(
+            np.random.default_rng(100 + seed), len(take.points), CORRELATED_LAG1, NOISE
+        )
+        tf.write_npy(folder / "take.npy", take.times, take.points + noise)
+        ident = _identify(folder)
+        cal = ident.known_joints
+        assert cal is not None and cal.noise_kind == "ar1"
+        assert any("are correlated, lag-1" in w for w in ident.warnings)
+        measured.append(_fk_rms(*_reported(to_document(ident))))
+        predicted.append(cal.fk_rms)
+    ratio = math.sqrt(np.mean(np.square(measured)) / np.mean(np.square(predicted)))
+    assert PREDICTED_WITHIN[0] <= ratio <= PREDICTED_WITHIN[1], ratio
 
 
 def test_the_report_names_the_estimator(tmp_path):

@@ -105,8 +105,9 @@ MIN_MOVING_RATE = 1e-9
 """Joint speeds (rad/s, m/s) below this are still: the clock offset is undetermined
 by a take in which nothing moves."""
 
-ROUNDING_RESIDUAL = 1e-12
-"""Residual RMS (m) below which a take is noise-free (the fit explains it to rounding):
+ROUNDING_RESIDUAL = 1e-9
+"""Residual RMS (m) below which a take is noise-free (explained to rounding: a log written
+to 9 decimals leaves ~0.1 nm; the best laser tracker is a thousand times noisier):
 its residuals' correlation is that of rounding, so the white model is kept, unwarned."""
 
 
