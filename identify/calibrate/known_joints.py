@@ -25,10 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from dhscope.identify.calibrate.noise_model import (
     WARN_FACTOR,
@@ -49,6 +48,9 @@ from dhscope.identify.calibrate.solver import (
 from dhscope.identify.calibrate.uncertainty import predicted_fk_error, random_configurations
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.io.recording import JointLog, Recording
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 Estimator = Literal["known-joints", "sweep-geometry"]
 """``known-joints``: every sample's joint values from the joint log (this module);
@@ -128,6 +130,9 @@ class KnownJointSamples:
 
     @cached_property
     def _spline(self) -> CubicSpline:
+        # scipy on first use only: an identification without a joint log never loads it.
+        from scipy.interpolate import CubicSpline
+
         return CubicSpline(self.log.times, self.log.values, axis=0)
 
     def joint_values(self, clock: float) -> tuple[np.ndarray, np.ndarray]:
