@@ -82,11 +82,15 @@ class Comparison:
 
 
 def _std(ident: Identification, name: str) -> float:
+    if ident.known_joints is not None:  # the table is the known-joint calibration's
+        return ident.known_joints.std_of(name)
     ref = ident.refinement
     return ref.uncertainty.std_of(name) if ref is not None else 0.0
 
 
 def _predicted(ident: Identification) -> float:
+    if ident.known_joints is not None:
+        return ident.known_joints.fk_rms
     ref = ident.refinement
     return ref.uncertainty.fk_rms if ref is not None else math.nan
 
