@@ -36,6 +36,7 @@ from dhscope.identify.calibrate.noise_model import (
     series_ar1,
 )
 from dhscope.identify.calibrate.solver import (
+    PREDICTED_DROP_TOLERANCE,
     ChainState,
     Layout,
     apply_step,
@@ -408,9 +409,8 @@ def calibrate_known_joints(
             step = np.zeros(size)
             step[idx] = step_free
             trial = apply_step(state, layout, step[:-1])
-            t_res, _ = _evaluate(
-                trial, layout, samples, clock + step[-1], home, joint_types, jacobian=False
-            )
+            # With its Jacobian: a start this close accepts nearly every step.
+            t_res, t_jac = _evaluate(trial, layout, samples, clock + step[-1], home, joint_types)
             t_ssr = float((t_res**2).sum())
             if t_ssr <= ssr:
                 accepted = True
@@ -421,9 +421,12 @@ def calibrate_known_joints(
             break
         small = float(np.abs(step_free).max()) < STEP_TOLERANCE
         flat = ssr - t_ssr <= COST_TOLERANCE * ssr
+        # The step taken moved no parameter by more than 1 % of its std (as the
+        # refinement's solver stops: PREDICTED_DROP_TOLERANCE).
+        flat |= float(step_free @ h @ step_free) < PREDICTED_DROP_TOLERANCE * t_ssr / (3 * m)
         state, clock, ssr = trial, clock + float(step[-1]), t_ssr
         lam = max(lam / 10.0, 1e-12)
-        res, jac = _evaluate(state, layout, samples, clock, home, joint_types)
+        res, jac = t_res, t_jac
         assert jac is not None
         if small or flat:
             converged = True

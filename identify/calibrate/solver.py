@@ -1366,8 +1366,10 @@ def point_jacobian(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tracked point (M, 3) and its Jacobian (M, 3, P) at displacements from the recording pose.
 
-    Vectorised over configurations: prefix products of the factors and suffix
-    products applied to the point, one generator inserted per parameter.
+    Vectorised over configurations: prefix products of the factors; a generator
+    inserted after factor k moves the point along that prefix's axis (translation) or
+    about it through the prefix's origin (rotation: the axis crossed with the arm from
+    that origin to the point), so no product with the generator is formed.
     """
     q_pose = np.atleast_2d(np.asarray(q_pose, float))
     m = len(q_pose)
@@ -1382,16 +1384,17 @@ def point_jacobian(
     prefix = [factors[0]]
     for f in factors[1:]:
         prefix.append(prefix[-1] @ f)
-    suffix = [np.broadcast_to(np.append(state.point, 1.0), (m, 4))]
-    for f in reversed(factors):
-        suffix.append((f @ suffix[-1][..., None])[..., 0])
-    suffix.reverse()
+    point = prefix[-1][:, :3, :3] @ state.point + prefix[-1][:, :3, 3]
     jac = np.zeros((m, 3, layout.size))
     for k in range(len(factors)):
+        if not gens[k]:
+            continue
+        rot, arm = prefix[k][:, :3, :3], point - prefix[k][:, :3, 3]
         for p, g in gens[k]:
-            jac[:, :, p] = (prefix[k][:, :3, :] @ (suffix[k + 1] @ _GEN[g].T)[..., None])[..., 0]
+            # _GEN: 0-2 translation along x, y, z; 3-5 rotation about x, y, z.
+            axis = rot[:, :, g % 3]
+            jac[:, :, p] = axis if g < 3 else _cross(axis, arm)
     jac[:, :, layout.point : layout.point + 3] = prefix[-1][:, :3, :3]
-    point = suffix[0][:, :3]
     return point, jac
 
 
