@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from dhscope.app.viewer.tabs.conventions_tab import NUMBER_SCALES, convention_label
+from dhscope.identify.calibrate.known_joints import ESTIMATOR_NAMES
 from dhscope.identify.forms.all_forms import (
     ModifiedComparison,
     describe_convention,
@@ -427,8 +428,9 @@ def warnings_markdown(ident: Identification, extra: Sequence[str] = ()) -> str:
 
 
 def refined_std(ident: Identification) -> list[dict[str, float]] | None:
-    """Per row the refined table's standard deviations (m, rad); None when not refined."""
-    ref = ident.refinement
+    """Per row the refined table's standard deviations (m, rad); None when not refined
+    (the known-joint calibration's when it gave the table)."""
+    ref = ident.known_joints or ident.refinement
     if ref is None:
         return None
     return [ref.row_std(i) for i in range(1, ident.table.n + 1)]
@@ -442,6 +444,7 @@ def refinement_markdown(ident: Identification) -> str:
     lines = [
         "| | |",
         "| :--- | ---: |",
+        f"| the table's estimator | {ESTIMATOR_NAMES[ident.estimator]} |",
         f"| residual RMS | {ref.residual_rms * 1e3:.4f} mm "
         f"(geometric {ref.initial_residual_rms * 1e3:.4f} mm) |",
         f"| samples | {ref.samples} |",
