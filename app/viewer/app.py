@@ -153,6 +153,7 @@ class ClientSession:
             self.panels.source.recording_upload,
             self.panels.source.urdf_upload,
             self.panels.session.session_upload,
+            self.panels.tables.compare_upload,
         ):
             self.notices.watch(button)
         self.controller.attach(self.panels)

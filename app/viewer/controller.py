@@ -44,6 +44,7 @@ import viser
 
 from dhscope.app.viewer import demo_cache
 from dhscope.app.viewer.choreography import SceneDirector
+from dhscope.app.viewer.compare_panel import Comparer
 from dhscope.app.viewer.compute import Computed, Computer
 from dhscope.app.viewer.dh_view import comparison_text, dh_table_text
 from dhscope.app.viewer.diagnosis_cards import pair_cards, summary_markdown
@@ -145,6 +146,8 @@ class Controller:
         """Identifies, with the tab's caches."""
         self.stager = UploadStager(state, self.report_error, int(max_upload_bytes))
         """Checks and stages recording uploads."""
+        self.comparer = Comparer(self.computer, self.report_error, notices)
+        """The Tables tab's Compare panel (a second recording identified on request)."""
         self.files = SessionFiles(
             sessions_dir, int(max_upload_bytes), saved_sessions=saved_sessions
         )
@@ -400,6 +403,7 @@ class Controller:
                 panels.source.show_staged(staged)
                 empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
                 panels.tables.show(empty)
+                panels.tables.show_compare(self.comparer.view(None, panels.tables.compare_request))
                 panels.take.update(None)
                 panels.plan.update(None)
                 panels.diagnostics.show("_Nothing identified yet._")
@@ -637,6 +641,7 @@ class Controller:
             panels.layers.set_joints(spec, q)
         panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
         panels.plan.update(computed)  # cheap unless asked: its curves compute off this path
+        panels.tables.show_compare(self.comparer.view(computed, panels.tables.compare_request))
         nominal_kind = "nominal" if loaded.nominal is not None else "URDF model"
         panels.layers.show_readout(
             legend_markdown(

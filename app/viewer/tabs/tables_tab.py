@@ -1,16 +1,21 @@
-"""The Tables tab: the DH table, the comparison with the nominal, fit quality, pair
-relations, warnings. Contents are markdown computed by the controller
-(:mod:`app.viewer.tables`), already escaped."""
+"""The Tables tab: the DH table, the comparison with the nominal, the Compare panel
+(the repeat test: this identification against the nominal, a second recording of the
+arm or the previous identification), fit quality, pair relations, warnings. Contents
+are markdown computed by the controller (:mod:`app.viewer.tables`,
+:mod:`app.viewer.compare_panel`), already escaped; the Compare panel's callbacks only
+record :class:`CompareRequest`."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, Literal
 
 import viser
 
 from dhscope.app.viewer.residual_plots import ResidualPlots
+from dhscope.app.viewer.state import UploadedBytes
 from dhscope.app.viewer.tabs.base import Wiring, set_content
+from dhscope.app.viewer.tabs.source_tab import MIME_RECORDINGS
 from dhscope.identify.geometry.conventions import DH_CONVENTIONS, DHConvention
 from dhscope.identify.identification import Identification
 
@@ -67,6 +72,48 @@ class TablesText:
     """The maximum-likelihood refinement's summary (empty: not refined)."""
 
 
+CompareTarget = Literal["nominal", "recording", "previous"]
+"""What the Compare panel compares the identification shown with: the robot's nominal
+(or the URDF's model DH), a second recording of the arm identified the same way, or
+the previous identification of this tab (before the last convention or input change)."""
+
+COMPARE_LABELS: dict[CompareTarget, str] = {
+    "nominal": "The nominal",
+    "recording": "A second recording",
+    "previous": "The previous identification",
+}
+"""The Compare panel's "Compare with" menu."""
+
+NO_SECOND = "(upload one)"
+"""The second-recording menu when there is none to offer."""
+
+
+@dataclass(frozen=True)
+class CompareRequest:
+    """What the user asked the Compare panel for (recorded by its callbacks)."""
+
+    target: CompareTarget = "nominal"
+    """What to compare with."""
+    source: str = ""
+    """The second recording picked in its menu (an option label; "": the first offered)."""
+    upload: UploadedBytes | None = None
+    """The second recording uploaded last (a file holding every joint, or a zip)."""
+
+
+@dataclass(frozen=True)
+class CompareText:
+    """What the Compare panel shows (markdown already escaped)."""
+
+    markdown: str
+    """The comparison, or why there is none."""
+    target: CompareTarget
+    """The target in use."""
+    sources: tuple[str, ...] = ()
+    """The second recordings offered (menu options)."""
+    source: str = ""
+    """The one in use ("" when none)."""
+
+
 class TablesTab:
     """The Tables tab's handles.
 
@@ -95,6 +142,30 @@ class TablesTab:
         self.dh_table = gui.add_markdown("")
         with gui.add_folder("Comparison"):
             self.comparison_table = gui.add_markdown("")
+        self.compare_request = CompareRequest()
+        """The Compare panel's request (read and written under the state's lock)."""
+        with gui.add_folder("Compare (repeat test)"):
+            self.compare_with = gui.add_dropdown(
+                "Compare with",
+                tuple(COMPARE_LABELS.values()),
+                initial_value=COMPARE_LABELS["nominal"],
+                hint="The repeat test of the uncertainty: two identifications of one arm "
+                "should differ by what their reports predict (dhscope compare).",
+            )
+            self.compare_source = gui.add_dropdown(
+                "Second recording",
+                (NO_SECOND,),
+                initial_value=NO_SECOND,
+                hint="Identified as the loaded one: the same robot, joint data and conventions.",
+            )
+            self.compare_upload = gui.add_upload_button(
+                "Upload second recording",
+                icon=viser.Icon.FILE_UPLOAD,
+                mime_type=MIME_RECORDINGS,
+                hint="A zip of one file per joint (as the Load tab takes), or one take.",
+            )
+            self.compare_table = gui.add_markdown("")
+        self._wire_compare()
         with gui.add_folder("Refinement", expand_by_default=False):
             self.refinement_table = gui.add_markdown("")
         self.residuals = ResidualPlots(
@@ -107,6 +178,43 @@ class TablesTab:
             self.relations_table = gui.add_markdown("")
         with gui.add_folder("Warnings and notes", expand_by_default=False):
             self.warnings = gui.add_markdown("")
+
+    def _wire_compare(self) -> None:
+        w = self._w
+        by_label = {label: target for target, label in COMPARE_LABELS.items()}
+
+        def record(**changes: Any) -> None:
+            with w.state.lock:
+                self.compare_request = replace(self.compare_request, **changes)
+
+        @w.wire(self.compare_with.on_update)
+        def _(event: Any) -> None:
+            target = by_label.get(str(event.target.value))
+            if target is not None:
+                record(target=target)
+
+        @w.wire(self.compare_source.on_update)
+        def _(event: Any) -> None:
+            source = str(event.target.value)
+            if source != NO_SECOND:
+                record(source=source, target="recording")
+
+        @w.wire(self.compare_upload.on_upload)
+        def _(event: Any) -> None:
+            record(upload=w.uploaded(event.target), source="", target="recording")
+
+    def show_compare(self, text: CompareText) -> None:
+        """Show the Compare panel (its menus set to what is in use)."""
+        w = self._w
+        options = text.sources or (NO_SECOND,)
+        with w.syncing():
+            if tuple(self.compare_source.options) != options:
+                self.compare_source.options = options
+            self.compare_source.disabled = not text.sources
+        w.set(self.compare_with, COMPARE_LABELS[text.target])
+        w.set(self.compare_source, text.source or options[0])
+        with w.syncing():
+            set_content(self.compare_table, text.markdown)
 
     def show(self, text: TablesText) -> None:
         """Replace the tab's contents (unchanged ones send nothing)."""
@@ -130,4 +238,15 @@ class TablesTab:
             set_content(self.comparison_table, comparison or "_No nominal to compare with._")
 
 
-__all__ = ["DH_SWITCH_LABELS", "TablesTab", "TablesText", "add_dh_switch", "show_dh_switch"]
+__all__ = [
+    "COMPARE_LABELS",
+    "DH_SWITCH_LABELS",
+    "NO_SECOND",
+    "CompareRequest",
+    "CompareTarget",
+    "CompareText",
+    "TablesTab",
+    "TablesText",
+    "add_dh_switch",
+    "show_dh_switch",
+]

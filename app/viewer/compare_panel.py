@@ -1,0 +1,307 @@
+"""The Tables tab's Compare panel, computed: the identification shown against the
+robot's nominal, a second recording of the arm, or the previous identification of
+the tab (before the last convention or input change).
+
+The comparison is the library's repeat test
+(:func:`identify.calibrate.compare.compare_identifications`, as ``dhscope compare``):
+per DH parameter the difference in the two reports' combined standard deviations,
+the tracked point's RMS distance between the two models over the workspace against
+what the reports predict, and the verdict, whose sentence is the library's own. This
+module only chooses the two identifications and writes the numbers in the Tables
+tab's format (mm and degrees to :data:`~identify.forms.export.HUMAN_DECIMALS`).
+
+A second recording goes through the viewer's own loading path: the loaded source's
+inputs with the recording replaced (an upload, a zip read as the Load tab reads one,
+or the same robot simulated again with the next seed), loaded and identified by the
+tab's :class:`~app.viewer.compute.Computer` under the conventions in use, so that the
+robot, the joint data, the nominal and the conventions are the loaded one's and the
+parameters compare one by one. Bad input is refused as on the Load tab: one line, in
+the upload's notification (else a red one), said in the panel too; the server goes on.
+
+:class:`Comparer` is the controller's: the panel's callbacks only record a
+:class:`~app.viewer.tabs.tables_tab.CompareRequest`, and the controller calls
+:meth:`Comparer.view` while it redraws (inside ``client.atomic()``). It computes only
+when the request, the identification or the conventions changed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, replace
+
+from dhscope.app.viewer.compute import Computed, Computer
+from dhscope.app.viewer.sources import LoadedSource, natural_order
+from dhscope.app.viewer.state import ConventionChoice, Inputs, UploadedBytes
+from dhscope.app.viewer.tabs.tables_tab import (
+    CompareRequest,
+    CompareTarget,
+    CompareText,
+)
+from dhscope.app.viewer.upload_notices import UploadNotices
+from dhscope.app.viewer.zip_uploads import is_zip, read_zip
+from dhscope.identify.calibrate.compare import Comparison, compare_identifications
+from dhscope.identify.errors import InputError
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.forms.export import HUMAN_DECIMALS, MM_PER_M, escape_markdown
+from dhscope.identify.identification import Identification
+from dhscope.identify.io.readers import is_recording_content
+from dhscope.identify.numbers import FINE_DECIMALS, fmt_length, fmt_plain
+
+SIGMA_DECIMALS = 1
+"""Decimals of a difference in standard deviations (``dhscope compare``'s too): the
+ratio of one pair scatters by tens of percent, a tenth is all it says."""
+
+SIGMA_FLAG = 3.0
+"""Differences beyond this many combined standard deviations are bold: under Gaussian
+errors 0.3 % of parameters get there, so a bold cell is worth a look."""
+
+SECOND_CACHE_SIZE = 4
+"""Second identifications kept (by recording and conventions): going back and forth
+between the conventions compared redraws without identifying the recording again."""
+
+REFUSED = "Not compared"
+"""The notification's title (and the panel line's lead) when a comparison is refused."""
+
+UPLOADED = "Uploaded: "
+"""Prefix of an uploaded second recording in the menu."""
+
+SIMULATED_AGAIN = "Simulated again, seed {seed}"
+"""The loaded robot's protocol simulated with the next seed: a second recording of the
+same arm, whose noise alone differs (the repeat test on a simulation)."""
+
+OTHER_NAMES: dict[CompareTarget, str] = {
+    "nominal": "nominal",
+    "recording": "second",
+    "previous": "previous",
+}
+"""The other identification's column heading."""
+
+ReportError = Callable[[str, BaseException], None]
+"""The controller's ``report_error(title, exc)``."""
+
+
+def _cell(name: str, value: float, *, signed: bool = False) -> str:
+    """A DH parameter (m, rad) in mm or degrees, as the Tables tab writes them."""
+    shown = math.degrees(value) if name.startswith(("alpha", "theta")) else value * MM_PER_M
+    text = fmt_plain(shown, HUMAN_DECIMALS)
+    return f"+{text}" if signed and not text.startswith("-") and float(text) != 0 else text
+
+
+def _sigmas(value: float) -> str:
+    if math.isnan(value):
+        return "–"
+    text = fmt_plain(value, SIGMA_DECIMALS)
+    return f"**{text}**" if value > SIGMA_FLAG else text
+
+
+def comparison_markdown(comparison: Comparison, other: str) -> str:
+    """The library's comparison as the Compare panel shows it.
+
+    Args:
+        comparison: ``compare_identifications(shown, other)``.
+        other: The other identification's column heading (``nominal``, ``second``...).
+    """
+    what = escape_markdown(other)
+    lines = [
+        f"Difference = {what} − this, in mm and deg (standard DH rows); σ: the difference "
+        "in the two reports' standard deviations combined (– where neither has one).",
+        "",
+        f"| | this | {what} | difference | σ |",
+        "| :--- | ---: | ---: | ---: | ---: |",
+    ]
+    for p in comparison.parameters:
+        unit = "deg" if p.name.startswith(("alpha", "theta")) else "mm"
+        lines.append(
+            f"| {p.name} ({unit}) | {_cell(p.name, p.first)} | {_cell(p.name, p.second)} "
+            f"| {_cell(p.name, p.difference, signed=True)} | {_sigmas(p.sigmas)} |"
+        )
+    lines += [
+        "",
+        f"Tracked point over the workspace: max "
+        f"{fmt_length(comparison.fk_difference_max, FINE_DECIMALS)} apart.",
+        "",
+        f"**Verdict: {comparison.verdict}.** {escape_markdown(comparison.summary)}.",
+    ]
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Second:
+    """A second recording the panel can offer."""
+
+    label: str
+    """Its menu option."""
+    inputs: Inputs
+    """The loaded source's inputs with this recording in place of theirs."""
+    transfer: str = ""
+    """The upload's transfer id (its notification says the outcome)."""
+
+
+def upload_files(upload: UploadedBytes, max_bytes: int) -> tuple[UploadedBytes, ...]:
+    """An uploaded second recording as the files of one recording, in joint order: a
+    zip's recordings (checked as the Load tab checks one, by name order), or the file.
+
+    Raises:
+        InputError: A zip that is refused or holds no recording.
+    """
+    if not is_zip(upload):
+        return (upload,)
+    contents = read_zip(upload, max_bytes)
+    members = [
+        f for f in contents.files if is_recording_content(f.name, f.content, max_bytes=max_bytes)
+    ]
+    if not members:
+        raise InputError("no recordings in the zip", upload.name or "upload.zip")
+    by_name = {f.name: f for f in members}
+    return tuple(by_name[name] for name in natural_order(list(by_name)))
+
+
+class Comparer:
+    """What the Compare panel shows, for one tab.
+
+    Args:
+        computer: The tab's computer (loads and identifies a second recording).
+        report_error: Notifies the tab of a refusal.
+        notices: The tab's upload notifications (None: plain notifications).
+    """
+
+    def __init__(
+        self,
+        computer: Computer,
+        report_error: ReportError,
+        notices: UploadNotices | None = None,
+    ) -> None:
+        self._computer = computer
+        self._report = report_error
+        self._notices = notices
+        self._current: Identification | None = None
+        self._previous: Identification | None = None
+        self._shown: tuple[Hashable, CompareText] | None = None
+        self._seconds: OrderedDict[Hashable, Computed] = OrderedDict()
+        self.last: Comparison | None = None
+        """The comparison shown last (None: none); tests check it against the library."""
+
+    @property
+    def previous(self) -> Identification | None:
+        """The identification shown before the current one (None: none yet)."""
+        return self._previous
+
+    def view(self, computed: Computed | None, request: CompareRequest) -> CompareText:
+        """The panel for ``computed`` (None: nothing loaded) and the user's request."""
+        if computed is None:
+            self._current, self._previous, self._shown, self.last = None, None, None, None
+            return CompareText("_Nothing identified yet._", request.target)
+        if computed.ident is not self._current:
+            self._previous, self._current = self._current, computed.ident
+        seconds = self._second_sources(computed.loaded, request)
+        labels = tuple(s.label for s in seconds)
+        second = next((s for s in seconds if s.label == request.source), None)
+        if second is None and seconds:
+            second = seconds[0]
+        key = (
+            request.target,
+            id(computed.ident),
+            id(self._previous) if request.target == "previous" else None,
+            None if second is None or request.target != "recording" else second.label,
+            id(request.upload),
+        )
+        if self._shown is not None and self._shown[0] == key:
+            return self._shown[1]
+        markdown = self._markdown(computed, request.target, second)
+        text = CompareText(markdown, request.target, labels, "" if second is None else second.label)
+        self._shown = (key, text)
+        return text
+
+    def _second_sources(self, loaded: LoadedSource, request: CompareRequest) -> list[Second]:
+        base = replace(loaded.inputs, take_spans=None)
+        out = []
+        if request.upload is not None:
+            up = request.upload
+            label = UPLOADED + (up.name[:60] or "upload")
+            # The files are read when compared (refused there, in the upload's notice).
+            out.append(Second(label, replace(base, uploads=(up,)), transfer=up.transfer))
+        if loaded.simulated:
+            sim = base.simulation
+            again = replace(base, simulation=replace(sim, seed=sim.seed + 1))
+            out.append(Second(SIMULATED_AGAIN.format(seed=sim.seed + 1), again))
+        return out
+
+    def _markdown(self, computed: Computed, target: CompareTarget, second: Second | None) -> str:
+        self.last = None
+        try:
+            other = self._other(computed, target, second)
+            if isinstance(other, str):
+                return other
+            comparison = compare_identifications(computed.ident, other)
+        except InputError as exc:
+            transfer = second.transfer if target == "recording" and second is not None else ""
+            if not self._finish(transfer, REFUSED, str(exc), ok=False):
+                self._report(REFUSED, exc)
+            return f"⚠ {REFUSED}: {escape_markdown(str(exc))}."
+        except Exception as exc:  # a bug here must not cost the tab its redraw
+            self._report("Internal error", exc)
+            return "_The comparison failed (logged on the server)._"
+        if target == "recording" and second is not None and second.transfer:
+            self._finish(second.transfer, f"{second.label} compared", comparison.summary, ok=True)
+        self.last = comparison
+        return comparison_markdown(comparison, OTHER_NAMES[target])
+
+    def _finish(self, transfer: str, title: str, body: str, *, ok: bool) -> bool:
+        if not transfer or self._notices is None:
+            return False
+        return self._notices.finish(transfer, title, body, ok=ok)
+
+    def _other(
+        self, computed: Computed, target: CompareTarget, second: Second | None
+    ) -> Identification | DHTable | str:
+        """The identification (or nominal table) to compare with, or why there is none."""
+        if target == "nominal":
+            nominal = computed.ident.comparison
+            if nominal is None:
+                return (
+                    "_No nominal for this source: pick a bundled robot or open a URDF on the "
+                    "Load tab, or compare with a second recording._"
+                )
+            return nominal.nominal
+        if target == "previous":
+            if self._previous is None:
+                return (
+                    "_No previous identification in this tab yet: after the next convention "
+                    "or input change, the one shown now is the previous._"
+                )
+            return self._previous
+        if second is None:
+            return (
+                "_Upload a second recording of the arm (a zip of one file per joint, or one "
+                "take): it is identified as the loaded one and compared._"
+            )
+        return self._identify(second, computed.choice)
+
+    def _identify(self, second: Second, choice: ConventionChoice) -> Identification:
+        """The second recording identified as the loaded one (cached a few)."""
+        uploads = tuple(id(u) for u in second.inputs.uploads)  # held by the request
+        key = (second.label, uploads, second.inputs.simulation, choice)
+        cached = self._seconds.get(key)
+        if cached is None:
+            inputs = second.inputs
+            if inputs.uploads:
+                files = upload_files(inputs.uploads[0], self._computer.max_bytes)
+                inputs = replace(inputs, uploads=files, recording_paths=(), embedded=())
+            cached = self._computer.compute(inputs, choice, None)
+            self._seconds[key] = cached
+            while len(self._seconds) > SECOND_CACHE_SIZE:
+                self._seconds.popitem(last=False)
+        self._seconds.move_to_end(key)
+        return cached.ident
+
+
+__all__ = [
+    "OTHER_NAMES",
+    "SIGMA_FLAG",
+    "Comparer",
+    "Second",
+    "comparison_markdown",
+    "upload_files",
+]
