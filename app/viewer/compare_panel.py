@@ -54,8 +54,8 @@ SIGMA_DECIMALS = 1
 ratio of one pair scatters by tens of percent, a tenth is all it says."""
 
 SIGMA_FLAG = 3.0
-"""Differences beyond this many combined standard deviations are bold: under Gaussian
-errors 0.3 % of parameters get there, so a bold cell is worth a look."""
+"""Differences of this many combined standard deviations or more (as shown) are bold:
+under Gaussian errors 0.3 % of parameters get there, so a bold cell is worth a look."""
 
 SECOND_CACHE_SIZE = 4
 """Second identifications kept (by recording and conventions): going back and forth
@@ -93,18 +93,25 @@ def _sigmas(value: float) -> str:
     if math.isnan(value):
         return "–"
     text = fmt_plain(value, SIGMA_DECIMALS)
-    return f"**{text}**" if value > SIGMA_FLAG else text
+    return f"**{text}**" if float(text) >= SIGMA_FLAG else text
 
 
-def comparison_markdown(comparison: Comparison, other: str) -> str:
+def comparison_markdown(comparison: Comparison, other: str, against: str) -> str:
     """The library's comparison as the Compare panel shows it.
 
     Args:
         comparison: ``compare_identifications(shown, other)``.
         other: The other identification's column heading (``nominal``, ``second``...).
+        against: What the other one is, in a few words (plain text: escaped here).
     """
     what = escape_markdown(other)
+    biggest = fmt_length(comparison.fk_difference_max, FINE_DECIMALS)
     lines = [
+        f"This identification against **{escape_markdown(against)}**.",
+        "",
+        f"**Verdict: {comparison.verdict}.** {escape_markdown(comparison.summary)}. Tracked "
+        f"point over the workspace at most {biggest} apart.",
+        "",
         f"Difference = {what} − this, in mm and deg (standard DH rows); σ: the difference "
         "in the two reports' standard deviations combined (– where neither has one).",
         "",
@@ -117,13 +124,6 @@ def comparison_markdown(comparison: Comparison, other: str) -> str:
             f"| {p.name} ({unit}) | {_cell(p.name, p.first)} | {_cell(p.name, p.second)} "
             f"| {_cell(p.name, p.difference, signed=True)} | {_sigmas(p.sigmas)} |"
         )
-    lines += [
-        "",
-        f"Tracked point over the workspace: max "
-        f"{fmt_length(comparison.fk_difference_max, FINE_DECIMALS)} apart.",
-        "",
-        f"**Verdict: {comparison.verdict}.** {escape_markdown(comparison.summary)}.",
-    ]
     return "\n".join(lines)
 
 
@@ -246,7 +246,16 @@ class Comparer:
         if target == "recording" and second is not None and second.transfer:
             self._finish(second.transfer, f"{second.label} compared", comparison.summary, ok=True)
         self.last = comparison
-        return comparison_markdown(comparison, OTHER_NAMES[target])
+        against = {
+            "nominal": f"the {self._nominal_kind(computed)}",
+            "recording": "a second recording" if second is None else second.label,
+            "previous": "the previous identification",
+        }[target]
+        return comparison_markdown(comparison, OTHER_NAMES[target], against)
+
+    @staticmethod
+    def _nominal_kind(computed: Computed) -> str:
+        return "robot's nominal" if computed.loaded.nominal is not None else "URDF model DH"
 
     def _finish(self, transfer: str, title: str, body: str, *, ok: bool) -> bool:
         if not transfer or self._notices is None:

@@ -210,9 +210,15 @@ class TablesTab:
         with w.syncing():
             if tuple(self.compare_source.options) != options:
                 self.compare_source.options = options
-            self.compare_source.disabled = not text.sources
-        w.set(self.compare_with, COMPARE_LABELS[text.target])
-        w.set(self.compare_source, text.source or options[0])
+            if self.compare_source.disabled != (not text.sources):
+                self.compare_source.disabled = not text.sources
+        # Set only what differs: the panel is shown at every redraw (a slider's too).
+        for handle, value in (
+            (self.compare_with, COMPARE_LABELS[text.target]),
+            (self.compare_source, text.source or options[0]),
+        ):
+            if handle.value != value:
+                w.set(handle, value)
         with w.syncing():
             set_content(self.compare_table, text.markdown)
 
