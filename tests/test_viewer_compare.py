@@ -76,6 +76,17 @@ def _shown(name: str, value: float) -> float:
     return math.degrees(value) if name.startswith(("alpha", "theta")) else value * 1e3
 
 
+def _wait_against(tab: Tab, label: str) -> None:
+    """Wait until the panel shows its comparison with ``label`` (a second recording is
+    identified on a thread of its own; the panel says so meanwhile)."""
+    content = tab.panels.tables.compare_table
+
+    def shown() -> bool:
+        return f"against **{label}**" in plain(content.content)
+
+    assert wait_for(shown, timeout=COMPARE_TIMEOUT_S), plain(content.content)[:300]
+
+
 def _check_panel(tab: Tab, truth: Comparison) -> None:
     """The panel shows ``truth``: every cell to its digit, the verdict and its sentence."""
     markdown = tab.panels.tables.compare_table.content
@@ -122,7 +133,7 @@ def test_a_second_recording_uploaded_and_simulated_again(
     tables = tab.panels.tables
     # The robot simulated again (seed 1): a second recording of the same arm.
     tables.compare_with.value = COMPARE_LABELS["recording"]
-    assert wait_for(lambda: "second" in tables.compare_table.content, timeout=COMPARE_TIMEOUT_S)
+    _wait_against(tab, "Simulated again, seed 1")
     assert tables.compare_source.value == "Simulated again, seed 1"
     again = compare_identifications(demo_truth, _library(1))
     _check_panel(tab, again)
@@ -137,16 +148,15 @@ def test_a_second_recording_uploaded_and_simulated_again(
         for f in files:
             z.write(f, f.name)
     upload(tables.compare_upload, "second.zip", data.getvalue())
-    assert wait_for(
-        lambda: tables.compare_source.value == "Uploaded: second.zip", timeout=COMPARE_TIMEOUT_S
-    )
+    _wait_against(tab, "Uploaded: second.zip")
+    assert tables.compare_source.value == "Uploaded: second.zip"
     truth = compare_identifications(demo_truth, identify_recording(folder, robot="ur3"))
-    assert wait_for(lambda: tab.controller.comparer.last is not None, timeout=COMPARE_TIMEOUT_S)
     _check_panel(tab, truth)
     assert truth.fk_difference_rms != pytest.approx(again.fk_difference_rms, rel=1e-3)
     assert not tab.errors()
     # Back to the simulation: the menu's choice, from the cache.
     tables.compare_source.value = "Simulated again, seed 1"
+    _wait_against(tab, "Simulated again, seed 1")
     _check_panel(tab, again)
 
 

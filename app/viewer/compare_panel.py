@@ -21,12 +21,16 @@ the upload's notification (else a red one), said in the panel too; the server go
 :class:`Comparer` is the controller's: the panel's callbacks only record a
 :class:`~app.viewer.tabs.tables_tab.CompareRequest`, and the controller calls
 :meth:`Comparer.view` while it redraws (inside ``client.atomic()``). It computes only
-when the request, the identification or the conventions changed.
+when the request, the identification or the conventions changed. Identifying a second
+recording takes about as long as the first (~1 s with the refinement): it runs on a
+thread of its own, as the Plan tab's curves do, the panel saying so meanwhile, and asks
+the controller to redraw when it is done; the comparison itself takes ~10 ms.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, replace
@@ -60,6 +64,12 @@ under Gaussian errors 0.3 % of parameters get there, so a bold cell is worth a l
 SECOND_CACHE_SIZE = 4
 """Second identifications kept (by recording and conventions): going back and forth
 between the conventions compared redraws without identifying the recording again."""
+
+PENDING = "_Identifying the second recording..._"
+"""The panel while the second recording is identified (off the redraw)."""
+
+COMPARE_THREAD = "dhscope-compare"
+"""The thread that identifies a second recording."""
 
 REFUSED = "Not compared"
 """The notification's title (and the panel line's lead) when a comparison is refused."""
@@ -164,6 +174,7 @@ class Comparer:
     Args:
         computer: The tab's computer (loads and identifies a second recording).
         report_error: Notifies the tab of a refusal.
+        request_update: Asks the controller to redraw (a second identification is done).
         notices: The tab's upload notifications (None: plain notifications).
     """
 
@@ -171,15 +182,21 @@ class Comparer:
         self,
         computer: Computer,
         report_error: ReportError,
+        request_update: Callable[[], None],
         notices: UploadNotices | None = None,
     ) -> None:
         self._computer = computer
         self._report = report_error
+        self._request_update = request_update
         self._notices = notices
+        self._lock = threading.Lock()
+        self._jobs: set[Hashable] = set()
+        self._done = 0
+        """Second identifications finished (a new one makes the panel recompute)."""
         self._current: Identification | None = None
         self._previous: Identification | None = None
         self._shown: tuple[Hashable, CompareText] | None = None
-        self._seconds: OrderedDict[Hashable, Computed] = OrderedDict()
+        self._seconds: OrderedDict[Hashable, Computed | InputError] = OrderedDict()
         self.last: Comparison | None = None
         """The comparison shown last (None: none); tests check it against the library."""
 
@@ -200,7 +217,10 @@ class Comparer:
         second = next((s for s in seconds if s.label == request.source), None)
         if second is None and seconds:
             second = seconds[0]
+        with self._lock:
+            done = self._done
         key = (
+            done,
             request.target,
             id(computed.ident),
             id(self._previous) if request.target == "previous" else None,
@@ -234,6 +254,8 @@ class Comparer:
             other = self._other(computed, target, second)
             if isinstance(other, str):
                 return other
+            if other is None:
+                return PENDING
             comparison = compare_identifications(computed.ident, other)
         except InputError as exc:
             transfer = second.transfer if target == "recording" and second is not None else ""
@@ -264,8 +286,9 @@ class Comparer:
 
     def _other(
         self, computed: Computed, target: CompareTarget, second: Second | None
-    ) -> Identification | DHTable | str:
-        """The identification (or nominal table) to compare with, or why there is none."""
+    ) -> Identification | DHTable | str | None:
+        """The identification (or nominal table) to compare with, why there is none, or
+        None while it is being identified."""
         if target == "nominal":
             nominal = computed.ident.comparison
             if nominal is None:
@@ -288,22 +311,53 @@ class Comparer:
             )
         return self._identify(second, computed.choice)
 
-    def _identify(self, second: Second, choice: ConventionChoice) -> Identification:
-        """The second recording identified as the loaded one (cached a few)."""
+    def _identify(self, second: Second, choice: ConventionChoice) -> Identification | None:
+        """The second recording identified as the loaded one (cached a few); None while
+        its thread identifies it.
+
+        Raises:
+            InputError: The recording is refused.
+        """
         uploads = tuple(id(u) for u in second.inputs.uploads)  # held by the request
         key = (second.label, uploads, second.inputs.simulation, choice)
-        cached = self._seconds.get(key)
-        if cached is None:
+        with self._lock:
+            done = self._seconds.get(key)
+            if done is None:
+                if key not in self._jobs:
+                    self._jobs.add(key)
+                    threading.Thread(
+                        target=self._run,
+                        args=(key, second, choice),
+                        name=COMPARE_THREAD,
+                        daemon=True,
+                    ).start()
+                return None
+            self._seconds.move_to_end(key)
+        if isinstance(done, InputError):
+            raise done
+        return done.ident
+
+    def _run(self, key: Hashable, second: Second, choice: ConventionChoice) -> None:
+        """Identify ``second`` (on its thread), keep it, and ask for a redraw."""
+        result: Computed | InputError
+        try:
             inputs = second.inputs
             if inputs.uploads:
                 files = upload_files(inputs.uploads[0], self._computer.max_bytes)
                 inputs = replace(inputs, uploads=files, recording_paths=(), embedded=())
-            cached = self._computer.compute(inputs, choice, None)
-            self._seconds[key] = cached
+            result = self._computer.compute(inputs, choice, None)
+        except InputError as exc:  # said on the redraw, as the panel's refusal
+            result = exc
+        except Exception as exc:  # a bug: notified and logged, the tab goes on
+            self._report("Internal error", exc)
+            result = InputError("the comparison failed (logged on the server)", "compare")
+        with self._lock:
+            self._jobs.discard(key)
+            self._seconds[key] = result
             while len(self._seconds) > SECOND_CACHE_SIZE:
                 self._seconds.popitem(last=False)
-        self._seconds.move_to_end(key)
-        return cached.ident
+            self._done += 1
+        self._request_update()
 
 
 __all__ = [

@@ -146,7 +146,7 @@ class Controller:
         """Identifies, with the tab's caches."""
         self.stager = UploadStager(state, self.report_error, int(max_upload_bytes))
         """Checks and stages recording uploads."""
-        self.comparer = Comparer(self.computer, self.report_error, notices)
+        self.comparer = Comparer(self.computer, self.report_error, self.request_update, notices)
         """The Tables tab's Compare panel (a second recording identified on request)."""
         self.files = SessionFiles(
             sessions_dir, int(max_upload_bytes), saved_sessions=saved_sessions
