@@ -93,6 +93,21 @@ up to 0.6 mm on a 0.05 mm RMS), while tracker outliers (reflections, swapped mar
 land 5-50 mm off; exact recordings are fitted exactly as before."""
 
 
+class ShortArcError(GeometryError):
+    """An arc too short for its noise to determine its plane: the geometric step alone
+    cannot fit the joint, though the whole chain may (see
+    :func:`identify.geometry.joint_fit.fit_joint`'s seed).
+
+    Args:
+        problem, source: As :class:`GeometryError`.
+        flatness: The arc's width over its out-of-plane scatter.
+    """
+
+    def __init__(self, problem: str, source: str | None = None, flatness: float = math.nan):
+        self.flatness = flatness
+        super().__init__(problem, source)
+
+
 @dataclass(frozen=True)
 class JointAxis:
     """A joint's motion axis as a directed line in the base frame."""
@@ -139,6 +154,11 @@ class AxisFit:
     direction_source: str = "sweep"
     """What fixed the axis sign: ``sweep`` (longest monotonic sweep, or the paper's
     rule), ``joint-log`` (joint values), ``orientation`` (the axis, from rotations)."""
+    flagged: str = ""
+    """Why the geometric step could not fit this joint on its own (its refusal, e.g.
+    an arc too short for its noise), '' when it did: the axis is then a seed (the
+    nominal placed on the other joints' axes, :mod:`identify.geometry.joint_fit`) that
+    only the whole-chain refinement fits."""
 
 
 def _chunks(points: np.ndarray, origin: np.ndarray) -> Iterator[np.ndarray]:
@@ -545,10 +565,11 @@ def fit_circle(
         )
     flatness = float(sigma[1] / sigma[2]) if sigma[2] > 0 else math.inf
     if flatness < MIN_FLATNESS:
-        raise GeometryError(
+        raise ShortArcError(
             f"arc too short for its noise: its plane is not determined (the arc's width is "
             f"only {flatness:.1f} x its out-of-plane scatter); sweep the joint further",
             source,
+            flatness,
         )
     normal = vecs[2]
     bu, bv = _plane_basis(normal)
@@ -693,6 +714,7 @@ __all__ = [
     "SWEEP_HYSTERESIS",
     "AxisFit",
     "JointAxis",
+    "ShortArcError",
     "Sweep",
     "fit_circle",
     "fit_line",
