@@ -476,15 +476,27 @@ def fit_settled(
     settled: SettledInputs, conv: Conventions
 ) -> tuple[tuple[AxisFit, ...], tuple[str, ...]]:
     """The axis fits of a settled recording, every sign settled or refused
-    (:func:`settle_signs`).
+    (:func:`settle_signs`). A joint whose arc is too short for its noise is seeded from
+    the nominal (else the URDF) and flagged when the conventions refine
+    (:func:`identify.pipeline.fit_axes`), else refused.
 
     Raises:
         InputError: A fit that fails, or signs nothing settles (and not accepted).
     """
     fits = fit_axes(
-        settled.recording, settled.joint_types.value, conv, settled.tracked_offsets.value
+        settled.recording,
+        settled.joint_types.value,
+        conv,
+        settled.tracked_offsets.value,
+        reference=settled.reference_axes(),
+        nominal_names=nominal_words(settled.names),
     )
     return settle_signs(settled, fits)
+
+
+def nominal_words(names: InputNames) -> str:
+    """What gives a nominal, in a front door's words (a refusal that needs one says it)."""
+    return f"{names.robot}, {names.nominal}, a URDF"
 
 
 def identify_settled(
@@ -526,6 +538,7 @@ __all__ = [
     "fit_settled",
     "identify_settled",
     "is_one_take",
+    "nominal_words",
     "parse_joint_types",
     "parse_take_order",
     "settle_inputs",

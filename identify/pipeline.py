@@ -20,19 +20,33 @@ import numpy as np
 
 from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.calibrate.refinement import refine_chain
+from dhscope.identify.calibrate.uncertainty import axis_direction_std
 from dhscope.identify.calibrate.validation import GeometricRefit, validate_refinement
 from dhscope.identify.errors import GeometryError, InputError
 from dhscope.identify.forms.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.forms.kinematics import end_pose, fk_deviation, frame_poses
+from dhscope.identify.geometry.axis_signs import reference_axes_of_poses, sign_is_unsettled
 from dhscope.identify.geometry.conventions import Conventions
-from dhscope.identify.geometry.fits import AxisFit, JointAxis, fit_circle, fit_messages
+from dhscope.identify.geometry.fits import (
+    AxisFit,
+    JointAxis,
+    ShortArcError,
+    fit_circle,
+    fit_messages,
+)
 from dhscope.identify.geometry.frames import (
     EXACTLY_IDENTICAL_ANGLE,
     MIN_NORMAL_LENGTH,
     FrameStep,
     build_frames,
 )
-from dhscope.identify.geometry.joint_fit import fit_joint
+from dhscope.identify.geometry.joint_fit import (
+    NOMINAL_NAMES,
+    fit_joint,
+    flag_blocker,
+    seed_directions,
+    short_arc_refusal,
+)
 from dhscope.identify.geometry.lines import margin_notes
 from dhscope.identify.geometry.tracked_point import locate_tracked_point, pose_hints
 from dhscope.identify.identification import Identification, NominalComparison
@@ -130,8 +144,19 @@ def fit_axes(
     joint_types: str,
     conv: Conventions,
     tracked_offsets: Mapping[int, np.ndarray] | None = None,
+    *,
+    reference: Sequence[JointAxis] | None = None,
+    nominal_names: str = NOMINAL_NAMES,
 ) -> tuple[AxisFit, ...]:
-    """Fit every joint's recording (circles for R, lines for P)."""
+    """Fit every joint's recording (circles for R, lines for P).
+
+    A revolute joint whose arc is too short for its noise is seeded from ``reference``
+    (the nominal's or URDF's axes at the recording pose, in its own base frame) placed
+    on the other joints' fitted axes, and flagged (:mod:`identify.geometry.joint_fit`),
+    when the conventions refine the whole chain; otherwise it is refused, saying what
+    would allow the flagged answer (``nominal_names``: the front door's words for what
+    gives a nominal).
+    """
     if len(joint_types) != recording.n_joints:
         raise InputError(
             f"{len(joint_types)} joint types ({joint_types}) for {recording.n_joints} recordings",
@@ -140,26 +165,49 @@ def fit_axes(
     pts = apply_tracked_offsets(recording, tracked_offsets)
     jobs = list(zip(pts, joint_types, recording.joints, strict=True))
 
-    def fit(job: tuple[np.ndarray, str, JointRecording]) -> AxisFit:
+    def fit(
+        job: tuple[np.ndarray, str, JointRecording], seed: np.ndarray | None = None
+    ) -> AxisFit | ShortArcError:
         p, jt, jr = job
-        return fit_joint(
-            p,
-            "P" if jt == "P" else "R",  # as fit_joint reads it; the table checks the letters
-            conv.circle_fit,
-            conv.direction_rule,
-            jr.source,
-            # The paper's rules reproduce its code: every sample, positions only.
-            robust=conv.direction_rule == "robust",
-            joint_values=jr.joint_values,
-            orientations=jr.orientations if conv.direction_rule == "robust" else None,
-        )
+        try:
+            return fit_joint(
+                p,
+                "P" if jt == "P" else "R",  # as fit_joint reads it; the table checks the letters
+                conv.circle_fit,
+                conv.direction_rule,
+                jr.source,
+                # The paper's rules reproduce its code: every sample, positions only.
+                robust=conv.direction_rule == "robust",
+                joint_values=jr.joint_values,
+                orientations=jr.orientations if conv.direction_rule == "robust" else None,
+                seed=seed,
+            )
+        except ShortArcError as exc:
+            return exc
 
     if sum(len(p) for p in pts) < PARALLEL_FIT_SAMPLES:
-        fits = tuple(map(fit, jobs))
+        found = list(map(fit, jobs))
     else:
         # numpy releases the GIL in the chunked passes: joints fit side by side on every core.
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-            fits = tuple(pool.map(fit, jobs))
+            found = list(pool.map(fit, jobs))
+    refused = [j for j, f in enumerate(found) if isinstance(f, ShortArcError)]
+    if refused:
+        first = found[refused[0]]
+        assert isinstance(first, ShortArcError)
+        why = flag_blocker(conv, reference is not None, nominal_names)
+        if why or reference is None or len(reference) != len(found):
+            raise short_arc_refusal(first, why)
+        fitted = {
+            j: f.axis
+            for j, f in enumerate(found)
+            if isinstance(f, AxisFit) and not sign_is_unsettled(f)
+        }
+        seeds = seed_directions(reference, fitted, refused, first.source or "")
+        for j in refused:
+            found[j] = fit(jobs[j], seeds[j])
+    fits = tuple(f for f in found if isinstance(f, AxisFit))
+    assert len(fits) == len(found)
     for f, jt, jr in zip(fits, joint_types, recording.joints, strict=True):
         if jt == "P":
             _refuse_arc_as_line(f, jr.source)
@@ -221,6 +269,26 @@ def compare_with_nominal(table: DHTable, nominal: DHTable) -> NominalComparison:
     )
 
 
+def flagged_warning(joint: int, fit: AxisFit, axis_std: Sequence[float] | None = None) -> str:
+    """The warning of a flagged joint (1-based ``joint``): what the geometric step could
+    not do, where its axis came from, and (``axis_std``: every joint's axis direction
+    std, rad, once refined) how little is known of it."""
+    why = fit.flagged.split(";")[0]
+    known = ""
+    if axis_std is not None:
+        others = [s for k, s in enumerate(axis_std, start=1) if k != joint]
+        known = f"; its axis direction std is {math.degrees(axis_std[joint - 1]):.3f} deg" + (
+            f" (the other joints' at most {math.degrees(max(others)):.3f} deg)" if others else ""
+        )
+    rows = f"rows {joint - 1} and {joint} are" if joint > 1 else "row 1 is"
+    return (
+        f"joint {joint} FLAGGED: {why} on its {math.degrees(fit.span):.1f} deg arc: the "
+        "geometric step cannot fit it alone, so its axis was seeded from the nominal placed "
+        f"on the other joints' axes and is fitted by the whole-chain refinement only{known}; "
+        f"{rows} as good as their std says (sweep it further for a measured answer)"
+    )
+
+
 def _warnings(
     fits: Sequence[AxisFit] | None,
     frames: Sequence[FrameStep],
@@ -234,6 +302,9 @@ def _warnings(
                 f"joint {j}: only {fit.samples} samples: the fit has little or no redundancy "
                 "(its residuals say nothing)"
             )
+        if fit.flagged:
+            out.append(flagged_warning(j, fit))
+            continue
         if fit.axis.joint_type == "R" and fit.span < SHORT_ARC:
             out.append(
                 f"joint {j}: short arc ({math.degrees(fit.span):.1f} deg): centre poorly determined"
@@ -502,7 +573,19 @@ def identify(
     if home is not None:
         check_home(home, joint_types, "--home")
     if fits is None:
-        fits = fit_axes(recording, joint_types, conv, tracked_offsets)
+        reference = None
+        if nominal is not None and nominal.n == len(joint_types):
+            q = np.zeros(nominal.n) if home is None else np.asarray(home, dtype=float)
+            reference = reference_axes_of_poses(frame_poses(nominal, q), nominal.joint_types)
+        fits = fit_axes(recording, joint_types, conv, tracked_offsets, reference=reference)
+    flagged = [j for j, f in enumerate(fits) if f.flagged]
+    if flagged:
+        # Fits made under other conventions (a viewer's cache keyed by the fit choices)
+        # are flagged only while these conventions refine.
+        why = flag_blocker(conv, True)
+        if why:
+            j = flagged[0]
+            raise short_arc_refusal(GeometryError(fits[j].flagged, recording.joints[j].source), why)
     notes = [n for n in (recording.unit_note, *recording.notes) if n]
     # The joints that tracked another point (an offset) do not meet the shared point.
     skip = sorted(j - 1 for j in (tracked_offsets or {}) if 1 <= j <= len(fits))
@@ -521,7 +604,48 @@ def identify(
         ],
     )
     ident = replace(ident, tracked_point_choice=choice)
-    return refine_identification(ident, tracked_offsets) if conv.refine else ident
+    if not conv.refine:
+        return ident
+    refined = refine_identification(ident, tracked_offsets)
+    return _flagged_outcome(refined, flagged, recording) if flagged else refined
+
+
+def _flagged_outcome(
+    ident: Identification, flagged: Sequence[int], recording: Recording
+) -> Identification:
+    """A refined identification with flagged joints, or their refusal when the
+    refinement did not run (or did not converge): a seeded axis is no answer alone."""
+    ref = ident.refinement
+    fits = ident.fits or ()
+    j = flagged[0]
+    if ref is None or not ref.converged:
+        why = (
+            "the whole-chain refinement that could answer with the joint flagged did not run"
+            if ref is None
+            else f"the whole-chain refinement did not converge in {ref.iterations} iterations"
+        )
+        skipped = [w for w in ident.warnings if w.startswith("refinement skipped")]
+        raise short_arc_refusal(
+            GeometryError(fits[j].flagged, recording.joints[j].source),
+            why + (f" ({skipped[0]})" if skipped else ""),
+        )
+    axis_std = axis_direction_std(
+        ref.solution, ident.table.joint_types, ref.uncertainty.noise, ref.uncertainty.covariance
+    )
+    said = {
+        flagged_warning(k + 1, fits[k]): flagged_warning(k + 1, fits[k], axis_std.tolist())
+        for k in flagged
+    }
+    warnings = tuple(said.get(w, w) for w in ident.warnings)
+    notes = ident.notes
+    if ident.validation is None:
+        joints = ", ".join(str(k + 1) for k in flagged)
+        notes = (
+            *notes,
+            f"held-out validation not run: joint(s) {joints} have no geometric fit to "
+            "compare the refined chain with (the refinement is the only answer)",
+        )
+    return replace(ident, notes=notes, warnings=warnings)
 
 
 @single_blas_thread()
@@ -605,6 +729,9 @@ def _geometric_refit(ident: Identification) -> GeometricRefit:
     def refit(
         points: Sequence[np.ndarray],
     ) -> tuple[DHTable, Sequence[FrameStep], Sequence[AxisFit]]:
+        if any(f.flagged for f in fits):
+            # A seeded joint has no geometric fit: there is no geometric model to score.
+            raise GeometryError("a flagged joint has no geometric fit")
         new = tuple(
             fit_joint(
                 p,
@@ -656,6 +783,7 @@ __all__ = [
     "apply_tracked_offsets",
     "compare_with_nominal",
     "fit_axes",
+    "flagged_warning",
     "identify",
     "identify_axes",
     "place_prismatic_axes",
