@@ -3,6 +3,10 @@
 The JSON/YAML document is in SI units (declared in its ``units`` block); the
 text report is for people: millimetres and degrees. Both can write the table in
 either DH convention and add the other forms of the same axes (``identify.forms``).
+
+Long because the JSON document and the text report carry every part of an
+identification (fits, relations, refinement, its noise model, validation, flagged
+joints) and are written side by side here, so that the two say the same.
 """
 
 from __future__ import annotations
@@ -137,8 +141,10 @@ def to_document(
                 method=fit.method,
                 outliers=len(fit.outliers),
                 direction_source=fit.direction_source,
+                flagged=fit.flagged or None,
             )
         doc["joints"].append(entry)
+    doc["flagged_joints"] = flagged_joints(ident)
     for step in ident.frames[1:-1]:
         rel = step.relation
         assert rel is not None
@@ -182,6 +188,48 @@ def to_document(
         if mod is not None:
             doc["nominal"]["flange"] = _row(mod.nominal.flange)
     return doc
+
+
+def flagged_joints(ident: Identification) -> list[int]:
+    """The joints (1-based) the geometric step could not fit alone: seeded and fitted
+    by the whole-chain refinement only (``AxisFit.flagged``)."""
+    return [j for j, f in enumerate(ident.fits or (), start=1) if f.flagged]
+
+
+FLAG_MARK = "  << flagged"
+"""Appended to a text table's row that a flagged joint's axis enters."""
+
+
+def _flag_rows(ident: Identification) -> set[int]:
+    """Rows (1-based) a flagged joint's axis enters: axis j is z of frame j-1, so rows
+    j-1 (its a, alpha) and j (its d, theta)."""
+    return {i for j in flagged_joints(ident) for i in (j - 1, j) if i >= 1}
+
+
+def flagged_row_notes(ident: Identification) -> dict[int, str]:
+    """Row (1-based) -> what a flagged joint makes of it, for tables that mark rows (the
+    viewer's)."""
+    out: dict[int, str] = {}
+    for j in flagged_joints(ident):
+        for i, what in ((j - 1, f"a{j - 1}, alpha{j - 1}"), (j, f"d{j}, theta{j}")):
+            if i >= 1:
+                said = (
+                    f"joint {j} flagged: {what} depend on its axis, which the whole-chain "
+                    "refinement alone fitted from a seed (see ± and the warnings)"
+                )
+                out[i] = f"{out[i]}; {said}" if i in out else said
+    return out
+
+
+def _flag_lines(ident: Identification) -> list[str]:
+    joints = flagged_joints(ident)
+    if not joints:
+        return []
+    which = ", ".join(map(str, joints))
+    return [
+        f"(<< flagged: joint {which} could not be fitted alone (see the warnings); its axis "
+        "is the whole-chain refinement's, from a seed, and its rows are as good as their std)"
+    ]
 
 
 def tracked_point(ident: Identification) -> np.ndarray | None:
@@ -342,7 +390,9 @@ def _modified_lines(ident: Identification) -> list[str]:
         f"Modified DH, Craig ({modified.joint_types}): row i = (a_i-1, alpha_i-1, d_i, theta_i), "
         "A_i = Rx(alpha_i-1) Tx(a_i-1) Rz(theta_i) Tz(d_i); F = the fixed flange row",
         "",
-        *_table_lines(modified),
+        # Modified row j is joint j's own (a_j-1, alpha_j-1 to its axis; d_j, theta_j along it).
+        *_marked(_table_lines(modified), set(flagged_joints(ident))),
+        *_flag_lines(ident),
     ]
     mod = modified_comparison(ident)
     if mod is not None:
@@ -360,8 +410,9 @@ def _standard_lines(ident: Identification) -> list[str]:
     lines = [f"Standard DH ({table.joint_types}), conventions: {ident.conventions.preset}", ""]
     rows = _table_lines(table)
     ref = ident.refinement
+    marked = _flag_rows(ident)
     if ref is None:
-        return lines + rows
+        return lines + _marked(rows, marked) + _flag_lines(ident)
     rows[0] += "  ± a (mm)  ± alpha (deg)  ± d (mm)  ± theta (deg)"
     for i in range(1, table.n + 1):
         std = ref.row_std(i)
@@ -369,7 +420,12 @@ def _standard_lines(ident: Identification) -> list[str]:
             f"  {std['a'] * 1e3:8.4f}  {math.degrees(std['alpha']):13.4f}  "
             f"{std['d'] * 1e3:8.4f}  {math.degrees(std['theta']):13.4f}"
         )
-    return lines + rows + _refinement_text(ref)
+    return lines + _marked(rows, marked) + _flag_lines(ident) + _refinement_text(ref)
+
+
+def _marked(rows: list[str], marked: set[int]) -> list[str]:
+    """The table's lines (header first) with the flagged rows marked."""
+    return [r + FLAG_MARK if i in marked else r for i, r in enumerate(rows)]
 
 
 def _refinement_text(ref: Refinement) -> list[str]:
@@ -540,6 +596,7 @@ def format_text(
             lines.append(
                 f"  {j}  {fit.axis.joint_type}  {fit.samples:7d}  {radius}  "
                 f"{fit.rms_radial * 1e3:15.4f}  {plane}  {span}"
+                + ("  << flagged: seeded, plane not measured" if fit.flagged else "")
             )
     if ident.notes:
         lines += ["", "notes:"] + [f"  {n}" for n in ident.notes]
@@ -550,8 +607,11 @@ def format_text(
 
 __all__ = [
     "DOCUMENT_UNITS",
+    "FLAG_MARK",
     "SECTIONS",
     "Section",
+    "flagged_joints",
+    "flagged_row_notes",
     "format_text",
     "hayati_document",
     "poe_document",

@@ -33,9 +33,10 @@ from dhscope.identify.geometry.parallel_diagnostics import (
     PairDiagnosis,
     fmt_deg,
 )
-from dhscope.identify.inputs import settle_signs
+from dhscope.identify.inputs import nominal_words, settle_signs
 from dhscope.identify.io.urdf import model_identification
 from dhscope.identify.pipeline import Identification, fit_axes, identify
+from dhscope.identify.report import flagged_row_notes
 
 RESULT_CACHE_SIZE = 8
 """Identifications kept per source, by conventions: switching back to conventions
@@ -78,7 +79,8 @@ class Computed:
 
 
 def pair_warnings(ident: Identification) -> dict[int, str]:
-    """Row -> warning for pairs whose d the geometry does not determine (from the relations)."""
+    """Row -> warning for pairs whose d the geometry does not determine (from the
+    relations), and for the rows a flagged joint's axis enters."""
     out: dict[int, str] = {}
     for step in ident.frames[1:-1]:
         rel = step.relation
@@ -94,6 +96,8 @@ def pair_warnings(ident: Identification) -> dict[int, str]:
                 f"axes {i}-{j} only {fmt_deg(rel.angle)} from parallel but classified {rel.kind}: "
                 f"d{i} is ill-determined"
             )
+    for i, said in flagged_row_notes(ident).items():
+        out[i] = f"{out[i]}; {said}" if i in out else said
     return out
 
 
@@ -167,7 +171,16 @@ class Computer:
         key = conv.fit_key()
         fits = loaded.fits_cache.get(key)
         if fits is None:
-            fitted = fit_axes(loaded.recording, loaded.joint_types, conv, loaded.tracked_offsets)
+            # A joint too short for its noise is seeded from the nominal (or URDF) and
+            # flagged when these conventions refine, as on the command line.
+            fitted = fit_axes(
+                loaded.recording,
+                loaded.joint_types,
+                conv,
+                loaded.tracked_offsets,
+                reference=loaded.settled.reference_axes(),
+                nominal_names=nominal_words(loaded.settled.names),
+            )
             # Signs the positions cannot settle are settled here (nominal, URDF) or refused.
             fits = settle_signs(loaded.settled, fitted)
             loaded.fits_cache[key] = fits
