@@ -1,8 +1,11 @@
 """The identification, end to end: recording -> axis fits -> frames -> DH table.
 
 Split in two so that a convention change does not refit: :func:`fit_axes`
-depends only on the points and ``conventions.fit_key()``; :func:`identify_axes`
-does everything else from the axes (and is what the URDF model DH uses too).
+depends only on the points and ``conventions.fit_key()`` (and, for a joint too short
+for its noise, on whether the conventions refine: such a fit is seeded and flagged
+only then, and :func:`identify` refuses a flagged fit under conventions that do not);
+:func:`identify_axes` does everything else from the axes (and is what the URDF model
+DH uses too).
 
 Long because each warning about a result (every discrete choice, with its margin) is
 written beside the step that makes the choice.
