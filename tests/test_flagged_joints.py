@@ -202,3 +202,27 @@ def test_flagged_std_is_the_largest_and_holds_over_seeds(case: str) -> None:
     # The viewer's DH table marks the same rows.
     rows = pair_warnings(ident)
     assert f"joint {FLAGGED} flagged" in rows[FLAGGED] and f"joint {FLAGGED} flagged" in rows[3]
+
+
+def test_the_viewer_seeds_and_refuses_as_the_command_line(tmp_path: Path) -> None:
+    # The viewer's own compute path (its fit cache keyed by the fit choices): flagged with
+    # the refinement on, the rows marked in its DH table; refused once refinement is off.
+    from dhscope.app.viewer.compute import Computer
+    from dhscope.app.viewer.state import ConventionChoice, Inputs
+
+    write_case(tmp_path, "short")
+    inputs = Inputs(
+        robot=None,
+        recording_paths=(tmp_path / "rec",),
+        nominal_file=tmp_path / "puma560.yaml",
+        joint_types="RRRRRR",
+        home=tuple(HOME),
+    )
+    computer = Computer()
+    computed = computer.compute(inputs, ConventionChoice(), None)
+    assert flagged_joints(computed.ident) == [FLAGGED]
+    assert {FLAGGED - 1, FLAGGED} <= set(computed.warnings_by_row)
+    assert f"joint {FLAGGED} flagged" in computed.warnings_by_row[FLAGGED]
+    off = ConventionChoice(overrides=(("refine", False),))
+    with pytest.raises(GeometryError, match=r"j4\.csv: arc too short .*refinement is off"):
+        computer.compute(inputs, off, computed)
