@@ -706,7 +706,7 @@ def calibrate_with_joint_values(
         cal = calibrate_known_joints(
             samples, state, layout, ident.table.joint_types, ident.home, sweep_noise=noise
         )
-    except np.linalg.LinAlgError as exc:
+    except (np.linalg.LinAlgError, ValueError) as exc:
         return replace(ident, warnings=(*ident.warnings, f"joint values not used: {exc}"))
     refused = distrust(cal)
     if refused is not None:

@@ -23,7 +23,7 @@ correlated along the sweeps (the sandwich ``H^-1 J^T Sigma J H^-1``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -170,6 +170,11 @@ def known_joint_samples(
         return None
     if log.values.shape[1] != recording.n_joints:
         return None
+    # A spline needs increasing times: a bag's stamps may repeat (or come out of order).
+    times_log, first = np.unique(log.times, return_index=True)
+    if len(times_log) < 2:
+        return None
+    log = replace(log, times=times_log, values=log.values[first])
     pts, times, sweep = [], [], []
     for j, jr in enumerate(recording.joints):
         assert jr.times is not None
