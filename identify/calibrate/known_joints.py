@@ -257,7 +257,8 @@ class KnownJointCalibration:
     """Predicted FK error of the tracked point over random configurations, RMS (m)."""
     fk_p95: float
     condition_number: float
-    """Of the identification Jacobian, columns in displacement units (angles x reach)."""
+    """Of the identification Jacobian of the chain's free parameters, angles counted as
+    displacements at the take's reach (solver.physical_scale)."""
     observability: float
     """Borm and Menq's index O1: the geometric mean of that Jacobian's singular values
     over sqrt(samples) (dimensionless: metres of sample displacement per metre of
@@ -458,10 +459,12 @@ def calibrate_known_joints(
     std = np.zeros(size)
     std[idx] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     names = (*layout.names(), "clock")
-    # Figures of the identification Jacobian (its columns in displacement units).
+    # Figures of the identification Jacobian of the chain's parameters (the clock is
+    # the log's, not the robot's), angles scaled to displacements at the take's reach.
     reach = float(np.linalg.norm(samples.points - samples.points.mean(axis=0), axis=1).max())
-    units = np.append(physical_scale(layout, max(reach, 1e-9)), 1.0 / max(reach, 1e-9))[idx]
-    sv = np.linalg.svd(jf / units[None, :], compute_uv=False)
+    chain_idx = np.flatnonzero(layout.free)
+    units = physical_scale(layout, max(reach, 1e-9))[chain_idx]
+    sv = np.linalg.svd(jac[:, :, chain_idx].reshape(3 * m, -1) * units[None, :], compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     observability = float(np.exp(np.log(np.maximum(sv, 1e-300)).mean()) / math.sqrt(m))
     n_chain = int(layout.free.sum())
