@@ -27,6 +27,7 @@ import numpy as np
 
 from dhscope.identify.errors import InputError
 from dhscope.identify.geometry.fits import (
+    ANGLE_SAMPLES,
     SWEEP_HYSTERESIS,
     AxisFit,
     JointAxis,
@@ -105,8 +106,22 @@ def sign_is_unsettled(fit: AxisFit) -> bool:
     noise = fit.rms_radial / fit.radius if fit.axis.joint_type == "R" else fit.rms_radial
     if not math.isfinite(noise):
         noise = 0.0
-    sweep = longest_sweep(joint_coordinate(fit, fit.points), SWEEP_HYSTERESIS * noise)
+    sweep = longest_sweep(
+        joint_coordinate(fit, sweep_samples(fit.points)), SWEEP_HYSTERESIS * noise
+    )
     return sweep.ambiguous
+
+
+def sweep_samples(points: np.ndarray) -> np.ndarray:
+    """The samples the fit's own sweep test ran on (:func:`identify.fits.fit_circle`,
+    :func:`identify.fits.fit_line`): every ``len // ANGLE_SAMPLES``-th and the last, so
+    that the refusal and the fit's warning judge the same sweeps (and a million-sample
+    joint costs 20,000 steps of the zigzag filter, not a million)."""
+    stride = max(1, len(points) // ANGLE_SAMPLES)
+    if stride == 1:
+        return points
+    kept = points[::stride]
+    return kept if (len(points) - 1) % stride == 0 else np.vstack([kept, points[-1:]])
 
 
 def reference_axes_of_poses(poses: np.ndarray, joint_types: str) -> tuple[JointAxis, ...]:
