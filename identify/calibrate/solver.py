@@ -80,6 +80,13 @@ moves parameter i by at most sqrt(D (H^-1)_ii) = sqrt(D / sigma^2) std_i: here b
 most 1 % of its standard deviation. On a long recording this saves the last pass over
 every sample, which the two tolerances above need only to see a rounding-level change."""
 
+LIGHT_REFUSAL = 1e-9
+"""A trial step whose plain sum of squares (one light pass, no Jacobian) exceeds the
+current cost by more than this fraction is refused without its normal equations: the
+two sums of the same squares differ by rounding only (~1e-13 of them), so every
+decision is the one the normal equations' cost would make, and a refused step (an
+undamped first step along a weak direction: up to ten in a row) costs a third."""
+
 INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
@@ -1252,8 +1259,13 @@ def _solve(
             converged = True
             break
         trial_state = apply_step(state, layout, step)
-        trial = normal_equations(trial_state, layout, problem, loss, sc)
-        if trial.cost <= cur.cost:
+        trial = None
+        if not (
+            loss == "linear"
+            and sum_of_squares(trial_state, layout, problem) > (1 + LIGHT_REFUSAL) * cur.cost
+        ):
+            trial = normal_equations(trial_state, layout, problem, loss, sc)
+        if trial is not None and trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
             refused = 0
