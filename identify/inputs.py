@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Generic, Literal, TypeVar
+from typing import TYPE_CHECKING, Generic, Literal, TypeVar, Union
 
 import numpy as np
 
@@ -42,10 +42,10 @@ from dhscope.identify.geometry.fits import AxisFit, JointAxis
 from dhscope.identify.identification import Identification
 from dhscope.identify.io.recording import Recording
 from dhscope.identify.io.regular_files import check_regular
-from dhscope.identify.io.robots import RobotModel, load_robot
 from dhscope.identify.pipeline import fit_axes, identify
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # robots (yaml, msgspec: ~50 ms) is imported when a robot is named
+    from dhscope.identify.io.robots import RobotModel
     from dhscope.identify.io.segment import TakeSplit
     from dhscope.identify.io.urdf import UrdfChain
 
@@ -58,7 +58,7 @@ HomeArgument = np.ndarray | Sequence[float] | Callable[[str], np.ndarray]
 """Initial positions as given: SI values (rad, m), or a function from the settled joint
 types to them (values typed in degrees and millimetres need the types to convert)."""
 
-NominalArgument = DHTable | RobotModel | str | Path
+NominalArgument = Union[DHTable, "RobotModel", str, Path]
 """A nominal table, a robot (its table), or a bundled robot name or robot YAML."""
 
 
@@ -211,15 +211,17 @@ def parse_take_order(text: str, option: str) -> tuple[int, ...] | None:
 
 def _robots_with(n: int) -> list[str]:
     """Bundled robots of ``n`` joints (named when another robot's count does not fit)."""
-    from dhscope.identify.io.robots import bundled_robot_names
+    from dhscope.identify.io.robots import bundled_robot_names, load_robot
 
     return [name for name in bundled_robot_names() if load_robot(name).n == n]
 
 
 def _robot(robot: RobotModel | str | Path | None) -> RobotModel | None:
-    if robot is None or isinstance(robot, RobotModel):
-        return robot
-    return load_robot(robot)
+    if robot is None:
+        return None
+    from dhscope.identify.io.robots import RobotModel, load_robot
+
+    return robot if isinstance(robot, RobotModel) else load_robot(robot)
 
 
 def _nominal(
@@ -229,9 +231,11 @@ def _nominal(
     given = stated.nominal
     if isinstance(given, DHTable):
         return Settled(given, "argument"), names.nominal
-    if isinstance(given, RobotModel):
-        return Settled(given.dh, "argument"), f"{names.nominal} {given.name}"
     if given is not None:
+        from dhscope.identify.io.robots import RobotModel, load_robot
+
+        if isinstance(given, RobotModel):
+            return Settled(given.dh, "argument"), f"{names.nominal} {given.name}"
         return Settled(load_robot(given).dh, "argument"), f"{names.nominal} {given}"
     if robot is not None:
         return Settled(robot.dh, "robot"), f"{names.robot} {robot.name}"

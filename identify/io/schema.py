@@ -29,6 +29,7 @@ import yaml
 from msgspec import Meta
 
 from dhscope.identify.errors import InputError
+from dhscope.identify.io.value_bounds import MAX_ABS_ANGLE, MAX_ABS_LENGTH
 
 T = TypeVar("T")
 Path_ = tuple[str | int, ...]
@@ -37,12 +38,6 @@ Path_ = tuple[str | int, ...]
 MAX_JOINTS: int = 64
 """Most joints in any file (serial arms have fewer than 10): bounds the work."""
 
-MAX_ABS_LENGTH: float = 1e3
-"""Largest accepted length (m): no arm is a kilometre long; this keeps absurd or
-hostile numbers (1e308) out of the arithmetic."""
-
-MAX_ABS_ANGLE: float = 200 * math.pi
-"""Largest accepted angle (rad): 100 turns, beyond any multi-turn joint's limit."""
 
 Finite = Annotated[float, Meta(ge=-sys.float_info.max, le=sys.float_info.max)]
 """A finite number (NaN fails both bounds, an infinity one of them)."""

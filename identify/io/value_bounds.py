@@ -5,7 +5,7 @@ Every way in (``--home``, ``--tracked-offset``, a ``recording.yaml``, the viewer
 fields, the Python API) is checked by these functions, so the rule and its words are
 the same everywhere: a value is said back in the unit it was typed in (degrees for a
 revolute joint, metres or millimetres for lengths). The bounds are the schema's
-(:data:`identify.schema.MAX_ABS_ANGLE`, :data:`identify.schema.MAX_ABS_LENGTH`): no
+(:data:`MAX_ABS_ANGLE`, :data:`MAX_ABS_LENGTH`, which the schema's checks use too): no
 joint turns 100 times, no arm is a kilometre long, and a 1e308 never reaches the
 arithmetic (where it became hangs, overflows and 600 m tables).
 """
@@ -19,7 +19,15 @@ from typing import Literal
 import numpy as np
 
 from dhscope.identify.errors import InputError
-from dhscope.identify.io.schema import MAX_ABS_ANGLE, MAX_ABS_LENGTH
+
+MAX_ABS_LENGTH: float = 1e3
+"""Largest accepted length (m): no arm is a kilometre long; this keeps absurd or
+hostile numbers (1e308) out of the arithmetic. (Defined here, not in
+:mod:`identify.schema`, which imports it: a check of ``--home`` need not import msgspec
+and yaml, ~50 ms of every identification.)"""
+
+MAX_ABS_ANGLE: float = 200 * math.pi
+"""Largest accepted angle (rad): 100 turns, beyond any multi-turn joint's limit."""
 
 ShownLength = Literal["m", "mm"]
 """The unit a length was typed in, for the message."""
@@ -139,6 +147,8 @@ def recording_size_warning(points: Sequence[np.ndarray]) -> str | None:
 
 
 __all__ = [
+    "MAX_ABS_ANGLE",
+    "MAX_ABS_LENGTH",
     "PLAUSIBLE_SPAN_M",
     "ShownAngle",
     "ShownLength",
