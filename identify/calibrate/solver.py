@@ -160,9 +160,14 @@ _GEN[5, 1, 0], _GEN[5, 0, 1] = 1.0, -1.0
 _ROW_FACTORS = ((5, 3), (2, 2), (0, 0), (3, 1), (4, 4))
 
 
+_EYE4 = np.eye(4)
+"""The 4x4 identity the small factors start from (a copy is ~5x cheaper than np.eye,
+and the solver builds thousands of them per solve)."""
+
+
 def _rot(axis: int, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
-    m = np.eye(4)
+    m = _EYE4.copy()
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
     m[i, i] = m[j, j] = c
     m[i, j], m[j, i] = -s, s
@@ -170,7 +175,7 @@ def _rot(axis: int, angle: float) -> np.ndarray:
 
 
 def _trans(axis: int, dist: float) -> np.ndarray:
-    m = np.eye(4)
+    m = _EYE4.copy()
     m[axis, 3] = dist
     return m
 
@@ -182,7 +187,7 @@ def row_factors(row: np.ndarray) -> list[np.ndarray]:
 
 
 def _rigid_inv(m: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
+    out = _EYE4.copy()
     out[:3, :3] = m[:3, :3].T
     out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
     return out
@@ -277,7 +282,7 @@ def _factors(
     state: ChainState, layout: Layout
 ) -> tuple[list[np.ndarray], list[list[tuple[int, int]]]]:
     """The 4x4 factors base, twist, 5 per row; and per factor its (parameter, generator)."""
-    mats = [state.base, np.eye(4)]
+    mats = [state.base, _EYE4.copy()]
     gens: list[list[tuple[int, int]]] = [[], [(m, m) for m in range(6)]]
     for i, row in enumerate(state.rows):
         for f, (g, p) in zip(row_factors(row), _ROW_FACTORS, strict=True):
@@ -366,9 +371,9 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _suffix(mats: Sequence[np.ndarray], point: np.ndarray) -> np.ndarray:
     out = np.empty((len(mats) + 1, 4))
-    out[-1] = np.append(point, 1.0)
+    v = out[-1] = np.append(point, 1.0)
     for k in range(len(mats) - 1, -1, -1):
-        out[k] = mats[k] @ out[k + 1]
+        v = out[k] = mats[k] @ v  # the same products, without a view of out per step
     return out
 
 
