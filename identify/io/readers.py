@@ -525,12 +525,19 @@ def _arrow_table(
     columns = table.columns
     if len(columns) != n_columns or any(c.null_count or c.type != pa.float64() for c in columns):
         return None
-    # np.column_stack of the columns: ~10x faster than writing them one by one into
-    # (N, columns) rows (numpy's strided copies are slow with an inner length of 3-8).
-    out = np.column_stack([column.to_numpy() for column in columns])
+    # Column by column, chunk by chunk, into the rows of a (columns, N) array: one
+    # contiguous copy of each chunk (ChunkedArray.to_numpy would concatenate the chunks
+    # first, and interleaving them into (N, columns) rows is a slow strided copy). Its
+    # transpose is the (N, columns) table; the points are then one copy of 3 columns.
+    out = np.empty((n_columns, table.num_rows))
+    for row, column in zip(out, columns, strict=True):
+        at = 0
+        for chunk in column.chunks:
+            row[at : at + len(chunk)] = chunk.to_numpy(zero_copy_only=False)
+            at += len(chunk)
     if out.size == 0 or not np.isfinite(out).all():
         return None
-    return out
+    return out.T
 
 
 def _loadtxt_memfd(raw: memoryview, skip_lines: int, separator: str | None) -> np.ndarray:

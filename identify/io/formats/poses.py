@@ -22,13 +22,18 @@ from dhscope.identify.io.recording import Recording
 POSE_COLUMNS = 8
 """``t,x,y,z,qx,qy,qz,qw``."""
 
+HEAD_BYTES = 65536
+"""Bytes of a file's head read to recognise an 8-column pose file (its first lines)."""
+
 UNIT_TOLERANCE = 1e-3
 """Quaternions whose norm is off 1 by more than this are not rotations: not used."""
 
 
 def _layout(path: Path) -> tuple[str | None, int] | None:
     """(separator, lines to skip) of an 8-column file, or None for any other file."""
-    lines = [ln for ln in header_lines(path.read_bytes()[:65536], 4) if ln.strip()]
+    with path.open("rb") as handle:  # the head only (not the whole file, once per joint)
+        head = handle.read(HEAD_BYTES)
+    lines = [ln for ln in header_lines(head, 4) if ln.strip()]
     if len(lines) < 2:
         return None
     skip = 0
