@@ -132,8 +132,10 @@ def recording_size_warning(points: Sequence[np.ndarray]) -> str | None:
     finite = [p for p in points if len(p)]
     if not finite:
         return None
-    lo = np.min([p.min(axis=0) for p in finite], axis=0)
-    hi = np.max([p.max(axis=0) for p in finite], axis=0)
+    # Column by column: a reduction along axis 0 of (N, 3) rows is ~15x slower in numpy
+    # (its inner loop is 3 long), 0.1 s of every 7 x 200k identification.
+    lo = np.array([min(float(p[:, k].min()) for p in finite) for k in range(3)])
+    hi = np.array([max(float(p[:, k].max()) for p in finite) for k in range(3)])
     extent = float(np.linalg.norm(hi - lo))
     smallest, largest = PLAUSIBLE_SPAN_M
     if smallest <= extent <= largest:
