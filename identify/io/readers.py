@@ -394,7 +394,8 @@ def _time_column(table: np.ndarray, header: str | None) -> np.ndarray | None:
     times = seconds_from_stamps(table[:, 0])
     if not (np.diff(times) > 0).all():
         return None  # not a clock: the points alone are used, as before
-    return np.ascontiguousarray(times)
+    # A copy, never a view: a view of the parsed table would keep all its columns alive.
+    return np.array(times, dtype=np.float64, copy=True)
 
 
 def _next_content_line(
