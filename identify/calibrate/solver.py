@@ -80,6 +80,13 @@ moves parameter i by at most sqrt(D (H^-1)_ii) = sqrt(D / sigma^2) std_i: here b
 most 1 % of its standard deviation. On a long recording this saves the last pass over
 every sample, which the two tolerances above need only to see a rounding-level change."""
 
+LIGHT_REFUSAL = 1e-9
+"""A trial step whose plain sum of squares (one light pass, no Jacobian) exceeds the
+current cost by more than this fraction is refused without its normal equations: the
+two sums of the same squares differ by rounding only (~1e-13 of them), so every
+decision is the one the normal equations' cost would make, and a refused step (an
+undamped first step along a weak direction: up to ten in a row) costs a third."""
+
 INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
@@ -153,9 +160,14 @@ _GEN[5, 1, 0], _GEN[5, 0, 1] = 1.0, -1.0
 _ROW_FACTORS = ((5, 3), (2, 2), (0, 0), (3, 1), (4, 4))
 
 
+_EYE4 = np.eye(4)
+"""The 4x4 identity the small factors start from (a copy is ~5x cheaper than np.eye,
+and the solver builds thousands of them per solve)."""
+
+
 def _rot(axis: int, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
-    m = np.eye(4)
+    m = _EYE4.copy()
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
     m[i, i] = m[j, j] = c
     m[i, j], m[j, i] = -s, s
@@ -163,7 +175,7 @@ def _rot(axis: int, angle: float) -> np.ndarray:
 
 
 def _trans(axis: int, dist: float) -> np.ndarray:
-    m = np.eye(4)
+    m = _EYE4.copy()
     m[axis, 3] = dist
     return m
 
@@ -175,7 +187,7 @@ def row_factors(row: np.ndarray) -> list[np.ndarray]:
 
 
 def _rigid_inv(m: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
+    out = _EYE4.copy()
     out[:3, :3] = m[:3, :3].T
     out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
     return out
@@ -270,7 +282,7 @@ def _factors(
     state: ChainState, layout: Layout
 ) -> tuple[list[np.ndarray], list[list[tuple[int, int]]]]:
     """The 4x4 factors base, twist, 5 per row; and per factor its (parameter, generator)."""
-    mats = [state.base, np.eye(4)]
+    mats = [state.base, _EYE4.copy()]
     gens: list[list[tuple[int, int]]] = [[], [(m, m) for m in range(6)]]
     for i, row in enumerate(state.rows):
         for f, (g, p) in zip(row_factors(row), _ROW_FACTORS, strict=True):
@@ -359,9 +371,9 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _suffix(mats: Sequence[np.ndarray], point: np.ndarray) -> np.ndarray:
     out = np.empty((len(mats) + 1, 4))
-    out[-1] = np.append(point, 1.0)
+    v = out[-1] = np.append(point, 1.0)
     for k in range(len(mats) - 1, -1, -1):
-        out[k] = mats[k] @ out[k + 1]
+        v = out[k] = mats[k] @ v  # the same products, without a view of out per step
     return out
 
 
@@ -1252,8 +1264,13 @@ def _solve(
             converged = True
             break
         trial_state = apply_step(state, layout, step)
-        trial = normal_equations(trial_state, layout, problem, loss, sc)
-        if trial.cost <= cur.cost:
+        trial = None
+        if not (
+            loss == "linear"
+            and sum_of_squares(trial_state, layout, problem) > (1 + LIGHT_REFUSAL) * cur.cost
+        ):
+            trial = normal_equations(trial_state, layout, problem, loss, sc)
+        if trial is not None and trial.cost <= cur.cost:
             drop = cur.cost - trial.cost
             state, cur = trial_state, trial
             refused = 0
