@@ -3,7 +3,10 @@
 Truth: a simulated robot with white noise (the refined chain is the right model, so
 it must be kept, and every candidate predicts held-out samples at the noise floor);
 the paper's KUKA recording (controller positions whose sweeps do not meet at one
-tracked point: a point per sweep predicts held-out samples several times better).
+tracked point: a point per sweep predicts held-out samples several times better),
+and its datasheet (the data README, ``assets/robots/iiwa7.yaml``), which the
+controller's positions follow to their printed precision (see
+``tests/benchmarks/bench_held_pose.py``).
 """
 
 from __future__ import annotations
@@ -11,12 +14,39 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
+import pytest
+
 from dhscope.identify.api import identify_recording
 from dhscope.identify.report import to_document
 from tests.test_refine import HOME6, run, skew_6r
 
 FLOOR = math.sqrt(2 / 3)
 """Held-out residual RMS per coordinate over the noise: 2 residual dof in 3 coordinates."""
+
+KUKA_ROW_MM = 0.5
+"""Issue 16: every refined a and d of the KUKA within this of the datasheet (mm)..."""
+
+KUKA_ROW_DEG = 0.2
+"""...and every alpha and theta within this (deg)."""
+
+KUKA_FK_UNREFINED = 4.9e-5
+"""The geometric (unrefined) table's FK RMS against the datasheet (m): the refined
+one must be no worse (issue 16)."""
+
+KUKA_QUANTUM = 5
+"""Significant digits the KUKA controller's coordinates are printed with."""
+
+KUKA_FLOOR_FACTOR = 1.6
+"""The per-sweep candidate's held-out RMS on joints 1-6 over the recording's
+quantisation RMS per coordinate (0.0023-0.0028 mm): measured 0.7-1.5x (the 2 residuals
+of a sample in 3 coordinates, and one coordinate of each sweep rounded on a finer
+step); a model that left real structure would be several times above it."""
+
+KUKA_SHARED_POINT_EXCESS = 1.3
+"""The refined chain's held-out RMS over the per-sweep candidate's on every joint 1-6
+at least this (measured 1.3-3.9x): the one tracked point leaves each sweep's own
+disagreement in its residuals."""
 
 
 def test_white_noise_keeps_the_refined_chain_and_predicts_at_the_floor():
@@ -44,3 +74,53 @@ def test_kuka_sweeps_do_not_share_one_tracked_point(faria_data):
     assert per_sweep < 0.5 * refined, v.reason
     assert "a tracked point per sweep predicts" in v.reason
     assert v.score("refined").rms < v.score("geometric").rms
+
+
+def _quantisation_rms(points: np.ndarray, digits: int) -> float:
+    """RMS per coordinate (m) of rounding every coordinate to ``digits`` significant digits."""
+    mag = np.floor(np.log10(np.maximum(np.abs(points), 1e-12)))
+    step = 10.0 ** (mag - (digits - 1))
+    return float(np.sqrt((step**2 / 12).mean()))
+
+
+def test_kuka_sweeps_are_circles_to_the_controllers_printed_precision(faria_data):
+    """What the KUKA data contain besides the model: coordinates with 5 significant
+    digits (steps of 10 um above 0.1 m), and a pose per sweep. Given a tracked point
+    of its own, every sweep but the last (whose point is the chain's) is predicted on
+    held-out runs at that quantisation floor: the residuals the shared-point model
+    leaves (0.0035-0.0135 mm held out) are the sweeps' disagreement, not noise."""
+    for j in range(1, 8):
+        for line in (faria_data / "KUKA" / f"j{j}.csv").read_text().split():
+            for v in line.split(","):
+                digits = v.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
+                assert len(digits) <= KUKA_QUANTUM, (j, v)
+    ident = identify_recording(faria_data / "KUKA", robot="kuka")
+    v = ident.validation
+    assert ident.fits is not None and v is not None
+    per_sweep, refined = v.score("per-sweep").rms_joint, v.score("refined").rms_joint
+    for j in range(6):
+        floor = _quantisation_rms(ident.fits[j].points, KUKA_QUANTUM)
+        assert per_sweep[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, per_sweep[j], floor)
+        assert refined[j] > KUKA_SHARED_POINT_EXCESS * per_sweep[j], (
+            j + 1,
+            refined[j],
+            per_sweep[j],
+        )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 16, not met yet: the refinement's one held pose for every sweep bends row 6 "
+    "(a -0.66 mm, theta 0.33 deg); a held pose per sweep as a random effect is the fix "
+    "(tests/benchmarks/bench_held_pose.py: rows within 0.015 mm / 0.006 deg)",
+)
+def test_kuka_refined_is_within_its_datasheet(faria_data):
+    """Issue 16's criterion: the paper's KUKA, refinement on (the default), every row
+    within 0.5 mm / 0.2 deg of the datasheet and FK against it no worse than the
+    unrefined table's 0.049 mm."""
+    ident = identify_recording(faria_data / "KUKA", robot="kuka")
+    assert ident.refinement is not None and ident.comparison is not None
+    diff = ident.comparison.difference
+    assert np.abs(diff[:, [0, 2]]).max() <= KUKA_ROW_MM * 1e-3, diff
+    assert np.degrees(np.abs(diff[:, [1, 3]])).max() <= KUKA_ROW_DEG, diff
+    assert ident.comparison.fk_rms <= KUKA_FK_UNREFINED, ident.comparison.fk_rms
