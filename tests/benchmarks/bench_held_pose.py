@@ -18,13 +18,18 @@ point's FK difference to the datasheet over 1,000 random configurations:
 The coordinates are printed with 5 significant digits (``%.5g``), so each is rounded to
 a step of 10 um (|x| >= 0.1 m), 1 um (0.01-0.1 m) or 0.1 um: the quantisation RMS per
 coordinate is printed beside the residuals.
-Run: ``python tests/benchmarks/bench_held_pose.py`` (prints figures, asserts nothing;
-minutes on a loaded 2-core machine: finite-difference Jacobians).
+``--control`` instead simulates the protocol on a chain off the datasheet (CONTROL_*),
+rounded to 5 digits, with every held joint exactly at the recording pose or off by
+N(0, CONTROL_OFFSET_DEG) per sweep, and prints how far the refinement's model (tau 0)
+and the prior tau 0.005 deg land from that truth.
+Run: ``python tests/benchmarks/bench_held_pose.py [--control]`` (prints figures, asserts
+nothing; 10-15 min per free-chain fit on a loaded 2-core machine: finite differences).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -70,6 +75,20 @@ MAX_EVALUATIONS = 400
 
 TAUS_DEG = (0.0, 0.002, 0.005, 0.02)
 """Prior std of a held joint's offset (deg); 0: no offsets (the refinement's model)."""
+
+CONTROL_CHANGES = (
+    (5, 0, 0.3e-3),
+    (5, 3, math.radians(0.15)),
+    (4, 2, 0.2e-3),
+    (2, 1, 0.05 * math.pi / 180),
+)
+"""The control's truth: (row 0-based, column a/alpha/d/theta, change) from the datasheet."""
+
+CONTROL_OFFSET_DEG = 0.005
+"""The control's held-joint offsets per sweep (deg, std), the KUKA's measured size."""
+
+CONTROL_SEED = 7
+"""The control's offsets' seed."""
 
 
 def dh(rows: np.ndarray, i: int, q: np.ndarray) -> np.ndarray:
@@ -223,12 +242,45 @@ def report(name: str, sweeps: list[np.ndarray], run: Callable[[], tuple]) -> Non
             )
 
 
+def control(real: list[np.ndarray]) -> None:
+    """The simulated control (see the module docstring)."""
+    truth = datasheet_rows()
+    for i, c, change in CONTROL_CHANGES:
+        truth[i, c] += change
+    values = start_values(datasheet_rows(), real)
+    rng = np.random.default_rng(CONTROL_SEED)
+    q = np.random.default_rng(0).uniform(-math.pi, math.pi, (1000, len(truth)))
+    for offsets in (False, True):
+        sweeps = []
+        for j, pts in enumerate(real):
+            qj = np.tile(HOME, (len(pts), 1))
+            if offsets:
+                qj += math.radians(CONTROL_OFFSET_DEG) * rng.standard_normal(len(truth))
+            qj[:, j] = HOME[j] + values[j]
+            p = fk(truth, qj, np.eye(4), TRACKED)
+            sweeps.append(np.array([[float(f"{v:.{SIGNIFICANT_DIGITS}g}") for v in r] for r in p]))
+        for tau in (0.0, 0.005):
+            rows, base, point, res = fit(sweeps, free_rows=True, offsets=tau > 0, tau_deg=tau)
+            d = rows - truth
+            err = np.linalg.norm(fk(rows, q, base, point) - fk(truth, q, base, point), axis=1)
+            print(
+                f"control, held joints {'off per sweep' if offsets else 'exact'}, tau {tau} deg: "
+                f"residual {math.sqrt(float((res**2).mean())) * 1e3:.4f} mm; rows within "
+                f"{np.abs(d[:, [0, 2]]).max() * 1e3:.4f} mm / "
+                f"{np.degrees(np.abs(d[:, [1, 3]])).max():.4f} deg of the truth; FK vs truth "
+                f"RMS {math.sqrt(float((err**2).mean())) * 1e3:.4f} mm"
+            )
+
+
 def main() -> None:
     """Print the figures."""
     if not DATA.is_dir():
         print(f"no {DATA}: nothing to measure")
         return
     sweeps = [np.loadtxt(DATA / f"j{j}.csv", delimiter=",") for j in range(1, 8)]
+    if "--control" in sys.argv[1:]:
+        control(sweeps)
+        return
     print(
         "quantisation RMS per coordinate (mm): "
         + ", ".join(f"{quantisation_rms(p) * 1e3:.4f}" for p in sweeps)
