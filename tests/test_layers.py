@@ -26,6 +26,7 @@ from dhscope.app.viewer.layers import (
     StickRobotLayer,
     rotation_wxyz,
 )
+from dhscope.app.viewer.scene_style import STICK_COLOR
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.geometry.conventions import resolve_conventions
@@ -170,7 +171,7 @@ def test_nominal_robot_beside(server, ident) -> None:
     np.testing.assert_allclose(layer.end_pose, frame_poses(UR3, q)[-1], atol=1e-12)
     root = server.scene.get_handle_by_name("/t_nominal")
     np.testing.assert_allclose(root.position, [0.0, 0.8, 0.0])  # type: ignore[union-attr]
-    assert tuple(layer.handles["links"].colors.tolist()) != (60, 60, 60)  # type: ignore[attr-defined]
+    assert tuple(layer.handles["links"].colors.tolist()) != STICK_COLOR  # type: ignore[attr-defined]
 
     with_nominal = make_ident(UR3, nominal=UR3)
     layers = SceneLayers(server.scene, "/t_nominal2")

@@ -38,20 +38,23 @@ JOINT_COLOR_NAMES: tuple[str, ...] = (
 """Words for :data:`JOINT_COLORS`, for the legend."""
 
 
-NORMAL_COLOR: RGB = (30, 30, 30)
-"""Common normals: near-black, distinct from every joint colour."""
+NORMAL_COLOR: RGB = (150, 95, 45)
+"""Common normals: brown, distinct from every joint colour, and mid-dark so that it
+reads on the light and the dark panel and scene alike (near-black, as the chain and
+the base were, made three legend squares nobody could tell apart)."""
 
 
-STICK_COLOR: RGB = (60, 60, 60)
-"""The identified chain's stick robot."""
+STICK_COLOR: RGB = (120, 120, 120)
+"""The identified chain's stick robot: mid grey (readable on light and dark)."""
 
 
 NOMINAL_COLOR: RGB = (0, 190, 210)
 """The nominal chain's stick robot: cyan, so that it reads apart from the identified one."""
 
 
-BASE_ORIGIN_COLOR: RGB = (20, 20, 20)
-"""Origin sphere of frame 0, to tell the base apart from the other frames."""
+BASE_ORIGIN_COLOR: RGB = (150, 70, 230)
+"""Origin sphere of frame 0, to tell the base apart from the other frames: violet,
+apart from the frames' yellow, the joints' colours and teach mode's magenta."""
 
 
 FRAME_ORIGIN_COLOR: RGB = (236, 236, 0)
