@@ -15,7 +15,8 @@ way to do these:
   (``GuiApi._websock_interface``);
 * moving every client's camera at once, recordings included
   (``ViserServer._websock_server``);
-* the message types those handlers receive (``viser._messages``).
+* the message types those handlers receive (``viser._messages``), and the type of a
+  command's hotkey (``HotkeyKey``: ``add_command(hotkey=...)`` is public, its type is not).
 
 If an upgrade moves one of these, fix it here; the callers say what they fall back to
 when a lookup fails (``AttributeError``, ``KeyError``).
@@ -33,6 +34,7 @@ from viser._messages import (
     FileTransferPartAck,
     FileTransferStartUpload,
     GuiSliderMark,
+    HotkeyKey,
     RemoveNotificationMessage,
     SetCameraLookAtMessage,
     SetCameraPositionMessage,
@@ -135,6 +137,7 @@ __all__ = [
     "VISER_VERSION_CHECKED",
     "FileTransferPart",
     "FileTransferStartUpload",
+    "HotkeyKey",
     "MessageHandler",
     "gui_uuid",
     "hide_notification",

@@ -16,7 +16,7 @@ from dhscope.app.viewer.step_model import NormalShift
 from dhscope.app.viewer.step_text import StepBlocks, normal_cost_markdown
 from dhscope.app.viewer.tabs.base import Wiring, set_content
 from dhscope.app.viewer.tabs.tables_tab import add_dh_switch
-from dhscope.app.viewer.viser_private import set_slider_marks
+from dhscope.app.viewer.viser_private import HotkeyKey, set_slider_marks
 from dhscope.identify.geometry.conventions import DHConvention
 
 PHASE_MAX = 4.0
@@ -65,6 +65,16 @@ NORMAL_FOLDER_PX = 150
 
 TEXT_SIZES: dict[str, float] = {"Normal": 1.0, "Large": 1.3, "Projector": 1.7}
 """The text size menu: the step's text and the scene's labels, times the default."""
+
+KEYS: tuple[tuple[str, HotkeyKey, str], ...] = (
+    (PREVIOUS, "arrowleft", "Previous step (←)"),
+    (NEXT, "arrowright", "Next step (→)"),
+    (PLAY, "space", "Play / pause the construction (space)"),
+)
+"""Keyboard shortcuts of the control row (viser's public command hotkeys; they also
+list in its command palette, Ctrl+K): the button, the key, the palette's label.
+viser ignores them while a text field has the focus. Arrow keys also turn viser's
+camera while held; a tap turns it by a few degrees before the step's framing."""
 
 TEXT_BOX_MIN_PX = 160
 """The text box is never lower than this (px), even in a short window."""
@@ -179,6 +189,13 @@ class StepTab:
             action = actions.get(str(event.target.value))
             if action is not None:
                 action()
+
+        self.keys: list[viser.CommandHandle] = []
+        """The control row's keyboard shortcuts (:data:`KEYS`)."""
+        for button, key, label in KEYS:
+            command = gui.add_command(label, hotkey=key, description="Step tab")
+            w.wire(command.on_trigger)(lambda _, act=actions[button]: act())
+            self.keys.append(command)
 
         @w.wire(self.step.on_update)
         def _(event: Any) -> None:
