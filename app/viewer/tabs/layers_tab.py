@@ -38,6 +38,12 @@ LAYER_LABELS: dict[str, str] = {
 }
 """Checkbox label per layer key."""
 
+TEACH_NOTE = (
+    "**Teach mode is on**: only the step being built is drawn. Its controls (Previous, "
+    "Play, Next; keys ← → and space) and its text are on the **Step** tab."
+)
+"""Under the presets while the construction is shown: where its controls are."""
+
 
 @dataclass(frozen=True)
 class JointSliderSpec:
@@ -69,6 +75,8 @@ class LayersTab:
         self.joint_sliders: list[viser.GuiSliderHandle[float]] = []
         """One per joint (deg or mm)."""
         self.presets = gui.add_button_group("Show", options=tuple(LAYER_PRESETS))
+        self.teach_note = gui.add_markdown(TEACH_NOTE, visible=False)
+        """Where the step controls are, while the construction is shown."""
         self.fit_view = gui.add_button(
             "Fit view", icon=viser.Icon.ZOOM_PAN, hint="Frame the whole robot."
         )
@@ -145,9 +153,17 @@ class LayersTab:
         return fn
 
     def show_layers(
-        self, layers: dict[str, bool], available: Sequence[str], *, beside: bool = False
+        self,
+        layers: dict[str, bool],
+        available: Sequence[str],
+        *,
+        beside: bool = False,
+        stepping: bool = False,
     ) -> None:
-        """Layer checkboxes: values, and hidden when the layer has nothing to draw."""
+        """Layer checkboxes: values, and hidden when the layer has nothing to draw; the
+        note pointing to the Step tab while the construction is shown (``stepping``)."""
+        if self.teach_note.visible != stepping:
+            self.teach_note.visible = stepping
         # Through Wiring.set: a toggle whose callback has not run yet is not undone.
         self._w.set(self.beside, beside)
         for key, box in self.checkboxes.items():
