@@ -252,7 +252,7 @@ def test_out_and_back_signs_the_nominal_cannot_settle_are_refused_until_accepted
     refusal = tab.errors()[-1][1]
     assert "which way is positive is not in the positions" in refusal
     assert "the nominal's axes do not fit the measured ones either way" in refusal
-    assert "or accept the guess (Accept unsigned axes (Take tab))" in refusal
+    assert "or accept the guess (Accept unsigned axes (Load tab, Continuous take))" in refusal
     assert tab.controller.computed.loaded.inputs.home is None  # refused: not applied
     # Accepted first, the same initial positions give a table that says so at the top.
     tab.panels.take.accept_unsigned.value = True

@@ -216,6 +216,8 @@ class ViewerApp:
         self._inputs: Inputs | None = None
         self._conventions = ConventionChoice()
         self._dh: DHConvention = "standard"
+        self._description = ""
+        """The startup session's description (empty for any other source)."""
         self._shared: tuple[LoadedSource, ...] = ()
 
     def start(self) -> viser.ViserServer:
@@ -223,6 +225,7 @@ class ViewerApp:
         startup = resolve_source(self.config.source)
         self._inputs, self._conventions = startup.inputs, startup.conventions
         self._dh = self.config.dh or startup.dh or "standard"
+        self._description = startup.description
         if self.config.robot is not None:
             self._inputs = replace(self._inputs, robot=self.config.robot)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
@@ -271,6 +274,7 @@ class ViewerApp:
             session = ClientSession(
                 client, self.config, self._inputs, self._conventions, self._shared, self._dh
             )
+            session.controller.describe_session(self._inputs, self._description)
         except Exception:
             with self._lock:
                 self._building.discard(cid)

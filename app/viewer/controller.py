@@ -110,6 +110,18 @@ LECTURE_THREAD = "dhscope-lecture"
 """The thread that records a lecture file for download."""
 
 
+def source_key(inputs: Inputs) -> tuple[object, ...]:
+    """What names the source of ``inputs`` (robot, URDF, recordings), not its settings."""
+    return (
+        inputs.robot,
+        inputs.urdf_path,
+        id(inputs.urdf_upload) if inputs.urdf_upload is not None else None,
+        inputs.recording_paths,
+        tuple(id(u) for u in inputs.uploads),
+        tuple(id(e) for e in inputs.embedded),
+    )
+
+
 class Controller:
     """Recomputes and redraws one tab.
 
@@ -175,6 +187,9 @@ class Controller:
         self._step_cache: tuple[Identification, tuple[int, int], StepBlocks] | None = None
         self.last_change = ""
         """What the last change did, in one line (the header's; markdown, escaped)."""
+        self._session_text: tuple[tuple[object, ...], str] | None = None
+        """The opened session's source (:func:`source_key`) and description: shown on
+        the Load tab while that source is loaded."""
         self.change_details = ""
         """The last change in full (the Conventions tab's markdown)."""
         self._flash: tuple[Identification, frozenset[tuple[int, int]], float] | None = None
@@ -400,7 +415,7 @@ class Controller:
                 panels.source.show_staged(staged)
                 empty = TablesText("_Nothing identified yet._", "", "", "", "", "")
                 panels.tables.show(empty)
-                panels.take.update(None)
+                panels.show_take(None)
                 panels.plan.update(None)
                 panels.diagnostics.show("_Nothing identified yet._")
                 panels.layers.set_joints(JointSliderSpec("", (), ()), ())
@@ -434,7 +449,9 @@ class Controller:
             self._draw_diagnosis(done, view)
             if self._panels is not None:
                 self._panels.diagnostics.show(tables.diagnosis, cards)
-                self._panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
+                self._panels.layers.show_layers(
+                    view.layers, self._available(), beside=view.beside, stepping=view.stepping
+                )
         self._client.flush()
 
     def _available(self) -> list[str]:
@@ -504,7 +521,7 @@ class Controller:
         if previous is None:
             self.last_change, self.change_details = "", ""
         elif previous.loaded is not new.loaded:
-            self.last_change = f"Loaded {new.loaded.label}."
+            self.last_change = f"loaded {new.loaded.title}."
             self.change_details = ""
         else:
             change = describe_change(previous.ident, new.ident)
@@ -542,11 +559,14 @@ class Controller:
         return np.asarray(computed.loaded.home, dtype=float)
 
     def _status(self, computed: Computed) -> str:
+        """The header: what is loaded and how, in one or two lines (the Load tab has the
+        rest), its warnings, and the last change."""
         conv = computed.conventions
         preset = computed.choice.preset + (" + custom" if computed.choice.overrides else "")
-        lines = [f"{computed.loaded.label}. Conventions: **{preset}**."]
+        line = f"{computed.loaded.title} · conventions **{preset}**"
         if conv.sign_rule == "nominal" or conv.parallel_origin == "nominal":
-            lines[0] += " Free choices follow the nominal."
+            line += ", following the nominal"
+        lines = [line]
         lines += [f"⚠ {escape_markdown(w)}" for w in computed.loaded.warnings]
         if self.last_change:
             lines.append(f"**Last change:** {self.last_change}")
@@ -628,14 +648,16 @@ class Controller:
             panels.conventions.show(computed.choice, computed.conventions, computed.has_nominal)
             panels.tables.show(computed.tables)
             panels.tables.show_residuals(computed.ident)
-            panels.take.update(loaded.take)
+            panels.show_take(loaded.take)
             panels.diagnostics.show(computed.tables.diagnosis, computed.cards)
             panels.conventions.show_change(self.change_details)
             panels.show_status(self._status(computed))
             panels.layers.set_joints(spec, q)
         elif self._drawn is not None and self._drawn[0] != tuple(q):
             panels.layers.set_joints(spec, q)
-        panels.layers.show_layers(view.layers, self._available(), beside=view.beside)
+        panels.layers.show_layers(
+            view.layers, self._available(), beside=view.beside, stepping=view.stepping
+        )
         panels.plan.update(computed)  # cheap unless asked: its curves compute off this path
         nominal_kind = "nominal" if loaded.nominal is not None else "URDF model"
         panels.layers.show_readout(
@@ -682,9 +704,20 @@ class Controller:
         self._step_cache = (ident, (step, motion), blocks)
         return blocks
 
+    def describe_session(self, inputs: Inputs, description: str) -> None:
+        """A session was opened on ``inputs``: the Load tab shows its ``description``
+        while that source stays loaded (an edit of joint values or conventions keeps it;
+        another robot, URDF or recording does not)."""
+        text = description.strip()
+        self._session_text = (source_key(inputs), text) if text else None
+
     def _source_markdown(self, computed: Computed) -> str:
         loaded = computed.loaded
         lines = [loaded.label + "."]
+        described = self._session_text
+        if described is not None and described[0] == source_key(loaded.inputs):
+            text = " ".join(escape_markdown(line) for line in described[1].splitlines())
+            lines.append(f"**Session:** {text}")
         if loaded.nominal is not None:
             lines.append("Nominal: the robot's DH table.")
         elif computed.model is not None:
@@ -707,6 +740,7 @@ class Controller:
             self._state.view.dh = opened.dh  # the switch as saved (standard if not saved)
             self._state.view.q = None
             self._state.view.playing = False
+        self.describe_session(opened.inputs, opened.description)
 
     def _save_session(
         self, name: str, computed: Computed, convention: DHConvention = "standard"

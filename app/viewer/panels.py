@@ -40,9 +40,25 @@ from dhscope.app.viewer.typed import (
     parse_offsets,
     parse_order,
 )
+from dhscope.identify.io.segment import TakeSplit
 
 TABLES_LABEL = "Tables"
 """The Tables tab's label when the last change moved no cell."""
+
+TAB_LABELS = ("Load", "Rules", TABLES_LABEL, "Checks", "Step", "View")
+"""The panel's tabs, in order. Six short labels without icons fit one row of the
+large panel (384 px: 329 px of labels at viser's 12.6 px font, room for a wider
+system font); nine labelled tabs with icons took two rows (724 px) at any window
+size. A continuous take, planning a recording and sessions are folders of Load; the
+downloads a folder of Tables."""
+
+START_HERE = (
+    "**Start here.** What is loaded is identified already: open **Step** and tick "
+    "*Show the construction* to watch the DH frames built one at a time (keys ← → "
+    "step, space plays), or **Tables** for the DH table. Load your own robot, URDF or "
+    "recordings below."
+)
+"""The first lines of the Load tab (the first screen): a newcomer's first step."""
 
 
 class Panels:
@@ -65,31 +81,38 @@ class Panels:
         robot_names: Sequence[str],
         session_names: Sequence[str] = (),
     ) -> None:
+        load, rules, tables, checks, step, view = TAB_LABELS
         self.wiring = Wiring(state, actions)
         """State, controller and the syncing flag, shared by the tabs."""
         self.status = gui.add_markdown("**dhscope**: loading...")
         """One line: what is loaded, how it was identified, the last change."""
         self.tab_group = gui.add_tab_group()
-        with self.tab_group.add_tab("Load", viser.Icon.ROBOT):
+        with self.tab_group.add_tab(load):
+            self.start_here = gui.add_markdown(START_HERE)
+            """A newcomer's first step (the first screen)."""
             self.source = SourceTab(gui, self.wiring, robot_names)
-        with self.tab_group.add_tab("Conventions", viser.Icon.ADJUSTMENTS):
+            self.take_folder = gui.add_folder("Continuous take", visible=False)
+            """Shown while a continuous take is loaded (its timeline and cut)."""
+            with self.take_folder:
+                self.take = TakeTab(gui, self.wiring)
+            with gui.add_folder("Plan a recording", expand_by_default=False):
+                self.plan = PlanTab(gui, self.wiring)
+            with gui.add_folder("Session", expand_by_default=False):
+                self.session = SessionTab(gui, self.wiring, session_names)
+        with self.tab_group.add_tab(rules):
             self.conventions = ConventionsTab(gui, self.wiring)
-        self.tables_tab = self.tab_group.add_tab(TABLES_LABEL, viser.Icon.TABLE)
+        self.tables_tab = self.tab_group.add_tab(tables)
         """The Tables tab: its label says how many cells the last change moved."""
         with self.tables_tab:
             self.tables = TablesTab(gui, self.wiring)
-        with self.tab_group.add_tab("Diagnostics", viser.Icon.ALERT_TRIANGLE):
+            with gui.add_folder("Download", expand_by_default=False):
+                self.session.add_exports(gui)
+        with self.tab_group.add_tab(checks):
             self.diagnostics = DiagnosticsTab(gui, self.wiring)
-        with self.tab_group.add_tab("Take", viser.Icon.TIMELINE):
-            self.take = TakeTab(gui, self.wiring)
-        with self.tab_group.add_tab("Step", viser.Icon.STAIRS):
+        with self.tab_group.add_tab(step):
             self.step = StepTab(gui, self.wiring)
-        with self.tab_group.add_tab("Plan", viser.Icon.CHART_LINE):
-            self.plan = PlanTab(gui, self.wiring)
-        with self.tab_group.add_tab("View", viser.Icon.EYE):
+        with self.tab_group.add_tab(view):
             self.layers = LayersTab(gui, self.wiring)
-        with self.tab_group.add_tab("Session", viser.Icon.DEVICE_FLOPPY):
-            self.session = SessionTab(gui, self.wiring, session_names)
         self.wiring.on_refused = self._show_refused
 
     def _show_refused(self) -> None:
@@ -106,6 +129,11 @@ class Panels:
             # tab group's labels, as its own icon setter does.
             tab._label = label
             tab._parent._rebuild_tab_props()
+
+    def show_take(self, split: TakeSplit | None) -> None:
+        """The continuous take's folder (shown only while a take is loaded) and its content."""
+        self.take_folder.visible = split is not None
+        self.take.update(split)
 
     def show_status(self, text: str) -> None:
         """The line above the tabs."""

@@ -40,6 +40,8 @@ class OpenedSession:
     """How it is identified."""
     dh: DHConvention = "standard"
     """How the DH table is written (the Standard / Modified switch; ``view.dh``)."""
+    description: str = ""
+    """The session's description (plain text; the Load tab shows it)."""
 
 
 def safe_stem(text: str) -> str:
@@ -103,7 +105,7 @@ class SessionFiles:
                 raise InputError("no such session in the sessions folder", request.name)
             session = load_session(path)
         inputs, choice = inputs_from_session(session)
-        return OpenedSession(inputs, choice, session.dh_convention)
+        return OpenedSession(inputs, choice, session.dh_convention, session.description)
 
     def session_of(
         self,

@@ -77,6 +77,9 @@ class LoadedSource:
     """The inputs this was loaded from (compared by identity)."""
     label: str
     """What is loaded, in a few words (markdown-escaped)."""
+    title: str
+    """The label's first words, for the header: the robot or URDF, the joint count,
+    simulated or measured (the Load tab gives the rest)."""
     recording: Recording
     """Points per joint (m)."""
     simulated: bool
@@ -237,7 +240,10 @@ def _limits(robot: RobotModel | None, chain, joint_types: str) -> tuple[tuple[fl
     )
 
 
-def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str:
+def _label(
+    inputs: Inputs, rec: Recording, robot, chain, simulated: bool, *, short: bool = False
+) -> str:
+    """What is loaded (markdown); ``short``: without the simulation's settings or files."""
     from dhscope.identify.forms.export import escape_markdown
 
     if robot is not None:
@@ -246,6 +252,8 @@ def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str
         what = f"URDF **{escape_markdown(chain.name)}**"
     else:
         what = "recordings"
+    if short:
+        return f"{what}, {rec.n_joints} joints, {'simulated' if simulated else 'measured'}"
     if simulated:
         sim = inputs.simulation
         how = (
@@ -258,7 +266,7 @@ def _label(inputs: Inputs, rec: Recording, robot, chain, simulated: bool) -> str
         files = dict.fromkeys(TAKE_SPAN.sub("", Path(j.source).name) for j in rec.joints)
         names = ", ".join(escape_markdown(name) for name in files)
         if len(files) == 1 and rec.n_joints > 1:
-            names += f" (one take, {rec.n_joints} sweeps: Take tab)"
+            names += f" (one take, {rec.n_joints} sweeps: Continuous take)"
         how = f"measured: {names}"
     return f"{what}, {rec.n_joints} joints, {how}"
 
@@ -267,11 +275,11 @@ VIEWER_NAMES = InputNames(
     joint_types="joint types",
     home="initial positions",
     tracked_offsets="tracked offset",
-    take_order="the take order (Take tab)",
+    take_order="the take order (Load tab, Continuous take)",
     joint_log="a joint log",
     robot="robot",
     nominal="nominal",
-    accept_unsigned_axes="Accept unsigned axes (Take tab)",
+    accept_unsigned_axes="Accept unsigned axes (Load tab, Continuous take)",
 )
 """The viewer's names of the inputs, as the library's refusals say them."""
 
@@ -334,6 +342,7 @@ def load_source(inputs: Inputs, *, max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) ->
     return LoadedSource(
         inputs=inputs,
         label=_label(inputs, rec, robot, chain, simulated),
+        title=_label(inputs, rec, robot, chain, simulated, short=True),
         recording=rec,
         simulated=simulated,
         joint_types=joint_types,
@@ -385,6 +394,8 @@ class StartupSource:
     dh: DHConvention | None = None
     """The DH convention a session was saved in (its Standard / Modified switch); None
     for any other source (the tabs open in ``--dh``'s, standard by default)."""
+    description: str = ""
+    """A session's description (plain text, as written in it); empty otherwise."""
 
 
 def resolve_source(source: str | None) -> StartupSource:
@@ -410,7 +421,7 @@ def resolve_source(source: str | None) -> StartupSource:
     if path.is_file() and path.suffix.lower() in SESSION_SUFFIXES and _is_session(path):
         session = load_session(path)
         inputs, conventions = inputs_from_session(session)
-        return StartupSource(inputs, conventions, session.dh_convention)
+        return StartupSource(inputs, conventions, session.dh_convention, session.description)
     return StartupSource(Inputs(robot=None, recording_paths=(path,)))
 
 

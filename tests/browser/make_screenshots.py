@@ -87,9 +87,11 @@ def fill(page, label: str, text: str) -> None:
 
 
 def shoot_plan(browser, app: ViewerApp) -> Path:
-    """viewer-plan.png: the Plan tab of the demo UR3 after Predict, its two charts."""
+    """viewer-plan.png: the Load tab's "Plan a recording" of the demo UR3 after Predict,
+    its two charts."""
     page, session = open_demo(browser, app)
-    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("tab", name="Load").click()
+    page.get_by_text("Plan a recording", exact=True).click()  # folded by default
     page.get_by_role("button", name="Predict").click()
     assert wait_for(lambda: session.panels.plan.samples_chart is not None, timeout=120)
     advice = page.get_by_text("Lengthen joint").first
@@ -147,13 +149,13 @@ def main() -> int:
             page.close()
 
             page, session = open_demo(browser, app)
-            page.get_by_role("tab", name="Conventions").click()
+            page.get_by_role("tab", name="Rules").click()
             fill(page, "Angle tol. (deg)", "0.003")
             assert wait_for(
                 lambda: session.controller.computed.ident.relations[1].kind == "skew", timeout=30
             )
             assert wait_for(lambda: session.controller.computed.diagnoses is not None)
-            page.get_by_role("tab", name="Diagnostics").click()
+            page.get_by_role("tab", name="Checks").click()
             page.get_by_text("Treat 2-3 as parallel").first.wait_for()
             time.sleep(SETTLE_S)
             page.screenshot(path=str(DOCS / "viewer-diagnostics.png"))

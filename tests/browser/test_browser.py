@@ -103,16 +103,16 @@ def test_page_renders_the_scene_and_one_row_per_joint(browser: Browser, app: Vie
 def test_parallel_origin_switches_d2_between_112_and_0(browser: Browser, app: ViewerApp) -> None:
     page, session = open_page(browser, app)
     widget = session.panels.conventions.inputs["parallel_origin"]
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     choose(page, widget, "paper")
     d2 = wait_for_d2(page, lambda d: abs(d - 112.4) < 0.5)
     assert d2 == pytest.approx(112.37, abs=0.3)
     shot(page, "03_ur3_paper_origin_d2_112")
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     choose(page, widget, "previous-origin")
     d2 = wait_for_d2(page, lambda d: abs(d) < 0.5)
     assert abs(d2) < 0.05
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     assert "d2 112.3" in page.inner_text("body")  # "table: d2 112.36 -> -0.00 mm"
     assert "max FK difference" in page.inner_text("body")
     shot(page, "04_ur3_previous_origin_d2_0")
@@ -123,7 +123,7 @@ def test_uploading_ur3_recordings_gives_table_ii(
     browser: Browser, app: ViewerApp, faria_data: Path
 ) -> None:
     page, session = open_page(browser, app)
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     choose(page, session.panels.conventions.preset, "paper")
     open_tab(page, "Load")
     assert session.panels.source.robot.value == "ur3"  # joint types, home, nominal from the robot
@@ -178,7 +178,7 @@ def test_a_newcomer_uploads_the_kuka_files_into_the_demo(
     """The path a newcomer takes: the paper preset, seven files one per click into a
     freshly opened demo (a UR3), then the robot the panel offers for seven files."""
     page, session = open_page(browser, app)
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     choose(page, session.panels.conventions.preset, "paper")
     open_tab(page, "Load")
     for k in range(1, 8):
@@ -211,7 +211,7 @@ def test_a_newcomer_uploads_the_kuka_files_into_the_demo(
 
 def test_a_zip_upload_in_the_browser(browser: Browser, app: ViewerApp, faria_data: Path) -> None:
     page, session = open_page(browser, app)
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     choose(page, session.panels.conventions.preset, "paper")
     open_tab(page, "Load")
     buf = io.BytesIO()
@@ -246,7 +246,7 @@ def test_a_tolerance_of_0_003_deg_is_kept_and_turns_pair_2_3_skew(
     browser: Browser, app: ViewerApp
 ) -> None:
     page, session = open_page(browser, app)
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     box = text_box(page, "Angle tol. (deg)")
     box.fill("0.003")
     box.press("Enter")
@@ -258,7 +258,7 @@ def test_a_tolerance_of_0_003_deg_is_kept_and_turns_pair_2_3_skew(
     )
     assert box.input_value() == "0.003"  # not rounded to a step
     assert text_box(page, "Raw tolerance").is_disabled()  # metric mode: raw does not apply
-    open_tab(page, "Diagnostics")
+    open_tab(page, "Checks")
     page.get_by_text("Treat 2-3 as parallel").first.wait_for()
     assert page.get_by_text(re.compile(r"Axes 2-3 · skew")).count() >= 1
     shot(page, "12_tolerance_0_003_pair_2_3_skew")
@@ -273,7 +273,7 @@ def test_two_tabs_stay_independent(browser: Browser, app: ViewerApp) -> None:
     page_a, session_a = open_page(browser, app)
     page_b, session_b = open_page(browser, app)
     assert session_a is not session_b
-    open_tab(page_a, "Conventions")
+    open_tab(page_a, "Rules")
     choose(page_a, session_a.panels.conventions.inputs["parallel_origin"], "paper")
     assert wait_for_d2(page_a, lambda d: abs(d - 112.4) < 0.5) == pytest.approx(112.37, abs=0.3)
     open_tab(page_a, "View")

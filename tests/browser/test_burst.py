@@ -100,7 +100,7 @@ def test_a_clicked_burst_ends_on_the_last_choice(
         rng = random.Random(11)
         last = widget.value
         for burst in range(BURSTS):
-            open_tab(page, "Conventions")
+            open_tab(page, "Rules")
             clicks = []
             for _ in range(CHANGES):
                 last = rng.choice([o for o in choices(FIELD) if o != last])
@@ -137,7 +137,7 @@ def test_a_clicked_burst_ends_on_the_last_choice(
             assert wait_for(table_is, timeout=SETTLE_SECONDS, interval=0.2), (
                 f"burst {burst}: the page's DH table is not {last}'s"
             )
-        open_tab(page, "Conventions")
+        open_tab(page, "Rules")
         shot(page, "burst_conventions")
     finally:
         page.close()

@@ -159,7 +159,7 @@ def test_near_parallel_normal_says_what_moving_it_costs(browser: Browser, tmp_pa
         color = said.evaluate("el => getComputedStyle(el).color")
         assert color in ("rgb(201, 42, 42)", "rgb(199, 119, 0)"), color  # red or amber
         shot(page, "step_near_parallel_cost")
-        open_tab(page, "Diagnostics")
+        open_tab(page, "Checks")
         page.get_by_text("Axes 2-3", exact=False).first.click()
         time.sleep(0.5)
         body = page.inner_text("body")

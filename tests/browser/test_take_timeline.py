@@ -53,10 +53,10 @@ def test_the_timeline_draws_and_a_typed_boundary_recuts(
     page, session = open_page(
         browser, take_app, ready=lambda session: session.controller.computed is not None
     )
-    open_tab(page, "Take")
+    open_tab(page, "Load")
     page.wait_for_selector(".uplot canvas")
     assert page.get_by_text("6 sweeps", exact=False).count()
-    assert page.get_by_text("take.csv (one take, 6 sweeps: Take tab)", exact=False).count()
+    assert page.get_by_text("take.csv (one take, 6 sweeps: Continuous take)", exact=False).count()
     before = session.controller.computed
     start = before.loaded.take.sweeps[0]
     lo = session.panels.take.bounds[0][0]

@@ -146,7 +146,7 @@ def test_frames_follow_a_joint_slider(browser: Browser, app: ViewerApp) -> None:
 
 def test_a_skew_pair_keeps_the_scene_framed(browser: Browser, app: ViewerApp) -> None:
     page, session = open_page(browser, app)
-    open_tab(page, "Conventions")
+    open_tab(page, "Rules")
     # Typed as a person types it (the field keeps 0.003 deg, not a rounded 0.0).
     # The two metric tolerance fields hold 0.5 (deg, mm); the angle's comes first.
     box = page.locator("input.mantine-TextInput-input[value='0.5']").first

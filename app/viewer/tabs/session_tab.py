@@ -1,4 +1,5 @@
-"""The Session tab: save, load and upload sessions; download exports."""
+"""Sessions (a folder of the Load tab): save, load and upload them; and the downloads
+(a folder of the Tables tab, built by :meth:`SessionTab.add_exports`)."""
 
 from __future__ import annotations
 
@@ -28,10 +29,10 @@ MIME_SESSION = ".yaml,.yml"
 
 
 class SessionTab:
-    """The Session tab's handles.
+    """The session folder's handles, and the download buttons once :meth:`add_exports` ran.
 
     Args:
-        gui: The tab's GUI, inside the tab's context.
+        gui: The tab's GUI, inside the session folder's context.
         wiring: State, controller and syncing flag.
         session_names: Session files for the menu.
     """
@@ -40,23 +41,17 @@ class SessionTab:
         self._w = wiring
         w = wiring
         self.export_buttons: dict[ExportKind, viser.GuiButtonHandle] = {}
-        with gui.add_folder("Session"):
-            self.session_name = gui.add_text(
-                "Name", "my-session", hint="Saved as sessions/<name>.yaml on the server."
-            )
-            self.save_session = gui.add_button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
-            self.session_choice = gui.add_dropdown(
-                "Saved sessions", tuple(session_names) or ("",), initial_value=None
-            )
-            self.load_session = gui.add_button("Load session", icon=viser.Icon.FOLDER_OPEN)
-            self.session_upload = gui.add_upload_button(
-                "Open session file", icon=viser.Icon.UPLOAD, mime_type=MIME_SESSION
-            )
-        with gui.add_folder("Export"):
-            for kind, label in (*EXPORTS, ("session", "Session (YAML)")):
-                button = gui.add_button(label, icon=viser.Icon.DOWNLOAD)
-                self.export_buttons[kind] = button
-                w.wire(button.on_click)(self._export_callback(kind))
+        self.session_name = gui.add_text(
+            "Name", "my-session", hint="Saved as sessions/<name>.yaml on the server."
+        )
+        self.save_session = gui.add_button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
+        self.session_choice = gui.add_dropdown(
+            "Saved sessions", tuple(session_names) or ("",), initial_value=None
+        )
+        self.load_session = gui.add_button("Load session", icon=viser.Icon.FOLDER_OPEN)
+        self.session_upload = gui.add_upload_button(
+            "Open session file", icon=viser.Icon.UPLOAD, mime_type=MIME_SESSION
+        )
 
         @w.wire(self.save_session.on_click)
         def _(_: Any) -> None:
@@ -74,6 +69,13 @@ class SessionTab:
         def _(event: Any) -> None:
             upload = w.uploaded(event.target)
             w.edit(lambda s: setattr(s.requests, "load", SessionLoad(upload=upload)))
+
+    def add_exports(self, gui: viser.GuiApi) -> None:
+        """The download buttons (:data:`EXPORTS` and the session), where ``gui`` adds now."""
+        for kind, label in (*EXPORTS, ("session", "Session (YAML)")):
+            button = gui.add_button(label, icon=viser.Icon.DOWNLOAD)
+            self.export_buttons[kind] = button
+            self._w.wire(button.on_click)(self._export_callback(kind))
 
     def _export_callback(self, kind: ExportKind) -> Callable[[Any], None]:
         def fn(_: Any) -> None:
