@@ -113,6 +113,7 @@ class ClientSession:
         conventions: The startup conventions.
         shared: Sources already loaded (read-only).
         dh: The DH convention the tab opens in.
+        description: The startup session's description (shown on the Load tab).
     """
 
     def __init__(
@@ -123,6 +124,8 @@ class ClientSession:
         conventions: ConventionChoice,
         shared: tuple[LoadedSource, ...] = (),
         dh: DHConvention = "standard",
+        *,
+        description: str = "",
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
@@ -163,6 +166,7 @@ class ClientSession:
         )
         """The upload cap, enforced while the parts arrive."""
         self.controller.on_new_source = self._aim_camera
+        self.controller.describe_session(inputs, description)
         self.controller.request_update()
         self._aim_camera()
 
@@ -272,9 +276,14 @@ class ViewerApp:
             self._building.add(cid)
         try:
             session = ClientSession(
-                client, self.config, self._inputs, self._conventions, self._shared, self._dh
+                client,
+                self.config,
+                self._inputs,
+                self._conventions,
+                self._shared,
+                self._dh,
+                description=self._description,
             )
-            session.controller.describe_session(self._inputs, self._description)
         except Exception:
             with self._lock:
                 self._building.discard(cid)

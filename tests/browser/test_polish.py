@@ -172,12 +172,11 @@ def test_urdf_header_is_short_and_sliders_keep_its_limits(browser, tmp_path: Pat
         )  # fmt: skip
         assert wait_for(lambda: session.controller.computed is not before, timeout=60)
         assert wait_for(lambda: "Last change" in session.panels.status.content, timeout=30)
-        header = page.locator(f"[id='{session.panels.status._impl.uuid}']")
-        header.get_by_text("Last change", exact=False).wait_for()
+        last = page.locator("p", has_text="Last change")
+        assert wait_for(lambda: last.count() == 1, timeout=30)
+        header = last.locator("xpath=..")  # the header's paragraphs
         height = header.bounding_box()["height"]  # type: ignore[index]
-        line = header.evaluate(
-            "el => parseFloat(getComputedStyle(el.querySelector('p')).lineHeight)"
-        )
+        line = last.evaluate("el => parseFloat(getComputedStyle(el).lineHeight)")
         lines = height / line
         shot(page, "polish_urdf_header")
         assert lines <= HEADER_LINES_MAX + 0.6, (
