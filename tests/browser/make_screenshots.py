@@ -7,14 +7,14 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
 Six pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
-  viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
+  viewer-diagnostics.png  the Checks tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
   viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
   viewer-modified-comparison.png  the Tables tab in modified DH scrolled to the nominal
                           comparison: the differences and the nominal within the panel
-  viewer-plan.png         the Plan tab after Predict: predicted FK error against the
+  viewer-plan.png         Load → Plan a recording after Predict: predicted FK error against the
                           sweep length and the samples per joint
 
 and two of the paper's UR3 recordings (../shared/data/faria2019/UR3), refined:
