@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -57,6 +58,15 @@ STEP_TITLE = re.compile(r"Step (\d+) of (\d+)")
 def page_step(page: Page) -> tuple[int, int] | None:
     found = STEP_TITLE.search(page.inner_text("body"))
     return (int(found.group(1)), int(found.group(2))) if found else None
+
+
+@pytest.fixture(autouse=True)
+def _close_pages(browser) -> Iterator[None]:
+    """Close each test's pages: a module's live WebGL pages slow a new page's first
+    paint past the harness's 60 s (software GL on a loaded machine)."""
+    yield
+    for context in list(browser.contexts):
+        context.close()
 
 
 # ----------------------------------------------------------------------- colour maths
