@@ -113,6 +113,7 @@ class ClientSession:
         conventions: The startup conventions.
         shared: Sources already loaded (read-only).
         dh: The DH convention the tab opens in.
+        description: The startup session's description (shown on the Load tab).
     """
 
     def __init__(
@@ -123,6 +124,8 @@ class ClientSession:
         conventions: ConventionChoice,
         shared: tuple[LoadedSource, ...] = (),
         dh: DHConvention = "standard",
+        *,
+        description: str = "",
     ) -> None:
         self.client = client
         self.state = SessionState(inputs=inputs, conventions=conventions)
@@ -164,6 +167,7 @@ class ClientSession:
         )
         """The upload cap, enforced while the parts arrive."""
         self.controller.on_new_source = self._aim_camera
+        self.controller.describe_session(inputs, description)
         self.controller.request_update()
         self._aim_camera()
 
@@ -217,6 +221,8 @@ class ViewerApp:
         self._inputs: Inputs | None = None
         self._conventions = ConventionChoice()
         self._dh: DHConvention = "standard"
+        self._description = ""
+        """The startup session's description (empty for any other source)."""
         self._shared: tuple[LoadedSource, ...] = ()
 
     def start(self) -> viser.ViserServer:
@@ -224,6 +230,7 @@ class ViewerApp:
         startup = resolve_source(self.config.source)
         self._inputs, self._conventions = startup.inputs, startup.conventions
         self._dh = self.config.dh or startup.dh or "standard"
+        self._description = startup.description
         if self.config.robot is not None:
             self._inputs = replace(self._inputs, robot=self.config.robot)
         loaded = load_source(self._inputs, max_bytes=self.config.max_upload_bytes)
@@ -270,7 +277,13 @@ class ViewerApp:
             self._building.add(cid)
         try:
             session = ClientSession(
-                client, self.config, self._inputs, self._conventions, self._shared, self._dh
+                client,
+                self.config,
+                self._inputs,
+                self._conventions,
+                self._shared,
+                self._dh,
+                description=self._description,
             )
         except Exception:
             with self._lock:

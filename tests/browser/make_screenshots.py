@@ -7,14 +7,14 @@ KUKA recording in ../shared/data/faria2019/KUKA)::
 
 Six pictures, each of the demo as a newcomer opens it (1400x900):
   viewer-teach.png        the Step tab at the UR3's parallel pair 2-3 (teach mode)
-  viewer-diagnostics.png  the Diagnostics tab with an angle tolerance of 0.003 deg,
+  viewer-diagnostics.png  the Checks tab with an angle tolerance of 0.003 deg,
                           the pair 2-3 then skew, its card and "treat as parallel"
   viewer-upload.png       seven KUKA files uploaded: the panel asks which robot
   viewer-conventions.png  the Tables tab in modified DH with both conventions' frames
                           drawn together ("2 (std)" near axis 3, "2 (mod)" on axis 2)
   viewer-modified-comparison.png  the Tables tab in modified DH scrolled to the nominal
                           comparison: the differences and the nominal within the panel
-  viewer-plan.png         the Plan tab after Predict: predicted FK error against the
+  viewer-plan.png         Load → Plan a recording after Predict: predicted FK error against the
                           sweep length and the samples per joint
 
 and two of the paper's UR3 recordings (../shared/data/faria2019/UR3), refined:
@@ -87,9 +87,11 @@ def fill(page, label: str, text: str) -> None:
 
 
 def shoot_plan(browser, app: ViewerApp) -> Path:
-    """viewer-plan.png: the Plan tab of the demo UR3 after Predict, its two charts."""
+    """viewer-plan.png: the Load tab's "Plan a recording" of the demo UR3 after Predict,
+    its two charts."""
     page, session = open_demo(browser, app)
-    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("tab", name="Load").click()
+    page.get_by_text("Plan a recording", exact=True).click()  # folded by default
     page.get_by_role("button", name="Predict").click()
     assert wait_for(lambda: session.panels.plan.samples_chart is not None, timeout=120)
     advice = page.get_by_text("Lengthen joint").first
@@ -147,13 +149,13 @@ def main() -> int:
             page.close()
 
             page, session = open_demo(browser, app)
-            page.get_by_role("tab", name="Conventions").click()
+            page.get_by_role("tab", name="Rules").click()
             fill(page, "Angle tol. (deg)", "0.003")
             assert wait_for(
                 lambda: session.controller.computed.ident.relations[1].kind == "skew", timeout=30
             )
             assert wait_for(lambda: session.controller.computed.diagnoses is not None)
-            page.get_by_role("tab", name="Diagnostics").click()
+            page.get_by_role("tab", name="Checks").click()
             page.get_by_text("Treat 2-3 as parallel").first.wait_for()
             time.sleep(SETTLE_S)
             page.screenshot(path=str(DOCS / "viewer-diagnostics.png"))
