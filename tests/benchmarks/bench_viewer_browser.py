@@ -115,7 +115,7 @@ def main() -> int:
             widget = session.panels.conventions.inputs["parallel_origin"]
             page.get_by_role("tab", name="Tables").click()
             page.locator("table").first.wait_for()
-            page.get_by_role("tab", name="Conventions").click()
+            page.get_by_role("tab", name="Rules").click()
             times: list[float] = []
             early = 0
             for k in range(args.changes):
