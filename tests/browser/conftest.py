@@ -47,3 +47,15 @@ def app(tmp_path: Path) -> Iterator[ViewerApp]:
     viewer = serve(tmp_path)
     yield viewer
     viewer.stop()
+
+
+@pytest.fixture(autouse=True)
+def _close_pages(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Close every page a test opened, when it ends: a page left open on a stopped server
+    keeps software WebGL drawing (and reconnecting) for the rest of the module, which
+    slowed every later test of the module on two cores."""
+    yield
+    if "browser" in request.fixturenames:
+        b: Browser = request.getfixturevalue("browser")
+        for context in b.contexts:
+            context.close()

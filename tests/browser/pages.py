@@ -126,6 +126,26 @@ def open_tab(page: Page, label: str) -> None:
     page.get_by_role("tab", name=label).click()
 
 
+def dh_rows(page: Page) -> list[list[str]]:
+    """The DH table as rendered (the Tables tab's first table on screen): cells per row.
+
+    Hidden tabs' tables are in the DOM too (a take's sweeps on Load come first), hence
+    the first *visible* one. Read in one script call: every Playwright call waits for the
+    page's main thread, which software WebGL keeps busy, so cell-by-cell reads take
+    seconds each.
+    """
+    open_tab(page, "Tables")
+    page.locator("table:visible").first.wait_for()
+    return page.evaluate(
+        """() => {
+            const table = Array.from(document.querySelectorAll("table"))
+                .find(t => t.offsetParent !== null);
+            return Array.from(table.querySelectorAll("tbody tr"))
+                .map(tr => Array.from(tr.querySelectorAll("td")).map(td => td.innerText.trim()));
+        }"""
+    )
+
+
 def choose(page: Page, handle: viser.GuiDropdownHandle, option: str) -> None:
     """Pick ``option`` in a dropdown through its menu; wait for the server to have it."""
     page.locator(f"[id='{handle._impl.uuid}']").click()

@@ -24,7 +24,7 @@ import pytest
 from viewer_clients import wait_for
 
 from dhscope.app.viewer.app import ClientSession, ViewerApp
-from tests.browser.pages import choose, open_tab, shot, upload
+from tests.browser.pages import choose, dh_rows, open_tab, shot, upload
 from tests.browser.pages import open_page as open_tab_page
 from tests.paper_data import TABLE_II, TOL_MM
 
@@ -42,20 +42,6 @@ def open_page(
 ) -> tuple[Page, ClientSession]:
     """A new tab at these tests' size (see :func:`tests.browser.pages.open_page`)."""
     return open_tab_page(browser, app, viewport=VIEWPORT, requests=requests)
-
-
-def dh_rows(page: Page) -> list[list[str]]:
-    """The DH table as rendered (the Tables tab's first table): cells per row.
-
-    Read in one script call: every Playwright call waits for the page's main thread,
-    which software WebGL keeps busy, so cell-by-cell reads take seconds each.
-    """
-    open_tab(page, "Tables")
-    page.locator("table").first.wait_for()
-    return page.evaluate(
-        """() => Array.from(document.querySelector("table").querySelectorAll("tbody tr"))
-            .map(tr => Array.from(tr.querySelectorAll("td")).map(td => td.innerText.trim()))"""
-    )
 
 
 def dh_values(page: Page) -> np.ndarray:

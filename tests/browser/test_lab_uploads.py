@@ -21,7 +21,7 @@ from dhscope.app.viewer.app import ViewerApp
 from dhscope.identify.io.robots import load_robot
 from dhscope.identify.simulate.continuous_take import simulate_take
 from tests import ros_bags
-from tests.browser.pages import choose, open_page, open_tab, upload
+from tests.browser.pages import choose, dh_rows, open_page, open_tab, upload
 
 if TYPE_CHECKING:
     from playwright.sync_api import Browser
@@ -67,12 +67,7 @@ def test_a_ros_bag_uploaded_in_the_browser_gives_the_clis_table(
     assert wait_for(split, timeout=60, interval=0.3), [
         n for n in session.controller.computed.loaded.recording.notes
     ]
-    open_tab(page, "Tables")
-    page.locator("table").first.wait_for()
-    shown = page.evaluate(
-        """() => Array.from(document.querySelector("table").querySelectorAll("tbody tr"))
-            .map(tr => Array.from(tr.querySelectorAll("td")).map(td => td.innerText.trim()))"""
-    )
+    shown = dh_rows(page)
     values = np.array([[float(c.split(" ±")[0]) for c in row[2:6]] for row in shown])
     np.testing.assert_allclose(values, want, atol=SHOWN_TOL)
     page.close()
