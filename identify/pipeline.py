@@ -18,6 +18,7 @@ import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -711,19 +712,30 @@ def calibrate_with_joint_values(
     refused = distrust(cal)
     if refused is not None:
         return replace(ident, warnings=(*ident.warnings, refused))
-    poses = frame_poses(cal.table, ident.home)
-    nominal = ident.comparison.nominal if ident.comparison is not None else None
-    return replace(
+    return _with_table(
         ident,
-        table=cal.table,
-        frames=tuple(replace(f, pose=p) for f, p in zip(ident.frames, poses, strict=True)),
-        comparison=compare_with_nominal(cal.table, nominal) if nominal is not None else None,
+        cal.table,
         known_joints=cal,
         warnings=(*ident.warnings, *(f"known joint values: {w}" for w in cal.warnings)),
     )
 
 
 @single_blas_thread()
+def _with_table(ident: Identification, table: DHTable, **changes: Any) -> Identification:
+    """The identification with ``table`` in place of its own: the frames posed by it and
+    the comparison with the nominal redone (a refinement or a calibration replaces the
+    geometric table), with ``changes`` to its other fields."""
+    poses = frame_poses(table, ident.home)
+    nominal = ident.comparison.nominal if ident.comparison is not None else None
+    return replace(
+        ident,
+        table=table,
+        frames=tuple(replace(f, pose=p) for f, p in zip(ident.frames, poses, strict=True)),
+        comparison=compare_with_nominal(table, nominal) if nominal is not None else None,
+        **changes,
+    )
+
+
 def refine_identification(
     ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
 ) -> Identification:
@@ -774,13 +786,9 @@ def refine_identification(
     notes = ident.notes if validation is None else (*ident.notes, validation.reason)
     if validation is not None and validation.chosen == "geometric":
         return replace(ident, notes=notes, validation=validation)
-    poses = frame_poses(ref.table, ident.home)
-    nominal = ident.comparison.nominal if ident.comparison is not None else None
-    return replace(
+    return _with_table(
         ident,
-        table=ref.table,
-        frames=tuple(replace(f, pose=p) for f, p in zip(ident.frames, poses, strict=True)),
-        comparison=compare_with_nominal(ref.table, nominal) if nominal is not None else None,
+        ref.table,
         refinement=ref,
         warnings=(*ident.warnings, *ref.warnings),
         notes=notes,
