@@ -6,6 +6,8 @@ upload messages by hand: what a browser sends, and what a crafted client could.
 
 from __future__ import annotations
 
+import threading
+import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -178,3 +180,36 @@ def test_a_refused_upload_releases_its_button_at_once(tab: Uploader) -> None:
     assert wait_for(lambda: _button_released(sent, transfer, tab.button))
     assert not tab.states
     assert not any("successfully" in str(getattr(m, "body", "")) for m in sent)
+
+
+def test_parts_checked_at_once_cannot_pass_the_cap_together(tab: Uploader) -> None:
+    """viser handles a tab's messages on a thread pool: three parts of a 1 MiB transfer
+    announced as 1 MiB, checked while none has reached viser's buffer yet (the buffering
+    held back here), are still two that fit and one refused; nothing of it is kept."""
+    guard = tab.session.uploads
+    transfer = tab.start("together.csv", CAP, 4)
+    assert wait_for(lambda: transfer in tab.states)
+    buffer = guard._part_orig
+
+    def slow_buffer(client_id, message):  # the parts in flight, not yet counted by viser
+        time.sleep(0.3)
+        buffer(client_id, message)
+
+    guard._part_orig = slow_buffer
+    try:
+        threads = [
+            threading.Thread(
+                target=guard._part,
+                args=(0, _messages.FileTransferPart(tab.button, transfer, k, b"4" * PART)),
+            )
+            for k in range(3)
+        ]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        guard._part_orig = buffer
+    assert [b for _, b in tab.refusals() if "together.csv" in b and "dropped" in b]
+    assert wait_for(lambda: transfer not in tab.states)
+    assert not tab.states

@@ -13,7 +13,11 @@ the bound methods there when the tab's ``client.gui`` is made; the wrappers take
 their places, so dispatch order is unchanged). A transfer announced over the cap,
 or beyond :data:`MAX_UPLOADS_IN_FLIGHT`, is never recorded; one whose parts add up
 to more than the cap (or than it announced) is dropped, parts and all, at the first
-part over. The tab is told in a notification; its other state is untouched. If
+part over. viser handles a tab's messages on a thread pool, so two parts can be
+checked at once: the guard counts the bytes it let through per transfer under its own
+lock (:data:`_RECEIVED`, kept in viser's record of the transfer), never from viser's
+count, which the parts in flight have not reached yet. The tab is told in a
+notification; its other state is untouched. If
 viser's internals differ (another version), the guard says so in the log and the
 post-upload check in the controller still refuses oversize files.
 """
@@ -21,6 +25,7 @@ post-upload check in the controller still refuses oversize files.
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -40,6 +45,10 @@ log = logging.getLogger(__name__)
 MAX_UPLOADS_IN_FLIGHT = 2
 """Transfers one tab may have under way at once: the upload button sends one file
 per click, so more is a crafted client multiplying the cap."""
+
+
+_RECEIVED = "dhscope_received_bytes"
+"""Key, in viser's record of a transfer, of the bytes the guard has let through."""
 
 
 def _mb(n: int) -> str:
@@ -70,6 +79,7 @@ class UploadGuard:
         self._gui: Any = client.gui
         self._max = int(max_bytes)
         self._notify = notify
+        self._lock = threading.Lock()
         self.refused = 0
         """Uploads refused or dropped so far (for tests and monitoring)."""
         self.installed = False
@@ -129,23 +139,28 @@ class UploadGuard:
 
     def _part(self, client_id: Any, message: FileTransferPart) -> None:
         states = upload_states(self._gui)
-        state = states.get(message.transfer_uuid)
-        if state is not None:
-            total = int(state["transferred_bytes"]) + len(message.content)
-            if total > min(self._max, int(state["total_bytes"])):
-                # More than allowed, or than announced: drop what was buffered.
-                states.pop(message.transfer_uuid, None)
-                self._refuse(
-                    state["filename"],
-                    f"{_mb(total)} sent, over the upload limit of {_mb(self._max)} "
-                    f"or the {_mb(int(state['total_bytes']))} announced: dropped",
-                )
-                self._release(
-                    message.source_component_uuid,
-                    message.transfer_uuid,
-                    int(state["total_bytes"]),
-                )
-                return
+        with self._lock:
+            state = states.get(message.transfer_uuid)
+            if state is not None:
+                total = int(state.get(_RECEIVED, 0)) + len(message.content)
+                over = total > min(self._max, int(state["total_bytes"]))
+                if over:
+                    # More than allowed, or than announced: drop what was buffered.
+                    states.pop(message.transfer_uuid, None)
+                else:
+                    state[_RECEIVED] = total
+        if state is not None and over:
+            self._refuse(
+                state["filename"],
+                f"{_mb(total)} sent, over the upload limit of {_mb(self._max)} "
+                f"or the {_mb(int(state['total_bytes']))} announced: dropped",
+            )
+            self._release(
+                message.source_component_uuid,
+                message.transfer_uuid,
+                int(state["total_bytes"]),
+            )
+            return
         self._part_orig(client_id, message)
 
 
