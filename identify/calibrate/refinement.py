@@ -353,19 +353,30 @@ def _tilted_solve(
     loss: RobustLoss,
     dh: Solution,
     tilted: Sequence[int],
+    curvature: bool = True,
 ) -> Solution:
     """The DH fit with the tilted rows' alpha and d free (see :func:`tilted_depths`);
     where the tilt is too slight for the data to place the common normal (the solve
     crawls along it to MAX_ITERATIONS), d is held at the convention's value instead, as
     for a parallel pair: a converged fit that depends on the parallel-origin rule."""
     n = layout.n
-    sol = solve(state, layout, problem, loss, dh.scale or None, keep_free=tilted_depths(tilted, n))
+    sol = solve(
+        state,
+        layout,
+        problem,
+        loss,
+        dh.scale or None,
+        keep_free=tilted_depths(tilted, n),
+        curvature=curvature,
+    )
     if sol.converged:
         return sol
     held = layout.held.copy()
     for i in tilted:
         held[layout.row(i, "d")] = True
-    return solve(state, replace(layout, held=held), problem, loss, dh.scale or None)
+    return solve(
+        state, replace(layout, held=held), problem, loss, dh.scale or None, curvature=curvature
+    )
 
 
 def _hayati_rows(kinds: Sequence[str], angles: Sequence[float], joint_types: str) -> list[int]:
@@ -419,6 +430,7 @@ def solve_chain(
     base_held: bool,
     loss: RobustLoss = "linear",
     hayati: bool = True,
+    curvature: bool = True,
 ) -> ChainSolves:
     """The refinement's solves, written once for :func:`refine_chain` and the held-out
     validation's :func:`refined_solution`.
@@ -426,10 +438,12 @@ def solve_chain(
     The DH fit; then, on pairs taken as parallel whose axes the frames measured tilted,
     the Hayati fit and its chi-square test (the noise from the Hayati fit's residuals);
     where the data refute exact parallelism, the DH fit again with those rows' alpha
-    (and d, see :func:`tilted_depths`) free.
+    (and d, see :func:`tilted_depths`) free. ``curvature``: False leaves out each
+    solve's closing exact-curvature pass (same states and costs, no covariance): what a
+    caller that scores the chain but reports no std (the held-out validation) needs.
     """
     problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
-    sol = solve(start.state, start.layout, problem, loss)
+    sol = solve(start.state, start.layout, problem, loss, curvature=curvature)
     if not np.isfinite(sol.normal.ssr):
         raise GeometryError("refinement diverged")
     angles = [f.relation.angle if f.relation is not None else 0.0 for f in frames[1:-1]]
@@ -447,7 +461,9 @@ def solve_chain(
         joint_types=jt,
     )
     lay.held[lay.point :] |= sol.layout.held[lay.point :]  # the tracked points' holds
-    hay = solve(_hayati_start(sol.state, rows), lay, problem, loss, sol.scale or None)
+    hay = solve(
+        _hayati_start(sol.state, rows), lay, problem, loss, sol.scale or None, curvature=curvature
+    )
     noise = noise_estimate(hay, problem)
     stat = max(sol.normal.ssr - hay.normal.ssr, 0.0) / max(noise, 1e-300) ** 2
     p_value = chi2_sf(stat, 2 * len(rows))
@@ -473,7 +489,9 @@ def solve_chain(
         joint_types=jt,
     )
     lay_t.held[lay_t.point :] |= sol.layout.held[lay_t.point :]
-    refit = _tilted_solve(replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, tilted)
+    refit = _tilted_solve(
+        replace(sol.state, rows=start_rows), lay_t, problem, loss, sol, tilted, curvature
+    )
     return ChainSolves(start, sol, test, refit)
 
 
@@ -494,7 +512,9 @@ def refined_solution(
     start = refinement_start(
         table, frames, fits, home, base_held=base_held, own=own, start_point=start_point
     )
-    return solve_chain(start, table, frames, home, base_held=base_held, loss=loss).final
+    return solve_chain(
+        start, table, frames, home, base_held=base_held, loss=loss, curvature=False
+    ).final
 
 
 def refine_chain(

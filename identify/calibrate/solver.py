@@ -1172,21 +1172,29 @@ def solve(
     *,
     subsample: int | None = None,
     keep_free: Sequence[str] = (),
+    curvature: bool = True,
 ) -> Solution:
     """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
 
     Long recordings are refined on strided samples first (``subsample`` per joint),
     then on all of them, to the same convergence test (see SUBSAMPLE_PER_JOINT).
+    ``curvature``: end with the exact curvature for the covariance (see :func:`_solve`);
+    a caller that uses only the state and its cost (a held-out fold) goes without.
     """
     subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
     if max(len(p) for p in problem.points) <= subsample:
-        return _solve(state, layout, problem, loss, scale, keep_free=keep_free)
+        return _solve(state, layout, problem, loss, scale, keep_free=keep_free, curvature=curvature)
     coarse_problem = problem.strided(subsample)
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, coarse_problem)
-    coarse = _solve(state, layout, coarse_problem, loss, scale, keep_free=keep_free)
+    # The coarse solve's curvature would be discarded: only its state and layout go on.
+    coarse = _solve(
+        state, layout, coarse_problem, loss, scale, keep_free=keep_free, curvature=False
+    )
     initial = sum_of_squares(state, layout, problem)
-    fine = _solve(coarse.state, coarse.layout, problem, loss, scale, find_null=False)
+    fine = _solve(
+        coarse.state, coarse.layout, problem, loss, scale, find_null=False, curvature=curvature
+    )
     return replace(
         fine,
         initial_ssr=initial,
@@ -1213,13 +1221,16 @@ def _solve(
     max_iterations: int = MAX_ITERATIONS,
     newton: bool = True,
     keep_free: Sequence[str] = (),
+    curvature: bool = True,
 ) -> Solution:
     """Levenberg-Marquardt from ``state`` on ``problem`` (see :func:`solve`).
 
     ``find_null``: hold the normal matrix's null directions first; ``max_iterations``:
     stop there; ``newton``: measure the exact curvature along weak directions when
     Gauss-Newton stalls, and at the end for the covariance (a profile's nested solves
-    go without: they need the cost, not the curvature).
+    go without: they need the cost, not the curvature); ``curvature``: False skips only
+    that last measurement (the iterations, so the state, are the same; the returned
+    ``normal.h`` is then Gauss-Newton's, ``weak`` empty unless the iterations measured).
     """
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
@@ -1289,7 +1300,7 @@ def _solve(
             if lam > 1e8:
                 converged = bool(np.abs(step).max() < 1e3 * STEP_TOLERANCE)
                 break
-    if not newton and exact:
+    if not newton and exact and curvature:
         # The covariance wants the exact curvature even where the iterations did not.
         h, weak, _ = exact_curvature(state, layout, problem, cur, loss, sc, reach)
     return Solution(
