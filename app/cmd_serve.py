@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import re
-import socket
 import sys
 import threading
 from pathlib import Path
@@ -43,6 +42,8 @@ def check_host(host: str) -> bool:
     Raises:
         InputError: naming ``--host``.
     """
+    import socket  # here: `dhscope identify` builds this parser too, and needs no socket
+
     from dhscope.identify.errors import InputError
 
     text = host.strip()
@@ -72,6 +73,8 @@ def check_host(host: str) -> bool:
 
 def _resolve(name: str) -> list[str]:
     """The addresses a host name resolves to, or InputError after RESOLVE_SECONDS."""
+    import socket
+
     from dhscope.identify.errors import InputError
 
     found: list[str] = []
