@@ -23,7 +23,7 @@ may be shared: a figure means little without it):
    (:mod:`dhscope.app.cmd_identify`): import, parse (read and settle the inputs), fit
    (the axis fits and their signs), frames (tracked point, frames, table, warnings),
    refine (the ML solve, its uncertainty, the Hayati test and the held-out
-   validation), report (the text).
+   validation), held-out (the validation's part of refine), report (the text).
 
 Run: ``python tests/benchmarks/bench_identify.py [--quick] [--only SECTION...]``
 (``--quick``: sizes up to 100k, 3 runs, a quarter of the fleet; sections: startup,
@@ -129,7 +129,17 @@ from dhscope.app.cli import build_parser
 from dhscope.app.cmd_identify import conventions_from_args, prepare, render
 from dhscope.identify.inputs import fit_settled
 from dhscope.identify.pipeline import identify, refine_identification
+import dhscope.identify.pipeline as pipeline
 from dataclasses import replace
+held_out = [0.0]
+validate = pipeline.validate_refinement
+def timed_validation(*a, **k):
+    v0 = time.perf_counter()
+    try:
+        return validate(*a, **k)
+    finally:
+        held_out[0] += time.perf_counter() - v0
+pipeline.validate_refinement = timed_validation
 t1 = time.perf_counter()
 args = build_parser().parse_args(["identify", *sys.argv[1:]])
 settled = prepare(args)
@@ -147,7 +157,7 @@ t5 = time.perf_counter()
 text = render(ident, "text")
 t6 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "parse": t2 - t1, "fit": t3 - t2, "frames": t4 - t3,
-                  "refine": t5 - t4, "report": t6 - t5}))
+                  "refine": t5 - t4, "held-out": held_out[0], "report": t6 - t5}))
 """
 """One identification, stage by stage, in a fresh process (imports included), along
 ``dhscope identify``'s own path (``cmd_identify.identify_args``, then ``render``)."""
@@ -373,7 +383,7 @@ def sweep_sizes(sizes: tuple[int, ...], runs: int) -> None:
 
 def stages(sizes: tuple[int, ...]) -> None:
     print(f"\nStages of one identification, fresh process per size (s), {load()}")
-    names = ("import", "parse", "fit", "frames", "refine", "report")
+    names = ("import", "parse", "fit", "frames", "refine", "held-out", "report")
     print(f"  {'samples/joint':>13} " + " ".join(f"{n:>8}" for n in names))
     for n in sizes:
         folder = recording_folder(n)
@@ -391,7 +401,7 @@ def stages(sizes: tuple[int, ...]) -> None:
         "  (import: numpy, pyarrow and the library; parse: read and settle the inputs; fit: the"
         " axis fits and\n   their signs; frames: tracked point, frames, table and warnings;"
         " refine: the ML solve, its\n   uncertainty, the Hayati test and the held-out"
-        " validation; report: the text report)"
+        " validation; held-out: the validation's part of refine;\n   report: the text report)"
     )
 
 
