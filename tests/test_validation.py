@@ -13,12 +13,20 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
 
 from dhscope.identify.api import identify_recording
+from dhscope.identify.calibrate.refinement import refined_solution, refinement_start, solve_chain
+from dhscope.identify.calibrate.validation import per_sweep_points
+from dhscope.identify.forms.dh import DHTable
+from dhscope.identify.geometry.fits import AxisFit
+from dhscope.identify.geometry.frames import FrameStep
+from dhscope.identify.pipeline import _geometric_refit
 from dhscope.identify.report import to_document
+from tests.synthetic import UR3
 from tests.test_refine import HOME6, run, skew_6r
 
 FLOOR = math.sqrt(2 / 3)
@@ -47,6 +55,55 @@ KUKA_SHARED_POINT_EXCESS = 1.3
 """The refined chain's held-out RMS over the per-sweep candidate's on every joint 1-6
 at least this (measured 1.3-3.9x): the one tracked point leaves each sweep's own
 disagreement in its residuals."""
+
+
+def _fold_is_full_solve(
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    fits: Sequence[AxisFit],
+    home: np.ndarray,
+    point: np.ndarray | None,
+) -> None:
+    """A fold's solve (``refined_solution``: no closing exact-curvature pass) reaches the
+    chain, cost and iterations of the full solve (with it), for the refined and the
+    per-sweep candidates."""
+    for own in ((), per_sweep_points(table.n)):
+        start = refinement_start(
+            table, frames, fits, home, base_held=False, own=own, start_point=point
+        )
+        full = solve_chain(start, table, frames, home, base_held=False).final
+        fold = refined_solution(
+            table, frames, fits, home, base_held=False, own=own, start_point=point
+        )
+        assert np.array_equal(fold.state.rows, full.state.rows)
+        assert np.array_equal(fold.state.point, full.state.point)
+        assert fold.state.own_points.keys() == full.state.own_points.keys()
+        assert len(fold.state.own_points) == len(own)
+        for j, p in full.state.own_points.items():
+            assert np.array_equal(fold.state.own_points[j], p)
+        assert fold.normal.ssr == full.normal.ssr
+        assert fold.iterations == full.iterations
+
+
+def test_folds_skip_only_the_closing_curvature():
+    """On a skew arm and on the UR3 (parallel pairs: the Hayati fit), simulated."""
+    for table in (skew_6r(), UR3):
+        ident, _ = run(table, HOME6, noise=5e-5, seed=3, refine=False)
+        assert ident.fits is not None
+        choice = ident.tracked_point_choice
+        point = choice.point if choice is not None else None
+        _fold_is_full_solve(ident.table, ident.frames, ident.fits, HOME6, point)
+
+
+def test_folds_skip_only_the_closing_curvature_kuka(faria_data):
+    """On the paper's KUKA, whose per-sweep solve measures the exact curvature along
+    its weak directions during its iterations (which must stay)."""
+    ident = identify_recording(faria_data / "KUKA", robot="kuka")
+    assert ident.fits is not None
+    table, frames, fits = _geometric_refit(ident)([f.points for f in ident.fits])
+    choice = ident.tracked_point_choice
+    point = choice.point if choice is not None else None
+    _fold_is_full_solve(table, frames, fits, ident.home, point)
 
 
 def test_white_noise_keeps_the_refined_chain_and_predicts_at_the_floor():
