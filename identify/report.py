@@ -346,6 +346,16 @@ def _refinement_document(
     }
     if unc.noise_model is not None:
         block["noise_model"] = noise_model_document(unc.noise_model)
+    if ref.held_pose is not None:
+        hp = ref.held_pose
+        block["held_pose"] = {
+            "adopted": hp.adopted,
+            "tau": hp.tau,
+            "tau_best": hp.tau_best,
+            "statistic": hp.statistic,
+            "offsets_rms": hp.offsets_rms,
+            "offsets_max": hp.offsets_max,
+        }
     if ref.own_points:
         block["tracked_points"] = {str(j): [float(v) for v in p] for j, p in ref.own_points.items()}
     hay = ref.hayati
@@ -478,6 +488,8 @@ def _refinement_text(ref: Refinement) -> list[str]:
         f"  predicted FK error of the tracked point: RMS {unc.fk_rms * 1e3:.4f} mm, "
         f"95 % {unc.fk_p95 * 1e3:.4f} mm; condition number {unc.condition_number:.1f}",
     ]
+    if ref.held_pose is not None:
+        out.append("  " + ref.held_pose.note())
     if unc.noise_model is not None:
         out += noise_model_text(unc.noise_model)
     if ref.loss != "linear":

@@ -131,21 +131,36 @@ def test_correlated_recording_is_warned_with_the_figure():
     assert ref.uncertainty.fk_rms > 2 * ref.uncertainty.noise_model.fk_rms_white
 
 
-@pytest.mark.parametrize(("folder", "robot"), [("SAWYER1", "sawyer"), ("KUKA", "kuka")])
-def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, folder, robot):
+@pytest.mark.parametrize(
+    ("folder", "robot", "shared_pose"), [("SAWYER1", "sawyer", False), ("KUKA", "kuka", True)]
+)
+def test_real_recording_halves_differ_by_what_their_reports_predict(
+    faria_data, folder, robot, shared_pose
+):
     """The paper's real recordings (controller positions, residuals correlated along
     every sweep), split into alternate sixths of each sweep: the two halves' models
-    differ by 0.5-2x what their two reports predict (the white-noise reports: 5-9x)."""
+    differ by 0.5-2x what their two reports predict (the white-noise reports: 5-9x).
+
+    Both halves hold every sweep's held pose, so they cannot differ by it. The KUKA's
+    error beyond the noise is that pose alone (with it, each sweep is predicted at the
+    printed precision: test_validation.py), so its halves differ by the reports'
+    noise share (``fk_rms_within``), and by far less than the full prediction, which
+    carries a new recording's poses. The Sawyer's error lies mostly along each arc,
+    which the halves do not share, and is compared with the full prediction."""
     first, second = split_recording(read_recording([faria_data / folder]), 6)
     a = identify_recording(first, robot=robot)
     b = identify_recording(second, robot=robot)
     cmp = compare_identifications(a, b)
+    refs = [i.refinement for i in (a, b)]
+    assert refs[0] is not None and refs[1] is not None
+    if shared_pose:
+        within = math.hypot(*(r.uncertainty.fk_rms_within for r in refs))
+        assert 0.5 <= cmp.fk_difference_rms / within <= 2.0, (cmp.summary, within)
+        assert cmp.predicted_rms > 2 * within
+        return
     assert 0.5 <= cmp.ratio <= 2.0, cmp.summary
     assert cmp.verdict == "consistent"
-    refs = [i.refinement for i in (a, b)]
-    whites = [
-        r.uncertainty.noise_model.fk_rms_white for r in refs if r and r.uncertainty.noise_model
-    ]
+    whites = [r.uncertainty.noise_model.fk_rms_white for r in refs if r.uncertainty.noise_model]
     assert cmp.fk_difference_rms > 1.5 * math.hypot(*whites)  # the white reports fail it
 
 

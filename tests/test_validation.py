@@ -2,9 +2,10 @@
 
 Truth: a simulated robot with white noise (the refined chain is the right model, so
 it must be kept, and every candidate predicts held-out samples at the noise floor);
-the paper's KUKA recording (controller positions whose sweeps do not meet at one
-tracked point: a point per sweep predicts held-out samples several times better),
-and its datasheet (the data README, ``assets/robots/iiwa7.yaml``), which the
+the paper's KUKA recording (controller positions whose held joints sit a few
+millidegrees off in each sweep: with a held pose per sweep the refined chain predicts
+held-out samples at the coordinates' printed precision, where one held pose for every
+sweep could not), and its datasheet (the data README, ``assets/robots/iiwa7.yaml``), which the
 controller's positions follow to their printed precision (see
 ``tests/benchmarks/bench_held_pose.py``).
 """
@@ -25,28 +26,34 @@ FLOOR = math.sqrt(2 / 3)
 """Held-out residual RMS per coordinate over the noise: 2 residual dof in 3 coordinates."""
 
 KUKA_ROW_MM = 0.5
-"""Issue 16: every refined a and d of the KUKA within this of the datasheet (mm)..."""
+"""Every refined a and d of the KUKA within this of the datasheet (mm)..."""
 
 KUKA_ROW_DEG = 0.2
 """...and every alpha and theta within this (deg)."""
 
 KUKA_FK_UNREFINED = 4.9e-5
 """The geometric (unrefined) table's FK RMS against the datasheet (m): the refined
-one must be no worse (issue 16)."""
+one must be no worse."""
 
 KUKA_QUANTUM = 5
 """Significant digits the KUKA controller's coordinates are printed with."""
 
 KUKA_FLOOR_FACTOR = 1.6
-"""The per-sweep candidate's held-out RMS on joints 1-6 over the recording's
-quantisation RMS per coordinate (0.0023-0.0028 mm): measured 0.7-1.5x (the 2 residuals
-of a sample in 3 coordinates, and one coordinate of each sweep rounded on a finer
-step); a model that left real structure would be several times above it."""
+"""The refined chain's (and the per-sweep candidate's, on joints 1-6) held-out RMS over
+the recording's quantisation RMS per coordinate (0.0023-0.0028 mm): measured 0.6-1.3x
+(the 2 residuals of a sample in 3 coordinates, and one coordinate of each sweep rounded
+on a finer step); a model that left real structure would be several times above it
+(one held pose for every sweep: up to 3.9x the per-sweep candidate's)."""
 
-KUKA_SHARED_POINT_EXCESS = 1.3
-"""The refined chain's held-out RMS over the per-sweep candidate's on every joint 1-6
-at least this (measured 1.3-3.9x): the one tracked point leaves each sweep's own
-disagreement in its residuals."""
+KUKA_GEOMETRIC_EXCESS = 2.0
+"""The geometric table's held-out RMS over the quantisation RMS on every joint at least
+this (measured 2.1-6.4x): joint by joint, each fit's error adds up down the chain."""
+
+KUKA_TAU_RANGE_DEG = (0.5e-3, 10e-3)
+"""The held pose per sweep's prior std the KUKA's data must give (deg): the free
+datasheet fit with each sweep's held joints free (tests/benchmarks/bench_held_pose.py)
+puts them up to 17 mdeg off on joints 1-6 (RMS a few mdeg), and the refinement meets
+the datasheet for any tau from 5 to 20 mdeg there; measured 1.9 mdeg."""
 
 
 def test_white_noise_keeps_the_refined_chain_and_predicts_at_the_floor():
@@ -66,14 +73,27 @@ def test_white_noise_keeps_the_refined_chain_and_predicts_at_the_floor():
     assert set(doc["validation"]["held_out_rms"]) == {"geometric", "refined", "per-sweep"}
 
 
-def test_kuka_sweeps_do_not_share_one_tracked_point(faria_data):
+def test_kuka_held_pose_per_sweep_is_found_and_reported(faria_data):
+    """The KUKA's sweeps disagree by their held joints' pose: the refinement adopts a
+    held pose per sweep (tau from the data, said in the report and the JSON), after
+    which a tracked point per sweep no longer predicts better (it did, 2.5x, with one
+    held pose for every sweep)."""
     ident = identify_recording(faria_data / "KUKA", robot="kuka")
-    v = ident.validation
-    assert v is not None
-    per_sweep, refined = v.score("per-sweep").rms, v.score("refined").rms
-    assert per_sweep < 0.5 * refined, v.reason
-    assert "a tracked point per sweep predicts" in v.reason
-    assert v.score("refined").rms < v.score("geometric").rms
+    ref, v = ident.refinement, ident.validation
+    assert ref is not None and v is not None and ref.held_pose is not None
+    hp = ref.held_pose
+    assert hp.adopted, hp
+    lo, hi = KUKA_TAU_RANGE_DEG
+    assert lo < math.degrees(hp.tau) < hi, math.degrees(hp.tau)
+    assert hp.offsets_max < math.radians(hi) * 5, hp
+    refined, per_sweep = v.score("refined").rms, v.score("per-sweep").rms
+    assert refined < 0.5 * v.score("geometric").rms, v.reason
+    assert refined <= per_sweep, v.reason
+    assert v.chosen == "refined"
+    doc = json.loads(json.dumps(to_document(ident)))
+    assert doc["refinement"]["held_pose"]["adopted"] is True
+    assert doc["refinement"]["held_pose"]["tau"] == pytest.approx(hp.tau)
+    assert "held pose per sweep: tau = " in hp.note()
 
 
 def _quantisation_rms(points: np.ndarray, digits: int) -> float:
@@ -85,10 +105,10 @@ def _quantisation_rms(points: np.ndarray, digits: int) -> float:
 
 def test_kuka_sweeps_are_circles_to_the_controllers_printed_precision(faria_data):
     """What the KUKA data contain besides the model: coordinates with 5 significant
-    digits (steps of 10 um above 0.1 m), and a pose per sweep. Given a tracked point
-    of its own, every sweep but the last (whose point is the chain's) is predicted on
-    held-out runs at that quantisation floor: the residuals the shared-point model
-    leaves (0.0035-0.0135 mm held out) are the sweeps' disagreement, not noise."""
+    digits (steps of 10 um above 0.1 m), and a pose per sweep. With a held pose per
+    sweep the refined chain predicts every sweep's held-out runs at that quantisation
+    floor (as a tracked point per sweep does on sweeps 1-6): the residuals one held pose
+    left (0.0035-0.0135 mm held out) were the sweeps' disagreement, not noise."""
     for j in range(1, 8):
         for line in (faria_data / "KUKA" / f"j{j}.csv").read_text().split():
             for v in line.split(","):
@@ -98,26 +118,20 @@ def test_kuka_sweeps_are_circles_to_the_controllers_printed_precision(faria_data
     v = ident.validation
     assert ident.fits is not None and v is not None
     per_sweep, refined = v.score("per-sweep").rms_joint, v.score("refined").rms_joint
-    for j in range(6):
+    geometric = v.score("geometric").rms_joint
+    for j in range(7):
         floor = _quantisation_rms(ident.fits[j].points, KUKA_QUANTUM)
-        assert per_sweep[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, per_sweep[j], floor)
-        assert refined[j] > KUKA_SHARED_POINT_EXCESS * per_sweep[j], (
-            j + 1,
-            refined[j],
-            per_sweep[j],
-        )
+        assert refined[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, refined[j], floor)
+        assert geometric[j] > KUKA_GEOMETRIC_EXCESS * floor, (j + 1, geometric[j], floor)
+        if j < 6:
+            assert per_sweep[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, per_sweep[j], floor)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 16, not met yet: the refinement's one held pose for every sweep bends row 6 "
-    "(a -0.66 mm, theta 0.33 deg); a held pose per sweep as a random effect is the fix "
-    "(tests/benchmarks/bench_held_pose.py: rows within 0.015 mm / 0.006 deg)",
-)
 def test_kuka_refined_is_within_its_datasheet(faria_data):
-    """Issue 16's criterion: the paper's KUKA, refinement on (the default), every row
-    within 0.5 mm / 0.2 deg of the datasheet and FK against it no worse than the
-    unrefined table's 0.049 mm."""
+    """The paper's KUKA, refinement on (the default, with its held pose per sweep),
+    every row within 0.5 mm / 0.2 deg of the datasheet and FK against it no worse than
+    the unrefined table's 0.049 mm (one held pose for every sweep bent row 6: a -0.66
+    mm, theta 0.33 deg, FK 0.109 mm)."""
     ident = identify_recording(faria_data / "KUKA", robot="kuka")
     assert ident.refinement is not None and ident.comparison is not None
     diff = ident.comparison.difference

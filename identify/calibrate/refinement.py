@@ -20,6 +20,12 @@ from typing import Literal
 
 import numpy as np
 
+from dhscope.identify.calibrate.held_pose import (
+    HeldPose,
+    estimate_held_pose,
+    fitted_offsets,
+    with_held_pose,
+)
 from dhscope.identify.calibrate.solver import (
     ChainState,
     Layout,
@@ -28,12 +34,14 @@ from dhscope.identify.calibrate.solver import (
     Solution,
     gauge_layout,
     point_world,
+    problem_reach,
     solve,
     state_from_table,
     sum_of_squares,
     table_from_state,
 )
 from dhscope.identify.calibrate.uncertainty import (
+    NUISANCE_PREFIX,
     Uncertainty,
     noise_estimate,
     random_configurations,
@@ -119,6 +127,8 @@ class Refinement:
     solution: Solution
     problem: Problem
     warnings: tuple[str, ...]
+    held_pose: HeldPose | None = None
+    """The held pose per sweep's test and estimate (None: not tested, a robust loss)."""
 
     def row_std(self, i: int) -> dict[str, float]:
         """Standard deviations of row i (1-based): a, alpha, d, theta (m, rad)."""
@@ -403,11 +413,46 @@ class ChainSolves:
     """The Hayati fit, where a pair taken as parallel was measured tilted."""
     tilted: Solution | None
     """The DH fit again with the tilted rows' alpha free, where the Hayati test said so."""
+    held_pose: HeldPose | None = None
+    """The held pose per sweep's test (None: not tested)."""
+    pose: Solution | None = None
+    """The one-pose chain refitted with a held pose per sweep, where the test adopted it."""
+
+    @property
+    def one_pose(self) -> Solution:
+        """The chain with one held pose for every sweep: the tilted refit or the DH fit."""
+        return self.tilted if self.tilted is not None else self.dh
 
     @property
     def final(self) -> Solution:
-        """The refined chain: the tilted refit where there is one, else the DH fit."""
-        return self.tilted if self.tilted is not None else self.dh
+        """The refined chain: with a held pose per sweep where adopted, else :attr:`one_pose`."""
+        return self.pose if self.pose is not None else self.one_pose
+
+
+def held_pose_solve(solves: ChainSolves, loss: RobustLoss) -> ChainSolves:
+    """The held pose per sweep tested at the one-pose optimum and, where the data
+    adopt it, the chain refitted with every sweep's held-joint offsets under the
+    estimated prior (see :mod:`identify.calibrate.held_pose`). Linear loss only (a robust
+    loss's cost has no Gaussian likelihood to integrate)."""
+    one, problem = solves.one_pose, solves.start.problem
+    if loss != "linear" or len(problem.points) < 2:
+        return solves
+    est, _, lam = estimate_held_pose(one, problem)
+    if not est.adopted:
+        return replace(solves, held_pose=est)
+    jt = problem.joint_types
+    n = len(jt)
+    reach = problem_reach(problem)
+    shape = np.tile([1.0 if t == "R" else 1.0 / reach**2 for t in jt], n)
+    layout = with_held_pose(one.layout, jt, lam * shape)
+    state = replace(one.state, offsets=np.zeros((n, n)))
+    # The one-pose solve's holds stand (its null directions; the prior leaves none), and
+    # the exact curvature is measured only where that solve found a weak direction.
+    sol = solve(state, layout, problem, loss, find_null=False, newton=bool(one.weak))
+    if not np.isfinite(sol.normal.ssr):
+        return replace(solves, held_pose=replace(est, adopted=False, tau=0.0))
+    rms, worst = fitted_offsets(sol.state, jt)
+    return replace(solves, held_pose=replace(est, offsets_rms=rms, offsets_max=worst), pose=sol)
 
 
 def solve_chain(
@@ -419,6 +464,7 @@ def solve_chain(
     base_held: bool,
     loss: RobustLoss = "linear",
     hayati: bool = True,
+    held_pose: bool = True,
 ) -> ChainSolves:
     """The refinement's solves, written once for :func:`refine_chain` and the held-out
     validation's :func:`refined_solution`.
@@ -426,8 +472,26 @@ def solve_chain(
     The DH fit; then, on pairs taken as parallel whose axes the frames measured tilted,
     the Hayati fit and its chi-square test (the noise from the Hayati fit's residuals);
     where the data refute exact parallelism, the DH fit again with those rows' alpha
-    (and d, see :func:`tilted_depths`) free.
+    (and d, see :func:`tilted_depths`) free. Last (``held_pose``), the test of a held
+    pose per sweep and, where adopted, the refit with it (:func:`held_pose_solve`).
     """
+    solves = _one_pose_solves(
+        start, table, frames, home, base_held=base_held, loss=loss, hayati=hayati
+    )
+    return held_pose_solve(solves, loss) if held_pose else solves
+
+
+def _one_pose_solves(
+    start: RefinementStart,
+    table: DHTable,
+    frames: Sequence[FrameStep],
+    home: np.ndarray,
+    *,
+    base_held: bool,
+    loss: RobustLoss,
+    hayati: bool,
+) -> ChainSolves:
+    """:func:`solve_chain`'s solves with one held pose for every sweep."""
     problem, kinds, jt, n = start.problem, start.kinds, table.joint_types, table.n
     sol = solve(start.state, start.layout, problem, loss)
     if not np.isfinite(sol.normal.ssr):
@@ -576,6 +640,11 @@ def refine_chain(
                 "parallel-origin rule: prefer the Hayati model"
             )
         )
+    sol = solves.final
+    if solves.pose is not None and not sol.converged:
+        warnings.append(
+            f"refinement with a held pose per sweep did not converge in {sol.iterations} iterations"
+        )
     # The uncertainty of the chain reported (its profile likelihood is the costly part:
     # once, on the final fit). The flags follow the model they describe.
     unc = uncertainty(sol, problem, home)
@@ -604,7 +673,11 @@ def refine_chain(
         loss=loss,
         scale=sol.scale,
         downweighted=sol.normal.downweighted,
-        held=tuple(nm for nm, h in zip(names, sol.layout.held, strict=True) if h),
+        held=tuple(
+            nm
+            for nm, h in zip(names, sol.layout.held, strict=True)
+            if h and not nm.startswith(NUISANCE_PREFIX)
+        ),
         uncertainty=unc,
         fk_change_rms=fk_rms,
         fk_change_max=fk_max,
@@ -612,6 +685,7 @@ def refine_chain(
         solution=sol,
         problem=problem,
         warnings=tuple(warnings),
+        held_pose=solves.held_pose,
     )
 
 

@@ -225,6 +225,10 @@ class ChainState:
     """(3,) tracked point in frame n (m)."""
     own_points: dict[int, np.ndarray] = field(default_factory=dict)
     """Per joint (0-based) whose points had a tracked offset: its own point in frame n."""
+    offsets: np.ndarray | None = None
+    """(n, n) the held pose per sweep: row j holds, for sweep j, each held joint k's offset
+    from the recording pose (rad R, m P; the diagonal, the moving joint, unused); None:
+    every sweep holds the recording pose exactly (see :mod:`identify.calibrate.held_pose`)."""
 
 
 @dataclass(frozen=True)
@@ -236,10 +240,26 @@ class Layout:
     """Joints (0-based) with their own tracked point."""
     held: np.ndarray
     """(P,) bool: held at its value (gauge, convention, undetermined)."""
+    pose_types: str = ""
+    """R/P per joint when every sweep has its own held pose (n x n offsets after the
+    tracked points, each a rotation about (R) or a slide along (P) a held joint's axis);
+    empty: one held pose for every sweep (no offsets)."""
+    pose_weight: np.ndarray | None = None
+    """(n x n,) the offsets' Gaussian prior as weights on the cost sum r^2: sigma^2 /
+    prior variance (m^2 / rad^2 or 1); None or 0: no prior."""
 
     @property
     def size(self) -> int:
+        return 6 + N_ROW * self.n + 3 + 3 * len(self.own) + self.n * len(self.pose_types)
+
+    @property
+    def pose_start(self) -> int:
+        """Index of the first held-pose offset (sweep 1, joint 1)."""
         return 6 + N_ROW * self.n + 3 + 3 * len(self.own)
+
+    def pose(self, j: int, k: int) -> int:
+        """Index of sweep j's offset of held joint k (0-based)."""
+        return self.pose_start + self.n * j + k
 
     def row(self, i: int, name: str) -> int:
         return 6 + N_ROW * i + ROW.index(name)
@@ -256,6 +276,7 @@ class Layout:
         out += [f"{p}{i + 1}" for i in range(self.n) for p in ROW]
         out += [f"point.{c}" for c in "xyz"]
         out += [f"point{j + 1}.{c}" for j in self.own for c in "xyz"]
+        out += [f"pose{j + 1}.q{k + 1}" for j in range(len(self.pose_types)) for k in range(self.n)]
         return out
 
     @property
@@ -272,7 +293,30 @@ def apply_step(state: ChainState, layout: Layout, step: np.ndarray) -> ChainStat
         j: state.own_points[j] + step[layout.own_point(j) : layout.own_point(j) + 3]
         for j in layout.own
     }
-    return ChainState(rows, base, point, own)
+    offsets = state.offsets
+    if layout.pose_types:
+        before = np.zeros((layout.n, layout.n)) if offsets is None else offsets
+        offsets = before + step[layout.pose_start :].reshape(layout.n, layout.n)
+    return ChainState(rows, base, point, own, offsets)
+
+
+def sweep_state(state: ChainState, layout: Layout, j: int) -> ChainState:
+    """The chain as sweep j saw it, without offsets: each held joint at its offset from
+    the recording pose (theta for R, d for P)."""
+    if state.offsets is None:
+        return state
+    rows = state.rows.copy()
+    for k, jt in enumerate(layout.pose_types):
+        if k != j:
+            rows[k, 3 if jt == "R" else 2] += state.offsets[j, k]
+    return replace(state, rows=rows, offsets=None)
+
+
+def pose_penalty(state: ChainState, layout: Layout) -> float:
+    """The held-pose prior's term of the cost (m^2): sum of weight x offset^2."""
+    if layout.pose_weight is None or state.offsets is None:
+        return 0.0
+    return float(layout.pose_weight @ state.offsets.ravel() ** 2)
 
 
 # --- the chain as factors, and its derivatives ------------------------------------------
@@ -345,6 +389,11 @@ def _poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> li
     factors' prefix and suffix products only, a fraction of :func:`chain_cache` and
     :func:`joint_terms` (which the checks and profiles along a direction call by the
     hundred on a few thousand samples, where that overhead is the cost)."""
+    if layout.pose_types and state.offsets is not None:
+        return [
+            _pose_and_local(sweep_state(state, layout, j), layout, j, jt)
+            for j, jt in enumerate(joint_types)
+        ]
     mats, _ = _factors(state, layout)
     prefix = [mats[0]]
     for m in mats[1:]:
@@ -357,6 +406,20 @@ def _poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> li
         suffix = shared if j not in state.own_points else _suffix(mats, state.own_points[j])
         out.append(JointTerms(prefix[s - 1], suffix[s + 1][:3].copy(), empty))
     return out
+
+
+def _pose_and_local(state: ChainState, layout: Layout, j: int, joint_type: str) -> JointTerms:
+    """One joint's F_j and v_j (no derivatives): a sweep's own chain under a held pose
+    per sweep, the products before and after its split only."""
+    mats, _ = _factors(state, layout)
+    s = _split(j, joint_type)
+    pose = mats[0]
+    for m in mats[1:s]:
+        pose = pose @ m
+    v = np.append(state.own_points.get(j, state.point), 1.0)
+    for m in reversed(mats[s + 1 :]):
+        v = m @ v
+    return JointTerms(pose, v[:3].copy(), np.zeros((9, 0)))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -390,6 +453,26 @@ def joint_terms(
     to the factor's generator (translation e_i: (R e_i, 0); rotation: (t x R e_i, R e_i));
     one after it is ``prefix[s]^-1 prefix[k] . (G suffix[k+1])``. All entries at once.
     """
+    if not layout.pose_types:
+        return _joint_terms(state, layout, j, joint_type, cache)
+    # Sweep j's own chain (its held joints' offsets in the rows); an offset's column is
+    # its joint's theta (R) or d (P) column, on this sweep's samples only.
+    terms = _joint_terms(sweep_state(state, layout, j), layout, j, joint_type, None)
+    jac = terms.jac
+    for k, jt in enumerate(layout.pose_types):
+        if k != j:
+            jac[:, layout.pose(j, k)] = jac[:, layout.row(k, "theta" if jt == "R" else "d")]
+    return terms
+
+
+def _joint_terms(
+    state: ChainState,
+    layout: Layout,
+    j: int,
+    joint_type: str,
+    cache: ChainCache | None,
+) -> JointTerms:
+    """:func:`joint_terms` of one chain (no held-pose offsets)."""
     c = chain_cache(state, layout) if cache is None else cache
     s = _split(j, joint_type)
     suffix = c.suffix if j not in state.own_points else _suffix(c.mats, state.own_points[j])
@@ -648,10 +731,19 @@ def normal_equations(
             parts = list(pool.map(one, idx))
     else:
         parts = [one(j) for j in idx]
+    h = np.sum([p[0] for p in parts], axis=0)
+    g = np.sum([p[1] for p in parts], axis=0)
+    penalty = 0.0
+    if layout.pose_weight is not None and state.offsets is not None:
+        # The held pose's Gaussian prior: rows sqrt(w) x offset, appended to the residuals.
+        pose = slice(layout.pose_start, layout.size)
+        h[pose, pose] += np.diag(layout.pose_weight)
+        g[pose] += layout.pose_weight * state.offsets.ravel()
+        penalty = pose_penalty(state, layout)
     return Normal(
-        h=np.sum([p[0] for p in parts], axis=0),
-        g=np.sum([p[1] for p in parts], axis=0),
-        cost=sum(p[2] for p in parts),
+        h=h,
+        g=g,
+        cost=sum(p[2] for p in parts) + penalty,
         ssr=sum(p[3] for p in parts),
         ssr_joint=tuple(p[3] for p in parts),
         downweighted=sum(p[4] for p in parts),
@@ -765,6 +857,10 @@ def physical_scale(layout: Layout, reach: float) -> np.ndarray:
         layout.row(i, p) for i in range(layout.n) for p in ("alpha", "theta", "beta")
     ]
     s[angle] = 1.0 / reach
+    for j in range(len(layout.pose_types)):
+        for k, jt in enumerate(layout.pose_types):
+            if jt == "R":
+                s[layout.pose(j, k)] = 1.0 / reach
     return s
 
 
@@ -1136,8 +1232,9 @@ def robust_scale(state: ChainState, layout: Layout, problem: Problem) -> float:
 
 
 def sum_of_squares(state: ChainState, layout: Layout, problem: Problem) -> float:
-    """Plain sum of squared residuals (m^2): one light pass, no Jacobian."""
-    total = 0.0
+    """Plain sum of squared residuals (m^2), with the held-pose prior's penalty where the
+    layout has one (the linear loss's cost): one light pass, no Jacobian."""
+    total = pose_penalty(state, layout)
     for pts, jt, terms in zip(
         problem.points,
         problem.joint_types,
@@ -1172,21 +1269,45 @@ def solve(
     *,
     subsample: int | None = None,
     keep_free: Sequence[str] = (),
+    find_null: bool = True,
+    newton: bool = True,
 ) -> Solution:
     """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
 
     Long recordings are refined on strided samples first (``subsample`` per joint),
     then on all of them, to the same convergence test (see SUBSAMPLE_PER_JOINT).
+    ``find_null``: look for null directions of the normal matrix first and hold them
+    (off where the layout already holds a solve's: a refit of the same chain);
+    ``newton``: measure the exact curvature along weak directions (off for a refit of
+    a chain whose solve found none).
     """
     subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
     if max(len(p) for p in problem.points) <= subsample:
-        return _solve(state, layout, problem, loss, scale, keep_free=keep_free)
+        return _solve(
+            state,
+            layout,
+            problem,
+            loss,
+            scale,
+            keep_free=keep_free,
+            find_null=find_null,
+            newton=newton,
+        )
     coarse_problem = problem.strided(subsample)
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, coarse_problem)
-    coarse = _solve(state, layout, coarse_problem, loss, scale, keep_free=keep_free)
+    coarse = _solve(
+        state,
+        layout,
+        coarse_problem,
+        loss,
+        scale,
+        keep_free=keep_free,
+        find_null=find_null,
+        newton=newton,
+    )
     initial = sum_of_squares(state, layout, problem)
-    fine = _solve(coarse.state, coarse.layout, problem, loss, scale, find_null=False)
+    fine = _solve(coarse.state, coarse.layout, problem, loss, scale, find_null=False, newton=newton)
     return replace(
         fine,
         initial_ssr=initial,

@@ -66,6 +66,11 @@ PRISMATIC_RANGE = 0.1
 ANGLE_PREFIXES = ("alpha", "theta", "beta", "base.r")
 """Parameter names that are angles (rad); the others are lengths (m)."""
 
+NUISANCE_PREFIX = "pose"
+"""Parameter names of the held pose per sweep's offsets (``pose3.q5``): nuisance
+parameters, marginalised in the covariance (its free block includes them) and never
+flagged (a held joint whose offset a sweep cannot see keeps its prior's std)."""
+
 
 @dataclass(frozen=True)
 class Uncertainty:
@@ -101,6 +106,11 @@ class Uncertainty:
     noise_model: NoiseModel | None = None
     """The noise model the covariance assumes, and what the residuals said of it
     (see identify.noise_model); None where not measured."""
+    fk_rms_within: float = math.nan
+    """Predicted RMS error (m) of the tracked point with the sweeps' held poses as they
+    were (the noise's share alone, without the held pose per sweep's random effect):
+    what two halves of one recording, which share their sweeps' poses, differ by.
+    :attr:`fk_rms` without a held pose per sweep."""
 
     @property
     def free_names(self) -> tuple[str, ...]:
@@ -178,7 +188,7 @@ def axis_direction_std(
 def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray) -> list[str]:
     out = []
     for k, (name, s) in enumerate(zip(names, std, strict=True)):
-        if not free[k]:
+        if not free[k] or name.startswith(NUISANCE_PREFIX):
             continue
         angle = name.startswith(ANGLE_PREFIXES)
         if angle and s > BARELY_ANGLE:
@@ -188,6 +198,8 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
     fn = [n for n, f in zip(names, free, strict=True) if f]
     iu = np.argwhere(np.triu(np.abs(corr) > STRONG_CORRELATION, 1))
     for a, b in iu:
+        if fn[a].startswith(NUISANCE_PREFIX) or fn[b].startswith(NUISANCE_PREFIX):
+            continue
         out.append(
             f"{fn[a]} and {fn[b]} correlated {corr[a, b]:+.4f}: the data barely tell them apart"
         )
@@ -278,6 +290,15 @@ def uncertainty(
             h_inverse = covariance_of(normal, layout, 1.0)
             sums = sandwich_sums(solution, problem, joints)
             cov = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
+    cov_within = cov
+    if layout.pose_weight is not None:
+        # The random effect's share of the covariance: sigma^2 H^-1 (prior) H^-1; the
+        # rest is the noise's, the covariance given the sweeps' poses.
+        h_inv = covariance_of(normal, layout, 1.0)
+        pose = np.flatnonzero(free) >= layout.pose_start
+        weight = layout.pose_weight[np.flatnonzero(free)[pose] - layout.pose_start]
+        share = sig**2 * (h_inv[:, pose] * weight) @ h_inv[pose, :]
+        cov_within = 0.5 * ((cov - share) + (cov - share).T)
     std = np.zeros(layout.size)
     std[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     sd = std[free]
@@ -299,6 +320,11 @@ def uncertainty(
         if fk and kind == "ar1"
         else fk_rms
     )
+    fk_within = (
+        predicted_fk_error(solution.state, layout, cov_within, problem.joint_types, home, qq)[0]
+        if fk and cov_within is not cov
+        else fk_rms
+    )
     noise_model = NoiseModel(kind, joints, fk_white, tuple(noise_warnings(joints)))
     # Led by the solver's Newton directions or widened by their profile likelihood.
     second_order = tuple(dict.fromkeys((*solution.weak, *widened)))
@@ -316,6 +342,7 @@ def uncertainty(
         fk_p95=fk_p95,
         second_order=second_order,
         noise_model=noise_model,
+        fk_rms_within=fk_within,
     )
 
 
@@ -323,6 +350,7 @@ __all__ = [
     "BARELY_ANGLE",
     "BARELY_LENGTH",
     "FK_CONFIGURATIONS",
+    "NUISANCE_PREFIX",
     "STRONG_CORRELATION",
     "Uncertainty",
     "axis_direction_std",
