@@ -9,31 +9,38 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from dhscope.identify.calibrate.held_pose import HELD_POSE_LR_CRITICAL, with_held_pose
+from dhscope.identify.calibrate.refinement import refinement_start, solve_chain
 from dhscope.identify.calibrate.solver import (
+    Problem,
     _rigid_inv,
     _vee,
     apply_step,
     gauge_layout,
     joint_terms,
+    normal_equations,
     point_jacobian,
     point_world,
     se3_exp,
     state_from_table,
+    table_from_state,
 )
 from dhscope.identify.calibrate.uncertainty import random_configurations
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.forms.hayati import hayati_end_pose
 from dhscope.identify.forms.kinematics import end_pose
 from dhscope.identify.geometry.conventions import PAPER, resolve_conventions
+from dhscope.identify.io.recording import JointRecording, Recording
 from dhscope.identify.io.robots import load_robot
 from dhscope.identify.pipeline import Identification, identify
 from dhscope.identify.report import tracked_point
 from dhscope.identify.simulate.recordings import simulate
-from tests.synthetic import PUMA560, STANFORD, UR3, sweep, tracked_point_local
+from tests.synthetic import PUMA560, STANFORD, UR3, fk_error, sweep, tracked_point_local
 
 NOISE = 5e-5
 """0.05 mm per coordinate: the issue's prototype figure, a good optical tracker."""
@@ -376,3 +383,107 @@ def test_cli_refine_flags_and_json_additions(tmp_path, capsys):
     assert "refinement" not in doc and len(doc["tracked_point"]) == 3
     assert main(["identify", str(tmp_path), "--refine"]) == 0
     assert "± a (mm)" in capsys.readouterr().out
+
+
+HELD_POSE_STD_DEG = 0.01
+"""The simulated held-pose error: each sweep's held joints off by N(0, this) deg (the
+paper's KUKA: a few mdeg, up to 17 mdeg)."""
+
+HELD_POSE_NOISE = 1e-5
+"""White noise (m) of the held-pose simulation: a controller's 5-digit precision order,
+where the pose error (0.01 deg at 0.5 m: 0.09 mm) dominates."""
+
+
+def _held_pose_sweeps(
+    table: DHTable, home: np.ndarray, point: np.ndarray, offsets: np.ndarray, seed: int
+) -> Recording:
+    """The paper's protocol with sweep i's held joints at ``home + offsets[i]``."""
+    rng = np.random.default_rng(seed)
+    joints = []
+    for i in range(table.n):
+        q = np.tile(home + offsets[i], (200, 1))
+        q[:, i] = home[i] + np.linspace(-1.0, 1.0, 200)
+        pts = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+        pts = pts + rng.normal(0.0, HELD_POSE_NOISE, pts.shape)
+        joints.append(JointRecording(pts, f"j{i + 1}", f"j{i + 1}"))
+    return Recording(tuple(joints))
+
+
+def test_held_pose_offsets_jacobian_matches_finite_differences():
+    """A held pose per sweep's columns (a rotation about, or a slide along, a held joint's
+    axis on that sweep's samples) and its prior in the normal equations."""
+    rng = np.random.default_rng(3)
+    table = STANFORD
+    home = rng.uniform(-0.3, 0.3, table.n)
+    st = state_from_table(table, home, np.array([0.05, 0.02, 0.03]))
+    lay = with_held_pose(
+        gauge_layout(table.n, ["skew"] * (table.n - 1)), table.joint_types, np.full(36, 2.0)
+    )
+    st = replace(st, offsets=rng.normal(0, 0.01, (table.n, table.n)))
+    eps = 1e-6
+    for j, jt in enumerate(table.joint_types):
+        terms = joint_terms(st, lay, j, jt)
+        num = np.zeros_like(terms.jac)
+        for p in range(lay.size):
+            e = np.zeros(lay.size)
+            e[p] = eps
+            tp = joint_terms(apply_step(st, lay, e), lay, j, jt)
+            tm = joint_terms(apply_step(st, lay, -e), lay, j, jt)
+            num[:6, p] = _vee(_rigid_inv(terms.pose) @ (tp.pose - tm.pose)) / (2 * eps)
+            num[6:, p] = (tp.local - tm.local) / (2 * eps)
+        assert np.abs(num - terms.jac).max() < 1e-7
+        own = [lay.pose(j, k) for k in range(table.n)]
+        assert np.abs(num[:, own[j]]).max() == 0  # the moving joint's own: its samples' q
+        other = [lay.pose(i, k) for i in range(table.n) if i != j for k in range(table.n)]
+        assert np.abs(num[:, other]).max() == 0  # another sweep's offsets: not this one's
+    problem = Problem(tuple(rng.normal(0, 0.3, (20, 3)) for _ in range(table.n)), table.joint_types)
+    plain = replace(lay, pose_weight=None)
+    with_prior = normal_equations(st, lay, problem)
+    without = normal_equations(st, plain, problem)
+    pose = slice(lay.pose_start, lay.size)
+    assert with_prior.cost == pytest.approx(without.cost + 2.0 * float((st.offsets**2).sum()))
+    assert np.allclose(with_prior.h[pose, pose] - without.h[pose, pose], 2.0 * np.eye(36))
+    assert with_prior.ssr == without.ssr
+
+
+def test_white_noise_with_exact_held_joints_keeps_one_held_pose():
+    """On white noise with every held joint exactly at the recording pose the test keeps
+    one held pose (tau 0): the refinement is exactly the one-pose one."""
+    for seed in range(3):
+        ident, _ = run(skew_6r(), HOME6, noise=5e-5, seed=seed)
+        assert ident.refinement is not None
+        hp = ident.refinement.held_pose
+        assert hp is not None and not hp.adopted, hp
+        assert hp.statistic < HELD_POSE_LR_CRITICAL
+        assert "held pose: one for every sweep" in hp.note()
+        assert ident.refinement.solution.state.offsets is None
+
+
+def test_held_pose_per_sweep_is_estimated_and_keeps_the_chain_right():
+    """Each sweep's held joints off by N(0, 0.01 deg): the refinement adopts a held pose
+    per sweep, estimates tau near the truth's, and its chain predicts the true tracked
+    point within what its (marginalised) uncertainty says; one held pose for every sweep
+    (the same solves without it) lands several times farther."""
+    table, home = skew_6r(), HOME6
+    point = tracked_point_local(table, home)
+    offsets = np.radians(HELD_POSE_STD_DEG) * np.random.default_rng(11).standard_normal(
+        (table.n, table.n)
+    )
+    rec = _held_pose_sweeps(table, home, point, offsets, seed=4)
+    ident = identify(rec, table.joint_types, resolve_conventions(), home=home)
+    ref = ident.refinement
+    assert ref is not None and ref.held_pose is not None and ref.held_pose.adopted
+    assert 0.4 < math.degrees(ref.held_pose.tau) / HELD_POSE_STD_DEG < 2.5, ref.held_pose
+    q = random_configurations(table.joint_types)
+    err = fk_error(ref.table, table, home, q, point)
+    assert err < 3 * ref.uncertainty.fk_p95, (err, ref.uncertainty.fk_p95)
+    # The same solves with one held pose for every sweep.
+    assert ident.fits is not None and ref.solution.layout.pose_types
+    start = refinement_start(ref.initial_table, ident.frames, ident.fits, home, base_held=False)
+    one_pose = solve_chain(
+        start, ref.initial_table, ident.frames, home, base_held=False, held_pose=False
+    ).final
+    err_one = fk_error(
+        table_from_state(one_pose.state, table.joint_types, home), table, home, q, point
+    )
+    assert err_one > 2 * err, (err_one, err)
