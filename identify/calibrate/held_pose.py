@@ -32,7 +32,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dhscope.identify.calibrate.solver import (
-    SUBSAMPLE_PER_JOINT,
     ChainState,
     Layout,
     Problem,
@@ -46,6 +45,12 @@ TAU_GRID = np.radians(np.geomspace(1e-4, 1.0, 61))
 precision at the arm's size) to 1 deg (an arm that does not hold its pose at all),
 15 points per decade: REML's curve is smooth in log tau, so the grid's step (17 %)
 moves tau less than its own uncertainty on a few hundred samples per sweep."""
+
+HELD_POSE_SAMPLES_PER_JOINT = 5_000
+"""The test and tau's estimate run on at most this many evenly strided samples per
+joint (one pass of the normal equations): a fixed cost whatever the recording's length.
+The statistic grows with the samples; a pose error worth fitting shows far above the
+critical value on this many (the KUKA's 80-145 per sweep give 3719)."""
 
 HELD_POSE_SIGNIFICANCE = 0.001
 """The held pose per sweep is adopted when one held pose (tau = 0) is this unlikely to
@@ -150,7 +155,7 @@ def estimate_held_pose(solution: Solution, problem: Problem) -> tuple[HeldPose, 
     ``Q = Q_inf - sum w_i^2 / (s_i + lambda)``, ``w = V^T D^-1/2 (g_u - B^T A^-1 g_c)``.
     """
     jt = problem.joint_types
-    sub = problem.strided(SUBSAMPLE_PER_JOINT)
+    sub = problem.strided(HELD_POSE_SAMPLES_PER_JOINT)
     reach = problem_reach(problem)
     layout = with_held_pose(solution.layout, jt, None)
     n = layout.n
@@ -211,6 +216,7 @@ def fitted_offsets(state: ChainState, joint_types: str) -> tuple[float, float]:
 
 __all__ = [
     "HELD_POSE_LR_CRITICAL",
+    "HELD_POSE_SAMPLES_PER_JOINT",
     "HELD_POSE_SIGNIFICANCE",
     "TAU_GRID",
     "HeldPose",

@@ -1,8 +1,10 @@
 """Benchmark: what the paper's KUKA recording contains that the refinement's model lacks.
 
-The refinement models every sweep as the tracked point turned about one joint while the
-others stay exactly at the recording pose. This script fits, independently of dhscope's
-solver (scipy least squares, every sample's joint value free), three models to
+The refinement's first model holds every joint but the moving one exactly at the
+recording pose in every sweep (it now tests and fits a held pose per sweep:
+``identify/calibrate/held_pose.py``; this script was its prototype). It fits,
+independently of dhscope's solver (scipy least squares, every sample's joint value
+free), three models to
 ``../shared/data/faria2019/KUKA`` and prints the residual RMS per coordinate, its lag-1
 autocorrelation per joint, each DH row's difference to the datasheet and the tracked
 point's FK difference to the datasheet over 1,000 random configurations:
