@@ -52,6 +52,12 @@ joint (one pass of the normal equations): a fixed cost whatever the recording's 
 The statistic grows with the samples; a pose error worth fitting shows far above the
 critical value on this many (the KUKA's 80-145 per sweep give 3719)."""
 
+HELD_POSE_MIN_NOISE = 1e-9
+"""One held pose is kept without a test when the one-pose fit's noise estimate is under
+this (m, a nanometre: below any tracker, far above the ~1e-16 m rounding of a noise-free
+simulation, such as a plan's): the test's statistic does not depend on the residuals'
+scale, and on rounding it would find a 'pose per sweep' in the last digits."""
+
 HELD_POSE_SIGNIFICANCE = 0.001
 """The held pose per sweep is adopted when one held pose (tau = 0) is this unlikely to
 give the restricted likelihood gain measured: white recordings with exact held joints
@@ -183,6 +189,8 @@ def estimate_held_pose(solution: Solution, problem: Problem) -> tuple[HeldPose, 
     dof = max(m_res - int(chain.sum()), 1)
     q_inf = normal.ssr - float(g_c @ a_inv @ g_c)
     sigma2_0 = q_inf / dof
+    if sigma2_0 < HELD_POSE_MIN_NOISE**2:
+        return HeldPose(0.0, 0.0, 0.0, False), sigma2_0, math.inf
     best = (0.0, math.inf, sigma2_0)  # (statistic, lambda, sigma^2)
     for tau in TAU_GRID:
         lam = sigma2_0 / tau**2
@@ -216,6 +224,7 @@ def fitted_offsets(state: ChainState, joint_types: str) -> tuple[float, float]:
 
 __all__ = [
     "HELD_POSE_LR_CRITICAL",
+    "HELD_POSE_MIN_NOISE",
     "HELD_POSE_SAMPLES_PER_JOINT",
     "HELD_POSE_SIGNIFICANCE",
     "TAU_GRID",
