@@ -132,14 +132,15 @@ gauge-like null, a direction seen only at second order) then adds the same const
 every grid point and to tau = 0, where it cancels, instead of failing a factorisation."""
 
 
-def _pinv(m: np.ndarray) -> tuple[np.ndarray, float]:
+def _pinv(m: np.ndarray) -> np.ndarray:
     """Pseudo-inverse of a symmetric positive semi-definite matrix (Jacobi-scaled,
-    eigenvalues under EIGEN_FLOOR left out)."""
+    eigenvalues under EIGEN_FLOOR left out: a plain inverse, by Cholesky, takes a barely
+    determined direction's share of the gradient at face value and moves tau with it)."""
     d = np.sqrt(np.maximum(np.diag(m), 1e-300))
     vals, vecs = np.linalg.eigh(m / d[:, None] / d[None, :])
     seen = vals > EIGEN_FLOOR * max(float(vals[-1]), 1e-300)
     v = vecs[:, seen] / d[:, None]
-    return (v / vals[seen]) @ v.T, float(np.log(np.maximum(vals, 1e-300)).sum())
+    return (v / vals[seen]) @ v.T
 
 
 def estimate_held_pose(solution: Solution, problem: Problem) -> tuple[HeldPose, float, float]:
@@ -178,7 +179,7 @@ def estimate_held_pose(solution: Solution, problem: Problem) -> tuple[HeldPose, 
         fc = free[chain]
         h[np.ix_(chain, chain)] = solution.normal.h[np.ix_(fc, fc)]
     root = np.sqrt(_prior_shape(jt, reach)[free[pose] - layout.pose_start])
-    a_inv, _ = _pinv(h[np.ix_(chain, chain)])
+    a_inv = _pinv(h[np.ix_(chain, chain)])
     b = h[np.ix_(chain, pose)]
     g_c, g_u = g[chain], g[pose]
     schur = (h[np.ix_(pose, pose)] - b.T @ a_inv @ b) / root[:, None] / root[None, :]

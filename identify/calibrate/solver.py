@@ -457,7 +457,10 @@ def joint_terms(
         return _joint_terms(state, layout, j, joint_type, cache)
     # Sweep j's own chain (its held joints' offsets in the rows); an offset's column is
     # its joint's theta (R) or d (P) column, on this sweep's samples only.
-    terms = _joint_terms(sweep_state(state, layout, j), layout, j, joint_type, None)
+    same = state.offsets is None or not state.offsets[j].any()  # the shared chain's cache
+    terms = _joint_terms(
+        sweep_state(state, layout, j), layout, j, joint_type, cache if same else None
+    )
     jac = terms.jac
     for k, jt in enumerate(layout.pose_types):
         if k != j:

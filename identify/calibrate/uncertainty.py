@@ -153,7 +153,9 @@ def predicted_fk_error(
     _, jac = point_jacobian(solution_state, layout, q - home, joint_types)
     jf = jac[:, :, free]
     cov_p = (jf @ cov) @ jf.transpose(0, 2, 1)
-    rms = math.sqrt(float(np.trace(cov_p, axis1=1, axis2=2).mean()))
+    # max: a covariance's share (``fk_rms_within``) may lose a rounding's worth of its
+    # positive definiteness.
+    rms = math.sqrt(max(float(np.trace(cov_p, axis1=1, axis2=2).mean()), 0.0))
     rng = np.random.default_rng(FK_SEED)
     vals, vecs = np.linalg.eigh(cov_p)
     root = vecs * np.sqrt(np.maximum(vals, 0.0))[:, None, :]
@@ -298,7 +300,10 @@ def uncertainty(
         pose = np.flatnonzero(free) >= layout.pose_start
         weight = layout.pose_weight[np.flatnonzero(free)[pose] - layout.pose_start]
         share = sig**2 * (h_inv[:, pose] * weight) @ h_inv[pose, :]
-        cov_within = 0.5 * ((cov - share) + (cov - share).T)
+        vals, vecs = np.linalg.eigh(0.5 * ((cov - share) + (cov - share).T))
+        # The noise's share is a covariance: a direction the profile likelihood widened
+        # (not by the prior) may leave it a little indefinite; those parts are clipped.
+        cov_within = (vecs * np.maximum(vals, 0.0)) @ vecs.T
     std = np.zeros(layout.size)
     std[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     sd = std[free]
