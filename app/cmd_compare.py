@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.split is not None:
         halves = split_recording(read_recording([args.first]), args.split)
         a, b = (identify_recording(h, robot=args.robot) for h in halves)
-        cmp = compare_identifications(a, b)
+        cmp = compare_identifications(a, b, shared_poses=True)
     else:
         nominal = load_robot(args.nominal).dh
         first = identify_recording(args.first, robot=args.robot, nominal=nominal)

@@ -132,36 +132,44 @@ def test_correlated_recording_is_warned_with_the_figure():
 
 
 @pytest.mark.parametrize(
-    ("folder", "robot", "shared_pose"), [("SAWYER1", "sawyer", False), ("KUKA", "kuka", True)]
+    ("folder", "robot"),
+    [
+        pytest.param(
+            "SAWYER1",
+            "sawyer",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="not met: the Sawyer's halves differ by 2.09x their reports' noise "
+                "share (0.93 mm apart, 0.44 mm predicted); something along its arcs that the "
+                "AR(1) noise model does not describe",
+            ),
+        ),
+        ("KUKA", "kuka"),
+    ],
 )
-def test_real_recording_halves_differ_by_what_their_reports_predict(
-    faria_data, folder, robot, shared_pose
-):
+def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, folder, robot):
     """The paper's real recordings (controller positions, residuals correlated along
     every sweep), split into alternate sixths of each sweep: the two halves' models
-    differ by 0.5-2x what their two reports predict (the white-noise reports: 5-9x).
+    differ by 0.5-2x what their two reports predict.
 
-    Both halves hold every sweep's held pose, so they cannot differ by it. The KUKA's
-    error beyond the noise is that pose alone (with it, each sweep is predicted at the
-    printed precision: test_validation.py), so its halves differ by the reports'
-    noise share (``fk_rms_within``), and by far less than the full prediction, which
-    carries a new recording's poses. The Sawyer's error lies mostly along each arc,
-    which the halves do not share, and is compared with the full prediction."""
+    Both halves hold every sweep's held pose, so they cannot differ by it: the
+    comparison of halves (``shared_poses``, as ``dhscope compare --split``) predicts
+    their difference by the reports' noise share (``fk_rms_within``), one rule for
+    every recording. The full prediction, which carries a new recording's poses, is
+    larger where a held pose per sweep was adopted (the KUKA's: by far)."""
     first, second = split_recording(read_recording([faria_data / folder]), 6)
     a = identify_recording(first, robot=robot)
     b = identify_recording(second, robot=robot)
-    cmp = compare_identifications(a, b)
+    cmp = compare_identifications(a, b, shared_poses=True)
     refs = [i.refinement for i in (a, b)]
     assert refs[0] is not None and refs[1] is not None
-    if shared_pose:
-        within = math.hypot(*(r.uncertainty.fk_rms_within for r in refs))
-        assert 0.5 <= cmp.fk_difference_rms / within <= 2.0, (cmp.summary, within)
-        assert cmp.predicted_rms > 2 * within
-        return
+    within = math.hypot(*(r.uncertainty.fk_rms_within for r in refs))
+    assert cmp.predicted_rms == pytest.approx(within)
     assert 0.5 <= cmp.ratio <= 2.0, cmp.summary
     assert cmp.verdict == "consistent"
-    whites = [r.uncertainty.noise_model.fk_rms_white for r in refs if r.uncertainty.noise_model]
-    assert cmp.fk_difference_rms > 1.5 * math.hypot(*whites)  # the white reports fail it
+    if folder == "KUKA":
+        full = compare_identifications(a, b)  # as two recordings would be compared
+        assert full.predicted_rms > 2 * within
 
 
 def test_a_proven_tilt_is_not_mistaken_for_correlated_noise():

@@ -88,11 +88,14 @@ def _std(ident: Identification, name: str) -> float:
     return ref.uncertainty.std_of(name) if ref is not None else 0.0
 
 
-def _predicted(ident: Identification) -> float:
+def _predicted(ident: Identification, shared_poses: bool) -> float:
     if ident.known_joints is not None:
         return ident.known_joints.fk_rms
     ref = ident.refinement
-    return ref.uncertainty.fk_rms if ref is not None else math.nan
+    if ref is None:
+        return math.nan
+    within = ref.uncertainty.fk_rms_within
+    return within if shared_poses and math.isfinite(within) else ref.uncertainty.fk_rms
 
 
 def _tracked_world(
@@ -102,8 +105,15 @@ def _tracked_world(
     return point_world(state, q, joint_types)
 
 
-def compare_identifications(first: Identification, second: Identification | DHTable) -> Comparison:
+def compare_identifications(
+    first: Identification, second: Identification | DHTable, *, shared_poses: bool = False
+) -> Comparison:
     """The two models side by side (``second`` may be a nominal table).
+
+    ``shared_poses``: the two are halves of one recording (:func:`split_recording`),
+    which share every sweep's held pose; their difference is then predicted by the
+    noise's share of each report (``fk_rms_within``) alone, not by the full prediction,
+    which also carries a new recording's held poses.
 
     Raises:
         InputError: The two are not of the same joint types.
@@ -142,8 +152,8 @@ def compare_identifications(first: Identification, second: Identification | DHTa
             params.append(
                 ParameterDifference(name, float(arr_a[i, k]), float(arr_b[i, k]), diff, std)
             )
-    pred_b = _predicted(second) if isinstance(second, Identification) else 0.0
-    predicted = math.hypot(_predicted(first), pred_b)
+    pred_b = _predicted(second, shared_poses) if isinstance(second, Identification) else 0.0
+    predicted = math.hypot(_predicted(first, shared_poses), pred_b)
     ratio = rms / predicted if predicted > 0 else math.nan
     verdict, summary = _verdict(rms, predicted, ratio)
     return Comparison(tuple(params), rms, biggest, predicted, ratio, verdict, summary)
