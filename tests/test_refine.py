@@ -105,6 +105,28 @@ def fk_rms(ident: Identification, truth: DHTable, point: np.ndarray, q: np.ndarr
     return float(np.sqrt((np.linalg.norm(got - want, axis=1) ** 2).mean()))
 
 
+FD_STEP = 1e-6
+"""Central-difference step of the Jacobian checks (rad / m): error ~1e-12, far under
+their 1e-7 tolerance, and far above rounding."""
+
+
+def _check_joint_terms(st, lay, j: int, jt: str) -> np.ndarray:
+    """Joint ``j``'s analytic pose and point Jacobian against central differences of
+    every parameter of the layout; returns the numeric one."""
+    eps = FD_STEP
+    terms = joint_terms(st, lay, j, jt)
+    num = np.zeros_like(terms.jac)
+    for p in range(lay.size):
+        e = np.zeros(lay.size)
+        e[p] = eps
+        tp = joint_terms(apply_step(st, lay, e), lay, j, jt)
+        tm = joint_terms(apply_step(st, lay, -e), lay, j, jt)
+        num[:6, p] = _vee(_rigid_inv(terms.pose) @ (tp.pose - tm.pose)) / (2 * eps)
+        num[6:, p] = (tp.local - tm.local) / (2 * eps)
+    assert np.abs(num - terms.jac).max() < 1e-7
+    return num
+
+
 def test_analytic_jacobians_match_finite_differences():
     rng = np.random.default_rng(1)
     for table in (PUMA560, STANFORD):
@@ -117,28 +139,18 @@ def test_analytic_jacobians_match_finite_differences():
             st.own_points,
         )
         lay = gauge_layout(table.n, ["skew"] * (table.n - 1), own=[2])
-        eps = 1e-6
         for j, jt in enumerate(table.joint_types):
-            terms = joint_terms(st, lay, j, jt)
-            num = np.zeros_like(terms.jac)
-            for p in range(lay.size):
-                e = np.zeros(lay.size)
-                e[p] = eps
-                tp = joint_terms(apply_step(st, lay, e), lay, j, jt)
-                tm = joint_terms(apply_step(st, lay, -e), lay, j, jt)
-                num[:6, p] = _vee(_rigid_inv(terms.pose) @ (tp.pose - tm.pose)) / (2 * eps)
-                num[6:, p] = (tp.local - tm.local) / (2 * eps)
-            assert np.abs(num - terms.jac).max() < 1e-7
+            _check_joint_terms(st, lay, j, jt)
         q = rng.uniform(-1, 1, (5, table.n))
         _, jac = point_jacobian(st, lay, q, table.joint_types)
         num = np.zeros_like(jac)
         for p in range(lay.point + 3):
             e = np.zeros(lay.size)
-            e[p] = eps
+            e[p] = FD_STEP
             num[:, :, p] = (
                 point_world(apply_step(st, lay, e), q, table.joint_types)
                 - point_world(apply_step(st, lay, -e), q, table.joint_types)
-            ) / (2 * eps)
+            ) / (2 * FD_STEP)
         assert np.abs(num[:, :, : lay.point + 3] - jac[:, :, : lay.point + 3]).max() < 1e-7
 
 
@@ -420,18 +432,8 @@ def test_held_pose_offsets_jacobian_matches_finite_differences():
         gauge_layout(table.n, ["skew"] * (table.n - 1)), table.joint_types, np.full(36, 2.0)
     )
     st = replace(st, offsets=rng.normal(0, 0.01, (table.n, table.n)))
-    eps = 1e-6
     for j, jt in enumerate(table.joint_types):
-        terms = joint_terms(st, lay, j, jt)
-        num = np.zeros_like(terms.jac)
-        for p in range(lay.size):
-            e = np.zeros(lay.size)
-            e[p] = eps
-            tp = joint_terms(apply_step(st, lay, e), lay, j, jt)
-            tm = joint_terms(apply_step(st, lay, -e), lay, j, jt)
-            num[:6, p] = _vee(_rigid_inv(terms.pose) @ (tp.pose - tm.pose)) / (2 * eps)
-            num[6:, p] = (tp.local - tm.local) / (2 * eps)
-        assert np.abs(num - terms.jac).max() < 1e-7
+        num = _check_joint_terms(st, lay, j, jt)
         own = [lay.pose(j, k) for k in range(table.n)]
         assert np.abs(num[:, own[j]]).max() == 0  # the moving joint's own: its samples' q
         other = [lay.pose(i, k) for i in range(table.n) if i != j for k in range(table.n)]
