@@ -114,15 +114,11 @@ def with_held_pose(layout: Layout, joint_types: str, weight: np.ndarray | None) 
     return replace(layout, held=held, pose_types=joint_types, pose_weight=weight)
 
 
-def _prior_shape(joint_types: str, reach: float) -> np.ndarray:
-    """(n x n,) the prior's weight per unit of sigma^2 / tau^2: 1 (R), 1 / reach^2 (P)."""
+def prior_shape(joint_types: str, reach: float) -> np.ndarray:
+    """(n x n,) the prior's weight per unit of lambda = sigma^2 / tau^2: 1 (R), 1 / reach^2
+    (P, whose std is tau x reach)."""
     per = np.array([1.0 if t == "R" else 1.0 / reach**2 for t in joint_types])
     return np.tile(per, len(joint_types))
-
-
-def prior_weight(joint_types: str, reach: float, sigma: float, tau: float) -> np.ndarray:
-    """(n x n,) the prior's weights sigma^2 / tau^2 (R), / (tau reach)^2 (P)."""
-    return _prior_shape(joint_types, reach) * (sigma / tau) ** 2
 
 
 EIGEN_FLOOR = 1e-14
@@ -178,7 +174,7 @@ def estimate_held_pose(solution: Solution, problem: Problem) -> tuple[HeldPose, 
         # directions the recording pose shows only at second order.
         fc = free[chain]
         h[np.ix_(chain, chain)] = solution.normal.h[np.ix_(fc, fc)]
-    root = np.sqrt(_prior_shape(jt, reach)[free[pose] - layout.pose_start])
+    root = np.sqrt(prior_shape(jt, reach)[free[pose] - layout.pose_start])
     a_inv = _pinv(h[np.ix_(chain, chain)])
     b = h[np.ix_(chain, pose)]
     g_c, g_u = g[chain], g[pose]
@@ -232,6 +228,6 @@ __all__ = [
     "HeldPose",
     "estimate_held_pose",
     "fitted_offsets",
-    "prior_weight",
+    "prior_shape",
     "with_held_pose",
 ]

@@ -24,6 +24,7 @@ from dhscope.identify.calibrate.held_pose import (
     HeldPose,
     estimate_held_pose,
     fitted_offsets,
+    prior_shape,
     with_held_pose,
 )
 from dhscope.identify.calibrate.solver import (
@@ -456,9 +457,7 @@ def held_pose_solve(
         return replace(solves, held_pose=est)
     jt = problem.joint_types
     n = len(jt)
-    reach = problem_reach(problem)
-    shape = np.tile([1.0 if t == "R" else 1.0 / reach**2 for t in jt], n)
-    layout = with_held_pose(one.layout, jt, lam * shape)
+    layout = with_held_pose(one.layout, jt, lam * prior_shape(jt, problem_reach(problem)))
     state = replace(one.state, offsets=np.zeros((n, n)))
     # The one-pose solve's holds stand (its null directions; the prior leaves none), and
     # the exact curvature is measured only where that solve found a weak direction.
