@@ -6,6 +6,7 @@ test) serve the viewer's tests; a module that needs another server defines its o
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -25,6 +26,17 @@ SHARED = REPO.parent / "shared"
 
 DATA = SHARED / "data" / "faria2019"
 URDFS = SHARED / "urdf"
+
+
+def run_dhscope(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    """``python -m dhscope ARGS`` from the checkout, as a user runs it: its output, text."""
+    return subprocess.run(
+        [sys.executable, "-m", "dhscope", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture

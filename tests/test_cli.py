@@ -18,19 +18,10 @@ import numpy as np
 import pytest
 
 from tests.conftest import REPO
+from tests.conftest import run_dhscope as dhscope
 
 BAD_INPUT_SECONDS = 20
 """Generous wall-clock cap for a refusal (a cold Python start is most of it)."""
-
-
-def dhscope(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dhscope", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=timeout,
-    )
 
 
 def test_paper_preset_json_reproduces_table_ii_ur3(faria_data):

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +30,7 @@ from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
 from dhscope.identify.report import flagged_joints, format_text
 from dhscope.identify.simulate.recordings import write_recording
-from tests.conftest import REPO
+from tests.conftest import run_dhscope
 from tests.synthetic import PUMA560, UR3, sweep, tracked_point_local
 
 HOME = np.array([0.1, -0.4, 0.6, -0.3, 0.5, 0.2])
@@ -76,13 +75,7 @@ def actual_fk_rms(table: DHTable, tracked: np.ndarray, truth_point: np.ndarray) 
 
 
 def dhscope(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dhscope", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-    )
+    return run_dhscope(*args, timeout=300)
 
 
 def write_case(tmp_path: Path, case: str) -> tuple[list[str], np.ndarray]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -55,7 +54,7 @@ from dhscope.identify.geometry.fits import JointAxis
 from dhscope.identify.io.robots import bundled_robot_names, load_robot, parse_robot, robot_to_yaml
 from dhscope.identify.io.urdf import load_chain, model_identification
 from dhscope.identify.pipeline import Identification, identify_axes
-from tests.conftest import REPO
+from tests.conftest import REPO, run_dhscope
 from tests.synthetic import COBRA_LIKE, PUMA560, SCARA, STANFORD, UR3, pose
 from tests.test_identify_synthetic import chains
 
@@ -494,13 +493,7 @@ def test_identify_modified_export_reload_as_nominal_compare_is_the_identity() ->
 
 
 def dhscope(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "dhscope", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=120,
-    )
+    return run_dhscope(*args, timeout=120)
 
 
 @pytest.mark.shared

@@ -23,7 +23,7 @@ from viewer_clients import wait_for
 from dhscope.app.viewer.app import ClientSession, ServeConfig, ViewerApp
 
 if TYPE_CHECKING:  # playwright is imported where a browser runs (conftest's fixture)
-    from playwright.sync_api import Browser, Page
+    from playwright.sync_api import Browser, Locator, Page
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts"
@@ -144,6 +144,15 @@ def dh_rows(page: Page) -> list[list[str]]:
                 .map(tr => Array.from(tr.querySelectorAll("td")).map(td => td.innerText.trim()));
         }"""
     )
+
+
+def slider_ranges(sliders: Locator) -> list[tuple[float, float]]:
+    """Each slider's (aria-valuemin, aria-valuemax), as the page shows them (NaN if absent)."""
+    return [
+        (float(sliders.nth(i).get_attribute("aria-valuemin") or "nan"),
+         float(sliders.nth(i).get_attribute("aria-valuemax") or "nan"))
+        for i in range(sliders.count())
+    ]  # fmt: skip
 
 
 def choose(page: Page, handle: viser.GuiDropdownHandle, option: str) -> None:

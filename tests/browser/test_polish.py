@@ -20,7 +20,7 @@ from viewer_clients import wait_for
 from dhscope.app.viewer.app import ViewerApp
 from dhscope.app.viewer.tabs.layers_tab import TEACH_NOTE
 from dhscope.identify.io.robots import load_robot
-from tests.browser.pages import label_nodes, open_page, open_tab, serve, shot
+from tests.browser.pages import label_nodes, open_page, open_tab, serve, shot, slider_ranges
 
 if TYPE_CHECKING:
     from playwright.sync_api import Page
@@ -196,11 +196,7 @@ def test_urdf_header_is_short_and_sliders_keep_its_limits(browser, tmp_path: Pat
         open_tab(page, "View")
         sliders = page.get_by_role("slider")
         assert wait_for(lambda: sliders.count() >= 6, timeout=10)
-        ranges = [
-            (float(sliders.nth(i).get_attribute("aria-valuemin") or "nan"),
-             float(sliders.nth(i).get_attribute("aria-valuemax") or "nan"))
-            for i in range(sliders.count())
-        ]  # fmt: skip
+        ranges = slider_ranges(sliders)
         chain = session.controller.computed.loaded.chain
         expected = [(math.degrees(lo), math.degrees(hi)) for lo, hi in chain.limits]
         assert expected[2] == pytest.approx((-180.0, 180.0), abs=1e-6)
@@ -225,11 +221,7 @@ def test_session_description_and_robot_limits(browser, tmp_path: Path) -> None:
         open_tab(page, "View")
         sliders = page.get_by_role("slider")
         assert wait_for(lambda: sliders.count() >= 4, timeout=10)
-        ranges = [
-            (float(sliders.nth(i).get_attribute("aria-valuemin") or "nan"),
-             float(sliders.nth(i).get_attribute("aria-valuemax") or "nan"))
-            for i in range(sliders.count())
-        ]  # fmt: skip
+        ranges = slider_ranges(sliders)
         for joint, jt in zip(robot.joints, robot.joint_types, strict=True):
             scale = 180.0 / math.pi if jt == "R" else 1e3
             want = (joint.lower * scale, joint.upper * scale)
