@@ -87,18 +87,3 @@ def test_arc_too_short_for_its_noise_is_refused_not_guessed():
     pts = arc([0, 0, 0], [0, 0, 1], 0.1, 0, math.radians(90), n=400, noise=5e-5, seed=1)
     fit = fit_circle(pts)
     assert fit.axis.direction @ [0, 0, 1] > math.cos(math.radians(0.2))
-
-
-def test_median_is_numpys_to_the_bit() -> None:
-    """The fits' and the stamps' median (kept off numpy.ma's import) is np.median's:
-    odd and even counts, repeated values, and NaN."""
-    from dhscope.identify.io.recording import median
-
-    rng = np.random.default_rng(7)
-    for n in (*range(1, 40), 999, 1000, 4001):
-        values = rng.normal(0.0, 1e-4, n) * rng.choice([1.0, 1e3], n)
-        assert median(values) == float(np.median(values))
-        rounded = np.round(values, 5)  # ties
-        assert median(rounded) == float(np.median(rounded))
-    with_nan = np.array([1.0, np.nan, 3.0])
-    assert math.isnan(median(with_nan)) and math.isnan(float(np.median(with_nan)))

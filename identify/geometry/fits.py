@@ -26,7 +26,7 @@ import numpy as np
 
 from dhscope.identify.errors import GeometryError
 from dhscope.identify.geometry.conventions import CircleFit, DirectionRule
-from dhscope.identify.io.recording import JointType, median
+from dhscope.identify.io.recording import JointType
 
 COLLINEAR_RATIO = 1e-6
 """Second over first singular value below which points are taken to lie on a line:
@@ -411,7 +411,7 @@ def robust_inliers(points: np.ndarray, joint_type: JointType) -> tuple[np.ndarra
         if model is None:
             return None
         dist = _locus_distances(sub, model)
-        scale = median(dist[keep]) / RAYLEIGH_MEDIAN
+        scale = float(np.median(dist[keep])) / RAYLEIGH_MEDIAN
         threshold = max(OUTLIER_SIGMAS * scale, OUTLIER_FLOOR)
         new = dist <= threshold
         if np.array_equal(new, keep):

@@ -5,7 +5,6 @@ Readers (:mod:`identify.readers`) produce these; fits and the viewer consume the
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -59,20 +58,9 @@ def seconds_from_stamps(times: np.ndarray) -> np.ndarray:
     """Times in seconds: stamps whose median step exceeds :data:`NANOSECOND_STEPS_ABOVE`
     are nanoseconds (ROS ``header.stamp`` written as one integer) and are scaled."""
     times = np.asarray(times, dtype=float)
-    if len(times) > 1 and median(np.diff(times)) > NANOSECOND_STEPS_ABOVE:
+    if len(times) > 1 and float(np.median(np.diff(times))) > NANOSECOND_STEPS_ABOVE:
         return times * SECONDS_PER_NANOSECOND
     return times
-
-
-def median(values: np.ndarray) -> float:
-    """``np.median`` of a non-empty 1-D array, to the bit (the middle of the partitioned
-    values, or the mean of the two middle ones; NaN if any is NaN), without its NaN
-    check's import of numpy.ma (~14 ms of every identification's start)."""
-    n = len(values)
-    mid = np.partition(values, [(n - 1) // 2, n // 2])
-    if np.isnan(values).any():
-        return math.nan
-    return float(0.5 * (mid[(n - 1) // 2] + mid[n // 2]))
 
 
 @dataclass(frozen=True)
@@ -175,6 +163,5 @@ __all__ = [
     "JointType",
     "LengthUnit",
     "Recording",
-    "median",
     "seconds_from_stamps",
 ]
