@@ -46,7 +46,11 @@ from dhscope.identify.calibrate.solver import (
     point_world,
     table_from_state,
 )
-from dhscope.identify.calibrate.uncertainty import predicted_fk_error, random_configurations
+from dhscope.identify.calibrate.uncertainty import (
+    predicted_fk_error,
+    random_configurations,
+    scaled_inverse,
+)
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.io.recording import JointLog, Recording
 
@@ -360,15 +364,6 @@ def _evaluate(
     return point - samples.points, np.concatenate([jac, clock_col[..., None]], axis=2)
 
 
-def _scaled_inverse(h: np.ndarray) -> np.ndarray:
-    """H^-1 through its Jacobi-scaled eigen-decomposition (pseudo-inverse past rank loss)."""
-    d = np.sqrt(np.maximum(np.diag(h), 1e-300))
-    vals, vecs = np.linalg.eigh(h / d[:, None] / d[None, :])
-    keep = vals > 1e-15 * vals[-1]
-    inv = (vecs[:, keep] / vals[keep]) @ vecs[:, keep].T
-    return inv / d[:, None] / d[None, :]
-
-
 def calibrate_known_joints(
     samples: KnownJointSamples,
     state: ChainState,
@@ -440,7 +435,7 @@ def calibrate_known_joints(
     jf3 = jac[:, :, idx]
     jf = jf3.reshape(3 * m, -1)
     h = jf.T @ jf
-    h_inv = _scaled_inverse(h)
+    h_inv = scaled_inverse(h)
     dof = max(3 * m - len(idx), 1)
     sigma2 = ssr / dof
     noise = _sweep_noise(res, samples, dof / (3 * m))

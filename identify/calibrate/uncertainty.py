@@ -129,15 +129,20 @@ def random_configurations(
     return rng.uniform(lo, -lo, size=(count, len(joint_types)))
 
 
+def scaled_inverse(h: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """``scale`` x H^-1 through H's Jacobi-scaled eigen-decomposition (pseudo-inverse past
+    rank loss: eigenvalues under 1e-15 of the largest, rounding's, are left out)."""
+    d = np.sqrt(np.maximum(np.diag(h), 1e-300))
+    vals, vecs = np.linalg.eigh(h / d[:, None] / d[None, :])
+    keep = vals > 1e-15 * vals[-1]
+    inv = (vecs[:, keep] / vals[keep]) @ vecs[:, keep].T
+    return scale * inv / d[:, None] / d[None, :]
+
+
 def covariance_of(normal: Normal, layout: Layout, sigma: float) -> np.ndarray:
     """sigma^2 H^-1 over the free parameters (pseudo-inverse past rank loss)."""
     free = np.flatnonzero(layout.free)
-    sub = normal.h[np.ix_(free, free)]
-    d = np.sqrt(np.maximum(np.diag(sub), 1e-300))
-    vals, vecs = np.linalg.eigh(sub / d[:, None] / d[None, :])
-    keep = vals > 1e-15 * vals[-1]
-    inv = (vecs[:, keep] / vals[keep]) @ vecs[:, keep].T
-    return sigma**2 * inv / d[:, None] / d[None, :]
+    return scaled_inverse(normal.h[np.ix_(free, free)], sigma**2)
 
 
 def predicted_fk_error(
@@ -363,5 +368,6 @@ __all__ = [
     "noise_estimate",
     "predicted_fk_error",
     "random_configurations",
+    "scaled_inverse",
     "uncertainty",
 ]
