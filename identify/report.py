@@ -267,6 +267,8 @@ def noise_model_document(model: NoiseModel) -> dict[str, Any]:
         "kind": model.kind,
         "description": describe_noise(model),
         "fk_rms_white": model.fk_rms_white,
+        "fk_rms_ar1": model.fk_rms_ar1,
+        "jackknife_runs": model.jackknife_runs,
         "joints": [
             {
                 "joint": jn.joint,
@@ -288,7 +290,12 @@ def noise_model_text(model: NoiseModel) -> list[str]:
     """The report's lines on the noise model (mm)."""
     out = [f"  {describe_noise(model)}"]
     if model.kind == "ar1" and math.isfinite(model.fk_rms_white):
-        out.append(f"  (white noise would predict {model.fk_rms_white * 1e3:.4f} mm RMS)")
+        ar1 = (
+            f"the AR(1) covariance alone {model.fk_rms_ar1 * 1e3:.4f} mm, "
+            if model.jackknife_runs and math.isfinite(model.fk_rms_ar1)
+            else ""
+        )
+        out.append(f"  ({ar1}white noise would predict {model.fk_rms_white * 1e3:.4f} mm RMS)")
     if model.joints:
         out.append(
             "  per joint lag-1 (radial/axial): "

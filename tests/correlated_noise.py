@@ -3,7 +3,9 @@
 The truth is the simulated robot; the noise along each sweep is a stationary
 first-order autoregression per coordinate (``e_k = rho e_(k-1) + sqrt(1 - rho^2) w_k``,
 marginal std ``noise``), optionally plus white noise: what a controller's or a
-filtered tracker's positions look like, with a correlation the test sets.
+filtered tracker's positions look like, with a correlation the test sets. Or an error
+that is a function of where along the arc the arm is (:func:`arc_ripple`), which the
+fit partly absorbs.
 """
 
 from __future__ import annotations
@@ -51,3 +53,17 @@ def correlated_sweep(
             e = e + rng.normal(0.0, white, e.shape)
         joints.append(replace(jr, points=jr.points + e))
     return replace(exact, joints=tuple(joints)), point
+
+
+def arc_ripple(
+    rng: np.random.Generator, samples: int, modes: tuple[int, ...], amplitude: float
+) -> np.ndarray:
+    """(samples, 3) an error that is a function of where along the arc the arm is: per
+    coordinate a sum of sines of ``modes`` half-periods over the sweep, each of std
+    ``amplitude`` and a random phase (a load-dependent deflection, a slow gear error)."""
+    k = np.arange(samples)[:, None] / samples
+    out = np.zeros((samples, 3))
+    for m in modes:
+        phase = rng.uniform(0.0, 2.0 * math.pi, 3)[None, :]
+        out += rng.normal(0.0, amplitude, 3)[None, :] * np.sin(math.pi * m * k + phase)
+    return out

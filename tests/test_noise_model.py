@@ -9,23 +9,33 @@ what the two reports predict).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from dhscope.identify.api import identify_recording
 from dhscope.identify.calibrate.compare import compare_identifications, split_recording
-from dhscope.identify.calibrate.noise_model import ar1_weighted_gram, lag1_autocorrelation
+from dhscope.identify.calibrate.noise_model import (
+    ar1_weighted_gram,
+    block_jackknife,
+    lag1_autocorrelation,
+    run_edges,
+)
 from dhscope.identify.calibrate.solver import point_world, state_from_table
-from dhscope.identify.calibrate.uncertainty import random_configurations
+from dhscope.identify.calibrate.uncertainty import (
+    predicted_fk_error,
+    random_configurations,
+    scaled_inverse,
+)
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.forms.kinematics import end_pose
 from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
 from dhscope.identify.report import format_text
-from tests.correlated_noise import ar1_noise, correlated_sweep
-from tests.synthetic import STANFORD
+from tests.correlated_noise import ar1_noise, arc_ripple, correlated_sweep
+from tests.synthetic import STANFORD, sweep, tracked_point_local
 from tests.test_refine import HOME6, fk_rms, near_parallel_6r, run, skew_6r
 
 NOISE = 1e-4
@@ -119,6 +129,78 @@ def test_coverage_on_ar1_correlated_noise(rho, z_rms_max, within1, within2):
         assert fk_white_ratio > 2.5, fk_white_ratio
 
 
+RIPPLE_SEEDS = 20
+"""Recordings per run of the ripple coverage test: the FK ratio's spread over 20 is
+~10 %, well inside the bounds."""
+
+
+@pytest.mark.slow
+def test_coverage_of_an_error_along_the_arc_that_the_fit_absorbs():
+    """An error that depends on where along the arc the arm is (2-4 half-periods per
+    sweep, 0.05 mm each, plus 0.02 mm white): the fit absorbs most of it, so the
+    residuals show little and the AR(1) covariance alone predicts the FK error about
+    2x short. The block jackknife over runs of each sweep (CR2) puts back what was
+    absorbed: the actual error within 0.7-1.4x of the predicted one."""
+    table, home = skew_6r(), HOME6
+    point = tracked_point_local(table, home)
+    q = random_configurations(table.joint_types, 200, seed=9)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    actual, predicted, ar1 = [], [], []
+    for seed in range(RIPPLE_SEEDS):
+        rng = np.random.default_rng(100 + seed)
+        rec = sweep(table, home, point, noise=2e-5, seed=seed, samples=400)
+        joints = tuple(
+            replace(jr, points=jr.points + arc_ripple(rng, len(jr.points), (2, 3, 4), 5e-5))
+            for jr in rec.joints
+        )
+        ident = identify(replace(rec, joints=joints), "RRRRRR", resolve_conventions(), home=home)
+        ref = ident.refinement
+        assert ref is not None and ref.uncertainty.noise_model is not None
+        model = ref.uncertainty.noise_model
+        assert model.kind == "ar1" and model.jackknife_runs == 8 * 6
+        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
+        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
+        actual.append(float((err**2).mean()))
+        predicted.append(ref.uncertainty.fk_rms**2)
+        ar1.append(model.fk_rms_ar1**2)
+    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
+    ratio_ar1 = math.sqrt(np.mean(actual) / np.mean(ar1))
+    assert 0.7 < ratio < 1.4, (ratio, ratio_ar1)
+    assert ratio_ar1 > 1.6, ratio_ar1  # what the jackknife is for
+
+
+def test_jackknife_runs_never_split_a_repeated_reading():
+    """A stopped controller's repeated reading is one observation: a run edge that
+    would fall inside it moves past it."""
+    pts = np.arange(40, dtype=float)[:, None] * np.ones((1, 3))
+    pts[3:17] = pts[3]  # samples 3..16 repeat sample 3
+    edges = run_edges(pts, 8)
+    assert edges[0] == 0 and edges[-1] == 40
+    assert not any(4 <= e <= 16 for e in edges), edges
+    assert np.all(np.diff(edges) > 0)
+    free = np.arange(40, dtype=float)[:, None] * np.ones((1, 3))
+    np.testing.assert_array_equal(run_edges(free, 8), np.arange(9) * 5)
+
+
+def test_the_jackknife_agrees_with_the_white_covariance_on_white_noise():
+    """CR2 is unbiased on independent noise: on simulated white recordings the block
+    jackknife's predicted FK error (mean square over seeds) is the white one's, within
+    15 %; it only adds where the residuals are not white."""
+    jack, white = [], []
+    for seed in range(6):
+        ident, _ = run(skew_6r(), HOME6, noise=5e-5, seed=seed, samples=400)
+        ref = ident.refinement
+        assert ref is not None
+        sol, prob = ref.solution, ref.problem
+        h_inv = scaled_inverse(sol.normal.h[np.ix_(sol.layout.free, sol.layout.free)])
+        cov = block_jackknife(sol, prob, h_inv)
+        assert cov is not None
+        q = random_configurations("RRRRRR")
+        jack.append(predicted_fk_error(sol.state, sol.layout, cov, "RRRRRR", HOME6, q)[0] ** 2)
+        white.append(ref.uncertainty.fk_rms**2)
+    assert math.sqrt(np.mean(jack) / np.mean(white)) == pytest.approx(1.0, abs=0.15)
+
+
 def test_correlated_recording_is_warned_with_the_figure():
     rec, _ = correlated_sweep(skew_6r(), HOME6, rho=0.95, noise=NOISE, seed=2)
     ident = identify(rec, "RRRRRR", resolve_conventions(), home=HOME6)
@@ -131,22 +213,7 @@ def test_correlated_recording_is_warned_with_the_figure():
     assert ref.uncertainty.fk_rms > 2 * ref.uncertainty.noise_model.fk_rms_white
 
 
-@pytest.mark.parametrize(
-    ("folder", "robot"),
-    [
-        pytest.param(
-            "SAWYER1",
-            "sawyer",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="not met: the Sawyer's halves differ by 2.09x their reports' noise "
-                "share (0.93 mm apart, 0.44 mm predicted); something along its arcs that the "
-                "AR(1) noise model does not describe",
-            ),
-        ),
-        ("KUKA", "kuka"),
-    ],
-)
+@pytest.mark.parametrize(("folder", "robot"), [("SAWYER1", "sawyer"), ("KUKA", "kuka")])
 def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, folder, robot):
     """The paper's real recordings (controller positions, residuals correlated along
     every sweep), split into alternate sixths of each sweep: the two halves' models
@@ -156,7 +223,11 @@ def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, 
     comparison of halves (``shared_poses``, as ``dhscope compare --split``) predicts
     their difference by the reports' noise share (``fk_rms_within``), one rule for
     every recording. The full prediction, which carries a new recording's poses, is
-    larger where a held pose per sweep was adopted (the KUKA's: by far)."""
+    larger where a held pose per sweep was adopted (the KUKA's: by far).
+
+    The Sawyer's halves were 2.09x their AR(1) prediction: its error depends on where
+    along the arc the arm is, and the fit absorbs most of it; the block jackknife
+    over runs of each sweep is what brings them within 2x."""
     first, second = split_recording(read_recording([faria_data / folder]), 6)
     a = identify_recording(first, robot=robot)
     b = identify_recording(second, robot=robot)
@@ -167,9 +238,36 @@ def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, 
     assert cmp.predicted_rms == pytest.approx(within)
     assert 0.5 <= cmp.ratio <= 2.0, cmp.summary
     assert cmp.verdict == "consistent"
+    for ref in refs:
+        model = ref.uncertainty.noise_model
+        assert model is not None and model.kind == "ar1" and model.jackknife_runs > 0
     if folder == "KUKA":
         full = compare_identifications(a, b)  # as two recordings would be compared
         assert full.predicted_rms > 2 * within
+
+
+SPLITS = (2, 4, 6, 8, 10, 12)
+"""Segments per sweep of the halves over which the repeat test is averaged."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("folder", "robot"), [("SAWYER1", "sawyer"), ("KUKA", "kuka")])
+def test_real_recording_halves_agree_with_their_reports_over_every_split(faria_data, folder, robot):
+    """One pair of halves gives one ratio, which scatters: the FK difference is led by a
+    few parameter directions, so even a right uncertainty gives ratios ~2x either way
+    (the KUKA's: 2.0, 2.4, 1.3, 2.3, 0.4, 0.6 over these splits). Over six splits of
+    each recording the root mean square of the ratios is within 0.5-2 (SAWYER1 ~1.0,
+    KUKA ~1.7), and no single split is off by more than 3x."""
+    rec = read_recording([faria_data / folder])
+    ratios = []
+    for parts in SPLITS:
+        first, second = split_recording(rec, parts)
+        a = identify_recording(first, robot=robot)
+        b = identify_recording(second, robot=robot)
+        ratios.append(compare_identifications(a, b, shared_poses=True).ratio)
+    rms = math.sqrt(float(np.mean(np.square(ratios))))
+    assert 0.5 <= rms <= 2.0, ratios
+    assert all(1 / 3 <= r <= 3 for r in ratios), ratios
 
 
 def test_a_proven_tilt_is_not_mistaken_for_correlated_noise():

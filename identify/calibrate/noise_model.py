@@ -22,6 +22,18 @@ is the common noise it is ``sigma^2 H`` and the covariance is the white one. A
 joint's lag-1 within LAG1_SIGNIFICANCE of what white noise gives counts as 0, so
 white recordings keep the white covariance.
 
+A residual-based model cannot see error that the fit absorbs: a slow deflection along
+an arc, or a standstill cluster of repeated samples at a sweep's end, pulls the fit
+to itself and leaves small residuals there (the paper's Sawyer: halves of one
+recording 2.1x farther apart than the AR(1) covariance predicts). So the covariance
+is also bounded below by a block jackknife over runs of each sweep: each sweep is cut
+into JACKKNIFE_BLOCKS contiguous runs, and the covariance is the cluster-robust one
+with the runs as clusters, each run's residuals first divided by what the fit
+absorbed of them (its leverage: the CR2 estimator of Bell and McCaffrey, unbiased on
+independent noise). That needs no model of the correlation inside a run, only runs
+longer than it. The covariance used is the smallest one at least as large as both
+the AR(1) one and this in every direction (:func:`loewner_upper_bound`).
+
 The figure a person reads is the AR(1) variance factor ``(1 + rho) / (1 - rho)``:
 the effective sample size is ``N (1 - rho) / (1 + rho)`` and a std from white noise
 understates one from this model by about ``sqrt((1 + rho) / (1 - rho))`` (lag-1
@@ -30,6 +42,7 @@ understates one from this model by about ``sqrt((1 + rho) / (1 - rho))`` (lag-1
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -59,6 +72,19 @@ on a few hundred samples, and enough to mislead a comparison of two recordings).
 SCALE_SPREAD_WARN = 3.0
 """Per-joint noise scales differing by more than this factor are said in a warning:
 one noise level for every sweep (the white model) does not describe them."""
+
+JACKKNIFE_BLOCKS = 8
+"""Contiguous runs per sweep, the block jackknife's clusters: an eighth of the arc (17
+deg of the paper's 140 deg sweeps), longer than the correlation time of every paper
+recording but SAWYER1's joint 6 (123 of 907 samples), and 8 x n runs in all, so that
+the estimate of the covariance has some dozens of degrees of freedom. Not a tuned
+figure: the paper's halves in 6 runs are alike with 4 to 12 runs (SAWYER1 1.6-1.8x
+their prediction, KUKA 1.1-1.4x)."""
+
+MIN_JACKKNIFE_SAMPLES = 8
+"""A sweep with fewer samples per run than this is not cut (a run must hold more
+samples than a joint's frame has parameters, 9, to be left out without the rest of
+its sweep losing rank); such a sweep keeps the AR(1) covariance alone."""
 
 FILTER_BLOCK = 128
 """Samples per block of the recursive filter: inside a block the filter is one
@@ -109,6 +135,12 @@ class NoiseModel:
     not computed): the report's fk_rms over this is the correlation's effect."""
     warnings: tuple[str, ...]
     """Where the residuals contradict white noise, in words with the figure."""
+    fk_rms_ar1: float = math.nan
+    """The predicted FK error RMS (m) of the AR(1) covariance alone (NaN where the
+    model is white): the report's fk_rms over this is what the jackknife added."""
+    jackknife_runs: int = 0
+    """Runs the block jackknife cut over every sweep (0: not run, the model being white
+    or no sweep long enough)."""
 
     @property
     def correlated(self) -> bool:
@@ -310,6 +342,103 @@ def sandwich_sums(
     return meat, gn
 
 
+def block_jackknife(
+    solution: Solution, problem: Problem, h_inverse: np.ndarray
+) -> np.ndarray | None:
+    """The block jackknife covariance (F, F) of the free parameters (the noise's share:
+    a held pose per sweep's prior stays in ``H``, its own share is not in this), None
+    when no sweep is long enough to cut (see MIN_JACKKNIFE_SAMPLES).
+
+    The cluster-robust CR2 form (Bell and McCaffrey 2002), with each sweep's
+    JACKKNIFE_BLOCKS runs as the clusters: ``H^-1 (sum_b s_b s_b^T) H^-1`` with the
+    run's score ``s_b = A_b^T (I - P_bb)^(-1/2) r_b``, where ``A_b`` are the run's rows
+    of the Jacobian and ``P_bb = A_b H^-1 A_b^T`` its leverage. The leverage puts back
+    what the fit absorbed of the run's error: CR2 is unbiased on independent noise,
+    where the plain sum of scores (CR1) is short by the leverage and the
+    delete-one-run jackknife (CR3, ``(1 - P_bb)^-1``) long by it (1.5x at 8 runs of
+    200 samples). A run's rows go through its joint's 9 local derivatives ``G``, so
+    ``A_b = G^T J`` with the chain's (9, F) Jacobian ``J``, and everything is a (9, 9)
+    matrix: with ``G G^T = W S^2 W^T`` and ``C = S W^T J``,
+    ``s_b = C^T (I - C H^-1 C^T)^(-1/2) S^-1 W^T G r_b``.
+
+    Args:
+        solution: The refined problem.
+        problem: Its data.
+        h_inverse: (F, F) ``H^-1`` (that of the covariance).
+    """
+    layout = solution.layout
+    free = np.flatnonzero(layout.free)
+    scores = []
+    for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
+        n = len(pts)
+        if n < JACKKNIFE_BLOCKS * MIN_JACKKNIFE_SAMPLES:
+            continue
+        terms = joint_terms(solution.state, layout, j, jt)
+        loc = _local_columns(terms.pose, pts)
+        g1, g2 = _jacobian_rows(loc, terms.local, jt)
+        r1, r2 = _residual_rows(loc, terms.local, jt)
+        jac = terms.jac[:, free]
+        edges = run_edges(pts, JACKKNIFE_BLOCKS)
+        for lo, hi in itertools.pairwise(edges):
+            a1, a2 = g1[:, lo:hi], g2[:, lo:hi]
+            vals, w = np.linalg.eigh(a1 @ a1.T + a2 @ a2.T)
+            keep = vals > JACKKNIFE_RCOND * max(float(vals[-1]), 1e-300)
+            sv, w = np.sqrt(vals[keep]), w[:, keep]
+            c = sv[:, None] * (w.T @ jac)
+            lev_vals, lev_vecs = np.linalg.eigh(c @ h_inverse @ c.T)
+            lev_vals = np.clip(lev_vals, 0.0, MAX_LEVERAGE)
+            root = (lev_vecs / np.sqrt(1.0 - lev_vals)) @ lev_vecs.T
+            u_r = (w.T @ (a1 @ r1[lo:hi] + a2 @ r2[lo:hi])) / sv
+            scores.append(c.T @ (root @ u_r))
+    if not scores:
+        return None
+    moves = np.asarray(scores) @ h_inverse
+    cov = moves.T @ moves
+    return 0.5 * (cov + cov.T)
+
+
+def run_edges(points: np.ndarray, runs: int) -> np.ndarray:
+    """Edges (0 .. N) of ``runs`` contiguous runs of a sweep of about equal length, each
+    moved past any samples that repeat the one before it exactly: a stopped
+    controller's repeated reading is one observation, and a run boundary through it
+    would split one error into two runs the jackknife takes as unrelated."""
+    n = len(points)
+    edges = (np.arange(runs + 1) * n) // runs
+    # starts[k]: the first sample of each new value (and n); an edge moves to the next.
+    starts = np.append(np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1, n)
+    inner = starts[np.searchsorted(starts, edges[1:-1])]
+    return np.unique(np.concatenate(([0], inner, [n])))
+
+
+JACKKNIFE_RCOND = 1e-12
+"""Eigenvalues of a run's local (9, 9) Gram matrix below this fraction of its largest
+are directions the run's samples do not move (an axial residual's row on a flat arc):
+left out, as they carry no score."""
+
+MAX_LEVERAGE = 0.99
+"""A run's leverage eigenvalues are capped here: at 1 the run alone determines a
+direction (leaving it out would lose rank), where its residual says nothing and
+``(1 - P)^(-1/2)`` would divide by zero; 0.99 lets such a direction count 10x."""
+
+
+def jackknife_run_count(problem: Problem) -> int:
+    """Runs :func:`block_jackknife` cuts over every sweep."""
+    long = sum(len(p) >= JACKKNIFE_BLOCKS * MIN_JACKKNIFE_SAMPLES for p in problem.points)
+    return JACKKNIFE_BLOCKS * long
+
+
+def loewner_upper_bound(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A covariance at least as large as both ``a`` and ``b`` in every direction:
+    ``a + (b - a)_+``, the positive part taken in ``a``'s Jacobi scaling (so that
+    lengths and angles weigh alike). It equals ``a`` where ``a`` bounds ``b``."""
+    d = np.sqrt(np.maximum(np.diag(a), 1e-300))
+    diff = (b - a) / d[:, None] / d[None, :]
+    vals, vecs = np.linalg.eigh(0.5 * (diff + diff.T))
+    pos = (vecs * np.maximum(vals, 0.0)) @ vecs.T
+    out = a + pos * d[:, None] * d[None, :]
+    return 0.5 * (out + out.T)
+
+
 def needs_correlated_model(joints: tuple[JointNoise, ...]) -> bool:
     """Whether the residuals contradict the white model: a significant correlation on
     some joint, or sweeps whose noise levels differ by more than SCALE_SPREAD_WARN."""
@@ -374,13 +503,17 @@ def describe(model: NoiseModel) -> str:
     """One line: the noise model the uncertainty assumes."""
     if model.kind == "white":
         return "uncertainty assumes independent white noise, one level for every sample"
-    return (
+    text = (
         "uncertainty assumes per-joint noise correlated along each sweep (AR(1), scale and "
-        "lag-1 measured on the residuals)"
+        "lag-1 measured on the residuals"
     )
+    if model.jackknife_runs:
+        text += f"; at least a block jackknife's, over {JACKKNIFE_BLOCKS} runs of every sweep"
+    return text + ")"
 
 
 __all__ = [
+    "JACKKNIFE_BLOCKS",
     "LAG1_SIGNIFICANCE",
     "WARN_FACTOR",
     "JointNoise",
@@ -388,11 +521,15 @@ __all__ = [
     "NoiseModel",
     "ar1_factor",
     "ar1_weighted_gram",
+    "block_jackknife",
     "describe",
+    "jackknife_run_count",
     "lag1_autocorrelation",
+    "loewner_upper_bound",
     "measure_noise",
     "needs_correlated_model",
     "noise_warnings",
+    "run_edges",
     "sandwich_covariance",
     "sandwich_sums",
     "series_ar1",

@@ -21,6 +21,9 @@ from dhscope.identify.calibrate.noise_model import (
     JointNoise,
     NoiseKind,
     NoiseModel,
+    block_jackknife,
+    jackknife_run_count,
+    loewner_upper_bound,
     measure_noise,
     needs_correlated_model,
     noise_warnings,
@@ -289,15 +292,7 @@ def uncertainty(
     cov_white = cov
     kind: NoiseKind = "white"
     joints: tuple[JointNoise, ...] = ()
-    if sigma is None and solution.loss == "linear":
-        # A recording: its residuals say whether white noise describes it.
-        joints = measure_noise(solution, problem)
-        if needs_correlated_model(joints):
-            kind = "ar1"
-            h_inverse = covariance_of(normal, layout, 1.0)
-            sums = sandwich_sums(solution, problem, joints)
-            cov = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
-    cov_within = cov
+    share = None
     if layout.pose_weight is not None:
         # The random effect's share of the covariance: sigma^2 H^-1 (prior) H^-1; the
         # rest is the noise's, the covariance given the sweeps' poses.
@@ -305,6 +300,23 @@ def uncertainty(
         pose = np.flatnonzero(free) >= layout.pose_start
         weight = layout.pose_weight[np.flatnonzero(free)[pose] - layout.pose_start]
         share = sig**2 * (h_inv[:, pose] * weight) @ h_inv[pose, :]
+    cov_ar1 = None
+    runs = 0
+    if sigma is None and solution.loss == "linear":
+        # A recording: its residuals say whether white noise describes it.
+        joints = measure_noise(solution, problem)
+        if needs_correlated_model(joints):
+            kind = "ar1"
+            h_inverse = covariance_of(normal, layout, 1.0)
+            sums = sandwich_sums(solution, problem, joints)
+            cov = cov_ar1 = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
+            jack = block_jackknife(solution, problem, h_inverse)
+            if jack is not None:
+                # What the fit absorbed (and the residuals cannot show) counts too.
+                runs = jackknife_run_count(problem)
+                cov = loewner_upper_bound(cov, jack if share is None else jack + share)
+    cov_within = cov
+    if share is not None:
         vals, vecs = np.linalg.eigh(0.5 * ((cov - share) + (cov - share).T))
         # The noise's share is a covariance: a direction the profile likelihood widened
         # (not by the prior) may leave it a little indefinite; those parts are clipped.
@@ -335,7 +347,19 @@ def uncertainty(
         if fk and cov_within is not cov
         else fk_rms
     )
-    noise_model = NoiseModel(kind, joints, fk_white, tuple(noise_warnings(joints)))
+    fk_ar1 = (
+        predicted_fk_error(solution.state, layout, cov_ar1, problem.joint_types, home, qq)[0]
+        if fk and cov_ar1 is not None and cov_ar1 is not cov
+        else (fk_rms if cov_ar1 is not None else math.nan)
+    )
+    noise_model = NoiseModel(
+        kind,
+        joints,
+        fk_white,
+        tuple(noise_warnings(joints)),
+        fk_rms_ar1=fk_ar1,
+        jackknife_runs=runs,
+    )
     # Led by the solver's Newton directions or widened by their profile likelihood.
     second_order = tuple(dict.fromkeys((*solution.weak, *widened)))
     return Uncertainty(
