@@ -175,8 +175,11 @@ def test_a_refused_upload_releases_its_button_at_once(tab: Uploader) -> None:
     transfer = tab.start("big.csv", 200 * 2**20, 400)
     assert wait_for(lambda: _button_released(sent, transfer, tab.button))
     transfer = tab.start("grows.csv", CAP, 4)
+    # Parts of 400 KiB: the two accepted ones (800 KiB) never reach the announced size,
+    # so viser's own acknowledgement of them cannot release the button before the third
+    # part is refused (with 512 KiB parts, the second one's did: a flaky test).
     for index in range(3):
-        tab.part(transfer, index, b"3" * PART)
+        tab.part(transfer, index, b"3" * (400 * 1024))
     assert wait_for(lambda: _button_released(sent, transfer, tab.button))
     assert not tab.states
     assert not any("successfully" in str(getattr(m, "body", "")) for m in sent)

@@ -13,10 +13,11 @@ the bound methods there when the tab's ``client.gui`` is made; the wrappers take
 their places, so dispatch order is unchanged). A transfer announced over the cap,
 or beyond :data:`MAX_UPLOADS_IN_FLIGHT`, is never recorded; one whose parts add up
 to more than the cap (or than it announced) is dropped, parts and all, at the first
-part over. viser handles a tab's messages on a thread pool, so two parts can be
-checked at once: the guard counts the bytes it let through per transfer under its own
-lock (:data:`_RECEIVED`, kept in viser's record of the transfer), never from viser's
-count, which the parts in flight have not reached yet. The tab is told in a
+part over. The guard counts the bytes it let through per transfer under its own lock
+(:data:`_RECEIVED`, kept in viser's record of the transfer), never from viser's count,
+which a part reaches only after the guard has passed it. (viser 1.1.1 calls these
+handlers one message at a time on its event loop; the lock keeps the count right if a
+later version, or a test, calls them from several threads.) The tab is told in a
 notification; its other state is untouched. If
 viser's internals differ (another version), the guard says so in the log and the
 post-upload check in the controller still refuses oversize files.
