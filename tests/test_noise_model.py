@@ -8,8 +8,10 @@ what the two reports predict).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +33,7 @@ from dhscope.identify.calibrate.uncertainty import (
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.forms.kinematics import end_pose
 from dhscope.identify.geometry.conventions import resolve_conventions
+from dhscope.identify.identification import Identification
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
 from dhscope.identify.report import format_text
@@ -213,6 +216,14 @@ def test_correlated_recording_is_warned_with_the_figure():
     assert ref.uncertainty.fk_rms > 2 * ref.uncertainty.noise_model.fk_rms_white
 
 
+@functools.cache
+def _halves(data: Path, folder: str, robot: str, parts: int) -> tuple[Identification, ...]:
+    """The two halves of a paper recording (alternate runs of ``parts`` per sweep),
+    identified; kept for the tests of this module that use the same split."""
+    first, second = split_recording(read_recording([data / folder]), parts)
+    return identify_recording(first, robot=robot), identify_recording(second, robot=robot)
+
+
 @pytest.mark.parametrize(("folder", "robot"), [("SAWYER1", "sawyer"), ("KUKA", "kuka")])
 def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, folder, robot):
     """The paper's real recordings (controller positions, residuals correlated along
@@ -228,9 +239,7 @@ def test_real_recording_halves_differ_by_what_their_reports_predict(faria_data, 
     The Sawyer's halves were 2.09x their AR(1) prediction: its error depends on where
     along the arc the arm is, and the fit absorbs most of it; the block jackknife
     over runs of each sweep is what brings them within 2x."""
-    first, second = split_recording(read_recording([faria_data / folder]), 6)
-    a = identify_recording(first, robot=robot)
-    b = identify_recording(second, robot=robot)
+    a, b = _halves(faria_data, folder, robot, 6)
     cmp = compare_identifications(a, b, shared_poses=True)
     refs = [i.refinement for i in (a, b)]
     assert refs[0] is not None and refs[1] is not None
@@ -258,12 +267,9 @@ def test_real_recording_halves_agree_with_their_reports_over_every_split(faria_d
     (the KUKA's: 2.0, 2.4, 1.3, 2.3, 0.4, 0.6 over these splits). Over six splits of
     each recording the root mean square of the ratios is within 0.5-2 (SAWYER1 ~1.0,
     KUKA ~1.7), and no single split is off by more than 3x."""
-    rec = read_recording([faria_data / folder])
     ratios = []
     for parts in SPLITS:
-        first, second = split_recording(rec, parts)
-        a = identify_recording(first, robot=robot)
-        b = identify_recording(second, robot=robot)
+        a, b = _halves(faria_data, folder, robot, parts)
         ratios.append(compare_identifications(a, b, shared_poses=True).ratio)
     rms = math.sqrt(float(np.mean(np.square(ratios))))
     assert 0.5 <= rms <= 2.0, ratios
