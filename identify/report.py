@@ -266,8 +266,8 @@ def noise_model_document(model: NoiseModel) -> dict[str, Any]:
     return {
         "kind": model.kind,
         "description": describe_noise(model),
-        "fk_rms_white": model.fk_rms_white,
-        "fk_rms_ar1": model.fk_rms_ar1,
+        "fk_rms_white": _num(model.fk_rms_white),
+        "fk_rms_ar1": _num(model.fk_rms_ar1),
         "jackknife_runs": model.jackknife_runs,
         "joints": [
             {

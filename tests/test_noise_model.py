@@ -9,6 +9,7 @@ what the two reports predict).
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -36,7 +37,7 @@ from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.identification import Identification
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.pipeline import identify
-from dhscope.identify.report import format_text
+from dhscope.identify.report import format_text, to_document
 from tests.correlated_noise import ar1_noise, arc_ripple, correlated_sweep
 from tests.synthetic import STANFORD, sweep, tracked_point_local
 from tests.test_refine import HOME6, fk_rms, near_parallel_6r, run, skew_6r
@@ -195,13 +196,26 @@ def test_the_jackknife_agrees_with_the_white_covariance_on_white_noise():
         ref = ident.refinement
         assert ref is not None
         sol, prob = ref.solution, ref.problem
-        h_inv = scaled_inverse(sol.normal.h[np.ix_(sol.layout.free, sol.layout.free)])
-        cov = block_jackknife(sol, prob, h_inv)
-        assert cov is not None
+        free = np.flatnonzero(sol.layout.free)
+        h_inv = scaled_inverse(sol.normal.h[np.ix_(free, free)])
+        got = block_jackknife(sol, prob, h_inv)
+        assert got is not None
+        meat, runs = got
+        assert runs == 8 * 6
+        cov = h_inv @ meat[np.ix_(free, free)] @ h_inv
         q = random_configurations("RRRRRR")
         jack.append(predicted_fk_error(sol.state, sol.layout, cov, "RRRRRR", HOME6, q)[0] ** 2)
         white.append(ref.uncertainty.fk_rms**2)
     assert math.sqrt(np.mean(jack) / np.mean(white)) == pytest.approx(1.0, abs=0.15)
+
+
+def test_a_white_recordings_json_has_no_nan():
+    """The white model has no AR(1) figure: JSON says null (JSON has no NaN)."""
+    ident, _ = run(skew_6r(), HOME6, noise=5e-5, seed=1)
+    text = json.dumps(to_document(ident), allow_nan=False)
+    block = json.loads(text)["refinement"]["noise_model"]
+    assert block["kind"] == "white" and block["fk_rms_ar1"] is None
+    assert block["jackknife_runs"] == 0
 
 
 def test_correlated_recording_is_warned_with_the_figure():

@@ -31,8 +31,10 @@ into JACKKNIFE_BLOCKS contiguous runs, and the covariance is the cluster-robust 
 with the runs as clusters, each run's residuals first divided by what the fit
 absorbed of them (its leverage: the CR2 estimator of Bell and McCaffrey, unbiased on
 independent noise). That needs no model of the correlation inside a run, only runs
-longer than it. The covariance used is the smallest one at least as large as both
-the AR(1) one and this in every direction (:func:`loewner_upper_bound`).
+longer than it. The covariance used is a minimal one at least as large as both the
+AR(1) one and this in every direction (:func:`loewner_upper_bound`): conservative, as
+the larger of two noisy estimates is (each run-based estimate has only a few runs'
+worth of degrees of freedom along a sweep's own parameters).
 
 The figure a person reads is the AR(1) variance factor ``(1 + rho) / (1 - rho)``:
 the effective sample size is ``N (1 - rho) / (1 + rho)`` and a std from white noise
@@ -82,9 +84,11 @@ figure: the paper's halves in 6 runs are alike with 4 to 12 runs (SAWYER1 1.6-1.
 their prediction, KUKA 1.1-1.4x)."""
 
 MIN_JACKKNIFE_SAMPLES = 8
-"""A sweep with fewer samples per run than this is not cut (a run must hold more
-samples than a joint's frame has parameters, 9, to be left out without the rest of
-its sweep losing rank); such a sweep keeps the AR(1) covariance alone."""
+"""A sweep with fewer than this many samples per run (8 runs) is left out of the
+jackknife's sum, which then bounds only what the other sweeps determine (the AR(1)
+covariance still covers it): a run of 8 samples holds 16 residuals against the 9 local
+parameters of its joint, fewer would make nearly every run its own fit. (A run can be
+shorter where an edge moved past repeated readings; the leverage handles it.)"""
 
 FILTER_BLOCK = 128
 """Samples per block of the recursive filter: inside a block the filter is one
@@ -139,8 +143,8 @@ class NoiseModel:
     """The predicted FK error RMS (m) of the AR(1) covariance alone (NaN where the
     model is white): the report's fk_rms over this is what the jackknife added."""
     jackknife_runs: int = 0
-    """Runs the block jackknife cut over every sweep (0: not run, the model being white
-    or no sweep long enough)."""
+    """Runs the block jackknife summed over, all sweeps (0: not run, the model being
+    white or no sweep long enough)."""
 
     @property
     def correlated(self) -> bool:
@@ -343,18 +347,19 @@ def sandwich_sums(
 
 
 def block_jackknife(
-    solution: Solution, problem: Problem, h_inverse: np.ndarray
-) -> np.ndarray | None:
-    """The block jackknife covariance (F, F) of the free parameters (the noise's share:
-    a held pose per sweep's prior stays in ``H``, its own share is not in this), None
-    when no sweep is long enough to cut (see MIN_JACKKNIFE_SAMPLES).
+    solution: Solution, problem: Problem, gauss_newton_inverse: np.ndarray
+) -> tuple[np.ndarray, int] | None:
+    """The block jackknife's ``M`` (P, P), as :func:`sandwich_sums`' (for
+    :func:`sandwich_covariance`), and the number of runs it was summed over; None when
+    no sweep is long enough to cut (see MIN_JACKKNIFE_SAMPLES).
 
-    The cluster-robust CR2 form (Bell and McCaffrey 2002), with each sweep's
-    JACKKNIFE_BLOCKS runs as the clusters: ``H^-1 (sum_b s_b s_b^T) H^-1`` with the
-    run's score ``s_b = A_b^T (I - P_bb)^(-1/2) r_b``, where ``A_b`` are the run's rows
-    of the Jacobian and ``P_bb = A_b H^-1 A_b^T`` its leverage. The leverage puts back
-    what the fit absorbed of the run's error: CR2 is unbiased on independent noise,
-    where the plain sum of scores (CR1) is short by the leverage and the
+    The cluster-robust CR2 form (Bell and McCaffrey 2002), with each sweep's runs
+    (:func:`run_edges`) as the clusters: ``M = sum_b s_b s_b^T`` with the run's score
+    ``s_b = A_b^T (I - P_bb)^(-1/2) r_b``, where ``A_b`` are the run's rows of the
+    Jacobian and ``P_bb = A_b H^-1 A_b^T`` its leverage under the Gauss-Newton ``H``
+    (that of the fit, the held pose's prior included). The leverage puts back what the
+    fit absorbed of the run's error: CR2's ``H^-1 M H^-1`` is unbiased on independent
+    noise, where the plain sum of scores (CR1) is short by the leverage and the
     delete-one-run jackknife (CR3, ``(1 - P_bb)^-1``) long by it (1.5x at 8 runs of
     200 samples). A run's rows go through its joint's 9 local derivatives ``G``, so
     ``A_b = G^T J`` with the chain's (9, F) Jacobian ``J``, and everything is a (9, 9)
@@ -364,7 +369,9 @@ def block_jackknife(
     Args:
         solution: The refined problem.
         problem: Its data.
-        h_inverse: (F, F) ``H^-1`` (that of the covariance).
+        gauss_newton_inverse: (F, F) the inverse of the fit's Gauss-Newton ``H`` over
+            the free parameters (not one a profile likelihood widened: the leverage is
+            the fit's own).
     """
     layout = solution.layout
     free = np.flatnonzero(layout.free)
@@ -378,30 +385,31 @@ def block_jackknife(
         g1, g2 = _jacobian_rows(loc, terms.local, jt)
         r1, r2 = _residual_rows(loc, terms.local, jt)
         jac = terms.jac[:, free]
-        edges = run_edges(pts, JACKKNIFE_BLOCKS)
-        for lo, hi in itertools.pairwise(edges):
+        for lo, hi in itertools.pairwise(run_edges(pts, JACKKNIFE_BLOCKS)):
             a1, a2 = g1[:, lo:hi], g2[:, lo:hi]
             vals, w = np.linalg.eigh(a1 @ a1.T + a2 @ a2.T)
             keep = vals > JACKKNIFE_RCOND * max(float(vals[-1]), 1e-300)
             sv, w = np.sqrt(vals[keep]), w[:, keep]
             c = sv[:, None] * (w.T @ jac)
-            lev_vals, lev_vecs = np.linalg.eigh(c @ h_inverse @ c.T)
+            lev_vals, lev_vecs = np.linalg.eigh(c @ gauss_newton_inverse @ c.T)
             lev_vals = np.clip(lev_vals, 0.0, MAX_LEVERAGE)
             root = (lev_vecs / np.sqrt(1.0 - lev_vals)) @ lev_vecs.T
             u_r = (w.T @ (a1 @ r1[lo:hi] + a2 @ r2[lo:hi])) / sv
             scores.append(c.T @ (root @ u_r))
     if not scores:
         return None
-    moves = np.asarray(scores) @ h_inverse
-    cov = moves.T @ moves
-    return 0.5 * (cov + cov.T)
+    s = np.asarray(scores)
+    meat = np.zeros((layout.size, layout.size))
+    meat[np.ix_(free, free)] = s.T @ s
+    return meat, len(scores)
 
 
 def run_edges(points: np.ndarray, runs: int) -> np.ndarray:
-    """Edges (0 .. N) of ``runs`` contiguous runs of a sweep of about equal length, each
-    moved past any samples that repeat the one before it exactly: a stopped
-    controller's repeated reading is one observation, and a run boundary through it
-    would split one error into two runs the jackknife takes as unrelated."""
+    """Edges (0 .. N) of up to ``runs`` contiguous runs of a sweep of about equal
+    length, each moved past any samples that repeat the one before it exactly: a
+    stopped controller's repeated reading is one observation, and a run boundary
+    through it would split one error into two runs the jackknife takes as unrelated.
+    Edges that meet are merged (fewer runs)."""
     n = len(points)
     edges = (np.arange(runs + 1) * n) // runs
     # starts[k]: the first sample of each new value (and n); an edge moves to the next.
@@ -417,20 +425,17 @@ left out, as they carry no score."""
 
 MAX_LEVERAGE = 0.99
 """A run's leverage eigenvalues are capped here: at 1 the run alone determines a
-direction (leaving it out would lose rank), where its residual says nothing and
-``(1 - P)^(-1/2)`` would divide by zero; 0.99 lets such a direction count 10x."""
-
-
-def jackknife_run_count(problem: Problem) -> int:
-    """Runs :func:`block_jackknife` cuts over every sweep."""
-    long = sum(len(p) >= JACKKNIFE_BLOCKS * MIN_JACKKNIFE_SAMPLES for p in problem.points)
-    return JACKKNIFE_BLOCKS * long
+direction, its residual there is 0 and ``(1 - P)^(-1/2)`` would divide by zero (the
+run then adds nothing along it); the cap scales a residual by at most 10 (100 in
+variance). Under the fit's own ``H`` the leverage is at most 1; the paper's
+recordings reach ~0.65."""
 
 
 def loewner_upper_bound(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A covariance at least as large as both ``a`` and ``b`` in every direction:
-    ``a + (b - a)_+``, the positive part taken in ``a``'s Jacobi scaling (so that
-    lengths and angles weigh alike). It equals ``a`` where ``a`` bounds ``b``."""
+    """A covariance at least as large as both ``a`` and ``b`` in every direction (in the
+    Loewner order; a minimal such bound, there being no least one): ``a + (b - a)_+``,
+    the positive part taken in ``a``'s Jacobi scaling (so that lengths and angles
+    weigh alike). It equals ``a`` where ``a`` bounds ``b``."""
     d = np.sqrt(np.maximum(np.diag(a), 1e-300))
     diff = (b - a) / d[:, None] / d[None, :]
     vals, vecs = np.linalg.eigh(0.5 * (diff + diff.T))
@@ -523,7 +528,6 @@ __all__ = [
     "ar1_weighted_gram",
     "block_jackknife",
     "describe",
-    "jackknife_run_count",
     "lag1_autocorrelation",
     "loewner_upper_bound",
     "measure_noise",

@@ -22,7 +22,6 @@ from dhscope.identify.calibrate.noise_model import (
     NoiseKind,
     NoiseModel,
     block_jackknife,
-    jackknife_run_count,
     loewner_upper_bound,
     measure_noise,
     needs_correlated_model,
@@ -310,11 +309,14 @@ def uncertainty(
             h_inverse = covariance_of(normal, layout, 1.0)
             sums = sandwich_sums(solution, problem, joints)
             cov = cov_ar1 = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
-            jack = block_jackknife(solution, problem, h_inverse)
+            fit_inverse = covariance_of(solution.normal, layout, 1.0)  # not widened
+            jack = block_jackknife(solution, problem, fit_inverse)
             if jack is not None:
-                # What the fit absorbed (and the residuals cannot show) counts too.
-                runs = jackknife_run_count(problem)
-                cov = loewner_upper_bound(cov, jack if share is None else jack + share)
+                # What the fit absorbed (and the residuals cannot show) counts too; added
+                # as the AR(1) sandwich is, as the excess over the white covariance.
+                meat, runs = jack
+                cov_jack = sandwich_covariance(cov_white, h_inverse, (meat, sums[1]), layout, sig)
+                cov = loewner_upper_bound(cov, cov_jack)
     cov_within = cov
     if share is not None:
         vals, vecs = np.linalg.eigh(0.5 * ((cov - share) + (cov - share).T))
