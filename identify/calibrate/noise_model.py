@@ -513,7 +513,7 @@ def describe(model: NoiseModel) -> str:
         "lag-1 measured on the residuals"
     )
     if model.jackknife_runs:
-        text += f"; at least a block jackknife's, over {JACKKNIFE_BLOCKS} runs of every sweep"
+        text += f"; at least a block jackknife's, over {model.jackknife_runs} runs of the sweeps"
     return text + ")"
 
 
