@@ -24,6 +24,7 @@ from dhscope.identify.calibrate.noise_model import (
     block_jackknife,
     lag1_autocorrelation,
     run_edges,
+    standstills,
 )
 from dhscope.identify.calibrate.solver import point_world, state_from_table
 from dhscope.identify.calibrate.uncertainty import (
@@ -171,6 +172,58 @@ def test_coverage_of_an_error_along_the_arc_that_the_fit_absorbs():
     ratio_ar1 = math.sqrt(np.mean(actual) / np.mean(ar1))
     assert 0.7 < ratio < 1.4, (ratio, ratio_ar1)
     assert ratio_ar1 > 1.6, ratio_ar1  # what the jackknife is for
+
+
+@pytest.mark.slow
+def test_coverage_of_a_stopped_controllers_repeated_readings():
+    """Each sweep starts and ends with 100 copies of one reading (the arm stopped, the
+    controller still reporting; the paper's Sawyer has 37-149 at its ends), white
+    0.05 mm noise otherwise: one error repeated 100 times, which the fit leans on. The
+    AR(1) covariance alone predicts the FK error >2.5x short; with each standstill a
+    jackknife run of its own (CR3) the actual error is within 0.7-1.4x of the
+    predicted one."""
+    table, home = skew_6r(), HOME6
+    point = tracked_point_local(table, home)
+    q = random_configurations(table.joint_types, 200, seed=9)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    actual, predicted, ar1 = [], [], []
+    for seed in range(RIPPLE_SEEDS):
+        rec = sweep(table, home, point, noise=5e-5, seed=seed, samples=200)
+        joints = tuple(
+            replace(
+                jr,
+                points=np.concatenate(
+                    [np.repeat(jr.points[:1], 100, 0), jr.points, np.repeat(jr.points[-1:], 100, 0)]
+                ),
+            )
+            for jr in rec.joints
+        )
+        ident = identify(replace(rec, joints=joints), "RRRRRR", resolve_conventions(), home=home)
+        ref = ident.refinement
+        assert ref is not None and ref.uncertainty.noise_model is not None
+        model = ref.uncertainty.noise_model
+        assert model.kind == "ar1" and model.jackknife_runs > 0
+        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
+        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
+        actual.append(float((err**2).mean()))
+        predicted.append(ref.uncertainty.fk_rms**2)
+        ar1.append(model.fk_rms_ar1**2)
+    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
+    ratio_ar1 = math.sqrt(np.mean(actual) / np.mean(ar1))
+    assert 0.7 < ratio < 1.4, (ratio, ratio_ar1)
+    assert ratio_ar1 > 2.5, ratio_ar1
+
+
+def test_a_standstill_is_a_jackknife_run_of_its_own():
+    """Twenty copies of one reading (a standstill) in a 200-sample sweep: its run starts
+    and ends where the standstill does; shorter repeats only move an edge past them."""
+    pts = np.arange(200, dtype=float)[:, None] * np.ones((1, 3))
+    pts[60:80] = pts[60]  # samples 60..79: a standstill
+    pts[121:124] = pts[121]  # three repeats: not a standstill
+    assert standstills(pts) == [(60, 80)]
+    edges = list(run_edges(pts, 8))
+    assert 60 in edges and 80 in edges
+    assert not any(61 <= e <= 79 or 122 <= e <= 123 for e in edges), edges
 
 
 def test_jackknife_runs_never_split_a_repeated_reading():

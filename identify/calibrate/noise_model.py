@@ -31,7 +31,9 @@ into JACKKNIFE_BLOCKS contiguous runs, and the covariance is the cluster-robust 
 with the runs as clusters, each run's residuals first divided by what the fit
 absorbed of them (its leverage: the CR2 estimator of Bell and McCaffrey, unbiased on
 independent noise). That needs no model of the correlation inside a run, only runs
-longer than it. The covariance used is a minimal one at least as large as both the
+longer than it. A standstill (a stopped controller's repeated reading) is a run of
+its own, whose residual is divided by its leverage's complement (CR3): one reading,
+one error. The covariance used is a minimal one at least as large as both the
 AR(1) one and this in every direction (:func:`loewner_upper_bound`): conservative, as
 the larger of two noisy estimates is (each run-based estimate has only a few runs'
 worth of degrees of freedom along a sweep's own parameters).
@@ -82,6 +84,11 @@ recording but SAWYER1's joint 6 (123 of 907 samples), and 8 x n runs in all, so 
 the estimate of the covariance has some dozens of degrees of freedom. Not a tuned
 figure: the paper's halves in 6 runs are alike with 4 to 12 runs (SAWYER1 1.6-1.8x
 their prediction, KUKA 1.1-1.4x)."""
+
+MIN_STANDSTILL = 8
+"""Samples repeating one reading exactly, at least, that make a standstill: the arm
+stopped (the paper's Sawyer sweeps start and end with 37-149 of them) rather than a coordinate
+that did not change in its last digit for a few samples."""
 
 MIN_JACKKNIFE_SAMPLES = 8
 """A sweep with fewer than this many samples per run (8 runs) is left out of the
@@ -364,7 +371,9 @@ def block_jackknife(
     200 samples). A run's rows go through its joint's 9 local derivatives ``G``, so
     ``A_b = G^T J`` with the chain's (9, F) Jacobian ``J``, and everything is a (9, 9)
     matrix: with ``G G^T = W S^2 W^T`` and ``C = S W^T J``,
-    ``s_b = C^T (I - C H^-1 C^T)^(-1/2) S^-1 W^T G r_b``.
+    ``s_b = C^T (I - C H^-1 C^T)^(-1/2) S^-1 W^T G r_b``. A standstill's run takes the
+    power -1 instead of -1/2 (CR3): its samples are one reading, one error, and the
+    leverage's complement is what the fit left of that error.
 
     Args:
         solution: The refined problem.
@@ -385,7 +394,13 @@ def block_jackknife(
         g1, g2 = _jacobian_rows(loc, terms.local, jt)
         r1, r2 = _residual_rows(loc, terms.local, jt)
         jac = terms.jac[:, free]
+        still = set(standstills(pts))
         for lo, hi in itertools.pairwise(run_edges(pts, JACKKNIFE_BLOCKS)):
+            # A standstill is one reading, one error: its residual is that error less
+            # what the fit absorbed of it, all of it at once, so it is divided by the
+            # leverage's complement itself (CR3, the deleted run's own prediction
+            # error), not its square root (CR2, for errors that vary along the run).
+            power = 1.0 if (int(lo), int(hi)) in still else 0.5
             a1, a2 = g1[:, lo:hi], g2[:, lo:hi]
             vals, w = np.linalg.eigh(a1 @ a1.T + a2 @ a2.T)
             keep = vals > JACKKNIFE_RCOND * max(float(vals[-1]), 1e-300)
@@ -393,7 +408,7 @@ def block_jackknife(
             c = sv[:, None] * (w.T @ jac)
             lev_vals, lev_vecs = np.linalg.eigh(c @ gauss_newton_inverse @ c.T)
             lev_vals = np.clip(lev_vals, 0.0, MAX_LEVERAGE)
-            root = (lev_vecs / np.sqrt(1.0 - lev_vals)) @ lev_vecs.T
+            root = (lev_vecs / (1.0 - lev_vals) ** power) @ lev_vecs.T
             u_r = (w.T @ (a1 @ r1[lo:hi] + a2 @ r2[lo:hi])) / sv
             scores.append(c.T @ (root @ u_r))
     if not scores:
@@ -404,18 +419,28 @@ def block_jackknife(
     return meat, len(scores)
 
 
+def standstills(points: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of each run of at least MIN_STANDSTILL samples that repeat one
+    reading exactly: a stopped controller reporting the same position."""
+    n = len(points)
+    starts = np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1
+    bounds = np.concatenate(([0], starts, [n]))
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds) if b - a >= MIN_STANDSTILL]
+
+
 def run_edges(points: np.ndarray, runs: int) -> np.ndarray:
-    """Edges (0 .. N) of up to ``runs`` contiguous runs of a sweep of about equal
-    length, each moved past any samples that repeat the one before it exactly: a
-    stopped controller's repeated reading is one observation, and a run boundary
-    through it would split one error into two runs the jackknife takes as unrelated.
-    Edges that meet are merged (fewer runs)."""
+    """Edges (0 .. N) of about ``runs`` contiguous runs of a sweep of about equal
+    length, each moved past any samples that repeat the one before it exactly (a
+    stopped controller's repeated reading is one observation: a boundary through it
+    would split one error into two runs the jackknife takes as unrelated), and every
+    standstill (:func:`standstills`) a run of its own. Edges that meet are merged."""
     n = len(points)
     edges = (np.arange(runs + 1) * n) // runs
     # starts[k]: the first sample of each new value (and n); an edge moves to the next.
     starts = np.append(np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1, n)
     inner = starts[np.searchsorted(starts, edges[1:-1])]
-    return np.unique(np.concatenate(([0], inner, [n])))
+    still = [e for run in standstills(points) for e in run]
+    return np.unique(np.concatenate(([0], inner, still, [n]))).astype(int)
 
 
 JACKKNIFE_RCOND = 1e-12
@@ -537,4 +562,5 @@ __all__ = [
     "sandwich_covariance",
     "sandwich_sums",
     "series_ar1",
+    "standstills",
 ]
