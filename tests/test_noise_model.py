@@ -332,7 +332,7 @@ def test_real_recording_halves_agree_with_their_reports_over_every_split(faria_d
     """One pair of halves gives one ratio, which scatters: the FK difference is led by a
     few parameter directions, so even a right uncertainty gives ratios ~2x either way
     (the KUKA's: 2.0, 2.4, 1.3, 2.3, 0.4, 0.6 over these splits). Over six splits of
-    each recording the root mean square of the ratios is within 0.5-2 (SAWYER1 ~1.3,
+    each recording the root mean square of the ratios is within 0.5-2 (SAWYER1 ~1.1,
     KUKA ~1.7), and no single split is off by more than 3x."""
     ratios = []
     for parts in SPLITS:
