@@ -394,8 +394,8 @@ def block_jackknife(
         g1, g2 = _jacobian_rows(loc, terms.local, jt)
         r1, r2 = _residual_rows(loc, terms.local, jt)
         jac = terms.jac[:, free]
-        still = set(standstills(pts))
-        for lo, hi in itertools.pairwise(run_edges(pts, JACKKNIFE_BLOCKS)):
+        still = standstills(pts)
+        for lo, hi in itertools.pairwise(run_edges(pts, JACKKNIFE_BLOCKS, still)):
             # A standstill is one reading, one error: its residual is that error less
             # what the fit absorbed of it, all of it at once, so it is divided by the
             # leverage's complement itself (CR3, the deleted run's own prediction
@@ -419,28 +419,34 @@ def block_jackknife(
     return meat, len(scores)
 
 
+def _new_readings(points: np.ndarray) -> np.ndarray:
+    """Indices of the samples that differ from the one before them (sample 0 excluded)."""
+    return np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1
+
+
 def standstills(points: np.ndarray) -> list[tuple[int, int]]:
     """(start, end) of each run of at least MIN_STANDSTILL samples that repeat one
     reading exactly: a stopped controller reporting the same position."""
-    n = len(points)
-    starts = np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1
-    bounds = np.concatenate(([0], starts, [n]))
+    bounds = np.concatenate(([0], _new_readings(points), [len(points)]))
     return [(int(a), int(b)) for a, b in itertools.pairwise(bounds) if b - a >= MIN_STANDSTILL]
 
 
-def run_edges(points: np.ndarray, runs: int) -> np.ndarray:
+def run_edges(
+    points: np.ndarray, runs: int, still: list[tuple[int, int]] | None = None
+) -> np.ndarray:
     """Edges (0 .. N) of about ``runs`` contiguous runs of a sweep of about equal
     length, each moved past any samples that repeat the one before it exactly (a
     stopped controller's repeated reading is one observation: a boundary through it
     would split one error into two runs the jackknife takes as unrelated), and every
-    standstill (:func:`standstills`) a run of its own. Edges that meet are merged."""
+    standstill (``still``, default :func:`standstills` of the points) a run of its own.
+    Edges that meet are merged."""
     n = len(points)
     edges = (np.arange(runs + 1) * n) // runs
     # starts[k]: the first sample of each new value (and n); an edge moves to the next.
-    starts = np.append(np.flatnonzero(np.any(points[1:] != points[:-1], axis=1)) + 1, n)
+    starts = np.append(_new_readings(points), n)
     inner = starts[np.searchsorted(starts, edges[1:-1])]
-    still = [e for run in standstills(points) for e in run]
-    return np.unique(np.concatenate(([0], inner, still, [n]))).astype(int)
+    bounds = [e for run in (standstills(points) if still is None else still) for e in run]
+    return np.unique(np.concatenate(([0], inner, bounds, [n]))).astype(int)
 
 
 JACKKNIFE_RCOND = 1e-12

@@ -291,14 +291,15 @@ def uncertainty(
     cov_white = cov
     kind: NoiseKind = "white"
     joints: tuple[JointNoise, ...] = ()
+    h_inverse = None  # H^-1, computed once where the held pose or the noise model needs it
     share = None
     if layout.pose_weight is not None:
         # The random effect's share of the covariance: sigma^2 H^-1 (prior) H^-1; the
         # rest is the noise's, the covariance given the sweeps' poses.
-        h_inv = covariance_of(normal, layout, 1.0)
+        h_inverse = covariance_of(normal, layout, 1.0)
         pose = np.flatnonzero(free) >= layout.pose_start
         weight = layout.pose_weight[np.flatnonzero(free)[pose] - layout.pose_start]
-        share = sig**2 * (h_inv[:, pose] * weight) @ h_inv[pose, :]
+        share = sig**2 * (h_inverse[:, pose] * weight) @ h_inverse[pose, :]
     cov_ar1 = None
     runs = 0
     if sigma is None and solution.loss == "linear":
@@ -306,10 +307,13 @@ def uncertainty(
         joints = measure_noise(solution, problem)
         if needs_correlated_model(joints):
             kind = "ar1"
-            h_inverse = covariance_of(normal, layout, 1.0)
+            if h_inverse is None:
+                h_inverse = covariance_of(normal, layout, 1.0)
             sums = sandwich_sums(solution, problem, joints)
             cov = cov_ar1 = sandwich_covariance(cov_white, h_inverse, sums, layout, sig)
-            fit_inverse = covariance_of(solution.normal, layout, 1.0)  # not widened
+            # The fit's own H^-1 (not widened), the same one unless a direction was.
+            widened_h = normal.h is not solution.normal.h
+            fit_inverse = covariance_of(solution.normal, layout, 1.0) if widened_h else h_inverse
             jack = block_jackknife(solution, problem, fit_inverse)
             if jack is not None:
                 # What the fit absorbed (and the residuals cannot show) counts too; added
