@@ -67,3 +67,55 @@ def arc_ripple(
         phase = rng.uniform(0.0, 2.0 * math.pi, 3)[None, :]
         out += rng.normal(0.0, amplitude, 3)[None, :] * np.sin(math.pi * m * k + phase)
     return out
+
+
+def ripple_sweep(
+    table: DHTable,
+    home: np.ndarray,
+    *,
+    modes: tuple[int, ...],
+    amplitude: float,
+    white: float,
+    seed: int,
+    samples: int = 400,
+) -> Recording:
+    """The paper's protocol on ``table`` with :func:`arc_ripple` (its generator seeded
+    100 + ``seed``) on every sweep, plus white noise of std ``white``."""
+    point = tracked_point_local(table, home)
+    rng = np.random.default_rng(100 + seed)
+    rec = sweep(table, home, point, noise=white, seed=seed, samples=samples)
+    joints = tuple(
+        replace(jr, points=jr.points + arc_ripple(rng, len(jr.points), modes, amplitude))
+        for jr in rec.joints
+    )
+    return replace(rec, joints=joints)
+
+
+def standstill_sweep(
+    table: DHTable,
+    home: np.ndarray,
+    *,
+    repeats: int,
+    noise: float,
+    seed: int,
+    samples: int = 200,
+) -> Recording:
+    """The paper's protocol on ``table`` with white noise, each sweep starting and ending
+    with ``repeats`` copies of its first and last reading (a stopped controller's)."""
+    rec = sweep(
+        table, home, tracked_point_local(table, home), noise=noise, seed=seed, samples=samples
+    )
+    joints = tuple(
+        replace(
+            jr,
+            points=np.concatenate(
+                [
+                    np.repeat(jr.points[:1], repeats, 0),
+                    jr.points,
+                    np.repeat(jr.points[-1:], repeats, 0),
+                ]
+            ),
+        )
+        for jr in rec.joints
+    )
+    return replace(rec, joints=joints)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import json
 import math
-from dataclasses import replace
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ import pytest
 from dhscope.identify.api import identify_recording
 from dhscope.identify.calibrate.compare import compare_identifications, split_recording
 from dhscope.identify.calibrate.noise_model import (
+    NoiseModel,
     ar1_weighted_gram,
     block_jackknife,
     lag1_autocorrelation,
@@ -37,10 +38,11 @@ from dhscope.identify.forms.kinematics import end_pose
 from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.identification import Identification
 from dhscope.identify.io.readers import read_recording
+from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
 from dhscope.identify.report import format_text, to_document
-from tests.correlated_noise import ar1_noise, arc_ripple, correlated_sweep
-from tests.synthetic import STANFORD, sweep, tracked_point_local
+from tests.correlated_noise import ar1_noise, correlated_sweep, ripple_sweep, standstill_sweep
+from tests.synthetic import STANFORD, tracked_point_local
 from tests.test_refine import HOME6, fk_rms, near_parallel_6r, run, skew_6r
 
 NOISE = 1e-4
@@ -139,6 +141,30 @@ RIPPLE_SEEDS = 20
 ~10 %, well inside the bounds."""
 
 
+def _fk_ratios(make: Callable[[int], Recording]) -> tuple[float, float, list[NoiseModel]]:
+    """The actual FK error of the all-skew 6R over the predicted one, and over the AR(1)
+    covariance alone's (RMS over RIPPLE_SEEDS recordings ``make(seed)``), and their
+    noise models."""
+    table, home = skew_6r(), HOME6
+    point = tracked_point_local(table, home)
+    q = random_configurations(table.joint_types, 200, seed=9)
+    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
+    actual, predicted, ar1, models = [], [], [], []
+    for seed in range(RIPPLE_SEEDS):
+        ident = identify(make(seed), "RRRRRR", resolve_conventions(), home=home)
+        ref = ident.refinement
+        assert ref is not None and ref.uncertainty.noise_model is not None
+        model = ref.uncertainty.noise_model
+        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
+        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
+        actual.append(float((err**2).mean()))
+        predicted.append(ref.uncertainty.fk_rms**2)
+        ar1.append(model.fk_rms_ar1**2)
+        models.append(model)
+    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
+    return ratio, math.sqrt(np.mean(actual) / np.mean(ar1)), models
+
+
 @pytest.mark.slow
 def test_coverage_of_an_error_along_the_arc_that_the_fit_absorbs():
     """An error that depends on where along the arc the arm is (2-4 half-periods per
@@ -146,30 +172,12 @@ def test_coverage_of_an_error_along_the_arc_that_the_fit_absorbs():
     residuals show little and the AR(1) covariance alone predicts the FK error about
     2x short. The block jackknife over runs of each sweep (CR2) puts back what was
     absorbed: the actual error within 0.7-1.4x of the predicted one."""
-    table, home = skew_6r(), HOME6
-    point = tracked_point_local(table, home)
-    q = random_configurations(table.joint_types, 200, seed=9)
-    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
-    actual, predicted, ar1 = [], [], []
-    for seed in range(RIPPLE_SEEDS):
-        rng = np.random.default_rng(100 + seed)
-        rec = sweep(table, home, point, noise=2e-5, seed=seed, samples=400)
-        joints = tuple(
-            replace(jr, points=jr.points + arc_ripple(rng, len(jr.points), (2, 3, 4), 5e-5))
-            for jr in rec.joints
+    ratio, ratio_ar1, models = _fk_ratios(
+        lambda seed: ripple_sweep(
+            skew_6r(), HOME6, modes=(2, 3, 4), amplitude=5e-5, white=2e-5, seed=seed
         )
-        ident = identify(replace(rec, joints=joints), "RRRRRR", resolve_conventions(), home=home)
-        ref = ident.refinement
-        assert ref is not None and ref.uncertainty.noise_model is not None
-        model = ref.uncertainty.noise_model
-        assert model.kind == "ar1" and model.jackknife_runs == 8 * 6
-        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
-        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
-        actual.append(float((err**2).mean()))
-        predicted.append(ref.uncertainty.fk_rms**2)
-        ar1.append(model.fk_rms_ar1**2)
-    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
-    ratio_ar1 = math.sqrt(np.mean(actual) / np.mean(ar1))
+    )
+    assert all(m.kind == "ar1" and m.jackknife_runs == 8 * 6 for m in models)
     assert 0.7 < ratio < 1.4, (ratio, ratio_ar1)
     assert ratio_ar1 > 1.6, ratio_ar1  # what the jackknife is for
 
@@ -182,34 +190,10 @@ def test_coverage_of_a_stopped_controllers_repeated_readings():
     AR(1) covariance alone predicts the FK error >2.5x short; with each standstill a
     jackknife run of its own (CR3) the actual error is within 0.7-1.4x of the
     predicted one."""
-    table, home = skew_6r(), HOME6
-    point = tracked_point_local(table, home)
-    q = random_configurations(table.joint_types, 200, seed=9)
-    want = (end_pose(table, q) @ np.append(point, 1.0))[:, :3]
-    actual, predicted, ar1 = [], [], []
-    for seed in range(RIPPLE_SEEDS):
-        rec = sweep(table, home, point, noise=5e-5, seed=seed, samples=200)
-        joints = tuple(
-            replace(
-                jr,
-                points=np.concatenate(
-                    [np.repeat(jr.points[:1], 100, 0), jr.points, np.repeat(jr.points[-1:], 100, 0)]
-                ),
-            )
-            for jr in rec.joints
-        )
-        ident = identify(replace(rec, joints=joints), "RRRRRR", resolve_conventions(), home=home)
-        ref = ident.refinement
-        assert ref is not None and ref.uncertainty.noise_model is not None
-        model = ref.uncertainty.noise_model
-        assert model.kind == "ar1" and model.jackknife_runs > 0
-        st = state_from_table(ident.table, np.zeros(table.n), ref.tracked_point)
-        err = np.linalg.norm(point_world(st, q, table.joint_types) - want, axis=1)
-        actual.append(float((err**2).mean()))
-        predicted.append(ref.uncertainty.fk_rms**2)
-        ar1.append(model.fk_rms_ar1**2)
-    ratio = math.sqrt(np.mean(actual) / np.mean(predicted))
-    ratio_ar1 = math.sqrt(np.mean(actual) / np.mean(ar1))
+    ratio, ratio_ar1, models = _fk_ratios(
+        lambda seed: standstill_sweep(skew_6r(), HOME6, repeats=100, noise=5e-5, seed=seed)
+    )
+    assert all(m.kind == "ar1" and m.jackknife_runs > 0 for m in models)
     assert 0.7 < ratio < 1.4, (ratio, ratio_ar1)
     assert ratio_ar1 > 2.5, ratio_ar1
 

@@ -20,7 +20,6 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +35,7 @@ from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
-from tests.correlated_noise import arc_ripple, correlated_sweep
-from tests.synthetic import sweep, tracked_point_local
+from tests.correlated_noise import correlated_sweep, ripple_sweep, standstill_sweep
 from tests.test_refine import HOME6, run, skew_6r
 
 CASES = ((0.0, 0.0), (0.5, 0.0), (0.8, 0.0), (0.9, 0.0), (0.95, 0.0), (0.99, 1e-4))
@@ -57,17 +55,8 @@ def ar1_recording(rho: float, white: float) -> Callable[[int], Recording]:
 
 
 def ripple_recording(modes: tuple[int, ...]) -> Callable[[int], Recording]:
-    table = skew_6r()
-    point = tracked_point_local(table, HOME6)
-
     def make(seed: int) -> Recording:
-        rng = np.random.default_rng(100 + seed)
-        rec = sweep(table, HOME6, point, noise=2e-5, seed=seed, samples=400)
-        joints = tuple(
-            replace(jr, points=jr.points + arc_ripple(rng, len(jr.points), modes, 5e-5))
-            for jr in rec.joints
-        )
-        return replace(rec, joints=joints)
+        return ripple_sweep(skew_6r(), HOME6, modes=modes, amplitude=5e-5, white=2e-5, seed=seed)
 
     return make
 
@@ -75,25 +64,9 @@ def ripple_recording(modes: tuple[int, ...]) -> Callable[[int], Recording]:
 def standstill_recording(repeats: int) -> Callable[[int], Recording]:
     """White 0.05 mm noise, 6 x 200 samples, each sweep starting and ending with
     ``repeats`` copies of its first and last reading (a stopped controller's)."""
-    table = skew_6r()
-    point = tracked_point_local(table, HOME6)
 
     def make(seed: int) -> Recording:
-        rec = sweep(table, HOME6, point, noise=5e-5, seed=seed, samples=200)
-        joints = tuple(
-            replace(
-                jr,
-                points=np.concatenate(
-                    [
-                        np.repeat(jr.points[:1], repeats, 0),
-                        jr.points,
-                        np.repeat(jr.points[-1:], repeats, 0),
-                    ]
-                ),
-            )
-            for jr in rec.joints
-        )
-        return replace(rec, joints=joints)
+        return standstill_sweep(skew_6r(), HOME6, repeats=repeats, noise=5e-5, seed=seed)
 
     return make
 
