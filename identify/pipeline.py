@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from dhscope.identify import forked
 from dhscope.identify.blas import single_blas_thread
 from dhscope.identify.calibrate.known_joints import (
     calibrate_known_joints,
@@ -761,6 +762,18 @@ def refine_identification(
                 "--base-frame computed refines it",
             ),
         )
+    # The held-out validation needs nothing of the refinement: it runs beside it, on
+    # the other core where a fork is safe (see identify.forked).
+    pending = forked.start(
+        validate_refinement,
+        ident.fits,
+        ident.home,
+        _geometric_refit(ident),
+        base_held=conv.base_frame == "identity",
+        own=sorted(tracked_offsets or {}),
+        loss=conv.robust_loss,
+        start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
+    )
     try:
         ref = refine_chain(
             ident.table,
@@ -773,16 +786,12 @@ def refine_identification(
             start_point=(ident.tracked_point_choice.point if ident.tracked_point_choice else None),
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
+        pending.cancel()
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
-    validation = validate_refinement(
-        ident.fits,
-        ident.home,
-        _geometric_refit(ident),
-        base_held=conv.base_frame == "identity",
-        own=sorted(tracked_offsets or {}),
-        loss=conv.robust_loss,
-        start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
-    )
+    except BaseException:
+        pending.cancel()
+        raise
+    validation = pending.result()
     notes = ident.notes if validation is None else (*ident.notes, validation.reason)
     if validation is not None and validation.chosen == "geometric":
         return replace(ident, notes=notes, validation=validation)
