@@ -32,7 +32,12 @@ from dhscope.identify.calibrate.known_joints import (
 from dhscope.identify.calibrate.refinement import refine_chain, refinement_start
 from dhscope.identify.calibrate.solver import sum_of_squares
 from dhscope.identify.calibrate.uncertainty import axis_direction_std
-from dhscope.identify.calibrate.validation import GeometricRefit, validate_refinement
+from dhscope.identify.calibrate.validation import (
+    VALIDATION_FOLDS,
+    GeometricRefit,
+    combine_folds,
+    score_folds,
+)
 from dhscope.identify.errors import GeometryError, InputError
 from dhscope.identify.forms.dh import DHTable, table_difference, table_from_frames
 from dhscope.identify.forms.kinematics import end_pose, fk_deviation, frame_poses
@@ -132,6 +137,13 @@ FK_SAMPLES = 1000
 
 FK_SEED = 0
 """Seed for those configurations, so that reports are reproducible."""
+
+VALIDATION_PARTS = 2
+"""The held-out validation's folds are scored in this many parts (alternate folds),
+each forked beside the refinement where a fork is safe (:mod:`identify.forked`): with
+the refinement that makes three processes on two cores, against the validation's one
+part measured as long as the refinement and half again (0.35-0.4 s against 0.27 s at
+7 x 200k). In place (the viewer) the parts run one after the other: the same result."""
 
 
 def apply_tracked_offsets(
@@ -762,18 +774,23 @@ def refine_identification(
                 "--base-frame computed refines it",
             ),
         )
-    # The held-out validation needs nothing of the refinement: it runs beside it, on
-    # the other core where a fork is safe (see identify.forked).
-    pending = forked.start(
-        validate_refinement,
-        ident.fits,
-        ident.home,
-        _geometric_refit(ident),
-        base_held=conv.base_frame == "identity",
-        own=sorted(tracked_offsets or {}),
-        loss=conv.robust_loss,
-        start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
-    )
+    # The held-out validation needs nothing of the refinement: its folds run beside it,
+    # in two halves on the other core where a fork is safe (see identify.forked).
+    refit = _geometric_refit(ident)
+    parts = [
+        forked.start(
+            score_folds,
+            ident.fits,
+            ident.home,
+            refit,
+            range(half, VALIDATION_FOLDS, VALIDATION_PARTS),
+            base_held=conv.base_frame == "identity",
+            own=sorted(tracked_offsets or {}),
+            loss=conv.robust_loss,
+            start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
+        )
+        for half in range(VALIDATION_PARTS)
+    ]
     try:
         ref = refine_chain(
             ident.table,
@@ -786,12 +803,14 @@ def refine_identification(
             start_point=(ident.tracked_point_choice.point if ident.tracked_point_choice else None),
         )
     except (GeometryError, np.linalg.LinAlgError) as exc:
-        pending.cancel()
+        for part in parts:
+            part.cancel()
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
     except BaseException:
-        pending.cancel()
+        for part in parts:
+            part.cancel()
         raise
-    validation = pending.result()
+    validation = combine_folds([part.result() for part in parts], VALIDATION_FOLDS)
     notes = ident.notes if validation is None else (*ident.notes, validation.reason)
     if validation is not None and validation.chosen == "geometric":
         return replace(ident, notes=notes, validation=validation)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from dhscope.identify import forked
+from dhscope.identify import forked, pipeline
 from dhscope.identify.io.robots import load_robot
 from dhscope.identify.simulate.recordings import simulate, write_recording
 
@@ -127,8 +127,9 @@ def test_identify_forks_the_validation_and_prints_what_one_process_prints(
     forking = _python(code)
     single = _python(code, DHSCOPE_NO_FORK="1")
     assert forking.returncode == 0 and single.returncode == 0, forking.stderr + single.stderr
-    assert "forked: [True]" in forking.stderr
-    assert "forked: [False]" in single.stderr
+    parts = pipeline.VALIDATION_PARTS
+    assert f"forked: {[True] * parts}" in forking.stderr
+    assert f"forked: {[False] * parts}" in single.stderr
     assert forking.stdout == single.stdout
     notes = json.loads(forking.stdout)["notes"]
     assert any(n.startswith("held-out validation") for n in notes)

@@ -21,7 +21,12 @@ import pytest
 
 from dhscope.identify.api import identify_recording
 from dhscope.identify.calibrate.refinement import refined_solution, refinement_start, solve_chain
-from dhscope.identify.calibrate.validation import per_sweep_points
+from dhscope.identify.calibrate.validation import (
+    combine_folds,
+    per_sweep_points,
+    score_folds,
+    validate_refinement,
+)
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.geometry.fits import AxisFit
 from dhscope.identify.geometry.frames import FrameStep
@@ -128,6 +133,25 @@ def test_white_noise_keeps_the_refined_chain_and_predicts_at_the_floor():
     doc = json.loads(json.dumps(to_document(ident)))
     assert doc["validation"]["chosen"] == "refined"
     assert set(doc["validation"]["held_out_rms"]) == {"geometric", "refined", "per-sweep"}
+
+
+def test_folds_scored_in_parts_give_the_whole_validation():
+    """Folds scored apart (as the pipeline forks them, alternate folds; or one by one,
+    out of order) and combined give exactly what one pass over every fold gives; a
+    missing fold or a part that could not be fitted gives no validation."""
+    ident, _ = run(UR3, HOME6, noise=5e-5, seed=4, refine=False)
+    assert ident.fits is not None
+    choice = ident.tracked_point_choice
+    kwargs = {"base_held": False, "start_point": choice.point if choice else None}
+    refit = _geometric_refit(ident)
+    whole = validate_refinement(ident.fits, HOME6, refit, **kwargs)
+    assert whole is not None
+    alternate = [score_folds(ident.fits, HOME6, refit, range(h, 4, 2), **kwargs) for h in (0, 1)]
+    singles = [score_folds(ident.fits, HOME6, refit, [k], **kwargs) for k in (3, 1, 0, 2)]
+    for parts in (alternate, singles):
+        assert combine_folds(parts, 4) == whole
+    assert combine_folds(singles[:3], 4) is None
+    assert combine_folds([*singles[:3], None], 4) is None
 
 
 def test_kuka_held_pose_per_sweep_is_found_and_reported(faria_data):

@@ -127,6 +127,11 @@ def _held_out_ssr(
     return np.array([float((r**2).sum()) for r in res])
 
 
+FoldScores = tuple[tuple[int, dict[str, np.ndarray], np.ndarray], ...]
+"""Per fold scored: its index, each candidate's per-joint sum of squared held-out
+residuals (m^2) and the per-joint count of held-out samples."""
+
+
 def validate_refinement(
     fits: Sequence[AxisFit],
     home: np.ndarray,
@@ -154,18 +159,47 @@ def validate_refinement(
             point; searching the candidates again per fold would cost more than the
             folds' solves and could pick another side on fewer samples).
     """
+    scores = score_folds(
+        fits,
+        home,
+        refit,
+        range(folds),
+        base_held=base_held,
+        own=own,
+        loss=loss,
+        folds=folds,
+        start_point=start_point,
+    )
+    return combine_folds([scores], folds)
+
+
+def score_folds(
+    fits: Sequence[AxisFit],
+    home: np.ndarray,
+    refit: GeometricRefit,
+    which: Sequence[int],
+    *,
+    base_held: bool,
+    own: Sequence[int] = (),
+    loss: RobustLoss = "linear",
+    folds: int = VALIDATION_FOLDS,
+    start_point: np.ndarray | None = None,
+) -> FoldScores | None:
+    """:func:`validate_refinement`'s work on the folds ``which`` alone (its arguments):
+    each fold's candidates fitted on the other runs and scored on the held-out one.
+    The folds are independent, so parts of them can be scored apart (side by side) and
+    put together by :func:`combine_folds`. None as :func:`validate_refinement`'s."""
     points = [f.points[:: max(1, -(-len(f.points) // VALIDATION_SAMPLES_PER_JOINT))] for f in fits]
     if min(len(p) for p in points) < folds * MIN_SAMPLES_PER_FOLD:
         return None
     n = len(fits)
     jt = "".join(f.axis.joint_type for f in fits)
     labels = [fold_of(len(p), folds) for p in points]
-    models: tuple[CandidateModel, ...] = ("geometric", "refined", "per-sweep")
-    ssr = {m: np.zeros(n) for m in models}
-    counts = np.zeros(n)
-    for k in range(folds):
+    out = []
+    for k in which:
         train = [p[lab != k] for p, lab in zip(points, labels, strict=True)]
         test = [p[lab == k] for p, lab in zip(points, labels, strict=True)]
+        ssr: dict[str, np.ndarray] = {}
         try:
             table, frames, fold_fits = refit(train)
             shared = refinement_start(
@@ -181,7 +215,7 @@ def validate_refinement(
                 state_from_table(table, home, shared.tracked_point, shared.own),
                 own_points=shared.state.own_points,
             )
-            ssr["geometric"] += _held_out_ssr(geometric, shared.layout, test, jt)
+            ssr["geometric"] = _held_out_ssr(geometric, shared.layout, test, jt)
             # The refinement as the pipeline runs it (a pair whose tilt the data prove
             # gets its alpha freed after the Hayati test): the model scored is the one kept.
             refits: tuple[tuple[CandidateModel, Sequence[int]], ...] = (
@@ -199,10 +233,30 @@ def validate_refinement(
                     loss=loss,
                     start_point=start_point,
                 )
-                ssr[model] += _held_out_ssr(sol.state, sol.layout, test, jt)
+                ssr[model] = _held_out_ssr(sol.state, sol.layout, test, jt)
         except (GeometryError, np.linalg.LinAlgError, ValueError):
             return None
-        counts += [len(t) for t in test]
+        out.append((k, ssr, np.array([len(t) for t in test], dtype=float)))
+    return tuple(out)
+
+
+def combine_folds(parts: Sequence[FoldScores | None], folds: int) -> Validation | None:
+    """The validation from every fold's scores (:func:`score_folds`' parts, in any
+    split), summed in fold order; None if any part is None or a fold is missing."""
+    if any(p is None for p in parts):
+        return None
+    by_fold = {k: (ssr, count) for part in parts if part is not None for k, ssr, count in part}
+    if sorted(by_fold) != list(range(folds)):
+        return None
+    models: tuple[CandidateModel, ...] = ("geometric", "refined", "per-sweep")
+    n = len(by_fold[0][1])
+    ssr = {m: np.zeros(n) for m in models}
+    counts = np.zeros(n)
+    for k in range(folds):
+        fold_ssr, count = by_fold[k]
+        for m in models:
+            ssr[m] += fold_ssr[m]
+        counts += count
     scores = tuple(
         HeldOutScore(
             m,
@@ -247,10 +301,13 @@ __all__ = [
     "VALIDATION_MARGIN",
     "VALIDATION_SAMPLES_PER_JOINT",
     "CandidateModel",
+    "FoldScores",
     "GeometricRefit",
     "HeldOutScore",
     "Validation",
+    "combine_folds",
     "fold_of",
     "per_sweep_points",
+    "score_folds",
     "validate_refinement",
 ]
