@@ -2,8 +2,8 @@
 
 Against independent truth: the same function run in the caller (the values, the
 exception), and the command's own output with forking switched off (byte-identical
-JSON). The fork path runs in fresh interpreters: a pytest worker has threads, where
-:func:`dhscope.identify.forked.may_fork` rightly refuses to fork.
+JSON). The fork path runs in fresh interpreters, as the command line runs it (with
+nothing else of the test run in the process).
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from dhscope.identify.calibrate.solver import (
     _vee,
     apply_step,
     gauge_layout,
+    hold_null_directions,
     joint_terms,
     normal_equations,
     point_jacobian,
@@ -489,3 +490,32 @@ def test_held_pose_per_sweep_is_estimated_and_keeps_the_chain_right():
         table_from_state(one_pose.state, table.joint_types, home), table, home, q, point
     )
     assert err_one > 2 * err, (err_one, err)
+
+
+def test_a_null_direction_holds_the_parameter_it_moves_most_in_metres():
+    """A tracked point on its frame's x axis, turned about z by a gauge (a per-sweep
+    point about its own joint axis): the radius sees point.x (a column of 1 m per m);
+    point.y moves the point along its circle, seen at second order only (here a column
+    1e-5 of point.x's, along it: the same radius change). The null direction is then
+    (1e-5, -1) in (x, y): it moves point.y, which must be held; Jacobi scaling gives
+    both columns unit length and the two equal shares (the wrong one was held, and the
+    solve crawled along point.y at second order)."""
+    rng = np.random.default_rng(0)
+    layout = gauge_layout(2, ("skew",), joint_types="RR")
+    names = layout.names()
+    free = np.flatnonzero(layout.free)
+    x, y = names.index("point.x"), names.index("point.y")
+    jac = np.zeros((200, layout.size))
+    jac[:, free] = rng.normal(size=(200, len(free)))
+    jac[:, y] = 1e-5 * jac[:, x]
+    held, added = hold_null_directions(layout, jac.T @ jac, reach=0.5)
+    assert added == ["point.y"], added
+    assert held.held[y] and not held.held[x]
+    # An angle against a length: the null direction (alpha1 by 1 rad, d1 by -0.1 m)
+    # moves alpha1 by 0.5 m at a 0.5 m reach, more than d1: alpha1 is held ...
+    jac[:, y] = rng.normal(size=200)
+    a, d = names.index("alpha1"), names.index("d1")
+    jac[:, a] = 0.1 * jac[:, d]
+    assert hold_null_directions(layout, jac.T @ jac, reach=0.5)[1] == ["alpha1"]
+    # ... and at a 0.05 m reach alpha1 moves 0.05 m against d1's 0.1 m: d1 is.
+    assert hold_null_directions(layout, jac.T @ jac, reach=0.05)[1] == ["d1"]

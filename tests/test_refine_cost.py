@@ -14,7 +14,7 @@ the answer.
 from __future__ import annotations
 
 import math
-import time
+import os
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +49,14 @@ STRIDED_PROFILE_STD_TOLERANCE = 0.1
 """A strided profile's std against the full profile's: within 10 % (the strided cost's
 shape is the full one's to ~1/sqrt(5000) = 1.4 %, and the mirrored wells' weights move
 with the noise of the strided samples)."""
+
+
+def cpu_seconds() -> float:
+    """CPU seconds of this process and of its children it has waited for: the
+    validation's folds run in forked children where a fork is safe (identify.forked),
+    and their work is the identification's cost too."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def _kuka() -> tuple:
@@ -150,10 +158,10 @@ def test_every_container_gives_the_csv_table_in_about_the_csv_time(faria_data, t
     conv = resolve_conventions()
     tables, cpu = {}, {}
     for kind, paths in files.items():
-        start = time.process_time()
+        start = cpu_seconds()
         rec = read_recording(paths, units="m")
         ident = identify(rec, "RRRRRR", conv, home=UR3_HOME)
-        cpu[kind] = time.process_time() - start
+        cpu[kind] = cpu_seconds() - start
         tables[kind] = ident
     ref = tables["csv"]
     assert ref.refinement is not None
@@ -199,12 +207,12 @@ def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data,
         )
     )
     assert not np.allclose(bad.joints[0].points, good.joints[0].points)  # really spoiled
-    start = time.process_time()
+    start = cpu_seconds()
     identify(good, "RRRRRR", conv, home=UR3_HOME)
-    good_cpu = time.process_time() - start
-    start = time.process_time()
+    good_cpu = cpu_seconds() - start
+    start = cpu_seconds()
     ident = identify(bad, "RRRRRR", conv, home=UR3_HOME)
-    bad_cpu = time.process_time() - start
+    bad_cpu = cpu_seconds() - start
     assert ident.refinement is not None
     assert ident.refinement.uncertainty.second_order, "the case must exercise the profile"
     assert bad_cpu <= 20 * good_cpu + 4.0, (bad_cpu, good_cpu)

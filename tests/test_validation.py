@@ -52,7 +52,7 @@ KUKA_QUANTUM = 5
 """Significant digits the KUKA controller's coordinates are printed with."""
 
 KUKA_FLOOR_FACTOR = 1.6
-"""The refined chain's (and the per-sweep candidate's, on joints 1-6) held-out RMS over
+"""The refined chain's (and the per-sweep candidate's) held-out RMS over
 the recording's quantisation RMS per coordinate (0.0023-0.0028 mm): measured 0.6-1.3x
 (the 2 residuals of a sample in 3 coordinates, and one coordinate of each sweep rounded
 on a finer step); a model that left real structure would be several times above it
@@ -188,7 +188,7 @@ def test_kuka_sweeps_are_circles_to_the_controllers_printed_precision(faria_data
     """What the KUKA data contain besides the model: coordinates with 5 significant
     digits (steps of 10 um above 0.1 m), and a pose per sweep. With a held pose per
     sweep the refined chain predicts every sweep's held-out runs at that quantisation
-    floor (as a tracked point per sweep does on sweeps 1-6): the residuals one held pose
+    floor (as a tracked point per sweep does): the residuals one held pose
     left (0.0035-0.0135 mm held out) were the sweeps' disagreement, not noise."""
     for j in range(1, 8):
         for line in (faria_data / "KUKA" / f"j{j}.csv").read_text().split():
@@ -204,8 +204,10 @@ def test_kuka_sweeps_are_circles_to_the_controllers_printed_precision(faria_data
         floor = _quantisation_rms(ident.fits[j].points, KUKA_QUANTUM)
         assert refined[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, refined[j], floor)
         assert geometric[j] > KUKA_GEOMETRIC_EXCESS * floor, (j + 1, geometric[j], floor)
-        if j < 6:
-            assert per_sweep[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, per_sweep[j], floor)
+        # Joint 7's too: its per-sweep folds held the tracked point's radial coordinate
+        # (a gauge's wrong parameter, see solver.hold_null_directions) and left it at
+        # 2.3x the floor (5.8 um) until the held coordinate was the one along its circle.
+        assert per_sweep[j] < KUKA_FLOOR_FACTOR * floor, (j + 1, per_sweep[j], floor)
 
 
 def test_kuka_refined_is_within_its_datasheet(faria_data):

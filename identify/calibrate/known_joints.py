@@ -392,9 +392,11 @@ def calibrate_known_joints(
     assert jac is not None
     initial_ssr = float((res**2).sum())
     moving = np.abs(samples.joint_values(0.0)[1]).max() > MIN_MOVING_RATE
-    # Hold what the samples do not see, in displacement units (as the refinement does).
+    # Hold what the samples do not see, in displacement units (as the refinement does),
+    # angles at the take's reach (as the figures below count them).
     h_full = np.einsum("mcp,mcq->pq", jac[:, :, :-1], jac[:, :, :-1])
-    layout, extra_held = hold_null_directions(layout, h_full)
+    reach = float(np.linalg.norm(samples.points - samples.points.mean(axis=0), axis=1).max())
+    layout, extra_held = hold_null_directions(layout, h_full, reach=max(reach, 1e-9))
     free = np.append(layout.free, moving)
     idx = np.flatnonzero(free)
     clock = 0.0
@@ -456,7 +458,6 @@ def calibrate_known_joints(
     names = (*layout.names(), "clock")
     # Figures of the identification Jacobian of the chain's parameters (the clock is
     # the log's, not the robot's), angles scaled to displacements at the take's reach.
-    reach = float(np.linalg.norm(samples.points - samples.points.mean(axis=0), axis=1).max())
     chain_idx = np.flatnonzero(layout.free)
     units = physical_scale(layout, max(reach, 1e-9))[chain_idx]
     sv = np.linalg.svd(jac[:, :, chain_idx].reshape(3 * m, -1) * units[None, :], compute_uv=False)

@@ -824,24 +824,33 @@ def gauge_layout(
 
 
 def hold_null_directions(
-    layout: Layout, h: np.ndarray, keep_free: Sequence[str] = ()
+    layout: Layout, h: np.ndarray, keep_free: Sequence[str] = (), reach: float = 1.0
 ) -> tuple[Layout, list[str]]:
     """Hold parameters along the scaled normal matrix's structural null directions.
 
-    Each null direction holds the free parameter with the largest share in it,
-    until none is left (a prismatic axis's position, a point the sweeps cannot see).
+    Each null direction holds the free parameter it moves most, in metres (an angle
+    times ``reach``, see :func:`physical_scale`), until none is left (a prismatic
+    axis's position, a point the sweeps cannot see). Not the largest share in the
+    Jacobi-scaled vector: scaling gives a nearly invisible parameter a column of unit
+    length, so a gauge that turns a tracked point about its axis (moving it along its
+    circle: seen at second order only) shows equal shares of the coordinate along the
+    circle and the radial one; holding the radial one left the other free, seen only
+    at second order, and the solve crawled along it (a per-sweep fold: 20 iterations
+    instead of 3).
     A direction led by a parameter of ``keep_free`` stays free: one the data see only
     at second order (a proven tilt's common normal), left to the exact curvature.
     """
     held = layout.held.copy()
     names = layout.names()
+    scale = physical_scale(layout, reach)
     added: list[str] = []
     for _ in range(layout.size):
         free = np.flatnonzero(~held)
-        hs, _ = _scaled(h, free)
+        hs, d = _scaled(h, free)
         vals, vecs = np.linalg.eigh(hs)
         small = np.flatnonzero(vals < NULL_TOLERANCE * max(vals[-1], 1e-300))
-        picks = [free[int(np.argmax(np.abs(vecs[:, k])))] for k in small]
+        moved = np.abs(vecs[:, small]) / (d * scale[free])[:, None]
+        picks = [free[int(np.argmax(moved[:, k]))] for k in range(len(small))]
         picks = [p for p in picks if names[p] not in keep_free]
         if not picks:
             break
@@ -1369,10 +1378,10 @@ def _solve(
     cur = normal_equations(state, layout, problem, loss, sc)
     initial_ssr = cur.ssr
     extra: list[str] = []
-    if find_null:
-        layout, extra = hold_null_directions(layout, cur.h, keep_free)
-    free = np.flatnonzero(layout.free)
     reach = problem_reach(problem)
+    if find_null:
+        layout, extra = hold_null_directions(layout, cur.h, keep_free, reach)
+    free = np.flatnonzero(layout.free)
     weak: tuple[str, ...] = ()
     h, trusted = cur.h, math.inf
     # sigma^2 x PREDICTED_DROP_TOLERANCE, sigma^2 estimated from the residuals at the start

@@ -23,7 +23,8 @@ may be shared: a figure means little without it):
    (:mod:`dhscope.app.cmd_identify`): import, parse (read and settle the inputs), fit
    (the axis fits and their signs), frames (tracked point, frames, table, warnings),
    refine (the ML solve, its uncertainty, the Hayati test and the held-out
-   validation), held-out (the validation's part of refine), report (the text).
+   validation), held-out (what refine waits for the validation's folds after its own
+   solves: they run beside it in forked children), report (the text).
 
 Run: ``python tests/benchmarks/bench_identify.py [--quick] [--only SECTION...]``
 (``--quick``: sizes up to 100k, 3 runs, a quarter of the fleet; sections: startup,
@@ -131,15 +132,18 @@ from dhscope.identify.inputs import fit_settled
 from dhscope.identify.pipeline import identify, refine_identification
 import dhscope.identify.pipeline as pipeline
 from dataclasses import replace
+from dhscope.identify import forked
 held_out = [0.0]
-validate = pipeline.validate_refinement
-def timed_validation(*a, **k):
+result = forked.Pending.result
+def timed_result(self):
+    # The validation's parts run beside the refinement (forked where safe): what the
+    # command waits for them after its refinement, or their whole time when run in place.
     v0 = time.perf_counter()
     try:
-        return validate(*a, **k)
+        return result(self)
     finally:
         held_out[0] += time.perf_counter() - v0
-pipeline.validate_refinement = timed_validation
+forked.Pending.result = timed_result
 t1 = time.perf_counter()
 args = build_parser().parse_args(["identify", *sys.argv[1:]])
 settled = prepare(args)
@@ -401,7 +405,8 @@ def stages(sizes: tuple[int, ...]) -> None:
         "  (import: numpy, pyarrow and the library; parse: read and settle the inputs; fit: the"
         " axis fits and\n   their signs; frames: tracked point, frames, table and warnings;"
         " refine: the ML solve, its\n   uncertainty, the Hayati test and the held-out"
-        " validation; held-out: the validation's part of refine;\n   report: the text report)"
+        " validation; held-out: refine's wait for the validation's folds (forked\n   beside"
+        " it); report: the text report)"
     )
 
 
