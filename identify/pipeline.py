@@ -162,6 +162,7 @@ def apply_tracked_offsets(
     return pts
 
 
+@single_blas_thread()
 def fit_axes(
     recording: Recording,
     joint_types: str,
@@ -571,6 +572,7 @@ def identify_axes(
     )
 
 
+@single_blas_thread()
 def identify(
     recording: Recording,
     joint_types: str,
@@ -749,6 +751,7 @@ def _with_table(ident: Identification, table: DHTable, **changes: Any) -> Identi
     )
 
 
+@single_blas_thread()
 def refine_identification(
     ident: Identification, tracked_offsets: Mapping[int, np.ndarray] | None = None
 ) -> Identification:
