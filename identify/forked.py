@@ -9,10 +9,11 @@ runs on a second core while the parent goes on.
 
 Forking is safe only where no other thread exists: a thread holding a lock at the
 fork (an allocator's, a library's) would leave it held forever in the child. So
-:func:`start` forks only when the process has one thread (the command line, which
-also holds the BLAS pool to one thread before numpy loads), and never in a worker of
-a process pool (its siblings already have the other cores); anywhere else (the
-viewer's threads, the test runner's) the work runs right there, in the caller. The
+:func:`start` forks only on Linux (see :func:`may_fork`), when the process has one
+thread (the command line, which also holds the BLAS pool to one thread before numpy
+loads), and never in a worker of a process pool (its siblings already have the other
+cores); anywhere else (the viewer's threads, a notebook's) the work runs right there,
+in the caller. The
 result is the same either way: the same function on the same inputs, its value
 pickled back. If the child dies without a result, the parent runs the work itself.
 Set ``DHSCOPE_NO_FORK=1`` to keep everything in one process.
@@ -37,10 +38,13 @@ NO_FORK_VARIABLE = "DHSCOPE_NO_FORK"
 
 
 def may_fork() -> bool:
-    """True where a fork is safe and useful: a POSIX process with one thread and
-    another core, not a pool's worker, not switched off by ``DHSCOPE_NO_FORK``."""
+    """True where a fork is safe and useful: a Linux process with one thread and
+    another core, not a pool's worker, not switched off by ``DHSCOPE_NO_FORK``.
+    Linux only: on macOS the system's libraries (Accelerate, libdispatch) are not
+    fork-safe even in one thread, which is why Python made ``spawn`` its default there."""
     return (
-        hasattr(os, "fork")
+        sys.platform.startswith("linux")
+        and hasattr(os, "fork")
         and os.environ.get(NO_FORK_VARIABLE, "") in ("", "0")
         and (os.cpu_count() or 1) > 1
         and threading.active_count() == 1

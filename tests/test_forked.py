@@ -22,7 +22,7 @@ from dhscope.identify import forked, pipeline
 from dhscope.identify.io.robots import load_robot
 from dhscope.identify.simulate.recordings import simulate, write_recording
 
-pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="POSIX fork only")
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
 
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess[str]:
