@@ -8,7 +8,9 @@ cached here, as pure functions of their inputs:
 - :func:`shared_compute`: the identification (a ``Computed``) of a shared source under
   a convention choice, and :func:`diagnose` its parallel-axis diagnosis;
 - :func:`urdf_model`: the URDF with its meshes (0.7 s of mesh loading for the UR3), loaded
-  once per file; each tab poses its own :class:`TabPose` of the one model.
+  once per file, and the meshes simplified for display once
+  (:mod:`app.viewer.display_mesh`: ~2 s for the UR3); each tab poses its own
+  :class:`TabPose` of the one model.
 
 Only sources registered with :func:`share` (the startup source) are cached: what a tab
 loads for itself stays its own, and goes when the tab goes. Entries are held weakly by
@@ -30,6 +32,7 @@ from typing import Any, TypeVar
 import numpy as np
 import yourdfpy
 
+from dhscope.app.viewer.display_mesh import display_scene
 from dhscope.app.viewer.sources import LoadedSource
 from dhscope.app.viewer.state import ConventionChoice, Inputs
 from dhscope.identify.geometry.parallel_diagnostics import diagnose as _diagnose
@@ -143,13 +146,29 @@ def diagnose(ident: Identification) -> Any:
 
 
 class _SharedModel:
-    """One loaded yourdfpy model and which tab's configuration it holds now."""
+    """One loaded yourdfpy model, its meshes as drawn, and which tab's configuration
+    it holds now."""
 
     def __init__(self, urdf: yourdfpy.URDF) -> None:
         self.urdf = urdf
+        self.scene: Any = _display_scene(urdf)
+        """The visual scene the tabs draw: the model's, its meshes simplified."""
         self.lock = threading.Lock()
         self.applied: tuple[int, int] | None = None
         """(tab pose token, its version) whose configuration the model holds."""
+
+
+def _display_scene(urdf: yourdfpy.URDF) -> Any:
+    """The model's visual scene with its meshes simplified; the model's own scene when
+    it has none or the simplification fails (the full meshes are still right)."""
+    scene = urdf.scene
+    if scene is None:
+        return None
+    try:
+        return display_scene(scene)
+    except Exception:
+        log.warning("URDF meshes drawn in full (not simplified)", exc_info=True)
+        return scene
 
 
 _tokens = itertools.count(1)
@@ -164,8 +183,10 @@ class TabPose(yourdfpy.URDF):
     ``ViserUrdf.update_cfg`` sets the configuration, then reads the joint transforms:
     on a shared model two tabs would read each other's poses. Here ``update_cfg`` only
     records this tab's configuration, and ``get_transform`` puts it on the shared model
-    and reads the transform under the model's lock. Everything else (scene, meshes,
-    joints) is read from the shared model: its ``__init__`` is deliberately not run.
+    and reads the transform under the model's lock. ``scene`` (what ``ViserUrdf``
+    draws) is the shared display scene: the model's nodes and transforms, its meshes
+    simplified. Everything else (joints, links) is read from the shared model: its
+    ``__init__`` is deliberately not run.
     """
 
     def __init__(self, shared: _SharedModel) -> None:
@@ -178,6 +199,10 @@ class TabPose(yourdfpy.URDF):
         if name.startswith("_dh_"):
             raise AttributeError(name)
         return getattr(self._dh_shared.urdf, name)
+
+    @property
+    def scene(self) -> Any:
+        return self._dh_shared.scene
 
     def update_cfg(self, configuration: Any) -> None:
         self._dh_cfg = configuration.copy() if hasattr(configuration, "copy") else configuration
@@ -219,6 +244,12 @@ def urdf_model(source: Path) -> UrdfModel:
     return replace(template, urdf=TabPose(shared))
 
 
+def display_model(model: UrdfModel) -> UrdfModel:
+    """A model loaded outside the cache (an upload) as the tabs draw cached ones: its
+    meshes simplified, posed through a :class:`TabPose` (this tab's own)."""
+    return replace(model, urdf=TabPose(_SharedModel(model.urdf)))
+
+
 def clear() -> None:
     """Forget everything (tests measure cold starts)."""
     with _lock:
@@ -228,4 +259,4 @@ def clear() -> None:
         _models.clear()
 
 
-__all__ = ["TabPose", "clear", "diagnose", "share", "shared_compute", "urdf_model"]
+__all__ = ["TabPose", "clear", "diagnose", "display_model", "share", "shared_compute", "urdf_model"]

@@ -4,7 +4,8 @@ A thin owner of one :class:`viser.extras.ViserUrdf` per tab: the yourdfpy model 
 poses is mutated by ``update_cfg``, so each tab poses its own
 :class:`~app.viewer.demo_cache.TabPose` of a file's one loaded model. The URDF is
 loaded through :func:`identify.urdf.load_urdf` (hardened parser, meshes looked up
-safely) and drawn translucent, so the identified chain inside it stays visible.
+safely) and drawn translucent, so the identified chain inside it stays visible; its
+meshes simplified for display (:mod:`app.viewer.display_mesh`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,9 @@ class UrdfModelLayer:
             return
         try:
             if isinstance(source, UploadedBytes):
-                model = load_urdf(source.content, name=source.name or "upload")
+                model = demo_cache.display_model(
+                    load_urdf(source.content, name=source.name or "upload")
+                )
             else:
                 model = demo_cache.urdf_model(source)  # loaded once, posed per tab
         except InputError as exc:
