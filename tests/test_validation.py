@@ -27,7 +27,6 @@ from dhscope.identify.calibrate.validation import (
     score_folds,
     validate_refinement,
 )
-from dhscope.identify.forked import NO_FORK_VARIABLE
 from dhscope.identify.forms.dh import DHTable
 from dhscope.identify.geometry.fits import AxisFit
 from dhscope.identify.geometry.frames import FrameStep
@@ -153,43 +152,6 @@ def test_folds_scored_in_parts_give_the_whole_validation():
         assert combine_folds(parts, 4) == whole
     assert combine_folds(singles[:3], 4) is None
     assert combine_folds([*singles[:3], None], 4) is None
-
-
-def test_a_runaway_tilted_solve_stops_early_and_changes_nothing(faria_data, monkeypatch):
-    """The paper's UR3: in two of its held-out folds the DH fit with the slightly tilted
-    pairs' alpha and d free runs away (the common normal slides along the nearly parallel
-    axes, the cost falling 0.02-0.2 sigma^2 a step without end) until d is held instead.
-    Stopped once its drops stay level (solver.LEVEL_DROPS) instead of at MAX_ITERATIONS,
-    the identification is exactly the one the 100-step crawl gave (truth: the same run
-    with the level test off), its tilted solves a few iterations past LEVEL_DROPS."""
-    from dhscope.identify.calibrate import refinement, solver
-
-    def run(level_drops: int) -> tuple[object, list[int]]:
-        iterations: list[int] = []
-        solve = solver.solve
-
-        def counted(*args, **kwargs):
-            sol = solve(*args, **kwargs)
-            if kwargs.get("stop_when_level"):
-                iterations.append(sol.iterations)
-            return sol
-
-        with monkeypatch.context() as patch:
-            patch.setenv(NO_FORK_VARIABLE, "1")  # the folds' solves counted here, in place
-            patch.setattr(solver, "LEVEL_DROPS", level_drops)
-            patch.setattr(refinement, "solve", counted)
-            ident = identify_recording(faria_data / "UR3", robot="ur3")
-        return to_document(ident), iterations
-
-    stopped, early = run(solver.LEVEL_DROPS)
-    crawled, late = run(10**9)
-    assert json.dumps(stopped) == json.dumps(crawled)
-    assert len(early) == len(late)
-    runaways = [k for k in late if k == solver.MAX_ITERATIONS]  # crawled to the end
-    assert len(runaways) >= 1, late
-    converged = sorted(k for k in late if k < solver.MAX_ITERATIONS)
-    assert sorted(early)[: len(converged)] == converged  # the others as before
-    assert all(k <= 2 * solver.LEVEL_DROPS for k in sorted(early)[len(converged) :]), early
 
 
 def test_kuka_held_pose_per_sweep_is_found_and_reported(faria_data):

@@ -368,10 +368,8 @@ def _tilted_solve(
 ) -> Solution:
     """The DH fit with the tilted rows' alpha and d free (see :func:`tilted_depths`);
     where the tilt is too slight for the data to place the common normal (the solve
-    runs away along it: its cost drops stay level, see solver.LEVEL_DROPS, where it
-    used to crawl on to MAX_ITERATIONS; the paper's UR3 folds: 12 iterations instead of
-    100, the same fit), d is held at the convention's value instead, as for a parallel
-    pair: a converged fit that depends on the parallel-origin rule."""
+    crawls along it to MAX_ITERATIONS), d is held at the convention's value instead, as
+    for a parallel pair: a converged fit that depends on the parallel-origin rule."""
     n = layout.n
     sol = solve(
         state,
@@ -381,7 +379,6 @@ def _tilted_solve(
         dh.scale or None,
         keep_free=tilted_depths(tilted, n),
         curvature=curvature,
-        stop_when_level=True,
     )
     if sol.converged:
         return sol

@@ -72,18 +72,6 @@ nanometre, far below any tracker's noise."""
 COST_TOLERANCE = 1e-14
 """... or when the cost falls by less than this fraction of itself."""
 
-LEVEL_DROPS = 8
-"""A solve asked to stop on a runaway (``stop_when_level``) stops, not converged, after
-this many accepted steps in a row whose cost drops stay level (each within
-LEVEL_DROP_RATIO of the first of them): the cost falls linearly, along a direction with
-no minimum near (a slight tilt's common normal sliding off along nearly parallel axes:
-the paper's UR3 folds lose 0.022 sigma^2 a step, step after step), where a solve
-converging on an optimum, however slowly, sees its drops shrink."""
-
-LEVEL_DROP_RATIO = 1.1
-"""See LEVEL_DROPS: level means within this factor (a geometric convergence at 0.9 a
-step leaves the band within two steps)."""
-
 PREDICTED_DROP_TOLERANCE = 1e-4
 """... or (linear loss) when the next step would lower the cost by less than this many
 noise variances sigma^2 (estimated from the residuals): the likelihood cannot tell the
@@ -1296,7 +1284,6 @@ def solve(
     find_null: bool = True,
     newton: bool = True,
     curvature: bool = True,
-    stop_when_level: bool = False,
 ) -> Solution:
     """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
 
@@ -1307,8 +1294,7 @@ def solve(
     ``newton``: measure the exact curvature along weak directions (off for a refit of
     a chain whose solve found none); ``curvature``: end with the exact curvature for
     the covariance (see :func:`_solve`); a caller that uses only the state and its cost
-    (a held-out fold) goes without. ``stop_when_level``: stop, not converged, on a
-    runaway (see LEVEL_DROPS), for a caller that takes one as a crawl.
+    (a held-out fold) goes without.
     """
     subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
     if max(len(p) for p in problem.points) <= subsample:
@@ -1322,7 +1308,6 @@ def solve(
             find_null=find_null,
             newton=newton,
             curvature=curvature,
-            stop_when_level=stop_when_level,
         )
     coarse_problem = problem.strided(subsample)
     if loss != "linear" and scale is None:
@@ -1338,7 +1323,6 @@ def solve(
         find_null=find_null,
         newton=newton,
         curvature=False,
-        stop_when_level=stop_when_level,
     )
     initial = sum_of_squares(state, layout, problem)
     fine = _solve(
@@ -1350,7 +1334,6 @@ def solve(
         find_null=False,
         newton=newton,
         curvature=curvature,
-        stop_when_level=stop_when_level,
     )
     return replace(
         fine,
@@ -1379,7 +1362,6 @@ def _solve(
     newton: bool = True,
     keep_free: Sequence[str] = (),
     curvature: bool = True,
-    stop_when_level: bool = False,
 ) -> Solution:
     """Levenberg-Marquardt from ``state`` on ``problem`` (see :func:`solve`).
 
@@ -1408,7 +1390,6 @@ def _solve(
     exact = newton  # may the solver measure the exact curvature at all
     newton = False  # exact curvature along weak directions, once Gauss-Newton stalls
     refused = 0
-    drops: list[float] = []  # accepted drops, for stop_when_level
     lam = INITIAL_DAMPING
     converged = False
     it = 0
@@ -1453,14 +1434,6 @@ def _solve(
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
                 break
-            drops.append(drop)
-            level = drops[-LEVEL_DROPS:]
-            if (
-                stop_when_level
-                and len(level) == LEVEL_DROPS
-                and max(level) <= LEVEL_DROP_RATIO * min(level)
-            ):
-                break  # a runaway, not an optimum (see LEVEL_DROPS): not converged
         else:
             refused += 1
             lam *= 10
