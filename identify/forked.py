@@ -13,10 +13,12 @@ fork (an allocator's, a library's) would leave it held forever in the child. So
 thread (the command line, which also holds the BLAS pool to one thread before numpy
 loads), and never in a worker of a process pool (its siblings already have the other
 cores); anywhere else (the viewer's threads, a notebook's) the work runs right there,
-in the caller. The
-result is the same either way: the same function on the same inputs, its value
-pickled back. If the child dies without a result, the parent runs the work itself.
-Set ``DHSCOPE_NO_FORK=1`` to keep everything in one process.
+in the caller. The result is the same either way: the same function on the same
+inputs, its value pickled back. If the child dies without a result, the parent runs
+the work itself. Set ``DHSCOPE_NO_FORK=1`` to keep everything in one process.
+
+A forked child's CPU time is not the parent's: :func:`cpu_seconds` counts both, for
+whoever measures what an identification costs.
 """
 
 from __future__ import annotations
@@ -128,10 +130,18 @@ class Pending(Generic[T]):
             self.cancel()
 
 
+def cpu_seconds() -> float:
+    """CPU seconds (user and system) of this process and of the children it has waited
+    for: a forked part's work is the caller's cost too (``time.process_time`` leaves it
+    out)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def start(fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Pending[T]:
     """``fn(*args, **kwargs)``, in a forked child where :func:`may_fork` allows, else
     later in the caller: either way :meth:`Pending.result` returns its value."""
     return Pending(fn, args, kwargs)
 
 
-__all__ = ["NO_FORK_VARIABLE", "Pending", "may_fork", "start"]
+__all__ = ["NO_FORK_VARIABLE", "Pending", "cpu_seconds", "may_fork", "start"]

@@ -777,6 +777,8 @@ def refine_identification(
                 "--base-frame computed refines it",
             ),
         )
+    base_held = conv.base_frame == "identity"
+    start_point = ident.tracked_point_choice.point if ident.tracked_point_choice else None
     # The held-out validation needs nothing of the refinement: its folds run beside it,
     # in two halves on the other core where a fork is safe (see identify.forked).
     refit = _geometric_refit(ident)
@@ -787,10 +789,10 @@ def refine_identification(
             ident.home,
             refit,
             range(half, VALIDATION_FOLDS, VALIDATION_PARTS),
-            base_held=conv.base_frame == "identity",
+            base_held=base_held,
             own=sorted(tracked_offsets or {}),
             loss=conv.robust_loss,
-            start_point=ident.tracked_point_choice.point if ident.tracked_point_choice else None,
+            start_point=start_point,
         )
         for half in range(VALIDATION_PARTS)
     ]
@@ -800,19 +802,17 @@ def refine_identification(
             ident.frames,
             ident.fits,
             ident.home,
-            base_held=conv.base_frame == "identity",
+            base_held=base_held,
             tracked_offsets=tracked_offsets,
             loss=conv.robust_loss,
-            start_point=(ident.tracked_point_choice.point if ident.tracked_point_choice else None),
+            start_point=start_point,
         )
-    except (GeometryError, np.linalg.LinAlgError) as exc:
-        for part in parts:
+    except BaseException as exc:
+        for part in parts:  # their result is not wanted: stop the children now
             part.cancel()
+        if not isinstance(exc, (GeometryError, np.linalg.LinAlgError)):
+            raise
         return replace(ident, warnings=(*ident.warnings, f"refinement skipped: {exc}"))
-    except BaseException:
-        for part in parts:
-            part.cancel()
-        raise
     validation = combine_folds([part.result() for part in parts], VALIDATION_FOLDS)
     notes = ident.notes if validation is None else (*ident.notes, validation.reason)
     if validation is not None and validation.chosen == "geometric":

@@ -14,13 +14,13 @@ the answer.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dhscope.identify.calibrate import solver as refine
+from dhscope.identify.forked import cpu_seconds  # the forked folds' CPU too
 from dhscope.identify.geometry import fits as fits_module
 from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.geometry.joint_fit import fit_joint
@@ -49,14 +49,6 @@ STRIDED_PROFILE_STD_TOLERANCE = 0.1
 """A strided profile's std against the full profile's: within 10 % (the strided cost's
 shape is the full one's to ~1/sqrt(5000) = 1.4 %, and the mirrored wells' weights move
 with the noise of the strided samples)."""
-
-
-def cpu_seconds() -> float:
-    """CPU seconds of this process and of its children it has waited for: the
-    validation's folds run in forked children where a fork is safe (identify.forked),
-    and their work is the identification's cost too."""
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
 
 
 def _kuka() -> tuple:

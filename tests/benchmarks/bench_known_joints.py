@@ -2,9 +2,10 @@
 
 An all-skew 6R jogged one joint at a time (tests/test_inputs.py's SKEW6, 0.05 mm
 noise), its log at a quarter of the tracker's rate, at 100 Hz and 1 kHz (3k and 31k
-samples). Prints the CPU time of the whole identification and of the known-joint step
-alone (best of REPEATS), its iterations, and the tracked point's FK RMS against the
-truth for the sweep geometry and the known joint values.
+samples). Prints the CPU time of the whole identification (its forked validation
+folds' too) and of the known-joint step alone (best of REPEATS), its iterations, and the
+tracked point's FK RMS against the truth for the sweep geometry and the known joint
+values.
 Run: ``python tests/benchmarks/bench_known_joints.py`` (prints figures, asserts nothing).
 """
 
@@ -12,7 +13,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,6 +21,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from dhscope.identify.calibrate.solver import point_world, state_from_table
+from dhscope.identify.forked import cpu_seconds
 from dhscope.identify.geometry.conventions import RECOMMENDED
 from dhscope.identify.io.recording import JointLog, JointRecording, Recording
 from dhscope.identify.io.segment import split_recording
@@ -54,13 +55,13 @@ def main() -> None:
         cut, _ = split_recording(rec, "RRRRRR", log)
         whole, step = math.inf, math.inf
         for _ in range(REPEATS):
-            t0 = time.process_time()
+            t0 = cpu_seconds()
             ident = identify(cut, "RRRRRR", RECOMMENDED, home=SKEW6_HOME)
-            whole = min(whole, time.process_time() - t0)
+            whole = min(whole, cpu_seconds() - t0)
             before = replace(ident, known_joints=None)
-            t0 = time.process_time()
+            t0 = cpu_seconds()
             calibrate_with_joint_values(before, cut)
-            step = min(step, time.process_time() - t0)
+            step = min(step, cpu_seconds() - t0)
         cal, ref = ident.known_joints, ident.refinement
         assert cal is not None and ref is not None
         print(
