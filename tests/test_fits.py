@@ -87,3 +87,25 @@ def test_arc_too_short_for_its_noise_is_refused_not_guessed():
     pts = arc([0, 0, 0], [0, 0, 1], 0.1, 0, math.radians(90), n=400, noise=5e-5, seed=1)
     fit = fit_circle(pts)
     assert fit.axis.direction @ [0, 0, 1] > math.cos(math.radians(0.2))
+
+
+@pytest.mark.parametrize(
+    ("back_to", "samples"), [(0.0, 3_000), (0.9, 3_000), (0.1, 200_000), (1.3, 200_000)]
+)
+def test_fit_keeps_the_sweep_test_the_sign_check_would_measure(back_to, samples):
+    """The fit keeps whether its sweep was ambiguous (out 1 rad and back to ``back_to``),
+    so that the sign's check does not unwrap the sweep again: it must be what the
+    check measures from the fitted axis (strided as it strides, the last sample kept)."""
+    from dataclasses import replace
+
+    from dhscope.identify.geometry.axis_signs import sign_is_unsettled
+
+    centre, normal = np.array([0.1, 0.2, 0.3]), np.array([0.3, 0.1, 0.9])
+    out = arc(centre, normal, 0.2, 0.0, 1.0, n=samples // 2, noise=5e-5, seed=1)
+    back = arc(centre, normal, 0.2, 1.0, back_to, n=samples // 2, noise=5e-5, seed=2)
+    fit = fit_circle(np.vstack([out, back]), "algebraic", "robust")
+    measured = sign_is_unsettled(replace(fit, sweep_ambiguous=None))
+    assert fit.sweep_ambiguous is measured
+    assert sign_is_unsettled(fit) is measured
+    # Out 1 rad and back by 0.9 or more is a guess; back by 0.1 is not (nor is a sweep on).
+    assert measured is (abs(1.0 - back_to) >= 0.8)

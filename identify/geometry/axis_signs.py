@@ -103,6 +103,8 @@ def sign_is_unsettled(fit: AxisFit) -> bool:
     one-way sweeps go opposite ways by similar amounts (and no joint log signed it)."""
     if fit.direction_source == "joint-log":
         return False
+    if fit.sweep_ambiguous is not None:
+        return fit.sweep_ambiguous  # the fit's own test, on the same samples
     noise = fit.rms_radial / fit.radius if fit.axis.joint_type == "R" else fit.rms_radial
     if not math.isfinite(noise):
         noise = 0.0

@@ -159,6 +159,13 @@ class AxisFit:
     an arc too short for its noise), '' when it did: the axis is then a seed (the
     nominal placed on the other joints' axes, :mod:`identify.geometry.joint_fit`) that
     only the whole-chain refinement fits."""
+    sweep_ambiguous: bool | None = None
+    """Whether the fit's own sweep test (its points about this axis, strided as
+    :func:`identify.geometry.axis_signs.sweep_samples` strides them) found opposite
+    one-way sweeps of similar length (:attr:`Sweep.ambiguous`), kept so that the sign's
+    check need not unwrap the sweep again; None where the fit did not measure it about
+    the axis it keeps (the check then measures it). A sign flip keeps it: the test is
+    symmetric in the direction."""
 
 
 def _chunks(points: np.ndarray, origin: np.ndarray) -> Iterator[np.ndarray]:
@@ -632,6 +639,7 @@ def fit_circle(
         points=points,
         notes=tuple(notes),
         warnings=tuple(warnings),
+        sweep_ambiguous=sweep.ambiguous,
     )
 
 

@@ -165,6 +165,7 @@ def axis_from_orientations(fit: AxisFit, quaternions: np.ndarray) -> AxisFit:
         fit,
         axis=JointAxis("R", centre, axis),
         radius=radius,
+        sweep_ambiguous=None,  # the axis moved: the sweep about it is measured anew
         direction_source="orientation",
         warnings=(*fit.warnings, *opposite),
         notes=(
