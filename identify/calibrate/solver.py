@@ -1334,6 +1334,7 @@ def solve(
         find_null=False,
         newton=newton,
         curvature=curvature,
+        light_first=False,
     )
     return replace(
         fine,
@@ -1362,6 +1363,7 @@ def _solve(
     newton: bool = True,
     keep_free: Sequence[str] = (),
     curvature: bool = True,
+    light_first: bool = True,
 ) -> Solution:
     """Levenberg-Marquardt from ``state`` on ``problem`` (see :func:`solve`).
 
@@ -1370,7 +1372,13 @@ def _solve(
     Gauss-Newton stalls, and at the end for the covariance (a profile's nested solves
     go without: they need the cost, not the curvature); ``curvature``: False skips only
     that last measurement (the iterations, so the state, are the same; the returned
-    ``normal.h`` is then Gauss-Newton's, ``weak`` empty unless the iterations measured).
+    ``normal.h`` is then Gauss-Newton's, ``weak`` empty unless the iterations measured);
+    ``light_first``: False skips the light refusal check (LIGHT_REFUSAL) on the first
+    trial step: on all samples after a converged coarse solve that step is the coarse
+    optimum's small last correction, taken in practice every time, and the light pass
+    would be one more pass over every sample. The decisions are the same either way
+    (the check and the normal equations' cost are the same sum, to rounding): only a
+    refused step costs its normal equations instead of a light pass.
     """
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
@@ -1393,7 +1401,7 @@ def _solve(
     lam = INITIAL_DAMPING
     converged = False
     it = 0
-    for it in range(1, max_iterations + 1):  # noqa: B007 (it is reported)
+    for it in range(1, max_iterations + 1):
         if refused >= NEWTON_AFTER_REFUSALS and not newton and exact:
             newton = True
             h, weak, trusted = exact_curvature(state, layout, problem, cur, loss, sc, reach)
@@ -1416,9 +1424,9 @@ def _solve(
             break
         trial_state = apply_step(state, layout, step)
         trial = None
+        light = loss == "linear" and (light_first or it > 1)
         if not (
-            loss == "linear"
-            and sum_of_squares(trial_state, layout, problem) > (1 + LIGHT_REFUSAL) * cur.cost
+            light and sum_of_squares(trial_state, layout, problem) > (1 + LIGHT_REFUSAL) * cur.cost
         ):
             trial = normal_equations(trial_state, layout, problem, loss, sc)
         if trial is not None and trial.cost <= cur.cost:
