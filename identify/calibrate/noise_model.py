@@ -53,7 +53,14 @@ from typing import Literal
 
 import numpy as np
 
-from dhscope.identify.calibrate.solver import Layout, Problem, Solution, joint_terms
+from dhscope.identify.calibrate.solver import (
+    Layout,
+    Problem,
+    Solution,
+    chain_cache,
+    joint_terms,
+    map_joints,
+)
 
 NoiseKind = Literal["white", "ar1"]
 """``white``: independent samples, one noise level (the maximum-likelihood model);
@@ -310,28 +317,29 @@ def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...
     layout: Layout = solution.layout
     m_total = 2 * problem.samples
     dof = m_total / max(m_total - int(layout.free.sum()), 1)
-    out = []
-    for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True)):
-        terms = joint_terms(solution.state, layout, j, jt)
+    cache = chain_cache(solution.state, layout)
+
+    def one(j: int) -> JointNoise:
+        pts, jt = problem.points[j], problem.joint_types[j]
+        terms = joint_terms(solution.state, layout, j, jt, cache)
         res = _residual_rows(_local_columns(terms.pose, pts), terms.local, jt)
         n = len(pts)
         lag, taus, rho = zip(*(series_ar1(r) for r in res), strict=True)
         scale = tuple(math.sqrt(float(r @ r) / max(n, 1) * dof) for r in res)
         worst = int(np.argmax(rho))
         factor = ar1_factor(rho[worst], n)
-        out.append(
-            JointNoise(
-                joint=j + 1,
-                samples=n,
-                scale=(scale[0], scale[1]),
-                lag1=(lag[0], lag[1]),
-                correlation_time=(taus[0], taus[1]),
-                rho=(rho[0], rho[1]),
-                effective_samples=max(n / factor**2, 1.0),
-                std_factor=factor,
-            )
+        return JointNoise(
+            joint=j + 1,
+            samples=n,
+            scale=(scale[0], scale[1]),
+            lag1=(lag[0], lag[1]),
+            correlation_time=(taus[0], taus[1]),
+            rho=(rho[0], rho[1]),
+            effective_samples=max(n / factor**2, 1.0),
+            std_factor=factor,
         )
-    return tuple(out)
+
+    return tuple(map_joints(one, problem))
 
 
 def sandwich_sums(

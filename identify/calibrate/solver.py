@@ -42,10 +42,10 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -711,6 +711,21 @@ class Normal:
     """Sum of the samples' weights (the samples counted, for a robust loss)."""
 
 
+Part = TypeVar("Part")
+"""What one joint's pass over its samples gives (:func:`map_joints`)."""
+
+
+def map_joints(one: Callable[[int], Part], problem: Problem) -> list[Part]:
+    """``one(j)`` for every joint j in order: side by side on a thread pool when the
+    problem is large (see PARALLEL_WORKERS_SAMPLES), else in this thread. The one rule
+    for every pass over all samples (the normal equations, the noise model's)."""
+    idx = range(len(problem.points))
+    if problem.samples > PARALLEL_WORKERS_SAMPLES:
+        with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
+            return list(pool.map(one, idx))
+    return [one(j) for j in idx]
+
+
 def normal_equations(
     state: ChainState,
     layout: Layout,
@@ -728,12 +743,7 @@ def normal_equations(
         h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
         return (terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, *rest)
 
-    idx = range(len(problem.points))
-    if problem.samples > PARALLEL_WORKERS_SAMPLES:
-        with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
-            parts = list(pool.map(one, idx))
-    else:
-        parts = [one(j) for j in idx]
+    parts = map_joints(one, problem)
     h = np.sum([p[0] for p in parts], axis=0)
     g = np.sum([p[1] for p in parts], axis=0)
     penalty = 0.0
@@ -1597,6 +1607,7 @@ __all__ = [
     "joint_terms",
     "joint_values",
     "likelihood_curvature",
+    "map_joints",
     "normal_equations",
     "point_jacobian",
     "point_world",
