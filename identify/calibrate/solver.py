@@ -766,11 +766,19 @@ def normal_equations(
 
 
 def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.ndarray]:
-    """(N_j, 2) residuals per joint (m): radial, axial (R) or the two normal to the axis (P)."""
-    cache = chain_cache(state, layout)
+    """(N_j, 2) residuals per joint (m): radial, axial (R) or the two normal to the axis (P).
+
+    Each joint's F_j and v_j without their derivatives (:func:`_poses_and_locals`: the
+    same products as :func:`joint_terms`', so the same numbers): a held-out score or a
+    robust scale needs no Jacobian."""
     return [
-        joint_residuals(joint_terms(state, layout, j, jt, cache), pts, jt)
-        for j, (pts, jt) in enumerate(zip(problem.points, problem.joint_types, strict=True))
+        joint_residuals(terms, pts, jt)
+        for pts, jt, terms in zip(
+            problem.points,
+            problem.joint_types,
+            _poses_and_locals(state, layout, problem.joint_types),
+            strict=True,
+        )
     ]
 
 
