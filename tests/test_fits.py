@@ -109,3 +109,35 @@ def test_fit_keeps_the_sweep_test_the_sign_check_would_measure(back_to, samples)
     assert sign_is_unsettled(fit) is measured
     # Out 1 rad and back by 0.9 or more is a guess; back by 0.1 is not (nor is a sweep on).
     assert measured is (abs(1.0 - back_to) >= 0.8)
+
+
+def test_one_way_sweep_is_the_zigzag_filters_answer():
+    """The array shortcut for a motion that never turns back gives exactly what the
+    zigzag filter gives, on noisy one-way sweeps, out-and-back takes, standstills with
+    noise and short series; and it hands every motion that turns back to the filter."""
+    from dhscope.identify.geometry.fits import _one_way_sweep, _zigzag_sweep
+
+    rng = np.random.default_rng(7)
+    shortcut = 0
+    for case in range(600):
+        n = int(rng.integers(2, 400))
+        kind = case % 4
+        t = np.linspace(0.0, 1.0, n)
+        if kind == 0:  # one way, up or down, with noise
+            v = rng.choice([-1.0, 1.0]) * t + rng.normal(0, 10 ** rng.uniform(-4, -1), n)
+        elif kind == 1:  # out and back, by a random share
+            v = np.where(t < 0.5, t, 1.0 - rng.uniform(0, 1.2) * (t - 0.5))
+        elif kind == 2:  # a standstill: noise alone
+            v = rng.normal(0, 1e-3, n)
+        else:  # a random walk
+            v = np.cumsum(rng.normal(0, 1, n))
+        h = float(rng.choice([0.0, 1e-3, 0.05, 0.3]))
+        h = max(h, 0.05 * float(v.max() - v.min()))
+        fast = _one_way_sweep(v, h)
+        slow = _zigzag_sweep(v.tolist(), h)
+        if fast is None:
+            assert slow.count >= 2  # handed on only when the motion turns back
+        else:
+            shortcut += 1
+            assert fast == slow
+    assert shortcut > 200  # the shortcut is taken (the one-way and standstill cases)

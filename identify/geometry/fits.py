@@ -296,10 +296,17 @@ def longest_sweep(values: np.ndarray, hysteresis: float = 0.0) -> Sweep:
             the axis (rad) or position along the line (m).
         hysteresis: Smallest reversal taken as a real turn (same unit).
     """
-    v = np.asarray(values, dtype=float).tolist()
+    arr = np.asarray(values, dtype=float)
+    v = arr.tolist()
     if len(v) < 2:
         return Sweep(1, 0.0, 0.0, 0)
     h = max(float(hysteresis), SWEEP_MIN_TURN * (max(v) - min(v)))
+    one_way = _one_way_sweep(arr, h) if np.isfinite(arr).all() else None
+    return one_way if one_way is not None else _zigzag_sweep(v, h)
+
+
+def _zigzag_sweep(v: list[float], h: float) -> Sweep:
+    """:func:`longest_sweep` sample by sample: the zigzag filter itself."""
     runs: list[float] = []
     start = ext = v[0]
     lo = hi = v[0]
@@ -331,6 +338,32 @@ def longest_sweep(values: np.ndarray, hysteresis: float = 0.0) -> Sweep:
     sign = 1 if best >= 0 else -1
     opposite = max((abs(r) for r in runs if r * sign < 0), default=0.0)
     return Sweep(sign, abs(best), opposite, len(runs))
+
+
+def _one_way_sweep(v: np.ndarray, h: float) -> Sweep | None:
+    """:func:`longest_sweep`'s answer when the motion never turns back by more than
+    ``h`` (the common case: one sweep), found with array operations; None when it does
+    turn back (the zigzag filter then runs sample by sample).
+
+    The same comparisons on the same numbers as the filter: it starts a stretch at the
+    first sample more than ``h`` beyond the lowest (highest) so far, and a stretch going
+    up turns back only where a sample lies more than ``h`` under the highest since it
+    started (the running maximum, which includes the sample when it is a new high)."""
+    lo, hi = np.minimum.accumulate(v), np.maximum.accumulate(v)
+    up, down = v - lo > h, hi - v > h  # the filter tests "up" first
+    starts = np.flatnonzero(up | down)
+    if len(starts) == 0:  # never left the start's band: the net motion
+        net = float(v[-1] - v[0])
+        return Sweep(1 if net >= 0 else -1, abs(net), 0.0, 0)
+    k = int(starts[0])
+    rest = v[k:]
+    if up[k]:
+        if (np.maximum.accumulate(rest) - rest > h).any():
+            return None
+        return Sweep(1, abs(float(rest.max()) - float(lo[k])), 0.0, 1)
+    if (rest - np.minimum.accumulate(rest) > h).any():
+        return None
+    return Sweep(-1, abs(float(rest.min()) - float(hi[k])), 0.0, 1)
 
 
 def _circle_model(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
