@@ -59,7 +59,6 @@ from dhscope.identify.calibrate.solver import (
     Solution,
     chain_cache,
     joint_terms,
-    map_joints,
 )
 
 NoiseKind = Literal["white", "ar1"]
@@ -339,7 +338,10 @@ def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...
             std_factor=factor,
         )
 
-    return tuple(map_joints(one, problem))
+    # In this thread: side by side on a pool (solver.map_joints) it measured slower
+    # (7 x 200k: 40 ms against 28 ms median, interleaved), the passes being too light
+    # for two threads to gain on what they share.
+    return tuple(one(j) for j in range(len(problem.points)))
 
 
 def sandwich_sums(

@@ -717,8 +717,8 @@ Part = TypeVar("Part")
 
 def map_joints(one: Callable[[int], Part], problem: Problem) -> list[Part]:
     """``one(j)`` for every joint j in order: side by side on a thread pool when the
-    problem is large (see PARALLEL_WORKERS_SAMPLES), else in this thread. The one rule
-    for every pass over all samples (the normal equations, the noise model's)."""
+    problem is large (see PARALLEL_WORKERS_SAMPLES), else in this thread: the normal
+    equations' rule."""
     idx = range(len(problem.points))
     if problem.samples > PARALLEL_WORKERS_SAMPLES:
         with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
