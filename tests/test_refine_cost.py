@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from dhscope.identify.calibrate import solver as refine
-from dhscope.identify.forked import cpu_seconds  # the forked folds' CPU too
+from dhscope.identify.forked import NO_FORK_VARIABLE, cpu_seconds  # the forked folds' CPU too
 from dhscope.identify.geometry import fits as fits_module
 from dhscope.identify.geometry.conventions import resolve_conventions
 from dhscope.identify.geometry.joint_fit import fit_joint
@@ -180,11 +180,27 @@ def _old_in_place_chunks(points: np.ndarray, origin: np.ndarray):
         yield block
 
 
+SPOILED_WORK_BOUND = 40.0
+"""The spoiled UR3 recording's solver work, at most this multiple of the good one's:
+28x with the profiles capped as they are (4 directions, 8 iterations a point); 115x
+(131 s) with the caps loosened to 8 directions and 30 iterations a point."""
+
+SPOILED_CPU_BOUND = 40.0
+"""...and its CPU time at most this multiple (+ 4 s), a looser guard on whatever the
+counted passes leave out: 21-24x measured, which moves with the machine's load."""
+
+
 def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data, monkeypatch):
     """The points the old in-place chunking left of the UR3 recording (each joint's
     circle moved by its own shifts: no chain explains them) took 30 s of CPU, nearly
     all in the profile likelihood's nested solves (528 s as Parquet at the time). The
-    profiles are capped: a bounded multiple of the good recording's cost."""
+    profiles are capped: a bounded multiple of the good recording's cost.
+
+    The cost is counted as the samples the solver's passes go through (every chunk of
+    the normal equations and the sums of squares passes ``solver._local_rows``), with
+    the folds in this process (``DHSCOPE_NO_FORK``) so that theirs count too: a count
+    the machine's load does not move. CPU seconds did: on the same code the two
+    recordings measured 18-24x apart from run to run, across a bound of 20x."""
     good = read_recording([faria_data / "UR3"], units="m")
     conv = resolve_conventions()
     with monkeypatch.context() as patch:
@@ -199,15 +215,27 @@ def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data,
         )
     )
     assert not np.allclose(bad.joints[0].points, good.joints[0].points)  # really spoiled
+    passed = [0]
+    local_rows = refine._local_rows
+
+    def counted(terms, chunk, out):
+        passed[0] += len(chunk)
+        return local_rows(terms, chunk, out)
+
+    monkeypatch.setattr(refine, "_local_rows", counted)
+    monkeypatch.setenv(NO_FORK_VARIABLE, "1")
     start = cpu_seconds()
     identify(good, "RRRRRR", conv, home=UR3_HOME)
-    good_cpu = cpu_seconds() - start
+    good_cpu, good_work = cpu_seconds() - start, passed[0]
+    passed[0] = 0
     start = cpu_seconds()
     ident = identify(bad, "RRRRRR", conv, home=UR3_HOME)
-    bad_cpu = cpu_seconds() - start
+    bad_cpu, bad_work = cpu_seconds() - start, passed[0]
     assert ident.refinement is not None
     assert ident.refinement.uncertainty.second_order, "the case must exercise the profile"
-    assert bad_cpu <= 20 * good_cpu + 4.0, (bad_cpu, good_cpu)
+    assert good_work > 0
+    assert bad_work <= SPOILED_WORK_BOUND * good_work, (bad_work / good_work, bad_work)
+    assert bad_cpu <= SPOILED_CPU_BOUND * good_cpu + 4.0, (bad_cpu, good_cpu)
 
 
 def test_fitting_never_edits_the_recordings_points():
