@@ -57,8 +57,8 @@ from dhscope.identify.calibrate.solver import (
     Layout,
     Problem,
     Solution,
-    chain_cache,
     joint_terms,
+    poses_and_locals,
 )
 
 NoiseKind = Literal["white", "ar1"]
@@ -316,32 +316,37 @@ def measure_noise(solution: Solution, problem: Problem) -> tuple[JointNoise, ...
     layout: Layout = solution.layout
     m_total = 2 * problem.samples
     dof = m_total / max(m_total - int(layout.free.sum()), 1)
-    cache = chain_cache(solution.state, layout)
-
-    def one(j: int) -> JointNoise:
-        pts, jt = problem.points[j], problem.joint_types[j]
-        terms = joint_terms(solution.state, layout, j, jt, cache)
+    out = []
+    # In this thread: on a thread pool, as the normal equations' passes run, it measured
+    # slower (7 x 200k: 40 ms against 28 ms median, interleaved): too light a pass for
+    # two threads to gain on what they share.
+    for j, (pts, jt, terms) in enumerate(
+        zip(
+            problem.points,
+            problem.joint_types,
+            poses_and_locals(solution.state, layout, problem.joint_types),
+            strict=True,
+        )
+    ):
         res = _residual_rows(_local_columns(terms.pose, pts), terms.local, jt)
         n = len(pts)
         lag, taus, rho = zip(*(series_ar1(r) for r in res), strict=True)
         scale = tuple(math.sqrt(float(r @ r) / max(n, 1) * dof) for r in res)
         worst = int(np.argmax(rho))
         factor = ar1_factor(rho[worst], n)
-        return JointNoise(
-            joint=j + 1,
-            samples=n,
-            scale=(scale[0], scale[1]),
-            lag1=(lag[0], lag[1]),
-            correlation_time=(taus[0], taus[1]),
-            rho=(rho[0], rho[1]),
-            effective_samples=max(n / factor**2, 1.0),
-            std_factor=factor,
+        out.append(
+            JointNoise(
+                joint=j + 1,
+                samples=n,
+                scale=(scale[0], scale[1]),
+                lag1=(lag[0], lag[1]),
+                correlation_time=(taus[0], taus[1]),
+                rho=(rho[0], rho[1]),
+                effective_samples=max(n / factor**2, 1.0),
+                std_factor=factor,
+            )
         )
-
-    # In this thread: side by side on a pool (solver.map_joints) it measured slower
-    # (7 x 200k: 40 ms against 28 ms median, interleaved), the passes being too light
-    # for two threads to gain on what they share.
-    return tuple(one(j) for j in range(len(problem.points)))
+    return tuple(out)
 
 
 def sandwich_sums(

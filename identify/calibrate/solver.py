@@ -42,10 +42,10 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -384,7 +384,7 @@ def chain_cache(state: ChainState, layout: Layout) -> ChainCache:
     return ChainCache(prefix, suffix, tuple(mats), factor, gen, param)
 
 
-def _poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> list[JointTerms]:
+def poses_and_locals(state: ChainState, layout: Layout, joint_types: str) -> list[JointTerms]:
     """Every joint's F_j and v_j without their derivatives (what a cost needs): the
     factors' prefix and suffix products only, a fraction of :func:`chain_cache` and
     :func:`joint_terms` (which the checks and profiles along a direction call by the
@@ -711,21 +711,6 @@ class Normal:
     """Sum of the samples' weights (the samples counted, for a robust loss)."""
 
 
-Part = TypeVar("Part")
-"""What one joint's pass over its samples gives (:func:`map_joints`)."""
-
-
-def map_joints(one: Callable[[int], Part], problem: Problem) -> list[Part]:
-    """``one(j)`` for every joint j in order: side by side on a thread pool when the
-    problem is large (see PARALLEL_WORKERS_SAMPLES), else in this thread: the normal
-    equations' rule."""
-    idx = range(len(problem.points))
-    if problem.samples > PARALLEL_WORKERS_SAMPLES:
-        with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
-            return list(pool.map(one, idx))
-    return [one(j) for j in idx]
-
-
 def normal_equations(
     state: ChainState,
     layout: Layout,
@@ -743,7 +728,12 @@ def normal_equations(
         h9, g9, *rest = _local_normal(terms, problem.points[j], jt, loss, scale)
         return (terms.jac.T @ h9 @ terms.jac, terms.jac.T @ g9, *rest)
 
-    parts = map_joints(one, problem)
+    idx = range(len(problem.points))
+    if problem.samples > PARALLEL_WORKERS_SAMPLES:
+        with ThreadPoolExecutor(max_workers=min(len(idx), os.cpu_count() or 1)) as pool:
+            parts = list(pool.map(one, idx))
+    else:
+        parts = [one(j) for j in idx]
     h = np.sum([p[0] for p in parts], axis=0)
     g = np.sum([p[1] for p in parts], axis=0)
     penalty = 0.0
@@ -768,7 +758,7 @@ def normal_equations(
 def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.ndarray]:
     """(N_j, 2) residuals per joint (m): radial, axial (R) or the two normal to the axis (P).
 
-    Each joint's F_j and v_j without their derivatives (:func:`_poses_and_locals`: the
+    Each joint's F_j and v_j without their derivatives (:func:`poses_and_locals`: the
     same products as :func:`joint_terms`', so the same numbers): a held-out score or a
     robust scale needs no Jacobian."""
     return [
@@ -776,7 +766,7 @@ def residuals(state: ChainState, layout: Layout, problem: Problem) -> list[np.nd
         for pts, jt, terms in zip(
             problem.points,
             problem.joint_types,
-            _poses_and_locals(state, layout, problem.joint_types),
+            poses_and_locals(state, layout, problem.joint_types),
             strict=True,
         )
     ]
@@ -1268,7 +1258,7 @@ def sum_of_squares(state: ChainState, layout: Layout, problem: Problem) -> float
     for pts, jt, terms in zip(
         problem.points,
         problem.joint_types,
-        _poses_and_locals(state, layout, problem.joint_types),
+        poses_and_locals(state, layout, problem.joint_types),
         strict=True,
     ):
         v = terms.local
@@ -1615,10 +1605,10 @@ __all__ = [
     "joint_terms",
     "joint_values",
     "likelihood_curvature",
-    "map_joints",
     "normal_equations",
     "point_jacobian",
     "point_world",
+    "poses_and_locals",
     "quadratic_along",
     "residuals",
     "robust_scale",
