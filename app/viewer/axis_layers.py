@@ -13,7 +13,8 @@ from dhscope.app.viewer.scene_style import (
     ARROW_SHAFT,
     AXIS_MARGIN,
     FAR_FRAME_FACTOR,
-    LINE_THICKNESS,
+    LINE_PX,
+    LINE_UNITS,
     NORMAL_COLOR,
     POINT_SIZE,
     joint_color,
@@ -120,18 +121,20 @@ class NormalsLayer(Layer):
         segs = np.array([[f1, f2] for f1, f2 in feet])
         pts = segs.reshape(-1, 3)
         color = rgb_array(NORMAL_COLOR)
-        thickness = scale.size(LINE_THICKNESS)
         seg_handle = self._get_as("segments", viser.LineSegmentsHandle)
         if seg_handle is None:
             self._keep(
                 "segments",
                 self._scene.add_line_segments(
-                    self._name("segments"), points=segs, colors=color, thickness=thickness
+                    self._name("segments"),
+                    points=segs,
+                    colors=color,
+                    thickness=LINE_PX,
+                    thickness_units=LINE_UNITS,
                 ),
             )
         else:
             seg_handle.points = segs
-            assign_changed(seg_handle, thickness=thickness)
         feet_handle = self._get_as("feet", viser.PointCloudHandle)
         size = scale.size(POINT_SIZE) * 1.5
         if feet_handle is None:

@@ -29,6 +29,7 @@ from dhscope.app.viewer.layers import (
     place,
     rotation_wxyz,
 )
+from dhscope.app.viewer.scene_style import LINE_UNITS
 from dhscope.identify.geometry.fits import JointAxis
 from dhscope.identify.identification import Identification
 
@@ -101,7 +102,7 @@ def add_faded_frames(
         points=segs,
         colors=np.repeat(colors[:, None, :], 2, axis=1),
         thickness=FADED_THICKNESS_PX,
-        thickness_units="screen",
+        thickness_units=LINE_UNITS,
     )
 
 

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
+from dhscope.app.viewer.scene_style import LINE_PX, LINE_UNITS
 from dhscope.identify.geometry.parallel_diagnostics import PairDiagnosis
 from dhscope.identify.identification import Identification
 from dhscope.identify.numbers import fmt_length
@@ -25,8 +26,6 @@ REACH_FACTOR = 0.5
 """A strict normal farther than this many robot extents from frame i is drawn as an
 arrow of that length pointing to it (a segment metres long would dwarf the robot)."""
 
-THICKNESS_FRACTION = 0.002
-"""Line thickness, as a fraction of the robot's extent."""
 
 ARROW_SHAFT_FRACTION = 0.001
 """Arrow shaft radius, as a fraction of the robot's extent (the joint axes' is 0.002)."""
@@ -100,7 +99,8 @@ class DiagnosisLayer:
                     f"{name}/normal",
                     points=np.array([[foot_i, foot_j]]),
                     colors=np.array(STRICT_COLOR, np.uint8),
-                    thickness=THICKNESS_FRACTION * extent,
+                    thickness=LINE_PX,
+                    thickness_units=LINE_UNITS,
                 )
                 for k, foot in enumerate((foot_i, foot_j)):
                     sc.add_icosphere(

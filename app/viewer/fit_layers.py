@@ -8,7 +8,8 @@ import viser
 from dhscope.app.viewer.layer_base import Layer, assign_changed, circle_points, place
 from dhscope.app.viewer.scene_style import (
     CENTRE_RADIUS,
-    LINE_THICKNESS,
+    LINE_PX,
+    LINE_UNITS,
     POINT_SIZE,
     joint_color,
     rgb_array,
@@ -86,7 +87,6 @@ class FitsLayer(Layer):
         ):
             return  # the same fits (a convention change): nothing moved
         self._drawn = (tuple(fits), scale.extent)
-        thickness = scale.size(LINE_THICKNESS)
         keep: set[str] = set()
         for j, fit in enumerate(ident.fits or (), start=1):
             color = joint_color(j)
@@ -103,13 +103,13 @@ class FitsLayer(Layer):
                             self._name(key),
                             points=pts,
                             closed=True,
-                            thickness=thickness,
+                            thickness=LINE_PX,
+                            thickness_units=LINE_UNITS,
                             color=color,
                         ),
                     )
                 else:
                     spline.points = pts
-                    assign_changed(spline, thickness=thickness)
                 key = f"centre{j}"
                 keep.add(key)
                 sphere = self._get(key)
@@ -148,10 +148,10 @@ class FitsLayer(Layer):
                             self._name(key),
                             points=seg,
                             colors=rgb_array(color),
-                            thickness=thickness,
+                            thickness=LINE_PX,
+                            thickness_units=LINE_UNITS,
                         ),
                     )
                 else:
                     line.points = seg
-                    assign_changed(line, thickness=thickness)
         self._prune(keep)

@@ -32,6 +32,7 @@ from dhscope.app.viewer.layers import (
     ScaleCache,
     rotation_wxyz,
 )
+from dhscope.app.viewer.scene_style import LINE_UNITS
 from dhscope.app.viewer.tables import modified_frames
 from dhscope.identify.forms.kinematics import frame_poses
 from dhscope.identify.identification import Identification
@@ -177,7 +178,7 @@ class FormsLayer:
             points=segs,
             colors=np.array(LINK_COLOR, np.uint8),
             thickness=LINK_PX,
-            thickness_units="screen",
+            thickness_units=LINE_UNITS,
         )
 
     def remove(self) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.camera import CameraView
+from dhscope.app.viewer.scene_style import LINE_UNITS
 
 CHAR_PX = 7.6
 """Estimated advance of one character at viser's 12 px label font (DejaVu Sans
@@ -324,7 +325,7 @@ class LabelBoard:
                 points=points,
                 colors=np.array(LEADER_COLOR, np.uint8),
                 thickness=LEADER_THICKNESS_PX,
-                thickness_units="screen",
+                thickness_units=LINE_UNITS,
             )
 
     def remove(self) -> None:

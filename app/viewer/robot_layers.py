@@ -9,11 +9,12 @@ from dhscope.app.viewer.layer_base import Layer, SceneScale, assign_changed, rot
 from dhscope.app.viewer.scene_style import (
     FAR_FRAME_FACTOR,
     FRAME_AXES_RADIUS,
+    LINE_UNITS,
     NOMINAL_COLOR,
     RGB,
     STICK_COLOR,
     STICK_FRAME_LENGTH,
-    STICK_THICKNESS,
+    STICK_PX,
     rgb_array,
 )
 from dhscope.identify.forms.dh import DHTable
@@ -101,18 +102,20 @@ class StickRobotLayer(Layer):
         poses = frame_poses(table, q_arr)
         segs = clip_segments(chain_points(table, poses), scale, FAR_FRAME_FACTOR)
         color = rgb_array(self.color)
-        thickness = scale.size(STICK_THICKNESS)
         links = self._get_as("links", viser.LineSegmentsHandle)
         if links is None:
             self._keep(
                 "links",
                 self._scene.add_line_segments(
-                    self._name("links"), points=segs, colors=color, thickness=thickness
+                    self._name("links"),
+                    points=segs,
+                    colors=color,
+                    thickness=STICK_PX,
+                    thickness_units=LINE_UNITS,
                 ),
             )
         else:
             links.points = segs
-            assign_changed(links, thickness=thickness)
         wxyzs = np.array([rotation_wxyz(p[:3, :3]) for p in poses])
         positions = poses[:, :3, 3]
         length = scale.size(STICK_FRAME_LENGTH)

@@ -1,7 +1,10 @@
-"""How the identification's scene looks: colours per joint and per kind of line, and
-marker sizes as fractions of the robot's extent (:class:`~app.viewer.layer_base.SceneScale`)."""
+"""How the identification's scene looks: colours per joint and per kind of line, line
+widths in screen pixels, and marker sizes as fractions of the robot's extent
+(:class:`~app.viewer.layer_base.SceneScale`)."""
 
 from __future__ import annotations
+
+from typing import Final, Literal
 
 import numpy as np
 
@@ -66,8 +69,19 @@ POINT_SIZE = 0.003
 diagonal), visible but thin enough for the fitted circle to show through."""
 
 
-LINE_THICKNESS = 0.002
-"""Fitted circles, lines and common normals (world units, fraction of the extent)."""
+LINE_UNITS: Final[Literal["screen"]] = "screen"
+"""Every line of the scene (circles, axes' lines, normals, sticks, rims, leaders) has
+its width in screen pixels: one kind of line, one shader program. viser draws a
+world-unit line twice (an opaque core and an alpha-blended antialiasing fringe), each
+with a shader program of its own beside the one screen-unit lines use; a page compiles
+each program on first use (50-110 ms apiece in software WebGL) and the fringe doubles
+every line's draw. All lines in pixels measured the demo's first table 2.6 -> 1.7 s in
+headless Chromium (tests/benchmarks/bench_viewer_browser.py), and a line keeps its
+width however far the camera is: a circle at the back is as readable as one in front."""
+
+
+LINE_PX = 2.5
+"""Fitted circles, lines and common normals (screen px)."""
 
 
 CENTRE_RADIUS = 0.006
@@ -109,8 +123,8 @@ BASE_FRAME_SCALE = 1.5
 """Frame 0 is drawn this much larger than the others."""
 
 
-STICK_THICKNESS = 0.004
-"""Stick-robot links (world units, fraction of the extent)."""
+STICK_PX = 3.5
+"""Stick-robot links (screen px): a little heavier than the fitted lines."""
 
 
 STICK_FRAME_LENGTH = 0.025

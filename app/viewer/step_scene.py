@@ -30,7 +30,8 @@ from dhscope.app.viewer.layers import (
     CENTRE_RADIUS,
     FRAME_AXES_LENGTH,
     FRAME_AXES_RADIUS,
-    LINE_THICKNESS,
+    LINE_PX,
+    LINE_UNITS,
     NORMAL_COLOR,
     POINT_SIZE,
     RGB,
@@ -69,8 +70,9 @@ STRIP_OPACITY = 0.22
 SITS_COLOR: RGB = (40, 90, 230)
 """The common normal moved by "where the normal sits"."""
 
-STEP_LINE = 0.004
-"""Line thickness of the step's normal (fraction of the step's size)."""
+STEP_LINE_PX = 4.0
+"""The step's common normal (and its ghost and moved twin), in screen px: heavier than
+the fitted lines (LINE_PX), as the line the step is about."""
 
 FAR_POINTER = 0.5
 """The arrow towards a frame kilometres away is this fraction of the step's size long."""
@@ -207,7 +209,8 @@ class FrameStepper(ConstructionScene):
                         name(f"circle{k}"),
                         points=circle_points(fit.axis.point, fit.axis.direction, fit.radius),
                         closed=True,
-                        thickness=scale.size(LINE_THICKNESS),
+                        thickness=LINE_PX,
+                        thickness_units=LINE_UNITS,
                         color=color,
                     ),
                 )
@@ -239,7 +242,8 @@ class FrameStepper(ConstructionScene):
                     name("normal"),
                     points=np.array([fs.feet]),
                     colors=np.array(NORMAL_COLOR, np.uint8),
-                    thickness=STEP_LINE * size,
+                    thickness=STEP_LINE_PX,
+                    thickness_units=LINE_UNITS,
                 ),
             )
             if rel is not None:
@@ -287,7 +291,8 @@ class FrameStepper(ConstructionScene):
                     name("ghost_normal"),
                     points=np.array([[foot, ghost.origin]]),
                     colors=np.array(GHOST_ORIGIN_COLOR, np.uint8),
-                    thickness=STEP_LINE * size,
+                    thickness=STEP_LINE_PX,
+                    thickness_units=LINE_UNITS,
                 ),
             )
             self._label(
@@ -331,7 +336,8 @@ class FrameStepper(ConstructionScene):
                 name("normal_sits"),
                 points=np.array([[a, b]]),
                 colors=np.array(SITS_COLOR, np.uint8),
-                thickness=STEP_LINE * size,
+                thickness=STEP_LINE_PX,
+                thickness_units=LINE_UNITS,
                 visible=False,
             ),
         )

@@ -27,7 +27,7 @@ import numpy as np
 import viser
 
 from dhscope.app.viewer.layer_base import Layer
-from dhscope.app.viewer.scene_style import joint_color
+from dhscope.app.viewer.scene_style import LINE_UNITS, joint_color
 from dhscope.identify.calibrate.uncertainty import axis_direction_std
 from dhscope.identify.identification import Identification
 
@@ -64,8 +64,8 @@ CONE_SEGMENTS = 32
 CONE_OPACITY = 0.35
 """Opacity of the cone's surface: the axis arrow inside stays visible."""
 
-RIM_THICKNESS = 0.0015
-"""Width of the cone's rim and outline (fraction of the robot's extent)."""
+RIM_PX = 1.5
+"""Width of the cone's rim and outline (screen px): lighter than the fitted lines."""
 
 OUTLINE_LINES = 4
 """Lines from the apex to the rim drawn with the rim: the silhouette at any view."""
@@ -235,7 +235,8 @@ class UncertaintyConesLayer(Layer):
                 self._name("outline"),
                 points=np.concatenate(outlines).astype(np.float32),
                 colors=np.concatenate(colors),
-                thickness=scale.size(RIM_THICKNESS),
+                thickness=RIM_PX,
+                thickness_units=LINE_UNITS,
             ),
         )
         centre = scale.centre
