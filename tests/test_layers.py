@@ -108,7 +108,7 @@ def test_fits_axes_and_normals(server, ident) -> None:
         np.testing.assert_allclose(radii, fit.radius, rtol=1e-5)
         np.testing.assert_allclose(fits[f"centre{j}"].position, fit.axis.point, atol=1e-12)
 
-    arrows = layers["axes"].handles["arrows"].points  # type: ignore[attr-defined]
+    arrows = layers["axes"].arrows.points  # type: ignore[attr-defined,union-attr]
     assert arrows.shape == (6, 2, 3)
     origins = np.array([f.origin for f in ident.frames])
     for k, ax in enumerate(ident.axes):
@@ -267,8 +267,8 @@ def test_joint_count_change_prunes_and_reshapes(server, ident) -> None:
     scara = make_ident(SCARA)
     layers.update(scara)
     assert sorted(layers["points"].handles) == [f"joint{j}" for j in range(1, 5)]
-    assert layers["axes"].handles["arrows"].points.shape == (4, 2, 3)  # type: ignore[attr-defined]
-    assert layers["axes"].handles["arrows"].colors.shape == (4, 3)  # type: ignore[attr-defined]
+    assert layers["axes"].arrows.points.shape == (4, 2, 3)  # type: ignore[attr-defined,union-attr]
+    assert layers["axes"].arrows.colors.shape == (4, 3)  # type: ignore[attr-defined,union-attr]
     assert len(layers["stick"].handles["frames"].batched_positions) == 5  # type: ignore[attr-defined]
     assert "frame6" not in layers["frames"].handles
     left = set(_names(server, "/t_count"))

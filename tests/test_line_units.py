@@ -1,4 +1,5 @@
-"""Every line the viewer draws has its width in screen pixels (scene_style.LINE_UNITS).
+"""Every line the viewer draws has its width in screen pixels (scene_style.LINE_UNITS),
+and no arrow is viser's instanced kind (app.viewer.arrows draws them as lines and cones).
 
 One kind of line keeps the page at one line shader program: a world-unit line in viser
 is drawn twice (core and antialiasing fringe) with two programs of its own, which the
@@ -23,11 +24,14 @@ def test_every_line_of_a_demo_tab_is_in_screen_pixels(tab: Tab) -> None:
     ident = controller.computed.ident
     scene = tab.session.client.scene
     units: dict[str, str] = {}
+    instanced: set[str] = set()
 
     def collect() -> None:
         for name, handle in scene._handle_from_node_name.items():
             if isinstance(handle, LINE_HANDLES):
                 units[name] = handle.thickness_units
+            if isinstance(handle, viser.ArrowsHandle):
+                instanced.add(name)
 
     collect()
     for step in range(step_count(ident)):
@@ -36,5 +40,6 @@ def test_every_line_of_a_demo_tab_is_in_screen_pixels(tab: Tab) -> None:
     kinds = {name.rsplit("/", 1)[-1].rstrip("0123456789") for name in units}
     # The layers' circles, normals, sticks and cone rims, the step's normal, the
     # construction's faded frames and the labels' leaders were all there.
-    assert {"circle", "segments", "links", "outline", "normal"} <= kinds, sorted(kinds)
+    assert {"circle", "segments", "links", "outline", "normal", "shaft"} <= kinds, sorted(kinds)
+    assert not instanced, sorted(instanced)
     assert set(units.values()) == {LINE_UNITS}, {n: u for n, u in units.items() if u != LINE_UNITS}

@@ -158,8 +158,9 @@ def test_ghosts_exactly_when_free(server, table, preset) -> None:
         assert set(stepper.ghosts) == set(ghosts_for(ident, step))
         keys = stepper.handles
         if want_sign:
-            tip = keys["ghost_x"].points[0]  # type: ignore[attr-defined]
-            direction = tip[1] - tip[0]
+            # The arrow's shaft (an ArrowSet's line child) runs along the other sign's x.
+            shaft = server.scene._handle_from_node_name[keys["ghost_x"].name + "/shaft0"]
+            direction = shaft.points[0][1] - shaft.points[0][0]
             np.testing.assert_allclose(
                 direction / np.linalg.norm(direction), fs.x_alternative, atol=1e-6
             )

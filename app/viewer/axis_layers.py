@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import viser
 
+from dhscope.app.viewer.arrows import ArrowSet
 from dhscope.app.viewer.labels import LabelSpec
 from dhscope.app.viewer.layer_base import Layer, SceneScale, assign_changed, place
 from dhscope.app.viewer.scene_style import (
     ARROW_HEAD_LENGTH,
     ARROW_HEAD_RADIUS,
-    ARROW_SHAFT,
     AXIS_MARGIN,
+    AXIS_SHAFT_PX,
     FAR_FRAME_FACTOR,
     LINE_PX,
     LINE_UNITS,
@@ -45,39 +46,44 @@ def axis_segments(ident: Identification, scale: SceneScale) -> np.ndarray:
 class AxesLayer(Layer):
     """Each joint axis as a long arrow through its point, labelled ``axis j``."""
 
+    _arrows: ArrowSet | None = None
+
+    @property
+    def arrows(self) -> ArrowSet | None:
+        """The axes' arrows as last drawn (None before the first update)."""
+        return self._arrows
+
+    def _forget(self) -> None:
+        self._arrows = None
+
+    def node_names(self) -> tuple[str, ...]:
+        """Names of every node the layer owns, the arrows' shafts and heads included."""
+        inner = () if self._arrows is None else self._arrows.node_names()[1:]
+        return (*super().node_names(), *inner)
+
     def update(self, ident: Identification, q: np.ndarray | None = None) -> None:
         """Draw the joint axes."""
         self._ensure_root()
         scale = self._scale_for(ident)
         segs = axis_segments(ident, scale)
         colors = np.array([joint_color(j) for j in range(1, len(ident.axes) + 1)], np.uint8)
-        radii = {
-            "shaft_radius": scale.size(ARROW_SHAFT),
-            "head_radius": scale.size(ARROW_HEAD_RADIUS),
-            "head_length": scale.size(ARROW_HEAD_LENGTH),
-        }
-        arrows = self._get_as("arrows", viser.ArrowsHandle)
-        if arrows is not None and arrows.points.shape != segs.shape:
-            # Another joint count: re-add, so that no client ever sees points and
-            # colours of different lengths between two assignments.
-            self._drop("arrows")
-            arrows = None
-        if arrows is None:
-            self._keep(
-                "arrows",
-                self._scene.add_arrows(
-                    self._name("arrows"),
-                    points=segs,
-                    colors=colors,
-                    shaft_radius=radii["shaft_radius"],
-                    head_radius=radii["head_radius"],
-                    head_length=radii["head_length"],
-                ),
+        head_radius = scale.size(ARROW_HEAD_RADIUS)
+        head_length = scale.size(ARROW_HEAD_LENGTH)
+        arrows = self._arrows
+        if arrows is None or self._get("arrows") is not arrows.group:
+            arrows = ArrowSet(
+                self._scene,
+                self._name("arrows"),
+                segs,
+                colors,
+                shaft_px=AXIS_SHAFT_PX,
+                head_radius=head_radius,
+                head_length=head_length,
             )
-        else:
-            arrows.points = segs
-            arrows.colors = colors
-            assign_changed(arrows, **radii)
+            self._keep("arrows", arrows.group)
+            self._arrows = arrows
+        else:  # another joint count re-adds the heads (ArrowSet.update)
+            arrows.update(segs, colors, head_radius=head_radius, head_length=head_length)
         keep = {"arrows"}
         self._label_specs = [
             LabelSpec(f"axis{j}", f"axis {j} ({ax.joint_type})", segs[j - 1, 1].copy(), 2)

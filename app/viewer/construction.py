@@ -17,6 +17,7 @@ from typing import TypeGuard
 import numpy as np
 import viser
 
+from dhscope.app.viewer.arrows import ArrowSet
 from dhscope.app.viewer.camera import CameraView
 from dhscope.app.viewer.labels import LabelBoard, LabelSpec
 from dhscope.app.viewer.layer_base import Node
@@ -49,8 +50,11 @@ when the camera frames a wrist step of a few centimetres."""
 MOVING_MIN, MOVING_MAX = 0.6, 3.0
 """... but between these multiples of the robot's frame size."""
 
-STEP_SHAFT = 0.003
-"""Axis arrow shaft radius (fraction of the step's size)."""
+STEP_SHAFT_PX = 4.0
+"""The step's axis arrows' shafts (screen px): the heaviest lines of a step."""
+
+STEP_HEAD_RADIUS = 0.009
+"""Their heads' base radius (fraction of the step's size); each head is 3x as long."""
 
 MIN_FOCUS = 0.03
 """Smallest step size (m) the drawing is scaled to."""
@@ -79,15 +83,24 @@ def axis_span(axis: JointAxis, focus: np.ndarray, size: float) -> list[np.ndarra
 def add_step_axes(
     scene: viser.SceneApi, name: str, segments: np.ndarray, colors: np.ndarray, size: float
 ) -> viser.SceneNodeHandle:
-    """The step's axes as arrows, their shafts sized to the step's ``size``."""
-    shaft = STEP_SHAFT * size
-    return scene.add_arrows(
+    """The step's axes as arrows, their heads sized to the step's ``size``."""
+    return step_arrows(scene, name, segments, colors, size).group
+
+
+def step_arrows(
+    scene: viser.SceneApi, name: str, segments: np.ndarray, colors: np.ndarray, size: float
+) -> ArrowSet:
+    """Arrows of a step (its axes, the pointer to a far frame): STEP_SHAFT_PX shafts,
+    heads of STEP_HEAD_RADIUS of the step's ``size``."""
+    head = STEP_HEAD_RADIUS * size
+    return ArrowSet(
+        scene,
         name,
-        points=segments,
-        colors=colors,
-        shaft_radius=shaft,
-        head_radius=shaft * 3,
-        head_length=shaft * 9,
+        segments,
+        colors,
+        shaft_px=STEP_SHAFT_PX,
+        head_radius=head,
+        head_length=3 * head,
     )
 
 
@@ -251,7 +264,8 @@ __all__ = [
     "MOVING_MAX",
     "MOVING_MIN",
     "MOVING_ORIGIN_COLOR",
-    "STEP_SHAFT",
+    "STEP_HEAD_RADIUS",
+    "STEP_SHAFT_PX",
     "ConstructionScene",
     "add_faded_frames",
     "add_step_axes",

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
+from dhscope.app.viewer.arrows import ArrowSet
 from dhscope.app.viewer.scene_style import LINE_PX, LINE_UNITS
 from dhscope.identify.geometry.parallel_diagnostics import PairDiagnosis
 from dhscope.identify.identification import Identification
@@ -26,9 +27,6 @@ REACH_FACTOR = 0.5
 """A strict normal farther than this many robot extents from frame i is drawn as an
 arrow of that length pointing to it (a segment metres long would dwarf the robot)."""
 
-
-ARROW_SHAFT_FRACTION = 0.001
-"""Arrow shaft radius, as a fraction of the robot's extent (the joint axes' is 0.002)."""
 
 ARROW_HEAD_FRACTION = 0.02
 """Arrow head length, as a fraction of the robot's extent (radius: a third of it)."""
@@ -114,11 +112,12 @@ class DiagnosisLayer:
             else:
                 tip = start + away / distance * reach
                 head = ARROW_HEAD_FRACTION * extent
-                sc.add_arrows(
+                ArrowSet(
+                    sc,
                     f"{name}/pointer",
-                    points=np.array([[start, tip]]),
-                    colors=np.array(STRICT_COLOR, np.uint8),
-                    shaft_radius=ARROW_SHAFT_FRACTION * extent,
+                    np.array([[start, tip]]),
+                    np.array(STRICT_COLOR, np.uint8),
+                    shaft_px=LINE_PX,
                     head_radius=head / 3,
                     head_length=head,
                 )

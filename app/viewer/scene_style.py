@@ -98,8 +98,8 @@ AXIS_MARGIN = 0.15
 (projected on the axis), so that where two axes meet is always on screen."""
 
 
-ARROW_SHAFT = 0.002
-"""Arrow shaft radius (fraction of the extent)."""
+AXIS_SHAFT_PX = 3.0
+"""Joint axis arrows' shafts (screen px), a little heavier than the fitted lines."""
 
 
 ARROW_HEAD_RADIUS = 0.006

@@ -16,14 +16,15 @@ from __future__ import annotations
 import numpy as np
 import viser
 
+from dhscope.app.viewer.arrows import ArrowSet
 from dhscope.app.viewer.camera import CameraView
 from dhscope.app.viewer.construction import (
     FOCUS_MARGIN,
-    STEP_SHAFT,
     ConstructionScene,
     add_faded_frames,
     add_step_axes,
     axis_span,
+    step_arrows,
 )
 from dhscope.app.viewer.labels import LabelSpec
 from dhscope.app.viewer.layers import (
@@ -56,6 +57,12 @@ from dhscope.identify.pipeline import Identification
 
 GHOST_COLOR: RGB = (255, 175, 175)
 """The alternative the convention did not take: a pale red (x is red)."""
+
+GHOST_SHAFT_PX = 3.0
+"""The other x sign's arrow shaft (screen px)."""
+
+FAR_COLOR: RGB = (255, 140, 0)
+"""The pointer towards a frame kilometres away (the diagnosis layer's orange)."""
 
 GHOST_ORIGIN_COLOR: RGB = (190, 190, 255)
 """The other placement of a parallel pair's origin: pale blue."""
@@ -260,14 +267,15 @@ class FrameStepper(ConstructionScene):
             tip = fs.origin + self._moving_length(ident, size) * 1.1 * fs.x_alternative
             self._add(
                 "ghost_x",
-                sc.add_arrows(
+                ArrowSet(
+                    sc,
                     name("ghost_x"),
-                    points=np.array([[fs.origin, tip]]),
-                    colors=np.array(GHOST_COLOR, np.uint8),
-                    shaft_radius=radius,
+                    np.array([[fs.origin, tip]]),
+                    np.array(GHOST_COLOR, np.uint8),
+                    shaft_px=GHOST_SHAFT_PX,
                     head_radius=radius * 2.5,
                     head_length=length * 0.25,
-                ),
+                ).group,
             )
             self._label("ghost_x", "other x sign", tip, 4)
         if rel is not None and rel.kind == "parallel" and fs.feet is not None:
@@ -350,17 +358,11 @@ class FrameStepper(ConstructionScene):
         start = self._far_start(ident, step)
         dist = float(np.linalg.norm(ident.frames[step].origin - start))
         tip = self._far_tip(ident, step, size)
-        shaft = STEP_SHAFT * size
         self._add(
             "far",
-            self._scene.add_arrows(
-                name("far"),
-                points=np.array([[start, tip]]),
-                colors=np.array((255, 140, 0), np.uint8),
-                shaft_radius=shaft,
-                head_radius=shaft * 3,
-                head_length=shaft * 9,
-            ),
+            step_arrows(
+                self._scene, name("far"), np.array([[start, tip]]), np.array(FAR_COLOR), size
+            ).group,
         )
         self._label("far", f"frame {step} is {fmt_length(dist)} away this way", tip, 1)
 
