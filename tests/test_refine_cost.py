@@ -13,6 +13,7 @@ the answer.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from dhscope.identify.geometry.joint_fit import fit_joint
 from dhscope.identify.io.readers import read_recording
 from dhscope.identify.io.recording import Recording
 from dhscope.identify.pipeline import identify
+from dhscope.identify.report import to_document
 from tests.synthetic import COBRA_LIKE, STRETCHED_SCARA_POSE, sweep, tracked_point_local
 
 UR3_HOME = np.radians([0, 0, -90, 0, 90, 0])
@@ -180,14 +182,17 @@ def _old_in_place_chunks(points: np.ndarray, origin: np.ndarray):
         yield block
 
 
-SPOILED_WORK_BOUND = 40.0
+SPOILED_WORK_BOUND = 80.0
 """The spoiled UR3 recording's solver work, at most this multiple of the good one's:
-28x with the profiles capped as they are (4 directions, 8 iterations a point); 115x
-(131 s) with the caps loosened to 8 directions and 30 iterations a point."""
+53x with the profiles capped as they are (4 directions, 8 iterations a point: 33.5M
+samples against the good recording's 0.63M). With the caps loosened to 8 directions and
+30 iterations a point the spoiled case took 137M samples (131 s), 217x. (Before the
+solver stopped the good recording's two walking fold solves, solver.WALK_STEPS, its
+work was 1.19M: 28x and 115x, against a bound of 40x.)"""
 
-SPOILED_CPU_BOUND = 40.0
+SPOILED_CPU_BOUND = 80.0
 """...and its CPU time at most this multiple (+ 4 s), a looser guard on whatever the
-counted passes leave out: 21-24x measured, which moves with the machine's load."""
+counted passes leave out (it moves with the machine's load)."""
 
 
 def test_a_recording_the_model_does_not_fit_costs_a_bounded_multiple(faria_data, monkeypatch):
@@ -251,3 +256,30 @@ def test_fitting_never_edits_the_recordings_points():
     np.testing.assert_array_equal(points, before)
     np.testing.assert_allclose(fit.axis.point, centre, atol=1e-9)
     assert fit.radius == pytest.approx(0.2, abs=1e-9)
+
+
+def test_walks_stop_early_and_change_nothing(faria_data, monkeypatch):
+    """The UR3 recording's held-out folds hold two tilted solves that walk (their
+    common normal sliding 5.3 cm a step, each step lowering the cost by the same
+    0.017 sigma^2) to MAX_ITERATIONS, and then fall back to d held. Stopped as walks
+    (solver.WALK_STEPS) they reach the same fallback: the whole identification, as the
+    command writes it, is the same to the bit, for a fraction of the iterations."""
+    recording = read_recording([faria_data / "UR3"], units="m")
+    conv = resolve_conventions()
+    monkeypatch.setenv(NO_FORK_VARIABLE, "1")
+    iterations = [0]
+    solve_once = refine._solve
+
+    def counted(*args, **kwargs):
+        sol = solve_once(*args, **kwargs)
+        iterations[0] += sol.iterations
+        return sol
+
+    monkeypatch.setattr(refine, "_solve", counted)
+    stopped = to_document(identify(recording, "RRRRRR", conv, home=UR3_HOME))
+    stopped_its, iterations[0] = iterations[0], 0
+    monkeypatch.setattr(refine, "WALK_STEPS", 10**9)  # never a walk: to MAX_ITERATIONS
+    walked = to_document(identify(recording, "RRRRRR", conv, home=UR3_HOME))
+    assert json.dumps(stopped, sort_keys=True) == json.dumps(walked, sort_keys=True)
+    # Both walks cut from 100 iterations to under 20: at least 160 fewer.
+    assert stopped_its <= iterations[0] - 160, (stopped_its, iterations[0])

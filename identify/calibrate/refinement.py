@@ -368,8 +368,9 @@ def _tilted_solve(
 ) -> Solution:
     """The DH fit with the tilted rows' alpha and d free (see :func:`tilted_depths`);
     where the tilt is too slight for the data to place the common normal (the solve
-    crawls along it to MAX_ITERATIONS), d is held at the convention's value instead, as
-    for a parallel pair: a converged fit that depends on the parallel-origin rule."""
+    walks along it: see the solver's WALK_STEPS), d is held at the convention's value
+    instead, as for a parallel pair: a converged fit that depends on the parallel-origin
+    rule."""
     n = layout.n
     sol = solve(
         state,
@@ -379,6 +380,7 @@ def _tilted_solve(
         dh.scale or None,
         keep_free=tilted_depths(tilted, n),
         curvature=curvature,
+        stop_walks=True,
     )
     if sol.converged:
         return sol

@@ -87,6 +87,23 @@ two sums of the same squares differ by rounding only (~1e-13 of them), so every
 decision is the one the normal equations' cost would make, and a refused step (an
 undamped first step along a weak direction: up to ten in a row) costs a third."""
 
+WALK_STEPS = 5
+"""With ``stop_walks``: accepted steps in a row, each along the one before (cosine above
+WALK_COSINE in the scaled parameters) and none lowering the cost less than the one
+before (to WALK_SLACK), after which a solve stops unconverged. That is a walk down a
+straight, nearly flat valley, not a convergence: on the UR3 recording's held-out folds
+the tilted pairs' common normal slid 5.3 cm a step along the axes, every step lowering
+the cost by the same 0.017 sigma^2, just above PREDICTED_DROP_TOLERANCE's floor, until
+MAX_ITERATIONS. A caller that asks for it has a fallback (see
+:func:`~identify.calibrate.refinement._tilted_solve`)."""
+
+WALK_COSINE = 0.9999
+"""Two scaled steps this aligned go the same way (the walk's were 1.0000)."""
+
+WALK_SLACK = 1e-3
+"""A drop within this fraction below the one before counts as not decreasing (the walk's
+drops grew by ~0.05 % a step; a converging solve's shrink by a factor each step)."""
+
 INITIAL_DAMPING = 1e-8
 """Levenberg-Marquardt damping to start with (on the Jacobi-scaled normal matrix):
 nearly Gauss-Newton, as the geometric identification is already close."""
@@ -1292,6 +1309,7 @@ def solve(
     find_null: bool = True,
     newton: bool = True,
     curvature: bool = True,
+    stop_walks: bool = False,
 ) -> Solution:
     """Levenberg-Marquardt on the Jacobi-scaled normal equations, from ``state``.
 
@@ -1302,7 +1320,8 @@ def solve(
     ``newton``: measure the exact curvature along weak directions (off for a refit of
     a chain whose solve found none); ``curvature``: end with the exact curvature for
     the covariance (see :func:`_solve`); a caller that uses only the state and its cost
-    (a held-out fold) goes without.
+    (a held-out fold) goes without; ``stop_walks``: end unconverged on a walk along a
+    flat valley (see WALK_STEPS), for a caller with a fallback.
     """
     subsample = SUBSAMPLE_PER_JOINT if subsample is None else subsample
     if max(len(p) for p in problem.points) <= subsample:
@@ -1316,6 +1335,7 @@ def solve(
             find_null=find_null,
             newton=newton,
             curvature=curvature,
+            stop_walks=stop_walks,
         )
     coarse_problem = problem.strided(subsample)
     if loss != "linear" and scale is None:
@@ -1331,6 +1351,7 @@ def solve(
         find_null=find_null,
         newton=newton,
         curvature=False,
+        stop_walks=stop_walks,
     )
     initial = sum_of_squares(state, layout, problem)
     fine = _solve(
@@ -1343,6 +1364,7 @@ def solve(
         newton=newton,
         curvature=curvature,
         light_first=False,
+        stop_walks=stop_walks,
     )
     return replace(
         fine,
@@ -1372,6 +1394,7 @@ def _solve(
     keep_free: Sequence[str] = (),
     curvature: bool = True,
     light_first: bool = True,
+    stop_walks: bool = False,
 ) -> Solution:
     """Levenberg-Marquardt from ``state`` on ``problem`` (see :func:`solve`).
 
@@ -1386,7 +1409,8 @@ def _solve(
     optimum's small last correction, taken in practice every time, and the light pass
     would be one more pass over every sample. The decisions are the same either way
     (the check and the normal equations' cost are the same sum, to rounding): only a
-    refused step costs its normal equations instead of a light pass.
+    refused step costs its normal equations instead of a light pass. ``stop_walks``:
+    see WALK_STEPS.
     """
     if loss != "linear" and scale is None:
         scale = robust_scale(state, layout, problem)
@@ -1408,6 +1432,7 @@ def _solve(
     refused = 0
     lam = INITIAL_DAMPING
     converged = False
+    walk, last_step, last_drop = 0, None, 0.0
     it = 0
     for it in range(1, max_iterations + 1):
         if refused >= NEWTON_AFTER_REFUSALS and not newton and exact:
@@ -1450,6 +1475,14 @@ def _solve(
             if drop <= COST_TOLERANCE * cur.cost:
                 converged = True
                 break
+            if stop_walks:
+                along = last_step is not None and float(step_s @ last_step) > WALK_COSINE * float(
+                    np.linalg.norm(step_s) * np.linalg.norm(last_step)
+                )
+                walk = walk + 1 if along and drop >= (1 - WALK_SLACK) * last_drop else 0
+                last_step, last_drop = step_s, drop
+                if walk >= WALK_STEPS:
+                    break  # unconverged: a walk, not a convergence (WALK_STEPS)
         else:
             refused += 1
             lam *= 10
