@@ -17,6 +17,7 @@ import math
 import numpy as np
 import viser
 
+from dhscope.app.viewer.layer_base import plane_basis
 from dhscope.app.viewer.scene_style import LINE_UNITS
 
 HEAD_SEGMENTS = 16
@@ -35,10 +36,7 @@ def cone_head(
         (vertices (3 * HEAD_SEGMENTS + 1, 3) float32, faces (2 * HEAD_SEGMENTS, 3) uint32).
     """
     d = np.asarray(direction, float)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(d, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(d, u)
+    u, v = plane_basis(d)
     angles = np.linspace(0.0, 2.0 * math.pi, HEAD_SEGMENTS, endpoint=False)
     base = np.asarray(tip, float) - length * d
     rim = base + radius * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
@@ -118,7 +116,8 @@ class ArrowSet:
         """Move, recolour or resize the arrows in place; another count re-adds them."""
         pts = np.asarray(points, float).reshape(-1, 2, 3)
         cols = np.broadcast_to(np.asarray(colors, np.uint8).reshape(-1, 3), (len(pts), 3))
-        radius, length = head_radius or self._head[0], head_length or self._head[1]
+        radius = self._head[0] if head_radius is None else head_radius
+        length = self._head[1] if head_length is None else head_length
         if (
             np.array_equal(pts, self._points)
             and np.array_equal(cols, self._colors)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from dhscope.app.viewer.layer_base import Layer
+from dhscope.app.viewer.layer_base import Layer, plane_basis
 from dhscope.app.viewer.scene_style import LINE_UNITS, joint_color
 from dhscope.identify.calibrate.uncertainty import axis_direction_std
 from dhscope.identify.identification import Identification
@@ -123,17 +123,10 @@ def cone_spec(sigma: np.ndarray, factor: float | None = None) -> ConeSpec:
     return ConeSpec(sigma, f, np.minimum(wanted, MAX_HALF_ANGLE), wanted > MAX_HALF_ANGLE)
 
 
-def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(axis, helper)
-    u /= np.linalg.norm(u)
-    return u, np.cross(axis, u)
-
-
 def cone_rim(apex: np.ndarray, axis: np.ndarray, length: float, half_angle: float) -> np.ndarray:
     """(CONE_SEGMENTS, 3) the rim of a cone: ``length`` along ``axis`` from ``apex``."""
     axis = axis / np.linalg.norm(axis)
-    u, w = _basis(axis)
+    u, w = plane_basis(axis)
     phi = np.linspace(0.0, 2 * math.pi, CONE_SEGMENTS, endpoint=False)
     radius = length * math.tan(half_angle)
     return apex + length * axis + radius * (np.outer(np.cos(phi), u) + np.outer(np.sin(phi), w))
