@@ -21,12 +21,15 @@ the machine's load average (the machine may be shared: say it with every figure)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
@@ -96,64 +99,95 @@ def main() -> int:
     parser.add_argument("--changes", type=int, default=20)
     parser.add_argument("--loads", type=int, default=5)
     args = parser.parse_args()
+    print(f"load average at the start: {_load()} (2 cores on this machine: {os.cpu_count()})")
+    with served_demo() as (app, browser):
+        first_table(browser, app.url, args.loads)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.set_default_timeout(60_000)
+        page.goto(f"{app.url}/?fixedDpr=1")
+        page.wait_for_selector("canvas")
+        assert wait_for(lambda: bool(app.sessions), timeout=60)
+        session = next(iter(app.sessions.values()))
+        assert wait_for(lambda: session.controller.computed is not None, timeout=60)
+        widget = session.panels.conventions.inputs["parallel_origin"]
+        page.get_by_role("tab", name="Tables").click()
+        page.locator("table").first.wait_for()
+        page.get_by_role("tab", name="Rules").click()
+        times: list[float] = []
+        early = 0
+        for k in range(args.changes):
+            option = OPTIONS[k % 2]
+            page.evaluate(INSTALL)
+            page.locator(f"[id='{widget._impl.uuid}']").click()
+            page.get_by_role("option", name=option, exact=True).click()
+            deadline = time.monotonic() + 10
+            t1 = None
+            while time.monotonic() < deadline:
+                t0, t1 = page.evaluate("[window.__clicked, window.__tableChanged]")
+                if t1 is not None:
+                    break
+                time.sleep(0.005)
+            if t1 is None:
+                print(f"  change {k}: the table did not change within 10 s")
+                continue
+            if t0 is None or t1 < t0:
+                early += 1  # another update (not this click) changed the table
+                continue
+            times.append(t1 - t0)
+            if VERBOSE:
+                print(f"  {option}: clicked {t0:.0f}, table {t1:.0f}")
+            assert wait_for(lambda o=option: widget.value == o)
+            time.sleep(0.3)  # let the diagnosis and scene settle before the next click
+        ordered = sorted(times)
+        p90 = ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))]
+        print(
+            f"click -> DH table changed in the DOM, {len(times)} changes: median "
+            f"{statistics.median(times):.0f} ms, p90 {p90:.0f} ms, max {max(times):.0f} ms"
+        )
+        share = sum(t < TARGET_MS for t in times) / len(times)
+        print(f"  under {TARGET_MS:.0f} ms: {share:.0%}; {early} discarded (changed early)")
+        print(f"load average at the end: {_load()}")
+    return 0
+
+
+@contextlib.contextmanager
+def served_demo() -> Iterator[tuple[ViewerApp, Any]]:
+    """The demo served on a free port and a headless Chromium, both stopped after."""
     from playwright.sync_api import sync_playwright
 
-    print(f"load average at the start: {_load()} (2 cores on this machine: {os.cpu_count()})")
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         app = ViewerApp(ServeConfig(port=0, sessions_dir=Path(tmp)))
         app.start()
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
-            first_table(browser, app.url, args.loads)
-            page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.set_default_timeout(60_000)
-            page.goto(f"{app.url}/?fixedDpr=1")
-            page.wait_for_selector("canvas")
-            assert wait_for(lambda: bool(app.sessions), timeout=60)
-            session = next(iter(app.sessions.values()))
-            assert wait_for(lambda: session.controller.computed is not None, timeout=60)
-            widget = session.panels.conventions.inputs["parallel_origin"]
-            page.get_by_role("tab", name="Tables").click()
-            page.locator("table").first.wait_for()
-            page.get_by_role("tab", name="Rules").click()
-            times: list[float] = []
-            early = 0
-            for k in range(args.changes):
-                option = OPTIONS[k % 2]
-                page.evaluate(INSTALL)
-                page.locator(f"[id='{widget._impl.uuid}']").click()
-                page.get_by_role("option", name=option, exact=True).click()
-                deadline = time.monotonic() + 10
-                t1 = None
-                while time.monotonic() < deadline:
-                    t0, t1 = page.evaluate("[window.__clicked, window.__tableChanged]")
-                    if t1 is not None:
-                        break
-                    time.sleep(0.005)
-                if t1 is None:
-                    print(f"  change {k}: the table did not change within 10 s")
-                    continue
-                if t0 is None or t1 < t0:
-                    early += 1  # another update (not this click) changed the table
-                    continue
-                times.append(t1 - t0)
-                if VERBOSE:
-                    print(f"  {option}: clicked {t0:.0f}, table {t1:.0f}")
-                assert wait_for(lambda o=option: widget.value == o)
-                time.sleep(0.3)  # let the diagnosis and scene settle before the next click
-            ordered = sorted(times)
-            p90 = ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))]
-            print(
-                f"click -> DH table changed in the DOM, {len(times)} changes: median "
-                f"{statistics.median(times):.0f} ms, p90 {p90:.0f} ms, max {max(times):.0f} ms"
-            )
-            share = sum(t < TARGET_MS for t in times) / len(times)
-            print(f"  under {TARGET_MS:.0f} ms: {share:.0%}; {early} discarded (changed early)")
-            print(f"load average at the end: {_load()}")
+            yield app, browser
         finally:
             browser.close()
             app.stop()
-    return 0
+
+
+def open_to_first_table(browser, url: str, *init_scripts: str) -> tuple[Any, Any, Any]:
+    """A fresh 1400x900 page of the demo, its Tables tab clicked as soon as it exists,
+    once its first DH table is in the DOM (or 60 s passed): the page, and the page
+    clock at its connection and at the table (None if not seen). ``init_scripts`` run
+    before the page's own, after FIRST_TABLE's observer."""
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.set_default_timeout(60_000)
+    page.add_init_script(f"({FIRST_TABLE})()")
+    for script in init_scripts:
+        page.add_init_script(script)
+    page.goto(f"{url}/?fixedDpr=1")
+    # As soon as the GUI is there; no_wait_after: under load, waiting for "scheduled
+    # navigations" after the click held it for a minute (there are none).
+    page.get_by_role("tab", name="Tables").click(no_wait_after=True)
+    deadline = time.monotonic() + 60
+    opened = shown = None
+    while time.monotonic() < deadline:
+        opened, shown = page.evaluate("[window.__connected, window.__firstTable]")
+        if shown is not None:
+            break
+        time.sleep(0.01)
+    return page, opened, shown
 
 
 def _load() -> str:
@@ -164,20 +198,7 @@ def first_table(browser, url: str, loads: int) -> None:
     """Fresh pages: the websocket's opening to the DH table's first cells (page clock)."""
     times = []
     for _ in range(loads):
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
-        page.set_default_timeout(60_000)
-        page.add_init_script(f"({FIRST_TABLE})()")
-        page.goto(f"{url}/?fixedDpr=1")
-        # As soon as the GUI is there; no_wait_after: under load, waiting for "scheduled
-        # navigations" after the click held it for a minute (there are none).
-        page.get_by_role("tab", name="Tables").click(no_wait_after=True)
-        deadline = time.monotonic() + 60
-        opened = shown = None
-        while time.monotonic() < deadline:
-            opened, shown = page.evaluate("[window.__connected, window.__firstTable]")
-            if shown is not None:
-                break
-            time.sleep(0.01)
+        page, opened, shown = open_to_first_table(browser, url)
         page.close()
         if opened is None or shown is None:
             print("  a page showed no table within 60 s")

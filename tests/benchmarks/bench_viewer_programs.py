@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -29,9 +28,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests" / "benchmarks"))
 
-from bench_viewer_browser import ARGS, CHROMIUM, FIRST_TABLE  # noqa: E402
-
-from dhscope.app.viewer.app import ServeConfig, ViewerApp  # noqa: E402
+from bench_viewer_browser import open_to_first_table, served_demo  # noqa: E402
 
 DEFINES = (
     "USE_INSTANCING",
@@ -98,35 +95,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pages", type=int, default=2)
     args = parser.parse_args()
-    from playwright.sync_api import sync_playwright
-
     print(f"load average at the start: {_load()}")
-    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
-        app = ViewerApp(ServeConfig(port=0, sessions_dir=Path(tmp)))
-        app.start()
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        try:
-            for _ in range(args.pages):
-                _one_page(browser, app.url)
-        finally:
-            browser.close()
-            app.stop()
+    with served_demo() as (app, browser):
+        for _ in range(args.pages):
+            _one_page(browser, app.url)
     print(f"load average at the end: {_load()}")
     return 0
 
 
 def _one_page(browser, url: str) -> None:
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    page.set_default_timeout(60_000)
-    page.add_init_script(f"({FIRST_TABLE})()")
-    page.add_init_script(f"({WRAP})({list(DEFINES)!r})")
-    page.goto(f"{url}/?fixedDpr=1")
-    page.get_by_role("tab", name="Tables").click(no_wait_after=True)
-    deadline = time.monotonic() + 60
-    opened = shown = None
-    while time.monotonic() < deadline and shown is None:
-        opened, shown = page.evaluate("[window.__connected, window.__firstTable]")
-        time.sleep(0.01)
+    page, opened, shown = open_to_first_table(browser, url, f"({WRAP})({list(DEFINES)!r})")
     time.sleep(3.0)  # the programs drawn after the table too
     programs = page.evaluate("window.__programs")
     page.close()
