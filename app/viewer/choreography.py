@@ -43,7 +43,10 @@ AIM_DIRECTION = np.array([-0.6, 0.9, -0.5])
 
 class StepConstruction(Protocol):
     """What the director drives: the standard construction (:class:`FrameStepper`) or
-    Craig's (:class:`~app.viewer.modified_stepper.ModifiedStepper`)."""
+    Craig's (:class:`~app.viewer.modified_step_scene.ModifiedStepper`)."""
+
+    view: CameraView | None
+    """The camera view its labels were last laid out for (None: labels at their points)."""
 
     def focus_points(self, ident: Identification, step: int) -> np.ndarray:
         """The points the camera frames for ``step``."""
@@ -152,7 +155,7 @@ class SceneDirector:
 
     def use_stepper(self, stepper: StepConstruction) -> None:
         """Drive ``stepper`` from now on (the Standard / Modified switch: either
-        construction, :mod:`app.viewer.modified_stepper`); the other one's drawing goes
+        construction, :mod:`app.viewer.modified_step_scene`); the other one's drawing goes
         and the next step shown is framed afresh."""
         with self._lock:
             if stepper is self._stepper:
@@ -228,6 +231,14 @@ class SceneDirector:
                 self._trailing.cancel()
 
     # -- labels follow the camera -----------------------------------------------------
+
+    @property
+    def label_view(self) -> CameraView | None:
+        """The camera view the labels on screen were last laid out for (teach mode's or
+        inspect mode's), None before a layout: a label layout is only right on a page
+        whose camera is this one (the browser tests wait for that before measuring)."""
+        with self._lock:
+            return self.labels.view if self._framed is None else self._stepper.view
 
     def _arrived(self, view: CameraView) -> None:
         with self._lock:

@@ -170,18 +170,53 @@ def upload(page: Page, handle: viser.GuiUploadButtonHandle, name: str, content: 
     )
 
 
-def settle(page: Page, timeout: float = 8.0) -> None:
+CAMERA_JS = """() => {
+  const m = window.__viserMutable;
+  const back = m.nodeRefFromName[""].matrixWorld.clone().invert();  // three's world -> viser's
+  const eye = m.camera.position.clone();
+  m.camera.getWorldPosition(eye);
+  const ahead = eye.clone();
+  m.camera.getWorldDirection(ahead);
+  return [...eye.applyMatrix4(back).toArray(), ...ahead.transformDirection(back).toArray()];
+}"""
+"""The page's camera in viser's world: eye (m) and unit direction of view."""
+
+LAYOUT_CAMERA_SLACK = 1e-4
+"""A label layout is for the page's camera when the eyes agree to this fraction of the
+distance looked at and the directions of view to this angle (rad): 0.1 px at 1000 px."""
+
+
+def settle(page: Page, session: ClientSession | None = None, timeout: float = 15.0) -> bool:
     """Wait until the camera has stopped moving (our eased move, then the client's
-    own smoothing): two reads 0.25 s apart agree."""
+    own smoothing): two reads 0.25 s apart agree. With ``session``, also until the
+    labels on screen are laid out for that camera (the server lays them out for the
+    view a move ends on, or for the camera the page reported): a step's move may not
+    have started when the step is recorded, and a layout for another camera can set
+    two labels over each other on this one. Returns whether that happened in time."""
     read = "() => window.__viserMutable.camera.matrixWorld.elements.slice()"
     last = page.evaluate(read)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         time.sleep(0.25)
         now = page.evaluate(read)
-        if np.allclose(now, last, atol=1e-7):
-            return
+        if np.allclose(now, last, atol=1e-7) and (session is None or _laid_out_here(page, session)):
+            return True
         last = now
+    return False
+
+
+def _laid_out_here(page: Page, session: ClientSession) -> bool:
+    view = session.controller.director.label_view
+    if view is None:
+        return False
+    camera = np.asarray(page.evaluate(CAMERA_JS))
+    eye, ahead = camera[:3], camera[3:]
+    reach = float(np.linalg.norm(view.look_at - view.position))
+    want = (view.look_at - view.position) / reach
+    return bool(
+        np.linalg.norm(eye - view.position) <= LAYOUT_CAMERA_SLACK * reach
+        and np.linalg.norm(ahead - want) <= LAYOUT_CAMERA_SLACK
+    )
 
 
 def panel_left(page: Page) -> float:

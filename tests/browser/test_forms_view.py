@@ -46,7 +46,7 @@ def test_side_by_side_labels_are_all_there_and_never_overlap(browser, app) -> No
     page, session = open_page(browser, app)
     try:
         show_side_by_side(page, session)
-        settle(page)
+        assert settle(page, session), "the labels are not laid out for the page's camera"
         ident = session.controller.computed.ident
         n = ident.table.n
         layer = session.controller.forms_layer

@@ -138,7 +138,7 @@ def test_near_parallel_normal_says_what_moving_it_costs(browser: Browser, tmp_pa
         assert wait_for(lambda: page_step(page) == (2, 6), timeout=10)
         ident = session.controller.computed.ident
         assert ident.frames[2].relation.kind == "parallel"
-        settle(page)
+        assert settle(page, session), "the labels are not laid out for the page's camera"
         texts = [text for _, text, _, _ in label_nodes(session)]
         assert not any("every line here is a common normal" in t for t in texts), texts
         assert any("nearly parallel" in t for t in texts), texts

@@ -47,7 +47,7 @@ def check_every_step(page: Page, session: ClientSession, tag: str) -> None:
         if step > 0:
             page.get_by_role("button", name="Next").click()
         assert wait_for(lambda step=step: session.state.view.step == step)
-        settle(page)
+        assert settle(page, session), "the labels are not laid out for the page's camera"
         for phase_label in ("start", "end"):
             if phase_label == "end" and step > 0:
                 # The motion slider's number box: the moving frame at frame i.
@@ -83,7 +83,7 @@ def test_every_ur3_step_is_framed_and_readable(browser: Browser, app: ViewerApp)
     corners = session.controller.layers.scale.corners
     left = panel_left(page)
     assert left <= 0.8 * VIEWPORT["width"]
-    settle(page)
+    assert settle(page, session), "the labels are not laid out for the page's camera"
     got = measure(page, session, corners)
     assert all(0 <= x <= left + 1 for x, _, _ in got["points"]), got["points"]
     # Inspect mode too: the axes' and frames' labels never overlap, none under the panel.
@@ -159,7 +159,7 @@ def test_a_skew_pair_keeps_the_scene_framed(browser: Browser, app: ViewerApp) ->
     ident = session.controller.computed.ident
     far = np.linalg.norm(ident.frames[2].origin - ident.frames[1].origin)
     assert far > 100.0  # the strict normal: hundreds of metres away
-    settle(page)
+    assert settle(page, session), "the labels are not laid out for the page's camera"
     scale = session.controller.layers.scale
     assert scale.extent < 3.0  # the scene is the robot, not the far frame
     got = measure(page, session, scale.corners)
@@ -172,7 +172,7 @@ def test_a_skew_pair_keeps_the_scene_framed(browser: Browser, app: ViewerApp) ->
         page.get_by_role("button", name="Next").click()
         time.sleep(0.3)
     assert wait_for(lambda: session.state.view.step == 2)
-    settle(page)
+    assert settle(page, session), "the labels are not laid out for the page's camera"
     focus = session.controller.stepper.focus_points(ident, 2)
     got = measure(page, session, focus)
     shot(page, "teach_skew_pair_step2")
