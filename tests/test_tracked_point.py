@@ -285,3 +285,72 @@ def test_one_locus_left_is_placed_by_the_recording_pose() -> None:
     assert plain.tracked_point_choice.evidence == "unplaced"
     (warning,) = [w for w in plain.warnings if w.startswith("tracked point")]
     assert "only joint 1's locus" in warning and "joint log" in warning
+
+
+def test_batched_locus_distances_are_the_per_point_ones() -> None:
+    """The candidates' misfits and merges use the batched distances: they must be what
+    the per-point function gives each point (revolute and prismatic loci alike)."""
+    from dhscope.identify.geometry.tracked_point import _locus_distances, _locus_distances_many
+
+    table = DHTable((DHRow(0.3, 0.4, 0.1, 0.2), DHRow(0.2, -1.1, 0.05, 0.0)), "RP")
+    robot = dh_robot(table)
+    rec = simulate(robot, samples=400, noise=NOISE, seed=4)
+    ident = identify(rec, "RP", resolve_conventions())
+    points = np.random.default_rng(3).normal(0.0, 0.5, (200, 3))
+    batched = _locus_distances_many(points, ident.fits)
+    one_by_one = np.array([_locus_distances(p, ident.fits) for p in points])
+    assert batched.shape == (200, 2)
+    np.testing.assert_allclose(batched, one_by_one, rtol=1e-13, atol=1e-16)
+
+
+def test_two_joints_on_one_axis_name_a_few_of_their_many_meetings() -> None:
+    """Two revolute joints on one axis, recorded without noise: both loci are the same
+    circle, so every point of it fits every sample and hundreds of candidates meet. The
+    choice stays undecided, its warning lists SHOWN_CANDIDATES of them and counts the
+    rest (it named all 427, a line of 17,000 characters), and no std is printed in
+    figures where the data fix nothing (it printed 2.9e108 mm)."""
+    import re
+
+    from dhscope.identify.geometry.tracked_point import SHOWN_CANDIDATES
+
+    table = DHTable((DHRow(0.0, 0, 0, 0), DHRow(0.3, 0, 0.1, 0)), "RR")
+    half = math.radians(60)
+    joints = tuple(
+        RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
+        for i, q in ((1, 0.3), (2, 0.7))
+    )
+    rec = simulate(dh_robot(table, joints=joints), samples=2000, noise=0.0, seed=1)
+    ident = identify(rec, "RR", resolve_conventions(), home=np.array([0.3, 0.7]))
+    choice = ident.tracked_point_choice
+    assert choice is not None and not choice.decided
+    assert len(choice.candidates) > 10 * SHOWN_CANDIDATES
+    # Every candidate is on the one circle the samples trace (about base z).
+    samples = rec.joints[0].points
+    radius, height = float(np.hypot(*samples[0, :2])), float(samples[0, 2])
+    candidates = np.array(choice.candidates)
+    np.testing.assert_allclose(np.hypot(*candidates[:, :2].T), radius, atol=1e-6)
+    np.testing.assert_allclose(candidates[:, 2], height, atol=1e-6)
+    (line,) = [w for w in ident.warnings if w.startswith("tracked point")]
+    assert len(re.findall(r"\([-\d.]+, [-\d.]+, [-\d.]+\) mm", line)) == SHOWN_CANDIDATES
+    assert f"and {len(choice.candidates) - SHOWN_CANDIDATES} more" in line
+    assert "another of them" in line
+    for warning in ident.warnings:
+        assert len(warning) < 700, warning
+        for figure in re.findall(r"std ([\d.]+) mm", warning):
+            assert float(figure) <= 1e3, warning  # over 1 m: "not determined", no figure
+
+
+def test_a_std_beyond_any_arm_is_said_to_be_not_determined() -> None:
+    """The uncertainty's flags: over 1 mm (0.1 deg) barely determined, with the figure;
+    over 1 m (90 deg) not determined, without one (the figure says nothing there)."""
+    from dhscope.identify.calibrate.uncertainty import _flags
+
+    names = ["a1", "d2", "alpha1", "theta2", "d3"]
+    std = np.array([2e-3, 5e100, math.radians(0.5), 2.0, 1e-5])
+    flags = _flags(names, std, np.ones(5, bool), np.eye(5))
+    assert flags == [
+        "a1 barely determined: std 2.000 mm",
+        "d2 not determined by the data: std over 1 m",
+        "alpha1 barely determined: std 0.500 deg",
+        "theta2 not determined by the data: std over 90 deg",
+    ]

@@ -48,6 +48,14 @@ BARELY_LENGTH = 1e-3
 BARELY_ANGLE = math.radians(0.1)
 """An angle whose standard deviation exceeds 0.1 deg is flagged (0.2 mm at 100 mm)."""
 
+UNDETERMINED_LENGTH = 1.0
+"""A length whose standard deviation exceeds 1 m is said to be not determined, with no
+figure: a metre's spread says nothing of an arm's dimension, and the near-null
+direction of a recording without noise gives standard deviations of 1e100 m."""
+
+UNDETERMINED_ANGLE = math.pi / 2
+"""Likewise an angle whose standard deviation exceeds 90 deg."""
+
 STRONG_CORRELATION = 0.999
 """|correlation| above this: two parameters trade off almost freely; flagged."""
 
@@ -200,7 +208,10 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
         if not free[k] or name.startswith(NUISANCE_PREFIX):
             continue
         angle = name.startswith(ANGLE_PREFIXES)
-        if angle and s > BARELY_ANGLE:
+        if s > (UNDETERMINED_ANGLE if angle else UNDETERMINED_LENGTH):
+            bound = "90 deg" if angle else "1 m"
+            out.append(f"{name} not determined by the data: std over {bound}")
+        elif angle and s > BARELY_ANGLE:
             out.append(f"{name} barely determined: std {math.degrees(s):.3f} deg")
         elif not angle and s > BARELY_LENGTH:
             out.append(f"{name} barely determined: std {s * 1e3:.3f} mm")
@@ -392,6 +403,8 @@ __all__ = [
     "FK_CONFIGURATIONS",
     "NUISANCE_PREFIX",
     "STRONG_CORRELATION",
+    "UNDETERMINED_ANGLE",
+    "UNDETERMINED_LENGTH",
     "Uncertainty",
     "axis_direction_std",
     "covariance_of",

@@ -75,6 +75,11 @@ TRAVEL_AGREEMENT = 0.05
 the first to the last sample matches |end - start| within this fraction: only then is
 the first sample taken as being at the start (the pose hint of :func:`pose_hints`)."""
 
+SHOWN_CANDIDATES = 3
+"""A message lists at most this many candidates and counts the rest: loci that
+coincide along a stretch (two joints on one axis, recorded without noise) meet at
+hundreds of points, and a line naming each one is unreadable."""
+
 LINE_SCAN_MARGIN = 1.0
 """A last prismatic joint's line is scanned over its travel extended by this many
 times the whole recording's extent on each side (other loci can meet it there)."""
@@ -126,22 +131,28 @@ class TrackedPointChoice:
             f"{float(np.linalg.norm(c - self.point)) * 1e3:.1f} mm away, {off * 1e3:.1f} mm "
             f"off joint {j}'s sweep"
             for c, off, j in zip(
-                self.candidates[1:], self.off_sweep[1:], self.off_joint[1:], strict=True
+                self.candidates[1:SHOWN_CANDIDATES],
+                self.off_sweep[1:SHOWN_CANDIDATES],
+                self.off_joint[1:SHOWN_CANDIDATES],
+                strict=True,
             )
-        )
+        ) + _more(len(self.candidates) - SHOWN_CANDIDATES, "; ")
         if self.evidence == "pose":
-            rejected = ", ".join(f"{off * 1e3:.1f}" for off in self.off_pose[1:])
+            rejected = ", ".join(
+                f"{off * 1e3:.1f}" for off in self.off_pose[1:SHOWN_CANDIDATES]
+            ) + _more(len(self.candidates) - SHOWN_CANDIDATES, ", ")
             return [
                 f"tracked point at the recording pose: the joints' loci meet at "
                 f"{len(self.candidates)} points and every sweep passes near each ({others}); "
                 f"taken the one where recording.yaml's start and home (or the joint log) put "
-                f"the recording pose (within {self.off_pose[0] * 1e3:.3f} mm; the other: "
-                f"{rejected} mm)"
+                f"the recording pose (within {self.off_pose[0] * 1e3:.3f} mm; "
+                f"{'the other' if len(self.candidates) == 2 else 'the others'}: {rejected} mm)"
             ]
         return [
             f"tracked point at the recording pose: the joints' loci meet at "
             f"{len(self.candidates)} points; taken the one every sweep passes through "
-            f"(within {self.off_sweep[0] * 1e3:.3f} mm), not the other ({others})"
+            f"(within {self.off_sweep[0] * 1e3:.3f} mm), not the "
+            f"{'other' if len(self.candidates) == 2 else 'others'} ({others})"
         ]
 
     def warnings(self) -> list[str]:
@@ -155,22 +166,27 @@ class TrackedPointChoice:
             ]
         if self.decided:
             return []
+        more = _more(len(self.candidates) - SHOWN_CANDIDATES, " and ")
         shown = " and ".join(
-            "(" + ", ".join(f"{v * 1e3:.1f}" for v in c) + ") mm" for c in self.candidates
+            "(" + ", ".join(f"{v * 1e3:.1f}" for v in c) + ") mm"
+            for c in self.candidates[:SHOWN_CANDIDATES]
         )
         apart = float(np.linalg.norm(self.candidates[1] - self.candidates[0]))
-        offs = " and ".join(f"{off * 1e3:.3f}" for off in self.off_sweep)
+        offs = " and ".join(f"{off * 1e3:.3f}" for off in self.off_sweep[:SHOWN_CANDIDATES])
+        which = "the mirrored one" if len(self.candidates) == 2 else "another of them"
         return [
-            f"tracked point at the recording pose: the joints' loci meet at {shown} "
-            f"({apart * 1e3:.1f} mm apart) and the sweeps do not tell them apart ({offs} mm "
-            "from the farthest sweep): the first was taken, so the tracked point (not the "
-            "table) may be the mirrored one; sweeps that pass through the recording pose and "
+            f"tracked point at the recording pose: the joints' loci meet at {shown}{more} "
+            f"({'' if len(self.candidates) == 2 else 'the first two '}{apart * 1e3:.1f} mm "
+            f"apart) and the sweeps do not tell them apart ({offs} mm "
+            f"from the farthest sweep{', the first ' + str(SHOWN_CANDIDATES) if more else ''}): "
+            "the first was taken, so the tracked point (not the "
+            f"table) may be {which}; sweeps that pass through the recording pose and "
             "not through the other point (shorter ones), a joint log or recording.yaml's start "
             "and home, or a third joint settle it"
         ]
 
     def document(self) -> dict[str, object]:
-        """The choice as plain data (SI), for the JSON report."""
+        """The choice as plain data (SI), for the JSON report (every candidate)."""
         return {
             "point": [float(v) for v in self.point],
             "decided": self.decided,
@@ -188,6 +204,11 @@ class TrackedPointChoice:
                 )
             ],
         }
+
+
+def _more(count: int, joiner: str) -> str:
+    """``" and 12 more"``: what a message adds for the candidates it does not list."""
+    return f"{joiner}{count} more" if count > 0 else ""
 
 
 def locus_residuals(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
@@ -219,6 +240,20 @@ def _locus_distances(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
         out.append(float(np.linalg.norm(res[col : col + width])))
         col += width
     return np.array(out)
+
+
+def _locus_distances_many(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
+    """(K, k) distance of each of ``p`` (K, 3) from each joint's locus (m): what
+    :func:`_locus_distances` gives each point, in one pass (the candidates are hundreds
+    where a circle fits all of a locus alike, and one call per point and pair took
+    seconds)."""
+    res = locus_residuals(p, fits)
+    out, col = [], 0
+    for fit in fits:
+        width = 2 if fit.axis.joint_type == "R" else 3
+        out.append(np.sqrt((res[:, col : col + width] ** 2).sum(axis=1)))
+        col += width
+    return np.stack(out, axis=-1)
 
 
 def polish(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
@@ -319,30 +354,49 @@ def noise_scale(fits: Sequence[AxisFit]) -> float:
     return out
 
 
-def off_sweep(p: np.ndarray, fit: AxisFit) -> float:
+@dataclass(frozen=True)
+class _Swept:
+    """The stretch of its locus a joint swept, as :func:`off_sweep` measures against it."""
+
+    coord: np.ndarray
+    """Joint coordinates (rad, m) of the strided samples (:data:`SWEEP_TEST_SAMPLES`)."""
+    lo: float
+    """Smallest coordinate."""
+    hi: float
+    """Largest coordinate."""
+    ends: np.ndarray
+    """(2, 3) the samples at ``lo`` and ``hi``."""
+
+
+def _swept(fit: AxisFit) -> _Swept:
+    kept = _strided(fit.points, SWEEP_TEST_SAMPLES)
+    coord = joint_coordinate(fit, kept)
+    ends = kept[[int(np.argmin(coord)), int(np.argmax(coord))]]
+    return _Swept(coord, float(coord.min()), float(coord.max()), ends)
+
+
+def off_sweep(p: np.ndarray, fit: AxisFit, swept: _Swept | None = None) -> float:
     """Distance (m) of ``p`` from the stretch of its locus the joint swept.
 
     Inside the swept angle (revolute) or travel (prismatic), that is its distance from
-    the locus; beyond it, its distance from the nearer end sample.
+    the locus; beyond it, its distance from the nearer end sample. ``swept``: the
+    fit's :func:`_swept`, when several points are measured against one sweep.
     """
-    kept = _strided(fit.points, SWEEP_TEST_SAMPLES)
-    coord = joint_coordinate(fit, kept)
+    s = _swept(fit) if swept is None else swept
     axis = fit.axis
     here = float(joint_coordinate(fit, p[None, :])[0])
-    lo, hi = float(coord.min()), float(coord.max())
     if axis.joint_type == "R":
-        if hi - lo >= 2 * math.pi:
+        if s.hi - s.lo >= 2 * math.pi:
             inside = True
         else:
             # The candidate's angle in the sweep's unwrapped turn, from its start.
-            shifted = lo + (here - lo) % (2 * math.pi)
-            inside = shifted <= hi
+            shifted = s.lo + (here - s.lo) % (2 * math.pi)
+            inside = shifted <= s.hi
     else:
-        inside = lo <= here <= hi
+        inside = s.lo <= here <= s.hi
     if inside:
         return float(_locus_distances(p, [fit])[0])
-    ends = kept[[int(np.argmin(coord)), int(np.argmax(coord))]]
-    return float(np.linalg.norm(ends - p, axis=1).min())
+    return float(np.linalg.norm(s.ends - p, axis=1).min())
 
 
 def _settled(offs: Sequence[float], noise: float) -> bool:
@@ -377,23 +431,24 @@ def locate_tracked_point(
     chosen_fits = [fits[j] for j in used]
     noise = noise_scale(chosen_fits)
     meet = MEET_SIGMAS * noise + MEET_FLOOR
-    polished = list(polish(_starts(chosen_fits), chosen_fits))
-    misfit = [float(_locus_distances(p, chosen_fits).max()) for p in polished]
+    polished = polish(_starts(chosen_fits), chosen_fits)
+    misfit = _locus_distances_many(polished, chosen_fits).max(axis=1)
     # By misfit, in steps of the meeting tolerance: equally good starts keep their order.
     order = sorted(range(len(polished)), key=lambda k: math.floor(misfit[k] / meet))
-    distinct: list[np.ndarray] = []
+    kept = np.empty((0, 3))
     for k in order:
-        if distinct and misfit[k] > meet:
+        if len(kept) and misfit[k] > meet:
             break
-        for i, d in enumerate(distinct):
-            middle = 0.5 * (d + polished[k])
-            if float(_locus_distances(middle, chosen_fits).max()) <= meet:
-                # Loci that touch (a stretched arm's circles) cross twice by noise, close
-                # together: one meeting, whose best estimate is between the two crossings.
-                distinct[i] = middle
-                break
+        # Loci that touch (a stretched arm's circles) cross twice by noise, close
+        # together: one meeting, whose best estimate is between the two crossings. The
+        # first kept point whose midpoint with this one meets every locus takes it.
+        middles = 0.5 * (kept + polished[k])
+        meets = np.flatnonzero(_locus_distances_many(middles, chosen_fits).max(axis=1) <= meet)
+        if len(meets):
+            kept[meets[0]] = middles[meets[0]]
         else:
-            distinct.append(polished[k])
+            kept = np.vstack([kept, polished[k]])
+    distinct: list[np.ndarray] = list(kept)
     lone: Evidence | None = None
     if len(chosen_fits) < 2:
         # One locus: every point of it fits, and every sample lies on it: only the
@@ -404,8 +459,9 @@ def locate_tracked_point(
         distinct = [polish(start, chosen_fits)]
         lone = "unplaced" if hint is None else "pose"
     offs = []
+    swept = [_swept(f) for f in chosen_fits]
     for p in distinct:
-        per_joint = [off_sweep(p, f) for f in chosen_fits]
+        per_joint = [off_sweep(p, f, w) for f, w in zip(chosen_fits, swept, strict=True)]
         k = int(np.argmax(per_joint))
         offs.append((per_joint[k], used[k] + 1))
     ranked = sorted(range(len(distinct)), key=lambda i: offs[i][0])
@@ -495,6 +551,7 @@ __all__ = [
     "MEET_SIGMAS",
     "SETTLE_RATIO",
     "SETTLE_SIGMAS",
+    "SHOWN_CANDIDATES",
     "Evidence",
     "TrackedPointChoice",
     "locate_tracked_point",

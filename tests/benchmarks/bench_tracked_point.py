@@ -1,5 +1,8 @@
 """Benchmark: choosing the tracked point at the recording pose, 2 and 6 joints, 200 .. 1M samples.
 
+The robots: a planar 2R arm (two candidates), a 2R arm whose two axes are one
+(identical: every point of one circle is a candidate) and the UR3.
+
 The search (every point the loci meet at, polished at once, each tested against the
 sweeps) runs once per identification, on fits already made; the recording pose's hints
 are computed only when the sweeps cannot decide (timed apart here).
@@ -48,12 +51,31 @@ def planar_2r():
     return dh_robot(table, joints=joints)
 
 
+def coaxial_2r():
+    """Two revolute joints on one axis (an identical pair: a = alpha = d = 0), the tracked
+    point 0.3 m off it, recorded without noise: both loci are one circle, and every point
+    of it meets them both (hundreds of candidates: the case whose pairwise merging took
+    seconds). With noise the two fitted circles cross at two points instead."""
+    table = DHTable((DHRow(0.0, 0, 0, 0), DHRow(0.3, 0, 0.1, 0)), "RR")
+    half = math.radians(60)
+    joints = tuple(
+        RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
+        for i, q in ((1, 0.3), (2, 0.7))
+    )
+    return dh_robot(table, joints=joints)
+
+
 def main() -> None:
     conv = resolve_conventions("recommended")
     print(f"{'robot':>8} {'samples':>9} {'locate (ms)':>12} {'hints (ms)':>11}  candidates, by")
-    for name, robot in (("2R", planar_2r()), ("ur3", load_robot("ur3"))):
+    robots = (
+        ("2R", planar_2r(), NOISE),
+        ("coaxial", coaxial_2r(), 0.0),
+        ("ur3", load_robot("ur3"), NOISE),
+    )
+    for name, robot, noise in robots:
         for size in SIZES:
-            rec = simulate(robot, samples=size, noise=NOISE, seed=1)
+            rec = simulate(robot, samples=size, noise=noise, seed=1)
             fits = fit_axes(rec, robot.joint_types, conv)
             home = np.asarray(robot.home, dtype=float)
             times, hint_times = [], []
