@@ -51,11 +51,17 @@ BENT_POSES = {"bent": (0.3, 0.7), "bent-other-way": (-0.5, -1.2)}
 def planar_arm(links: tuple[float, float], pose: tuple[float, float], half: float):
     """A planar 2R arm (parallel axes along base z) swept +-``half`` about ``pose``."""
     table = DHTable((DHRow(links[0], 0, 0, 0), DHRow(links[1], 0, 0, 0)), "RR")
+    return table, swept_robot(table, pose, half)
+
+
+def swept_robot(table: DHTable, pose: tuple[float, ...], half: float):
+    """The revolute robot of ``table`` recorded at ``pose`` (rad), each joint swept
+    +-``half`` about it."""
     joints = tuple(
         RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
         for i, q in enumerate(pose, start=1)
     )
-    return table, dh_robot(table, joints=joints)
+    return dh_robot(table, joints=joints)
 
 
 def point_error(ident: Identification, truth: DHTable, rec: SimulatedRecording) -> float:
@@ -287,20 +293,26 @@ def test_one_locus_left_is_placed_by_the_recording_pose() -> None:
     assert "only joint 1's locus" in warning and "joint log" in warning
 
 
-def test_batched_locus_distances_are_the_per_point_ones() -> None:
-    """The candidates' misfits and merges use the batched distances: they must be what
-    the per-point function gives each point (revolute and prismatic loci alike)."""
-    from dhscope.identify.geometry.tracked_point import _locus_distances, _locus_distances_many
+def test_locus_distances_are_the_distances_from_each_circle_and_line() -> None:
+    """The candidates' misfits and merges, one point or hundreds at once: each point's
+    distance from a revolute joint's circle (the hypotenuse of its offset along the axis
+    and its radial distance minus the radius) and from a prismatic joint's line."""
+    from dhscope.identify.geometry.tracked_point import _locus_distances
 
     table = DHTable((DHRow(0.3, 0.4, 0.1, 0.2), DHRow(0.2, -1.1, 0.05, 0.0)), "RP")
-    robot = dh_robot(table)
-    rec = simulate(robot, samples=400, noise=NOISE, seed=4)
-    ident = identify(rec, "RP", resolve_conventions())
+    rec = simulate(dh_robot(table), samples=400, noise=NOISE, seed=4)
+    fits = identify(rec, "RP", resolve_conventions()).fits
     points = np.random.default_rng(3).normal(0.0, 0.5, (200, 3))
-    batched = _locus_distances_many(points, ident.fits)
-    one_by_one = np.array([_locus_distances(p, ident.fits) for p in points])
-    assert batched.shape == (200, 2)
-    np.testing.assert_allclose(batched, one_by_one, rtol=1e-13, atol=1e-16)
+    want = np.empty((200, 2))
+    for k, fit in enumerate(fits):
+        rel = points - fit.axis.point
+        axial = rel @ fit.axis.direction
+        off_axis = np.linalg.norm(rel - np.outer(axial, fit.axis.direction), axis=1)
+        want[:, k] = np.hypot(axial, off_axis - fit.radius) if k == 0 else off_axis
+    assert [f.axis.joint_type for f in fits] == ["R", "P"]
+    np.testing.assert_allclose(_locus_distances(points, fits), want, rtol=1e-12, atol=1e-15)
+    one_by_one = np.array([_locus_distances(p, fits) for p in points])
+    np.testing.assert_allclose(one_by_one, want, rtol=1e-12, atol=1e-15)
 
 
 def test_two_joints_on_one_axis_name_a_few_of_their_many_meetings() -> None:
@@ -314,12 +326,8 @@ def test_two_joints_on_one_axis_name_a_few_of_their_many_meetings() -> None:
     from dhscope.identify.geometry.tracked_point import SHOWN_CANDIDATES
 
     table = DHTable((DHRow(0.0, 0, 0, 0), DHRow(0.3, 0, 0.1, 0)), "RR")
-    half = math.radians(60)
-    joints = tuple(
-        RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
-        for i, q in ((1, 0.3), (2, 0.7))
-    )
-    rec = simulate(dh_robot(table, joints=joints), samples=2000, noise=0.0, seed=1)
+    robot = swept_robot(table, (0.3, 0.7), math.radians(60))
+    rec = simulate(robot, samples=2000, noise=0.0, seed=1)
     ident = identify(rec, "RR", resolve_conventions(), home=np.array([0.3, 0.7]))
     choice = ident.tracked_point_choice
     assert choice is not None and not choice.decided

@@ -209,7 +209,11 @@ def _flags(names: list[str], std: np.ndarray, free: np.ndarray, corr: np.ndarray
             continue
         angle = name.startswith(ANGLE_PREFIXES)
         if s > (UNDETERMINED_ANGLE if angle else UNDETERMINED_LENGTH):
-            bound = "90 deg" if angle else "1 m"
+            bound = (
+                f"{math.degrees(UNDETERMINED_ANGLE):g} deg"
+                if angle
+                else f"{UNDETERMINED_LENGTH:g} m"
+            )
             out.append(f"{name} not determined by the data: std over {bound}")
         elif angle and s > BARELY_ANGLE:
             out.append(f"{name} barely determined: std {math.degrees(s):.3f} deg")

@@ -232,26 +232,14 @@ def locus_residuals(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
 
 
 def _locus_distances(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
-    """(k,) distance of one point from each joint's locus (m)."""
+    """Distance of each point of ``p`` (..., 3) from each joint's locus (..., k) (m), in
+    one pass over the points (the candidates are hundreds where a circle fits all of a
+    locus alike: one call per point and pair took seconds)."""
     res = locus_residuals(p, fits)
     out, col = [], 0
     for fit in fits:
         width = 2 if fit.axis.joint_type == "R" else 3
-        out.append(float(np.linalg.norm(res[col : col + width])))
-        col += width
-    return np.array(out)
-
-
-def _locus_distances_many(p: np.ndarray, fits: Sequence[AxisFit]) -> np.ndarray:
-    """(K, k) distance of each of ``p`` (K, 3) from each joint's locus (m): what
-    :func:`_locus_distances` gives each point, in one pass (the candidates are hundreds
-    where a circle fits all of a locus alike, and one call per point and pair took
-    seconds)."""
-    res = locus_residuals(p, fits)
-    out, col = [], 0
-    for fit in fits:
-        width = 2 if fit.axis.joint_type == "R" else 3
-        out.append(np.sqrt((res[:, col : col + width] ** 2).sum(axis=1)))
+        out.append(np.sqrt((res[..., col : col + width] ** 2).sum(axis=-1)))
         col += width
     return np.stack(out, axis=-1)
 
@@ -432,7 +420,7 @@ def locate_tracked_point(
     noise = noise_scale(chosen_fits)
     meet = MEET_SIGMAS * noise + MEET_FLOOR
     polished = polish(_starts(chosen_fits), chosen_fits)
-    misfit = _locus_distances_many(polished, chosen_fits).max(axis=1)
+    misfit = _locus_distances(polished, chosen_fits).max(axis=1)
     # By misfit, in steps of the meeting tolerance: equally good starts keep their order.
     order = sorted(range(len(polished)), key=lambda k: math.floor(misfit[k] / meet))
     kept = np.empty((0, 3))
@@ -443,7 +431,7 @@ def locate_tracked_point(
         # together: one meeting, whose best estimate is between the two crossings. The
         # first kept point whose midpoint with this one meets every locus takes it.
         middles = 0.5 * (kept + polished[k])
-        meets = np.flatnonzero(_locus_distances_many(middles, chosen_fits).max(axis=1) <= meet)
+        meets = np.flatnonzero(_locus_distances(middles, chosen_fits).max(axis=1) <= meet)
         if len(meets):
             kept[meets[0]] = middles[meets[0]]
         else:

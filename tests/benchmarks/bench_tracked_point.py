@@ -40,15 +40,19 @@ NOISE = 5e-5
 """0.05 mm per coordinate."""
 
 
-def planar_2r():
-    """1 m + 1 m planar arm, elbow bent 40 deg, +-60 deg sweeps: two candidates."""
-    table = DHTable((DHRow(1.0, 0, 0, 0), DHRow(1.0, 0, 0, 0)), "RR")
+def swept_2r(table: DHTable):
+    """A 2R robot of ``table`` recorded at joints (0.3, 0.7) rad, +-60 deg sweeps."""
     half = math.radians(60)
     joints = tuple(
         RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
         for i, q in ((1, 0.3), (2, 0.7))
     )
     return dh_robot(table, joints=joints)
+
+
+def planar_2r():
+    """1 m + 1 m planar arm, elbow bent 40 deg, +-60 deg sweeps: two candidates."""
+    return swept_2r(DHTable((DHRow(1.0, 0, 0, 0), DHRow(1.0, 0, 0, 0)), "RR"))
 
 
 def coaxial_2r():
@@ -56,13 +60,7 @@ def coaxial_2r():
     point 0.3 m off it, recorded without noise: both loci are one circle, and every point
     of it meets them both (hundreds of candidates: the case whose pairwise merging took
     seconds). With noise the two fitted circles cross at two points instead."""
-    table = DHTable((DHRow(0.0, 0, 0, 0), DHRow(0.3, 0, 0.1, 0)), "RR")
-    half = math.radians(60)
-    joints = tuple(
-        RobotJoint(f"j{i}", "R", -math.pi, math.pi, q, q - half, q + half)
-        for i, q in ((1, 0.3), (2, 0.7))
-    )
-    return dh_robot(table, joints=joints)
+    return swept_2r(DHTable((DHRow(0.0, 0, 0, 0), DHRow(0.3, 0, 0.1, 0)), "RR"))
 
 
 def main() -> None:
